@@ -1,0 +1,128 @@
+//! `[clap]`, `[verifier]` and `[merge]`: the CLAP local path, the global
+//! K-means verifier and the merge policy (paper Alg. 1).
+
+use crate::error::Validator;
+use serde::{Deserialize, Serialize};
+
+/// `[clap]`: pair hypotheses and the naive local cluster.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClapConfig {
+    /// Landmarks used per frame, closest first. Default 7 (the paper's cap).
+    pub max_landmarks: usize,
+    /// Hypotheses kept per frame (preallocated; more are counted and dropped). Default 4096.
+    pub max_hypotheses: usize,
+    /// Radius of the local cluster window around the prior, combined metric, m. Default 1.0.
+    pub delta_t: f64,
+    /// Metres one radian of heading difference counts as in the pose metric. Default 1.5.
+    pub heading_scale: f64,
+    /// Distance compatibility tolerance, in standard deviations of the observed
+    /// pair distance (from the vision error model). Default 3.
+    pub tolerance_sigmas: f64,
+    /// Skip same-label pairs when at least this many unique-label pairs were
+    /// seen in the frame (the paper's option); 0 never skips. Default 0.
+    pub skip_same_label_min_unique_pairs: usize,
+}
+
+impl Default for ClapConfig {
+    fn default() -> Self {
+        Self {
+            max_landmarks: 7,
+            max_hypotheses: 4096,
+            delta_t: 1.0,
+            heading_scale: 1.5,
+            tolerance_sigmas: 3.0,
+            skip_same_label_min_unique_pairs: 0,
+        }
+    }
+}
+
+impl ClapConfig {
+    pub(crate) fn validate(&self, v: &mut Validator) {
+        v.count_in_range(
+            "clap.max_landmarks",
+            self.max_landmarks,
+            2,
+            shared_types::MAX_LANDMARKS,
+        );
+        v.count_in_range(
+            "clap.max_hypotheses",
+            self.max_hypotheses,
+            1,
+            shared_types::MAX_HYPOTHESES,
+        );
+        v.positive("clap.delta_t", self.delta_t);
+        v.positive("clap.heading_scale", self.heading_scale);
+        v.positive("clap.tolerance_sigmas", self.tolerance_sigmas);
+    }
+}
+
+/// `[verifier]`: the global K-means verifier.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VerifierConfig {
+    /// Rate of the verifier, Hz. Default 2.
+    pub rate_hz: f64,
+    /// Landmark frames pooled. Default 20.
+    pub pool_frames: usize,
+    /// K-means rounds. Default 8.
+    pub iterations: usize,
+    /// Share of the farthest points trimmed per round. Default 0.3.
+    pub trim_share: f64,
+    /// Fewer pooled hypotheses than this: no answer. Default 6.
+    pub min_hypotheses: usize,
+}
+
+impl Default for VerifierConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 2.0,
+            pool_frames: 20,
+            iterations: 8,
+            trim_share: 0.3,
+            min_hypotheses: 6,
+        }
+    }
+}
+
+impl VerifierConfig {
+    pub(crate) fn validate(&self, v: &mut Validator) {
+        v.positive("verifier.rate_hz", self.rate_hz);
+        v.count_in_range("verifier.pool_frames", self.pool_frames, 1, 256);
+        v.count_in_range("verifier.iterations", self.iterations, 1, 100);
+        v.in_range("verifier.trim_share", self.trim_share, 0.0, 0.9);
+        v.count_in_range(
+            "verifier.min_hypotheses",
+            self.min_hypotheses,
+            2,
+            usize::MAX,
+        );
+    }
+}
+
+/// `[merge]`: when the global estimate overrides the local one (Alg. 1 lines 14-18).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MergeConfig {
+    /// Local and global differing by more than this (combined metric, m) is a disagreement. Default 0.5.
+    pub delta_c: f64,
+    /// A reset also needs the global centroid's support within `delta_t` to
+    /// exceed the current estimate's by this factor. Default 2.
+    pub support_ratio: f64,
+}
+
+impl Default for MergeConfig {
+    fn default() -> Self {
+        Self {
+            delta_c: 0.5,
+            support_ratio: 2.0,
+        }
+    }
+}
+
+impl MergeConfig {
+    pub(crate) fn validate(&self, v: &mut Validator) {
+        v.positive("merge.delta_c", self.delta_c);
+        v.positive("merge.support_ratio", self.support_ratio);
+    }
+}

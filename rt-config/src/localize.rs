@@ -1,0 +1,45 @@
+//! `[localize]`: the start of localization (prior, bootstrapping).
+
+use crate::error::Validator;
+use serde::{Deserialize, Serialize};
+
+/// Which half of the field the robot is assumed to start on when no initial
+/// pose is given (RoboCup robots walk on from their own half).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StartPrior {
+    /// Own half: x < 0 in the field frame.
+    OwnHalf,
+    /// No prior: the symmetric tie stays unresolved until a pose is set.
+    None,
+}
+
+/// `[localize]`: how localization starts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LocalizeConfig {
+    /// Prior used without an initial pose. Default `own-half`.
+    pub start_prior: StartPrior,
+    /// Output rate of the offline runner when carried by odometry records, Hz. Default 100.
+    pub output_hz: f64,
+}
+
+impl Default for LocalizeConfig {
+    fn default() -> Self {
+        Self {
+            start_prior: StartPrior::OwnHalf,
+            output_hz: 100.0,
+        }
+    }
+}
+
+impl LocalizeConfig {
+    pub(crate) fn validate(&self, v: &mut Validator) {
+        v.positive("localize.output_hz", self.output_hz);
+        v.check(
+            self.output_hz >= 100.0,
+            "localize.output_hz",
+            "must be at least 100 (the poses CSV contract)",
+        );
+    }
+}

@@ -1,0 +1,33 @@
+//! Service names. Every process opens services by these names only, so a
+//! typo is a compile error, not a silently unconnected port.
+//!
+//! Each data service `X` is paired with an event service `X/notify` that the
+//! publisher notifies after sending, so readers can wait on a WaitSet.
+
+/// Raw IMU samples (robot, simulator or replay).
+pub const IMU: &str = "claploc/imu";
+/// Raw leg kinematics with contact.
+pub const KINEMATICS: &str = "claploc/kinematics";
+/// Landmark frames published directly by a vision process (validated by intake).
+pub const DETECTIONS: &str = "claploc/detections";
+/// Validated landmark frames from intake.
+pub const LANDMARKS: &str = "claploc/landmarks";
+/// InEKF odometry.
+pub const ODOMETRY: &str = "claploc/odometry";
+/// Per-frame pair hypotheses from clap-local.
+pub const HYPOTHESES: &str = "claploc/hypotheses";
+/// Local cluster estimates from clap-local.
+pub const LOCAL_ESTIMATE: &str = "claploc/local-estimate";
+/// Global verifier estimates.
+pub const GLOBAL_ESTIMATE: &str = "claploc/global-estimate";
+/// Fused pose for planners.
+pub const POSE: &str = "claploc/pose";
+/// Reset requests from outside.
+pub const RESET: &str = "claploc/reset";
+/// Health reports of every service.
+pub const HEALTH: &str = "claploc/health";
+/// Ground truth (simulator only; never read by the localizer).
+pub const TRUTH: &str = "claploc/truth";
+
+/// Suffix of the event service paired with each data service.
+pub const NOTIFY_SUFFIX: &str = "/notify";
