@@ -1,0 +1,39 @@
+//! `claploc`: the command line of the claploc localizer.
+
+mod cmd;
+mod progress;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// CLAP localization for humanoid soccer robots: simulate, localize offline,
+/// evaluate, and run the real-time services.
+#[derive(Parser)]
+#[command(name = "claploc", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a localization method over a scenario file and write the poses CSV.
+    Localize(cmd::localize::Args),
+    /// Score a poses CSV against a scenario's ground truth.
+    Eval(cmd::eval::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Localize(a) => cmd::localize::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("claploc: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

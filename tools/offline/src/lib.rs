@@ -1,0 +1,28 @@
+//! The offline runner: feeds a scenario's odometry and landmark frames, in
+//! time order, to a [`Localizer`] and collects one pose row per odometry
+//! sample. Every method of `claploc localize` is a [`Localizer`]; the runner
+//! is the same for all of them, so their outputs are comparable row for row.
+#![warn(missing_docs)]
+
+mod odometry;
+mod runner;
+
+pub use odometry::{DeadReckoning, OdometryChoice, OdometrySource, odometry_stream};
+pub use runner::{PoseOutput, PoseWriter, Row, run, status_name};
+
+use claploc_geometry::Pose;
+use scenario::Observation;
+
+/// A localization method as the offline runner drives it.
+///
+/// Calls come in time order. Before each landmark frame the runner calls
+/// [`Localizer::odometry`] with the odometry pose interpolated at the frame's
+/// time, so the prior of the frame is the pose at the frame's time.
+pub trait Localizer {
+    /// The odometry-frame pose at time `t` (s); only increments are meaningful.
+    fn odometry(&mut self, t: f64, odometry: &Pose);
+    /// One camera frame of observations (body frame) at time `t`.
+    fn landmarks(&mut self, t: f64, observations: &[Observation]);
+    /// The current output (at the last odometry time).
+    fn output(&self) -> PoseOutput;
+}

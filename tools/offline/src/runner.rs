@@ -1,0 +1,234 @@
+//! The event loop of an offline run and the poses CSV writer.
+
+use crate::Localizer;
+use claploc_geometry::{Pose, angle_diff};
+use scenario::{LandmarkRecord, TimedPose};
+use shared_types::pose_status;
+use std::io::{self, Write};
+
+/// What a localizer outputs at an odometry sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PoseOutput {
+    /// Pose, field frame.
+    pub pose: Pose,
+    /// [`pose_status`] bits.
+    pub status: u32,
+    /// Support of the last local estimate (hypotheses in the cluster), 0 when none.
+    pub local_support: u32,
+    /// Support of the last global centroid chosen, 0 when none.
+    pub global_support: u32,
+    /// Resets so far.
+    pub resets: u32,
+}
+
+/// One row of the poses CSV.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Row {
+    /// Time, s.
+    pub t: f64,
+    /// The localizer's output.
+    pub out: PoseOutput,
+}
+
+/// The `status` column's word for a status bit set.
+pub fn status_name(status: u32) -> &'static str {
+    if status & pose_status::NOT_LOCALIZED != 0 {
+        "not_localized"
+    } else if status & pose_status::FALLEN != 0 {
+        "fallen"
+    } else if status & pose_status::ODOMETRY_ONLY != 0 {
+        "odometry_only"
+    } else {
+        "localized"
+    }
+}
+
+fn interpolate(a: &TimedPose, b: &TimedPose, t: f64) -> Pose {
+    if b.t <= a.t {
+        return b.pose;
+    }
+    let u = ((t - a.t) / (b.t - a.t)).clamp(0.0, 1.0);
+    Pose::new(
+        a.pose.x + u * (b.pose.x - a.pose.x),
+        a.pose.y + u * (b.pose.y - a.pose.y),
+        a.pose.theta + u * angle_diff(b.pose.theta, a.pose.theta),
+    )
+}
+
+/// Runs `localizer` over the odometry stream and landmark frames; calls
+/// `on_row` once per odometry sample (after every landmark frame up to and
+/// including that time) and `progress` with the share done now and then.
+pub fn run(
+    localizer: &mut dyn Localizer,
+    odometry: &[TimedPose],
+    landmarks: &[LandmarkRecord],
+    mut on_row: impl FnMut(&Row) -> io::Result<()>,
+    mut progress: impl FnMut(f64),
+) -> io::Result<()> {
+    let mut next_frame = 0;
+    let n = odometry.len();
+    let step = (n / 200).max(1);
+    for (i, od) in odometry.iter().enumerate() {
+        // frames strictly before this sample: odometry interpolated to the frame time
+        while next_frame < landmarks.len() && landmarks[next_frame].t < od.t {
+            let f = &landmarks[next_frame];
+            if i > 0 {
+                let prev = &odometry[i - 1];
+                localizer.odometry(f.t, &interpolate(prev, od, f.t.max(prev.t)));
+            }
+            // a frame before the first odometry sample has no prior motion: it
+            // is still given to the localizer (bootstrapping)
+            localizer.landmarks(f.t, &f.observations);
+            next_frame += 1;
+        }
+        localizer.odometry(od.t, &od.pose);
+        while next_frame < landmarks.len() && landmarks[next_frame].t == od.t {
+            let f = &landmarks[next_frame];
+            localizer.landmarks(f.t, &f.observations);
+            next_frame += 1;
+        }
+        on_row(&Row {
+            t: od.t,
+            out: localizer.output(),
+        })?;
+        if i % step == 0 {
+            progress(i as f64 / n as f64);
+        }
+    }
+    progress(1.0);
+    Ok(())
+}
+
+/// Writes the poses CSV: `t,x,y,theta,status,local_support,global_support,reset`.
+pub struct PoseWriter<W: Write> {
+    out: W,
+    last_resets: u32,
+    line: String,
+}
+
+impl<W: Write> PoseWriter<W> {
+    /// Starts the file with its header line.
+    pub fn new(mut out: W) -> io::Result<Self> {
+        out.write_all(b"t,x,y,theta,status,local_support,global_support,reset\n")?;
+        Ok(Self {
+            out,
+            last_resets: 0,
+            line: String::with_capacity(128),
+        })
+    }
+
+    /// Writes one row; `reset` is 1 on the row where the reset count grew.
+    pub fn write(&mut self, row: &Row) -> io::Result<()> {
+        use std::fmt::Write as _;
+        let o = &row.out;
+        let reset = (o.resets > self.last_resets) as u8;
+        self.last_resets = o.resets;
+        self.line.clear();
+        let _ = writeln!(
+            self.line,
+            "{:.4},{:.6},{:.6},{:.6},{},{},{},{}",
+            row.t,
+            o.pose.x,
+            o.pose.y,
+            o.pose.theta,
+            status_name(o.status),
+            o.local_support,
+            o.global_support,
+            reset
+        );
+        self.out.write_all(self.line.as_bytes())
+    }
+
+    /// Flushes and returns the writer.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::DeadReckoning;
+    use scenario::Observation;
+
+    #[test]
+    fn dead_reckoning_follows_odometry_from_the_initial_pose() {
+        // odometry frame starts at (5, 5, pi/2); robot walks 1 m forward
+        let odo: Vec<TimedPose> = (0..=100)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                TimedPose {
+                    t,
+                    pose: Pose::new(5.0, 5.0 + t, std::f64::consts::FRAC_PI_2),
+                }
+            })
+            .collect();
+        let mut dr = DeadReckoning::new(Some(Pose::new(-3.0, -2.0, 0.0)));
+        let mut rows = Vec::new();
+        run(
+            &mut dr,
+            &odo,
+            &[],
+            |r| {
+                rows.push(*r);
+                Ok(())
+            },
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(rows.len(), 101);
+        let last = rows.last().unwrap().out.pose;
+        assert!(
+            (last.x - -2.0).abs() < 1e-9 && (last.y - -2.0).abs() < 1e-9 && last.theta.abs() < 1e-9
+        );
+        assert_eq!(status_name(rows[0].out.status), "odometry_only");
+    }
+
+    struct Recorder(Vec<(char, f64)>);
+    impl Localizer for Recorder {
+        fn odometry(&mut self, t: f64, _o: &Pose) {
+            self.0.push(('o', t));
+        }
+        fn landmarks(&mut self, t: f64, _o: &[Observation]) {
+            self.0.push(('l', t));
+        }
+        fn output(&self) -> PoseOutput {
+            PoseOutput::default()
+        }
+    }
+
+    #[test]
+    fn frames_get_odometry_at_their_own_time() {
+        let odo: Vec<TimedPose> = [0.0, 0.01, 0.02]
+            .iter()
+            .map(|&t| TimedPose {
+                t,
+                pose: Pose::IDENTITY,
+            })
+            .collect();
+        let frames = vec![
+            LandmarkRecord {
+                t: 0.005,
+                observations: vec![],
+            },
+            LandmarkRecord {
+                t: 0.02,
+                observations: vec![],
+            },
+        ];
+        let mut r = Recorder(Vec::new());
+        run(&mut r, &odo, &frames, |_| Ok(()), |_| {}).unwrap();
+        assert_eq!(
+            r.0,
+            vec![
+                ('o', 0.0),
+                ('o', 0.005),
+                ('l', 0.005),
+                ('o', 0.01),
+                ('o', 0.02),
+                ('l', 0.02)
+            ]
+        );
+    }
+}
