@@ -7,6 +7,7 @@
 //! environment themselves.
 #![warn(missing_docs)]
 
+mod baselines;
 mod clap;
 mod error;
 mod field;
@@ -18,6 +19,7 @@ mod vision;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use baselines::{AmclConfig, IlmConfig};
 pub use crate::clap::{ClapConfig, MergeConfig, VerifierConfig};
 pub use error::{ConfigError, Validator};
 pub use field::{FieldConfig, FieldDimensions, LandmarkMap, MapLandmark};
@@ -46,6 +48,10 @@ pub struct Config {
     pub inekf: InekfConfig,
     /// `[fusion]`: the particle filter.
     pub fusion: FusionConfig,
+    /// `[amcl]`: the augmented MCL baseline.
+    pub amcl: AmclConfig,
+    /// `[ilm]`: the Iterative Landmark Matching baseline (with and without RANSAC).
+    pub ilm: IlmConfig,
 }
 
 impl Config {
@@ -98,6 +104,8 @@ impl Config {
         self.merge.validate(&mut v);
         self.inekf.validate(&mut v);
         self.fusion.validate(&mut v);
+        self.amcl.validate(&mut v);
+        self.ilm.validate(&mut v);
         v.check(
             self.merge.delta_c <= 4.0 * self.clap.delta_t,
             "merge.delta_c",
