@@ -22,6 +22,20 @@ pub struct ClapConfig {
     /// Skip same-label pairs when at least this many unique-label pairs were
     /// seen in the frame (the paper's option); 0 never skips. Default 0.
     pub skip_same_label_min_unique_pairs: usize,
+    /// Rounds of the re-centred local cluster: after the first mean inside
+    /// `delta_t`, the window is re-centred on the mean and shrunk. Default 3.
+    pub cluster_rounds: usize,
+    /// Factor the window radius shrinks by per round. Default 0.5.
+    pub cluster_shrink: f64,
+    /// Smallest window radius, combined metric, m. Default 0.3.
+    pub cluster_min_radius: f64,
+    /// Refine the clustered pose by a weighted least-squares fit over the
+    /// observations the winning hypotheses associate. Default true.
+    pub refine: bool,
+    /// Re-association gate of the refinement, in observation standard deviations. Default 3.
+    pub refine_gate_sigmas: f64,
+    /// Refinement rounds (re-associate, re-fit). Default 2.
+    pub refine_rounds: usize,
 }
 
 impl Default for ClapConfig {
@@ -33,6 +47,12 @@ impl Default for ClapConfig {
             heading_scale: 1.5,
             tolerance_sigmas: 3.0,
             skip_same_label_min_unique_pairs: 0,
+            cluster_rounds: 3,
+            cluster_shrink: 0.5,
+            cluster_min_radius: 0.3,
+            refine: true,
+            refine_gate_sigmas: 3.0,
+            refine_rounds: 2,
         }
     }
 }
@@ -54,6 +74,16 @@ impl ClapConfig {
         v.positive("clap.delta_t", self.delta_t);
         v.positive("clap.heading_scale", self.heading_scale);
         v.positive("clap.tolerance_sigmas", self.tolerance_sigmas);
+        v.count_in_range("clap.cluster_rounds", self.cluster_rounds, 1, 20);
+        v.in_range("clap.cluster_shrink", self.cluster_shrink, 0.05, 1.0);
+        v.positive("clap.cluster_min_radius", self.cluster_min_radius);
+        v.check(
+            self.cluster_min_radius <= self.delta_t,
+            "clap.cluster_min_radius",
+            "must not exceed clap.delta_t",
+        );
+        v.positive("clap.refine_gate_sigmas", self.refine_gate_sigmas);
+        v.count_in_range("clap.refine_rounds", self.refine_rounds, 1, 20);
     }
 }
 
@@ -71,6 +101,10 @@ pub struct VerifierConfig {
     pub trim_share: f64,
     /// Fewer pooled hypotheses than this: no answer. Default 6.
     pub min_hypotheses: usize,
+    /// Cell size of the density grid that seeds K-means, m. Default 0.5.
+    pub grid_cell_m: f64,
+    /// Heading bins of the density grid. Default 12.
+    pub grid_heading_bins: usize,
 }
 
 impl Default for VerifierConfig {
@@ -81,6 +115,8 @@ impl Default for VerifierConfig {
             iterations: 8,
             trim_share: 0.3,
             min_hypotheses: 6,
+            grid_cell_m: 0.5,
+            grid_heading_bins: 12,
         }
     }
 }
@@ -109,6 +145,8 @@ pub struct MergeConfig {
     /// A reset also needs the global centroid's support within `delta_t` to
     /// exceed the current estimate's by this factor. Default 2.
     pub support_ratio: f64,
+    /// A reset needs at least this many supporting hypotheses. Default 10.
+    pub min_support: u32,
 }
 
 impl Default for MergeConfig {
@@ -116,6 +154,7 @@ impl Default for MergeConfig {
         Self {
             delta_c: 0.5,
             support_ratio: 2.0,
+            min_support: 10,
         }
     }
 }

@@ -22,6 +22,9 @@ pub struct LocalizeConfig {
     pub start_prior: StartPrior,
     /// Output rate of the offline runner when carried by odometry records, Hz. Default 100.
     pub output_hz: f64,
+    /// Without a local estimate for this long, the pose is flagged
+    /// odometry-only, s. Default 0.5.
+    pub odometry_only_after_s: f64,
 }
 
 impl Default for LocalizeConfig {
@@ -29,6 +32,7 @@ impl Default for LocalizeConfig {
         Self {
             start_prior: StartPrior::OwnHalf,
             output_hz: 100.0,
+            odometry_only_after_s: 0.5,
         }
     }
 }
@@ -36,6 +40,7 @@ impl Default for LocalizeConfig {
 impl LocalizeConfig {
     pub(crate) fn validate(&self, v: &mut Validator) {
         v.positive("localize.output_hz", self.output_hz);
+        v.positive("localize.odometry_only_after_s", self.odometry_only_after_s);
         v.check(
             self.output_hz >= 100.0,
             "localize.output_hz",

@@ -29,7 +29,7 @@ use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 pub mod names;
 
 /// Capacity of [`LandmarkFrame::landmarks`].
-pub const MAX_LANDMARKS: usize = 16;
+pub const MAX_LANDMARKS: usize = 32;
 /// Capacity of [`Hypotheses::poses`].
 pub const MAX_HYPOTHESES: usize = 4096;
 /// Capacity of [`LegKinematics::feet`].

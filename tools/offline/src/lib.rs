@@ -4,9 +4,11 @@
 //! is the same for all of them, so their outputs are comparable row for row.
 #![warn(missing_docs)]
 
+mod clap;
 mod odometry;
 mod runner;
 
+pub use clap::ClapLocalizer;
 pub use odometry::{DeadReckoning, OdometryChoice, OdometrySource, odometry_stream};
 pub use runner::{PoseOutput, PoseWriter, Row, run, status_name};
 

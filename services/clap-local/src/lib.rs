@@ -1,0 +1,533 @@
+//! CLAP's local path (paper: "Geometric Mirroring", "Landmark Matching",
+//! "Naive Local Clustering"; Alg. 1 lines 4-13).
+//!
+//! One [`ClapLocal::step`] per landmark frame:
+//!
+//! 1. **Observations**: non-finite, absurd (beyond `vision.max_range`) and
+//!    unknown-label observations are rejected and counted; the closest
+//!    `clap.max_landmarks` are kept.
+//! 2. **Pair hypotheses** (paper eq. 1): for every pair of observations and
+//!    every map pair with the same labels whose distance is compatible with the
+//!    observed one, `theta = atan2(dworld) - atan2(dbody)` and
+//!    `p = m_w - R(theta) m_b` (`m` the pair's midpoint; equal to the paper's
+//!    `p1w - R p1b` without noise, half the lever arm with it). Same-label
+//!    pairs give both orderings: the mirrored hypothesis, heading + pi (eq. 2).
+//!    The compatibility tolerance is `clap.tolerance_sigmas` standard
+//!    deviations of the observed distance, from the vision error model of both
+//!    ranges. Each hypothesis carries a weight, the inverse of its geometric
+//!    variance: heading variance `(s_i^2 + s_j^2) / d_ij^2`, position variance
+//!    from both observations plus the lever arm of the heading error, times
+//!    the likelihood of the distance residual.
+//! 3. **Local cluster** (Alg. 1 line 13, extended): the weighted mean (circular
+//!    in heading) of the hypotheses within `delta_t` of the prior, then
+//!    re-centred on that mean with a window shrunk by `cluster_shrink` per
+//!    round (`cluster_rounds` rounds, not below `cluster_min_radius`), so
+//!    false hypotheses at the edge of the first window stop pulling the mean.
+//!    No hypothesis in the first window: no estimate.
+//! 4. **Refinement**: the winning hypotheses vote for the map landmark of each
+//!    observation; a weighted least-squares rigid fit over those associations
+//!    (then re-associated to the nearest same-label landmark within
+//!    `refine_gate_sigmas`, and re-fitted) gives the pose; its information
+//!    matrix gives the covariance. The fit is kept only when it stays inside
+//!    the final cluster window.
+//!
+//! Everything is preallocated in [`ClapLocal::new`]; a step allocates nothing.
+#![warn(missing_docs)]
+
+mod fit;
+mod index;
+
+pub use fit::{FitInformation, RigidFit};
+pub use index::{MapPair, PairIndex};
+
+use claploc_geometry::{Pose, PoseMean, PoseMetric};
+use rt_config::{ClapConfig, Config, ConfigError, MapLandmark, VisionConfig};
+use shared_types::{Label, MAX_LANDMARKS};
+
+/// Reason codes of [`ClapLocal::counters`] (also the `Health.rejected` indices).
+pub mod reason {
+    /// An observation with a non-finite coordinate.
+    pub const NON_FINITE: usize = 0;
+    /// An observation beyond `vision.max_range`.
+    pub const BEYOND_RANGE: usize = 1;
+    /// An observation with an unknown label code.
+    pub const UNKNOWN_LABEL: usize = 2;
+    /// Observations dropped by the `clap.max_landmarks` cap (closest kept).
+    pub const LANDMARKS_CAPPED: usize = 3;
+    /// Hypotheses dropped because the frame's capacity was full.
+    pub const HYPOTHESES_TRUNCATED: usize = 4;
+    /// Frames with fewer than two usable observations.
+    pub const TOO_FEW_LANDMARKS: usize = 5;
+    /// Number of reason codes.
+    pub const COUNT: usize = 6;
+    /// Names of the reasons, by code.
+    pub const NAMES: [&str; COUNT] = [
+        "non_finite",
+        "beyond_range",
+        "unknown_label",
+        "landmarks_capped",
+        "hypotheses_truncated",
+        "too_few_landmarks",
+    ];
+}
+
+/// One raw observation as the step takes it (from a `LandmarkFrame` or a scenario).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawObservation {
+    /// Label code ([`Label`] as `u8`); anything else is rejected.
+    pub label: u8,
+    /// Body frame x, m.
+    pub x: f64,
+    /// Body frame y, m.
+    pub y: f64,
+}
+
+impl From<&shared_types::Landmark> for RawObservation {
+    fn from(l: &shared_types::Landmark) -> Self {
+        Self {
+            label: l.label,
+            x: l.x,
+            y: l.y,
+        }
+    }
+}
+
+/// An accepted observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
+    /// Class.
+    pub label: Label,
+    /// Body frame x, m.
+    pub x: f64,
+    /// Body frame y, m.
+    pub y: f64,
+    /// Range, m.
+    pub range: f64,
+    /// Per-axis standard deviation from the vision error model, m.
+    pub sigma: f64,
+}
+
+/// One pair hypothesis and where it came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairHypothesis {
+    /// Robot pose, field frame.
+    pub pose: Pose,
+    /// Inverse geometric variance (1/m^2 in the combined metric).
+    pub weight: f64,
+    /// Indices of the two observations in [`ClapLocal::observations`].
+    pub obs: [u8; 2],
+    /// Indices of the two map landmarks they were matched to.
+    pub map: [u16; 2],
+}
+
+/// The local estimate of a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalEstimate {
+    /// Pose, field frame.
+    pub pose: Pose,
+    /// Covariance, row-major 3x3 (m, m, rad).
+    pub cov: [f64; 9],
+    /// Hypotheses inside the final cluster window.
+    pub support: u32,
+    /// Hypotheses of the frame.
+    pub total: u32,
+    /// Observations associated by the refinement (0 when not refined).
+    pub associated: u32,
+}
+
+/// The local path's state: configuration, map index and preallocated buffers.
+pub struct ClapLocal {
+    cfg: ClapConfig,
+    vision: VisionConfig,
+    metric: PoseMetric,
+    map: Vec<MapLandmark>,
+    index: PairIndex,
+    obs: Vec<Observation>,
+    hyps: Vec<PairHypothesis>,
+    assoc: [Option<u16>; MAX_LANDMARKS],
+    truncated: bool,
+    counters: [u64; reason::COUNT],
+}
+
+impl ClapLocal {
+    /// Builds the local path for the config's field and parameters.
+    pub fn new(config: &Config) -> Result<Self, ConfigError> {
+        let map = config.field_dimensions()?.landmark_map().landmarks;
+        Ok(Self::with_map(&config.clap, &config.vision, map))
+    }
+
+    /// Builds the local path for an explicit map.
+    pub fn with_map(cfg: &ClapConfig, vision: &VisionConfig, map: Vec<MapLandmark>) -> Self {
+        let index = PairIndex::new(&map);
+        let n_obs = cfg.max_landmarks.min(MAX_LANDMARKS);
+        Self {
+            metric: PoseMetric {
+                heading_scale: cfg.heading_scale,
+            },
+            obs: Vec::with_capacity(n_obs),
+            hyps: Vec::with_capacity(cfg.max_hypotheses),
+            index,
+            map,
+            cfg: cfg.clone(),
+            vision: vision.clone(),
+            assoc: [None; MAX_LANDMARKS],
+            truncated: false,
+            counters: [0; reason::COUNT],
+        }
+    }
+
+    /// The map in use.
+    pub fn map(&self) -> &[MapLandmark] {
+        &self.map
+    }
+
+    /// The pose metric (position plus scaled heading).
+    pub fn metric(&self) -> PoseMetric {
+        self.metric
+    }
+
+    /// Counters by [`reason`] code since construction.
+    pub fn counters(&self) -> &[u64; reason::COUNT] {
+        &self.counters
+    }
+
+    /// The accepted observations of the last frame, closest first.
+    pub fn observations(&self) -> &[Observation] {
+        &self.obs
+    }
+
+    /// The hypotheses of the last frame.
+    pub fn hypotheses(&self) -> &[PairHypothesis] {
+        &self.hyps
+    }
+
+    /// True when the last frame hit the hypothesis capacity.
+    pub fn truncated(&self) -> bool {
+        self.truncated
+    }
+
+    /// One frame: observations, pair hypotheses, local cluster around `prior`.
+    pub fn step<I>(&mut self, observations: I, prior: &Pose) -> Option<LocalEstimate>
+    where
+        I: IntoIterator<Item = RawObservation>,
+    {
+        self.set_observations(observations);
+        self.generate();
+        self.cluster(prior)
+    }
+
+    /// Validates the observations and keeps the closest `max_landmarks`.
+    pub fn set_observations<I>(&mut self, observations: I)
+    where
+        I: IntoIterator<Item = RawObservation>,
+    {
+        self.obs.clear();
+        let cap = self.obs.capacity();
+        for o in observations {
+            if !(o.x.is_finite() && o.y.is_finite()) {
+                self.counters[reason::NON_FINITE] += 1;
+                continue;
+            }
+            let Some(label) = Label::from_code(o.label) else {
+                self.counters[reason::UNKNOWN_LABEL] += 1;
+                continue;
+            };
+            let range = o.x.hypot(o.y);
+            if range > self.vision.max_range {
+                self.counters[reason::BEYOND_RANGE] += 1;
+                continue;
+            }
+            let ob = Observation {
+                label,
+                x: o.x,
+                y: o.y,
+                range,
+                sigma: self.vision.position_sigma(range),
+            };
+            // insertion into the closest-first list of bounded length
+            let pos = self.obs.partition_point(|p| p.range <= range);
+            if self.obs.len() < cap {
+                self.obs.insert(pos, ob);
+            } else {
+                self.counters[reason::LANDMARKS_CAPPED] += 1;
+                if pos < cap {
+                    self.obs.pop();
+                    self.obs.insert(pos, ob);
+                }
+            }
+        }
+        if self.obs.len() < 2 {
+            self.counters[reason::TOO_FEW_LANDMARKS] += 1;
+        }
+    }
+
+    /// Generates the pair hypotheses of the current observations (eq. 1).
+    pub fn generate(&mut self) {
+        self.hyps.clear();
+        let n = self.obs.len();
+        let mut unique_pairs = 0;
+        for i in 0..n {
+            for j in i + 1..n {
+                unique_pairs += (self.obs[i].label != self.obs[j].label) as usize;
+            }
+        }
+        let skip_same = self.cfg.skip_same_label_min_unique_pairs > 0
+            && unique_pairs >= self.cfg.skip_same_label_min_unique_pairs;
+        self.truncated = false;
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (self.obs[i], self.obs[j]);
+                let same = a.label == b.label;
+                if same && skip_same {
+                    continue;
+                }
+                // order the pair like the index bucket: first label <= second
+                let (i1, i2) = if a.label <= b.label { (i, j) } else { (j, i) };
+                let (o1, o2) = (self.obs[i1], self.obs[i2]);
+                let dbx = o2.x - o1.x;
+                let dby = o2.y - o1.y;
+                let d_obs = dbx.hypot(dby);
+                let var_d = o1.sigma * o1.sigma + o2.sigma * o2.sigma;
+                let sigma_d = var_d.sqrt();
+                if d_obs <= 0.0 {
+                    continue;
+                }
+                let tol = self.cfg.tolerance_sigmas * sigma_d;
+                let heading_body = dby.atan2(dbx);
+                let mid_b = [(o1.x + o2.x) / 2.0, (o1.y + o2.y) / 2.0];
+                let mid_range_sq = mid_b[0] * mid_b[0] + mid_b[1] * mid_b[1];
+                let var_theta = var_d / (d_obs * d_obs);
+                let var_pos = var_d / 4.0 + mid_range_sq * var_theta;
+                let hs = self.metric.heading_scale;
+                let base_weight = 1.0 / (2.0 * var_pos + hs * hs * var_theta);
+                for mp in self.index.compatible(o1.label, o2.label, d_obs, tol) {
+                    let residual = (mp.distance - d_obs) / sigma_d;
+                    let weight = base_weight * (-0.5 * residual * residual).exp();
+                    let orders: &[(u16, u16)] = if same {
+                        &[(mp.i, mp.j), (mp.j, mp.i)]
+                    } else {
+                        &[(mp.i, mp.j)]
+                    };
+                    for &(m1, m2) in orders {
+                        if self.hyps.len() == self.hyps.capacity() {
+                            self.truncated = true;
+                            self.counters[reason::HYPOTHESES_TRUNCATED] += 1;
+                            continue;
+                        }
+                        let w1 = self.map[m1 as usize];
+                        let w2 = self.map[m2 as usize];
+                        let theta = (w2.y - w1.y).atan2(w2.x - w1.x) - heading_body;
+                        let (s, c) = theta.sin_cos();
+                        let mid_w = [(w1.x + w2.x) / 2.0, (w1.y + w2.y) / 2.0];
+                        let pose = Pose::new(
+                            mid_w[0] - (c * mid_b[0] - s * mid_b[1]),
+                            mid_w[1] - (s * mid_b[0] + c * mid_b[1]),
+                            theta,
+                        );
+                        self.hyps.push(PairHypothesis {
+                            pose,
+                            weight,
+                            obs: [i1 as u8, i2 as u8],
+                            map: [m1, m2],
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    /// The re-centred local cluster around `prior`, refined; `None` when no
+    /// hypothesis lies within `delta_t` of the prior.
+    pub fn cluster(&mut self, prior: &Pose) -> Option<LocalEstimate> {
+        let total = self.hyps.len() as u32;
+        let mut center = *prior;
+        let mut radius = self.cfg.delta_t;
+        let mut found: Option<(Pose, f64, u32)> = None;
+        for _ in 0..self.cfg.cluster_rounds {
+            let r2 = radius * radius;
+            let mut mean = PoseMean::new();
+            for h in &self.hyps {
+                if self.metric.distance_sq(&h.pose, &center) < r2 {
+                    mean.add(&h.pose, h.weight);
+                }
+            }
+            let Some(m) = mean.mean() else { break };
+            center = m;
+            found = Some((m, radius, mean.count()));
+            radius = (radius * self.cfg.cluster_shrink).max(self.cfg.cluster_min_radius);
+        }
+        let (mean_pose, window, support) = found?;
+        let mut estimate = LocalEstimate {
+            pose: mean_pose,
+            cov: self.spread_covariance(&mean_pose, window, support),
+            support,
+            total,
+            associated: 0,
+        };
+        if self.cfg.refine {
+            if let Some((pose, cov, n)) = self.refine(prior) {
+                estimate.pose = pose;
+                estimate.cov = cov;
+                estimate.associated = n;
+            }
+        }
+        Some(estimate)
+    }
+
+    /// Covariance of the mean from the spread of the hypotheses in the window.
+    fn spread_covariance(&self, center: &Pose, window: f64, support: u32) -> [f64; 9] {
+        let r2 = window * window;
+        let (mut sxx, mut syy, mut shh, mut w) = (0.0, 0.0, 0.0, 0.0);
+        for h in &self.hyps {
+            if self.metric.distance_sq(&h.pose, center) < r2 {
+                let dx = h.pose.x - center.x;
+                let dy = h.pose.y - center.y;
+                let dh = claploc_geometry::angle_diff(h.pose.theta, center.theta);
+                sxx += h.weight * dx * dx;
+                syy += h.weight * dy * dy;
+                shh += h.weight * dh * dh;
+                w += h.weight;
+            }
+        }
+        let n = support.max(1) as f64;
+        let floor = 1e-6;
+        let f = |s: f64| {
+            if w > 0.0 {
+                (s / w / n).max(floor)
+            } else {
+                floor
+            }
+        };
+        [f(sxx), 0.0, 0.0, 0.0, f(syy), 0.0, 0.0, 0.0, f(shh)]
+    }
+
+    /// Least-squares refinement: among the heaviest hypotheses within
+    /// `delta_t` of the prior, the one that explains the most observations
+    /// (within the gate of a same-label landmark; then the smallest residual)
+    /// gives the associations, which are fitted, re-associated and re-fitted.
+    /// The fit must stay within `delta_t` of the prior.
+    fn refine(&mut self, prior: &Pose) -> Option<(Pose, [f64; 9], u32)> {
+        const CANDIDATES: usize = 32;
+        let center = prior;
+        let window = self.cfg.delta_t;
+        let r2 = window * window;
+        let mut cand = [(0.0f64, usize::MAX); CANDIDATES];
+        for (k, h) in self.hyps.iter().enumerate() {
+            if self.metric.distance_sq(&h.pose, center) >= r2 {
+                continue;
+            }
+            // keep the heaviest: cand sorted by weight, descending
+            if h.weight > cand[CANDIDATES - 1].0 || cand[CANDIDATES - 1].1 == usize::MAX {
+                let mut p = CANDIDATES - 1;
+                while p > 0 && (cand[p - 1].1 == usize::MAX || cand[p - 1].0 < h.weight) {
+                    cand[p] = cand[p - 1];
+                    p -= 1;
+                }
+                cand[p] = (h.weight, k);
+            }
+        }
+        let mut best: Option<(u32, f64, Pose)> = None;
+        for &(_, k) in cand.iter().take_while(|c| c.1 != usize::MAX) {
+            let pose = self.hyps[k].pose;
+            let (inliers, chi2) = self.score(&pose);
+            if best.is_none_or(|(bi, bc, _)| inliers > bi || (inliers == bi && chi2 < bc)) {
+                best = Some((inliers, chi2, pose));
+            }
+        }
+        let mut pose = best?.2;
+        for _ in 0..self.cfg.refine_rounds {
+            self.reassociate(&pose);
+            match self.fit_associations() {
+                Some((p, _)) => pose = p,
+                None => return None,
+            }
+        }
+        self.reassociate(&pose);
+        if self.metric.distance(&pose, center) >= window {
+            return None;
+        }
+        let mut info = FitInformation::default();
+        let mut n = 0;
+        for (i, o) in self.obs.iter().enumerate() {
+            if self.assoc[i].is_some() {
+                info.add(&pose, [o.x, o.y], o.sigma * o.sigma);
+                n += 1;
+            }
+        }
+        if n < 2 {
+            return None;
+        }
+        let cov = info.covariance()?;
+        Some((pose, cov, n))
+    }
+
+    /// Observations within the gate of a same-label landmark at `pose`, and
+    /// their summed squared normalised residuals.
+    fn score(&self, pose: &Pose) -> (u32, f64) {
+        let mut inliers = 0;
+        let mut chi2 = 0.0;
+        for o in &self.obs {
+            let w = pose.transform_point([o.x, o.y]);
+            let mut best = f64::INFINITY;
+            for l in self.map.iter().filter(|l| l.label == o.label) {
+                best = best.min((l.x - w[0]).powi(2) + (l.y - w[1]).powi(2));
+            }
+            let z2 = best / (o.sigma * o.sigma);
+            let gate = self.cfg.refine_gate_sigmas;
+            if z2 <= gate * gate {
+                inliers += 1;
+                chi2 += z2;
+            }
+        }
+        (inliers, chi2)
+    }
+
+    fn fit_associations(&self) -> Option<(Pose, u32)> {
+        let mut fit = RigidFit::new();
+        for (i, o) in self.obs.iter().enumerate() {
+            if let Some(m) = self.assoc[i] {
+                let l = self.map[m as usize];
+                fit.add([o.x, o.y], [l.x, l.y], 1.0 / (o.sigma * o.sigma));
+            }
+        }
+        fit.solve().map(|p| (p, fit.count()))
+    }
+
+    /// Associates each observation with the nearest same-label landmark
+    /// within the gate; a landmark claimed by several observations (it can be
+    /// seen only once per frame) goes to the nearest of them.
+    fn reassociate(&mut self, pose: &Pose) {
+        let mut dist = [f64::INFINITY; MAX_LANDMARKS];
+        for (i, o) in self.obs.iter().enumerate() {
+            let w = pose.transform_point([o.x, o.y]);
+            let gate = self.cfg.refine_gate_sigmas * o.sigma;
+            let mut best: Option<(u16, f64)> = None;
+            for (m, l) in self.map.iter().enumerate() {
+                if l.label != o.label {
+                    continue;
+                }
+                let d = (l.x - w[0]).hypot(l.y - w[1]);
+                if d <= gate && best.is_none_or(|(_, bd)| d < bd) {
+                    best = Some((m as u16, d));
+                }
+            }
+            self.assoc[i] = best.map(|(m, _)| m);
+            dist[i] = best.map_or(f64::INFINITY, |(_, d)| d / o.sigma);
+        }
+        let n = self.obs.len();
+        for i in 0..n {
+            for j in 0..n {
+                if i != j
+                    && self.assoc[i].is_some()
+                    && self.assoc[i] == self.assoc[j]
+                    && (dist[i] > dist[j] || (dist[i] == dist[j] && i > j))
+                {
+                    self.assoc[i] = None;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,375 @@
+//! Tests of the paper's claims about pair hypotheses and the local cluster.
+
+use super::*;
+use core::f64::consts::PI;
+use proptest::prelude::*;
+
+fn config_all(max_landmarks: usize) -> Config {
+    let mut c = noiseless_config();
+    c.clap.max_landmarks = max_landmarks;
+    c
+}
+
+/// The vision error model of noiseless observations: matching tolerances
+/// only as wide as numerical error, so each pair matches only map pairs of
+/// (nearly) the same distance.
+fn noiseless_config() -> Config {
+    let mut c = Config::default();
+    c.vision.error_bands.iter_mut().for_each(|b| b[1] = 0.0);
+    c.vision.error_beyond = 0.0;
+    c.vision.sigma_floor = 1e-3;
+    c
+}
+
+fn observe(pose: &Pose, landmarks: &[MapLandmark]) -> Vec<RawObservation> {
+    landmarks
+        .iter()
+        .map(|l| {
+            let b = pose.inverse_transform_point([l.x, l.y]);
+            RawObservation {
+                label: l.label as u8,
+                x: b[0],
+                y: b[1],
+            }
+        })
+        .collect()
+}
+
+/// Groups coincident hypotheses; returns (pose, count), densest first.
+fn piles(hyps: &[PairHypothesis]) -> Vec<(Pose, usize)> {
+    let mut piles: Vec<(Pose, usize)> = Vec::new();
+    for h in hyps {
+        match piles
+            .iter_mut()
+            .find(|(p, _)| p.distance(&h.pose) < 1e-6 && p.heading_error(&h.pose) < 1e-6)
+        {
+            Some(p) => p.1 += 1,
+            None => piles.push((h.pose, 1)),
+        }
+    }
+    piles.sort_by(|a, b| b.1.cmp(&a.1));
+    piles
+}
+
+#[test]
+fn all_31_landmarks_give_two_piles_of_c_31_2() {
+    let cfg = config_all(31);
+    let mut clap = ClapLocal::new(&cfg).unwrap();
+    let truth = Pose::new(2.3, -1.1, 0.7);
+    let obs = observe(&truth, clap.map());
+    assert_eq!(obs.len(), 31);
+    clap.set_observations(obs);
+    clap.generate();
+    assert!(!clap.truncated());
+    let p = piles(clap.hypotheses());
+    let c31_2 = 31 * 30 / 2;
+    assert_eq!(p[0].1, c31_2, "densest pile");
+    assert_eq!(p[1].1, c31_2, "second pile");
+    assert!(p[2].1 < c31_2);
+    let mirror = truth.mirrored();
+    let is = |q: &Pose, r: &Pose| q.distance(r) < 1e-6 && q.heading_error(r) < 1e-6;
+    assert!(
+        (is(&p[0].0, &truth) && is(&p[1].0, &mirror))
+            || (is(&p[1].0, &truth) && is(&p[0].0, &mirror)),
+        "piles at {:?} and {:?}",
+        p[0].0,
+        p[1].0
+    );
+}
+
+/// A map whose pair distances are all distinct (nothing but the true pair matches).
+fn irregular_map(labels: &[Label]) -> Vec<MapLandmark> {
+    let spots = [
+        (0.0, 0.0),
+        (3.1, 0.4),
+        (1.3, 2.6),
+        (-2.3, 1.7),
+        (4.4, -2.6),
+        (-1.1, -3.7),
+    ];
+    labels
+        .iter()
+        .zip(spots)
+        .map(|(&label, (x, y))| MapLandmark { label, x, y })
+        .collect()
+}
+
+fn local_for(map: Vec<MapLandmark>) -> ClapLocal {
+    let cfg = noiseless_config();
+    ClapLocal::with_map(&cfg.clap, &cfg.vision, map)
+}
+
+#[test]
+fn unique_labels_give_l_choose_2_hypotheses_eq_2() {
+    // four unique labels: l(l-1)/2 = 6
+    let map = irregular_map(&[Label::L, Label::T, Label::X, Label::G]);
+    let mut clap = local_for(map.clone());
+    let truth = Pose::new(0.5, 0.2, 0.3);
+    clap.set_observations(observe(&truth, &map));
+    clap.generate();
+    assert_eq!(clap.hypotheses().len(), 6);
+    // five landmarks, one same-label pair (d = 1): l(l-1)/2 + d = 11
+    let map = irregular_map(&[Label::L, Label::L, Label::T, Label::X, Label::G]);
+    let mut clap = local_for(map.clone());
+    clap.set_observations(observe(&truth, &map));
+    clap.generate();
+    assert_eq!(clap.hypotheses().len(), 10 + 1);
+    // six landmarks, labels L L L T T G: d = 3 + 1 = 4 -> 15 + 4
+    let map = irregular_map(&[Label::L, Label::L, Label::L, Label::T, Label::T, Label::G]);
+    let mut clap = local_for(map.clone());
+    clap.set_observations(observe(&truth, &map));
+    clap.generate();
+    assert_eq!(clap.hypotheses().len(), 15 + 4);
+}
+
+#[test]
+fn two_distinct_labels_give_one_pose_same_labels_two_mirrored() {
+    let truth = Pose::new(-0.7, 0.9, -2.0);
+    let map = irregular_map(&[Label::L, Label::T]);
+    let mut clap = local_for(map.clone());
+    clap.set_observations(observe(&truth, &map));
+    clap.generate();
+    assert_eq!(clap.hypotheses().len(), 1);
+    let h = clap.hypotheses()[0].pose;
+    assert!(h.distance(&truth) < 1e-12 && h.heading_error(&truth) < 1e-12);
+
+    let map = irregular_map(&[Label::X, Label::X]);
+    let mut clap = local_for(map.clone());
+    clap.set_observations(observe(&truth, &map));
+    clap.generate();
+    let hs = clap.hypotheses();
+    assert_eq!(hs.len(), 2);
+    let dh = claploc_geometry::angle_diff(hs[0].pose.theta, hs[1].pose.theta).abs();
+    assert!((dh - PI).abs() < 1e-12, "headings differ by {dh}");
+    assert!(hs.iter().any(|h| h.pose.distance(&truth) < 1e-12));
+}
+
+#[test]
+fn skipping_same_label_pairs_when_enough_unique_pairs() {
+    let map = irregular_map(&[Label::L, Label::L, Label::T, Label::X, Label::G]);
+    let mut cfg = noiseless_config();
+    cfg.clap.skip_same_label_min_unique_pairs = 3;
+    let mut clap = ClapLocal::with_map(&cfg.clap, &cfg.vision, map.clone());
+    clap.set_observations(observe(&Pose::new(0.5, 0.2, 0.3), &map));
+    clap.generate();
+    // 9 unique-label pairs >= 3: the L-L pair (two hypotheses) is skipped
+    assert_eq!(clap.hypotheses().len(), 9);
+}
+
+#[test]
+fn bad_observations_are_counted_never_used() {
+    let mut clap = ClapLocal::new(&Config::default()).unwrap();
+    let prior = Pose::new(0.0, 0.0, 0.0);
+    let bad = [
+        RawObservation {
+            label: 0,
+            x: f64::NAN,
+            y: 1.0,
+        },
+        RawObservation {
+            label: 1,
+            x: 1.0,
+            y: f64::INFINITY,
+        },
+        RawObservation {
+            label: 9,
+            x: 1.0,
+            y: 1.0,
+        },
+        RawObservation {
+            label: 2,
+            x: 25.0,
+            y: 0.0,
+        },
+    ];
+    assert!(clap.step(bad, &prior).is_none());
+    let c = clap.counters();
+    assert_eq!(c[reason::NON_FINITE], 2);
+    assert_eq!(c[reason::UNKNOWN_LABEL], 1);
+    assert_eq!(c[reason::BEYOND_RANGE], 1);
+    assert_eq!(c[reason::TOO_FEW_LANDMARKS], 1);
+    // empty frame, one landmark: no estimate, no panic
+    assert!(clap.step([], &prior).is_none());
+    assert!(
+        clap.step(
+            [RawObservation {
+                label: 0,
+                x: 1.0,
+                y: 0.0
+            }],
+            &prior
+        )
+        .is_none()
+    );
+    // all-false frame far from any consistent geometry: no estimate near the prior
+    let junk = [
+        RawObservation {
+            label: 3,
+            x: 0.1,
+            y: 0.0,
+        },
+        RawObservation {
+            label: 3,
+            x: 0.2,
+            y: 0.0,
+        },
+    ];
+    assert!(clap.step(junk, &prior).is_none());
+}
+
+#[test]
+fn cap_keeps_the_closest() {
+    let mut cfg = Config::default();
+    cfg.clap.max_landmarks = 3;
+    let mut clap = ClapLocal::new(&cfg).unwrap();
+    let obs: Vec<RawObservation> = [5.0, 1.0, 4.0, 2.0, 3.0]
+        .iter()
+        .map(|&x| RawObservation {
+            label: 0,
+            x,
+            y: 0.0,
+        })
+        .collect();
+    clap.set_observations(obs);
+    let r: Vec<f64> = clap.observations().iter().map(|o| o.range).collect();
+    assert_eq!(r, vec![1.0, 2.0, 3.0]);
+    assert_eq!(clap.counters()[reason::LANDMARKS_CAPPED], 2);
+}
+
+#[test]
+fn hypothesis_capacity_is_counted_not_exceeded() {
+    let mut cfg = config_all(31);
+    cfg.clap.max_hypotheses = 100;
+    let mut clap = ClapLocal::new(&cfg).unwrap();
+    let obs = observe(&Pose::new(1.0, 1.0, 0.0), clap.map());
+    clap.set_observations(obs);
+    clap.generate();
+    assert_eq!(clap.hypotheses().len(), 100);
+    assert!(clap.truncated());
+    assert!(clap.counters()[reason::HYPOTHESES_TRUNCATED] > 0);
+}
+
+fn visible(pose: &Pose, map: &[MapLandmark], fov: f64, range: f64) -> Vec<MapLandmark> {
+    map.iter()
+        .filter(|l| {
+            let b = pose.inverse_transform_point([l.x, l.y]);
+            let r = b[0].hypot(b[1]);
+            r <= range && b[1].atan2(b[0]).abs() <= fov / 2.0
+        })
+        .copied()
+        .collect()
+}
+
+fn field_pose() -> impl Strategy<Value = Pose> {
+    (-7.5f64..7.5, -5.0f64..5.0, -PI..PI).prop_map(|(x, y, t)| Pose::new(x, y, t))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// Noiseless visible subset of >= 2 landmarks, prior within delta_t:
+    /// the local estimate is the truth.
+    #[test]
+    fn noiseless_estimate_is_exact(
+        truth in field_pose(),
+        offset in (0.0f64..1.0, -PI..PI, -1.0f64..1.0),
+        keep_seed in any::<u64>(),
+    ) {
+        let cfg = Config::default();
+        let mut clap = ClapLocal::new(&cfg).unwrap();
+        let map = clap.map().to_vec();
+        let vis = visible(&truth, &map, 110f64.to_radians(), 8.0);
+        prop_assume!(vis.len() >= 2);
+        // a random subset of at least two
+        let mut subset: Vec<MapLandmark> = vis
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| (keep_seed >> (i % 64)) & 1 == 1)
+            .map(|(_, l)| *l)
+            .collect();
+        if subset.len() < 2 {
+            subset = vis[..2].to_vec();
+        }
+        // prior inside delta_t in the combined metric
+        let m = clap.metric();
+        let dist = offset.0 * cfg.clap.delta_t * 0.999;
+        let heading_part = offset.2.abs().min(1.0) * 0.5;
+        let dh = dist * heading_part / m.heading_scale * offset.2.signum();
+        let dp = dist * (1.0 - heading_part * heading_part).sqrt();
+        let prior = Pose::new(truth.x + dp * offset.1.cos(), truth.y + dp * offset.1.sin(), truth.theta + dh);
+        prop_assume!(m.distance(&prior, &truth) < cfg.clap.delta_t);
+        let est = clap.step(observe(&truth, &subset), &prior);
+        let est = est.expect("an estimate");
+        prop_assert!(est.pose.distance(&truth) < 1e-9, "{:?} vs {:?}", est.pose, truth);
+        prop_assert!(est.pose.heading_error(&truth) < 1e-9);
+    }
+}
+
+/// With up to 120 % random false landmarks added to noiseless real ones, the
+/// estimate stays within 0.05 m and 1 degree in at least 99 % of cases.
+#[test]
+fn false_landmarks_rarely_move_the_estimate() {
+    use rand::{Rng, SeedableRng};
+    let cfg = Config::default();
+    let map = ClapLocal::new(&cfg).unwrap().map().to_vec();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let (mut cases, mut good) = (0, 0);
+    while cases < 2000 {
+        let truth = Pose::new(
+            rng.gen_range(-7.0..7.0),
+            rng.gen_range(-4.5..4.5),
+            rng.gen_range(-PI..PI),
+        );
+        let vis = visible(&truth, &map, 110f64.to_radians(), 8.0);
+        if vis.len() < 2 {
+            continue;
+        }
+        let real: Vec<MapLandmark> = vis.into_iter().take(7).collect();
+        let mut obs = observe(&truth, &real);
+        let n_false = (rng.gen_range(0.0..=1.2) * real.len() as f64).round() as usize;
+        for _ in 0..n_false {
+            let r: f64 = rng.gen_range(0.5..8.0);
+            let a: f64 = rng.gen_range(-0.96..0.96);
+            obs.push(RawObservation {
+                label: rng.gen_range(0..4),
+                x: r * a.cos(),
+                y: r * a.sin(),
+            });
+        }
+        // the prior within delta_t (position part)
+        let prior = Pose::new(
+            truth.x + rng.gen_range(-0.4..0.4),
+            truth.y + rng.gen_range(-0.4..0.4),
+            truth.theta + rng.gen_range(-0.2..0.2),
+        );
+        let mut c = cfg.clone();
+        c.clap.max_landmarks = obs.len().clamp(2, 16);
+        let mut clap_all = ClapLocal::with_map(&c.clap, &c.vision, map.clone());
+        let est = clap_all.step(obs.iter().copied(), &prior);
+        cases += 1;
+        if let Some(e) = est {
+            if e.pose.distance(&truth) < 0.05 && e.pose.heading_error(&truth) < 1f64.to_radians() {
+                good += 1;
+            } else if std::env::var("CLAP_DEBUG").is_ok() {
+                eprintln!(
+                    "bad: real {} false {} err {:.3} m {:.2} deg assoc {} support {} total {}",
+                    real.len(),
+                    n_false,
+                    e.pose.distance(&truth),
+                    e.pose.heading_error(&truth).to_degrees(),
+                    e.associated,
+                    e.support,
+                    e.total
+                );
+            }
+        } else if std::env::var("CLAP_DEBUG").is_ok() {
+            eprintln!("none: real {} false {}", real.len(), n_false);
+        }
+    }
+    let share = good as f64 / cases as f64;
+    assert!(
+        share >= 0.99,
+        "within 0.05 m / 1 deg in {:.2} % of {cases} cases",
+        100.0 * share
+    );
+}

@@ -1,0 +1,75 @@
+//! A local step allocates nothing after construction (counting allocator).
+
+use clap_local::{ClapLocal, RawObservation};
+use claploc_geometry::Pose;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn local_step_does_not_allocate() {
+    let cfg = rt_config::Config::default();
+    let mut clap = ClapLocal::new(&cfg).unwrap();
+    let truth = Pose::new(4.0, 1.0, 0.3);
+    let mut frames = Vec::new();
+    for k in 0..50 {
+        let mut f: Vec<RawObservation> = clap
+            .map()
+            .iter()
+            .take(5 + k % 5)
+            .map(|l| {
+                let b = truth.inverse_transform_point([l.x, l.y]);
+                RawObservation {
+                    label: l.label as u8,
+                    x: b[0] + 0.01 * (k as f64).sin(),
+                    y: b[1],
+                }
+            })
+            .collect();
+        f.push(RawObservation {
+            label: 1,
+            x: 2.0,
+            y: 0.5 + k as f64 * 0.01,
+        });
+        f.push(RawObservation {
+            label: 0,
+            x: f64::NAN,
+            y: 0.0,
+        });
+        frames.push(f);
+    }
+    // warm-up
+    let _ = clap.step(frames[0].iter().copied(), &truth);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let mut n = 0;
+    for f in &frames {
+        if clap.step(f.iter().copied(), &truth).is_some() {
+            n += 1;
+        }
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert!(n > 0);
+    assert_eq!(
+        after - before,
+        0,
+        "allocations during {} steps",
+        frames.len()
+    );
+}

@@ -1,0 +1,364 @@
+//! CLAP's global verifier (paper: "Global Clustering"; Alg. 1 line 14) and
+//! the merge policy (Alg. 1 lines 15-18).
+//!
+//! The verifier pools the pair hypotheses of the last `verifier.pool_frames`
+//! landmark frames. At each [`KMeansVerifier::step`] every pooled hypothesis
+//! is carried to "now" with the odometry increment since its frame
+//! (`h_now = h * (odom_frame^-1 * odom_now)`), then an iterative, trimmed
+//! K-means with K = 2 (the field's two-fold symmetry) runs in (x, y, heading)
+//! with the local path's pose metric:
+//!
+//! * **Seeding** (deterministic): the densest cell of a (x, y, heading) count
+//!   histogram (two grids offset by half a cell, so a pile on a cell border is
+//!   not split), refined to the mean of that cell, and its point mirror
+//!   (-x, -y, theta + pi). Seeding from density rather than from the prior
+//!   keeps the verifier global: it finds the pile wherever the robot really is.
+//! * **Rounds** (`verifier.iterations`): assign the remaining points to the
+//!   nearest centroid, trim the farthest `verifier.trim_share` of each
+//!   cluster, *then* recompute each centroid as the weighted mean (circular in
+//!   heading) of what remains. (Trimming after recomputing lets the outliers
+//!   of a round pull that round's centroid; the measured difference is in the
+//!   README.)
+//! * **Answer**: both centroids, each with its support (pooled hypotheses
+//!   within `clap.delta_t`), and the one nearest the prior. On a
+//!   point-symmetric field the two supports tie exactly; only the prior
+//!   (the current estimate, or the own half when bootstrapping) decides.
+//!
+//! [`merge::decide`] is the reset policy between the local estimate and the
+//! verifier's answer. All buffers are preallocated; a step allocates nothing.
+#![warn(missing_docs)]
+
+pub mod merge;
+
+use claploc_geometry::{Pose, PoseMean, PoseMetric};
+use rt_config::{Config, ConfigError, FieldDimensions, VerifierConfig};
+
+/// What picks one of the two centroids.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Prior {
+    /// The current estimate: the centroid nearest it.
+    Pose(Pose),
+    /// The own half (x < 0): RoboCup robots walk on from their own half.
+    OwnHalf,
+    /// Nothing: centroid 0 is reported, the choice is arbitrary.
+    None,
+}
+
+/// The verifier's answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GlobalResult {
+    /// The two centroids, field frame, at "now".
+    pub centroids: [Pose; 2],
+    /// Pooled hypotheses within `delta_t` of each centroid.
+    pub support: [u32; 2],
+    /// Index of the centroid the prior picks.
+    pub chosen: usize,
+    /// Hypotheses pooled.
+    pub pooled: u32,
+}
+
+impl GlobalResult {
+    /// The chosen centroid.
+    pub fn chosen_pose(&self) -> Pose {
+        self.centroids[self.chosen]
+    }
+
+    /// The chosen centroid's support.
+    pub fn chosen_support(&self) -> u32 {
+        self.support[self.chosen]
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct FrameSlot {
+    odometry: Pose,
+    count: usize,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Point {
+    pose: Pose,
+    weight: f64,
+}
+
+/// The global K-means verifier with its preallocated pool.
+pub struct KMeansVerifier {
+    cfg: VerifierConfig,
+    metric: PoseMetric,
+    delta_t: f64,
+    per_frame: usize,
+    ring: Vec<Point>,
+    slots: Vec<Option<FrameSlot>>,
+    next_slot: usize,
+    points: Vec<Point>,
+    cluster: Vec<u8>,
+    active: Vec<bool>,
+    scratch: Vec<f64>,
+    grid: Grid,
+}
+
+impl KMeansVerifier {
+    /// Builds the verifier from the config (field extent, pool size, metric).
+    pub fn new(config: &Config) -> Result<Self, ConfigError> {
+        let field = config.field_dimensions()?;
+        Ok(Self::with_params(
+            &config.verifier,
+            PoseMetric {
+                heading_scale: config.clap.heading_scale,
+            },
+            config.clap.delta_t,
+            config.clap.max_hypotheses,
+            &field,
+        ))
+    }
+
+    /// Builds the verifier from explicit parameters.
+    pub fn with_params(
+        cfg: &VerifierConfig,
+        metric: PoseMetric,
+        delta_t: f64,
+        per_frame: usize,
+        field: &FieldDimensions,
+    ) -> Self {
+        let cap = cfg.pool_frames * per_frame;
+        Self {
+            cfg: cfg.clone(),
+            metric,
+            delta_t,
+            per_frame,
+            ring: vec![Point::default(); cap],
+            slots: vec![None; cfg.pool_frames],
+            next_slot: 0,
+            points: Vec::with_capacity(cap),
+            cluster: vec![0; cap],
+            active: vec![false; cap],
+            scratch: Vec::with_capacity(cap),
+            grid: Grid::new(field, cfg.grid_cell_m, cfg.grid_heading_bins),
+        }
+    }
+
+    /// Adds one frame's hypotheses (field-frame poses with weights), taken
+    /// when the odometry pose was `odometry`. The oldest frame is dropped
+    /// when the pool is full; at most `clap.max_hypotheses` are kept.
+    pub fn push_frame<I>(&mut self, odometry: &Pose, hypotheses: I)
+    where
+        I: IntoIterator<Item = (Pose, f64)>,
+    {
+        let slot = self.next_slot;
+        self.next_slot = (self.next_slot + 1) % self.slots.len();
+        let base = slot * self.per_frame;
+        let mut count = 0;
+        for (pose, weight) in hypotheses.into_iter().take(self.per_frame) {
+            if !pose.is_finite() || !(weight.is_finite() && weight > 0.0) {
+                continue;
+            }
+            self.ring[base + count] = Point { pose, weight };
+            count += 1;
+        }
+        self.slots[slot] = Some(FrameSlot {
+            odometry: *odometry,
+            count,
+        });
+    }
+
+    /// Forgets every pooled frame (after a re-initialisation).
+    pub fn clear(&mut self) {
+        self.slots.iter_mut().for_each(|s| *s = None);
+    }
+
+    /// Hypotheses currently pooled (before carrying).
+    pub fn pooled(&self) -> usize {
+        self.slots.iter().flatten().map(|s| s.count).sum()
+    }
+
+    /// Carries the pool to `odometry_now` and clusters it; `None` when fewer
+    /// than `verifier.min_hypotheses` are pooled.
+    pub fn step(&mut self, odometry_now: &Pose, prior: Prior) -> Option<GlobalResult> {
+        self.carry(odometry_now);
+        let n = self.points.len();
+        if n < self.cfg.min_hypotheses {
+            return None;
+        }
+        let seed = self.grid.densest(&self.points)?;
+        let mut c = [seed, seed.mirrored()];
+        self.active[..n].fill(true);
+        for _ in 0..self.cfg.iterations {
+            // assign
+            for i in 0..n {
+                if self.active[i] {
+                    let p = &self.points[i].pose;
+                    let d0 = self.metric.distance_sq(p, &c[0]);
+                    let d1 = self.metric.distance_sq(p, &c[1]);
+                    self.cluster[i] = (d1 < d0) as u8;
+                }
+            }
+            // trim first, per cluster
+            for k in 0..2u8 {
+                self.scratch.clear();
+                for i in 0..n {
+                    if self.active[i] && self.cluster[i] == k {
+                        self.scratch.push(
+                            self.metric
+                                .distance_sq(&self.points[i].pose, &c[k as usize]),
+                        );
+                    }
+                }
+                let m = self.scratch.len();
+                let drop = (m as f64 * self.cfg.trim_share).floor() as usize;
+                if drop == 0 || m - drop < 1 {
+                    continue;
+                }
+                let keep = m - drop;
+                let (_, threshold, _) = self
+                    .scratch
+                    .select_nth_unstable_by(keep - 1, f64::total_cmp);
+                let threshold = *threshold;
+                let mut kept = 0;
+                for i in 0..n {
+                    if self.active[i] && self.cluster[i] == k {
+                        let d = self
+                            .metric
+                            .distance_sq(&self.points[i].pose, &c[k as usize]);
+                        // ties at the threshold: keep exactly `keep`
+                        if d > threshold || kept >= keep {
+                            self.active[i] = false;
+                        } else {
+                            kept += 1;
+                        }
+                    }
+                }
+            }
+            // then recompute
+            let mut means = [PoseMean::new(), PoseMean::new()];
+            for i in 0..n {
+                if self.active[i] {
+                    means[self.cluster[i] as usize]
+                        .add(&self.points[i].pose, self.points[i].weight);
+                }
+            }
+            for k in 0..2 {
+                if let Some(m) = means[k].mean() {
+                    c[k] = m;
+                }
+            }
+        }
+        let support = [self.support_near(&c[0]), self.support_near(&c[1])];
+        let chosen = match prior {
+            Prior::Pose(p) => {
+                (self.metric.distance_sq(&c[1], &p) < self.metric.distance_sq(&c[0], &p)) as usize
+            }
+            Prior::OwnHalf => (c[1].x < c[0].x) as usize,
+            Prior::None => 0,
+        };
+        Some(GlobalResult {
+            centroids: c,
+            support,
+            chosen,
+            pooled: n as u32,
+        })
+    }
+
+    /// Pooled hypotheses (carried to the last step's "now") within `delta_t` of `pose`.
+    pub fn support_near(&self, pose: &Pose) -> u32 {
+        let r2 = self.delta_t * self.delta_t;
+        self.points
+            .iter()
+            .filter(|p| self.metric.distance_sq(&p.pose, pose) < r2)
+            .count() as u32
+    }
+
+    fn carry(&mut self, now: &Pose) {
+        self.points.clear();
+        for (s, slot) in self.slots.iter().enumerate() {
+            let Some(slot) = slot else { continue };
+            let delta = slot.odometry.between(now);
+            let base = s * self.per_frame;
+            for p in &self.ring[base..base + slot.count] {
+                self.points.push(Point {
+                    pose: p.pose.compose(&delta),
+                    weight: p.weight,
+                });
+            }
+        }
+    }
+}
+
+/// The density histogram that seeds K-means.
+struct Grid {
+    x0: f64,
+    y0: f64,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    nh: usize,
+    counts: [Vec<u32>; 2],
+}
+
+impl Grid {
+    fn new(field: &FieldDimensions, cell: f64, heading_bins: usize) -> Self {
+        let margin = field.border + 2.0 * cell;
+        let x0 = -field.length / 2.0 - margin;
+        let y0 = -field.width / 2.0 - margin;
+        let nx = ((field.length + 2.0 * margin) / cell).ceil() as usize + 2;
+        let ny = ((field.width + 2.0 * margin) / cell).ceil() as usize + 2;
+        let n = nx * ny * heading_bins;
+        Self {
+            x0,
+            y0,
+            cell,
+            nx,
+            ny,
+            nh: heading_bins,
+            counts: [vec![0; n], vec![0; n]],
+        }
+    }
+
+    fn index(&self, p: &Pose, shift: f64) -> Option<usize> {
+        let fx = (p.x - self.x0) / self.cell + shift;
+        let fy = (p.y - self.y0) / self.cell + shift;
+        if !(fx >= 0.0 && fy >= 0.0) {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        if ix >= self.nx || iy >= self.ny {
+            return None;
+        }
+        let u = (p.theta + core::f64::consts::PI) / core::f64::consts::TAU * self.nh as f64 + shift;
+        let ih = (u.floor() as i64).rem_euclid(self.nh as i64) as usize;
+        Some((ix * self.ny + iy) * self.nh + ih)
+    }
+
+    /// The mean of the densest cell over both offset grids.
+    fn densest(&mut self, points: &[Point]) -> Option<Pose> {
+        let mut best: Option<(u32, usize, usize)> = None;
+        for g in 0..2 {
+            let shift = 0.5 * g as f64;
+            let mut counts = core::mem::take(&mut self.counts[g]);
+            counts.fill(0);
+            for p in points {
+                if let Some(i) = self.index(&p.pose, shift) {
+                    counts[i] += 1;
+                }
+            }
+            for (i, &c) in counts.iter().enumerate() {
+                // ties: the lower grid, then the lower index (deterministic)
+                if c > 0 && best.is_none_or(|(bc, _, _)| c > bc) {
+                    best = Some((c, g, i));
+                }
+            }
+            self.counts[g] = counts;
+        }
+        let (_, g, cell) = best?;
+        let shift = 0.5 * g as f64;
+        let mut mean = PoseMean::new();
+        for p in points {
+            if self.index(&p.pose, shift) == Some(cell) {
+                mean.add(&p.pose, p.weight);
+            }
+        }
+        mean.mean()
+    }
+}
+
+#[cfg(test)]
+mod tests;

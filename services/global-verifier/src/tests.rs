@@ -1,0 +1,192 @@
+//! Tests of the verifier on hypotheses from the local path.
+
+use super::*;
+use clap_local::{ClapLocal, RawObservation};
+use rt_config::MapLandmark;
+
+fn observe(pose: &Pose, landmarks: &[MapLandmark]) -> Vec<RawObservation> {
+    landmarks
+        .iter()
+        .map(|l| {
+            let b = pose.inverse_transform_point([l.x, l.y]);
+            RawObservation {
+                label: l.label as u8,
+                x: b[0],
+                y: b[1],
+            }
+        })
+        .collect()
+}
+
+fn visible(pose: &Pose, map: &[MapLandmark]) -> Vec<MapLandmark> {
+    map.iter()
+        .filter(|l| {
+            let b = pose.inverse_transform_point([l.x, l.y]);
+            b[0].hypot(b[1]) <= 8.0 && b[1].atan2(b[0]).abs() <= 55f64.to_radians()
+        })
+        .copied()
+        .collect()
+}
+
+fn setup(max_landmarks: usize) -> (Config, ClapLocal, KMeansVerifier) {
+    let mut cfg = Config::default();
+    if max_landmarks > 16 {
+        // noiseless tolerances, so that the full field's hypotheses fit the capacity
+        cfg.vision.error_bands.iter_mut().for_each(|b| b[1] = 0.0);
+        cfg.vision.error_beyond = 0.0;
+        cfg.vision.sigma_floor = 1e-3;
+    }
+    cfg.clap.max_landmarks = max_landmarks;
+    let clap = ClapLocal::new(&cfg).unwrap();
+    let ver = KMeansVerifier::new(&cfg).unwrap();
+    (cfg, clap, ver)
+}
+
+fn push(clap: &mut ClapLocal, ver: &mut KMeansVerifier, odom: &Pose, obs: Vec<RawObservation>) {
+    clap.set_observations(obs);
+    clap.generate();
+    ver.push_frame(odom, clap.hypotheses().iter().map(|h| (h.pose, h.weight)));
+}
+
+#[test]
+fn full_field_finds_truth_and_mirror_with_equal_support() {
+    let (_, mut clap, mut ver) = setup(31);
+    let truth = Pose::new(-2.0, 1.5, 2.2);
+    let map = clap.map().to_vec();
+    push(&mut clap, &mut ver, &Pose::IDENTITY, observe(&truth, &map));
+    let near = Pose::new(-1.6, 1.2, 2.0);
+    let g = ver.step(&Pose::IDENTITY, Prior::Pose(near)).unwrap();
+    let chosen = g.chosen_pose();
+    assert!(
+        chosen.distance(&truth) < 1e-9 && chosen.heading_error(&truth) < 1e-9,
+        "{chosen:?}"
+    );
+    let other = g.centroids[1 - g.chosen];
+    assert!(other.distance(&truth.mirrored()) < 1e-9);
+    // the symmetric tie, up to hypotheses exactly on the window border
+    assert!(
+        g.support[0].abs_diff(g.support[1]) <= 2,
+        "the symmetric tie: {:?}",
+        g.support
+    );
+    assert!(g.chosen_support() >= 465);
+    // the own-half prior picks x < 0; a prior near the mirror picks the mirror
+    assert!(
+        ver.step(&Pose::IDENTITY, Prior::OwnHalf)
+            .unwrap()
+            .chosen_pose()
+            .x
+            < 0.0
+    );
+    let m = ver
+        .step(&Pose::IDENTITY, Prior::Pose(truth.mirrored()))
+        .unwrap()
+        .chosen_pose();
+    assert!(m.distance(&truth.mirrored()) < 1e-9);
+}
+
+#[test]
+fn pooled_frames_are_carried_with_odometry() {
+    let (_, mut clap, mut ver) = setup(7);
+    let map = clap.map().to_vec();
+    // the odometry frame is offset and rotated against the field
+    let field_from_odom = Pose::new(3.0, -2.0, 1.0);
+    let start = Pose::new(4.0, -1.0, 0.3);
+    let mut truth = start;
+    for _ in 0..15 {
+        truth = truth.compose(&Pose::new(0.03, 0.0, 0.02));
+        let odom = field_from_odom.inverse().compose(&truth);
+        push(
+            &mut clap,
+            &mut ver,
+            &odom,
+            observe(&truth, &visible(&truth, &map)),
+        );
+    }
+    // 0.2 s later, no new frame
+    truth = truth.compose(&Pose::new(0.06, 0.0, 0.04));
+    let odom_now = field_from_odom.inverse().compose(&truth);
+    let g = ver.step(&odom_now, Prior::Pose(truth)).unwrap();
+    assert!(
+        g.chosen_pose().distance(&truth) < 1e-6,
+        "{:?} vs {truth:?}",
+        g.chosen_pose()
+    );
+    assert!(g.chosen_pose().heading_error(&truth) < 1e-6);
+    assert_eq!(ver.support_near(&g.chosen_pose()), g.chosen_support());
+}
+
+#[test]
+fn noise_and_false_detections_keep_the_centroid_close() {
+    use rand::{Rng, SeedableRng};
+    let (_, mut clap, mut ver) = setup(7);
+    let map = clap.map().to_vec();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let truth = Pose::new(5.0, 1.0, -0.4);
+    for _ in 0..20 {
+        let mut obs: Vec<RawObservation> = observe(&truth, &visible(&truth, &map))
+            .into_iter()
+            .map(|o| {
+                let r = o.x.hypot(o.y);
+                RawObservation {
+                    x: o.x + rng.gen_range(-0.05..0.05) * r,
+                    y: o.y + rng.gen_range(-0.05..0.05) * r,
+                    ..o
+                }
+            })
+            .collect();
+        let n = obs.len();
+        for _ in 0..n {
+            obs.push(RawObservation {
+                label: rng.gen_range(0..4),
+                x: rng.gen_range(0.5..7.0),
+                y: rng.gen_range(-3.0..3.0),
+            });
+        }
+        push(&mut clap, &mut ver, &Pose::IDENTITY, obs);
+    }
+    let g = ver.step(&Pose::IDENTITY, Prior::OwnHalf).unwrap();
+    let best = g
+        .centroids
+        .iter()
+        .map(|c| c.distance(&truth))
+        .fold(f64::INFINITY, f64::min);
+    assert!(best < 0.15, "centroid {best} m from the truth: {g:?}");
+}
+
+#[test]
+fn too_few_hypotheses_no_answer_and_clear_forgets() {
+    let (_, mut clap, mut ver) = setup(7);
+    assert!(ver.step(&Pose::IDENTITY, Prior::None).is_none());
+    let map = clap.map().to_vec();
+    let truth = Pose::new(1.0, 1.0, 0.0);
+    push(
+        &mut clap,
+        &mut ver,
+        &Pose::IDENTITY,
+        observe(&truth, &visible(&truth, &map)),
+    );
+    assert!(ver.pooled() > 0);
+    ver.clear();
+    assert_eq!(ver.pooled(), 0);
+    assert!(ver.step(&Pose::IDENTITY, Prior::None).is_none());
+}
+
+#[test]
+fn non_finite_hypotheses_are_not_pooled() {
+    let (_, _, mut ver) = setup(7);
+    let bad = [
+        (
+            Pose {
+                x: f64::NAN,
+                y: 0.0,
+                theta: 0.0,
+            },
+            1.0,
+        ),
+        (Pose::IDENTITY, f64::INFINITY),
+        (Pose::IDENTITY, -1.0),
+    ];
+    ver.push_frame(&Pose::IDENTITY, bad);
+    assert_eq!(ver.pooled(), 0);
+}

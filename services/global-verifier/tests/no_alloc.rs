@@ -1,0 +1,67 @@
+//! A verifier step allocates nothing after construction (counting allocator).
+
+use clap_local::{ClapLocal, RawObservation};
+use claploc_geometry::Pose;
+use global_verifier::{KMeansVerifier, Prior};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn verifier_step_does_not_allocate() {
+    let cfg = rt_config::Config::default();
+    let mut clap = ClapLocal::new(&cfg).unwrap();
+    let mut ver = KMeansVerifier::new(&cfg).unwrap();
+    let truth = Pose::new(-3.0, 1.0, 0.5);
+    let obs: Vec<RawObservation> = clap
+        .map()
+        .iter()
+        .take(7)
+        .map(|l| {
+            let b = truth.inverse_transform_point([l.x, l.y]);
+            RawObservation {
+                label: l.label as u8,
+                x: b[0],
+                y: b[1],
+            }
+        })
+        .collect();
+    clap.set_observations(obs.iter().copied());
+    clap.generate();
+    let hyps: Vec<(Pose, f64)> = clap
+        .hypotheses()
+        .iter()
+        .map(|h| (h.pose, h.weight))
+        .collect();
+    for _ in 0..25 {
+        ver.push_frame(&Pose::IDENTITY, hyps.iter().copied());
+    }
+    let _ = ver.step(&Pose::IDENTITY, Prior::OwnHalf);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let mut answers = 0;
+    for k in 0..20 {
+        ver.push_frame(&Pose::new(0.01 * k as f64, 0.0, 0.0), hyps.iter().copied());
+        answers += ver
+            .step(&Pose::new(0.01 * k as f64, 0.0, 0.0), Prior::Pose(truth))
+            .is_some() as usize;
+    }
+    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0);
+    assert_eq!(answers, 20);
+}
