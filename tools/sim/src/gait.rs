@@ -1,0 +1,155 @@
+//! Two feet alternating stance with double support; a stance foot is fixed in the world.
+
+use crate::so3::{self, Mat3, Vec3};
+use crate::timeline::{MotionSample, Timeline};
+use claploc_geometry::Pose;
+use scenario::FootRecord;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FootState {
+    /// On the ground at this world point (contact from the previous landing).
+    Stance(Vec3),
+    /// Lifts off `from` at `t0`, lands on `to` at `t1` (on the ground before `t0`).
+    Swing {
+        from: Vec3,
+        to: Vec3,
+        t0: f64,
+        t1: f64,
+    },
+    /// Not on the ground (fallen): held at the nominal body-frame place.
+    Limp,
+}
+
+/// The feet of the robot.
+#[derive(Debug, Clone)]
+pub(crate) struct Gait {
+    feet: [FootState; 2],
+    /// Index of the next step to plan; step n starts at n * period, moves foot n % 2.
+    next_step: u64,
+    period: f64,
+    double_support: f64,
+    spacing: f64,
+    step_height: f64,
+    body_height: f64,
+}
+
+impl Gait {
+    /// Both feet on the ground under the start pose.
+    pub fn new(start: &MotionSample, opts: &crate::SimOptions) -> Self {
+        let mut g = Self {
+            feet: [FootState::Limp; 2],
+            next_step: 0,
+            period: opts.step_period,
+            double_support: opts.double_support * opts.step_period,
+            spacing: opts.foot_spacing,
+            step_height: opts.step_height,
+            body_height: opts.body_height,
+        };
+        for i in 0..2 {
+            g.feet[i] = FootState::Stance(g.footprint(i, &start.ground));
+        }
+        g
+    }
+
+    fn footprint(&self, foot: usize, ground: &Pose) -> Vec3 {
+        let side = if foot == 0 { 0.5 } else { -0.5 } * self.spacing;
+        let p = ground.transform_point([0.0, side]);
+        [p[0], p[1], 0.0]
+    }
+
+    /// Updates the feet for time `t` (the robot's planned state `now`) and
+    /// writes the feet in the body frame of the true state (`r`, `p`).
+    pub fn step(
+        &mut self,
+        t: f64,
+        now: &MotionSample,
+        timeline: &Timeline,
+        r: &Mat3,
+        p: &Vec3,
+        out: &mut Vec<FootRecord>,
+    ) {
+        if !now.upright {
+            self.feet = [FootState::Limp; 2];
+        } else if self.feet.iter().any(|f| *f == FootState::Limp) {
+            // back on its feet after getting up
+            for i in 0..2 {
+                self.feet[i] = FootState::Stance(self.footprint(i, &now.ground));
+            }
+        }
+        while (self.next_step as f64) * self.period <= t + 1e-9 {
+            let n = self.next_step;
+            self.next_step += 1;
+            let foot = (n % 2) as usize;
+            let t0 = n as f64 * self.period + 0.5 * self.double_support;
+            let t1 = (n + 1) as f64 * self.period - 0.5 * self.double_support;
+            let plan = timeline.eval(t1);
+            if !now.upright || !plan.upright {
+                continue;
+            }
+            let to = self.footprint(foot, &plan.ground);
+            let from = match self.feet[foot] {
+                FootState::Stance(d) => d,
+                FootState::Swing { to, .. } => to,
+                FootState::Limp => continue,
+            };
+            let moved = (to[0] - from[0]).hypot(to[1] - from[1]);
+            if moved > 1e-3 {
+                self.feet[foot] = FootState::Swing { from, to, t0, t1 };
+            }
+        }
+        out.clear();
+        for (i, foot) in self.feet.iter_mut().enumerate() {
+            if let FootState::Swing { to, t1, .. } = *foot {
+                if t >= t1 {
+                    *foot = FootState::Stance(to);
+                }
+            }
+            let side = if i == 0 { 0.5 } else { -0.5 } * self.spacing;
+            let (contact, pos) = match *foot {
+                FootState::Stance(d) => (true, to_body(r, p, &d)),
+                FootState::Swing { from, t0, .. } if t < t0 => (true, to_body(r, p, &from)),
+                FootState::Swing { from, to, t0, t1 } => {
+                    let u = (t - t0) / (t1 - t0);
+                    let s = 0.5 - 0.5 * (std::f64::consts::PI * u).cos();
+                    let w = [
+                        from[0] + s * (to[0] - from[0]),
+                        from[1] + s * (to[1] - from[1]),
+                        self.step_height * (std::f64::consts::PI * u).sin(),
+                    ];
+                    (false, to_body(r, p, &w))
+                }
+                FootState::Limp => (false, [0.0, side, -self.body_height]),
+            };
+            out.push(FootRecord {
+                id: i as u8,
+                contact,
+                pos,
+                cov: None,
+            });
+        }
+    }
+
+    /// Applies a world transform to the feet (the robot was carried or slipped).
+    pub fn transform(&mut self, j: &Pose) {
+        let tf = |d: &mut Vec3| {
+            let q = j.transform_point([d[0], d[1]]);
+            d[0] = q[0];
+            d[1] = q[1];
+        };
+        for foot in &mut self.feet {
+            match foot {
+                FootState::Stance(d) => tf(d),
+                FootState::Swing { from, to, .. } => {
+                    tf(from);
+                    tf(to);
+                }
+                FootState::Limp => {}
+            }
+        }
+    }
+}
+
+/// `R^T (d - p)`: a world point in the body frame.
+fn to_body(r: &Mat3, p: &Vec3, d: &Vec3) -> Vec3 {
+    so3::mul_t_vec(r, &[d[0] - p[0], d[1] - p[1], d[2] - p[2]])
+}

@@ -1,0 +1,87 @@
+//! A simulated humanoid on a RoboCup field, writing scenario files
+//! (`docs/scenario-format.md`) or stepping in real time for the live demo.
+//!
+//! # Motion model (exact in the discrete sense)
+//!
+//! The robot's motion is planned in closed form ([`SimOptions::trajectory`]:
+//! lines and tangent arcs walked with cosine speed ramps, turns in place,
+//! falls pivoting about the feet) and sampled on the 500 Hz grid
+//! `t_k = k / 500`. The true state `(R_k, p_k, v_k)` and the IMU sample `k`
+//! (gyro `w_k`, specific force `a_k`, body frame, written at `t_k`) are
+//! defined together so that zero-order-hold integration reproduces the true
+//! states exactly (to rounding), with `dt = 0.002 s` and `g = (0, 0, -9.81)`:
+//!
+//! ```text
+//! R_{k+1} = R_k Exp(w_k dt)
+//! v_{k+1} = v_k + (R_k a_k + g) dt
+//! p_{k+1} = p_k + v_k dt + (R_k a_k + g) dt^2 / 2
+//! ```
+//!
+//! To get there, the planned attitude and velocity are sampled at `t_{k+1}`
+//! and the IMU is backed out of consecutive states: `w_k = Log(R_k^T
+//! R_{k+1}) / dt`, `a_k = R_k^T ((v_{k+1} - v_k) / dt - g)`; the position is
+//! the integral above (so it differs from the planned path by the trapezoid
+//! rule's error, micrometres, never the other way round). Truth records
+//! (100 Hz) are the planar part of `(R_k, p_k)`: the body origin on the ground
+//! plane and the heading of the body x axis.
+//!
+//! Leg kinematics (500 Hz, the IMU's timestamps): two feet alternate stance
+//! with double support; a stance foot is fixed at a world point `d` and
+//! reported as `R_k^T (d - p_k)`, exactly. A swing foot has `contact: false`.
+//!
+//! Unfelt motion (a kidnap, a slip while lying after a fall) is a world
+//! transform applied between two ticks while the robot is at rest: IMU,
+//! kinematics and odometry see nothing, the truth jumps.
+//!
+//! # Camera
+//!
+//! Frames at [`SimOptions::vision_hz`] (put on the 500 Hz grid), landmarks
+//! visible within [`SimOptions::max_range`] and the field of view around the
+//! scanning head, each missed with [`SimOptions::miss_prob`], with the chosen
+//! [`VisionNoise`]. False detections: [`SimOptions::outlier_ratio`] times the
+//! frame's real detections (stochastically rounded, so the long-run mean is
+//! exact), a neighbouring field, bystanders. The cap
+//! ([`SimOptions::max_landmarks`], closest first) is applied to all
+//! detections, false ones included, as the real detector's node does; the
+//! outlier ratio is therefore a ratio before the cap.
+#![warn(missing_docs)]
+
+mod camera;
+mod gait;
+mod options;
+mod path;
+mod route;
+mod simulator;
+pub mod so3;
+mod timeline;
+
+pub use camera::DetectionStats;
+pub use options::{
+    IMU_HZ, KidnapTarget, OdometryNoise, SimError, SimOptions, TrajectoryKind, VisionNoise,
+};
+pub use simulator::{GRAVITY, Simulator, TrueState};
+
+use scenario::{Scenario, ScenarioWriter};
+use std::io::{self, Write};
+
+/// Runs a scenario to the end and collects it in memory.
+pub fn generate(opts: &SimOptions) -> Result<Scenario, SimError> {
+    let mut sim = Simulator::new(opts.clone())?;
+    let mut s = Scenario::new(sim.header());
+    sim.run_to_end(&mut |r| s.push(r.clone()));
+    Ok(s)
+}
+
+/// Streams a whole scenario (header, then every record) to `out`, one line
+/// at a time; give it a `BufWriter`. Returns the writer, flushed.
+pub fn write_scenario<W: Write>(mut sim: Simulator, out: W) -> io::Result<W> {
+    let mut w = ScenarioWriter::new(out, &sim.header())?;
+    let mut result = Ok(());
+    sim.run_to_end(&mut |r| {
+        if result.is_ok() {
+            result = w.write(r);
+        }
+    });
+    result?;
+    w.finish()
+}

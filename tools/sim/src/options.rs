@@ -1,0 +1,517 @@
+//! Everything a simulated scenario is made of, with documented defaults.
+
+use rt_config::{FieldDimensions, VisionConfig};
+use std::fmt;
+
+/// The IMU and kinematics rate, Hz. Fixed: the motion is defined on this grid.
+pub const IMU_HZ: u32 = 500;
+
+/// The route the robot walks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrajectoryKind {
+    /// The rectangle through the right penalty area's corners (the paper's simulation).
+    Box,
+    /// A C shape in the right half, walked there and back (paper trajectory 1).
+    C,
+    /// A bow tie (two diagonals joined by two sides) in the right half (paper trajectory 2).
+    X,
+    /// A zigzag across the right half, walked there and back (paper trajectory 3).
+    Zigzag,
+    /// A loop over the whole field, through both halves and past the centre.
+    Tour,
+    /// A square in the right half with a full turn in place at every corner.
+    Spin,
+    /// Box laps, then the robot is picked up and put down elsewhere (truth
+    /// jumps; odometry, IMU and kinematics do not see it) and walks a
+    /// rectangle there.
+    Kidnap,
+}
+
+impl TrajectoryKind {
+    /// Every kind with its command-line name.
+    pub const ALL: [(TrajectoryKind, &'static str); 7] = [
+        (TrajectoryKind::Box, "box"),
+        (TrajectoryKind::C, "c"),
+        (TrajectoryKind::X, "x"),
+        (TrajectoryKind::Zigzag, "zigzag"),
+        (TrajectoryKind::Tour, "tour"),
+        (TrajectoryKind::Spin, "spin"),
+        (TrajectoryKind::Kidnap, "kidnap"),
+    ];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        Self::ALL
+            .iter()
+            .find(|(k, _)| *k == self)
+            .map(|(_, n)| *n)
+            .unwrap_or("box")
+    }
+
+    /// The kind of a command-line name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(_, n)| *n == name).map(|(k, _)| *k)
+    }
+}
+
+/// Where a kidnapped robot is put down.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KidnapTarget {
+    /// In the right half, between the centre circle and the penalty area.
+    SameHalf,
+    /// In the left half (not the mirror pose of where it was picked up, which
+    /// no landmark-based method could tell apart).
+    OtherHalf,
+}
+
+/// The landmark position error model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VisionNoise {
+    /// Exact observations.
+    None,
+    /// Uniform +-`amp` m on each body axis (the paper's simulation: 0.5).
+    Uniform {
+        /// Half width, m.
+        amp: f64,
+    },
+    /// The paper's range-dependent error (the bands of
+    /// [`rt_config::VisionConfig`]): uniform +-`share(range) * range` on each axis.
+    PaperReal,
+}
+
+/// Odometry error presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OdometryNoise {
+    /// Scale error and yaw drift from [`SimOptions::odom_scale_error`] and
+    /// [`SimOptions::odom_yaw_drift`], per-step noise from the step options.
+    Drift,
+    /// The paper's simulation: uniform +-0.02 m per axis and +-0.02 rad added
+    /// to the odometry every 10 ms, no scale error or drift.
+    Paper,
+}
+
+/// A scenario's parameters. [`SimOptions::default`] is the paper-like box:
+/// 3 laps at 0.3 m/s on the adult-size field, 40 Hz camera with a 110 degree
+/// view, uniform +-0.5 m landmark noise, no false detections, raw IMU.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    /// Seed of every random choice. Default 1.
+    pub seed: u64,
+    /// Field preset name (`adult-size`, `kid-size`, `spl`). Default `adult-size`.
+    pub field: String,
+    /// The route. Default [`TrajectoryKind::Box`].
+    pub trajectory: TrajectoryKind,
+    /// Laps of the route (ignored when `duration` is given: the route then
+    /// repeats until the end). Default 3.
+    pub laps: u32,
+    /// Walking speed, m/s. Default 0.3 (the paper).
+    pub speed: f64,
+    /// Scenario length, s; `None`: the route's laps plus 1 s standing. Default `None`.
+    pub duration: Option<f64>,
+    /// Radius of the rounded path corners, m (shrunk where the legs are short).
+    /// Corners sharper than 100 degrees are a stop and a turn in place instead. Default 0.5.
+    pub corner_radius: f64,
+    /// Time to accelerate from rest to `speed` and back, s (cosine ramp, peak
+    /// acceleration `pi/2 * speed / ramp`). Default 1.0.
+    pub accel_time: f64,
+    /// Peak yaw rate of a turn in place, rad/s. Default 1.0.
+    pub turn_rate: f64,
+    /// Height of the body (IMU) origin above the ground, m. Default 0.75.
+    pub body_height: f64,
+    /// Vertical bob of the body while walking, m peak (0: none). Default 0.01.
+    pub bob_amplitude: f64,
+    /// Duration of one step (one foot's swing plus double support), s. Default 0.5.
+    pub step_period: f64,
+    /// Share of each step with both feet on the ground. Default 0.2.
+    pub double_support: f64,
+    /// Lateral distance between the feet, m. Default 0.2.
+    pub foot_spacing: f64,
+    /// Swing foot apex height, m. Default 0.05.
+    pub step_height: f64,
+    /// Kidnap: when the robot is picked up, s; `None`: after `laps` box laps. Default `None`.
+    pub kidnap_at: Option<f64>,
+    /// Kidnap: where it is put down. Default [`KidnapTarget::OtherHalf`].
+    pub kidnap_target: KidnapTarget,
+    /// Time of a fall, s (`None`: no fall). The robot stumbles to a stop, falls
+    /// forward (tilt 80 degrees), lies `lie_duration` seeing nothing, gets up,
+    /// and turns back onto its route. Default `None`.
+    pub fall_at: Option<f64>,
+    /// Heading change while lying, rad: the robot slips; the truth shows it,
+    /// IMU, kinematics and odometry do not. Default 0.
+    pub fall_heading_change: f64,
+    /// Time spent lying, s. Default 2.0.
+    pub lie_duration: f64,
+    /// Camera frame rate, Hz (frames are put on the 500 Hz grid). Default 40.
+    pub vision_hz: f64,
+    /// Horizontal field of view, rad. Default 110 degrees (ZED 2i).
+    pub fov: f64,
+    /// Farthest detection, m. Default 8 (the end of the paper's error bands;
+    /// stereo depth of a head-height camera is poor beyond).
+    pub max_range: f64,
+    /// Probability that a visible feature is not detected in a frame. Default 0.05.
+    pub miss_prob: f64,
+    /// Detections kept per frame, closest first (the paper's YOLO node: 7). Applied to
+    /// all detections, false ones included. Default 7.
+    pub max_landmarks: usize,
+    /// Head pan amplitude, rad (camera yaw relative to the body is
+    /// `amp * sin(2 pi t / period)`; observations stay in the body frame). Default 0.5.
+    pub head_pan_amplitude: f64,
+    /// Head pan period, s. Default 6.
+    pub head_pan_period: f64,
+    /// A look-down period (kicking) starts every this many s (0: never). Default 20.
+    pub look_down_every: f64,
+    /// Length of each look-down period, s; frames then hold no landmarks. Default 1.
+    pub look_down_duration: f64,
+    /// Landmark position error. Default uniform +-0.5 m.
+    pub noise: VisionNoise,
+    /// The vision error bands used by [`VisionNoise::PaperReal`]. Default the config's.
+    pub vision: VisionConfig,
+    /// False detections per real detection of a frame (0 to 5; the paper
+    /// tests 0.2 to 1.2), at random places in the view with random labels,
+    /// counted before the cap. Default 0.
+    pub outlier_ratio: f64,
+    /// A neighbouring field's landmarks beside ours (shifted along +y by the
+    /// field width plus two borders). Default false.
+    pub neighbour_field: bool,
+    /// Persistent false features fixed in the world (people, robots, ads),
+    /// random places in the playing area, random labels. Default 0.
+    pub bystanders: usize,
+    /// Write raw IMU and kinematics records. Default true.
+    pub raw_imu: bool,
+    /// Gyro white noise, rad/s per sample (1 sigma). Default 0.002.
+    pub gyro_noise: f64,
+    /// Accelerometer white noise, m/s^2 per sample (1 sigma). Default 0.02.
+    pub accel_noise: f64,
+    /// Gyro bias bound, rad/s: each axis' constant bias is uniform in +-this. Default 0.002.
+    pub gyro_bias: f64,
+    /// Accelerometer bias bound, m/s^2, per axis as above. Default 0.05.
+    pub accel_bias: f64,
+    /// Foot position noise, m per axis (1 sigma; also written as `cov`). Default 0.003.
+    pub kinematics_noise: f64,
+    /// Odometry error preset. Default [`OdometryNoise::Drift`].
+    pub odom_noise: OdometryNoise,
+    /// Odometry scale error: it reports `1 + this` times the distance walked. Default 0.03.
+    pub odom_scale_error: f64,
+    /// Odometry yaw drift, rad/s. Default 0.002.
+    pub odom_yaw_drift: f64,
+    /// Uniform +-noise added to each odometry increment's x and y, m. Default 0.
+    pub odom_step_noise_xy: f64,
+    /// Uniform +-noise added to each odometry increment's heading, rad. Default 0.
+    pub odom_step_noise_theta: f64,
+    /// Odometry record rate, Hz (a divisor of 500). Default 100.
+    pub odometry_hz: u32,
+    /// Truth record rate, Hz (a divisor of 500). Default 100.
+    pub truth_hz: u32,
+    /// Write the true pose at t = 0 into the header. Default true.
+    pub initial_pose: bool,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            field: "adult-size".to_string(),
+            trajectory: TrajectoryKind::Box,
+            laps: 3,
+            speed: 0.3,
+            duration: None,
+            corner_radius: 0.5,
+            accel_time: 1.0,
+            turn_rate: 1.0,
+            body_height: 0.75,
+            bob_amplitude: 0.01,
+            step_period: 0.5,
+            double_support: 0.2,
+            foot_spacing: 0.2,
+            step_height: 0.05,
+            kidnap_at: None,
+            kidnap_target: KidnapTarget::OtherHalf,
+            fall_at: None,
+            fall_heading_change: 0.0,
+            lie_duration: 2.0,
+            vision_hz: 40.0,
+            fov: 110f64.to_radians(),
+            max_range: 8.0,
+            miss_prob: 0.05,
+            max_landmarks: 7,
+            head_pan_amplitude: 0.5,
+            head_pan_period: 6.0,
+            look_down_every: 20.0,
+            look_down_duration: 1.0,
+            noise: VisionNoise::Uniform { amp: 0.5 },
+            vision: VisionConfig::default(),
+            outlier_ratio: 0.0,
+            neighbour_field: false,
+            bystanders: 0,
+            raw_imu: true,
+            gyro_noise: 0.002,
+            accel_noise: 0.02,
+            gyro_bias: 0.002,
+            accel_bias: 0.05,
+            kinematics_noise: 0.003,
+            odom_noise: OdometryNoise::Drift,
+            odom_scale_error: 0.03,
+            odom_yaw_drift: 0.002,
+            odom_step_noise_xy: 0.0,
+            odom_step_noise_theta: 0.0,
+            odometry_hz: 100,
+            truth_hz: 100,
+            initial_pose: true,
+        }
+    }
+}
+
+/// An invalid option: which one (its field name in [`SimOptions`]) and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimError {
+    /// The option, as its [`SimOptions`] field name.
+    pub option: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl SimError {
+    pub(crate) fn new(option: &str, message: impl Into<String>) -> Self {
+        Self {
+            option: option.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "simulator option `{}`: {}", self.option, self.message)
+    }
+}
+
+impl std::error::Error for SimError {}
+
+impl SimOptions {
+    /// Every option set to make exact data: no sensor noise, bias, drift,
+    /// misses, or false detections (the route and camera geometry unchanged).
+    pub fn noiseless(mut self) -> Self {
+        self.noise = VisionNoise::None;
+        self.miss_prob = 0.0;
+        self.outlier_ratio = 0.0;
+        self.neighbour_field = false;
+        self.bystanders = 0;
+        self.gyro_noise = 0.0;
+        self.accel_noise = 0.0;
+        self.gyro_bias = 0.0;
+        self.accel_bias = 0.0;
+        self.kinematics_noise = 0.0;
+        self.odom_noise = OdometryNoise::Drift;
+        self.odom_scale_error = 0.0;
+        self.odom_yaw_drift = 0.0;
+        self.odom_step_noise_xy = 0.0;
+        self.odom_step_noise_theta = 0.0;
+        self
+    }
+
+    /// The field's dimensions.
+    pub fn field_dimensions(&self) -> Result<FieldDimensions, SimError> {
+        FieldDimensions::preset(&self.field).ok_or_else(|| {
+            SimError::new(
+                "field",
+                format!(
+                    "unknown field {:?} (expected one of {})",
+                    self.field,
+                    FieldDimensions::PRESET_NAMES.join(", ")
+                ),
+            )
+        })
+    }
+
+    /// Checks every option; the first problem wins.
+    pub fn validate(&self) -> Result<(), SimError> {
+        self.field_dimensions()?;
+        let finite = |name: &str, x: f64| {
+            if x.is_finite() {
+                Ok(())
+            } else {
+                Err(SimError::new(name, format!("must be finite, got {x}")))
+            }
+        };
+        let positive = |name: &str, x: f64| {
+            finite(name, x)?;
+            if x > 0.0 {
+                Ok(())
+            } else {
+                Err(SimError::new(name, format!("must be positive, got {x}")))
+            }
+        };
+        let within = |name: &str, x: f64, lo: f64, hi: f64| {
+            finite(name, x)?;
+            if (lo..=hi).contains(&x) {
+                Ok(())
+            } else {
+                Err(SimError::new(
+                    name,
+                    format!("must be within [{lo}, {hi}], got {x}"),
+                ))
+            }
+        };
+        if self.laps == 0 {
+            return Err(SimError::new("laps", "must be at least 1"));
+        }
+        within("speed", self.speed, 0.01, 2.0)?;
+        if let Some(d) = self.duration {
+            within("duration", d, 0.01, 1e6)?;
+        }
+        positive("corner_radius", self.corner_radius)?;
+        within("accel_time", self.accel_time, 0.05, 10.0)?;
+        within("turn_rate", self.turn_rate, 0.05, 10.0)?;
+        within("body_height", self.body_height, 0.1, 3.0)?;
+        within("bob_amplitude", self.bob_amplitude, 0.0, 0.1)?;
+        within("step_period", self.step_period, 0.1, 5.0)?;
+        within("double_support", self.double_support, 0.0, 0.9)?;
+        within("foot_spacing", self.foot_spacing, 0.0, 1.0)?;
+        within("step_height", self.step_height, 0.0, 0.5)?;
+        if let Some(t) = self.kidnap_at {
+            within("kidnap_at", t, 0.0, 1e6)?;
+            if self.trajectory != TrajectoryKind::Kidnap {
+                return Err(SimError::new(
+                    "kidnap_at",
+                    "only applies to the kidnap trajectory",
+                ));
+            }
+        }
+        if let Some(t) = self.fall_at {
+            within("fall_at", t, 0.0, 1e6)?;
+            if let Some(d) = self.duration {
+                if t >= d {
+                    return Err(SimError::new(
+                        "fall_at",
+                        format!("{t} s is not before the end of the scenario ({d} s)"),
+                    ));
+                }
+            }
+        }
+        within(
+            "fall_heading_change",
+            self.fall_heading_change,
+            -std::f64::consts::PI,
+            std::f64::consts::PI,
+        )?;
+        within("lie_duration", self.lie_duration, 0.1, 60.0)?;
+        within("vision_hz", self.vision_hz, 0.1, f64::from(IMU_HZ))?;
+        within("fov", self.fov, 0.01, std::f64::consts::TAU)?;
+        positive("max_range", self.max_range)?;
+        within("miss_prob", self.miss_prob, 0.0, 1.0)?;
+        if self.max_landmarks == 0 {
+            return Err(SimError::new("max_landmarks", "must be at least 1"));
+        }
+        within(
+            "head_pan_amplitude",
+            self.head_pan_amplitude,
+            0.0,
+            std::f64::consts::PI,
+        )?;
+        positive("head_pan_period", self.head_pan_period)?;
+        within("look_down_every", self.look_down_every, 0.0, 1e6)?;
+        within("look_down_duration", self.look_down_duration, 0.0, 1e6)?;
+        if self.look_down_every > 0.0 && self.look_down_duration >= self.look_down_every {
+            return Err(SimError::new(
+                "look_down_duration",
+                "must be shorter than look_down_every (the camera would never look up)",
+            ));
+        }
+        if let VisionNoise::Uniform { amp } = self.noise {
+            within("noise_amp", amp, 0.0, 10.0)?;
+        }
+        within("outlier_ratio", self.outlier_ratio, 0.0, 5.0)?;
+        if self.bystanders > 1000 {
+            return Err(SimError::new("bystanders", "at most 1000"));
+        }
+        for (name, x) in [
+            ("gyro_noise", self.gyro_noise),
+            ("accel_noise", self.accel_noise),
+            ("gyro_bias", self.gyro_bias),
+            ("accel_bias", self.accel_bias),
+            ("kinematics_noise", self.kinematics_noise),
+            ("odom_yaw_drift", self.odom_yaw_drift.abs()),
+            ("odom_step_noise_xy", self.odom_step_noise_xy),
+            ("odom_step_noise_theta", self.odom_step_noise_theta),
+        ] {
+            within(name, x, 0.0, 10.0)?;
+        }
+        within("odom_scale_error", self.odom_scale_error, -0.5, 0.5)?;
+        for (name, hz) in [
+            ("odometry_hz", self.odometry_hz),
+            ("truth_hz", self.truth_hz),
+        ] {
+            if hz == 0 || IMU_HZ % hz != 0 {
+                return Err(SimError::new(
+                    name,
+                    format!("must divide {IMU_HZ} Hz, got {hz}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// A one-line summary of the options for the scenario header.
+    pub fn describe(&self) -> String {
+        let mut s = format!(
+            "claploc sim: seed {}, field {}, trajectory {}",
+            self.seed,
+            self.field,
+            self.trajectory.name()
+        );
+        match self.duration {
+            Some(d) => s.push_str(&format!(", duration {d} s")),
+            None => s.push_str(&format!(", {} laps", self.laps)),
+        }
+        s.push_str(&format!(", speed {} m/s", self.speed));
+        if self.trajectory == TrajectoryKind::Kidnap {
+            let at = self
+                .kidnap_at
+                .map_or("after the laps".to_string(), |t| format!("at {t} s"));
+            let to = match self.kidnap_target {
+                KidnapTarget::SameHalf => "same half",
+                KidnapTarget::OtherHalf => "other half",
+            };
+            s.push_str(&format!(", kidnap {at} to the {to}"));
+        }
+        if let Some(t) = self.fall_at {
+            s.push_str(&format!(
+                ", fall at {t} s with heading change {} rad",
+                self.fall_heading_change
+            ));
+        }
+        s.push_str(&format!(
+            "; camera {} Hz, fov {:.1} deg, range {} m, miss {}, cap {}",
+            self.vision_hz,
+            self.fov.to_degrees(),
+            self.max_range,
+            self.miss_prob,
+            self.max_landmarks
+        ));
+        match self.noise {
+            VisionNoise::None => s.push_str(", noise none"),
+            VisionNoise::Uniform { amp } => s.push_str(&format!(", noise uniform +-{amp} m")),
+            VisionNoise::PaperReal => s.push_str(", noise paper-real"),
+        }
+        if self.outlier_ratio > 0.0 {
+            s.push_str(&format!(", outlier ratio {}", self.outlier_ratio));
+        }
+        if self.neighbour_field {
+            s.push_str(", neighbour field");
+        }
+        if self.bystanders > 0 {
+            s.push_str(&format!(", {} bystanders", self.bystanders));
+        }
+        match self.odom_noise {
+            OdometryNoise::Paper => s.push_str("; odometry paper noise"),
+            OdometryNoise::Drift => s.push_str(&format!(
+                "; odometry scale error {}, yaw drift {} rad/s",
+                self.odom_scale_error, self.odom_yaw_drift
+            )),
+        }
+        if !self.raw_imu {
+            s.push_str("; no raw imu");
+        }
+        s
+    }
+}

@@ -1,0 +1,583 @@
+//! The planned motion: a sequence of phases (stand, walk, turn, fall, lie)
+//! with closed-form attitude and velocity at any time, plus the instants at
+//! which the robot is moved without feeling it (kidnap, slip while lying).
+
+use crate::options::{SimError, SimOptions, TrajectoryKind};
+use crate::path::Path;
+use crate::route::{Leg, kidnap_route, route};
+use crate::so3::{self, Mat3, Vec3};
+use claploc_geometry::{Pose, wrap_angle};
+use rt_config::FieldDimensions;
+use std::f64::consts::{PI, TAU};
+
+/// Tilt of a fallen robot, rad (beyond 60 degrees: a fall detector sees it).
+pub(crate) const FALL_TILT: f64 = 80.0 * PI / 180.0;
+/// Time from upright to lying, s.
+const FALL_TIME: f64 = 1.0;
+/// Time from lying to upright, s.
+const GET_UP_TIME: f64 = 2.5;
+/// Standing still before the route starts and around a kidnap, s.
+const STAND_TIME: f64 = 1.0;
+
+/// The planned state of the body at one time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct MotionSample {
+    /// Body (IMU) origin, m, world frame.
+    pub p: Vec3,
+    /// Its velocity, m/s, world frame.
+    pub v: Vec3,
+    /// Body to world rotation.
+    pub r: Mat3,
+    /// The ground point the robot stands on (or fell around) and its heading.
+    pub ground: Pose,
+    /// False while falling, lying or getting up.
+    pub upright: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum PhaseKind {
+    Stand {
+        pose: Pose,
+    },
+    Walk {
+        path: usize,
+        s0: f64,
+        len: f64,
+        /// cruise speed of this walk, m/s
+        v: f64,
+    },
+    Turn {
+        pose: Pose,
+        sweep: f64,
+    },
+    /// Falling forward (`rising == false`) or getting up, pivoting about the ground point.
+    Fall {
+        pose: Pose,
+        rising: bool,
+    },
+    Lie {
+        pose: Pose,
+    },
+    /// Moved without feeling it: the world transform applied to the robot.
+    Jump(Pose),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct Phase {
+    duration: f64,
+    kind: PhaseKind,
+}
+
+/// Rest-to-rest smooth step: `u - sin(2 pi u) / (2 pi)`, zero rate at both ends.
+fn smooth_step(u: f64) -> (f64, f64) {
+    let u = u.clamp(0.0, 1.0);
+    (u - (TAU * u).sin() / TAU, 1.0 - (TAU * u).cos())
+}
+
+struct Builder<'a> {
+    opts: &'a SimOptions,
+    phases: Vec<Phase>,
+    paths: Vec<Path>,
+    pose: Pose,
+}
+
+impl<'a> Builder<'a> {
+    fn walk_timing(&self, len: f64) -> (f64, f64) {
+        let (v, ramp) = (self.opts.speed, self.opts.accel_time);
+        if len >= v * ramp {
+            (v, len / v + ramp)
+        } else {
+            (len / ramp, 2.0 * ramp)
+        }
+    }
+
+    fn push(&mut self, duration: f64, kind: PhaseKind) {
+        self.phases.push(Phase { duration, kind });
+    }
+
+    fn stand(&mut self, duration: f64) {
+        self.push(duration, PhaseKind::Stand { pose: self.pose });
+    }
+
+    fn turn(&mut self, sweep: f64) {
+        if sweep.abs() < 1e-12 {
+            return;
+        }
+        let duration = 2.0 * sweep.abs() / self.opts.turn_rate;
+        self.push(
+            duration,
+            PhaseKind::Turn {
+                pose: self.pose,
+                sweep,
+            },
+        );
+        self.pose.theta += sweep;
+    }
+
+    fn walk(&mut self, points: &[[f64; 2]]) {
+        let path = Path::rounded(points, self.opts.corner_radius);
+        if path.length() < 1e-9 {
+            return;
+        }
+        let start = path.eval(0.0);
+        self.turn(wrap_angle(start.heading - self.pose.theta));
+        let len = path.length();
+        self.paths.push(path);
+        self.walk_part(self.paths.len() - 1, 0.0, len);
+    }
+
+    fn walk_part(&mut self, path: usize, s0: f64, len: f64) {
+        if len < 1e-9 {
+            return;
+        }
+        let (v, duration) = self.walk_timing(len);
+        self.push(duration, PhaseKind::Walk { path, s0, len, v });
+        let end = self.paths[path].eval(s0 + len);
+        self.pose = Pose {
+            x: end.pos[0],
+            y: end.pos[1],
+            theta: end.heading,
+        };
+    }
+
+    fn legs(&mut self, legs: &[Leg]) {
+        for leg in legs {
+            match leg {
+                Leg::Walk(points) => self.walk(points),
+                Leg::Turn(sweep) => self.turn(*sweep),
+            }
+        }
+    }
+
+    fn time(&self) -> f64 {
+        self.phases.iter().map(|p| p.duration).sum()
+    }
+
+    /// Legs repeated until the builder's time reaches `until`.
+    fn legs_until(&mut self, make: &dyn Fn(u32) -> Vec<Leg>, until: f64) {
+        let lap_time = {
+            let mut b = Builder {
+                opts: self.opts,
+                phases: Vec::new(),
+                paths: Vec::new(),
+                pose: self.pose,
+            };
+            b.legs(&make(1));
+            b.time().max(1.0)
+        };
+        let laps = ((until - self.time()).max(0.0) / lap_time).ceil() as u32 + 1;
+        self.legs(&make(laps));
+    }
+
+    /// Moves the robot without it feeling it.
+    fn jump(&mut self, j: Pose) {
+        self.push(0.0, PhaseKind::Jump(j));
+        self.pose = j.compose(&self.pose);
+    }
+
+    /// Cuts the phases at time `t`: a walk or stand containing `t` is split
+    /// there (both parts rest to rest), a turn is completed first. Returns the
+    /// phases after the cut; the builder's pose is the pose at the cut.
+    fn cut_at(&mut self, t: f64) -> Vec<Phase> {
+        let mut t0 = 0.0;
+        let mut i = 0;
+        while i < self.phases.len() && t0 + self.phases[i].duration <= t {
+            t0 += self.phases[i].duration;
+            i += 1;
+        }
+        if i == self.phases.len() {
+            return Vec::new();
+        }
+        let mut tail = self.phases.split_off(i);
+        let phase = tail.remove(0);
+        self.pose = self.pose_before(i);
+        let tau = t - t0;
+        match phase.kind {
+            PhaseKind::Walk { path, s0, len, v } => {
+                let (s, _, _) = walk_profile(tau, phase.duration, len, v, self.opts.accel_time);
+                self.walk_part(path, s0, s);
+                let after = self.pose;
+                let mut rest = Builder {
+                    opts: self.opts,
+                    phases: Vec::new(),
+                    paths: std::mem::take(&mut self.paths),
+                    pose: after,
+                };
+                rest.walk_part(path, s0 + s, len - s);
+                self.paths = rest.paths;
+                rest.phases.extend(tail);
+                self.pose = after;
+                rest.phases
+            }
+            PhaseKind::Stand { pose } => {
+                self.push(tau, PhaseKind::Stand { pose });
+                tail.insert(
+                    0,
+                    Phase {
+                        duration: phase.duration - tau,
+                        kind: PhaseKind::Stand { pose },
+                    },
+                );
+                tail
+            }
+            kind => {
+                self.phases.push(Phase {
+                    duration: phase.duration,
+                    kind,
+                });
+                self.pose = self.pose_before(self.phases.len());
+                tail
+            }
+        }
+    }
+
+    /// The ground pose at the start of phase `i` (the end of phase `i - 1`).
+    fn pose_before(&self, i: usize) -> Pose {
+        let mut pose = self.start_pose();
+        for p in &self.phases[..i] {
+            pose = match &p.kind {
+                PhaseKind::Stand { pose }
+                | PhaseKind::Fall { pose, .. }
+                | PhaseKind::Lie { pose } => *pose,
+                PhaseKind::Turn { pose, sweep } => Pose {
+                    theta: pose.theta + sweep,
+                    ..*pose
+                },
+                PhaseKind::Walk { path, s0, len, .. } => {
+                    let e = self.paths[*path].eval(s0 + len);
+                    Pose {
+                        x: e.pos[0],
+                        y: e.pos[1],
+                        theta: e.heading,
+                    }
+                }
+                PhaseKind::Jump(j) => j.compose(&pose),
+            };
+        }
+        pose
+    }
+
+    fn start_pose(&self) -> Pose {
+        match self.phases.first().map(|p| &p.kind) {
+            Some(PhaseKind::Stand { pose }) => *pose,
+            _ => self.pose,
+        }
+    }
+
+    /// Falls forward at the current pose, lies, slips by `heading_change`
+    /// (unfelt), gets up and turns back to the heading it had.
+    fn fall(&mut self, heading_change: f64) {
+        let pose = self.pose;
+        let lie = self.opts.lie_duration;
+        self.push(
+            FALL_TIME,
+            PhaseKind::Fall {
+                pose,
+                rising: false,
+            },
+        );
+        self.push(lie / 2.0, PhaseKind::Lie { pose });
+        // rotation about the ground point: x' = c + R (x - c)
+        let (s, c) = heading_change.sin_cos();
+        let slip = Pose {
+            x: pose.x - (c * pose.x - s * pose.y),
+            y: pose.y - (s * pose.x + c * pose.y),
+            theta: heading_change,
+        };
+        self.jump(slip);
+        let down = self.pose;
+        self.push(lie / 2.0, PhaseKind::Lie { pose: down });
+        self.push(
+            GET_UP_TIME,
+            PhaseKind::Fall {
+                pose: down,
+                rising: true,
+            },
+        );
+        self.turn(-heading_change);
+    }
+}
+
+/// Arc length, speed and acceleration along a rest-to-rest walk of `len` m
+/// lasting `duration` s at cruise speed `v` with cosine ramps of `ramp` s.
+fn walk_profile(tau: f64, duration: f64, len: f64, v: f64, ramp: f64) -> (f64, f64, f64) {
+    let tau = tau.clamp(0.0, duration);
+    let k = PI / ramp;
+    let up = |t: f64| {
+        (
+            0.5 * v * (t - (k * t).sin() / k),
+            0.5 * v * (1.0 - (k * t).cos()),
+            0.5 * v * k * (k * t).sin(),
+        )
+    };
+    if tau < ramp {
+        up(tau)
+    } else if tau > duration - ramp {
+        let (s, sd, sdd) = up(duration - tau);
+        (len - s, sd, -sdd)
+    } else {
+        (0.5 * v * ramp + v * (tau - ramp), v, 0.0)
+    }
+}
+
+/// The whole planned motion.
+#[derive(Debug, Clone)]
+pub(crate) struct Timeline {
+    starts: Vec<f64>,
+    phases: Vec<Phase>,
+    paths: Vec<Path>,
+    /// (time, world transform): applied between the last tick before and the first at or after.
+    jumps: Vec<(f64, Pose)>,
+    route_end: f64,
+    body_height: f64,
+    bob: f64,
+    step_period: f64,
+    ramp: f64,
+}
+
+impl Timeline {
+    /// Plans the motion for the options.
+    pub fn build(opts: &SimOptions, d: &FieldDimensions) -> Result<Timeline, SimError> {
+        let kind = opts.trajectory;
+        let first = route(kind, d, 1);
+        let start =
+            first_pose(&first).ok_or_else(|| SimError::new("trajectory", "route has no walk"))?;
+        let mut b = Builder {
+            opts,
+            phases: Vec::new(),
+            paths: Vec::new(),
+            pose: start,
+        };
+        b.stand(STAND_TIME);
+        if kind == TrajectoryKind::Kidnap {
+            let at = opts.kidnap_at.or(opts.duration.map(|t| t / 2.0));
+            match at {
+                Some(t) => {
+                    b.legs_until(&|laps| route(kind, d, laps), t);
+                    b.cut_at(t);
+                }
+                None => b.legs(&route(kind, d, opts.laps)),
+            }
+            b.stand(STAND_TIME);
+            let post = |laps| kidnap_route(opts.kidnap_target, d, laps);
+            let put_down = first_pose(&post(1))
+                .ok_or_else(|| SimError::new("trajectory", "kidnap route has no walk"))?;
+            b.jump(put_down.compose(&b.pose.inverse()));
+            b.pose = put_down;
+            b.stand(STAND_TIME);
+            match opts.duration {
+                Some(t) => b.legs_until(&post, t),
+                None => b.legs(&post(opts.laps)),
+            }
+        } else {
+            match opts.duration {
+                Some(t) => b.legs_until(&|laps| route(kind, d, laps), t),
+                None => b.legs(&route(kind, d, opts.laps)),
+            }
+        }
+        if let Some(t) = opts.fall_at {
+            let tail = b.cut_at(t);
+            b.fall(opts.fall_heading_change);
+            b.phases.extend(tail);
+        }
+        let route_end = b.time();
+        b.stand(f64::INFINITY);
+
+        let mut starts = Vec::with_capacity(b.phases.len());
+        let mut phases = Vec::with_capacity(b.phases.len());
+        let mut jumps = Vec::new();
+        let mut t = 0.0;
+        for p in b.phases {
+            if let PhaseKind::Jump(j) = p.kind {
+                jumps.push((t, j));
+                continue;
+            }
+            starts.push(t);
+            t += p.duration;
+            phases.push(p);
+        }
+        Ok(Timeline {
+            starts,
+            phases,
+            paths: b.paths,
+            jumps,
+            route_end,
+            body_height: opts.body_height,
+            bob: opts.bob_amplitude,
+            step_period: opts.step_period,
+            ramp: opts.accel_time,
+        })
+    }
+
+    /// When the route ends (the robot stands still afterwards), s.
+    pub fn route_end(&self) -> f64 {
+        self.route_end
+    }
+
+    /// The composition of the jumps in (t0, t1], if any.
+    pub fn jump_between(&self, t0: f64, t1: f64) -> Option<Pose> {
+        let i = self.jumps.partition_point(|(t, _)| *t <= t0);
+        let mut out: Option<Pose> = None;
+        for (t, j) in &self.jumps[i..] {
+            if *t > t1 {
+                break;
+            }
+            out = Some(match out {
+                Some(o) => j.compose(&o),
+                None => *j,
+            });
+        }
+        out
+    }
+
+    /// The planned state at time `t` (s, >= 0).
+    pub fn eval(&self, t: f64) -> MotionSample {
+        let i = self.starts.partition_point(|&s| s <= t).saturating_sub(1);
+        let phase = &self.phases[i];
+        let tau = (t - self.starts[i]).max(0.0);
+        let h = self.body_height;
+        let level = |pose: Pose, upright| MotionSample {
+            p: [pose.x, pose.y, h],
+            v: [0.0; 3],
+            r: so3::rot_z(pose.theta),
+            ground: pose,
+            upright,
+        };
+        match &phase.kind {
+            PhaseKind::Stand { pose } => level(*pose, true),
+            PhaseKind::Turn { pose, sweep } => {
+                let (sigma, _) = smooth_step(tau / phase.duration);
+                level(
+                    Pose {
+                        theta: pose.theta + sweep * sigma,
+                        ..*pose
+                    },
+                    true,
+                )
+            }
+            PhaseKind::Walk { path, s0, len, v } => {
+                let (s, sd, sdd) = walk_profile(tau, phase.duration, *len, *v, self.ramp);
+                let pt = self.paths[*path].eval(s0 + s);
+                let w = PI / self.step_period;
+                let sin = (w * tau).sin();
+                let z = h - self.bob * (sd / v) * sin * sin;
+                let zd = -self.bob * ((sdd / v) * sin * sin + (sd / v) * w * (2.0 * w * tau).sin());
+                let (hs, hc) = pt.heading.sin_cos();
+                MotionSample {
+                    p: [pt.pos[0], pt.pos[1], z],
+                    v: [sd * hc, sd * hs, zd],
+                    r: so3::rot_z(pt.heading),
+                    ground: Pose {
+                        x: pt.pos[0],
+                        y: pt.pos[1],
+                        theta: pt.heading,
+                    },
+                    upright: true,
+                }
+            }
+            PhaseKind::Fall { pose, rising } => {
+                let (sigma, rate) = smooth_step(tau / phase.duration);
+                let (beta, beta_d) = if *rising {
+                    (
+                        FALL_TILT * (1.0 - sigma),
+                        -FALL_TILT * rate / phase.duration,
+                    )
+                } else {
+                    (FALL_TILT * sigma, FALL_TILT * rate / phase.duration)
+                };
+                tilted(*pose, beta, beta_d, h)
+            }
+            PhaseKind::Lie { pose } => tilted(*pose, FALL_TILT, 0.0, h),
+            PhaseKind::Jump(_) => level(Pose::IDENTITY, true),
+        }
+    }
+}
+
+/// Pitched forward by `beta` about the ground point: body at pivot + Rz Ry (0, 0, h).
+fn tilted(pose: Pose, beta: f64, beta_d: f64, h: f64) -> MotionSample {
+    let rz = so3::rot_z(pose.theta);
+    let (bs, bc) = beta.sin_cos();
+    let off = so3::mul_vec(&rz, &[h * bs, 0.0, h * bc]);
+    MotionSample {
+        p: [pose.x + off[0], pose.y + off[1], off[2]],
+        v: so3::mul_vec(&rz, &[h * bc * beta_d, 0.0, -h * bs * beta_d]),
+        r: so3::mul(&rz, &so3::rot_y(beta)),
+        ground: pose,
+        upright: false,
+    }
+}
+
+/// Where a route starts: its first point, facing along its first walk.
+fn first_pose(legs: &[Leg]) -> Option<Pose> {
+    legs.iter().find_map(|l| match l {
+        Leg::Walk(points) if points.len() >= 2 => Some(Pose {
+            x: points[0][0],
+            y: points[0][1],
+            theta: (points[1][1] - points[0][1]).atan2(points[1][0] - points[0][0]),
+        }),
+        _ => None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn timeline(opts: &SimOptions) -> Timeline {
+        Timeline::build(opts, &opts.field_dimensions().unwrap()).unwrap()
+    }
+
+    #[test]
+    fn velocity_is_the_derivative_of_position() {
+        for kind in TrajectoryKind::ALL.map(|(k, _)| k) {
+            let opts = SimOptions {
+                trajectory: kind,
+                laps: 1,
+                fall_at: Some(12.0),
+                fall_heading_change: 0.5,
+                ..SimOptions::default()
+            };
+            let tl = timeline(&opts);
+            let h = 1e-5;
+            let mut t = 0.013;
+            while t < tl.route_end() {
+                if tl.jump_between(t - h, t + h).is_none() {
+                    let a = tl.eval(t - h);
+                    let b = tl.eval(t + h);
+                    let m = tl.eval(t);
+                    for i in 0..3 {
+                        let fd = (b.p[i] - a.p[i]) / (2.0 * h);
+                        assert!(
+                            (fd - m.v[i]).abs() < 1e-4,
+                            "{kind:?} t {t} axis {i}: {fd} vs {}",
+                            m.v[i]
+                        );
+                    }
+                }
+                t += 0.0731;
+            }
+        }
+    }
+
+    #[test]
+    fn fall_tilts_beyond_60_degrees_and_slip_turns_the_truth() {
+        let opts = SimOptions {
+            fall_at: Some(10.0),
+            fall_heading_change: 0.7,
+            ..SimOptions::default()
+        };
+        let tl = timeline(&opts);
+        let before = tl.eval(10.0);
+        let (t_slip, j) = tl.jumps[0];
+        assert!((j.theta - 0.7).abs() < 1e-12);
+        let down = tl.eval(t_slip - 0.1);
+        assert!(!down.upright && so3::tilt_of(&down.r) > 60f64.to_radians());
+        // after getting up and turning back, heading as before the fall
+        let mut t = t_slip;
+        while !tl.eval(t).upright {
+            t += 0.01;
+        }
+        let up = tl.eval(t + 0.01);
+        assert!((wrap_angle(so3::yaw_of(&up.r) - before.ground.theta) - 0.7).abs() < 1e-6);
+    }
+}

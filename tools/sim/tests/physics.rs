@@ -1,0 +1,199 @@
+//! Physical consistency: the noiseless IMU integrates back onto the truth,
+//! stance feet stay put, unfelt jumps are unfelt.
+
+use claploc_sim::so3::{self, Mat3, Vec3};
+use claploc_sim::{GRAVITY, SimOptions, Simulator, TrajectoryKind};
+use scenario::{Record, Scenario};
+
+const DT: f64 = 0.002;
+
+fn noiseless(kind: TrajectoryKind) -> SimOptions {
+    SimOptions {
+        trajectory: kind,
+        laps: 1,
+        ..SimOptions::default()
+    }
+    .noiseless()
+}
+
+/// Integrates the IMU by zero-order hold from the header's initial pose at
+/// rest and returns the largest planar position and heading error against
+/// the truth records, plus the integrated state at the end.
+fn integrate(s: &Scenario, body_height: f64) -> (f64, f64, Vec3, Mat3) {
+    let p0 = s.header.initial_pose.expect("initial pose");
+    let mut r = so3::rot_z(p0.theta);
+    let mut p = [p0.x, p0.y, body_height];
+    let mut v = [0.0; 3];
+    let mut truth = s.truth.iter().peekable();
+    let (mut max_pos, mut max_yaw) = (0.0f64, 0.0f64);
+    for imu in &s.imu {
+        while let Some(tr) = truth.peek() {
+            if tr.t > imu.t + 1e-9 {
+                break;
+            }
+            assert!((tr.t - imu.t).abs() < 1e-9, "truth off the imu grid");
+            max_pos = max_pos.max((p[0] - tr.pose.x).hypot(p[1] - tr.pose.y));
+            let yaw = claploc_geometry::angle_diff(so3::yaw_of(&r), tr.pose.theta).abs();
+            max_yaw = max_yaw.max(yaw);
+            truth.next();
+        }
+        let ra = so3::mul_vec(&r, &imu.accel);
+        let a: Vec3 = std::array::from_fn(|i| ra[i] + GRAVITY[i]);
+        p = std::array::from_fn(|i| p[i] + v[i] * DT + 0.5 * a[i] * DT * DT);
+        v = std::array::from_fn(|i| v[i] + a[i] * DT);
+        r = so3::mul(&r, &so3::exp(&imu.gyro.map(|w| w * DT)));
+    }
+    (max_pos, max_yaw, p, r)
+}
+
+#[test]
+fn noiseless_imu_integrates_onto_the_truth() {
+    for kind in [
+        TrajectoryKind::Box,
+        TrajectoryKind::C,
+        TrajectoryKind::X,
+        TrajectoryKind::Zigzag,
+        TrajectoryKind::Tour,
+        TrajectoryKind::Spin,
+    ] {
+        let opts = noiseless(kind);
+        let s = claploc_sim::generate(&opts).unwrap();
+        assert_eq!(s.imu.len(), s.kinematics.len());
+        assert!(s.truth.len() * 5 >= s.imu.len() - 5);
+        let (pos, yaw, _, _) = integrate(&s, opts.body_height);
+        assert!(pos < 1e-6, "{kind:?}: position error {pos} m");
+        assert!(yaw < 1e-8, "{kind:?}: heading error {yaw} rad");
+    }
+}
+
+#[test]
+fn a_fall_without_slip_integrates_too_and_tilts_beyond_60_degrees() {
+    let opts = SimOptions {
+        fall_at: Some(15.0),
+        ..noiseless(TrajectoryKind::Box)
+    };
+    let s = claploc_sim::generate(&opts).unwrap();
+    let (pos, yaw, _, _) = integrate(&s, opts.body_height);
+    assert!(pos < 1e-6 && yaw < 1e-8, "{pos} {yaw}");
+    // lying: gravity seen along the body x axis (tilt > 60 degrees)
+    let lying = s.imu.iter().filter(|i| {
+        let n = (i.accel[0].powi(2) + i.accel[1].powi(2) + i.accel[2].powi(2)).sqrt();
+        (i.accel[2] / n).acos() > 60f64.to_radians()
+    });
+    assert!(
+        lying.count() as f64 * DT > 1.5,
+        "not lying for the lie duration"
+    );
+    // nothing seen while down
+    let down: Vec<_> = s
+        .landmarks
+        .iter()
+        .filter(|f| f.t > 16.5 && f.t < 18.0)
+        .collect();
+    assert!(!down.is_empty() && down.iter().all(|f| f.observations.is_empty()));
+}
+
+#[test]
+fn slip_and_kidnap_are_in_the_truth_only() {
+    let slip = 0.6;
+    let opts = SimOptions {
+        fall_at: Some(15.0),
+        fall_heading_change: slip,
+        ..noiseless(TrajectoryKind::Box)
+    };
+    let s = claploc_sim::generate(&opts).unwrap();
+    let (_, _, _, r) = integrate(&s, opts.body_height);
+    let last = s.truth.last().unwrap().pose.theta;
+    // the IMU did not feel the slip: its heading is off by exactly the slip
+    let off = claploc_geometry::angle_diff(last, so3::yaw_of(&r));
+    assert!((off - slip).abs() < 1e-8, "{off}");
+    // neither did the odometry
+    let o = s.odometry.last().unwrap().pose.theta;
+    let first = s.header.initial_pose.unwrap().theta;
+    assert!((claploc_geometry::angle_diff(last, o + first) - slip).abs() < 1e-8);
+
+    let opts = noiseless(TrajectoryKind::Kidnap);
+    let s = claploc_sim::generate(&opts).unwrap();
+    let jumps: Vec<_> = s
+        .truth
+        .windows(2)
+        .filter(|w| w[0].pose.distance(&w[1].pose) > 0.5)
+        .collect();
+    assert_eq!(jumps.len(), 1, "one kidnap");
+    assert!(jumps[0][1].pose.x < 0.0, "put down in the other half");
+    let odom_steps = s
+        .odometry
+        .windows(2)
+        .map(|w| w[0].pose.distance(&w[1].pose))
+        .fold(0.0, f64::max);
+    assert!(odom_steps < 0.01, "odometry jumped {odom_steps} m");
+}
+
+#[test]
+fn noiseless_stance_feet_stay_fixed_in_the_world() {
+    for kind in [
+        TrajectoryKind::Box,
+        TrajectoryKind::Spin,
+        TrajectoryKind::Zigzag,
+    ] {
+        let mut sim = Simulator::new(noiseless(kind)).unwrap();
+        let mut anchored: [Option<Vec3>; 2] = [None, None];
+        let mut stance_ticks = [0u64; 2];
+        let mut swings = [0u64; 2];
+        while !sim.finished() {
+            let state = sim.true_state();
+            let mut feet = None;
+            sim.advance_to(state.t, &mut |r| {
+                if let Record::Kinematics { feet: f, .. } = r {
+                    feet = Some(f.clone());
+                }
+            });
+            for f in feet.expect("kinematics every tick") {
+                let i = usize::from(f.id);
+                if !f.contact {
+                    if anchored[i].take().is_some() {
+                        swings[i] += 1;
+                    }
+                    continue;
+                }
+                let rp = so3::mul_vec(&state.r, &f.pos);
+                let world: Vec3 = std::array::from_fn(|j| rp[j] + state.p[j]);
+                assert!(
+                    world[2].abs() < 1e-9,
+                    "{kind:?}: stance foot off the ground"
+                );
+                match anchored[i] {
+                    Some(d) => {
+                        let e = (0..3).map(|j| (d[j] - world[j]).abs()).fold(0.0, f64::max);
+                        assert!(e < 1e-9, "{kind:?} foot {i} slid {e} m at t {}", state.t);
+                    }
+                    None => anchored[i] = Some(world),
+                }
+                stance_ticks[i] += 1;
+            }
+        }
+        assert!(
+            swings[0] > 10 && swings[1] > 10,
+            "{kind:?}: feet did not walk {swings:?}"
+        );
+        assert!(stance_ticks.iter().all(|&n| n > 1000));
+    }
+}
+
+#[test]
+fn double_support_and_alternating_stance() {
+    let s = claploc_sim::generate(&noiseless(TrajectoryKind::Box)).unwrap();
+    let mut both = 0;
+    for k in &s.kinematics {
+        let contacts = k.feet.iter().filter(|f| f.contact).count();
+        assert!(
+            contacts >= 1,
+            "no foot on the ground at {} while upright",
+            k.t
+        );
+        if contacts == 2 {
+            both += 1;
+        }
+    }
+    assert!(both > 0 && both < s.kinematics.len());
+}
