@@ -1,4 +1,5 @@
-//! `[fusion]`: the particle filter and its resets.
+//! `[fusion]`: the particle filter that fuses odometry with the CLAP
+//! estimates, and its resets.
 
 use crate::error::Validator;
 use serde::{Deserialize, Serialize};
@@ -7,17 +8,69 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FusionConfig {
-    /// Number of particles. Default 500.
+    /// Number of particles. Default 300 (chosen by measurement, see the README).
     pub particles: usize,
-    /// RNG seed. Default 1.
+    /// RNG seed (ChaCha8). Default 1.
     pub seed: u64,
+    /// Motion noise: translation std per metre translated. Default 0.05.
+    pub noise_trans_per_m: f64,
+    /// Motion noise: translation std per radian turned, m/rad. Default 0.01.
+    pub noise_trans_per_rad: f64,
+    /// Motion noise: rotation std per radian turned. Default 0.05.
+    pub noise_rot_per_rad: f64,
+    /// Motion noise: rotation std per metre translated, rad/m. Default 0.02.
+    pub noise_rot_per_m: f64,
+    /// Position diffusion while standing, m/sqrt(s). Default 0.005.
+    pub noise_trans_per_sqrt_s: f64,
+    /// Heading diffusion while standing, rad/sqrt(s). Default 0.002.
+    pub noise_rot_per_sqrt_s: f64,
+    /// Smallest position std of a local estimate's likelihood, m. Default 0.03.
+    pub meas_pos_floor: f64,
+    /// Smallest heading std of a local estimate's likelihood, rad. Default 0.01.
+    pub meas_heading_floor: f64,
+    /// The estimate's covariance is inflated by this factor (correlated errors
+    /// between frames). Default 2.
+    pub meas_inflation: f64,
+    /// Support at which the likelihood has the estimate's own spread; a
+    /// smaller support widens it by sqrt(reference / support). Default 10.
+    pub support_reference: f64,
+    /// Outlier share of the likelihood mixture (a wrong estimate cannot wipe
+    /// out the particles). Default 0.05.
+    pub outlier_weight: f64,
+    /// Resample when the effective sample size drops below this share of the particles. Default 0.5.
+    pub resample_share: f64,
+    /// Roughening after resampling: each copy is jittered by this share of
+    /// the likelihood's std. Default 0.2.
+    pub roughening: f64,
+    /// Position std of a reset around the global centroid, m. Default 0.15.
+    pub reset_pos_std: f64,
+    /// Heading std of a reset, rad. Default 0.05.
+    pub reset_heading_std: f64,
+    /// Heading std added to every particle when a fall is seen or reported, rad. Default 0.6.
+    pub fall_heading_std: f64,
 }
 
 impl Default for FusionConfig {
     fn default() -> Self {
         Self {
-            particles: 500,
+            particles: 300,
             seed: 1,
+            noise_trans_per_m: 0.05,
+            noise_trans_per_rad: 0.01,
+            noise_rot_per_rad: 0.05,
+            noise_rot_per_m: 0.02,
+            noise_trans_per_sqrt_s: 0.005,
+            noise_rot_per_sqrt_s: 0.002,
+            meas_pos_floor: 0.03,
+            meas_heading_floor: 0.01,
+            meas_inflation: 2.0,
+            support_reference: 10.0,
+            outlier_weight: 0.05,
+            resample_share: 0.5,
+            roughening: 0.2,
+            reset_pos_std: 0.15,
+            reset_heading_std: 0.05,
+            fall_heading_std: 0.6,
         }
     }
 }
@@ -25,5 +78,29 @@ impl Default for FusionConfig {
 impl FusionConfig {
     pub(crate) fn validate(&self, v: &mut Validator) {
         v.count_in_range("fusion.particles", self.particles, 1, 1_000_000);
+        for (k, x) in [
+            ("fusion.noise_trans_per_m", self.noise_trans_per_m),
+            ("fusion.noise_trans_per_rad", self.noise_trans_per_rad),
+            ("fusion.noise_rot_per_rad", self.noise_rot_per_rad),
+            ("fusion.noise_rot_per_m", self.noise_rot_per_m),
+            ("fusion.noise_trans_per_sqrt_s", self.noise_trans_per_sqrt_s),
+            ("fusion.noise_rot_per_sqrt_s", self.noise_rot_per_sqrt_s),
+            ("fusion.fall_heading_std", self.fall_heading_std),
+        ] {
+            v.non_negative(k, x);
+        }
+        for (k, x) in [
+            ("fusion.meas_pos_floor", self.meas_pos_floor),
+            ("fusion.meas_heading_floor", self.meas_heading_floor),
+            ("fusion.support_reference", self.support_reference),
+            ("fusion.reset_pos_std", self.reset_pos_std),
+            ("fusion.reset_heading_std", self.reset_heading_std),
+        ] {
+            v.positive(k, x);
+        }
+        v.in_range("fusion.meas_inflation", self.meas_inflation, 1.0, 100.0);
+        v.in_range("fusion.outlier_weight", self.outlier_weight, 0.0, 0.99);
+        v.in_range("fusion.resample_share", self.resample_share, 0.0, 1.0);
+        v.in_range("fusion.roughening", self.roughening, 0.0, 2.0);
     }
 }

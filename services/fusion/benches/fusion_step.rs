@@ -1,0 +1,46 @@
+//! Fusion step: predict with one odometry increment + update with one local
+//! estimate, at the configured particle count.
+
+use claploc_geometry::Pose;
+use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use fusion::{Measurement, ParticleFilter};
+
+fn bench(c: &mut Criterion) {
+    let cfg = rt_config::FusionConfig::default();
+    let mut f = ParticleFilter::new(&cfg);
+    f.reset(&Pose::new(3.0, 1.0, 0.2), None);
+    let mut odo = Pose::IDENTITY;
+    let mut t = 0.0;
+    f.predict(t, &odo);
+    let m = Measurement {
+        pose: Pose::new(3.0, 1.0, 0.2),
+        cov: [0.001, 0.0, 0.0, 0.0, 0.001, 0.0, 0.0, 0.0, 0.0003],
+        support: 20,
+    };
+    c.bench_function(
+        &format!("fusion_predict_update_{}_particles", cfg.particles),
+        |b| {
+            b.iter(|| {
+                t += 0.002;
+                odo = odo.compose(&Pose::new(0.0006, 0.0, 0.0004));
+                f.predict(t, black_box(&odo));
+                f.update(black_box(&m));
+                black_box(f.estimate())
+            })
+        },
+    );
+    c.bench_function(
+        &format!("fusion_predict_only_{}_particles", cfg.particles),
+        |b| {
+            b.iter(|| {
+                t += 0.002;
+                odo = odo.compose(&Pose::new(0.0006, 0.0, 0.0004));
+                f.predict(t, black_box(&odo));
+                black_box(f.estimate())
+            })
+        },
+    );
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

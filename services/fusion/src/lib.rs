@@ -1,0 +1,374 @@
+//! The fusion stage (paper: "Particle Filter", Fig. 2): a particle filter
+//! over the field pose (x, y, theta).
+//!
+//! * [`ParticleFilter::predict`]: each odometry sample moves every particle by
+//!   the odometry increment (`last^-1 * now`, body frame) plus motion noise
+//!   proportional to the distance translated and the angle turned, plus a
+//!   small diffusion over time.
+//! * [`ParticleFilter::update`]: a local CLAP estimate weights the particles
+//!   with a Gaussian likelihood (diagonal; the estimate's covariance times
+//!   `meas_inflation`, floored, widened by `sqrt(support_reference /
+//!   support)` when the support is small) mixed with an outlier share, so one
+//!   wrong estimate cannot wipe out the particle set. Low-variance resampling
+//!   when the effective sample size drops below `resample_share`.
+//!   Each resampled copy is jittered by `roughening` times the likelihood's
+//!   std (roughening), so the set does not collapse while the robot stands.
+//! * [`ParticleFilter::reset`]: the particles are redrawn around a pose (the
+//!   merge stage's global centroid, a referee placement).
+//! * [`ParticleFilter::widen_heading`]: after a fall, the heading spread is
+//!   widened so the next estimates can pull the heading back.
+//! * [`ParticleFilter::estimate`]: weighted mean (circular in heading) and
+//!   covariance.
+//!
+//! Particle storage is preallocated; the RNG is seeded from the config; no
+//! step allocates.
+#![warn(missing_docs)]
+
+use claploc_geometry::{Pose, angle_diff};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rt_config::FusionConfig;
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Particle {
+    x: f64,
+    y: f64,
+    theta: f64,
+    w: f64,
+}
+
+/// A pose estimate with its covariance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Weighted mean, field frame.
+    pub pose: Pose,
+    /// Covariance, row-major 3x3 (m, m, rad).
+    pub cov: [f64; 9],
+}
+
+/// A local estimate as the filter consumes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// The estimated pose, field frame.
+    pub pose: Pose,
+    /// Its covariance, row-major 3x3 (only the diagonal is used).
+    pub cov: [f64; 9],
+    /// Its support (hypotheses in the cluster).
+    pub support: u32,
+}
+
+/// The particle filter.
+pub struct ParticleFilter {
+    cfg: FusionConfig,
+    particles: Vec<Particle>,
+    scratch: Vec<Particle>,
+    rng: ChaCha8Rng,
+    last_odometry: Option<(f64, Pose)>,
+    initialized: bool,
+    resamples: u64,
+}
+
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+impl ParticleFilter {
+    /// A filter with `cfg.particles` particles, not yet initialized.
+    pub fn new(cfg: &FusionConfig) -> Self {
+        let n = cfg.particles.max(1);
+        Self {
+            cfg: cfg.clone(),
+            particles: vec![Particle::default(); n],
+            scratch: vec![Particle::default(); n],
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            last_odometry: None,
+            initialized: false,
+            resamples: 0,
+        }
+    }
+
+    /// True once the particles were set (by [`Self::reset`]).
+    pub fn initialized(&self) -> bool {
+        self.initialized
+    }
+
+    /// Resamplings since start.
+    pub fn resamples(&self) -> u64 {
+        self.resamples
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// True for a filter without particles (never: at least one is kept).
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+
+    /// Redraws every particle around `pose` with the given stds (m, rad);
+    /// `None` uses the configured reset spread.
+    pub fn reset(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {
+        let (sp, sh) = spread.unwrap_or((self.cfg.reset_pos_std, self.cfg.reset_heading_std));
+        let w = 1.0 / self.particles.len() as f64;
+        for p in &mut self.particles {
+            p.x = pose.x + sp * normal(&mut self.rng);
+            p.y = pose.y + sp * normal(&mut self.rng);
+            p.theta = claploc_geometry::wrap_angle(pose.theta + sh * normal(&mut self.rng));
+            p.w = w;
+        }
+        self.initialized = true;
+    }
+
+    /// Adds heading noise of the configured fall std to every particle.
+    pub fn widen_heading(&mut self) {
+        let s = self.cfg.fall_heading_std;
+        for p in &mut self.particles {
+            p.theta = claploc_geometry::wrap_angle(p.theta + s * normal(&mut self.rng));
+        }
+    }
+
+    /// Moves the particles by the odometry increment since the previous
+    /// sample (odometry-frame pose `odometry` at time `t`, s). Samples going
+    /// back in time only re-anchor.
+    pub fn predict(&mut self, t: f64, odometry: &Pose) {
+        let Some((t0, last)) = self.last_odometry.replace((t, *odometry)) else {
+            return;
+        };
+        let dt = t - t0;
+        if !self.initialized || !(dt >= 0.0) {
+            return;
+        }
+        let d = last.between(odometry);
+        let trans = d.x.hypot(d.y);
+        let rot = d.theta.abs();
+        let c = &self.cfg;
+        let st = c.noise_trans_per_m * trans
+            + c.noise_trans_per_rad * rot
+            + c.noise_trans_per_sqrt_s * dt.sqrt();
+        let sr = c.noise_rot_per_rad * rot
+            + c.noise_rot_per_m * trans
+            + c.noise_rot_per_sqrt_s * dt.sqrt();
+        for p in &mut self.particles {
+            let dx = d.x + st * normal(&mut self.rng);
+            let dy = d.y + st * normal(&mut self.rng);
+            let dh = d.theta + sr * normal(&mut self.rng);
+            let (s, co) = p.theta.sin_cos();
+            p.x += co * dx - s * dy;
+            p.y += s * dx + co * dy;
+            p.theta = claploc_geometry::wrap_angle(p.theta + dh);
+        }
+    }
+
+    /// Weights the particles by a local estimate; resamples when needed.
+    /// Returns false (and changes nothing) for a non-finite measurement.
+    pub fn update(&mut self, m: &Measurement) -> bool {
+        if !self.initialized || !m.pose.is_finite() || !m.cov.iter().all(|x| x.is_finite()) {
+            return false;
+        }
+        let c = &self.cfg;
+        let widen = (c.support_reference / m.support.max(1) as f64).max(1.0);
+        let var = |v: f64, floor: f64| (v.max(0.0) * c.meas_inflation).max(floor * floor) * widen;
+        let vx = var(m.cov[0], c.meas_pos_floor);
+        let vy = var(m.cov[4], c.meas_pos_floor);
+        let vh = var(m.cov[8], c.meas_heading_floor);
+        // mixture: (1 - e) N + e * (the Gaussian's peak density times a small factor)
+        let e = c.outlier_weight;
+        let mut total = 0.0;
+        for p in &mut self.particles {
+            let dx = p.x - m.pose.x;
+            let dy = p.y - m.pose.y;
+            let dh = angle_diff(p.theta, m.pose.theta);
+            let l = (-0.5 * (dx * dx / vx + dy * dy / vy + dh * dh / vh)).exp();
+            p.w *= (1.0 - e) * l + e;
+            total += p.w;
+        }
+        if !(total > 0.0) || !total.is_finite() {
+            // numerically vanished: keep the particles, equal weights
+            let w = 1.0 / self.particles.len() as f64;
+            self.particles.iter_mut().for_each(|p| p.w = w);
+            return true;
+        }
+        let mut sum_sq = 0.0;
+        for p in &mut self.particles {
+            p.w /= total;
+            sum_sq += p.w * p.w;
+        }
+        let ess = 1.0 / sum_sq;
+        if ess < self.cfg.resample_share * self.particles.len() as f64 {
+            let k = self.cfg.roughening;
+            self.resample([k * vx.sqrt(), k * vy.sqrt(), k * vh.sqrt()]);
+        }
+        true
+    }
+
+    /// Low-variance (systematic) resampling, then roughening: each copy is
+    /// jittered by `jitter` stds (x, y, heading) so that repeated updates
+    /// without motion do not collapse the set onto a few particles (Gordon et
+    /// al. 1993).
+    fn resample(&mut self, jitter: [f64; 3]) {
+        let n = self.particles.len();
+        let step = 1.0 / n as f64;
+        let mut u = self.rng.r#gen::<f64>() * step;
+        let mut c = self.particles[0].w;
+        let mut i = 0;
+        for k in 0..n {
+            while u > c && i + 1 < n {
+                i += 1;
+                c += self.particles[i].w;
+            }
+            let p = self.particles[i];
+            self.scratch[k] = Particle {
+                x: p.x + jitter[0] * normal(&mut self.rng),
+                y: p.y + jitter[1] * normal(&mut self.rng),
+                theta: claploc_geometry::wrap_angle(p.theta + jitter[2] * normal(&mut self.rng)),
+                w: step,
+            };
+            u += step;
+        }
+        core::mem::swap(&mut self.particles, &mut self.scratch);
+        self.resamples += 1;
+    }
+
+    /// Weighted mean (circular in heading) and covariance.
+    pub fn estimate(&self) -> Estimate {
+        let (mut sw, mut sx, mut sy, mut sc, mut ss) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for p in &self.particles {
+            sw += p.w;
+            sx += p.w * p.x;
+            sy += p.w * p.y;
+            let (s, c) = p.theta.sin_cos();
+            sc += p.w * c;
+            ss += p.w * s;
+        }
+        let sw = if sw > 0.0 { sw } else { 1.0 };
+        let mean = Pose::new(sx / sw, sy / sw, ss.atan2(sc));
+        let mut cov = [0.0; 9];
+        for p in &self.particles {
+            let d = [p.x - mean.x, p.y - mean.y, angle_diff(p.theta, mean.theta)];
+            for r in 0..3 {
+                for k in 0..3 {
+                    cov[r * 3 + k] += p.w * d[r] * d[k];
+                }
+            }
+        }
+        cov.iter_mut().for_each(|v| *v /= sw);
+        Estimate { pose: mean, cov }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn filter() -> ParticleFilter {
+        ParticleFilter::new(&FusionConfig::default())
+    }
+
+    #[test]
+    fn follows_odometry_after_a_reset() {
+        let mut f = filter();
+        f.reset(&Pose::new(1.0, 2.0, 0.5), Some((1e-9, 1e-9)));
+        let mut odo = Pose::new(10.0, 10.0, -1.0);
+        f.predict(0.0, &odo);
+        for k in 1..=100 {
+            odo = odo.compose(&Pose::new(0.01, 0.0, 0.0));
+            f.predict(k as f64 * 0.01, &odo);
+        }
+        let e = f.estimate();
+        let expect = Pose::new(1.0, 2.0, 0.5).compose(&Pose::new(1.0, 0.0, 0.0));
+        assert!(e.pose.distance(&expect) < 0.05, "{:?}", e.pose);
+        assert!(e.cov[0] > 0.0 && e.cov[8] > 0.0);
+    }
+
+    #[test]
+    fn measurements_pull_the_estimate_and_outliers_do_not_wipe_it() {
+        let mut f = filter();
+        f.reset(&Pose::new(0.0, 0.0, 0.0), Some((0.5, 0.2)));
+        let truth = Pose::new(0.3, -0.2, 0.1);
+        let m = Measurement {
+            pose: truth,
+            cov: [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0004],
+            support: 20,
+        };
+        // standing still: 40 Hz estimates between 500 Hz odometry samples
+        let mut t = 0.0;
+        for _ in 0..20 {
+            for _ in 0..12 {
+                t += 0.002;
+                f.predict(t, &Pose::IDENTITY);
+            }
+            assert!(f.update(&m));
+        }
+        let e = f.estimate();
+        assert!(
+            e.pose.distance(&truth) < 0.05 && e.pose.heading_error(&truth) < 0.02,
+            "{:?}",
+            e.pose
+        );
+        // one wild estimate does not move it far
+        let wild = Measurement {
+            pose: Pose::new(5.0, 3.0, 2.0),
+            ..m
+        };
+        f.update(&wild);
+        assert!(f.estimate().pose.distance(&truth) < 0.1);
+        // non-finite input is refused
+        let bad = Measurement {
+            pose: Pose {
+                x: f64::NAN,
+                y: 0.0,
+                theta: 0.0,
+            },
+            ..m
+        };
+        assert!(!f.update(&bad));
+        assert!(f.estimate().pose.is_finite());
+    }
+
+    #[test]
+    fn deterministic_for_a_seed() {
+        let run = || {
+            let mut f = filter();
+            f.reset(&Pose::new(1.0, 1.0, 1.0), None);
+            let mut o = Pose::IDENTITY;
+            for k in 0..50 {
+                o = o.compose(&Pose::new(0.01, 0.001, 0.01));
+                f.predict(k as f64 * 0.002, &o);
+                if k % 10 == 0 {
+                    f.update(&Measurement {
+                        pose: Pose::new(1.1, 1.0, 1.0),
+                        cov: [0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.01],
+                        support: 5,
+                    });
+                }
+            }
+            f.estimate()
+        };
+        assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn widening_the_heading_after_a_fall() {
+        let mut f = filter();
+        f.reset(&Pose::new(0.0, 0.0, 0.0), Some((0.01, 0.01)));
+        let before = f.estimate().cov[8];
+        f.widen_heading();
+        assert!(f.estimate().cov[8] > 10.0 * before);
+    }
+
+    #[test]
+    fn not_initialized_ignores_input() {
+        let mut f = filter();
+        f.predict(0.0, &Pose::IDENTITY);
+        f.predict(0.1, &Pose::new(1.0, 0.0, 0.0));
+        assert!(!f.update(&Measurement {
+            pose: Pose::IDENTITY,
+            cov: [0.01; 9],
+            support: 3
+        }));
+        assert!(!f.initialized());
+    }
+}
