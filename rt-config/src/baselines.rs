@@ -44,9 +44,10 @@ pub struct AmclConfig {
     /// Weight of the Gaussian "hit" part of the per-observation likelihood
     /// (PR table 6.3, likelihood field model). Default 0.95 (ROS amcl `laser_z_hit`).
     pub z_hit: f64,
-    /// Weight of the uniform "random" part (false detections), spread over
-    /// the field area with its border (PR table 6.3). Default 0.05 (ROS amcl
-    /// `laser_z_rand`).
+    /// Weight of the uniform "random" part (false detections, PR table 6.3),
+    /// relative to the peak of the (unnormalised) Gaussian part: the
+    /// likelihood floor of an observation that matches nothing. Default 0.05
+    /// (ROS amcl `laser_z_rand`).
     pub z_rand: f64,
     /// The Gaussian's standard deviation is `sigma_scale` times the vision
     /// error model's `position_sigma(range)`. Default 2.0 (chosen here: a

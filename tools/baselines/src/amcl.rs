@@ -13,10 +13,16 @@
 //!    rot^2` per axis, the heading `alpha1 rot^2 + alpha2 trans^2`, plus a
 //!    small roughening (`jitter_*`, PR sec. 4.3.4).
 //! 2. **Weight** each particle by the product over the frame's observations of
-//!    `z_hit N(d; sigma(range)) + z_rand / area`, `d` the distance from the
-//!    observation (mapped with the particle) to the nearest same-label map
-//!    landmark (PR table 6.3's likelihood field, with the map's landmarks as
-//!    the field).
+//!    `z_hit exp(-d^2 / (2 sigma(range)^2)) + z_rand`, `d` the distance from
+//!    the observation (mapped with the particle) to the nearest same-label
+//!    map landmark (PR table 6.3's likelihood field, with the map's
+//!    landmarks as the field). The Gaussian is left unnormalised (peak 1):
+//!    PR's `z_rand / z_max` floor becomes a floor relative to a perfect match
+//!    at any range. With the normalised density a far landmark (large sigma)
+//!    scores orders of magnitude below a near one, so `w_avg` would follow
+//!    the view rather than the fit, and every glance at far landmarks would
+//!    inject random particles (measured on a simulated walk: 28 % of the time
+//!    diverged on clean data, mostly on the mirrored half).
 //! 3. **Track** `w_avg` in the short- and long-term averages `w_fast`,
 //!    `w_slow` (table 8.3 lines 10-12; both start at the first frame's
 //!    `w_avg`, as in ROS amcl). `w_avg` is the mean over particles of
@@ -61,12 +67,6 @@ struct Region {
     y_max: f64,
 }
 
-impl Region {
-    fn area(&self) -> f64 {
-        (self.x_max - self.x_min) * (self.y_max - self.y_min)
-    }
-}
-
 /// Weighted statistics of the particle set at the last filter update.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct CloudStats {
@@ -85,8 +85,8 @@ struct CloudStats {
 struct ObservationTerm {
     /// 1 / (2 sigma^2), 1/m^2.
     inv_two_var: f64,
-    /// z_hit / (2 pi sigma^2), 1/m^2.
-    hit_norm: f64,
+    /// z_hit (the unnormalised Gaussian's peak).
+    hit: f64,
 }
 
 /// The augmented MCL baseline (`claploc localize --method amcl`).
@@ -95,8 +95,6 @@ pub struct Amcl {
     vision: VisionConfig,
     map: MapIndex,
     inject_region: Region,
-    /// z_rand divided by the area of the field with its border, 1/m^2.
-    rand_density: f64,
     particles: Vec<Particle>,
     resampled: Vec<Particle>,
     log_weights: Vec<f64>,
@@ -155,7 +153,6 @@ impl Amcl {
             vision: config.vision.clone(),
             map: MapIndex::new(map),
             inject_region: if cfg.inject_own_half { own_half } else { field },
-            rand_density: cfg.z_rand / field.area(),
             particles: vec![Particle::default(); n],
             resampled: vec![Particle::default(); n],
             log_weights: vec![0.0; n],
@@ -276,7 +273,7 @@ impl Amcl {
             let var = sigma * sigma;
             self.terms.push(ObservationTerm {
                 inv_two_var: 0.5 / var,
-                hit_norm: self.cfg.z_hit / (core::f64::consts::TAU * var),
+                hit: self.cfg.z_hit,
             });
         }
         let n_obs = self.terms.len() as f64;
@@ -290,11 +287,11 @@ impl Amcl {
                     p.y + s * o.body[0] + c * o.body[1],
                 ];
                 let hit = match self.map.nearest(o.label, q) {
-                    Some((_, d2)) => term.hit_norm * (-d2 * term.inv_two_var).exp(),
+                    Some((_, d2)) => term.hit * (-d2 * term.inv_two_var).exp(),
                     None => 0.0,
                 };
-                // rand_density > 0 (validated): the log is finite
-                sum += (hit + self.rand_density).ln();
+                // z_rand > 0 (validated): the log is finite
+                sum += (hit + self.cfg.z_rand).ln();
             }
             *lw = sum;
             max_log = max_log.max(sum);

@@ -10,6 +10,12 @@ use std::path::PathBuf;
 pub enum Method {
     /// Dead reckoning from the header's initial pose.
     Odometry,
+    /// Baseline: augmented Monte Carlo localization (Probabilistic Robotics table 8.3), `[amcl]`.
+    Amcl,
+    /// Baseline: Iterative Landmark Matching (an ICP variant), `[ilm]`.
+    Ilm,
+    /// Baseline: ILM after RANSAC over the associations, `[ilm]`.
+    IlmRansac,
 }
 
 /// Odometry sources.
@@ -58,6 +64,27 @@ pub fn run(a: Args) -> Result<(), String> {
         .map_err(|e| format!("{}: {e}", a.scenario.display()))?;
     let mut localizer: Box<dyn Localizer> = match a.method {
         Method::Odometry => Box::new(DeadReckoning::new(s.header.initial_pose)),
+        Method::Amcl => Box::new(
+            claploc_baselines::Amcl::new(
+                &config,
+                &s.header.field.landmark_map(),
+                s.header.initial_pose,
+            )
+            .map_err(|e| e.to_string())?,
+        ),
+        Method::Ilm | Method::IlmRansac => Box::new(
+            claploc_baselines::Ilm::new(
+                &config,
+                &s.header.field.landmark_map(),
+                s.header.initial_pose,
+                if a.method == Method::Ilm {
+                    claploc_baselines::IlmVariant::Plain
+                } else {
+                    claploc_baselines::IlmVariant::Ransac
+                },
+            )
+            .map_err(|e| e.to_string())?,
+        ),
     };
     let file =
         std::fs::File::create(&a.output).map_err(|e| format!("{}: {e}", a.output.display()))?;
