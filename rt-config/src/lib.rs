@@ -14,6 +14,7 @@ mod field;
 mod fusion;
 mod inekf;
 mod localize;
+mod runtime;
 mod vision;
 
 use serde::{Deserialize, Serialize};
@@ -26,6 +27,7 @@ pub use field::{FieldConfig, FieldDimensions, LandmarkMap, MapLandmark};
 pub use fusion::FusionConfig;
 pub use inekf::InekfConfig;
 pub use localize::{LocalizeConfig, StartPrior};
+pub use runtime::{MAX_PREFIX_LEN, RuntimeConfig, ServiceSettings};
 pub use vision::VisionConfig;
 
 /// The whole configuration.
@@ -52,6 +54,8 @@ pub struct Config {
     pub amcl: AmclConfig,
     /// `[ilm]`: the Iterative Landmark Matching baseline (with and without RANSAC).
     pub ilm: IlmConfig,
+    /// `[runtime]`: the real-time service processes (prefix, health, pinning).
+    pub runtime: RuntimeConfig,
 }
 
 impl Config {
@@ -106,6 +110,7 @@ impl Config {
         self.fusion.validate(&mut v);
         self.amcl.validate(&mut v);
         self.ilm.validate(&mut v);
+        self.runtime.validate(&mut v);
         v.check(
             self.merge.delta_c <= 4.0 * self.clap.delta_t,
             "merge.delta_c",

@@ -1,1 +1,204 @@
-//! Helpers for the integration tests (see `tests/`).
+//! Helpers for the integration tests (see `tests/`): a unique iceoryx2
+//! prefix per test with a teardown that checks nothing was left behind, and
+//! a child process driven line by line over stdin/stdout.
+#![warn(missing_docs)]
+
+use claploc_runtime::admin::{self, TeardownReport};
+use shared_types::ImuSample;
+use std::io::{BufRead, BufReader, Write};
+use std::path::PathBuf;
+use std::process::{Child, ChildStdin, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
+
+/// How long a test waits for a child's answer before it fails (a bound
+/// against hanging, not a timing assertion).
+pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(20);
+
+static COUNTER: AtomicU32 = AtomicU32::new(0);
+
+/// The sample a peer publishes as its `k`-th message (`k` = its `seq`), so
+/// the receiver can check the content of every sample it gets.
+pub fn test_sample(k: u64) -> ImuSample {
+    let mut s = ImuSample::default();
+    s.header.stamp_ns = k * 2_000_000;
+    s.gyro = [k as f64, k as f64 + 0.5, -(k as f64)];
+    s.accel = [0.0, 0.0, 9.81];
+    s
+}
+
+/// True when `s` is [`test_sample`] of its own `seq` (after stamping).
+pub fn is_test_sample(s: &ImuSample) -> bool {
+    let want = test_sample(s.header.seq);
+    s.gyro == want.gyro && s.accel == want.accel && s.header.stamp_ns == want.header.stamp_ns
+}
+
+/// A unique iceoryx2 prefix for one test (pid + test name + counter).
+pub struct TestPrefix {
+    prefix: String,
+    torn_down: bool,
+}
+
+impl TestPrefix {
+    /// A fresh prefix for `test`.
+    pub fn new(test: &str) -> Self {
+        let n = COUNTER.fetch_add(1, Ordering::SeqCst);
+        let short: String = test
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric())
+            .take(20)
+            .collect();
+        let prefix = format!("clt{}_{short}_{n}_", std::process::id());
+        Self {
+            prefix,
+            torn_down: false,
+        }
+    }
+
+    /// The prefix.
+    pub fn as_str(&self) -> &str {
+        &self.prefix
+    }
+
+    /// Removes what is left of the prefix (every process must have exited
+    /// and every port and node of the test process dropped), then checks
+    /// that no `<prefix>*` file remains. Returns what the teardown had to do
+    /// ([`TeardownReport::was_clean`] when the processes left nothing stale).
+    pub fn finish(mut self) -> TeardownReport {
+        self.torn_down = true;
+        let report = admin::teardown_prefix(&self.prefix)
+            .unwrap_or_else(|e| panic!("teardown of {}: {e}", self.prefix));
+        let left = admin::leftover_files(&self.prefix).expect("list leftovers");
+        assert!(left.is_empty(), "files of {} remain: {left:?}", self.prefix);
+        report
+    }
+}
+
+impl Drop for TestPrefix {
+    fn drop(&mut self) {
+        if !self.torn_down {
+            // A failed test: remove what we can, quietly.
+            let _ = admin::teardown_prefix(&self.prefix);
+        }
+    }
+}
+
+/// A child process answering line by line.
+pub struct Peer {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<String>,
+    exited: Option<ExitStatus>,
+}
+
+impl Peer {
+    /// Starts `program` with `args`, stdin and stdout piped, stderr inherited.
+    pub fn spawn(program: &str, args: &[&str]) -> Self {
+        let mut child = Command::new(program)
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
+        let stdout = child.stdout.take().expect("piped stdout");
+        let stdin = child.stdin.take();
+        let (tx, rx) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines() {
+                let Ok(line) = line else { break };
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Self {
+            child,
+            stdin,
+            lines: rx,
+            exited: None,
+        }
+    }
+
+    /// The child's pid.
+    pub fn pid(&self) -> i32 {
+        self.child.id() as i32
+    }
+
+    /// Sends one command line.
+    pub fn send(&mut self, line: &str) {
+        let stdin = self.stdin.as_mut().expect("stdin open");
+        writeln!(stdin, "{line}").expect("write to peer");
+        stdin.flush().expect("flush peer stdin");
+    }
+
+    /// The next line that starts with `prefix` (earlier lines are skipped);
+    /// panics after [`ANSWER_TIMEOUT`] or when the child closed stdout.
+    pub fn expect(&mut self, prefix: &str) -> String {
+        let deadline = Instant::now() + ANSWER_TIMEOUT;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(line) if line.starts_with(prefix) => return line,
+                Ok(_) => continue,
+                Err(RecvTimeoutError::Timeout) => panic!("peer sent no {prefix:?} line in time"),
+                Err(RecvTimeoutError::Disconnected) => {
+                    panic!("peer closed its output before a {prefix:?} line")
+                }
+            }
+        }
+    }
+
+    /// Sends `signal` to the child.
+    pub fn signal(&self, signal: i32) {
+        // SAFETY: kill(2) on our own child's pid.
+        let rc = unsafe { libc::kill(self.pid(), signal) };
+        assert_eq!(rc, 0, "kill({}, {signal})", self.pid());
+    }
+
+    /// Waits for the child to exit (panics after [`ANSWER_TIMEOUT`]).
+    pub fn wait(&mut self) -> ExitStatus {
+        if let Some(s) = self.exited {
+            return s;
+        }
+        let deadline = Instant::now() + ANSWER_TIMEOUT;
+        loop {
+            if let Some(s) = self.child.try_wait().expect("try_wait") {
+                self.exited = Some(s);
+                return s;
+            }
+            assert!(Instant::now() < deadline, "peer did not exit in time");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        if self.exited.is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Parses `key=value` fields of a summary line.
+pub fn field(line: &str, key: &str) -> u64 {
+    line.split_whitespace()
+        .find_map(|kv| kv.strip_prefix(key)?.strip_prefix('='))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no {key}= in {line:?}"))
+}
+
+/// The target directory's binary `name` next to the running test binary
+/// (`target/<profile>/deps/<test>` -> `target/<profile>/<name>`), for
+/// binaries of other workspace packages.
+pub fn workspace_binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("current_exe");
+    let profile_dir = exe
+        .parent()
+        .and_then(|deps| deps.parent())
+        .expect("test binary lives in target/<profile>/deps");
+    profile_dir.join(name)
+}

@@ -1,0 +1,299 @@
+//! [`Runtime`]: one process's node, its health, and its event loop.
+
+use crate::admin::{CleanupReport, cleanup_dead_nodes, create_node};
+use crate::clock::monotonic_ns;
+use crate::error::RuntimeError;
+use crate::health::{HealthCounters, RssReader};
+use crate::port::{Input, Publisher, Subscriber};
+use crate::process::{ProcessSetup, apply_process_settings};
+use crate::shutdown::{self, ShutdownEvent};
+use crate::timer::Timer;
+use crate::topics::{self, Message, Topic};
+use core::cell::Cell;
+use core::ops::ControlFlow;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use rt_config::RuntimeConfig;
+use shared_types::Health;
+use std::time::Duration;
+
+/// Why the event loop woke the service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// New samples may be waiting on `inputs[i]` (drain it).
+    Input(usize),
+    /// A tick of the periodic timer; `missed` ticks passed unserved before
+    /// it (already counted as deadline misses).
+    Tick {
+        /// Ticks missed since the previous one.
+        missed: u64,
+    },
+}
+
+/// Why [`Runtime::run`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Exit {
+    /// SIGINT or SIGTERM (the number) arrived.
+    Signal(i32),
+    /// [`shutdown::request`] was called.
+    Requested,
+    /// The step returned [`ControlFlow::Break`].
+    Stopped,
+}
+
+/// One claploc process: its iceoryx2 node (named after the process, under
+/// the stack's prefix), its health counters and report publisher, and the
+/// event loop.
+pub struct Runtime {
+    name: String,
+    prefix: String,
+    health: HealthCounters,
+    health_period: Duration,
+    health_pub: Publisher<Health>,
+    health_errors: Cell<u64>,
+    rss: RssReader,
+    setup: ProcessSetup,
+    // Dropped last: the ports above belong to it.
+    node: Node<ipc::Service>,
+}
+
+impl Runtime {
+    /// The runtime of service `name` (one of
+    /// [`RuntimeConfig::SERVICE_NAMES`], or any other process name) under
+    /// `config`: applies the service's process settings (pinning, priority,
+    /// mlockall; warnings go to stderr), installs the SIGINT/SIGTERM
+    /// handlers and creates the node.
+    pub fn new(name: &str, config: &RuntimeConfig) -> Result<Self, RuntimeError> {
+        let setup = match config.service(name) {
+            Some(s) => apply_process_settings(s),
+            None => ProcessSetup::default(),
+        };
+        for w in &setup.warnings {
+            eprintln!("{name}: warning: {w}");
+        }
+        let health_period = Duration::from_secs_f64(1.0 / config.health_hz.clamp(0.01, 100.0));
+        Self::create(name, &config.prefix, health_period, setup)
+    }
+
+    /// A runtime for a tool or test process: the given prefix, no process
+    /// settings, health at 1 Hz.
+    pub fn with_prefix(name: &str, prefix: &str) -> Result<Self, RuntimeError> {
+        Self::create(
+            name,
+            prefix,
+            Duration::from_secs(1),
+            ProcessSetup::default(),
+        )
+    }
+
+    fn create(
+        name: &str,
+        prefix: &str,
+        health_period: Duration,
+        setup: ProcessSetup,
+    ) -> Result<Self, RuntimeError> {
+        set_log_level_from_env_or(LogLevel::Warn);
+        shutdown::install()?;
+        let node = create_node(name, prefix)?;
+        let health_pub = Publisher::new(&node, &topics::HEALTH)?;
+        Ok(Self {
+            name: name.to_string(),
+            prefix: prefix.to_string(),
+            health: HealthCounters::new(0),
+            health_period,
+            health_pub,
+            health_errors: Cell::new(0),
+            rss: RssReader::new(),
+            setup,
+            node,
+        })
+    }
+
+    /// Sets the nominal period of one cycle: a cycle that takes longer is a
+    /// deadline miss (default: none, or the tick period of [`Runtime::run`]).
+    pub fn with_period(mut self, period: Duration) -> Self {
+        self.health = HealthCounters::new(u64::try_from(period.as_nanos()).unwrap_or(u64::MAX));
+        self
+    }
+
+    /// A publisher on `topic`.
+    pub fn publisher<T: Message>(&self, topic: &Topic<T>) -> Result<Publisher<T>, RuntimeError> {
+        Publisher::new(&self.node, topic)
+    }
+
+    /// A subscriber on `topic`.
+    pub fn subscriber<T: Message>(&self, topic: &Topic<T>) -> Result<Subscriber<T>, RuntimeError> {
+        Subscriber::new(&self.node, topic)
+    }
+
+    /// Counts a rejected input under the service's reason code.
+    pub fn reject(&self, reason: usize) {
+        self.health.reject(reason);
+    }
+
+    /// The health counters.
+    pub fn health(&self) -> &HealthCounters {
+        &self.health
+    }
+
+    /// What the process setup applied and warned about.
+    pub fn process_setup(&self) -> &ProcessSetup {
+        &self.setup
+    }
+
+    /// The process (node) name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The iceoryx2 prefix.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// The iceoryx2 node, for what the runtime does not wrap.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// Removes the stale resources of the prefix's dead nodes.
+    pub fn cleanup_dead_nodes(&self) -> CleanupReport {
+        cleanup_dead_nodes(&self.node)
+    }
+
+    /// Publishes a health report now (the loop does it every health period).
+    pub fn publish_health(&self, inputs: &[&dyn Input]) {
+        let drops = inputs.iter().map(|i| i.drops()).sum();
+        let report = self
+            .health
+            .report(&self.name, drops, self.rss.rss_bytes(), monotonic_ns());
+        if let Err(e) = self.health_pub.publish(&report) {
+            // Health is best effort: say it once, keep the service running.
+            if self.health_errors.replace(self.health_errors.get() + 1) == 0 {
+                eprintln!("{}: warning: health report not published: {e}", self.name);
+            }
+        }
+    }
+
+    /// The event loop. Waits (no polling) on the listeners of `inputs`, on
+    /// a periodic timerfd when `tick` is given, on the health timer and on
+    /// the shutdown event; calls `step` once per woken input or tick, and
+    /// accounts each call as a cycle. Notifications are consumed before
+    /// `step` runs, so a step that ignores an input cannot make the loop spin.
+    /// Returns on SIGINT/SIGTERM, [`shutdown::request`], or when `step`
+    /// breaks; the caller then drops its ports and this runtime.
+    pub fn run<F>(
+        &self,
+        inputs: &[&dyn Input],
+        tick: Option<Duration>,
+        mut step: F,
+    ) -> Result<Exit, RuntimeError>
+    where
+        F: FnMut(Wake) -> ControlFlow<()>,
+    {
+        let ws_err = |what: &str, e: String| RuntimeError::WaitSet {
+            reason: format!("{what}: {e}"),
+        };
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| ws_err("create", format!("{e:?}")))?;
+        let shutdown_event = ShutdownEvent::new()?;
+        let shutdown_guard = waitset
+            .attach_notification(&shutdown_event)
+            .map_err(|e| ws_err("attach shutdown", format!("{e:?}")))?;
+        let health_timer = Timer::periodic(self.health_period)?;
+        let health_guard = waitset
+            .attach_notification(&health_timer)
+            .map_err(|e| ws_err("attach health timer", format!("{e:?}")))?;
+        let timer = tick.map(Timer::periodic).transpose()?;
+        let timer_guard = match &timer {
+            Some(t) => Some(
+                waitset
+                    .attach_notification(t)
+                    .map_err(|e| ws_err("attach timer", format!("{e:?}")))?,
+            ),
+            None => None,
+        };
+        let mut input_guards = Vec::with_capacity(inputs.len());
+        for (i, input) in inputs.iter().enumerate() {
+            input_guards.push(
+                waitset
+                    .attach_notification(input.listener())
+                    .map_err(|e| ws_err(&format!("attach input {i}"), format!("{e:?}")))?,
+            );
+        }
+        if let Some(t) = tick
+            && self.health.period_ns() == 0
+        {
+            // A periodic loop's deadline is its tick unless set otherwise.
+            self.health
+                .set_period_ns(u64::try_from(t.as_nanos()).unwrap_or(u64::MAX));
+        }
+        let mut stopped = false;
+        loop {
+            if let Some(s) = shutdown::requested() {
+                return Ok(if s < 0 {
+                    Exit::Requested
+                } else {
+                    Exit::Signal(s)
+                });
+            }
+            if stopped {
+                return Ok(Exit::Stopped);
+            }
+            let mut cycle = |w: Wake| -> bool {
+                let t0 = monotonic_ns();
+                let flow = step(w);
+                let dt = monotonic_ns().saturating_sub(t0);
+                self.health.cycle(dt);
+                flow.is_break()
+            };
+            let result = waitset.wait_and_process_once(|id| {
+                if id.has_event_from(&shutdown_guard) {
+                    return CallbackProgression::Stop;
+                }
+                if id.has_event_from(&health_guard) {
+                    health_timer.take_ticks();
+                    self.publish_health(inputs);
+                    return CallbackProgression::Continue;
+                }
+                if let (Some(g), Some(t)) = (&timer_guard, &timer)
+                    && id.has_event_from(g)
+                {
+                    let n = t.take_ticks();
+                    if n == 0 {
+                        return CallbackProgression::Continue;
+                    }
+                    if n > 1 {
+                        self.health.missed(n - 1);
+                    }
+                    if cycle(Wake::Tick { missed: n - 1 }) {
+                        stopped = true;
+                        return CallbackProgression::Stop;
+                    }
+                    return CallbackProgression::Continue;
+                }
+                for (i, g) in input_guards.iter().enumerate() {
+                    if id.has_event_from(g) {
+                        inputs[i].clear_notifications();
+                        if cycle(Wake::Input(i)) {
+                            stopped = true;
+                            return CallbackProgression::Stop;
+                        }
+                        break;
+                    }
+                }
+                CallbackProgression::Continue
+            });
+            match result {
+                Ok(WaitSetRunResult::AllEventsHandled)
+                | Ok(WaitSetRunResult::StopRequest)
+                // A signal interrupted the wait: the flag check above decides.
+                | Ok(WaitSetRunResult::Interrupt)
+                | Ok(WaitSetRunResult::TerminationRequest) => {}
+                Err(e) => return Err(ws_err("wait", format!("{e:?}"))),
+            }
+        }
+    }
+}
