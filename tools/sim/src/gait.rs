@@ -70,7 +70,7 @@ impl Gait {
     ) {
         if !now.upright {
             self.feet = [FootState::Limp; 2];
-        } else if self.feet.iter().any(|f| *f == FootState::Limp) {
+        } else if self.feet.contains(&FootState::Limp) {
             // back on its feet after getting up
             for i in 0..2 {
                 self.feet[i] = FootState::Stance(self.footprint(i, &now.ground));

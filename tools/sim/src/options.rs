@@ -154,7 +154,7 @@ pub struct SimOptions {
     /// all detections, false ones included. Default 7.
     pub max_landmarks: usize,
     /// Head pan amplitude, rad (camera yaw relative to the body is
-    /// `amp * sin(2 pi t / period)`; observations stay in the body frame). Default 0.5.
+    /// `amp * sin(2 pi t / period)`; observations stay in the body frame). Default 30 degrees.
     pub head_pan_amplitude: f64,
     /// Head pan period, s. Default 6.
     pub head_pan_period: f64,
@@ -234,7 +234,7 @@ impl Default for SimOptions {
             max_range: 8.0,
             miss_prob: 0.05,
             max_landmarks: 7,
-            head_pan_amplitude: 0.5,
+            head_pan_amplitude: 30f64.to_radians(),
             head_pan_period: 6.0,
             look_down_every: 20.0,
             look_down_duration: 1.0,

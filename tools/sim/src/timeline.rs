@@ -567,8 +567,9 @@ mod tests {
             ..SimOptions::default()
         };
         let tl = timeline(&opts);
-        let before = tl.eval(10.0);
         let (t_slip, j) = tl.jumps[0];
+        let before = tl.eval(t_slip - opts.lie_duration / 2.0 - FALL_TIME - 1e-9);
+        assert!(before.upright);
         assert!((j.theta - 0.7).abs() < 1e-12);
         let down = tl.eval(t_slip - 0.1);
         assert!(!down.upright && so3::tilt_of(&down.r) > 60f64.to_radians());
@@ -577,7 +578,10 @@ mod tests {
         while !tl.eval(t).upright {
             t += 0.01;
         }
-        let up = tl.eval(t + 0.01);
-        assert!((wrap_angle(so3::yaw_of(&up.r) - before.ground.theta) - 0.7).abs() < 1e-6);
+        let up = tl.eval(t);
+        assert!((wrap_angle(so3::yaw_of(&up.r) - before.ground.theta) - 0.7).abs() < 1e-4);
+        // the turn back (2 * 0.7 / turn_rate s) ends at the heading of the fall
+        let back = tl.eval(t + 1.4 / opts.turn_rate);
+        assert!(wrap_angle(so3::yaw_of(&back.r) - before.ground.theta).abs() < 1e-3);
     }
 }

@@ -1,0 +1,119 @@
+//! Zero heap allocations per step after construction, counted by a global
+//! allocator wrapper (this test binary only).
+
+use claploc_baselines::{Amcl, Ilm, IlmVariant};
+use claploc_geometry::Pose;
+use claploc_offline::Localizer;
+use rt_config::Config;
+use scenario::Observation;
+use shared_types::Label;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn frames(truth: &Pose, map: &rt_config::LandmarkMap) -> Vec<Vec<Observation>> {
+    let mut real: Vec<Observation> = map
+        .landmarks
+        .iter()
+        .map(|l| {
+            let b = truth.inverse_transform_point([l.x, l.y]);
+            Observation {
+                label: l.label,
+                x: b[0],
+                y: b[1],
+                confidence: None,
+            }
+        })
+        .filter(|o| o.x > 0.0 && o.x.hypot(o.y) < 7.0)
+        .collect();
+    real.sort_by(|a, b| a.x.hypot(a.y).total_cmp(&b.x.hypot(b.y)));
+    let mut crowded = real.clone();
+    for i in 0..30 {
+        crowded.push(Observation {
+            label: Label::ALL[i % 4],
+            x: 0.2 * i as f64,
+            y: 1.0 - 0.1 * i as f64,
+            confidence: None,
+        });
+    }
+    let bad = vec![Observation {
+        label: Label::X,
+        x: f64::NAN,
+        y: 0.0,
+        confidence: None,
+    }];
+    vec![real, crowded, Vec::new(), bad]
+}
+
+#[test]
+fn no_allocation_per_step() {
+    let config = Config::default();
+    let map = config.field_dimensions().unwrap().landmark_map();
+    let truth = Pose::new(-3.0, 1.0, 0.3);
+    let frames = frames(&truth, &map);
+    // the counter sees allocations: construction preallocates
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let probe = Amcl::new(&config, &map, Some(truth)).unwrap();
+    assert!(ALLOCATIONS.load(Ordering::Relaxed) > before);
+    drop(probe);
+    let mut localizers: Vec<(&str, Box<dyn Localizer>)> = vec![
+        (
+            "amcl",
+            Box::new(Amcl::new(&config, &map, Some(truth)).unwrap()),
+        ),
+        (
+            "amcl-global",
+            Box::new(Amcl::new(&config, &map, None).unwrap()),
+        ),
+        (
+            "ilm",
+            Box::new(Ilm::new(&config, &map, Some(truth), IlmVariant::Plain).unwrap()),
+        ),
+        (
+            "ilm-ransac",
+            Box::new(Ilm::new(&config, &map, Some(truth), IlmVariant::Ransac).unwrap()),
+        ),
+    ];
+    for (name, loc) in &mut localizers {
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let mut odometry = Pose::IDENTITY;
+        for k in 0..200 {
+            odometry = odometry.compose(&Pose::new(0.003, 0.0, 0.001));
+            loc.odometry(k as f64 * 0.01, &odometry);
+            if k % 3 == 0 {
+                loc.landmarks(k as f64 * 0.01, &frames[(k / 3) % frames.len()]);
+            }
+            std::hint::black_box(loc.output());
+        }
+        let after = ALLOCATIONS.load(Ordering::Relaxed);
+        assert_eq!(
+            after - before,
+            0,
+            "{name} allocated {} times",
+            after - before
+        );
+    }
+}
