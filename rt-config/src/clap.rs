@@ -145,8 +145,10 @@ pub struct MergeConfig {
     /// A reset also needs the global centroid's support within `delta_t` to
     /// exceed the current estimate's by this factor. Default 2.
     pub support_ratio: f64,
-    /// A reset needs at least this many supporting hypotheses. Default 10.
+    /// A reset needs at least this many supporting hypotheses. Default 20.
     pub min_support: u32,
+    /// A reset needs the same candidate to win this many verifier runs in a row. Default 2.
+    pub confirmations: u32,
 }
 
 impl Default for MergeConfig {
@@ -154,7 +156,8 @@ impl Default for MergeConfig {
         Self {
             delta_c: 0.5,
             support_ratio: 2.0,
-            min_support: 10,
+            min_support: 20,
+            confirmations: 2,
         }
     }
 }
@@ -163,5 +166,10 @@ impl MergeConfig {
     pub(crate) fn validate(&self, v: &mut Validator) {
         v.positive("merge.delta_c", self.delta_c);
         v.positive("merge.support_ratio", self.support_ratio);
+        v.check(
+            (1..=20).contains(&self.confirmations),
+            "merge.confirmations",
+            "must be within [1, 20]",
+        );
     }
 }

@@ -25,6 +25,9 @@ pub struct LocalizeConfig {
     /// Without a local estimate for this long, the pose is flagged
     /// odometry-only, s. Default 0.5.
     pub odometry_only_after_s: f64,
+    /// Fuse with the particle filter (the paper's framework); false: each
+    /// local estimate replaces the pose (Alg. 1 alone). Default true.
+    pub particle_filter: bool,
 }
 
 impl Default for LocalizeConfig {
@@ -33,6 +36,7 @@ impl Default for LocalizeConfig {
             start_prior: StartPrior::OwnHalf,
             output_hz: 100.0,
             odometry_only_after_s: 0.5,
+            particle_filter: true,
         }
     }
 }

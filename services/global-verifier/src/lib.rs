@@ -38,7 +38,10 @@ use rt_config::{Config, ConfigError, FieldDimensions, VerifierConfig};
 pub enum Prior {
     /// The current estimate: the centroid nearest it.
     Pose(Pose),
-    /// The own half (x < 0): RoboCup robots walk on from their own half.
+    /// The own half: RoboCup robots walk on from their own half (x < 0),
+    /// facing into the field towards the opponent half. The centroid with the
+    /// smaller `x - cos(theta)` (in metres) is chosen: the own half decides,
+    /// and near the halfway line the heading towards the opponent goal does.
     OwnHalf,
     /// Nothing: centroid 0 is reported, the choice is arbitrary.
     None,
@@ -247,7 +250,10 @@ impl KMeansVerifier {
             Prior::Pose(p) => {
                 (self.metric.distance_sq(&c[1], &p) < self.metric.distance_sq(&c[0], &p)) as usize
             }
-            Prior::OwnHalf => (c[1].x < c[0].x) as usize,
+            Prior::OwnHalf => {
+                let score = |p: &Pose| p.x - p.theta.cos();
+                (score(&c[1]) < score(&c[0])) as usize
+            }
             Prior::None => 0,
         };
         Some(GlobalResult {

@@ -13,6 +13,10 @@
 //!    support of the current estimate, counted on the same pooled hypotheses
 //!    carried to the same time.
 //!
+//! 4. **persistence**: the same candidate (within `merge.delta_c`, after
+//!    carrying the previous one with odometry) wins `merge.confirmations`
+//!    verifier runs in a row ([`MergePolicy`]).
+//!
 //! Otherwise the local estimate stands.
 
 use crate::GlobalResult;
@@ -32,6 +36,9 @@ pub enum Decision {
     NotClearlyBetter,
     /// Reset to this pose (the chosen centroid).
     Reset(Pose),
+    /// [`decide`] says reset, but the candidate is not yet confirmed by
+    /// `merge.confirmations` runs in a row ([`MergePolicy`] only).
+    Pending(Pose),
 }
 
 /// Applies the policy. `current_support` is the verifier's
@@ -55,6 +62,66 @@ pub fn decide(
         return Decision::NotClearlyBetter;
     }
     Decision::Reset(chosen)
+}
+
+/// The stateful merge policy: [`decide`] plus the persistence rule.
+#[derive(Debug, Clone)]
+pub struct MergePolicy {
+    cfg: MergeConfig,
+    metric: PoseMetric,
+    /// The last candidate, its odometry pose, and how many runs in a row it won.
+    candidate: Option<(Pose, Pose, u32)>,
+}
+
+impl MergePolicy {
+    /// A policy with no pending candidate.
+    pub fn new(cfg: &MergeConfig, metric: PoseMetric) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            metric,
+            candidate: None,
+        }
+    }
+
+    /// Forgets a pending candidate (after any reset).
+    pub fn clear(&mut self) {
+        self.candidate = None;
+    }
+
+    /// One verifier answer: `Reset` only when [`decide`] says so for the same
+    /// candidate `merge.confirmations` times in a row. `odometry` is the
+    /// odometry pose at the answer's time.
+    pub fn step(
+        &mut self,
+        current: &Pose,
+        current_support: u32,
+        global: &GlobalResult,
+        odometry: &Pose,
+    ) -> Decision {
+        let d = decide(&self.cfg, &self.metric, current, current_support, global);
+        let Decision::Reset(q) = d else {
+            self.candidate = None;
+            return d;
+        };
+        let streak = match self.candidate {
+            Some((prev, prev_odom, n)) => {
+                let carried = prev.compose(&prev_odom.between(odometry));
+                if self.metric.distance(&carried, &q) <= self.cfg.delta_c {
+                    n + 1
+                } else {
+                    1
+                }
+            }
+            None => 1,
+        };
+        if streak >= self.cfg.confirmations {
+            self.candidate = None;
+            Decision::Reset(q)
+        } else {
+            self.candidate = Some((q, *odometry, streak));
+            Decision::Pending(q)
+        }
+    }
 }
 
 #[cfg(test)]

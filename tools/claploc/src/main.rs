@@ -21,6 +21,8 @@ enum Command {
     Localize(cmd::localize::Args),
     /// Score a poses CSV against a scenario's ground truth.
     Eval(cmd::eval::Args),
+    /// Simulate a robot on a field and write a scenario file (and its picture).
+    Sim(cmd::sim::Args),
 }
 
 fn main() -> ExitCode {
@@ -28,6 +30,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Localize(a) => cmd::localize::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Sim(a) => cmd::sim::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

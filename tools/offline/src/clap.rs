@@ -1,27 +1,77 @@
 //! The CLAP method of the offline run: the local path on every landmark
 //! frame, the global verifier at its rate, the merge policy, and the pose
-//! carried by odometry in between (paper Alg. 1 as a whole).
+//! carried by odometry in between (paper Alg. 1 and Fig. 2 as a whole).
+//!
+//! With `localize.particle_filter` (the default) the pose is the particle
+//! filter's: predicted with every odometry sample, weighted by every local
+//! estimate, reset by the merge policy (the paper's framework). Without it,
+//! each local estimate replaces the pose (Alg. 1 alone).
 
 use crate::{Localizer, PoseOutput};
 use clap_local::{ClapLocal, RawObservation};
 use claploc_geometry::{Pose, PoseMetric};
-use global_verifier::merge::{self, Decision};
+use fusion::{Measurement, ParticleFilter};
+use global_verifier::merge::{Decision, MergePolicy};
 use global_verifier::{KMeansVerifier, Prior};
 use rt_config::{Config, ConfigError, MergeConfig, StartPrior};
 use scenario::Observation;
 use shared_types::pose_status;
 
-/// CLAP without the particle filter: local estimate replaces the pose, the
-/// verifier resets it when the merge policy says so.
+/// How the pose is kept between and across local estimates.
+enum Track {
+    /// Alg. 1 alone: the local estimate replaces the pose.
+    Direct(Option<Pose>),
+    /// The particle filter.
+    Filter(Box<ParticleFilter>),
+}
+
+impl Track {
+    fn pose(&self) -> Option<Pose> {
+        match self {
+            Track::Direct(p) => *p,
+            Track::Filter(f) => f.initialized().then(|| f.estimate().pose),
+        }
+    }
+
+    fn carry(&mut self, t: f64, last: &Pose, now: &Pose) {
+        match self {
+            Track::Direct(Some(p)) => *p = p.compose(&last.between(now)),
+            Track::Direct(None) => {}
+            Track::Filter(f) => f.predict(t, now),
+        }
+    }
+
+    fn correct(&mut self, e: &clap_local::LocalEstimate) {
+        match self {
+            Track::Direct(p) => *p = Some(e.pose),
+            Track::Filter(f) => {
+                f.update(&Measurement {
+                    pose: e.pose,
+                    cov: e.cov,
+                    support: e.support,
+                });
+            }
+        }
+    }
+
+    fn reset(&mut self, pose: &Pose) {
+        match self {
+            Track::Direct(p) => *p = Some(*pose),
+            Track::Filter(f) => f.reset(pose, None),
+        }
+    }
+}
+
+/// CLAP: local path, verifier, merge, and the pose track.
 pub struct ClapLocalizer {
     local: ClapLocal,
     verifier: KMeansVerifier,
     merge: MergeConfig,
-    metric: PoseMetric,
+    policy: MergePolicy,
     start_prior: StartPrior,
     verify_period: f64,
     odometry_only_after: f64,
-    pose: Option<Pose>,
+    track: Track,
     last_odometry: Pose,
     have_odometry: bool,
     next_verify: f64,
@@ -35,17 +85,28 @@ pub struct ClapLocalizer {
 impl ClapLocalizer {
     /// A localizer for the config; `initial` is the scenario's initial pose.
     pub fn new(config: &Config, initial: Option<Pose>) -> Result<Self, ConfigError> {
+        let mut track = if config.localize.particle_filter {
+            Track::Filter(Box::new(ParticleFilter::new(&config.fusion)))
+        } else {
+            Track::Direct(None)
+        };
+        if let Some(p) = initial {
+            track.reset(&p);
+        }
         Ok(Self {
             local: ClapLocal::new(config)?,
             verifier: KMeansVerifier::new(config)?,
             merge: config.merge.clone(),
-            metric: PoseMetric {
-                heading_scale: config.clap.heading_scale,
-            },
+            policy: MergePolicy::new(
+                &config.merge,
+                PoseMetric {
+                    heading_scale: config.clap.heading_scale,
+                },
+            ),
             start_prior: config.localize.start_prior,
             verify_period: 1.0 / config.verifier.rate_hz,
             odometry_only_after: config.localize.odometry_only_after_s,
-            pose: initial,
+            track,
             last_odometry: Pose::IDENTITY,
             have_odometry: false,
             next_verify: 0.0,
@@ -63,7 +124,8 @@ impl ClapLocalizer {
     }
 
     fn verify(&mut self) {
-        let prior = match (self.pose, self.start_prior) {
+        let pose = self.track.pose();
+        let prior = match (pose, self.start_prior) {
             (Some(p), _) => Prior::Pose(p),
             (None, StartPrior::OwnHalf) => Prior::OwnHalf,
             (None, StartPrior::None) => Prior::None,
@@ -72,22 +134,21 @@ impl ClapLocalizer {
             return;
         };
         self.global_support = g.chosen_support();
-        match self.pose {
+        match pose {
             None => {
                 // bootstrapping: the chosen centroid seeds the prior once it is
                 // supported; with no start prior the tie cannot be broken
                 if self.start_prior != StartPrior::None
                     && g.chosen_support() >= self.merge.min_support
                 {
-                    self.pose = Some(g.chosen_pose());
+                    self.track.reset(&g.chosen_pose());
                 }
             }
             Some(p) => {
                 let support = self.verifier.support_near(&p);
-                if let Decision::Reset(q) =
-                    merge::decide(&self.merge, &self.metric, &p, support, &g)
-                {
-                    self.pose = Some(q);
+                let odometry = self.last_odometry;
+                if let Decision::Reset(q) = self.policy.step(&p, support, &g, &odometry) {
+                    self.track.reset(&q);
                     self.resets += 1;
                 }
             }
@@ -98,9 +159,10 @@ impl ClapLocalizer {
 impl Localizer for ClapLocalizer {
     fn odometry(&mut self, t: f64, odometry: &Pose) {
         if self.have_odometry {
-            if let Some(p) = self.pose {
-                self.pose = Some(p.compose(&self.last_odometry.between(odometry)));
-            }
+            let last = self.last_odometry;
+            self.track.carry(t, &last, odometry);
+        } else {
+            self.track.carry(t, odometry, odometry);
         }
         self.last_odometry = *odometry;
         self.have_odometry = true;
@@ -124,9 +186,9 @@ impl Localizer for ClapLocalizer {
             &odometry,
             self.local.hypotheses().iter().map(|h| (h.pose, h.weight)),
         );
-        if let Some(p) = self.pose {
+        if let Some(p) = self.track.pose() {
             if let Some(e) = self.local.cluster(&p) {
-                self.pose = Some(e.pose);
+                self.track.correct(&e);
                 self.local_support = e.support;
                 self.last_local_t = t;
             }
@@ -134,7 +196,7 @@ impl Localizer for ClapLocalizer {
     }
 
     fn output(&self) -> PoseOutput {
-        let (pose, mut status) = match self.pose {
+        let (pose, mut status) = match self.track.pose() {
             Some(p) => (p, pose_status::LOCALIZED),
             None => (Pose::IDENTITY, pose_status::NOT_LOCALIZED),
         };
