@@ -1,7 +1,7 @@
 //! `claploc localize`: the whole pipeline offline, one process, one file.
 
 use crate::progress;
-use claploc_offline::{DeadReckoning, Localizer, OdometryChoice, PoseWriter};
+use claploc_offline::{ClapLocalizer, DeadReckoning, Localizer, OdometryChoice, PoseWriter};
 use std::io::BufWriter;
 use std::path::PathBuf;
 
@@ -16,6 +16,8 @@ pub enum Method {
     Ilm,
     /// Baseline: ILM after RANSAC over the associations, `[ilm]`.
     IlmRansac,
+    /// CLAP: pair hypotheses, local cluster, global verifier, merge (the paper).
+    Clap,
 }
 
 /// Odometry sources.
@@ -54,6 +56,9 @@ pub fn run(a: Args) -> Result<(), String> {
     let config =
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
     let _ = &config;
+    // the recording's field is the truth about where it was made
+    let mut config = config;
+    config.field = rt_config::FieldConfig::from_dimensions(&s.header.field);
     let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
     let choice = match a.odometry {
         OdometryArg::Inekf => OdometryChoice::Inekf,
@@ -84,6 +89,7 @@ pub fn run(a: Args) -> Result<(), String> {
                 },
             )
             .map_err(|e| e.to_string())?,
+        Method::Clap => Box::new(ClapLocalizer::new(&config, s.header.initial_pose).map_err(|e| e.to_string())?),
         ),
     };
     let file =
