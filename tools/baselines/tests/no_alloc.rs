@@ -1,5 +1,6 @@
 //! Zero heap allocations per step after construction, counted by a global
-//! allocator wrapper (this test binary only).
+//! allocator wrapper (this test binary only) on the test's own thread (the
+//! test harness allocates on its threads at any time).
 
 use claploc_baselines::{Amcl, Ilm, IlmVariant};
 use claploc_geometry::Pose;
@@ -8,20 +9,31 @@ use rt_config::Config;
 use scenario::Observation;
 use shared_types::Label;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // try_with: no count while the thread's locals are being torn down
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: forwarded unchanged to the system allocator
         unsafe { System.alloc(layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: forwarded unchanged to the system allocator
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -75,9 +87,9 @@ fn no_allocation_per_step() {
     let truth = Pose::new(-3.0, 1.0, 0.3);
     let frames = frames(&truth, &map);
     // the counter sees allocations: construction preallocates
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let probe = Amcl::new(&config, &map, Some(truth)).unwrap();
-    assert!(ALLOCATIONS.load(Ordering::Relaxed) > before);
+    assert!(allocations() > before);
     drop(probe);
     let mut localizers: Vec<(&str, Box<dyn Localizer>)> = vec![
         (
@@ -98,7 +110,7 @@ fn no_allocation_per_step() {
         ),
     ];
     for (name, loc) in &mut localizers {
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = allocations();
         let mut odometry = Pose::IDENTITY;
         for k in 0..200 {
             odometry = odometry.compose(&Pose::new(0.003, 0.0, 0.001));
@@ -108,7 +120,7 @@ fn no_allocation_per_step() {
             }
             std::hint::black_box(loc.output());
         }
-        let after = ALLOCATIONS.load(Ordering::Relaxed);
+        let after = allocations();
         assert_eq!(
             after - before,
             0,
