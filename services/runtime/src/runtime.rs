@@ -49,6 +49,7 @@ pub struct Runtime {
     prefix: String,
     health: HealthCounters,
     health_period: Duration,
+    explicit_period: bool,
     health_pub: Publisher<Health>,
     health_errors: Cell<u64>,
     rss: RssReader,
@@ -101,6 +102,7 @@ impl Runtime {
             prefix: prefix.to_string(),
             health: HealthCounters::new(0),
             health_period,
+            explicit_period: false,
             health_pub,
             health_errors: Cell::new(0),
             rss: RssReader::new(),
@@ -113,6 +115,7 @@ impl Runtime {
     /// deadline miss (default: none, or the tick period of [`Runtime::run`]).
     pub fn with_period(mut self, period: Duration) -> Self {
         self.health = HealthCounters::new(u64::try_from(period.as_nanos()).unwrap_or(u64::MAX));
+        self.explicit_period = true;
         self
     }
 
@@ -223,12 +226,11 @@ impl Runtime {
                     .map_err(|e| ws_err(&format!("attach input {i}"), format!("{e:?}")))?,
             );
         }
-        if let Some(t) = tick
-            && self.health.period_ns() == 0
-        {
-            // A periodic loop's deadline is its tick unless set otherwise.
+        if !self.explicit_period {
+            // A periodic loop's deadline is its tick unless set otherwise;
+            // an event-driven loop without a period has none.
             self.health
-                .set_period_ns(u64::try_from(t.as_nanos()).unwrap_or(u64::MAX));
+                .set_period_ns(tick.map_or(0, |t| u64::try_from(t.as_nanos()).unwrap_or(u64::MAX)));
         }
         let mut stopped = false;
         loop {

@@ -21,6 +21,8 @@ enum Command {
     Localize(cmd::localize::Args),
     /// Score a poses CSV against a scenario's ground truth.
     Eval(cmd::eval::Args),
+    /// Measure latencies (`--raw`: the iceoryx2 transport between two processes).
+    Probe(cmd::probe::Args),
     /// Simulate a robot on a field and write a scenario file (and its picture).
     Sim(cmd::sim::Args),
 }
@@ -30,6 +32,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Localize(a) => cmd::localize::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Probe(a) => cmd::probe::run(a),
         Command::Sim(a) => cmd::sim::run(a),
     };
     match result {

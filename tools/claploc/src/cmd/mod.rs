@@ -2,4 +2,5 @@
 
 pub mod eval;
 pub mod localize;
+pub mod probe;
 pub mod sim;

@@ -1,0 +1,210 @@
+//! `claploc probe`: latency measurements.
+//!
+//! `--raw` measures the transport itself: this process publishes a 500 Hz
+//! stream, a second process of its own (`claploc probe --raw-echo`, hidden)
+//! wakes on each sample through the WaitSet exactly as the services do and
+//! answers; the report gives one hop (publish -> reader has the sample) and
+//! the round trip as HdrHistogram percentiles.
+
+use claploc_runtime::admin;
+use claploc_runtime::probe::{LatencyStats, RawProbe, RawProbeReport, run_echo};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Arguments of `claploc probe`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Measure plain iceoryx2 one-hop latency and round trip between two
+    /// processes of the probe's own, with the services' wake-up mechanism.
+    #[arg(long)]
+    raw: bool,
+    /// Measurement time, s.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Stream rate, Hz.
+    #[arg(long, default_value_t = 500.0)]
+    rate: f64,
+    /// Print the report as JSON with stable keys.
+    #[arg(long)]
+    json: bool,
+    /// iceoryx2 prefix (default: a fresh one for this run, removed after).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// The echo side of `--raw` (started by the probe itself).
+    #[arg(long, hide = true)]
+    raw_echo: bool,
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<(), String> {
+    if a.raw_echo {
+        let prefix = a
+            .prefix
+            .ok_or("--raw-echo needs the --prefix of the probe")?;
+        return run_echo(&prefix).map(|_| ()).map_err(|e| e.to_string());
+    }
+    if !a.raw {
+        return Err(
+            "the pipeline probe is not available yet; `claploc probe --raw` measures the transport"
+                .to_string(),
+        );
+    }
+    if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 86_400.0) {
+        return Err(format!(
+            "--duration must be within (0, 86400] s (got {})",
+            a.duration
+        ));
+    }
+    if !(a.rate.is_finite() && (1.0..=10_000.0).contains(&a.rate)) {
+        return Err(format!(
+            "--rate must be within [1, 10000] Hz (got {})",
+            a.rate
+        ));
+    }
+    let own_prefix = a.prefix.is_none();
+    let prefix = a
+        .prefix
+        .clone()
+        .unwrap_or_else(|| format!("claploc_probe_{}_", std::process::id()));
+    let report = measure(&prefix, &a)?;
+    if own_prefix {
+        // Both processes are gone: nothing of the run may stay behind.
+        admin::teardown_prefix(&prefix).map_err(|e| e.to_string())?;
+    }
+    if a.json {
+        println!("{}", to_json(&report, &a, &prefix));
+    } else {
+        print!("{}", table(&report, &a, &prefix));
+    }
+    Ok(())
+}
+
+fn measure(prefix: &str, a: &Args) -> Result<RawProbeReport, String> {
+    let probe = RawProbe::new(prefix).map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))?;
+    let mut echo = Command::new(exe)
+        .args(["probe", "--raw-echo", "--prefix", prefix])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .map_err(|e| format!("cannot start the echo process: {e}"))?;
+    let result = probe
+        .wait_for_echo(Duration::from_secs(10))
+        .map_err(|e| e.to_string())
+        .and_then(|up| {
+            if up {
+                probe
+                    .measure(Duration::from_secs_f64(a.duration), a.rate)
+                    .map_err(|e| e.to_string())
+            } else {
+                Err("the echo process did not answer within 10 s".to_string())
+            }
+        });
+    stop(&mut echo)?;
+    drop(probe);
+    result
+}
+
+/// SIGTERM, then SIGKILL after 5 s.
+fn stop(child: &mut Child) -> Result<(), String> {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        match child.try_wait() {
+            Ok(Some(status)) if status.success() => return Ok(()),
+            Ok(Some(status)) => return Err(format!("the echo process failed: {status}")),
+            Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(5)),
+            _ => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err("the echo process did not stop on SIGTERM".to_string());
+            }
+        }
+    }
+}
+
+fn us(ns: u64) -> f64 {
+    ns as f64 / 1000.0
+}
+
+fn stats_json(s: &LatencyStats) -> serde_json::Value {
+    serde_json::json!({
+        "count": s.count,
+        "p50_us": us(s.p50_ns),
+        "p90_us": us(s.p90_ns),
+        "p99_us": us(s.p99_ns),
+        "p99_9_us": us(s.p999_ns),
+        "max_us": us(s.max_ns),
+        "mean_us": s.mean_ns / 1000.0,
+    })
+}
+
+fn machine() -> (usize, String) {
+    let cpus = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".to_string());
+    (cpus, model)
+}
+
+fn to_json(r: &RawProbeReport, a: &Args, prefix: &str) -> String {
+    let (cpus, model) = machine();
+    let v = serde_json::json!({
+        "mode": "raw",
+        "prefix": prefix,
+        "rate_hz": r.rate_hz,
+        "duration_s": a.duration,
+        "sent": r.sent,
+        "answered": r.answered,
+        "drops": r.drops,
+        "deadline_misses": r.deadline_misses,
+        "interrupted": r.interrupted.is_some(),
+        "one_hop": stats_json(&r.one_hop),
+        "round_trip": stats_json(&r.round_trip),
+        "machine": { "cpus": cpus, "model": model },
+    });
+    serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+fn table(r: &RawProbeReport, a: &Args, prefix: &str) -> String {
+    let (cpus, model) = machine();
+    let row = |name: &str, s: &LatencyStats| {
+        format!(
+            "{name:<11} {:>7} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1}\n",
+            s.count,
+            us(s.p50_ns),
+            us(s.p90_ns),
+            us(s.p99_ns),
+            us(s.p999_ns),
+            us(s.max_ns)
+        )
+    };
+    let mut out = format!(
+        "raw iceoryx2 transport: 2 processes, {} Hz for {} s, publish+notify -> WaitSet wake-up\n\
+         machine: {cpus} CPUs, {model}; prefix {prefix}\n\n\
+         {:<11} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8}   (us)\n",
+        r.rate_hz, a.duration, "", "count", "p50", "p90", "p99", "p99.9", "max"
+    );
+    out += &row("one hop", &r.one_hop);
+    out += &row("round trip", &r.round_trip);
+    out += &format!(
+        "\nsent {}, answered {}, drops {}, probe deadline misses {}{}\n",
+        r.sent,
+        r.answered,
+        r.drops,
+        r.deadline_misses,
+        if r.interrupted.is_some() {
+            " (interrupted)"
+        } else {
+            ""
+        }
+    );
+    out
+}
