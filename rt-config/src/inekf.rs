@@ -1,30 +1,102 @@
 //! `[inekf]`: the contact-aided invariant EKF.
+//!
+//! Continuous-time noise densities are given as standard deviations per
+//! square root of a hertz: the filter turns them into the discrete process
+//! noise of an interval `dt` as `sigma^2 * dt` (the reference
+//! implementation's discretisation). Standard deviations of measurements and
+//! of the initial state are plain standard deviations; the filter squares
+//! them.
 
 use crate::error::Validator;
 use serde::{Deserialize, Serialize};
 
-/// `[inekf]`: noise model and guards of the InEKF.
+/// `[inekf]`: noise model, initial uncertainty and guards of the InEKF.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InekfConfig {
-    /// Longest accepted interval between IMU samples, s; longer gaps are rejected. Default 0.05.
+    /// Gyroscope white noise density, rad/s/sqrt(Hz), per body axis. Default 0.0002.
+    pub gyro_noise: f64,
+    /// Accelerometer white noise density, m/s^2/sqrt(Hz), per body axis. Default 0.002.
+    pub accel_noise: f64,
+    /// Gyroscope bias random walk, rad/s^2/sqrt(Hz) (rad/s per sqrt(s)). Default 0.00001.
+    pub gyro_bias_walk: f64,
+    /// Accelerometer bias random walk, m/s^3/sqrt(Hz) (m/s^2 per sqrt(s)). Default 0.0001.
+    pub accel_bias_walk: f64,
+    /// Random walk of a contact point in the world frame (foot slip),
+    /// m/s/sqrt(Hz), per axis. Default 0.002.
+    pub contact_noise: f64,
+    /// Standard deviation of a kinematic foot position, m, per body axis, used
+    /// when a foot measurement carries no covariance of its own. Default 0.005.
+    pub kinematics_std: f64,
+    /// Initial orientation standard deviation, rad, per axis. Default 0.01.
+    pub initial_orientation_std: f64,
+    /// Initial velocity standard deviation, m/s, per axis (the filter starts at rest). Default 0.01.
+    pub initial_velocity_std: f64,
+    /// Initial position standard deviation, m, per axis. Default 0.01.
+    pub initial_position_std: f64,
+    /// Initial gyroscope bias standard deviation, rad/s, per axis. Default 0.003.
+    pub initial_gyro_bias_std: f64,
+    /// Initial accelerometer bias standard deviation, m/s^2, per axis. Default 0.05.
+    pub initial_accel_bias_std: f64,
+    /// Longest accepted interval between IMU samples, s; a longer gap is
+    /// rejected (counted) and the integration restarts at the new sample. Default 0.05.
     pub max_dt_s: f64,
-    /// Maximum number of feet tracked. Default 2.
+    /// Maximum number of feet in contact tracked at once (state columns). Default 2.
     pub max_feet: usize,
+    /// Tilt of the body z axis from the world vertical beyond which the robot
+    /// counts as fallen, rad. Default 0.8 (about 46 degrees).
+    pub fall_tilt: f64,
 }
 
 impl Default for InekfConfig {
     fn default() -> Self {
         Self {
+            gyro_noise: 0.0002,
+            accel_noise: 0.002,
+            gyro_bias_walk: 0.00001,
+            accel_bias_walk: 0.0001,
+            contact_noise: 0.002,
+            kinematics_std: 0.005,
+            initial_orientation_std: 0.01,
+            initial_velocity_std: 0.01,
+            initial_position_std: 0.01,
+            initial_gyro_bias_std: 0.003,
+            initial_accel_bias_std: 0.05,
             max_dt_s: 0.05,
             max_feet: 2,
+            fall_tilt: 0.8,
         }
     }
 }
 
 impl InekfConfig {
     pub(crate) fn validate(&self, v: &mut Validator) {
+        v.non_negative("inekf.gyro_noise", self.gyro_noise);
+        v.non_negative("inekf.accel_noise", self.accel_noise);
+        v.non_negative("inekf.gyro_bias_walk", self.gyro_bias_walk);
+        v.non_negative("inekf.accel_bias_walk", self.accel_bias_walk);
+        v.non_negative("inekf.contact_noise", self.contact_noise);
+        // A zero measurement noise makes the innovation covariance singular
+        // as soon as the state is certain.
+        v.positive("inekf.kinematics_std", self.kinematics_std);
+        v.positive(
+            "inekf.initial_orientation_std",
+            self.initial_orientation_std,
+        );
+        v.positive("inekf.initial_velocity_std", self.initial_velocity_std);
+        v.positive("inekf.initial_position_std", self.initial_position_std);
+        v.non_negative("inekf.initial_gyro_bias_std", self.initial_gyro_bias_std);
+        v.non_negative("inekf.initial_accel_bias_std", self.initial_accel_bias_std);
         v.positive("inekf.max_dt_s", self.max_dt_s);
+        v.check(
+            self.max_dt_s <= 1.0,
+            "inekf.max_dt_s",
+            &format!(
+                "must not exceed 1 s (got {}): longer IMU gaps cannot be integrated",
+                self.max_dt_s
+            ),
+        );
         v.count_in_range("inekf.max_feet", self.max_feet, 1, shared_types::MAX_FEET);
+        v.in_range("inekf.fall_tilt", self.fall_tilt, 0.0, std::f64::consts::PI);
     }
 }

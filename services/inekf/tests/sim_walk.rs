@@ -1,0 +1,189 @@
+//! Accuracy on `claploc sim` walks with raw IMU and leg kinematics.
+//!
+//! The filter starts at the simulator's true state at t = 0 (biases unknown)
+//! and runs over 60 s of the paper's box walk at 0.3 m/s; the true 3-D state
+//! of every 500 Hz tick is compared with the estimate after that tick's IMU
+//! sample and kinematics.
+
+use claploc_inekf::{FootMeasurement, ImuHold, Inekf};
+use claploc_sim::{SimOptions, Simulator, TrajectoryKind, TrueState};
+use nalgebra::{Matrix3, Vector3};
+use rt_config::InekfConfig;
+use scenario::Record;
+
+const DURATION: f64 = 60.0;
+
+#[derive(Debug, Default)]
+struct Errors {
+    /// Horizontal distance walked by the truth, m.
+    distance: f64,
+    /// Final horizontal position error, m.
+    final_horizontal: f64,
+    /// Largest position error, any axis, m.
+    max_position: f64,
+    /// Largest velocity error (norm), m/s.
+    max_velocity: f64,
+    /// Largest roll and pitch errors, rad.
+    max_roll: f64,
+    max_pitch: f64,
+    /// Final yaw error, rad.
+    final_yaw: f64,
+}
+
+fn mat(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| r[i][j])
+}
+
+/// z-y-x Euler angles (roll, pitch, yaw).
+fn euler(r: &Matrix3<f64>) -> (f64, f64, f64) {
+    let pitch = (-r[(2, 0)]).clamp(-1.0, 1.0).asin();
+    (
+        r[(2, 1)].atan2(r[(2, 2)]),
+        pitch,
+        r[(1, 0)].atan2(r[(0, 0)]),
+    )
+}
+
+fn wrap(a: f64) -> f64 {
+    claploc_geometry::wrap_angle(a)
+}
+
+/// How the test hands the simulator's IMU samples to the filter.
+#[derive(Clone, Copy, PartialEq)]
+enum Imu {
+    /// As written.
+    Raw,
+    /// Re-expressed for the exact zero-order-hold model. The simulator backs
+    /// its IMU out of the first-order rule `v' = v + (R a + g) dt` (see
+    /// claploc-sim's docs), the filter (like the reference implementation)
+    /// integrates a constant sample exactly, `v' = v + (R Gamma_1(w dt) a +
+    /// g) dt`. `a' = Gamma_1(w dt)^-1 a` gives the filter the simulator's
+    /// velocity step exactly; the position steps then differ by
+    /// `R (Gamma_2 Gamma_1^-1 - I/2) a dt^2`, about 1e-9 m per step.
+    ExactZoh,
+}
+
+fn run(opts: SimOptions, imu_mode: Imu) -> Errors {
+    let mut sim = Simulator::new(opts).unwrap();
+    let mut f = Inekf::new(&InekfConfig::default(), ImuHold::Previous).unwrap();
+    let s0 = sim.true_state();
+    f.reset_state(&mat(&s0.r), &Vector3::from(s0.v), &Vector3::from(s0.p))
+        .unwrap();
+    let mut e = Errors::default();
+    let mut last: Option<TrueState> = None;
+    let mut feet = [FootMeasurement::default(); shared_types::MAX_FEET];
+    while !sim.finished() {
+        let truth = sim.true_state();
+        let mut n_feet = None;
+        let mut imu = None;
+        sim.advance_to(truth.t, &mut |r| match r {
+            Record::Imu { t, gyro, accel } => imu = Some((*t, *gyro, *accel)),
+            Record::Kinematics { t, feet: fs } => {
+                for (dst, src) in feet.iter_mut().zip(fs) {
+                    *dst = FootMeasurement::from_record(src);
+                }
+                n_feet = Some((*t, fs.len()));
+            }
+            _ => {}
+        });
+        let (t, gyro, mut accel) = imu.expect("raw IMU every tick");
+        assert_eq!(t, truth.t);
+        if imu_mode == Imu::ExactZoh {
+            let dt = 1.0 / f64::from(claploc_sim::IMU_HZ);
+            let g1 = claploc_inekf::so3::gamma1(&(Vector3::from(gyro) * dt));
+            accel = (g1.try_inverse().unwrap() * Vector3::from(accel)).into();
+        }
+        f.imu(t, gyro, accel).unwrap();
+        if let Some((tk, n)) = n_feet {
+            f.kinematics(tk, &feet[..n]).unwrap();
+        }
+        if let Some(prev) = last {
+            e.distance += (truth.p[0] - prev.p[0]).hypot(truth.p[1] - prev.p[1]);
+        }
+        let dp = f.position() - Vector3::from(truth.p);
+        let dv = f.velocity() - Vector3::from(truth.v);
+        let (r_t, r_e) = (mat(&truth.r), *f.rotation());
+        let ((roll_t, pitch_t, yaw_t), (roll_e, pitch_e, yaw_e)) = (euler(&r_t), euler(&r_e));
+        e.max_position = e.max_position.max(dp.amax());
+        e.max_velocity = e.max_velocity.max(dv.norm());
+        e.max_roll = e.max_roll.max(wrap(roll_e - roll_t).abs());
+        e.max_pitch = e.max_pitch.max(wrap(pitch_e - pitch_t).abs());
+        e.final_horizontal = dp.x.hypot(dp.y);
+        e.final_yaw = wrap(yaw_e - yaw_t);
+        last = Some(truth);
+    }
+    assert_eq!(f.counters().total(), 0, "{}", f.counters());
+    e
+}
+
+fn walk(seed: u64) -> SimOptions {
+    SimOptions {
+        seed,
+        trajectory: TrajectoryKind::Box,
+        speed: 0.3,
+        duration: Some(DURATION),
+        ..SimOptions::default()
+    }
+}
+
+#[test]
+fn noisy_walk_stays_within_the_drift_velocity_and_tilt_bounds() {
+    for seed in [1, 2] {
+        let e = run(walk(seed), Imu::Raw);
+        eprintln!("seed {seed}: {e:?}");
+        assert!(
+            e.distance > 0.8 * 0.3 * DURATION,
+            "walked only {} m",
+            e.distance
+        );
+        assert!(
+            e.final_horizontal < 0.02 * e.distance,
+            "seed {seed}: horizontal drift {} m over {} m",
+            e.final_horizontal,
+            e.distance
+        );
+        assert!(
+            e.max_velocity < 0.05,
+            "seed {seed}: velocity error {}",
+            e.max_velocity
+        );
+        let one_degree = 1f64.to_radians();
+        assert!(
+            e.max_roll < one_degree,
+            "seed {seed}: roll error {}",
+            e.max_roll
+        );
+        assert!(
+            e.max_pitch < one_degree,
+            "seed {seed}: pitch error {}",
+            e.max_pitch
+        );
+    }
+}
+
+#[test]
+fn noiseless_walk_matches_the_truth_to_a_millimetre() {
+    let e = run(walk(1).noiseless(), Imu::ExactZoh);
+    eprintln!("noiseless, exact-ZOH samples: {e:?}");
+    assert!(e.max_position < 1e-3, "position error {} m", e.max_position);
+    assert!(
+        e.max_velocity < 1e-3,
+        "velocity error {} m/s",
+        e.max_velocity
+    );
+    assert!(e.final_yaw.abs() < 1e-3, "yaw error {} rad", e.final_yaw);
+    // As written, the simulator's first-order samples differ from the exact
+    // model by O(|w dt| |a| dt) per step: millimetres over the minute.
+    let raw = run(walk(1).noiseless(), Imu::Raw);
+    eprintln!("noiseless, raw samples: {raw:?}");
+    assert!(
+        raw.max_position < 5e-3,
+        "position error {} m",
+        raw.max_position
+    );
+    assert!(
+        raw.max_velocity < 1e-3,
+        "velocity error {} m/s",
+        raw.max_velocity
+    );
+}
