@@ -131,7 +131,7 @@ fn draw_field_chart(
         .caption(title, ("sans-serif", 18))
         .margin(10)
         .x_label_area_size(25)
-        .y_label_area_size(30)
+        .y_label_area_size(40)
         .build_cartesian_2d(-hx..hx, -hy..hy)
         .map_err(err)?;
     chart
@@ -168,6 +168,8 @@ fn draw_field_chart(
             .draw_series(
                 d.points
                     .iter()
+                    // points off the chart are dropped (the SVG backend does not clip)
+                    .filter(|p| p.0.abs() <= hx && p.1.abs() <= hy)
                     .map(move |p| Circle::new(*p, r, c.mix(0.6).filled())),
             )
             .map_err(err)?;
@@ -178,11 +180,15 @@ fn draw_field_chart(
     }
     for t in tracks {
         let c = color(t.color);
+        let mut pieces = split_at_jumps(&t.points).into_iter();
+        let first = pieces.next().unwrap_or_default();
+        for piece in pieces {
+            chart
+                .draw_series(std::iter::once(PathElement::new(piece, c.stroke_width(2))))
+                .map_err(err)?;
+        }
         let s = chart
-            .draw_series(plotters::series::LineSeries::new(
-                t.points.iter().copied(),
-                c.stroke_width(2),
-            ))
+            .draw_series(plotters::series::LineSeries::new(first, c.stroke_width(2)))
             .map_err(err)?;
         if !t.label.is_empty() {
             s.label(t.label.clone()).legend(move |(x, y)| {
@@ -200,6 +206,28 @@ fn draw_field_chart(
             .map_err(err)?;
     }
     Ok(())
+}
+
+/// Consecutive track points farther apart than this are not joined (a
+/// kidnap, a localizer's jump), m.
+pub const TRACK_BREAK: f64 = 0.5;
+
+/// A track cut into pieces wherever consecutive points are more than [`TRACK_BREAK`] apart.
+fn split_at_jumps(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut prev: Option<(f64, f64)> = None;
+    for &p in points {
+        match prev {
+            Some(q) if (p.0 - q.0).hypot(p.1 - q.1) <= TRACK_BREAK => {
+                if let Some(last) = out.last_mut() {
+                    last.push(p);
+                }
+            }
+            _ => out.push(vec![p]),
+        }
+        prev = Some(p);
+    }
+    out
 }
 
 /// The field's markings as polylines, field frame.
@@ -438,6 +466,16 @@ mod tests {
             &svg[..200]
         );
         assert!(svg.contains("truth"));
+    }
+
+    #[test]
+    fn tracks_break_at_jumps() {
+        let pieces = split_at_jumps(&[(0.0, 0.0), (0.1, 0.0), (3.0, 0.0), (3.1, 0.0)]);
+        assert_eq!(
+            pieces,
+            vec![vec![(0.0, 0.0), (0.1, 0.0)], vec![(3.0, 0.0), (3.1, 0.0)]]
+        );
+        assert!(split_at_jumps(&[]).is_empty());
     }
 
     #[test]
