@@ -21,6 +21,8 @@ enum Command {
     Localize(cmd::localize::Args),
     /// Score a poses CSV against a scenario's ground truth.
     Eval(cmd::eval::Args),
+    /// Run the contact-aided InEKF over a scenario's imu and kinematics and write its states CSV.
+    Inekf(cmd::inekf::Args),
     /// Measure latencies (`--raw`: the iceoryx2 transport between two processes).
     Probe(cmd::probe::Args),
     /// Simulate a robot on a field and write a scenario file (and its picture).
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Localize(a) => cmd::localize::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Inekf(a) => cmd::inekf::run(a),
         Command::Probe(a) => cmd::probe::run(a),
         Command::Sim(a) => cmd::sim::run(a),
     };

@@ -65,7 +65,9 @@ pub fn run(a: Args) -> Result<(), String> {
         OdometryArg::Records => OdometryChoice::Records,
         OdometryArg::Auto => OdometryChoice::Auto,
     };
-    let (_source, odometry) = claploc_offline::odometry_stream(&s, choice, None)
+    let inekf_cfg = config.inekf.clone();
+    let inekf = move |s: &scenario::Scenario| claploc_inekf::odometry_from_scenario(s, &inekf_cfg);
+    let (_source, odometry) = claploc_offline::odometry_stream(&s, choice, Some(&inekf))
         .map_err(|e| format!("{}: {e}", a.scenario.display()))?;
     let mut localizer: Box<dyn Localizer> = match a.method {
         Method::Odometry => Box::new(DeadReckoning::new(s.header.initial_pose)),
