@@ -17,7 +17,8 @@ pub struct ProcessSetup {
     pub warnings: Vec<String>,
 }
 
-/// Applies `settings` to the calling process (all its future threads).
+/// Applies `settings` to the calling thread and the threads it starts later
+/// (call it first thing in `main`).
 pub fn apply_process_settings(settings: &ServiceSettings) -> ProcessSetup {
     let mut out = ProcessSetup::default();
     if let Some(core) = settings.core {
