@@ -178,9 +178,9 @@ pub struct SimOptions {
     pub bystanders: usize,
     /// Write raw IMU and kinematics records. Default true.
     pub raw_imu: bool,
-    /// Gyro white noise, rad/s per sample (1 sigma). Default 0.002.
+    /// Gyro white noise, rad/s per sample (1 sigma; the density is this / sqrt(500 Hz)). Default 0.002.
     pub gyro_noise: f64,
-    /// Accelerometer white noise, m/s^2 per sample (1 sigma). Default 0.02.
+    /// Accelerometer white noise, m/s^2 per sample (1 sigma; density this / sqrt(500 Hz)). Default 0.02.
     pub accel_noise: f64,
     /// Gyro bias bound, rad/s: each axis' constant bias is uniform in +-this. Default 0.002.
     pub gyro_bias: f64,
@@ -194,7 +194,8 @@ pub struct SimOptions {
     pub odom_scale_error: f64,
     /// Odometry yaw drift, rad/s. Default 0.002.
     pub odom_yaw_drift: f64,
-    /// Uniform +-noise added to each odometry increment's x and y, m. Default 0.
+    /// Uniform +-noise added to each odometry increment's x and y, m (one
+    /// increment per odometry record). Default 0.
     pub odom_step_noise_xy: f64,
     /// Uniform +-noise added to each odometry increment's heading, rad. Default 0.
     pub odom_step_noise_theta: f64,
