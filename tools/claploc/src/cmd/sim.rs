@@ -194,9 +194,27 @@ pub struct Args {
     /// Odometry yaw drift, rad/s.
     #[arg(long, default_value_t = defaults().odom_yaw_drift, allow_negative_numbers = true)]
     odom_yaw_drift: f64,
+    /// Uniform +-noise added to each odometry increment's x and y, m.
+    #[arg(long, default_value_t = defaults().odom_step_noise_xy)]
+    odom_step_noise_xy: f64,
+    /// Uniform +-noise added to each odometry increment's heading, rad.
+    #[arg(long, default_value_t = defaults().odom_step_noise_theta)]
+    odom_step_noise_theta: f64,
+    /// Odometry record rate, Hz (a divisor of 500).
+    #[arg(long, default_value_t = defaults().odometry_hz)]
+    odometry_hz: u32,
     /// Truth record rate, Hz (a divisor of 500).
     #[arg(long, default_value_t = defaults().truth_hz)]
     truth_hz: u32,
+    /// Height of the body (IMU) origin above the ground, m.
+    #[arg(long, default_value_t = defaults().body_height)]
+    body_height: f64,
+    /// Vertical bob of the body while walking, m.
+    #[arg(long, default_value_t = defaults().bob_amplitude)]
+    bob_amplitude: f64,
+    /// Duration of one step, s (20 % of it double support).
+    #[arg(long, default_value_t = defaults().step_period)]
+    step_period: f64,
     /// Exact data: no sensor noise, bias, drift, misses or false detections
     /// (overrides the noise options above).
     #[arg(long)]
@@ -266,7 +284,13 @@ impl Args {
             },
             odom_scale_error: self.odom_scale_error,
             odom_yaw_drift: self.odom_yaw_drift,
+            odom_step_noise_xy: self.odom_step_noise_xy,
+            odom_step_noise_theta: self.odom_step_noise_theta,
+            odometry_hz: self.odometry_hz,
             truth_hz: self.truth_hz,
+            body_height: self.body_height,
+            bob_amplitude: self.bob_amplitude,
+            step_period: self.step_period,
             initial_pose: !self.no_initial_pose,
             ..defaults()
         };
