@@ -43,6 +43,9 @@ pub enum Prior {
     /// smaller `x - cos(theta)` (in metres) is chosen: the own half decides,
     /// and near the halfway line the heading towards the opponent goal does.
     OwnHalf,
+    /// A position whose heading is not trusted (after a fall): the centroid
+    /// nearest it in position.
+    Position(Pose),
     /// Nothing: centroid 0 is reported, the choice is arbitrary.
     None,
 }
@@ -254,6 +257,7 @@ impl KMeansVerifier {
                 let score = |p: &Pose| p.x - p.theta.cos();
                 (score(&c[1]) < score(&c[0])) as usize
             }
+            Prior::Position(p) => (c[1].distance(&p) < c[0].distance(&p)) as usize,
             Prior::None => 0,
         };
         Some(GlobalResult {

@@ -60,6 +60,12 @@ impl Track {
             Track::Filter(f) => f.reset(pose, None),
         }
     }
+
+    fn widen_heading(&mut self) {
+        if let Track::Filter(f) = self {
+            f.widen_heading();
+        }
+    }
 }
 
 /// CLAP: local path, verifier, merge, and the pose track.
@@ -80,6 +86,8 @@ pub struct ClapLocalizer {
     local_support: u32,
     global_support: u32,
     resets: u32,
+    /// A fall was seen and the verifier has not yet given the heading back.
+    recovering: bool,
 }
 
 impl ClapLocalizer {
@@ -115,7 +123,27 @@ impl ClapLocalizer {
             local_support: 0,
             global_support: 0,
             resets: 0,
+            recovering: false,
         })
+    }
+
+    /// After a fall: asks the verifier for an immediate answer on the
+    /// hypotheses seen since, chosen by position only (the heading is not
+    /// trusted); a supported answer resets the track.
+    fn verify_after_fall(&mut self) {
+        let Some(p) = self.track.pose() else {
+            self.recovering = false;
+            return;
+        };
+        let Some(g) = self.verifier.step(&self.last_odometry, Prior::Position(p)) else {
+            return;
+        };
+        self.global_support = g.chosen_support();
+        if g.chosen_support() >= self.merge.min_support {
+            self.track.reset(&g.chosen_pose());
+            self.resets += 1;
+            self.recovering = false;
+        }
     }
 
     /// Counters of the local path by reason code.
@@ -182,10 +210,14 @@ impl Localizer for ClapLocalizer {
             }));
         self.local.generate();
         let odometry = self.last_odometry;
+        let frame_has_hypotheses = !self.local.hypotheses().is_empty();
         self.verifier.push_frame(
             &odometry,
             self.local.hypotheses().iter().map(|h| (h.pose, h.weight)),
         );
+        if self.recovering && frame_has_hypotheses {
+            self.verify_after_fall();
+        }
         if let Some(p) = self.track.pose() {
             if let Some(e) = self.local.cluster(&p) {
                 self.track.correct(&e);
@@ -195,6 +227,15 @@ impl Localizer for ClapLocalizer {
         }
     }
 
+    fn fall(&mut self, _t: f64) {
+        // the heading is lost while down: widen it, forget the hypotheses
+        // carried with it, and let the verifier answer as soon as it can
+        self.track.widen_heading();
+        self.verifier.clear();
+        self.policy.clear();
+        self.recovering = true;
+    }
+
     fn output(&self) -> PoseOutput {
         let (pose, mut status) = match self.track.pose() {
             Some(p) => (p, pose_status::LOCALIZED),
@@ -202,6 +243,9 @@ impl Localizer for ClapLocalizer {
         };
         if self.now - self.last_local_t > self.odometry_only_after {
             status |= pose_status::ODOMETRY_ONLY;
+        }
+        if self.recovering {
+            status |= pose_status::FALLEN;
         }
         PoseOutput {
             pose,

@@ -9,7 +9,9 @@ mod odometry;
 mod runner;
 
 pub use clap::ClapLocalizer;
-pub use odometry::{DeadReckoning, OdometryChoice, OdometrySource, odometry_stream};
+pub use odometry::{
+    DeadReckoning, OdometryChoice, OdometrySample, OdometrySource, odometry_stream,
+};
 pub use runner::{PoseOutput, PoseWriter, Row, run, status_name};
 
 use claploc_geometry::Pose;
@@ -25,6 +27,8 @@ pub trait Localizer {
     fn odometry(&mut self, t: f64, odometry: &Pose);
     /// One camera frame of observations (body frame) at time `t`.
     fn landmarks(&mut self, t: f64, observations: &[Observation]);
+    /// The odometry source saw a fall begin at `t` (s). The default ignores it.
+    fn fall(&mut self, _t: f64) {}
     /// The current output (at the last odometry time).
     fn output(&self) -> PoseOutput;
 }

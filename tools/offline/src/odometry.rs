@@ -2,8 +2,21 @@
 
 use crate::{Localizer, PoseOutput};
 use claploc_geometry::Pose;
-use scenario::{Observation, Scenario, TimedPose};
+use claploc_inekf::{ImuHold, offline::run_scenario};
+use rt_config::InekfConfig;
+use scenario::{Observation, Scenario};
 use shared_types::pose_status;
+
+/// One odometry sample of an offline run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdometrySample {
+    /// Time, s.
+    pub t: f64,
+    /// Planar pose in the odometry frame (only increments are meaningful).
+    pub pose: Pose,
+    /// The source sees the robot down (InEKF tilt beyond `inekf.fall_tilt`).
+    pub fallen: bool,
+}
 
 /// Where the odometry of an offline run comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,15 +39,14 @@ pub enum OdometrySource {
     Records,
 }
 
-/// The odometry stream of a scenario for the given choice.
-///
-/// `inekf` runs the filter over imu and kinematics records when that source
-/// is chosen (the runner does not depend on the filter crate itself).
+/// The odometry stream of a scenario for the given choice: the InEKF's
+/// planar pose (x, y, yaw in its own frame) and fall flag after every IMU
+/// record, or the odometry records.
 pub fn odometry_stream(
     scenario: &Scenario,
     choice: OdometryChoice,
-    inekf: Option<&dyn Fn(&Scenario) -> Result<Vec<TimedPose>, String>>,
-) -> Result<(OdometrySource, Vec<TimedPose>), String> {
+    inekf: &InekfConfig,
+) -> Result<(OdometrySource, Vec<OdometrySample>), String> {
     let has_raw = !scenario.imu.is_empty() && !scenario.kinematics.is_empty();
     let source = match choice {
         OdometryChoice::Records => OdometrySource::Records,
@@ -46,13 +58,8 @@ pub fn odometry_stream(
             }
             OdometrySource::Inekf
         }
-        OdometryChoice::Auto => {
-            if has_raw && inekf.is_some() {
-                OdometrySource::Inekf
-            } else {
-                OdometrySource::Records
-            }
-        }
+        OdometryChoice::Auto if has_raw => OdometrySource::Inekf,
+        OdometryChoice::Auto => OdometrySource::Records,
     };
     match source {
         OdometrySource::Records => {
@@ -62,15 +69,31 @@ pub fn odometry_stream(
                         .into(),
                 );
             }
-            Ok((source, scenario.odometry.clone()))
+            let v = scenario
+                .odometry
+                .iter()
+                .map(|r| OdometrySample {
+                    t: r.t,
+                    pose: r.pose,
+                    fallen: false,
+                })
+                .collect();
+            Ok((source, v))
         }
         OdometrySource::Inekf => {
-            let run = inekf.ok_or("the InEKF is not available in this build")?;
-            Ok((source, run(scenario)?))
+            let mut out = Vec::with_capacity(scenario.imu.len());
+            run_scenario(scenario, inekf, ImuHold::Previous, None, |t, f| {
+                out.push(OdometrySample {
+                    t,
+                    pose: f.odometry().planar,
+                    fallen: f.fallen(),
+                });
+            })
+            .map_err(|e| e.to_string())?;
+            Ok((source, out))
         }
     }
 }
-
 /// The `odometry` method: dead reckoning from the header's initial pose.
 ///
 /// Without an initial pose there is nothing to anchor the odometry frame in

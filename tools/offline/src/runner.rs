@@ -1,8 +1,9 @@
 //! The event loop of an offline run and the poses CSV writer.
 
 use crate::Localizer;
+use crate::OdometrySample;
 use claploc_geometry::{Pose, angle_diff};
-use scenario::{LandmarkRecord, TimedPose};
+use scenario::LandmarkRecord;
 use shared_types::pose_status;
 use std::io::{self, Write};
 
@@ -43,7 +44,7 @@ pub fn status_name(status: u32) -> &'static str {
     }
 }
 
-fn interpolate(a: &TimedPose, b: &TimedPose, t: f64) -> Pose {
+fn interpolate(a: &OdometrySample, b: &OdometrySample, t: f64) -> Pose {
     if b.t <= a.t {
         return b.pose;
     }
@@ -55,12 +56,13 @@ fn interpolate(a: &TimedPose, b: &TimedPose, t: f64) -> Pose {
     )
 }
 
-/// Runs `localizer` over the odometry stream and landmark frames; calls
+/// Runs `localizer` over the odometry stream and landmark frames (and tells
+/// it when the odometry source sees a fall begin); calls
 /// `on_row` once per odometry sample (after every landmark frame up to and
 /// including that time) and `progress` with the share done now and then.
 pub fn run(
     localizer: &mut dyn Localizer,
-    odometry: &[TimedPose],
+    odometry: &[OdometrySample],
     landmarks: &[LandmarkRecord],
     mut on_row: impl FnMut(&Row) -> io::Result<()>,
     mut progress: impl FnMut(f64),
@@ -68,6 +70,7 @@ pub fn run(
     let mut next_frame = 0;
     let n = odometry.len();
     let step = (n / 200).max(1);
+    let mut was_fallen = false;
     for (i, od) in odometry.iter().enumerate() {
         // frames strictly before this sample: odometry interpolated to the frame time
         while next_frame < landmarks.len() && landmarks[next_frame].t < od.t {
@@ -82,6 +85,10 @@ pub fn run(
             next_frame += 1;
         }
         localizer.odometry(od.t, &od.pose);
+        if od.fallen && !was_fallen {
+            localizer.fall(od.t);
+        }
+        was_fallen = od.fallen;
         while next_frame < landmarks.len() && landmarks[next_frame].t == od.t {
             let f = &landmarks[next_frame];
             localizer.landmarks(f.t, &f.observations);
@@ -155,12 +162,13 @@ mod tests {
     #[test]
     fn dead_reckoning_follows_odometry_from_the_initial_pose() {
         // odometry frame starts at (5, 5, pi/2); robot walks 1 m forward
-        let odo: Vec<TimedPose> = (0..=100)
+        let odo: Vec<OdometrySample> = (0..=100)
             .map(|i| {
                 let t = i as f64 * 0.01;
-                TimedPose {
+                OdometrySample {
                     t,
                     pose: Pose::new(5.0, 5.0 + t, std::f64::consts::FRAC_PI_2),
+                    fallen: false,
                 }
             })
             .collect();
@@ -193,6 +201,9 @@ mod tests {
         fn landmarks(&mut self, t: f64, _o: &[Observation]) {
             self.0.push(('l', t));
         }
+        fn fall(&mut self, t: f64) {
+            self.0.push(('f', t));
+        }
         fn output(&self) -> PoseOutput {
             PoseOutput::default()
         }
@@ -200,11 +211,12 @@ mod tests {
 
     #[test]
     fn frames_get_odometry_at_their_own_time() {
-        let odo: Vec<TimedPose> = [0.0, 0.01, 0.02]
+        let odo: Vec<OdometrySample> = [0.0, 0.01, 0.02]
             .iter()
-            .map(|&t| TimedPose {
+            .map(|&t| OdometrySample {
                 t,
                 pose: Pose::IDENTITY,
+                fallen: t == 0.01,
             })
             .collect();
         let frames = vec![
@@ -226,6 +238,7 @@ mod tests {
                 ('o', 0.005),
                 ('l', 0.005),
                 ('o', 0.01),
+                ('f', 0.01),
                 ('o', 0.02),
                 ('l', 0.02)
             ]

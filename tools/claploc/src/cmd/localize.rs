@@ -55,19 +55,16 @@ pub struct Args {
 pub fn run(a: Args) -> Result<(), String> {
     let config =
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
-    let _ = &config;
+    let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
     // the recording's field is the truth about where it was made
     let mut config = config;
     config.field = rt_config::FieldConfig::from_dimensions(&s.header.field);
-    let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
     let choice = match a.odometry {
         OdometryArg::Inekf => OdometryChoice::Inekf,
         OdometryArg::Records => OdometryChoice::Records,
         OdometryArg::Auto => OdometryChoice::Auto,
     };
-    let inekf_cfg = config.inekf.clone();
-    let inekf = move |s: &scenario::Scenario| claploc_inekf::odometry_from_scenario(s, &inekf_cfg);
-    let (_source, odometry) = claploc_offline::odometry_stream(&s, choice, Some(&inekf))
+    let (_source, odometry) = claploc_offline::odometry_stream(&s, choice, &config.inekf)
         .map_err(|e| format!("{}: {e}", a.scenario.display()))?;
     let mut localizer: Box<dyn Localizer> = match a.method {
         Method::Odometry => Box::new(DeadReckoning::new(s.header.initial_pose)),

@@ -215,6 +215,10 @@ pub struct Args {
     /// Duration of one step, s (20 % of it double support).
     #[arg(long, default_value_t = defaults().step_period)]
     step_period: f64,
+    /// Config file (TOML) whose `[vision]` error bands `--noise paper-real`
+    /// uses; the built-in defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// Exact data: no sensor noise, bias, drift, misses or false detections
     /// (overrides the noise options above).
     #[arg(long)]
@@ -322,7 +326,12 @@ fn option_error(e: SimError) -> String {
 
 /// Runs the command.
 pub fn run(a: Args) -> Result<(), String> {
-    let opts = a.options();
+    let mut opts = a.options();
+    if let Some(path) = &a.config {
+        opts.vision = rt_config::Config::load(path)
+            .map_err(|e| e.to_string())?
+            .vision;
+    }
     let sim = Simulator::new(opts).map_err(option_error)?;
     let duration = sim.duration();
     let file = std::fs::File::create(&a.out)
@@ -430,6 +439,8 @@ mod tests {
         assert!(e.contains("--outlier-ratio") && e.contains("within"), "{e}");
         let a = parse(&["--out", "x.jsonl", "--fov-deg", "0"]);
         assert!(run(a).unwrap_err().contains("--fov-deg"));
+        let a = parse(&["--out", "x.jsonl", "--config", "/nonexistent/c.toml"]);
+        assert!(run(a).unwrap_err().contains("/nonexistent/c.toml"));
     }
 
     #[test]
