@@ -88,7 +88,9 @@ pub fn run(a: Args) -> Result<(), String> {
                 },
             )
             .map_err(|e| e.to_string())?,
-        Method::Clap => Box::new(ClapLocalizer::new(&config, s.header.initial_pose).map_err(|e| e.to_string())?),
+        ),
+        Method::Clap => Box::new(
+            ClapLocalizer::new(&config, s.header.initial_pose).map_err(|e| e.to_string())?,
         ),
     };
     let file =
