@@ -127,6 +127,29 @@ fn slip_and_kidnap_are_in_the_truth_only() {
         .map(|w| w[0].pose.distance(&w[1].pose))
         .fold(0.0, f64::max);
     assert!(odom_steps < 0.01, "odometry jumped {odom_steps} m");
+
+    let opts = SimOptions {
+        kidnap_target: claploc_sim::KidnapTarget::SameHalf,
+        kidnap_at: Some(30.0),
+        duration: Some(80.0),
+        ..noiseless(TrajectoryKind::Kidnap)
+    };
+    let s = claploc_sim::generate(&opts).unwrap();
+    let jump = s
+        .truth
+        .windows(2)
+        .find(|w| w[0].pose.distance(&w[1].pose) > 0.5)
+        .expect("a kidnap");
+    assert!(
+        jump[0].t > 30.0 && jump[0].t < 34.0,
+        "kidnapped at {}",
+        jump[0].t
+    );
+    assert!(
+        jump[1].pose.x > 0.0 && jump[1].pose.x < 4.0,
+        "{:?}",
+        jump[1].pose
+    );
 }
 
 #[test]
