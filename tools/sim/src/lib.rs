@@ -44,6 +44,29 @@
 //! ([`SimOptions::max_landmarks`], closest first) is applied to all
 //! detections, false ones included, as the real detector's node does; the
 //! outlier ratio is therefore a ratio before the cap.
+//!
+//! # Use
+//!
+//! A file: `write_scenario(Simulator::new(opts)?, BufWriter::new(file))`. In
+//! real time, call [`Simulator::advance_to`] with the elapsed time; it emits
+//! every record up to then, identical to the file's:
+//!
+//! ```
+//! use claploc_sim::{SimOptions, Simulator};
+//! use scenario::Record;
+//!
+//! let opts = SimOptions { duration: Some(2.0), ..SimOptions::default() };
+//! let mut sim = Simulator::new(opts).unwrap();
+//! let (mut imu, mut frames) = (0, 0);
+//! sim.advance_to(0.5, &mut |r| match r {
+//!     Record::Imu { .. } => imu += 1,
+//!     Record::Landmarks { .. } => frames += 1,
+//!     _ => {}
+//! });
+//! assert_eq!(imu, 251); // t = 0, 0.002, ..., 0.5
+//! assert_eq!(frames, 21); // 40 Hz, from t = 0
+//! assert!(!sim.finished());
+//! ```
 #![warn(missing_docs)]
 
 mod camera;
