@@ -1,6 +1,7 @@
 //! `claploc`: the command line of the claploc localizer.
 
 mod cmd;
+mod methods;
 mod progress;
 
 use clap::{Parser, Subcommand};
@@ -21,12 +22,15 @@ enum Command {
     Localize(cmd::localize::Args),
     /// Score a poses CSV against a scenario's ground truth.
     Eval(cmd::eval::Args),
+    /// The paper's experiments on simulated data (`robustness`: its tables and
+    /// figures; `particles`: the particle count of the fusion stage).
+    Experiment(cmd::experiment::Args),
     /// Run the contact-aided InEKF over a scenario's imu and kinematics and write its states CSV.
     Inekf(cmd::inekf::Args),
     /// Measure latencies (`--raw`: the iceoryx2 transport between two processes).
     Probe(cmd::probe::Args),
     /// Simulate a robot on a field and write a scenario file (and its picture).
-    Sim(cmd::sim::Args),
+    Sim(Box<cmd::sim::Args>),
 }
 
 fn main() -> ExitCode {
@@ -34,9 +38,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Localize(a) => cmd::localize::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Experiment(a) => cmd::experiment::run(a),
         Command::Inekf(a) => cmd::inekf::run(a),
         Command::Probe(a) => cmd::probe::run(a),
-        Command::Sim(a) => cmd::sim::run(a),
+        Command::Sim(a) => cmd::sim::run(*a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

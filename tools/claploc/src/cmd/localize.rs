@@ -1,24 +1,10 @@
 //! `claploc localize`: the whole pipeline offline, one process, one file.
 
 use crate::progress;
-use claploc_offline::{ClapLocalizer, DeadReckoning, Localizer, OdometryChoice, PoseWriter};
+pub use crate::methods::Method;
+use claploc_offline::{OdometryChoice, PoseWriter};
 use std::io::BufWriter;
 use std::path::PathBuf;
-
-/// Localization methods.
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Method {
-    /// Dead reckoning from the header's initial pose.
-    Odometry,
-    /// Baseline: augmented Monte Carlo localization (Probabilistic Robotics table 8.3), `[amcl]`.
-    Amcl,
-    /// Baseline: Iterative Landmark Matching (an ICP variant), `[ilm]`.
-    Ilm,
-    /// Baseline: ILM after RANSAC over the associations, `[ilm]`.
-    IlmRansac,
-    /// CLAP: pair hypotheses, local cluster, global verifier, merge (the paper).
-    Clap,
-}
 
 /// Odometry sources.
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -56,9 +42,6 @@ pub fn run(a: Args) -> Result<(), String> {
     let config =
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
     let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
-    // the recording's field is the truth about where it was made
-    let mut config = config;
-    config.field = rt_config::FieldConfig::from_dimensions(&s.header.field);
     let choice = match a.odometry {
         OdometryArg::Inekf => OdometryChoice::Inekf,
         OdometryArg::Records => OdometryChoice::Records,
@@ -66,33 +49,8 @@ pub fn run(a: Args) -> Result<(), String> {
     };
     let (_source, odometry) = claploc_offline::odometry_stream(&s, choice, &config.inekf)
         .map_err(|e| format!("{}: {e}", a.scenario.display()))?;
-    let mut localizer: Box<dyn Localizer> = match a.method {
-        Method::Odometry => Box::new(DeadReckoning::new(s.header.initial_pose)),
-        Method::Amcl => Box::new(
-            claploc_baselines::Amcl::new(
-                &config,
-                &s.header.field.landmark_map(),
-                s.header.initial_pose,
-            )
-            .map_err(|e| e.to_string())?,
-        ),
-        Method::Ilm | Method::IlmRansac => Box::new(
-            claploc_baselines::Ilm::new(
-                &config,
-                &s.header.field.landmark_map(),
-                s.header.initial_pose,
-                if a.method == Method::Ilm {
-                    claploc_baselines::IlmVariant::Plain
-                } else {
-                    claploc_baselines::IlmVariant::Ransac
-                },
-            )
-            .map_err(|e| e.to_string())?,
-        ),
-        Method::Clap => Box::new(
-            ClapLocalizer::new(&config, s.header.initial_pose).map_err(|e| e.to_string())?,
-        ),
-    };
+    // the field comes from the scenario's header (methods::config_for)
+    let mut localizer = crate::methods::build(a.method, &config, &s.header)?;
     let file =
         std::fs::File::create(&a.output).map_err(|e| format!("{}: {e}", a.output.display()))?;
     let mut w =

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod eval;
+pub mod experiment;
 pub mod inekf;
 pub mod localize;
 pub mod probe;

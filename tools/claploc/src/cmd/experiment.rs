@@ -1,0 +1,167 @@
+//! `claploc experiment`: the paper's experiments on simulated data, from
+//! scenario generation to the report (`robustness`), and the particle-count
+//! measurement of the fusion stage (`particles`).
+
+mod particles;
+mod report;
+mod robustness;
+mod runner;
+mod suite;
+
+use rt_config::Config;
+use std::path::{Path, PathBuf};
+
+/// The vision error model of the paper's uniform-noise simulation: the very
+/// file `config/sim-uniform.toml`, compiled in.
+const SIM_UNIFORM_TOML: &str = include_str!("../../../../config/sim-uniform.toml");
+const SIM_UNIFORM_PATH: &str = "config/sim-uniform.toml";
+
+/// Arguments of `claploc experiment`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    which: Which,
+}
+
+#[derive(clap::Subcommand)]
+enum Which {
+    /// The paper's tables and figures: accuracy (Table I), divergence (Fig. 11)
+    /// and velocity jumps (Fig. 10) against the false-detection ratio,
+    /// trajectories (Figs. 7-9), plus a neighbouring field and a kidnap;
+    /// every method on simulated scenarios; writes report.md, results.json
+    /// and SVG figures.
+    Robustness(robustness::Args),
+    /// CLAP's accuracy against the particle filter's particle count; names
+    /// the smallest count within a tolerance of the largest's.
+    Particles(particles::Args),
+}
+
+/// Options of every experiment.
+#[derive(clap::Args, Debug, Clone)]
+struct Common {
+    /// Directory to write the results into (created when missing).
+    #[arg(long, default_value = "docs/results")]
+    out: PathBuf,
+    /// Config file (TOML) of the methods; built-in defaults (= config/default.toml) when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Config file whose [vision] error model scores the uniform-noise
+    /// scenarios; config/sim-uniform.toml (compiled in) when omitted.
+    #[arg(long)]
+    uniform_config: Option<PathBuf>,
+    /// Simulator seed of every scenario.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads (default: the available cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+/// The configs of the methods: for the paper-real scenarios, and for the
+/// uniform-noise ones (the same with the vision error model of sim-uniform).
+struct Configs {
+    paper_real: Config,
+    uniform: Config,
+}
+
+impl Common {
+    fn configs(&self) -> Result<Configs, String> {
+        let base = Config::load_or_default(self.config.as_deref()).map_err(|e| e.to_string())?;
+        let vision = match &self.uniform_config {
+            Some(p) => Config::load(p).map_err(|e| e.to_string())?.vision,
+            None => {
+                Config::from_toml_str(SIM_UNIFORM_TOML, Some(Path::new(SIM_UNIFORM_PATH)))
+                    .map_err(|e| e.to_string())?
+                    .vision
+            }
+        };
+        let mut uniform = base.clone();
+        uniform.vision = vision;
+        uniform.validate().map_err(|e| e.to_string())?;
+        Ok(Configs {
+            paper_real: base,
+            uniform,
+        })
+    }
+
+    fn threads(&self) -> Result<usize, String> {
+        match self.jobs {
+            Some(0) => Err("--jobs: must be at least 1".into()),
+            Some(n) => Ok(n),
+            None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+        }
+    }
+
+    fn create_out(&self) -> Result<(), String> {
+        std::fs::create_dir_all(&self.out)
+            .map_err(|e| format!("cannot create {}: {e}", self.out.display()))
+    }
+}
+
+/// Checks the ratios of a sweep: at least one, sorted, duplicates removed.
+fn sweep_ratios(mut ratios: Vec<f64>) -> Result<Vec<f64>, String> {
+    if ratios.is_empty() {
+        return Err("--ratios: give at least one ratio".into());
+    }
+    if let Some(r) = ratios
+        .iter()
+        .find(|r| !(r.is_finite() && (0.0..=5.0).contains(*r)))
+    {
+        return Err(format!("--ratios: {r} is not within [0, 5]"));
+    }
+    ratios.sort_by(f64::total_cmp);
+    ratios.dedup_by(|a, b| suite::percent(*a) == suite::percent(*b));
+    Ok(ratios)
+}
+
+/// The command line as typed, for the reports.
+fn command_line() -> String {
+    let mut args: Vec<String> = std::env::args().collect();
+    if let Some(first) = args.first_mut() {
+        *first = "claploc".to_string();
+    }
+    args.join(" ")
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), String> {
+    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<(), String> {
+    match a.which {
+        Which::Robustness(r) => robustness::run(r),
+        Which::Particles(p) => particles::run(p),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_uniform_config_takes_only_the_vision_model_of_sim_uniform() {
+        let c = Common {
+            out: PathBuf::from("unused"),
+            config: None,
+            uniform_config: None,
+            seed: 1,
+            jobs: None,
+        }
+        .configs()
+        .unwrap();
+        assert_eq!(c.paper_real, Config::default());
+        assert_ne!(c.uniform.vision, c.paper_real.vision);
+        let mut same = c.uniform.clone();
+        same.vision = c.paper_real.vision.clone();
+        assert_eq!(same, c.paper_real);
+    }
+
+    #[test]
+    fn ratios_are_checked_sorted_and_deduplicated() {
+        assert_eq!(sweep_ratios(vec![1.2, 0.0, 1.2]).unwrap(), vec![0.0, 1.2]);
+        assert!(sweep_ratios(vec![]).is_err());
+        assert!(sweep_ratios(vec![f64::NAN]).is_err());
+        assert!(sweep_ratios(vec![-0.1]).is_err());
+    }
+}

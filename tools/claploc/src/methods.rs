@@ -1,0 +1,124 @@
+//! The localization methods by name: one place that turns a method, a config
+//! and a scenario header into a ready [`Localizer`], shared by
+//! `claploc localize` and `claploc experiment`.
+
+use claploc_offline::{ClapLocalizer, DeadReckoning, Localizer};
+use rt_config::{Config, FieldConfig};
+use scenario::Header;
+
+/// Localization methods.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Debug, clap::ValueEnum)]
+pub enum Method {
+    /// Dead reckoning from the header's initial pose.
+    Odometry,
+    /// Baseline: augmented Monte Carlo localization (Probabilistic Robotics table 8.3), `[amcl]`.
+    Amcl,
+    /// Baseline: Iterative Landmark Matching (an ICP variant), `[ilm]`.
+    Ilm,
+    /// Baseline: ILM after RANSAC over the associations, `[ilm]`.
+    IlmRansac,
+    /// CLAP: pair hypotheses, local cluster, global verifier, merge (the paper).
+    Clap,
+}
+
+impl Method {
+    /// Every method, in the order tables list them (CLAP last, as the paper's comparison).
+    pub const ALL: [Method; 5] = [
+        Method::Odometry,
+        Method::Amcl,
+        Method::Ilm,
+        Method::IlmRansac,
+        Method::Clap,
+    ];
+
+    /// The command-line name (`--method NAME`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Odometry => "odometry",
+            Method::Amcl => "amcl",
+            Method::Ilm => "ilm",
+            Method::IlmRansac => "ilm-ransac",
+            Method::Clap => "clap",
+        }
+    }
+}
+
+/// The config a run on a scenario uses: `config` with the field taken from
+/// the scenario's header (the recording's field is the truth about where it
+/// was made).
+pub fn config_for(config: &Config, header: &Header) -> Config {
+    let mut c = config.clone();
+    c.field = FieldConfig::from_dimensions(&header.field);
+    c
+}
+
+/// A localizer of `method` for a scenario with `header`, configured by
+/// `config` (its field replaced by the header's, see [`config_for`]),
+/// started from the header's initial pose when there is one.
+pub fn build(
+    method: Method,
+    config: &Config,
+    header: &Header,
+) -> Result<Box<dyn Localizer>, String> {
+    let config = config_for(config, header);
+    let initial = header.initial_pose;
+    let map = || header.field.landmark_map();
+    let e = |e: &dyn std::fmt::Display| format!("{}: {e}", method.name());
+    Ok(match method {
+        Method::Odometry => Box::new(DeadReckoning::new(initial)),
+        Method::Amcl => {
+            Box::new(claploc_baselines::Amcl::new(&config, &map(), initial).map_err(|x| e(&x))?)
+        }
+        Method::Ilm | Method::IlmRansac => {
+            let variant = if method == Method::Ilm {
+                claploc_baselines::IlmVariant::Plain
+            } else {
+                claploc_baselines::IlmVariant::Ransac
+            };
+            Box::new(
+                claploc_baselines::Ilm::new(&config, &map(), initial, variant)
+                    .map_err(|x| e(&x))?,
+            )
+        }
+        Method::Clap => Box::new(ClapLocalizer::new(&config, initial).map_err(|x| e(&x))?),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::ValueEnum;
+
+    #[test]
+    fn names_are_the_command_line_names() {
+        for m in Method::ALL {
+            let v = m.to_possible_value().expect("every method is listed");
+            assert_eq!(v.get_name(), m.name());
+        }
+    }
+
+    #[test]
+    fn every_method_builds_for_a_preset_field() {
+        let header = Header::for_preset(
+            "adult-size",
+            Some(claploc_geometry::Pose::new(3.0, -1.0, 0.5)),
+            "",
+        )
+        .unwrap();
+        let config = Config {
+            field: FieldConfig::from_dimensions(
+                &rt_config::FieldDimensions::preset("kid-size").unwrap(),
+            ),
+            ..Config::default()
+        };
+        // the header's field wins over the config's
+        let used = config_for(&config, &header).field;
+        assert_eq!(used, FieldConfig::from_dimensions(&header.field));
+        assert_ne!(used, config.field);
+        for m in Method::ALL {
+            let loc = build(m, &config, &header).unwrap();
+            let p = loc.output().pose;
+            assert!(p.is_finite(), "{}: {p:?}", m.name());
+        }
+    }
+}
