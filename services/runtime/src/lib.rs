@@ -20,7 +20,7 @@
 //!   timer and the shutdown event. It sleeps when idle and returns on
 //!   SIGINT/SIGTERM.
 //! * [`admin`]: dead-node cleanup for the supervisor and prefix teardown for
-//!   tests; [`probe`]: the raw transport latency probe.
+//!   tests; [`Backoff`]: the supervisor's restart delays; [`probe`]: the raw transport latency probe.
 //!
 //! # A complete service
 //!
@@ -76,6 +76,7 @@
 #![warn(missing_docs)]
 
 pub mod admin;
+mod backoff;
 mod clock;
 mod error;
 pub mod health;
@@ -87,6 +88,7 @@ pub mod shutdown;
 mod timer;
 pub mod topics;
 
+pub use backoff::Backoff;
 pub use clock::monotonic_ns;
 pub use error::RuntimeError;
 pub use port::{Input, Publisher, Subscriber, open_event, open_service};
