@@ -186,13 +186,18 @@ pub struct IlmConfig {
     pub ransac_iterations: usize,
     /// Wide gate for the RANSAC candidates: an observation may pair with any
     /// same-label landmark within this distance of where the predicted pose
-    /// maps it, m. Default 3.0 (chosen here).
+    /// maps it, m. Default 1.5 (chosen here by measurement, see
+    /// `ransac_heading_gate`).
     pub ransac_gate: f64,
     /// A hypothesis is considered only when its heading is within this of the
     /// predicted heading, rad, and its position within `ransac_gate` of the
     /// predicted position (not applied while bootstrapping). Without it a
     /// hypothesis turned by 90 degrees can match as many lines' junctions as
-    /// the true one. Default 0.5 (chosen here).
+    /// the true one. Default 0.3 (chosen here: on 60 s simulated zigzag walks
+    /// with paper-real noise and 120 % false detections, seeds 3 and 4,
+    /// gates 3.0 m / 0.5 rad left ILM-RANSAC diverged 2.4-6.8 % of the
+    /// time, 1.5 m / 0.3 rad 0.2-0.4 %, 1.0 m / 0.2 rad 0.03-0.12 %; the
+    /// middle one keeps a recovery basin of more than a metre).
     pub ransac_heading_gate: f64,
     /// An observation is an inlier of a hypothesis when it lands within this
     /// distance of the nearest same-label landmark, m. Default 0.3 (chosen
@@ -217,8 +222,8 @@ impl Default for IlmConfig {
             bootstrap_min_pairs: 3,
             fusion_gain: 0.5,
             ransac_iterations: 100,
-            ransac_gate: 3.0,
-            ransac_heading_gate: 0.5,
+            ransac_gate: 1.5,
+            ransac_heading_gate: 0.3,
             ransac_inlier_threshold: 0.3,
             ransac_min_inliers: 3,
             seed: 1,

@@ -4,7 +4,7 @@
 
 use claploc_baselines::{Amcl, Ilm, IlmVariant};
 use claploc_eval::{Metrics, evaluate};
-use claploc_offline::{Localizer, run};
+use claploc_offline::{Localizer, OdometryChoice, odometry_stream, run};
 use claploc_sim::{SimOptions, TrajectoryKind, VisionNoise};
 use rt_config::Config;
 use scenario::{PoseRow, Scenario};
@@ -33,10 +33,11 @@ fn score(method: &str, s: &Scenario) -> Metrics {
         "ilm" => Box::new(Ilm::new(&config, &map, initial, IlmVariant::Plain).unwrap()),
         _ => Box::new(Ilm::new(&config, &map, initial, IlmVariant::Ransac).unwrap()),
     };
+    let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
     let mut rows = Vec::new();
     run(
         loc.as_mut(),
-        &s.odometry,
+        &odometry,
         &s.landmarks,
         |r| {
             rows.push(PoseRow {
@@ -59,8 +60,8 @@ fn every_baseline_tracks_a_simulated_box_walk() {
         let m = score(method, &s);
         assert!(m.output_hz >= 99.0, "{method}: {} Hz", m.output_hz);
         assert!(m.coverage > 0.99, "{method}: coverage {}", m.coverage);
-        // measured (seed 3): aMCL 0.007 m / 0.19 deg / 0 %, ILM 0.019 m /
-        // 0.49 deg / 0 %, ILM-RANSAC 0.030 m / 0.57 deg / 0.9 %
+        // measured (seed 3): aMCL 0.006 m / 0.18 deg / 0 %, ILM 0.018 m /
+        // 0.45 deg / 0.07 %, ILM-RANSAC 0.026 m / 0.56 deg / 0.7 %
         assert!(
             m.pos_mae_m < 0.1 && m.heading_mae_deg < 2.0,
             "{method}: {} m, {} deg",
@@ -77,8 +78,19 @@ fn with_false_detections_ransac_diverges_less_than_plain_ilm() {
     let plain = score("ilm", &s);
     let ransac = score("ilm-ransac", &s);
     let amcl = score("amcl", &s);
-    // measured (seed 3): ILM 25 %, ILM-RANSAC 6 %, aMCL 0 %
+    // measured (seed 3): ILM 33 %, ILM-RANSAC 0.5 %, aMCL 0 %: the paper's
+    // failure mode of ILM, and what RANSAC does against it
     assert!(amcl.divergence_pct < 2.0, "aMCL {} %", amcl.divergence_pct);
+    assert!(
+        plain.divergence_pct > 10.0,
+        "ILM {} %",
+        plain.divergence_pct
+    );
+    assert!(
+        ransac.divergence_pct < 2.0,
+        "ILM-RANSAC {} %",
+        ransac.divergence_pct
+    );
     assert!(
         ransac.divergence_pct < plain.divergence_pct,
         "ilm-ransac {} vs ilm {}",
