@@ -44,6 +44,18 @@ fn step_two_feet(c: &mut Criterion) {
     c.bench_function("propagate + correct, 2 feet in contact", |b| {
         b.iter(|| black_box(step(&mut f)))
     });
+    let mut g = f.clone();
+    c.bench_function("propagate only, 2 feet in contact", |b| {
+        b.iter(|| black_box(g.propagate(&[0.01, -0.02, 0.1], &[0.05, 0.02, 9.81], 0.002)))
+    });
+    let mut h = f.clone();
+    let mut t = h.time();
+    c.bench_function("correct only, 2 feet in contact", |b| {
+        b.iter(|| {
+            t += 0.002;
+            black_box(h.kinematics(t, &feet(7)))
+        })
+    });
 }
 
 fn offline_300s(c: &mut Criterion) {

@@ -616,7 +616,7 @@ impl Inekf {
         }
         let active = self.active();
         self.propagate_covariance(&active, &w, &a, dt, &g1, &g2);
-        if !self.active_finite(&self.scratch_a, &active) {
+        if !self.scratch_a.iter().all(|x| x.is_finite()) {
             return self.reject(RejectReason::NonFiniteResult);
         }
         std::mem::swap(&mut self.cov, &mut self.scratch_a);
@@ -774,7 +774,18 @@ impl Inekf {
                 add_block(out, rb, *col, &(block(pq, rb, *j) * et));
             }
         }
-        symmetrize_into(&self.scratch_b, &mut self.scratch_a);
+        // Symmetrise the active block in place; the result is in scratch_a.
+        let out = &mut self.scratch_b;
+        for (a, &i) in act.iter().enumerate() {
+            for &j in &act[..a] {
+                let b = (block(out, i, j) + block(out, j, i).transpose()) * 0.5;
+                set_block(out, i, j, &b);
+                set_block(out, j, i, &b.transpose());
+            }
+            let d = block(out, i, i);
+            set_block(out, i, i, &((d + d.transpose()) * 0.5));
+        }
+        std::mem::swap(&mut self.scratch_a, &mut self.scratch_b);
     }
 
     // ------------------------------------------------------------ correction
@@ -786,12 +797,13 @@ impl Inekf {
     /// Measurement `y = R^T (d - p) + n` in the body frame. With `Y = (y, 0,
     /// 1, -1)` the innovation `z = X_hat Y - b` is `R_hat y + p_hat - d_hat`,
     /// linear in the error: `H = [0, 0, -I, (I at d_k), 0, 0]`, noise
-    /// `N = R_hat diag(var) R_hat^T`. Gain `K = P H^T S^-1` with the Cholesky
-    /// factor of `S = H P H^T + N`; `X <- Exp(K_x z) X`, `b <- b + K_b z`,
-    /// `P <- (I - K H) P (I - K H)^T + K N K^T` (Joseph form). On a failed
-    /// factorisation or a non-finite result nothing changes.
-    // Block indices address several block arrays at once.
-    #[allow(clippy::needless_range_loop)]
+    /// `N = R_hat diag(var) R_hat^T`. With the Cholesky factor `S = H P H^T +
+    /// N = L L^T` and `M = P H^T L^-T`: the correction is `K z = M (L^-1 z)`,
+    /// `X <- Exp(K_x z) X`, `b <- b + K_b z`, and `P <- P - M M^T` (that is
+    /// `P - K S K^T`, symmetric by construction; `H` is a difference of two
+    /// identity blocks, so no product with it is formed). On a failed
+    /// factorisation (S not positive definite) or a non-finite result nothing
+    /// changes.
     fn correct(
         &mut self,
         slots: &[usize],
@@ -799,110 +811,91 @@ impl Inekf {
         var: &[Vector3<f64>],
     ) -> Result<(), RejectReason> {
         // Callers pass distinct occupied slots, at most CAPACITY of them.
-        let m = slots.len().min(pos.len()).min(var.len());
+        let m = slots.len().min(pos.len()).min(var.len()).min(CAPACITY);
         if m == 0 {
             return Ok(());
         }
+        let n_meas = 3 * m;
         let active = self.active();
-        let act = active.as_slice();
+        // Scalar indices of the active state.
+        let mut rows = [0usize; DIM];
+        let mut n = 0;
+        for &b in active.as_slice() {
+            for k in 0..3 {
+                rows[n] = 3 * b + k;
+                n += 1;
+            }
+        }
+        let rows = &rows[..n];
         let r = self.rotation;
         let p_cov = &self.cov;
-        // Innovation, noise, P H^T (block rows of the active state).
-        let mut z = [Vector3::zeros(); CAPACITY];
-        let mut noise = [Matrix3::zeros(); CAPACITY];
-        let mut pht = [[Matrix3::zeros(); CAPACITY]; BLOCKS];
-        for k in 0..m {
-            let s = slots[k];
-            z[k] = r * pos[k] + self.position - self.contacts[s];
-            noise[k] = r * Matrix3::from_diagonal(&var[k]) * r.transpose();
-            for &b in act {
-                pht[b][k] = block(p_cov, b, foot_block(slots[k])) - block(p_cov, b, POS);
-            }
-        }
-        // S = H P H^T + N, padded with the identity to the fixed size.
-        let mut s_mat = SMatrix::<f64, MEAS, MEAS>::identity();
-        for k in 0..m {
-            for l in 0..m {
-                let mut b = pht[foot_block(slots[k])][l] - pht[POS][l];
-                if k == l {
-                    b += noise[k];
+        // Innovation z and P H^T (by scalar state index).
+        let mut z = [0.0; MEAS];
+        let mut pht = [[0.0; MEAS]; DIM];
+        for (k, &slot) in slots[..m].iter().enumerate() {
+            let zk = r * pos[k] + self.position - self.contacts[slot];
+            let fb = foot_block(slot);
+            for a in 0..3 {
+                z[3 * k + a] = zk[a];
+                for &i in rows {
+                    pht[i][3 * k + a] = p_cov[(i, 3 * fb + a)] - p_cov[(i, 3 * POS + a)];
                 }
-                s_mat.fixed_view_mut::<3, 3>(3 * k, 3 * l).copy_from(&b);
             }
         }
-        if !s_mat.iter().all(|x| x.is_finite()) {
-            return self.reject(RejectReason::NonFiniteResult);
+        // S = H P H^T + N.
+        let mut s_mat = [[0.0; MEAS]; MEAS];
+        for (k, &slot) in slots[..m].iter().enumerate() {
+            let fb = foot_block(slot);
+            let noise = r * Matrix3::from_diagonal(&var[k]) * r.transpose();
+            for a in 0..3 {
+                let row = 3 * k + a;
+                for col in 0..n_meas {
+                    s_mat[row][col] = pht[3 * fb + a][col] - pht[3 * POS + a][col];
+                }
+                for b in 0..3 {
+                    s_mat[row][3 * k + b] += noise[(a, b)];
+                }
+            }
         }
-        let s_sym = (s_mat + s_mat.transpose()) * 0.5;
-        let Some(chol) = Cholesky::new(s_sym) else {
+        // S is symmetric in exact arithmetic; use its lower triangle.
+        let Some(l) = cholesky(&s_mat, n_meas) else {
             return self.reject(RejectReason::SingularInnovation);
         };
-        let s_inv = chol.inverse();
-        let s_inv_block = |k: usize, l: usize| -> Matrix3<f64> {
-            s_inv.fixed_view::<3, 3>(3 * k, 3 * l).into_owned()
-        };
-        // K = P H^T S^-1, and the correction K z.
-        let mut gain = [[Matrix3::zeros(); CAPACITY]; BLOCKS];
-        let mut delta = [Vector3::zeros(); BLOCKS];
-        for &b in act {
-            for l in 0..m {
-                let mut kb = Matrix3::zeros();
-                for k in 0..m {
-                    kb += pht[b][k] * s_inv_block(k, l);
-                }
-                gain[b][l] = kb;
-                delta[b] += kb * z[l];
-            }
+        // w = L^-1 z; M = P H^T L^-T (row i solves L m_i = pht_i).
+        let w = forward_solve(&l, n_meas, &z);
+        let mut gain = [[0.0; MEAS]; DIM];
+        let mut delta = [0.0; DIM];
+        for &i in rows {
+            gain[i] = forward_solve(&l, n_meas, &pht[i]);
+            delta[i] = (0..n_meas).map(|c| gain[i][c] * w[c]).sum();
         }
-        // Joseph form: X = (I - K H) P; P' = X (I - K H)^T + K N K^T.
-        let x_mat = &mut self.scratch_b;
-        x_mat.copy_from(p_cov);
-        for &rb in act {
-            for &c in act {
-                let mut b = Matrix3::zeros();
-                for k in 0..m {
-                    b += gain[rb][k] * pht[c][k].transpose();
-                }
-                let mut v = x_mat.fixed_view_mut::<3, 3>(3 * rb, 3 * c);
-                v -= b;
-            }
-        }
-        let x_mat = &self.scratch_b;
-        let mut xht = [[Matrix3::zeros(); CAPACITY]; BLOCKS];
-        let mut kn = [[Matrix3::zeros(); CAPACITY]; BLOCKS];
-        for &rb in act {
-            for k in 0..m {
-                xht[rb][k] = block(x_mat, rb, foot_block(slots[k])) - block(x_mat, rb, POS);
-                kn[rb][k] = gain[rb][k] * noise[k];
-            }
-        }
+        // P' = P - M M^T on the active block.
         let out = &mut self.scratch_a;
-        out.copy_from(x_mat);
-        for &rb in act {
-            for &c in act {
-                let mut b = Matrix3::zeros();
-                for k in 0..m {
-                    b += (kn[rb][k] - xht[rb][k]) * gain[c][k].transpose();
-                }
-                add_block(out, rb, c, &b);
+        out.copy_from(p_cov);
+        for (a, &i) in rows.iter().enumerate() {
+            for &j in &rows[..=a] {
+                let mm: f64 = (0..n_meas).map(|c| gain[i][c] * gain[j][c]).sum();
+                let v = p_cov[(i, j)] - mm;
+                out[(i, j)] = v;
+                out[(j, i)] = v;
             }
         }
-        symmetrize_into(&self.scratch_a, &mut self.scratch_b);
+        let part = |b: usize| Vector3::new(delta[3 * b], delta[3 * b + 1], delta[3 * b + 2]);
         // The new mean.
-        let d_phi = delta[PHI];
+        let d_phi = part(PHI);
         let dr = crate::so3::exp(&d_phi);
         let jl = gamma1(&d_phi);
         let rotation = renormalize(&(dr * r));
-        let velocity = dr * self.velocity + jl * delta[VEL];
-        let position = dr * self.position + jl * delta[POS];
+        let velocity = dr * self.velocity + jl * part(VEL);
+        let position = dr * self.position + jl * part(POS);
         let mut contacts = self.contacts;
         for (slot, id) in self.slot_foot.iter().enumerate() {
             if id.is_some() {
-                contacts[slot] = dr * contacts[slot] + jl * delta[foot_block(slot)];
+                contacts[slot] = dr * contacts[slot] + jl * part(foot_block(slot));
             }
         }
-        let gyro_bias = self.gyro_bias + delta[BIAS_G];
-        let accel_bias = self.accel_bias + delta[BIAS_A];
+        let gyro_bias = self.gyro_bias + part(BIAS_G);
+        let accel_bias = self.accel_bias + part(BIAS_A);
         let mean_finite = rotation
             .iter()
             .chain(&velocity)
@@ -911,10 +904,10 @@ impl Inekf {
             .chain(&accel_bias)
             .chain(contacts.iter().flat_map(|c| c.iter()))
             .all(|x| x.is_finite());
-        if !mean_finite || !self.active_finite(&self.scratch_b, &active) {
+        if !mean_finite || !self.scratch_a.iter().all(|x| x.is_finite()) {
             return self.reject(RejectReason::NonFiniteResult);
         }
-        std::mem::swap(&mut self.cov, &mut self.scratch_b);
+        std::mem::swap(&mut self.cov, &mut self.scratch_a);
         self.rotation = rotation;
         self.velocity = velocity;
         self.position = position;
@@ -953,14 +946,6 @@ impl Inekf {
         self.cov.fixed_columns_mut::<3>(3 * fb).fill(0.0);
         self.slot_foot[slot] = None;
         self.contacts[slot] = Vector3::zeros();
-    }
-
-    fn active_finite(&self, m: &Covariance, active: &Active) -> bool {
-        let act = active.as_slice();
-        act.iter().all(|&i| {
-            act.iter()
-                .all(|&j| block(m, i, j).iter().all(|x| x.is_finite()))
-        })
     }
 
     fn debug_check(&self) {
@@ -1143,13 +1128,45 @@ impl Inekf {
     }
 }
 
-/// `dst = (src + src^T) / 2`.
-fn symmetrize_into(src: &Covariance, dst: &mut Covariance) {
-    for j in 0..DIM {
-        for i in 0..DIM {
-            dst[(i, j)] = 0.5 * (src[(i, j)] + src[(j, i)]);
+/// Lower Cholesky factor of the leading `n x n` block of a symmetric matrix
+/// (its lower triangle is read); `None` unless positive definite and finite.
+// Textbook index loops: the row and column indices address two matrices.
+#[allow(clippy::needless_range_loop)]
+fn cholesky(s: &[[f64; MEAS]; MEAS], n: usize) -> Option<[[f64; MEAS]; MEAS]> {
+    let mut l = [[0.0; MEAS]; MEAS];
+    for j in 0..n {
+        let mut d = s[j][j];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        let d = d.sqrt();
+        l[j][j] = d;
+        for i in j + 1..n {
+            let mut x = s[i][j];
+            for k in 0..j {
+                x -= l[i][k] * l[j][k];
+            }
+            l[i][j] = x / d;
         }
     }
+    Some(l)
+}
+
+/// `L^-1 b` for the lower triangular `n x n` factor `L`.
+#[allow(clippy::needless_range_loop)]
+fn forward_solve(l: &[[f64; MEAS]; MEAS], n: usize, b: &[f64; MEAS]) -> [f64; MEAS] {
+    let mut y = [0.0; MEAS];
+    for i in 0..n {
+        let mut x = b[i];
+        for k in 0..i {
+            x -= l[i][k] * y[k];
+        }
+        y[i] = x / l[i][i];
+    }
+    y
 }
 
 #[cfg(test)]
