@@ -283,3 +283,35 @@ pub fn teardown_prefix(prefix: &str) -> Result<TeardownReport, RuntimeError> {
     }
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_prefix_and_node_names_are_clear_errors() {
+        let e = iceoryx2_config("a/b").unwrap_err();
+        assert_eq!(
+            e,
+            RuntimeError::InvalidName {
+                kind: "prefix",
+                name: "a/b".to_string()
+            }
+        );
+        assert!(e.to_string().contains("prefix name \"a/b\""), "{e}");
+        let long = "x".repeat(10_000);
+        assert!(matches!(
+            create_node(&long, "clunit_"),
+            Err(RuntimeError::InvalidName { kind: "node", .. })
+        ));
+    }
+
+    #[test]
+    fn an_unused_prefix_has_no_nodes_and_nothing_to_tear_down() {
+        let prefix = format!("clunit{}_empty_", std::process::id());
+        assert!(list_nodes(&prefix).unwrap().is_empty());
+        let report = teardown_prefix(&prefix).unwrap();
+        assert!(report.was_clean(), "{report:?}");
+        assert!(leftover_files(&prefix).unwrap().is_empty());
+    }
+}
