@@ -370,7 +370,11 @@ pub struct GlobalEstimate {
     /// 1 when the centroids are an answer, 0 when too few hypotheses.
     pub valid: u8,
     /// Padding, zero.
-    pub _pad: [u8; 7],
+    pub _pad: [u8; 3],
+    /// Pooled hypotheses within `delta_t` of the prior the verifier was
+    /// given (the fused pose): the merge policy compares it with the chosen
+    /// centroid's support.
+    pub prior_support: u32,
 }
 
 /// Status bits of [`FusedPose::status`].

@@ -30,6 +30,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rt_config::FusionConfig;
 
+mod stage;
+pub use stage::{FusionStage, StageOutput};
+
 #[derive(Debug, Clone, Copy, Default)]
 struct Particle {
     x: f64,
@@ -120,6 +123,17 @@ impl ParticleFilter {
             p.w = w;
         }
         self.initialized = true;
+    }
+
+    /// Forgets the particles (not localized until the next [`Self::reset`]).
+    pub fn uninitialize(&mut self) {
+        self.initialized = false;
+    }
+
+    /// Takes `odometry` at `t` as the reference of the next increment without
+    /// moving the particles (while the robot is down).
+    pub fn reanchor(&mut self, t: f64, odometry: &Pose) {
+        self.last_odometry = Some((t, *odometry));
     }
 
     /// Adds heading noise of the configured fall std to every particle.

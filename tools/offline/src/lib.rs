@@ -27,8 +27,9 @@ pub trait Localizer {
     fn odometry(&mut self, t: f64, odometry: &Pose);
     /// One camera frame of observations (body frame) at time `t`.
     fn landmarks(&mut self, t: f64, observations: &[Observation]);
-    /// The odometry source saw a fall begin at `t` (s). The default ignores it.
-    fn fall(&mut self, _t: f64) {}
+    /// The odometry source's fall flag changed at `t` (s) to `fallen`
+    /// (called before that sample's [`Localizer::odometry`]). The default ignores it.
+    fn fall(&mut self, _t: f64, _fallen: bool) {}
     /// The current output (at the last odometry time).
     fn output(&self) -> PoseOutput;
 }

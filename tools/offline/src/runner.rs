@@ -84,11 +84,11 @@ pub fn run(
             localizer.landmarks(f.t, &f.observations);
             next_frame += 1;
         }
-        localizer.odometry(od.t, &od.pose);
-        if od.fallen && !was_fallen {
-            localizer.fall(od.t);
+        if od.fallen != was_fallen {
+            localizer.fall(od.t, od.fallen);
+            was_fallen = od.fallen;
         }
-        was_fallen = od.fallen;
+        localizer.odometry(od.t, &od.pose);
         while next_frame < landmarks.len() && landmarks[next_frame].t == od.t {
             let f = &landmarks[next_frame];
             localizer.landmarks(f.t, &f.observations);
@@ -201,8 +201,8 @@ mod tests {
         fn landmarks(&mut self, t: f64, _o: &[Observation]) {
             self.0.push(('l', t));
         }
-        fn fall(&mut self, t: f64) {
-            self.0.push(('f', t));
+        fn fall(&mut self, t: f64, fallen: bool) {
+            self.0.push((if fallen { 'f' } else { 'u' }, t));
         }
         fn output(&self) -> PoseOutput {
             PoseOutput::default()
@@ -237,8 +237,9 @@ mod tests {
                 ('o', 0.0),
                 ('o', 0.005),
                 ('l', 0.005),
-                ('o', 0.01),
                 ('f', 0.01),
+                ('o', 0.01),
+                ('u', 0.02),
                 ('o', 0.02),
                 ('l', 0.02)
             ]

@@ -1,0 +1,266 @@
+//! The merge stage (paper Fig. 2, "Merge Estimates"): the pose track (the
+//! particle filter, or Alg. 1's direct replacement), bootstrapping without
+//! an initial pose, the reset policy against the global verifier, resets
+//! from outside, and fall handling. The fusion process and the offline
+//! runner both drive this one struct.
+
+use crate::{Measurement, ParticleFilter};
+use claploc_geometry::{Pose, PoseMetric};
+use global_verifier::merge::{Decision, MergePolicy};
+use global_verifier::{GlobalResult, Prior};
+use rt_config::{Config, MergeConfig, StartPrior};
+use shared_types::pose_status;
+
+/// How the pose is kept between and across local estimates.
+enum Track {
+    /// Alg. 1 alone: the local estimate replaces the pose.
+    Direct(Option<(Pose, [f64; 9])>),
+    /// The particle filter.
+    Filter(Box<ParticleFilter>),
+}
+
+/// What the stage outputs at an odometry sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageOutput {
+    /// Pose, field frame (the origin while not localized).
+    pub pose: Pose,
+    /// Covariance, row-major 3x3 (m, m, rad).
+    pub cov: [f64; 9],
+    /// [`pose_status`] bits.
+    pub status: u32,
+    /// Support of the last local estimate used.
+    pub local_support: u32,
+    /// Support of the last global centroid chosen.
+    pub global_support: u32,
+    /// Resets since start.
+    pub resets: u32,
+}
+
+/// The merge stage.
+pub struct FusionStage {
+    track: Track,
+    policy: MergePolicy,
+    merge: MergeConfig,
+    start_prior: StartPrior,
+    odometry_only_after: f64,
+    last_odometry: Option<Pose>,
+    now: f64,
+    last_local_t: f64,
+    local_support: u32,
+    global_support: u32,
+    resets: u32,
+    fallen: bool,
+    recovering: bool,
+}
+
+impl FusionStage {
+    /// A stage for the config; `initial` is the pose known at start, if any.
+    pub fn new(config: &Config, initial: Option<Pose>) -> Self {
+        let track = if config.localize.particle_filter {
+            Track::Filter(Box::new(ParticleFilter::new(&config.fusion)))
+        } else {
+            Track::Direct(None)
+        };
+        let mut stage = Self {
+            track,
+            policy: MergePolicy::new(
+                &config.merge,
+                PoseMetric {
+                    heading_scale: config.clap.heading_scale,
+                },
+            ),
+            merge: config.merge.clone(),
+            start_prior: config.localize.start_prior,
+            odometry_only_after: config.localize.odometry_only_after_s,
+            last_odometry: None,
+            now: 0.0,
+            last_local_t: f64::NEG_INFINITY,
+            local_support: 0,
+            global_support: 0,
+            resets: 0,
+            fallen: false,
+            recovering: false,
+        };
+        if let Some(p) = initial {
+            stage.reset_to(&p, None);
+        }
+        stage
+    }
+
+    /// The current pose, `None` while not localized.
+    pub fn pose(&self) -> Option<Pose> {
+        match &self.track {
+            Track::Direct(p) => p.map(|(p, _)| p),
+            Track::Filter(f) => f.initialized().then(|| f.estimate().pose),
+        }
+    }
+
+    /// True from a fall until the verifier has given the heading back.
+    pub fn recovering(&self) -> bool {
+        self.recovering
+    }
+
+    /// The prior the verifier should choose its centroid with.
+    pub fn prior(&self) -> Prior {
+        match (self.pose(), self.start_prior) {
+            (Some(p), _) if self.recovering => Prior::Position(p),
+            (Some(p), _) => Prior::Pose(p),
+            (None, StartPrior::OwnHalf) => Prior::OwnHalf,
+            (None, StartPrior::None) => Prior::None,
+        }
+    }
+
+    fn reset_to(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {
+        match &mut self.track {
+            Track::Direct(p) => {
+                let (sp, sh) = spread.unwrap_or((0.15, 0.05));
+                *p = Some((
+                    *pose,
+                    [sp * sp, 0.0, 0.0, 0.0, sp * sp, 0.0, 0.0, 0.0, sh * sh],
+                ));
+            }
+            Track::Filter(f) => f.reset(pose, spread),
+        }
+        self.policy.clear();
+    }
+
+    /// One odometry sample at `t` (s): the odometry-frame pose and whether
+    /// the odometry source sees the robot down. Returns true when a fall
+    /// begins (the caller clears the verifier's pool: its hypotheses were
+    /// carried with a heading that is now lost).
+    pub fn odometry(&mut self, t: f64, odometry: &Pose, fallen: bool) -> bool {
+        let fall_begins = fallen && !self.fallen;
+        self.fallen = fallen;
+        self.now = t;
+        let last = self.last_odometry.replace(*odometry);
+        if fall_begins {
+            self.begin_fall();
+        }
+        // while down the body's yaw is ill-defined: the track stays put and
+        // is re-anchored to the odometry when the robot is up again
+        if fallen {
+            if let Track::Filter(f) = &mut self.track {
+                f.reanchor(t, odometry);
+            }
+            return fall_begins;
+        }
+        match (&mut self.track, last) {
+            (Track::Direct(Some((p, _))), Some(last)) => *p = p.compose(&last.between(odometry)),
+            (Track::Direct(_), _) => {}
+            (Track::Filter(f), _) => f.predict(t, odometry),
+        }
+        fall_begins
+    }
+
+    fn begin_fall(&mut self) {
+        if let Track::Filter(f) = &mut self.track {
+            f.widen_heading();
+        }
+        self.policy.clear();
+        self.recovering = self.pose().is_some();
+    }
+
+    /// A fall reported from outside (`ResetRequest` of kind fallen).
+    pub fn fall_reported(&mut self) {
+        self.begin_fall();
+    }
+
+    /// A local CLAP estimate of a frame at `t`.
+    pub fn local(&mut self, t: f64, m: &Measurement) {
+        if self.fallen {
+            return;
+        }
+        let used = match &mut self.track {
+            Track::Direct(p @ Some(_)) => {
+                *p = Some((m.pose, m.cov));
+                true
+            }
+            Track::Direct(None) => false,
+            Track::Filter(f) => f.update(m),
+        };
+        if used {
+            self.local_support = m.support;
+            self.last_local_t = t;
+        }
+    }
+
+    /// The verifier's answer; `prior_support` is its support near the
+    /// current pose (on the same pooled hypotheses), `odometry` the odometry
+    /// pose at the answer's time. Bootstraps, recovers after a fall, or
+    /// applies the merge policy; returns the decision taken.
+    pub fn global(&mut self, g: &GlobalResult, prior_support: u32, odometry: &Pose) -> Decision {
+        self.global_support = g.chosen_support();
+        let supported = g.chosen_support() >= self.merge.min_support;
+        let Some(p) = self.pose() else {
+            // bootstrapping: the chosen centroid seeds the pose once supported;
+            // without a start prior the symmetric tie cannot be broken
+            if self.start_prior != StartPrior::None && supported {
+                self.reset_to(&g.chosen_pose(), None);
+                return Decision::Reset(g.chosen_pose());
+            }
+            return Decision::WeakGlobal;
+        };
+        if self.recovering {
+            if supported && !self.fallen {
+                self.reset_to(&g.chosen_pose(), None);
+                self.recovering = false;
+                self.resets += 1;
+                return Decision::Reset(g.chosen_pose());
+            }
+            return Decision::WeakGlobal;
+        }
+        let d = self.policy.step(&p, prior_support, g, odometry);
+        if let Decision::Reset(q) = d {
+            self.reset_to(&q, None);
+            self.resets += 1;
+        }
+        d
+    }
+
+    /// Sets the pose from outside (referee placement, penalty return);
+    /// `spread` (m, rad) or the configured reset spread.
+    pub fn set_pose(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {
+        self.reset_to(pose, spread);
+        self.recovering = false;
+        self.resets += 1;
+    }
+
+    /// Forgets the pose: bootstraps again with the given start prior
+    /// (`OwnHalf` for "set the own-half prior", `None` for a global re-init).
+    pub fn reinitialize(&mut self, start_prior: StartPrior) {
+        match &mut self.track {
+            Track::Direct(p) => *p = None,
+            Track::Filter(f) => f.uninitialize(),
+        }
+        self.start_prior = start_prior;
+        self.recovering = false;
+        self.policy.clear();
+    }
+
+    /// The output at the last odometry time. (The RESET status bit is the
+    /// publisher's: set it when `resets` grew since its previous output.)
+    pub fn output(&self) -> StageOutput {
+        let (pose, cov, mut status) = match &self.track {
+            Track::Direct(Some((p, c))) => (*p, *c, pose_status::LOCALIZED),
+            Track::Filter(f) if f.initialized() => {
+                let e = f.estimate();
+                (e.pose, e.cov, pose_status::LOCALIZED)
+            }
+            _ => (Pose::IDENTITY, [0.0; 9], pose_status::NOT_LOCALIZED),
+        };
+        if self.now - self.last_local_t > self.odometry_only_after {
+            status |= pose_status::ODOMETRY_ONLY;
+        }
+        if self.recovering || self.fallen {
+            status |= pose_status::FALLEN;
+        }
+        StageOutput {
+            pose,
+            cov,
+            status,
+            local_support: self.local_support,
+            global_support: self.global_support,
+            resets: self.resets,
+        }
+    }
+}
