@@ -30,10 +30,15 @@
 //! one it needs some predicted pose: it starts at the centre of the own half
 //! facing the opponent goal, `(-length/4, 0, 0)` (whatever the start prior:
 //! with `none` the choice is as good as any), reports `NOT_LOCALIZED`, and
-//! uses `bootstrap_gate` instead of `gate` (and, for RANSAC, the larger of
-//! `bootstrap_gate` and `ransac_gate`). The first match that converges with
-//! at least `bootstrap_min_pairs` pairs is taken as is (no blending with a
-//! guess) and localizes it.
+//! uses `bootstrap_gate` instead of `gate`. RANSAC, while not localized,
+//! takes every same-label landmark as a candidate (no gate around the guess)
+//! and, among hypotheses with equally many inliers, prefers with the
+//! `own-half` start prior the one deeper in the own half and facing the
+//! opponent half (largest `cos(theta) - x`: the field's point symmetry makes
+//! a pose and its mirror equally good, and near the halfway line only the
+//! heading tells them apart), otherwise the smaller residual. The first match
+//! that converges with at least `bootstrap_min_pairs` pairs is taken as is
+//! (no blending with a guess) and localizes it.
 
 use crate::map_index::MapIndex;
 use crate::observations::ObservationBuffer;
@@ -43,7 +48,7 @@ use claploc_geometry::{Pose, angle_diff};
 use claploc_offline::{Localizer, PoseOutput};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rt_config::{Config, IlmConfig, LandmarkMap, VisionConfig};
+use rt_config::{Config, IlmConfig, LandmarkMap, StartPrior, VisionConfig};
 use scenario::Observation;
 use shared_types::pose_status;
 
@@ -68,6 +73,7 @@ struct Match {
 pub struct Ilm {
     cfg: IlmConfig,
     variant: IlmVariant,
+    start_prior: StartPrior,
     vision: VisionConfig,
     map: MapIndex,
     observations: ObservationBuffer,
@@ -113,6 +119,7 @@ impl Ilm {
         Ok(Self {
             cfg: config.ilm.clone(),
             variant,
+            start_prior: config.localize.start_prior,
             vision: config.vision.clone(),
             observations: ObservationBuffer::new(k),
             pairs: Vec::with_capacity(k),
@@ -199,12 +206,13 @@ impl Ilm {
     /// Step 1: the best RANSAC hypothesis from `predicted`, its inliers in
     /// `best_inliers`; `None` when no hypothesis has enough inliers.
     fn ransac(&mut self, predicted: Pose) -> Option<Pose> {
-        let gate = if self.localized {
-            self.cfg.ransac_gate
+        let gate = self.cfg.ransac_gate;
+        // bootstrapping: every same-label landmark is a candidate
+        let gate2 = if self.localized {
+            gate * gate
         } else {
-            self.cfg.ransac_gate.max(self.cfg.bootstrap_gate)
+            f64::INFINITY
         };
-        let gate2 = gate * gate;
         let slots = self.map.len();
         self.with_candidates.clear();
         for (j, o) in self.observations.items().iter().enumerate() {
@@ -286,12 +294,18 @@ impl Ilm {
                 self.inliers[j] = inlier;
                 count += inlier as usize;
             }
+            // tie-break key, larger is better (see the module docs)
+            let key = if !self.localized && self.start_prior == StartPrior::OwnHalf {
+                hypothesis.theta.cos() - hypothesis.x
+            } else {
+                -residual
+            };
             let better = match best {
                 None => true,
-                Some((c, r, _)) => count > c || (count == c && residual < r),
+                Some((c, k, _)) => count > c || (count == c && key > k),
             };
             if better {
-                best = Some((count, residual, hypothesis));
+                best = Some((count, key, hypothesis));
                 let k = self.observations.items().len();
                 self.best_inliers[..k].copy_from_slice(&self.inliers[..k]);
             }

@@ -198,6 +198,9 @@ fn ilm_bootstraps_from_the_own_half_centre() {
     for (variant, truth) in [
         (IlmVariant::Plain, Pose::new(-3.1, 0.3, 0.1)),
         (IlmVariant::Ransac, Pose::new(-2.4, 0.9, 0.25)),
+        // 4.4 m from the guess, near the halfway line (where only the
+        // heading tells the pose from its mirror)
+        (IlmVariant::Ransac, Pose::new(-0.3, -3.0, 0.2)),
     ] {
         let mut s = Synth::new(9);
         let config = s.config.clone();
