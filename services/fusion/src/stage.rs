@@ -264,3 +264,139 @@ impl FusionStage {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn global_at(p: Pose, support: u32) -> GlobalResult {
+        GlobalResult {
+            centroids: [p, p.mirrored()],
+            support: [support, support],
+            chosen: 0,
+            pooled: 500,
+        }
+    }
+
+    fn measurement(p: Pose) -> Measurement {
+        Measurement {
+            pose: p,
+            cov: [0.0009, 0.0, 0.0, 0.0, 0.0009, 0.0, 0.0, 0.0, 0.0001],
+            support: 20,
+        }
+    }
+
+    #[test]
+    fn bootstraps_from_a_supported_centroid_only() {
+        let cfg = Config::default();
+        let mut s = FusionStage::new(&cfg, None);
+        assert_eq!(s.prior(), Prior::OwnHalf);
+        assert!(s.output().status & pose_status::NOT_LOCALIZED != 0);
+        let p = Pose::new(-3.0, 1.0, 0.2);
+        assert_eq!(
+            s.global(&global_at(p, 5), 0, &Pose::IDENTITY),
+            Decision::WeakGlobal
+        );
+        assert!(s.pose().is_none());
+        assert_eq!(
+            s.global(&global_at(p, 50), 0, &Pose::IDENTITY),
+            Decision::Reset(p)
+        );
+        let q = s.pose().unwrap();
+        assert!(q.distance(&p) < 0.1);
+        assert!(s.output().status & pose_status::LOCALIZED != 0);
+    }
+
+    #[test]
+    fn without_a_start_prior_the_tie_is_not_broken() {
+        let mut cfg = Config::default();
+        cfg.localize.start_prior = StartPrior::None;
+        let mut s = FusionStage::new(&cfg, None);
+        let p = Pose::new(-3.0, 1.0, 0.2);
+        s.global(&global_at(p, 500), 0, &Pose::IDENTITY);
+        assert!(s.pose().is_none());
+    }
+
+    #[test]
+    fn merge_needs_confirmation_and_a_fall_bypasses_it() {
+        let cfg = Config::default();
+        let here = Pose::new(2.0, 1.0, 0.0);
+        let mut s = FusionStage::new(&cfg, Some(here));
+        let far = Pose::new(4.0, -1.0, 0.5);
+        let odo = Pose::IDENTITY;
+        assert_eq!(
+            s.global(&global_at(far, 100), 0, &odo),
+            Decision::Pending(far)
+        );
+        assert_eq!(
+            s.global(&global_at(far, 100), 0, &odo),
+            Decision::Reset(far)
+        );
+        assert_eq!(s.output().resets, 1);
+        // a fall: the heading is lost, the next supported answer resets at once,
+        // chosen by position
+        assert!(!s.odometry(1.0, &odo, false));
+        assert!(s.odometry(1.1, &odo, true));
+        assert!(s.recovering());
+        assert!(matches!(s.prior(), Prior::Position(_)));
+        assert!(s.output().status & pose_status::FALLEN != 0);
+        let turned = Pose::new(4.0, -1.0, 2.0);
+        // still down: no reset
+        assert_eq!(
+            s.global(&global_at(turned, 100), 0, &odo),
+            Decision::WeakGlobal
+        );
+        s.odometry(3.0, &odo, false);
+        assert_eq!(
+            s.global(&global_at(turned, 100), 0, &odo),
+            Decision::Reset(turned)
+        );
+        assert!(!s.recovering());
+        assert_eq!(s.output().resets, 2);
+    }
+
+    #[test]
+    fn local_estimates_pull_and_odometry_only_is_flagged() {
+        let cfg = Config::default();
+        let mut s = FusionStage::new(&cfg, Some(Pose::new(0.0, 0.0, 0.0)));
+        let truth = Pose::new(0.1, 0.05, 0.02);
+        let mut t = 0.0;
+        for k in 0..200 {
+            t = k as f64 * 0.002;
+            s.odometry(t, &Pose::IDENTITY, false);
+            if k % 12 == 0 {
+                s.local(t, &measurement(truth));
+            }
+        }
+        let o = s.output();
+        assert!(o.pose.distance(&truth) < 0.03, "{:?}", o.pose);
+        assert!(o.status & pose_status::ODOMETRY_ONLY == 0);
+        s.odometry(t + 1.0, &Pose::IDENTITY, false);
+        assert!(s.output().status & pose_status::ODOMETRY_ONLY != 0);
+    }
+
+    #[test]
+    fn external_resets() {
+        let cfg = Config::default();
+        let mut s = FusionStage::new(&cfg, None);
+        let p = Pose::new(-1.0, -2.0, 1.0);
+        s.set_pose(&p, Some((0.01, 0.01)));
+        assert!(s.pose().unwrap().distance(&p) < 0.01);
+        s.reinitialize(StartPrior::OwnHalf);
+        assert!(s.pose().is_none());
+        assert_eq!(s.prior(), Prior::OwnHalf);
+    }
+
+    #[test]
+    fn direct_track_replaces_the_pose() {
+        let mut cfg = Config::default();
+        cfg.localize.particle_filter = false;
+        let mut s = FusionStage::new(&cfg, Some(Pose::IDENTITY));
+        let p = Pose::new(0.3, 0.1, 0.05);
+        s.local(0.0, &measurement(p));
+        assert_eq!(s.pose(), Some(p));
+        s.odometry(0.0, &Pose::IDENTITY, false);
+        s.odometry(0.1, &Pose::new(0.1, 0.0, 0.0), false);
+        assert!((s.pose().unwrap().x - (p.x + 0.1 * p.theta.cos())).abs() < 1e-9);
+    }
+}
