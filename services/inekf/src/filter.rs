@@ -671,18 +671,22 @@ impl Inekf {
             out[n] = (row, col, e);
             n += 1;
         };
-        put(VEL, PHI, gx * dt);
+        // Order matters for the in-place products: every row (column) is
+        // updated before any row (column) it reads is: p reads phi, v and the
+        // biases; v reads phi and the biases; phi and the feet read b_g; the
+        // bias rows never change.
         put(POS, PHI, gx * (0.5 * dt * dt));
         put(POS, VEL, Matrix3::identity() * dt);
-        put(PHI, BIAS_G, -rg1dt);
-        put(VEL, BIAS_G, -skew(&(v + g * dt)) * rg1dt - r * jv);
         put(
             POS,
             BIAS_G,
             -skew(&(p + v * dt + g * (0.5 * dt * dt))) * rg1dt - r * jp,
         );
-        put(VEL, BIAS_A, -rg1dt);
         put(POS, BIAS_A, -rg2dt2);
+        put(VEL, PHI, gx * dt);
+        put(VEL, BIAS_G, -skew(&(v + g * dt)) * rg1dt - r * jv);
+        put(VEL, BIAS_A, -rg1dt);
+        put(PHI, BIAS_G, -rg1dt);
         for (slot, id) in self.slot_foot.iter().enumerate() {
             if id.is_some() {
                 put(
@@ -757,21 +761,21 @@ impl Inekf {
         let mut e = [(0, 0, Matrix3::zeros()); 8 + CAPACITY];
         let ne = self.transition(w, a, dt, g1, g2, &mut e);
         let e = &e[..ne];
-        // scratch_a = Phi * Q: row blocks r += E[r, j] Q[j, .].
-        let (q, out) = (&self.scratch_b, &mut self.scratch_a);
-        out.copy_from(q);
+        // In place (see the entry order in `transition`): Phi * Q, row blocks
+        // r += E[r, j] Q[j, .]; then (Phi Q) * Phi^T, column blocks
+        // c += (Phi Q)[., j] E[c, j]^T.
+        let q = &mut self.scratch_b;
         for (row, j, ej) in e {
             for &c in act {
-                add_block(out, *row, c, &(ej * block(q, *j, c)));
+                let b = ej * block(q, *j, c);
+                add_block(q, *row, c, &b);
             }
         }
-        // scratch_b = (Phi Q) * Phi^T: column blocks c += (PhiQ)[., j] E[c, j]^T.
-        let (pq, out) = (&self.scratch_a, &mut self.scratch_b);
-        out.copy_from(pq);
         for (col, j, ej) in e {
             let et = ej.transpose();
             for &rb in act {
-                add_block(out, rb, *col, &(block(pq, rb, *j) * et));
+                let b = block(q, rb, *j) * et;
+                add_block(q, rb, *col, &b);
             }
         }
         // Symmetrise the active block in place; the result is in scratch_a.
@@ -1308,6 +1312,101 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The structured, in-place covariance propagation equals the dense
+    /// `Phi (P + G Qc G^T dt) Phi^T` with `G = diag(Ad_X, I)`.
+    #[test]
+    fn covariance_propagation_matches_the_dense_formula() {
+        let mut f = filter();
+        f.rotation = exp(&Vector3::new(0.1, 0.2, -0.3));
+        f.velocity = Vector3::new(0.3, -0.1, 0.02);
+        f.position = Vector3::new(-1.0, 0.5, 0.7);
+        for (slot, d) in [
+            (0, Vector3::new(-1.0, 0.6, 0.0)),
+            (2, Vector3::new(-0.9, 0.4, 0.0)),
+        ] {
+            f.slot_foot[slot] = Some(slot as u8);
+            f.contacts[slot] = d;
+        }
+        // A dense, correlated, positive definite covariance on the active part.
+        let active = f.active();
+        let mut p0 = Covariance::zeros();
+        for (a, &i) in active.as_slice().iter().enumerate() {
+            for (b, &j) in active.as_slice().iter().enumerate() {
+                let x = 0.001 * (1.0 + (a as f64 - b as f64).abs()).recip();
+                set_block(
+                    &mut p0,
+                    i,
+                    j,
+                    &(Matrix3::from_fn(|r, c| x * (1.0 + 0.1 * (r + c) as f64))),
+                );
+            }
+        }
+        p0 = p0 * p0.transpose() + Covariance::identity() * 1e-4;
+        for b in 0..BLOCKS {
+            if !active.as_slice().contains(&b) {
+                p0.fixed_rows_mut::<3>(3 * b).fill(0.0);
+                p0.fixed_columns_mut::<3>(3 * b).fill(0.0);
+            }
+        }
+        f.cov = p0;
+        let (gyro, accel, dt) = ([0.4, -0.2, 0.9], [0.3, 0.1, 9.7], 0.01);
+        let w = Vector3::from(gyro) - f.gyro_bias;
+        let a = Vector3::from(accel) - f.accel_bias;
+        let (_, g1, g2) = gammas(&(w * dt));
+        let mut e = [(0, 0, Matrix3::zeros()); 8 + CAPACITY];
+        let n = f.transition(&w, &a, dt, &g1, &g2, &mut e);
+        let mut phi = Covariance::identity();
+        for (r, c, b) in &e[..n] {
+            set_block(&mut phi, *r, *c, b);
+        }
+        let r = f.rotation;
+        let mut g = Covariance::identity();
+        let mut qc = Covariance::zeros();
+        for b in [PHI, VEL, POS, foot_block(0), foot_block(2)] {
+            set_block(&mut g, b, b, &r);
+            let x = match b {
+                PHI => r,
+                VEL => skew(&f.velocity) * r,
+                POS => skew(&f.position) * r,
+                _ => skew(&f.contacts[b - 3]) * r,
+            };
+            if b != PHI {
+                set_block(&mut g, b, PHI, &x);
+            }
+        }
+        set_block(&mut qc, PHI, PHI, &(Matrix3::identity() * f.gyro_var));
+        set_block(&mut qc, VEL, VEL, &(Matrix3::identity() * f.accel_var));
+        for s in [0, 2] {
+            set_block(
+                &mut qc,
+                foot_block(s),
+                foot_block(s),
+                &(Matrix3::identity() * f.contact_var),
+            );
+        }
+        set_block(
+            &mut qc,
+            BIAS_G,
+            BIAS_G,
+            &(Matrix3::identity() * f.gyro_bias_var),
+        );
+        set_block(
+            &mut qc,
+            BIAS_A,
+            BIAS_A,
+            &(Matrix3::identity() * f.accel_bias_var),
+        );
+        for b in 0..BLOCKS {
+            if !active.as_slice().contains(&b) {
+                set_block(&mut g, b, b, &Matrix3::zeros());
+            }
+        }
+        let dense = phi * (p0 + g * qc * g.transpose() * dt) * phi.transpose();
+        f.propagate(&gyro, &accel, dt).unwrap();
+        let err = (f.cov - dense).amax();
+        assert!(err < 1e-15 * dense.amax().max(1.0) * 100.0, "error {err}");
     }
 
     #[test]
