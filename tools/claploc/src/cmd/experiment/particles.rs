@@ -4,7 +4,7 @@
 //! largest count's.
 
 use super::runner;
-use super::suite::{Kind, Noise, PAPER_TRAJECTORIES, Spec};
+use super::suite::{self, Kind, Noise, PAPER_TRAJECTORIES, Spec};
 use super::{Common, command_line, sweep_ratios, write_file};
 use crate::methods::Method;
 use crate::progress;
@@ -32,19 +32,44 @@ pub struct Args {
     tolerance_pct: f64,
 }
 
-/// CLAP's accuracy with one particle count, averaged over the suite.
+/// One run's scores.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunScore {
+    /// Particles.
+    pub particles: usize,
+    /// The scenario's false-detection ratio, % (the group it is averaged in).
+    pub ratio_pct: i64,
+    /// Position MAE, m.
+    pub pos_mae_m: f64,
+    /// Heading MAE, deg.
+    pub heading_mae_deg: f64,
+    /// Divergence, %.
+    pub divergence_pct: f64,
+}
+
+/// CLAP's accuracy with one particle count on the scenarios of one
+/// false-detection ratio, averaged over trajectories and fusion seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupScore {
+    /// False-detection ratio, %.
+    pub ratio_pct: i64,
+    /// Mean position MAE, m.
+    pub pos_mae_m: f64,
+    /// Mean heading MAE, deg.
+    pub heading_mae_deg: f64,
+    /// Mean divergence, %.
+    pub divergence_pct: f64,
+    /// Runs averaged.
+    pub runs: usize,
+}
+
+/// CLAP's accuracy with one particle count, per ratio (ascending).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CountScore {
     /// Particles.
     pub particles: usize,
-    /// Mean position MAE over the runs, m.
-    pub pos_mae_m: f64,
-    /// Mean heading MAE over the runs, deg.
-    pub heading_mae_deg: f64,
-    /// Mean divergence over the runs, %.
-    pub divergence_pct: f64,
-    /// Runs averaged.
-    pub runs: usize,
+    /// One score per ratio, ascending.
+    pub groups: Vec<GroupScore>,
 }
 
 /// The measurement: scores per count (ascending) and the choice.
@@ -59,12 +84,28 @@ pub struct Sweep {
 }
 
 impl Sweep {
-    /// Whether `s` is within the tolerance of the reference in both
-    /// position and heading MAE (being better counts as within).
-    pub fn within(&self, s: &CountScore) -> bool {
+    /// The largest relative excess of `s` over the reference, over every
+    /// ratio group and both position and heading MAE (negative: better).
+    pub fn excess(&self, s: &CountScore) -> f64 {
         let r = &self.scores[self.reference];
-        s.pos_mae_m <= r.pos_mae_m * (1.0 + self.tolerance)
-            && s.heading_mae_deg <= r.heading_mae_deg * (1.0 + self.tolerance)
+        s.groups
+            .iter()
+            .zip(&r.groups)
+            .flat_map(|(g, rg)| {
+                [
+                    g.pos_mae_m / rg.pos_mae_m - 1.0,
+                    g.heading_mae_deg / rg.heading_mae_deg - 1.0,
+                ]
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Whether `s` is within the tolerance of the reference in position
+    /// and heading MAE on every ratio group (being better counts as within;
+    /// a group average alone would let the common-mode error of the
+    /// outlier runs hide the clean runs' loss).
+    pub fn within(&self, s: &CountScore) -> bool {
+        self.excess(s) <= self.tolerance
     }
 
     /// The smallest count from which on every larger count is within the
@@ -83,25 +124,41 @@ impl Sweep {
     }
 }
 
-/// Averages run scores `(particles, pos MAE, heading MAE, divergence)` per count.
-pub fn aggregate(runs: &[(usize, f64, f64, f64)], tolerance: f64) -> Option<Sweep> {
-    let mut counts: Vec<usize> = runs.iter().map(|r| r.0).collect();
+/// Averages run scores per count and ratio. `None` without runs, or when
+/// some count lacks a ratio that another has.
+pub fn aggregate(runs: &[RunScore], tolerance: f64) -> Option<Sweep> {
+    let mut counts: Vec<usize> = runs.iter().map(|r| r.particles).collect();
     counts.sort_unstable();
     counts.dedup();
-    let scores: Vec<CountScore> = counts
-        .iter()
-        .map(|&n| {
-            let mine: Vec<_> = runs.iter().filter(|r| r.0 == n).collect();
-            let k = mine.len() as f64;
-            CountScore {
-                particles: n,
-                pos_mae_m: mine.iter().map(|r| r.1).sum::<f64>() / k,
-                heading_mae_deg: mine.iter().map(|r| r.2).sum::<f64>() / k,
-                divergence_pct: mine.iter().map(|r| r.3).sum::<f64>() / k,
-                runs: mine.len(),
+    let mut ratios: Vec<i64> = runs.iter().map(|r| r.ratio_pct).collect();
+    ratios.sort_unstable();
+    ratios.dedup();
+    let mut scores = Vec::with_capacity(counts.len());
+    for &n in &counts {
+        let mut groups = Vec::with_capacity(ratios.len());
+        for &r in &ratios {
+            let mine: Vec<&RunScore> = runs
+                .iter()
+                .filter(|x| x.particles == n && x.ratio_pct == r)
+                .collect();
+            if mine.is_empty() {
+                return None;
             }
-        })
-        .collect();
+            let k = mine.len() as f64;
+            let mean = |f: fn(&RunScore) -> f64| mine.iter().map(|x| f(x)).sum::<f64>() / k;
+            groups.push(GroupScore {
+                ratio_pct: r,
+                pos_mae_m: mean(|x| x.pos_mae_m),
+                heading_mae_deg: mean(|x| x.heading_mae_deg),
+                divergence_pct: mean(|x| x.divergence_pct),
+                runs: mine.len(),
+            });
+        }
+        scores.push(CountScore {
+            particles: n,
+            groups,
+        });
+    }
     let reference = scores.len().checked_sub(1)?;
     Some(Sweep {
         scores,
@@ -113,22 +170,37 @@ pub fn aggregate(runs: &[(usize, f64, f64, f64)], tolerance: f64) -> Option<Swee
 /// The Markdown table of the measurement.
 pub fn table(sweep: &Sweep) -> String {
     let r = &sweep.scores[sweep.reference];
-    let mut s = format!(
-        "| particles | position MAE (m) | heading MAE (deg) | divergence (%) | position vs {0} | heading vs {0} | within {1} % |\n\
-         |---:|---:|---:|---:|---:|---:|:-:|\n",
+    let mut s = String::from("| particles |");
+    let mut rule = String::from("|---:|");
+    for g in &r.groups {
+        let _ = write!(
+            s,
+            " position MAE at {0} % (m) | heading MAE at {0} % (deg) | divergence at {0} % |",
+            g.ratio_pct
+        );
+        rule.push_str("---:|---:|---:|");
+    }
+    let _ = writeln!(
+        s,
+        " worst vs {} | within {} % |",
         r.particles,
         super::report::num(100.0 * sweep.tolerance, 0)
     );
+    rule.push_str("---:|:-:|\n");
+    s.push_str(&rule);
     for c in &sweep.scores {
+        let _ = write!(s, "| {} |", c.particles);
+        for g in &c.groups {
+            let _ = write!(
+                s,
+                " {:.4} | {:.3} | {:.2} % |",
+                g.pos_mae_m, g.heading_mae_deg, g.divergence_pct
+            );
+        }
         let _ = writeln!(
             s,
-            "| {} | {:.4} | {:.3} | {:.2} | {:+.1} % | {:+.1} % | {} |",
-            c.particles,
-            c.pos_mae_m,
-            c.heading_mae_deg,
-            c.divergence_pct,
-            100.0 * (c.pos_mae_m / r.pos_mae_m - 1.0),
-            100.0 * (c.heading_mae_deg / r.heading_mae_deg - 1.0),
+            " {:+.1} % | {} |",
+            100.0 * sweep.excess(c),
             if sweep.within(c) { "yes" } else { "no" }
         );
     }
@@ -202,7 +274,13 @@ pub fn run(a: Args) -> Result<(), String> {
             .map_err(|e| format!("{} with {n} particles: {e}", specs[i].id()))?;
         pb.inc(1);
         let m = r.metrics;
-        Ok((n, m.pos_mae_m, m.heading_mae_deg, m.divergence_pct))
+        Ok(RunScore {
+            particles: n,
+            ratio_pct: suite::percent(specs[i].outlier_ratio),
+            pos_mae_m: m.pos_mae_m,
+            heading_mae_deg: m.heading_mae_deg,
+            divergence_pct: m.divergence_pct,
+        })
     })?;
     pb.finish_and_clear();
     let sweep = aggregate(&runs, a.tolerance_pct / 100.0)
@@ -237,10 +315,15 @@ pub fn run(a: Args) -> Result<(), String> {
         "tolerance_pct": a.tolerance_pct,
         "scores": sweep.scores.iter().map(|c| serde_json::json!({
             "particles": c.particles,
-            "pos_mae_m": c.pos_mae_m,
-            "heading_mae_deg": c.heading_mae_deg,
-            "divergence_pct": c.divergence_pct,
-            "runs": c.runs,
+            "worst_excess": sweep.excess(c),
+            "within": sweep.within(c),
+            "by_ratio": c.groups.iter().map(|g| serde_json::json!({
+                "ratio_pct": g.ratio_pct,
+                "pos_mae_m": g.pos_mae_m,
+                "heading_mae_deg": g.heading_mae_deg,
+                "divergence_pct": g.divergence_pct,
+                "runs": g.runs,
+            })).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
         "chosen": chosen,
         "default": default,
@@ -263,27 +346,50 @@ mod tests {
 
     #[test]
     fn the_choice_is_the_smallest_count_from_which_on_all_are_within() {
+        let run = |particles, ratio_pct, pos, head| RunScore {
+            particles,
+            ratio_pct,
+            pos_mae_m: pos,
+            heading_mae_deg: head,
+            divergence_pct: 0.0,
+        };
         let runs = vec![
-            (50, 0.060, 1.00, 0.0),
-            (100, 0.0400, 0.80, 0.0), // within by luck
-            (200, 0.0450, 0.90, 0.0), // heading 12 % worse: not within
-            (300, 0.0415, 0.81, 0.0),
-            (300, 0.0405, 0.83, 0.0), // two seeds: mean 0.041, 0.82
-            (1000, 0.0400, 0.80, 0.0),
+            run(50, 0, 0.060, 1.00),
+            run(50, 120, 0.060, 1.00),
+            run(100, 0, 0.0400, 0.80), // within by luck
+            run(100, 120, 0.0400, 0.80),
+            run(200, 0, 0.0400, 0.90), // heading 12.5 % worse on clean data
+            run(200, 120, 0.0400, 0.70),
+            run(300, 0, 0.0415, 0.81),
+            run(300, 0, 0.0405, 0.83), // two seeds: mean 0.041, 0.82
+            run(300, 120, 0.0400, 0.80),
+            run(1000, 0, 0.0400, 0.80),
+            run(1000, 120, 0.0400, 0.80),
         ];
         let s = aggregate(&runs, 0.05).unwrap();
         assert_eq!(s.scores.len(), 5);
-        assert_eq!(s.scores[3].runs, 2);
-        assert!((s.scores[3].pos_mae_m - 0.041).abs() < 1e-12);
-        assert!(s.within(&s.scores[1]) && !s.within(&s.scores[2]));
+        assert_eq!(s.scores[3].groups[0].runs, 2);
+        assert!((s.scores[3].groups[0].pos_mae_m - 0.041).abs() < 1e-12);
+        assert!(s.within(&s.scores[1]));
+        // the average over both groups (0.8 deg) would hide it
+        assert!(!s.within(&s.scores[2]));
+        assert!((s.excess(&s.scores[2]) - 0.125).abs() < 1e-12);
         assert_eq!(s.chosen(), 300);
         let t = table(&s);
-        assert!(t.contains("| 300 | 0.0410 | 0.820 |"), "{t}");
         assert!(
-            t.contains("| 200 | 0.0450 | 0.900 | 0.00 | +12.5 % | +12.5 % | no |"),
+            t.starts_with("| particles | position MAE at 0 % (m) |"),
             "{t}"
         );
+        assert!(
+            t.contains(
+                "| 300 | 0.0410 | 0.820 | 0.00 % | 0.0400 | 0.800 | 0.00 % | +2.5 % | yes |"
+            ),
+            "{t}"
+        );
+        assert!(t.contains("| +12.5 % | no |"), "{t}");
         assert!(aggregate(&[], 0.05).is_none());
+        // a count without one of the ratios cannot be compared
+        assert!(aggregate(&runs[..3], 0.05).is_none());
     }
 }
 
@@ -317,7 +423,7 @@ mod run_tests {
         .args;
         run(a).unwrap();
         let md = std::fs::read_to_string(dir.path().join("particles.md")).unwrap();
-        assert!(md.contains("| particles | position MAE (m) |"), "{md}");
+        assert!(md.contains("| particles | position MAE at 0 % (m) |"), "{md}");
         let json: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(dir.path().join("particles.json")).unwrap(),
         )
@@ -325,7 +431,7 @@ mod run_tests {
         let scores = json["scores"].as_array().unwrap();
         assert_eq!(scores.len(), 2);
         assert_eq!(scores[0]["particles"], 20);
-        assert_eq!(scores[0]["runs"], 3);
+        assert_eq!(scores[0]["by_ratio"][0]["runs"], 3);
         let chosen = json["chosen"].as_u64().unwrap();
         assert!(chosen == 20 || chosen == 200);
     }
