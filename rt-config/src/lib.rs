@@ -13,6 +13,7 @@ mod error;
 mod field;
 mod fusion;
 mod inekf;
+mod intake;
 mod localize;
 mod runtime;
 mod vision;
@@ -26,6 +27,7 @@ pub use error::{ConfigError, Validator};
 pub use field::{FieldConfig, FieldDimensions, LandmarkMap, MapLandmark};
 pub use fusion::FusionConfig;
 pub use inekf::InekfConfig;
+pub use intake::{IntakeConfig, KeepOrder};
 pub use localize::{LocalizeConfig, StartPrior};
 pub use runtime::{MAX_PREFIX_LEN, RuntimeConfig, ServiceSettings};
 pub use vision::VisionConfig;
@@ -54,6 +56,8 @@ pub struct Config {
     pub amcl: AmclConfig,
     /// `[ilm]`: the Iterative Landmark Matching baseline (with and without RANSAC).
     pub ilm: IlmConfig,
+    /// `[intake]`: validation and pacing of landmark frames.
+    pub intake: IntakeConfig,
     /// `[runtime]`: the real-time service processes (prefix, health, pinning).
     pub runtime: RuntimeConfig,
 }
@@ -110,6 +114,7 @@ impl Config {
         self.fusion.validate(&mut v);
         self.amcl.validate(&mut v);
         self.ilm.validate(&mut v);
+        self.intake.validate(&mut v);
         self.runtime.validate(&mut v);
         v.check(
             self.merge.delta_c <= 4.0 * self.clap.delta_t,

@@ -2,6 +2,10 @@
 //! the weighted circular mean and the combined pose metric of the clustering.
 #![warn(missing_docs)]
 
+mod history;
+
+pub use history::PoseHistory;
+
 use core::f64::consts::{PI, TAU};
 pub use shared_types::Pose2d;
 
