@@ -3,6 +3,7 @@
 mod cmd;
 mod methods;
 mod progress;
+mod supervise;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -29,6 +30,11 @@ enum Command {
     Inekf(cmd::inekf::Args),
     /// Measure latencies (`--raw`: the iceoryx2 transport between two processes).
     Probe(cmd::probe::Args),
+    /// Start the real-time services of a config as processes and supervise them.
+    Run(cmd::run::Args),
+    /// The live demo: the services plus a simulated robot in real time, live
+    /// error against truth, a summary table and an SVG of the run.
+    Demo(Box<cmd::demo::Args>),
     /// Simulate a robot on a field and write a scenario file (and its picture).
     Sim(Box<cmd::sim::Args>),
 }
@@ -41,6 +47,8 @@ fn main() -> ExitCode {
         Command::Experiment(a) => cmd::experiment::run(a),
         Command::Inekf(a) => cmd::inekf::run(a),
         Command::Probe(a) => cmd::probe::run(a),
+        Command::Run(a) => cmd::run::run(a),
+        Command::Demo(a) => cmd::demo::run(*a),
         Command::Sim(a) => cmd::sim::run(*a),
     };
     match result {

@@ -1,8 +1,10 @@
 //! One module per subcommand.
 
+pub mod demo;
 pub mod eval;
 pub mod experiment;
 pub mod inekf;
 pub mod localize;
 pub mod probe;
+pub mod run;
 pub mod sim;

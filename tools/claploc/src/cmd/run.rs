@@ -1,0 +1,294 @@
+//! `claploc run`: starts the enabled services of a config, each as its own
+//! OS process, and supervises them until SIGINT/SIGTERM.
+//!
+//! The services find their binaries next to this executable
+//! (`claploc-intake`, `claploc-inekf`, `claploc-clap-local`,
+//! `claploc-global-verifier`, `claploc-fusion`), get `--config FILE
+//! --prefix P`, and apply their own pinning, priority and `mlockall` from
+//! the config. A child that exits or dies is reported, the prefix's dead
+//! nodes are cleaned up, and it is restarted after the back-off of
+//! `[runtime] restart_backoff_*`. On SIGINT/SIGTERM the children are stopped
+//! sensor side first (intake, inekf, clap-local, global-verifier, fusion:
+//! data stops at its source, and fusion, the one the planners read, is the
+//! last to go), each given a timeout before SIGKILL. The prefix is not torn
+//! down: other processes of the robot may use it; only dead nodes are
+//! cleaned up.
+
+use crate::supervise::{ChildSpec, Event, Stopped, Supervisor, service_binary};
+use rt_config::{Config, RuntimeConfig};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// Time each child gets to exit after SIGTERM before it is killed.
+pub const STOP_TIMEOUT: Duration = Duration::from_secs(3);
+/// How often the supervisor looks at its children: bounds the delay
+/// between a death and its cleanup and restart.
+pub const POLL_PERIOD: Duration = Duration::from_millis(10);
+
+/// Arguments of `claploc run`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Config file (TOML) passed to every service.
+    #[arg(long)]
+    config: PathBuf,
+    /// iceoryx2 prefix (default: the config's `runtime.prefix`).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Services to start, comma separated (default: the config's enabled ones).
+    #[arg(long, value_delimiter = ',')]
+    services: Option<Vec<String>>,
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<(), String> {
+    let config = Config::load(&a.config).map_err(|e| e.to_string())?;
+    let prefix = match a.prefix {
+        Some(p) => check_prefix(&config, p)?,
+        None => config.runtime.prefix.clone(),
+    };
+    let names = select_services(&config.runtime, a.services.as_deref())?;
+    claploc_runtime::shutdown::install().map_err(|e| e.to_string())?;
+    let bin_dir = locate_services(&names)?;
+    let config_path =
+        std::fs::canonicalize(&a.config).map_err(|e| format!("{}: {e}", a.config.display()))?;
+    let specs = names
+        .iter()
+        .map(|n| ChildSpec::service(n, &bin_dir, &config_path, &prefix))
+        .collect();
+    let mut sup = Supervisor::start(specs, &prefix, &config.runtime).map_err(|e| e.to_string())?;
+    for (name, pid) in sup.children() {
+        eprintln!("claploc run: started {name} (pid {})", pid.unwrap_or(0));
+    }
+    eprintln!(
+        "claploc run: {} services under prefix {prefix:?}; Ctrl-C or SIGTERM stops them",
+        names.len()
+    );
+    let mut events = Vec::new();
+    let result = loop {
+        if let Some(sig) = claploc_runtime::shutdown::requested() {
+            eprintln!("claploc run: stopping (signal {sig})");
+            break Ok(());
+        }
+        let polled = sup.poll(Instant::now(), &mut events);
+        for e in events.drain(..) {
+            report(&e);
+        }
+        if let Err(e) = polled {
+            break Err(e.to_string());
+        }
+        std::thread::sleep(POLL_PERIOD);
+    };
+    let stopped = sup.stop(STOP_TIMEOUT);
+    print_stopped(&stopped);
+    result?;
+    if stopped.iter().any(|s| !s.clean) {
+        return Err("not every service stopped cleanly".to_string());
+    }
+    Ok(())
+}
+
+fn report(e: &Event) {
+    eprintln!("claploc run: {e}");
+}
+
+/// One line per stopped child.
+pub fn print_stopped(stopped: &[Stopped]) {
+    for s in stopped {
+        let how = if s.killed {
+            " (did not stop on SIGTERM: killed)"
+        } else {
+            ""
+        };
+        eprintln!("claploc: stopped {}: {}{how}", s.name, s.status);
+    }
+}
+
+/// A `--prefix` value, checked with the config's own prefix rules.
+pub fn check_prefix(config: &Config, prefix: String) -> Result<String, String> {
+    let mut c = config.clone();
+    c.runtime.prefix = prefix.clone();
+    c.validate().map_err(|e| format!("--prefix: {e}"))?;
+    Ok(prefix)
+}
+
+/// The services to start: `requested` (validated, in launch order) or the
+/// enabled ones of the config.
+pub fn select_services(
+    runtime: &RuntimeConfig,
+    requested: Option<&[String]>,
+) -> Result<Vec<&'static str>, String> {
+    let names: Vec<&'static str> = match requested {
+        None => RuntimeConfig::SERVICE_NAMES
+            .into_iter()
+            .filter(|n| runtime.service(n).is_some_and(|s| s.enabled))
+            .collect(),
+        Some(list) => {
+            for r in list {
+                if !RuntimeConfig::SERVICE_NAMES.contains(&r.as_str()) {
+                    return Err(format!(
+                        "--services: unknown service {r:?} (expected some of {})",
+                        RuntimeConfig::SERVICE_NAMES.join(",")
+                    ));
+                }
+            }
+            RuntimeConfig::SERVICE_NAMES
+                .into_iter()
+                .filter(|n| list.iter().any(|r| r == n))
+                .collect()
+        }
+    };
+    if names.is_empty() {
+        return Err("no service to start (all disabled in [runtime], or --services empty)".into());
+    }
+    Ok(names)
+}
+
+/// The workspace this binary was built from (to build missing services).
+const WORKSPACE_MANIFEST: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../Cargo.toml");
+
+/// The directory of the service binaries: this executable's. When some are
+/// missing and this executable was started by `cargo run` from its target
+/// directory (so `cargo run -p claploc -- demo` built only this package),
+/// they are built first with the same cargo and profile; otherwise the
+/// error says which are missing and how to build them.
+pub fn locate_services(names: &[&str]) -> Result<PathBuf, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))?;
+    let dir = exe
+        .parent()
+        .ok_or("own binary has no directory")?
+        .to_path_buf();
+    let missing = |dir: &Path| -> Vec<String> {
+        names
+            .iter()
+            .map(|n| service_binary(n))
+            .filter(|b| !dir.join(b).is_file())
+            .collect()
+    };
+    let absent = missing(&dir);
+    if absent.is_empty() {
+        return Ok(dir);
+    }
+    if let Some(cmd) = cargo_build_command(&dir, &absent) {
+        eprintln!(
+            "claploc: building the service binaries ({}) next to {} ...",
+            absent.join(", "),
+            dir.display()
+        );
+        let mut cmd = cmd;
+        let status = cmd
+            .status()
+            .map_err(|e| format!("cannot run cargo to build the services: {e}"))?;
+        if !status.success() {
+            return Err(format!("building the services failed ({status})"));
+        }
+        let still = missing(&dir);
+        if still.is_empty() {
+            return Ok(dir);
+        }
+        return Err(format!(
+            "after the build, still missing next to {}: {}",
+            dir.display(),
+            still.join(", ")
+        ));
+    }
+    Err(format!(
+        "service binaries missing next to {}: {} (build them with `cargo build --release --workspace`, or install them beside claploc)",
+        dir.display(),
+        absent.join(", ")
+    ))
+}
+
+/// `cargo build --profile P --target-dir T --bin ...` when this executable
+/// lies in a cargo target directory (`T/<profile>/claploc`, `T/CACHEDIR.TAG`)
+/// and cargo started it (`$CARGO` set) from this workspace's sources.
+fn cargo_build_command(bin_dir: &Path, binaries: &[String]) -> Option<Command> {
+    let cargo = std::env::var_os("CARGO")?;
+    let manifest = Path::new(WORKSPACE_MANIFEST);
+    let target_dir = bin_dir.parent()?;
+    if !manifest.is_file() || !target_dir.join("CACHEDIR.TAG").is_file() {
+        return None;
+    }
+    let profile = match bin_dir.file_name()?.to_str()? {
+        "debug" => "dev".to_string(),
+        other => other.to_string(),
+    };
+    let mut cmd = Command::new(cargo);
+    cmd.arg("build")
+        .arg("--manifest-path")
+        .arg(manifest)
+        .arg("--profile")
+        .arg(profile)
+        .arg("--target-dir")
+        .arg(target_dir);
+    for b in binaries {
+        cmd.arg("--bin").arg(b);
+    }
+    Some(cmd)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn services_default_to_the_enabled_ones_in_launch_order() {
+        let mut rt = RuntimeConfig::default();
+        assert_eq!(
+            select_services(&rt, None).unwrap(),
+            RuntimeConfig::SERVICE_NAMES.to_vec()
+        );
+        rt.global_verifier.enabled = false;
+        assert_eq!(
+            select_services(&rt, None).unwrap(),
+            ["intake", "inekf", "clap-local", "fusion"]
+        );
+        let asked = vec!["fusion".to_string(), "inekf".to_string()];
+        assert_eq!(
+            select_services(&rt, Some(&asked)).unwrap(),
+            ["inekf", "fusion"],
+            "launch order, whatever the order asked"
+        );
+    }
+
+    #[test]
+    fn unknown_or_no_services_are_clear_errors() {
+        let rt = RuntimeConfig::default();
+        let e = select_services(&rt, Some(&["fusoin".to_string()])).unwrap_err();
+        assert!(e.contains("unknown service \"fusoin\""), "{e}");
+        let mut off = RuntimeConfig::default();
+        for s in [
+            &mut off.intake,
+            &mut off.inekf,
+            &mut off.clap_local,
+            &mut off.global_verifier,
+            &mut off.fusion,
+        ] {
+            s.enabled = false;
+        }
+        assert!(
+            select_services(&off, None)
+                .unwrap_err()
+                .contains("no service")
+        );
+    }
+
+    #[test]
+    fn a_bad_prefix_names_the_option() {
+        let e = check_prefix(&Config::default(), "a/b".into()).unwrap_err();
+        assert!(
+            e.starts_with("--prefix: ") && e.contains("runtime.prefix"),
+            "{e}"
+        );
+        assert_eq!(
+            check_prefix(&Config::default(), "r3_".into()).unwrap(),
+            "r3_"
+        );
+    }
+
+    #[test]
+    fn cargo_build_only_from_a_target_directory() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(cargo_build_command(dir.path(), &["claploc-fusion".into()]).is_none());
+    }
+}
