@@ -1,0 +1,285 @@
+//! `claploc-clap-local`: CLAP's local path as a process.
+//!
+//! On each landmark frame of `claploc/landmarks` (the newest wins when
+//! several are waiting) it runs [`clap_local::ClapLocal`]: observations,
+//! pair hypotheses, and the local cluster around the prior, the fused pose
+//! of `claploc/pose` at the frame's time. It publishes the `LocalEstimate`
+//! (valid 0 without a prior or without support) and the frame's
+//! `Hypotheses` with the odometry pose at the frame's time, for the
+//! verifier. Both carry the frame's `stamp_ns` and `origin_ns`.
+//!
+//! The 500 Hz odometry and fused-pose streams are read into short
+//! histories on a 10 ms tick and before each frame, so a frame that arrives
+//! late finds the poses of its own time. While fusion says
+//! `NOT_LOCALIZED` there is no prior: hypotheses only.
+//!
+//! `Health::rejected` codes: [`clap_local::reason`] (0-5), then
+//! [`FRAME_COUNT_OVER_CAPACITY`], [`FRAME_OUT_OF_ORDER`], [`SUPERSEDED`],
+//! [`STREAM_SAMPLE_INVALID`]. Exits 0 on SIGINT/SIGTERM, 2 with a one-line
+//! message when it cannot start.
+
+use clap::Parser;
+use clap_local::{ClapLocal, RawObservation, reason};
+use claploc_geometry::{Pose, PoseHistory};
+use claploc_runtime::{Runtime, Wake, topics};
+use rt_config::Config;
+use shared_types::{
+    FusedPose, Hypotheses, Hypothesis, LandmarkFrame, LocalEstimate, MAX_HYPOTHESES, MAX_LANDMARKS,
+    Odometry, Pose2d, odometry_status, pose_status,
+};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+const NAME: &str = "clap-local";
+/// The tick that reads the pose streams, and the deadline of one frame.
+const PERIOD: Duration = Duration::from_millis(10);
+/// Samples kept of the odometry and fused-pose streams (1 s at 500 Hz):
+/// the longest a frame may arrive after its exposure and still find them.
+const HISTORY: usize = 512;
+/// Reason code: a frame whose `count` exceeds the message capacity.
+const FRAME_COUNT_OVER_CAPACITY: usize = reason::COUNT;
+/// Reason code: a frame not newer than the previous frame used.
+const FRAME_OUT_OF_ORDER: usize = reason::COUNT + 1;
+/// Reason code: a frame replaced by a newer one waiting with it.
+const SUPERSEDED: usize = reason::COUNT + 2;
+/// Reason code: an odometry or fused-pose sample with non-finite values or
+/// older than the previous one (not used).
+const STREAM_SAMPLE_INVALID: usize = reason::COUNT + 3;
+
+/// CLAP's local path of claploc.
+#[derive(Parser, Debug)]
+#[command(name = "claploc-clap-local", version)]
+struct Args {
+    /// Config file (TOML); the built-in defaults without it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
+    #[arg(long, value_name = "P")]
+    prefix: Option<String>,
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("claploc-clap-local: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn pose_of(p: &Pose2d) -> Pose {
+    Pose::new(p.x, p.y, p.theta)
+}
+
+fn pose2d(p: &Pose) -> Pose2d {
+    Pose2d {
+        x: p.x,
+        y: p.y,
+        theta: p.theta,
+    }
+}
+
+fn seconds(stamp_ns: u64) -> f64 {
+    stamp_ns as f64 * 1e-9
+}
+
+/// Everything the loop's callback changes.
+struct Service {
+    local: ClapLocal,
+    counted: [u64; reason::COUNT],
+    odometry: PoseHistory,
+    fused: PoseHistory,
+    localized: bool,
+    last_frame_ns: Option<u64>,
+    hypotheses: Box<Hypotheses>,
+    estimate: LocalEstimate,
+}
+
+impl Service {
+    fn odometry_sample(&mut self, rt: &Runtime, o: &Odometry) {
+        if o.status & odometry_status::REINITIALISED != 0 {
+            // a new odometry frame: the old samples are not comparable
+            self.odometry.clear();
+        }
+        if !self
+            .odometry
+            .push(seconds(o.header.stamp_ns), pose_of(&o.planar))
+        {
+            rt.reject(STREAM_SAMPLE_INVALID);
+        }
+    }
+
+    fn pose_sample(&mut self, rt: &Runtime, p: &FusedPose) {
+        self.localized = p.status & pose_status::NOT_LOCALIZED == 0;
+        if !self.localized || p.status & pose_status::RESET != 0 {
+            // the pose jumped (or is none): no interpolation across it
+            self.fused.clear();
+        }
+        if self.localized
+            && !self
+                .fused
+                .push(seconds(p.header.stamp_ns), pose_of(&p.pose))
+        {
+            rt.reject(STREAM_SAMPLE_INVALID);
+        }
+    }
+
+    /// Runs the local path on `frame`; `false` when it was rejected.
+    fn frame(&mut self, rt: &Runtime, frame: &LandmarkFrame) -> bool {
+        if frame.count as usize > MAX_LANDMARKS {
+            rt.reject(FRAME_COUNT_OVER_CAPACITY);
+            return false;
+        }
+        let stamp = frame.header.stamp_ns;
+        if self.last_frame_ns.is_some_and(|last| stamp <= last) {
+            rt.reject(FRAME_OUT_OF_ORDER);
+            return false;
+        }
+        self.last_frame_ns = Some(stamp);
+        let t = seconds(stamp);
+        self.local
+            .set_observations(frame.landmarks().iter().map(RawObservation::from));
+        self.local.generate();
+        let odometry = self
+            .odometry
+            .at_or_carried(t, &self.odometry)
+            .unwrap_or(Pose::IDENTITY);
+        let prior = if self.localized {
+            self.fused.at_or_carried(t, &self.odometry)
+        } else {
+            None
+        };
+        let estimate = prior.and_then(|p| self.local.cluster(&p));
+        for (code, (now, before)) in self
+            .local
+            .counters()
+            .iter()
+            .zip(self.counted.iter_mut())
+            .enumerate()
+        {
+            for _ in *before..*now {
+                rt.reject(code);
+            }
+            *before = *now;
+        }
+
+        let header = shared_types::Header {
+            stamp_ns: stamp,
+            origin_ns: frame.header.origin_ns,
+            ..shared_types::Header::default()
+        };
+        self.estimate = LocalEstimate {
+            header,
+            frame_seq: frame.header.seq,
+            prior: pose2d(&prior.unwrap_or(Pose::IDENTITY)),
+            total: self.local.hypotheses().len() as u32,
+            ..LocalEstimate::default()
+        };
+        if let Some(e) = estimate {
+            self.estimate.pose = pose2d(&e.pose);
+            self.estimate.cov = e.cov;
+            self.estimate.support = e.support;
+            self.estimate.total = e.total;
+            self.estimate.valid = 1;
+        }
+        let h = &mut *self.hypotheses;
+        h.header = header;
+        h.frame_seq = frame.header.seq;
+        h.odometry_at_frame = pose2d(&odometry);
+        h.truncated = self.local.truncated() as u32;
+        let n = self.local.hypotheses().len().min(MAX_HYPOTHESES);
+        for (dst, src) in h.poses.iter_mut().zip(&self.local.hypotheses()[..n]) {
+            *dst = Hypothesis {
+                pose: pose2d(&src.pose),
+                weight: src.weight,
+            };
+        }
+        h.count = n as u32;
+        true
+    }
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
+    if let Some(p) = args.prefix {
+        config.runtime.prefix = p;
+        config.validate().map_err(|e| e.to_string())?;
+    }
+    let local = ClapLocal::new(&config).map_err(|e| e.to_string())?;
+    let rt = Runtime::new(NAME, &config.runtime)
+        .map_err(|e| e.to_string())?
+        .with_period(PERIOD);
+    let landmarks = rt
+        .subscriber(&topics::LANDMARKS)
+        .map_err(|e| e.to_string())?;
+    let odometry = rt
+        .subscriber(&topics::ODOMETRY)
+        .map_err(|e| e.to_string())?;
+    let poses = rt.subscriber(&topics::POSE).map_err(|e| e.to_string())?;
+    let estimates = rt
+        .publisher(&topics::LOCAL_ESTIMATE)
+        .map_err(|e| e.to_string())?;
+    let hypotheses = rt
+        .publisher(&topics::HYPOTHESES)
+        .map_err(|e| e.to_string())?;
+    let mut service = Service {
+        local,
+        counted: [0; reason::COUNT],
+        odometry: PoseHistory::new(HISTORY),
+        fused: PoseHistory::new(HISTORY),
+        localized: false,
+        last_frame_ns: None,
+        hypotheses: Box::new(Hypotheses::empty()),
+        estimate: LocalEstimate::default(),
+    };
+    let mut newest = LandmarkFrame::default();
+    let mut errors = 0u64;
+    let mut report = |e: claploc_runtime::RuntimeError| {
+        errors += 1;
+        if errors == 1 || errors.is_power_of_two() {
+            eprintln!("{NAME}: warning ({errors} so far): {e}");
+        }
+    };
+
+    let exit = rt
+        .run(&[&landmarks], Some(PERIOD), |wake| {
+            let o = odometry.drain(|m| service.odometry_sample(&rt, m));
+            let p = poses.drain(|m| service.pose_sample(&rt, m));
+            for e in [o.err(), p.err()].into_iter().flatten() {
+                report(e);
+            }
+            if let Wake::Input(_) = wake {
+                let mut waiting = 0;
+                match landmarks.drain(|f| {
+                    newest = *f;
+                    waiting += 1;
+                }) {
+                    Ok(_) => {}
+                    Err(e) => report(e),
+                }
+                for _ in 1..waiting {
+                    rt.reject(SUPERSEDED);
+                }
+                if waiting > 0 && service.frame(&rt, &newest) {
+                    // the estimate first: fusion waits for it, the verifier
+                    // runs at its own low rate
+                    for r in [
+                        estimates.publish(&service.estimate).err(),
+                        hypotheses.publish(&service.hypotheses).err(),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    {
+                        report(r);
+                    }
+                }
+            }
+            ControlFlow::Continue(())
+        })
+        .map_err(|e| e.to_string())?;
+    eprintln!("{NAME}: leaving ({exit:?})");
+    Ok(())
+}

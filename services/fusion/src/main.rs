@@ -1,0 +1,382 @@
+//! `claploc-fusion`: the merge stage as a process.
+//!
+//! Drives [`fusion::FusionStage`] with the messages of the pipeline:
+//!
+//! * each `Odometry` sample (fallen = `odometry_status::FALLEN`) predicts,
+//!   and a `FusedPose` is published for it on `claploc/pose` (stamp and
+//!   origin of that sample): 500 Hz, whether or not the local path and the
+//!   verifier are alive (without local estimates the stage flags the pose
+//!   `ODOMETRY_ONLY` after `localize.odometry_only_after_s`);
+//! * each valid `LocalEstimate` weights the particles, carried from its
+//!   frame's time to the newest odometry time with the odometry increments;
+//! * each valid `GlobalEstimate` goes to the merge policy (bootstrap, reset,
+//!   recovery after a fall), its centroids carried the same way;
+//! * each `ResetRequest` sets the pose (`SET_POSE`), re-initialises
+//!   (`OWN_HALF`, `GLOBAL`) or reports a fall (`FALLEN`).
+//!
+//! A local or global estimate and a reset also publish a pose at once (with
+//! the newest odometry stamp and the input's origin), so the pose reflecting
+//! a frame does not wait for the next odometry sample. `pose_status::RESET`
+//! is set on the first pose after the reset count grew.
+//!
+//! An odometry message with `REINITIALISED` (a restarted InEKF: a new
+//! odometry frame) is re-anchored: the stage sees a continuous odometry.
+//!
+//! The initial pose: a `SET_POSE` reset request (how a referee placement
+//! arrives on the robot), or `--initial-pose x,y,theta`.
+//!
+//! `Health::rejected` codes: see [`reject`]. Exits 0 on SIGINT/SIGTERM, 2
+//! with a one-line message when it cannot start.
+
+use clap::Parser;
+use claploc_geometry::{Pose, PoseHistory};
+use claploc_runtime::{Runtime, Wake, topics};
+use fusion::{FusionStage, Measurement};
+use global_verifier::GlobalResult;
+use rt_config::{Config, StartPrior};
+use shared_types::{
+    FusedPose, GlobalEstimate, LocalEstimate, Odometry, Pose2d, ResetRequest, odometry_status,
+    pose_status, reset_kind,
+};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+const NAME: &str = "fusion";
+/// The odometry period: a cycle longer than this is a deadline miss.
+const PERIOD: Duration = Duration::from_millis(2);
+/// Odometry samples kept to carry estimates to "now" (1 s at 500 Hz).
+const HISTORY: usize = 512;
+
+/// Reason codes of the fusion's `Health::rejected`.
+pub mod reject {
+    /// An odometry sample with a non-finite pose.
+    pub const ODOMETRY_NON_FINITE: usize = 0;
+    /// An odometry sample not newer than the previous one.
+    pub const ODOMETRY_OUT_OF_ORDER: usize = 1;
+    /// An odometry sample without the `VALID` status bit.
+    pub const ODOMETRY_NOT_VALID: usize = 2;
+    /// A local estimate with a non-finite pose or covariance.
+    pub const LOCAL_NON_FINITE: usize = 3;
+    /// A local estimate not newer than the previous one.
+    pub const LOCAL_OUT_OF_ORDER: usize = 4;
+    /// A local estimate stamped more than `localize.odometry_only_after_s`
+    /// after the newest odometry sample.
+    pub const LOCAL_FROM_FUTURE: usize = 5;
+    /// A global estimate with non-finite centroids or a `chosen` not 0 or 1.
+    pub const GLOBAL_INVALID: usize = 6;
+    /// A global estimate older than the previous one.
+    pub const GLOBAL_OUT_OF_ORDER: usize = 7;
+    /// A reset request of an unknown kind.
+    pub const RESET_UNKNOWN_KIND: usize = 8;
+    /// A `SET_POSE` request with a non-finite pose or a negative or
+    /// non-finite spread.
+    pub const RESET_INVALID_POSE: usize = 9;
+    /// The odometry restarted its frame (counted; the stage was re-anchored).
+    pub const ODOMETRY_REINITIALISED: usize = 10;
+}
+
+/// The fusion stage of claploc.
+#[derive(Parser, Debug)]
+#[command(name = "claploc-fusion", version)]
+struct Args {
+    /// Config file (TOML); the built-in defaults without it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
+    #[arg(long, value_name = "P")]
+    prefix: Option<String>,
+    /// The pose at start, field frame: `x,y,theta` (m, m, rad).
+    #[arg(long, value_name = "X,Y,THETA", value_parser = parse_pose, allow_hyphen_values = true)]
+    initial_pose: Option<Pose>,
+}
+
+fn parse_pose(s: &str) -> Result<Pose, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("expected x,y,theta: {e}"))?;
+    match v[..] {
+        [x, y, theta] if v.iter().all(|x| x.is_finite()) => Ok(Pose::new(x, y, theta)),
+        _ => Err(format!(
+            "expected three finite numbers x,y,theta, got {s:?}"
+        )),
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("claploc-fusion: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn pose_of(p: &Pose2d) -> Pose {
+    Pose::new(p.x, p.y, p.theta)
+}
+
+fn seconds(stamp_ns: u64) -> f64 {
+    stamp_ns as f64 * 1e-9
+}
+
+/// Everything the loop's callback changes.
+struct Service {
+    stage: FusionStage,
+    odometry_only_after: f64,
+    /// Maps the odometry source's frame onto the continuous frame the
+    /// stage sees (changes when the source re-initialises).
+    frame_offset: Pose,
+    /// Continuous-frame odometry by time.
+    history: PoseHistory,
+    last_odometry_ns: Option<u64>,
+    last_local_ns: Option<u64>,
+    last_global_ns: Option<u64>,
+    published_resets: u32,
+    out: FusedPose,
+}
+
+impl Service {
+    /// One odometry sample; `true` when a pose should be published.
+    fn odometry(&mut self, rt: &Runtime, o: &Odometry) -> bool {
+        let raw = pose_of(&o.planar);
+        if !raw.is_finite() {
+            rt.reject(reject::ODOMETRY_NON_FINITE);
+            return false;
+        }
+        if o.status & odometry_status::VALID == 0 {
+            rt.reject(reject::ODOMETRY_NOT_VALID);
+            return false;
+        }
+        if self
+            .last_odometry_ns
+            .is_some_and(|t| o.header.stamp_ns <= t)
+        {
+            rt.reject(reject::ODOMETRY_OUT_OF_ORDER);
+            return false;
+        }
+        if o.status & odometry_status::REINITIALISED != 0
+            && let Some((_, last)) = self.history.newest()
+        {
+            // continue where the old frame ended (the motion during the
+            // source's restart is not known; the landmarks correct it)
+            self.frame_offset = last.compose(&raw.inverse());
+            rt.reject(reject::ODOMETRY_REINITIALISED);
+        }
+        let odometry = self.frame_offset.compose(&raw);
+        let t = seconds(o.header.stamp_ns);
+        self.last_odometry_ns = Some(o.header.stamp_ns);
+        self.history.push(t, odometry);
+        // a fall beginning clears the verifier's pool: the verifier sees
+        // the FALLEN bit of the poses and does it itself
+        let _fall_begins =
+            self.stage
+                .odometry(t, &odometry, o.status & odometry_status::FALLEN != 0);
+        self.fill(o.header.stamp_ns, o.header.origin_ns);
+        true
+    }
+
+    /// The increment from `t` to the newest odometry, identity when unknown.
+    fn carry_from(&self, t: f64) -> Pose {
+        self.history
+            .newest()
+            .and_then(|(now, _)| self.history.increment(t, now))
+            .unwrap_or(Pose::IDENTITY)
+    }
+
+    fn local(&mut self, rt: &Runtime, e: &LocalEstimate) -> bool {
+        if e.valid != 1 {
+            return false;
+        }
+        let pose = pose_of(&e.pose);
+        if !pose.is_finite() || !e.cov.iter().all(|c| c.is_finite()) {
+            rt.reject(reject::LOCAL_NON_FINITE);
+            return false;
+        }
+        if self.last_local_ns.is_some_and(|t| e.header.stamp_ns <= t) {
+            rt.reject(reject::LOCAL_OUT_OF_ORDER);
+            return false;
+        }
+        let t = seconds(e.header.stamp_ns);
+        if let Some((now, _)) = self.history.newest()
+            && t > now + self.odometry_only_after
+        {
+            rt.reject(reject::LOCAL_FROM_FUTURE);
+            return false;
+        }
+        self.last_local_ns = Some(e.header.stamp_ns);
+        let m = Measurement {
+            pose: pose.compose(&self.carry_from(t)),
+            cov: e.cov,
+            support: e.support,
+        };
+        self.stage.local(t, &m);
+        self.fill_now(e.header.origin_ns)
+    }
+
+    fn global(&mut self, rt: &Runtime, g: &GlobalEstimate) -> bool {
+        if g.valid != 1 {
+            return false;
+        }
+        let centroids = [pose_of(&g.centroids[0]), pose_of(&g.centroids[1])];
+        if !centroids.iter().all(Pose::is_finite) || g.chosen > 1 {
+            rt.reject(reject::GLOBAL_INVALID);
+            return false;
+        }
+        if self.last_global_ns.is_some_and(|t| g.header.stamp_ns < t) {
+            rt.reject(reject::GLOBAL_OUT_OF_ORDER);
+            return false;
+        }
+        self.last_global_ns = Some(g.header.stamp_ns);
+        let d = self.carry_from(seconds(g.header.stamp_ns));
+        let result = GlobalResult {
+            centroids: [centroids[0].compose(&d), centroids[1].compose(&d)],
+            support: g.support,
+            chosen: g.chosen as usize,
+            pooled: g.pooled,
+        };
+        let odometry = self.history.newest().map_or(Pose::IDENTITY, |(_, p)| p);
+        self.stage.global(&result, g.prior_support, &odometry);
+        self.fill_now(g.header.origin_ns)
+    }
+
+    fn reset(&mut self, rt: &Runtime, r: &ResetRequest) -> bool {
+        match r.kind {
+            reset_kind::SET_POSE => {
+                let pose = pose_of(&r.pose);
+                if !pose.is_finite() || !r.spread.iter().all(|s| s.is_finite() && *s >= 0.0) {
+                    rt.reject(reject::RESET_INVALID_POSE);
+                    return false;
+                }
+                let spread =
+                    (r.spread != [0.0; 3]).then(|| (r.spread[0].max(r.spread[1]), r.spread[2]));
+                self.stage.set_pose(&pose, spread);
+            }
+            reset_kind::OWN_HALF => self.stage.reinitialize(StartPrior::OwnHalf),
+            reset_kind::GLOBAL => self.stage.reinitialize(StartPrior::None),
+            reset_kind::FALLEN => self.stage.fall_reported(),
+            _ => {
+                rt.reject(reject::RESET_UNKNOWN_KIND);
+                return false;
+            }
+        }
+        self.fill_now(r.header.origin_ns)
+    }
+
+    /// Fills the pose at the newest odometry time; `false` before any odometry.
+    fn fill_now(&mut self, origin_ns: u64) -> bool {
+        match self.last_odometry_ns {
+            Some(stamp) => {
+                self.fill(stamp, origin_ns);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn fill(&mut self, stamp_ns: u64, origin_ns: u64) {
+        let o = self.stage.output();
+        let mut status = o.status;
+        if o.resets != self.published_resets {
+            status |= pose_status::RESET;
+            self.published_resets = o.resets;
+        }
+        self.out = FusedPose {
+            header: shared_types::Header {
+                stamp_ns,
+                origin_ns,
+                ..shared_types::Header::default()
+            },
+            pose: Pose2d {
+                x: o.pose.x,
+                y: o.pose.y,
+                theta: o.pose.theta,
+            },
+            cov: o.cov,
+            status,
+            resets: o.resets,
+        };
+    }
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
+    if let Some(p) = args.prefix {
+        config.runtime.prefix = p;
+        config.validate().map_err(|e| e.to_string())?;
+    }
+    let rt = Runtime::new(NAME, &config.runtime)
+        .map_err(|e| e.to_string())?
+        .with_period(PERIOD);
+    let odometry = rt
+        .subscriber(&topics::ODOMETRY)
+        .map_err(|e| e.to_string())?;
+    let locals = rt
+        .subscriber(&topics::LOCAL_ESTIMATE)
+        .map_err(|e| e.to_string())?;
+    let globals = rt
+        .subscriber(&topics::GLOBAL_ESTIMATE)
+        .map_err(|e| e.to_string())?;
+    let resets = rt.subscriber(&topics::RESET).map_err(|e| e.to_string())?;
+    let poses = rt.publisher(&topics::POSE).map_err(|e| e.to_string())?;
+    let mut service = Service {
+        stage: FusionStage::new(&config, args.initial_pose),
+        odometry_only_after: config.localize.odometry_only_after_s,
+        frame_offset: Pose::IDENTITY,
+        history: PoseHistory::new(HISTORY),
+        last_odometry_ns: None,
+        last_local_ns: None,
+        last_global_ns: None,
+        published_resets: 0,
+        out: FusedPose::default(),
+    };
+    let mut errors = 0u64;
+    let mut publish = |out: &FusedPose| {
+        if let Err(e) = poses.publish(out) {
+            errors += 1;
+            if errors == 1 || errors.is_power_of_two() {
+                eprintln!("{NAME}: warning ({errors} so far): {e}");
+            }
+        }
+    };
+
+    let exit = rt
+        .run(&[&odometry, &locals, &globals, &resets], None, |wake| {
+            let Wake::Input(i) = wake else {
+                return ControlFlow::Continue(());
+            };
+            let drained = match i {
+                0 => odometry.drain(|m| {
+                    if service.odometry(&rt, m) {
+                        publish(&service.out);
+                    }
+                }),
+                1 => locals.drain(|m| {
+                    if service.local(&rt, m) {
+                        publish(&service.out);
+                    }
+                }),
+                2 => globals.drain(|m| {
+                    if service.global(&rt, m) {
+                        publish(&service.out);
+                    }
+                }),
+                _ => resets.drain(|m| {
+                    if service.reset(&rt, m) {
+                        publish(&service.out);
+                    }
+                }),
+            };
+            if let Err(e) = drained {
+                eprintln!("{NAME}: {e}");
+            }
+            ControlFlow::Continue(())
+        })
+        .map_err(|e| e.to_string())?;
+    eprintln!("{NAME}: leaving ({exit:?})");
+    Ok(())
+}

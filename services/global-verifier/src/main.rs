@@ -1,0 +1,273 @@
+//! `claploc-global-verifier`: CLAP's global K-means verifier as a process.
+//!
+//! Pools the `Hypotheses` of `claploc/hypotheses` in
+//! [`global_verifier::KMeansVerifier`] and runs it at `verifier.rate_hz` on
+//! a timerfd tick, and on every new frame of hypotheses while the fused pose
+//! says `FALLEN` (the pool is cleared when `FALLEN` rises: its hypotheses
+//! were carried with a heading that is lost). The prior that picks a
+//! centroid comes from the newest `FusedPose`: its position while `FALLEN`,
+//! its pose while localized, `localize.start_prior` while `NOT_LOCALIZED`.
+//! Publishes `GlobalEstimate` (valid 0 with too few hypotheses) stamped with
+//! the odometry time the pool was carried to, with the prior's support.
+//!
+//! `Health::rejected` codes: see [`reject`]. Exits 0 on SIGINT/SIGTERM, 2
+//! with a one-line message when it cannot start.
+
+use clap::Parser;
+use claploc_geometry::Pose;
+use claploc_runtime::{Runtime, Wake, topics};
+use global_verifier::{KMeansVerifier, Prior};
+use rt_config::{Config, StartPrior};
+use shared_types::{
+    FusedPose, GlobalEstimate, Hypotheses, MAX_HYPOTHESES, Odometry, Pose2d, odometry_status,
+    pose_status,
+};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+const NAME: &str = "global-verifier";
+
+/// Reason codes of the verifier's `Health::rejected`.
+pub mod reject {
+    /// A `Hypotheses` message whose `count` exceeds the capacity (rejected whole).
+    pub const COUNT_OVER_CAPACITY: usize = 0;
+    /// A `Hypotheses` message with a non-finite odometry pose (rejected whole).
+    pub const NON_FINITE_ODOMETRY: usize = 1;
+    /// A hypothesis with a non-finite pose or a weight that is not positive
+    /// (skipped; the rest of its frame is pooled).
+    pub const BAD_HYPOTHESIS: usize = 2;
+    /// A `Hypotheses` message not newer than the previous one (rejected).
+    pub const OUT_OF_ORDER: usize = 3;
+    /// An odometry or fused-pose sample with non-finite values (ignored).
+    pub const BAD_STREAM_SAMPLE: usize = 4;
+    /// The pool was cleared because the odometry restarted its frame.
+    pub const ODOMETRY_REINITIALISED: usize = 5;
+}
+
+/// The global K-means verifier of claploc.
+#[derive(Parser, Debug)]
+#[command(name = "claploc-global-verifier", version)]
+struct Args {
+    /// Config file (TOML); the built-in defaults without it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
+    #[arg(long, value_name = "P")]
+    prefix: Option<String>,
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("claploc-global-verifier: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn pose_of(p: &Pose2d) -> Pose {
+    Pose::new(p.x, p.y, p.theta)
+}
+
+fn pose2d(p: &Pose) -> Pose2d {
+    Pose2d {
+        x: p.x,
+        y: p.y,
+        theta: p.theta,
+    }
+}
+
+/// Everything the loop's callback changes.
+struct Service {
+    verifier: KMeansVerifier,
+    start_prior: StartPrior,
+    /// The newest odometry: stamp and pose.
+    odometry: Option<(u64, Pose)>,
+    /// The newest fused pose.
+    fused: Option<FusedPose>,
+    fallen: bool,
+    last_frame_ns: Option<u64>,
+    /// `origin_ns` of the newest pooled frame (the chain an answer continues).
+    origin_ns: u64,
+    out: GlobalEstimate,
+}
+
+impl Service {
+    fn odometry_sample(&mut self, rt: &Runtime, o: &Odometry) {
+        let p = pose_of(&o.planar);
+        if !p.is_finite() {
+            rt.reject(reject::BAD_STREAM_SAMPLE);
+            return;
+        }
+        if o.status & odometry_status::REINITIALISED != 0 && self.verifier.pooled() > 0 {
+            // the pooled frames' odometry poses are in the old frame
+            self.verifier.clear();
+            rt.reject(reject::ODOMETRY_REINITIALISED);
+        }
+        self.odometry = Some((o.header.stamp_ns, p));
+    }
+
+    fn pose_sample(&mut self, rt: &Runtime, f: &FusedPose) {
+        if !pose_of(&f.pose).is_finite() {
+            rt.reject(reject::BAD_STREAM_SAMPLE);
+            return;
+        }
+        let fallen = f.status & pose_status::FALLEN != 0;
+        if fallen && !self.fallen {
+            self.verifier.clear();
+        }
+        self.fallen = fallen;
+        self.fused = Some(*f);
+    }
+
+    /// The localized fused pose and the prior it gives (as the offline
+    /// runner's `FusionStage::prior`).
+    fn prior(&self) -> (Option<Pose>, Prior) {
+        let localized = self
+            .fused
+            .filter(|f| f.status & pose_status::NOT_LOCALIZED == 0)
+            .map(|f| pose_of(&f.pose));
+        let prior = match localized {
+            Some(p) if self.fallen => Prior::Position(p),
+            Some(p) => Prior::Pose(p),
+            None => match self.start_prior {
+                StartPrior::OwnHalf => Prior::OwnHalf,
+                StartPrior::None => Prior::None,
+            },
+        };
+        (localized, prior)
+    }
+
+    /// Pools one frame; `true` when it was used.
+    fn frame(&mut self, rt: &Runtime, h: &Hypotheses) -> bool {
+        if h.count as usize > MAX_HYPOTHESES {
+            rt.reject(reject::COUNT_OVER_CAPACITY);
+            return false;
+        }
+        let odometry = pose_of(&h.odometry_at_frame);
+        if !odometry.is_finite() {
+            rt.reject(reject::NON_FINITE_ODOMETRY);
+            return false;
+        }
+        if self.last_frame_ns.is_some_and(|t| h.header.stamp_ns <= t) {
+            rt.reject(reject::OUT_OF_ORDER);
+            return false;
+        }
+        self.last_frame_ns = Some(h.header.stamp_ns);
+        self.origin_ns = h.header.origin_ns;
+        let good = |p: &shared_types::Hypothesis| {
+            pose_of(&p.pose).is_finite() && p.weight.is_finite() && p.weight > 0.0
+        };
+        for _ in h.poses().iter().filter(|p| !good(p)) {
+            rt.reject(reject::BAD_HYPOTHESIS);
+        }
+        self.verifier.push_frame(
+            &odometry,
+            h.poses()
+                .iter()
+                .filter(|p| good(p))
+                .map(|p| (pose_of(&p.pose), p.weight)),
+        );
+        true
+    }
+
+    /// One verifier run; fills `out`, `false` when there is no odometry yet.
+    fn verify(&mut self) -> bool {
+        let Some((stamp_ns, now)) = self.odometry else {
+            return false;
+        };
+        let (localized, prior) = self.prior();
+        self.out = GlobalEstimate {
+            header: shared_types::Header {
+                stamp_ns,
+                origin_ns: self.origin_ns,
+                ..shared_types::Header::default()
+            },
+            ..GlobalEstimate::default()
+        };
+        if let Some(g) = self.verifier.step(&now, prior) {
+            self.out.centroids = [pose2d(&g.centroids[0]), pose2d(&g.centroids[1])];
+            self.out.support = g.support;
+            self.out.chosen = g.chosen as u32;
+            self.out.pooled = g.pooled;
+            self.out.valid = 1;
+            self.out.prior_support = localized.map_or(0, |p| self.verifier.support_near(&p));
+        }
+        true
+    }
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
+    if let Some(p) = args.prefix {
+        config.runtime.prefix = p;
+        config.validate().map_err(|e| e.to_string())?;
+    }
+    let verifier = KMeansVerifier::new(&config).map_err(|e| e.to_string())?;
+    let period = Duration::from_secs_f64(1.0 / config.verifier.rate_hz);
+    let rt = Runtime::new(NAME, &config.runtime)
+        .map_err(|e| e.to_string())?
+        .with_period(period);
+    let hypotheses = rt
+        .subscriber(&topics::HYPOTHESES)
+        .map_err(|e| e.to_string())?;
+    let odometry = rt
+        .subscriber(&topics::ODOMETRY)
+        .map_err(|e| e.to_string())?;
+    let poses = rt.subscriber(&topics::POSE).map_err(|e| e.to_string())?;
+    let estimates = rt
+        .publisher(&topics::GLOBAL_ESTIMATE)
+        .map_err(|e| e.to_string())?;
+    let mut service = Service {
+        verifier,
+        start_prior: config.localize.start_prior,
+        odometry: None,
+        fused: None,
+        fallen: false,
+        last_frame_ns: None,
+        origin_ns: 0,
+        out: GlobalEstimate::default(),
+    };
+    let mut errors = 0u64;
+    let mut report = |e: claploc_runtime::RuntimeError| {
+        errors += 1;
+        if errors == 1 || errors.is_power_of_two() {
+            eprintln!("{NAME}: warning ({errors} so far): {e}");
+        }
+    };
+
+    let exit = rt
+        .run(&[&hypotheses], Some(period), |wake| {
+            // frames come at camera rate: reading the 500 Hz streams on each
+            // keeps up with their buffers
+            let o = odometry.drain(|m| service.odometry_sample(&rt, m));
+            let p = poses.drain(|m| service.pose_sample(&rt, m));
+            for e in [o.err(), p.err()].into_iter().flatten() {
+                report(e);
+            }
+            let run_now = match wake {
+                Wake::Tick { .. } => true,
+                Wake::Input(_) => {
+                    let mut pooled = false;
+                    if let Err(e) = hypotheses.drain(|h| pooled |= service.frame(&rt, h)) {
+                        report(e);
+                    }
+                    // while down, every new frame is verified at once
+                    pooled && service.fallen
+                }
+            };
+            if run_now
+                && service.verify()
+                && let Err(e) = estimates.publish(&service.out)
+            {
+                report(e);
+            }
+            ControlFlow::Continue(())
+        })
+        .map_err(|e| e.to_string())?;
+    eprintln!("{NAME}: leaving ({exit:?})");
+    Ok(())
+}

@@ -1,0 +1,241 @@
+//! `claploc-inekf`: the 500 Hz contact-aided InEKF as a process.
+//!
+//! Steps [`claploc_inekf::Inekf`] on every IMU sample of `claploc/imu` and
+//! every kinematics message of `claploc/kinematics`, and publishes
+//! `Odometry` on `claploc/odometry` after each accepted IMU sample (header
+//! `stamp_ns` and `origin_ns` of that sample). The filter starts at the
+//! identity: its odometry frame is its own, only increments matter. The
+//! first message after a start (and after a resync) carries
+//! `odometry_status::REINITIALISED`: readers re-anchor instead of taking the
+//! jump to the new frame as motion.
+//!
+//! Order as in the offline run: a kinematics message corrects the state at
+//! the IMU sample of its own time. One that arrives before that sample is
+//! held (up to [`HELD_KINEMATICS`]) and applied right after it; one that
+//! arrives after it is applied at once (the next odometry shows it).
+//!
+//! `Health::rejected` codes: the filter's [`RejectReason`] codes (0-12),
+//! then [`HELD_QUEUE_FULL`] and [`SOURCE_RESTARTED`]. Exits 0 on
+//! SIGINT/SIGTERM, 2 with a one-line message when it cannot start.
+
+use clap::Parser;
+use claploc_inekf::{FootMeasurement, ImuHold, Inekf, RejectReason};
+use claploc_runtime::{Runtime, Wake, topics};
+use rt_config::Config;
+use shared_types::{MAX_FEET, Odometry, odometry_status};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+const NAME: &str = "inekf";
+/// The IMU period: a cycle longer than this is a deadline miss.
+const PERIOD: Duration = Duration::from_millis(2);
+/// Kinematics messages held while waiting for the IMU sample of their time.
+const HELD_KINEMATICS: usize = 16;
+/// Reason code: a held kinematics message was dropped (the queue was full:
+/// no IMU sample of its time arrived).
+const HELD_QUEUE_FULL: usize = RejectReason::COUNT;
+/// Reason code: this many IMU samples in a row were older than the filter's
+/// time, so the source restarted its clock; the filter keeps its state and
+/// re-anchors the integration on the new time base (see
+/// [`RESYNC_AFTER_SAMPLES`]).
+const SOURCE_RESTARTED: usize = RejectReason::COUNT + 1;
+/// IMU samples in a row going backwards before the source counts as
+/// restarted (0.1 s at 500 Hz; a single stray old sample is only rejected).
+const RESYNC_AFTER_SAMPLES: u32 = 50;
+
+/// The contact-aided InEKF of claploc.
+#[derive(Parser, Debug)]
+#[command(name = "claploc-inekf", version)]
+struct Args {
+    /// Config file (TOML); the built-in defaults without it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
+    #[arg(long, value_name = "P")]
+    prefix: Option<String>,
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("claploc-inekf: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+#[derive(Clone, Copy, Default)]
+struct HeldKinematics {
+    t: f64,
+    feet: [FootMeasurement; MAX_FEET],
+    n: usize,
+}
+
+/// Everything the loop's callback changes.
+struct Service {
+    filter: Inekf,
+    held: [HeldKinematics; HELD_KINEMATICS],
+    n_held: usize,
+    have_imu: bool,
+    backwards_in_row: u32,
+    reinitialised: bool,
+    out: Odometry,
+}
+
+impl Service {
+    fn count(rt: &Runtime, r: Result<impl Sized, RejectReason>) {
+        if let Err(r) = r {
+            rt.reject(r.code());
+        }
+    }
+
+    fn kinematics(&mut self, rt: &Runtime, msg: &shared_types::LegKinematics) {
+        if msg.count as usize > MAX_FEET {
+            rt.reject(RejectReason::TooManyFeet.code());
+            return;
+        }
+        let mut k = HeldKinematics {
+            t: msg.header.stamp_ns as f64 * 1e-9,
+            n: msg.feet().len(),
+            ..HeldKinematics::default()
+        };
+        for (dst, src) in k.feet.iter_mut().zip(msg.feet()) {
+            match FootMeasurement::from_message(src) {
+                Ok(f) => *dst = f,
+                Err(r) => {
+                    rt.reject(r.code());
+                    return;
+                }
+            }
+        }
+        if self.have_imu && k.t <= self.filter.time() {
+            Self::count(rt, self.filter.kinematics(k.t, &k.feet[..k.n]));
+            return;
+        }
+        if self.n_held == HELD_KINEMATICS {
+            self.held.copy_within(1.., 0);
+            self.n_held -= 1;
+            rt.reject(HELD_QUEUE_FULL);
+        }
+        self.held[self.n_held] = k;
+        self.n_held += 1;
+    }
+
+    /// Applies the held kinematics up to the filter's time, in arrival order.
+    fn apply_held(&mut self, rt: &Runtime) {
+        let now = self.filter.time();
+        let mut kept = 0;
+        for i in 0..self.n_held {
+            let k = self.held[i];
+            if k.t <= now {
+                Self::count(rt, self.filter.kinematics(k.t, &k.feet[..k.n]));
+            } else {
+                self.held[kept] = k;
+                kept += 1;
+            }
+        }
+        self.n_held = kept;
+    }
+
+    /// One IMU sample; `true` when odometry should be published.
+    fn imu(&mut self, rt: &Runtime, s: &shared_types::ImuSample) -> bool {
+        let t = s.header.stamp_ns as f64 * 1e-9;
+        match self.filter.imu(t, s.gyro, s.accel) {
+            Ok(_) => {}
+            // not integrated, but the integration restarts at this sample:
+            // the state is still valid at the sample's time
+            Err(RejectReason::ImuGap) => rt.reject(RejectReason::ImuGap.code()),
+            Err(RejectReason::ImuOutOfOrder) => {
+                rt.reject(RejectReason::ImuOutOfOrder.code());
+                self.backwards_in_row += 1;
+                if self.backwards_in_row < RESYNC_AFTER_SAMPLES {
+                    return false;
+                }
+                let (r, v, p) = (
+                    *self.filter.rotation(),
+                    *self.filter.velocity(),
+                    *self.filter.position(),
+                );
+                Self::count(rt, self.filter.reset_state(&r, &v, &p));
+                rt.reject(SOURCE_RESTARTED);
+                self.n_held = 0;
+                self.reinitialised = true;
+                Self::count(rt, self.filter.imu(t, s.gyro, s.accel));
+            }
+            Err(r) => {
+                rt.reject(r.code());
+                return false;
+            }
+        }
+        self.backwards_in_row = 0;
+        self.have_imu = true;
+        self.apply_held(rt);
+        self.filter.odometry().fill_message(&mut self.out);
+        if std::mem::take(&mut self.reinitialised) {
+            self.out.status |= odometry_status::REINITIALISED;
+        }
+        self.out.header.stamp_ns = s.header.stamp_ns;
+        self.out.header.origin_ns = s.header.origin_ns;
+        true
+    }
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
+    if let Some(p) = args.prefix {
+        config.runtime.prefix = p;
+        config.validate().map_err(|e| e.to_string())?;
+    }
+    let filter = Inekf::new(&config.inekf, ImuHold::Previous).map_err(|e| e.to_string())?;
+    let rt = Runtime::new(NAME, &config.runtime)
+        .map_err(|e| e.to_string())?
+        .with_period(PERIOD);
+    let imu = rt.subscriber(&topics::IMU).map_err(|e| e.to_string())?;
+    let kinematics = rt
+        .subscriber(&topics::KINEMATICS)
+        .map_err(|e| e.to_string())?;
+    let odometry = rt.publisher(&topics::ODOMETRY).map_err(|e| e.to_string())?;
+    let mut service = Service {
+        filter,
+        held: [HeldKinematics::default(); HELD_KINEMATICS],
+        n_held: 0,
+        have_imu: false,
+        backwards_in_row: 0,
+        // a new process starts a new odometry frame: say so on the first message
+        reinitialised: true,
+        out: Odometry::default(),
+    };
+    let mut publish_errors = 0u64;
+
+    let exit = rt
+        .run(&[&imu, &kinematics], None, |wake| {
+            if let Wake::Input(_) = wake {
+                // kinematics first: a message of the same instant as an IMU
+                // sample must be held before that sample is stepped
+                let k = kinematics.drain(|m| service.kinematics(&rt, m));
+                let i = imu.drain(|s| {
+                    if service.imu(&rt, s)
+                        && let Err(e) = odometry.publish(&service.out)
+                    {
+                        publish_errors += 1;
+                        if publish_errors == 1 {
+                            eprintln!("{NAME}: warning: {e}");
+                        }
+                    }
+                });
+                for e in [k.err(), i.err()].into_iter().flatten() {
+                    eprintln!("{NAME}: {e}");
+                }
+            }
+            ControlFlow::Continue(())
+        })
+        .map_err(|e| e.to_string())?;
+    eprintln!(
+        "{NAME}: leaving ({exit:?}); rejected: {}",
+        service.filter.counters()
+    );
+    Ok(())
+}

@@ -1,0 +1,183 @@
+//! `claploc-intake`: validates landmark frames and publishes them for the
+//! localizer.
+//!
+//! Reads `LandmarkFrame`s a vision process publishes on `claploc/detections`
+//! (and, with `--scenario FILE` or `--stdin`, the `landmarks` records of the
+//! scenario format), checks each with [`intake::FrameValidator`], paces them
+//! with [`intake::RateLimiter`] and publishes them on `claploc/landmarks`.
+//! Rejections are counted in `Health` under the [`intake::reason`] codes and
+//! logged at most once per second per reason. Exits 0 on SIGINT/SIGTERM,
+//! 2 with a one-line message when it cannot start.
+
+use clap::Parser;
+use claploc_runtime::{Publisher, Runtime, Wake, monotonic_ns, topics};
+use intake::adapter::{Adapter, AdapterEvent};
+use intake::{FrameValidator, Offer, RateLimiter, RejectLog, reason};
+use rt_config::Config;
+use shared_types::LandmarkFrame;
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+const NAME: &str = "intake";
+
+/// The vision intake of claploc.
+#[derive(Parser, Debug)]
+#[command(name = "claploc-intake", version)]
+struct Args {
+    /// Config file (TOML); the built-in defaults without it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
+    #[arg(long, value_name = "P")]
+    prefix: Option<String>,
+    /// Also play the `landmarks` records of this scenario file, at their pace.
+    #[arg(long, value_name = "FILE", conflicts_with = "stdin")]
+    scenario: Option<PathBuf>,
+    /// Also play `landmarks` records of the scenario format read from stdin.
+    #[arg(long)]
+    stdin: bool,
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("claploc-intake: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Everything the loop's callback changes.
+struct Intake {
+    validator: FrameValidator,
+    limiter: RateLimiter,
+    log: RejectLog,
+    out: LandmarkFrame,
+    publish_errors: u64,
+}
+
+impl Intake {
+    fn reject(&mut self, rt: &Runtime, code: usize, n: u64, now: u64, detail: &str) {
+        for _ in 0..n {
+            rt.reject(code);
+        }
+        if let Some(count) = self.log.note(code, n, now) {
+            eprintln!(
+                "{NAME}: rejected {count} x {}{detail}",
+                reason::NAMES[code.min(reason::COUNT - 1)]
+            );
+        }
+    }
+
+    fn frame(
+        &mut self,
+        rt: &Runtime,
+        publisher: &Publisher<LandmarkFrame>,
+        frame: &LandmarkFrame,
+        now: u64,
+    ) {
+        match self.validator.validate(frame, now, &mut self.out) {
+            Err(code) => self.reject(rt, code, 1, now, ""),
+            Ok(accepted) => {
+                for (code, n) in accepted.counts() {
+                    self.reject(rt, code, n as u64, now, "");
+                }
+                match self.limiter.offer(&self.out, now) {
+                    Offer::Publish => {
+                        let out = self.out;
+                        self.publish(publisher, &out);
+                    }
+                    Offer::Held => {}
+                    Offer::Replaced => self.reject(rt, reason::RATE_LIMITED, 1, now, ""),
+                }
+            }
+        }
+    }
+
+    fn publish(&mut self, publisher: &Publisher<LandmarkFrame>, frame: &LandmarkFrame) {
+        if let Err(e) = publisher.publish(frame) {
+            self.publish_errors += 1;
+            if self.publish_errors == 1 {
+                eprintln!("{NAME}: warning: {e}");
+            }
+        }
+    }
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
+    if let Some(p) = args.prefix {
+        config.runtime.prefix = p;
+        config.validate().map_err(|e| e.to_string())?;
+    }
+    let mut adapters: Vec<Adapter> = Vec::new();
+    if let Some(path) = &args.scenario {
+        adapters.push(Adapter::scenario_file(path)?);
+    }
+    if args.stdin {
+        adapters.push(Adapter::stdin());
+    }
+
+    let tick = Duration::from_secs_f64(1.0 / config.intake.max_rate_hz);
+    let rt = Runtime::new(NAME, &config.runtime)
+        .map_err(|e| e.to_string())?
+        .with_period(tick);
+    let detections = rt
+        .subscriber(&topics::DETECTIONS)
+        .map_err(|e| e.to_string())?;
+    let landmarks = rt
+        .publisher(&topics::LANDMARKS)
+        .map_err(|e| e.to_string())?;
+    let mut state = Intake {
+        validator: FrameValidator::new(&config),
+        limiter: RateLimiter::new(config.intake.max_rate_hz),
+        log: RejectLog::new(1_000_000_000),
+        out: LandmarkFrame::default(),
+        publish_errors: 0,
+    };
+
+    // Shared-memory frames wake the loop; adapters and held frames are
+    // served on the tick (at the maximum rate, so a held frame waits at
+    // most one interval).
+    let exit = rt
+        .run(&[&detections], Some(tick), |wake| {
+            let now = monotonic_ns();
+            if let Wake::Input(_) = wake {
+                let drained = detections.drain(|f| state.frame(&rt, &landmarks, f, now));
+                if let Err(e) = drained {
+                    eprintln!("{NAME}: {e}");
+                }
+            }
+            for a in adapters.iter_mut() {
+                while let Some(ev) = a.try_next() {
+                    match ev {
+                        AdapterEvent::Frame { frame, overflow } => {
+                            if overflow > 0 {
+                                state.reject(&rt, reason::CAPPED, overflow as u64, now, "");
+                            }
+                            state.frame(&rt, &landmarks, &frame, now);
+                        }
+                        AdapterEvent::BadRecord(m) => {
+                            state.reject(&rt, reason::BAD_RECORD, 1, now, &format!(": {m}"))
+                        }
+                        AdapterEvent::Ended(None) => {
+                            eprintln!("{NAME}: adapter {} reached its end", a.name())
+                        }
+                        AdapterEvent::Ended(Some(m)) => {
+                            eprintln!("{NAME}: adapter {} stopped: {m}", a.name())
+                        }
+                    }
+                }
+            }
+            if let Some(frame) = state.limiter.take_due(now) {
+                state.publish(&landmarks, &frame);
+            }
+            ControlFlow::Continue(())
+        })
+        .map_err(|e| e.to_string())?;
+    eprintln!("{NAME}: leaving ({exit:?})");
+    Ok(())
+}
