@@ -104,7 +104,7 @@ impl FitInformation {
         let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
             - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-        if !(det.abs() > 1e-18) || !det.is_finite() {
+        if !det.is_finite() || det.abs() <= 1e-18 {
             return None;
         }
         let inv = |r0: usize, c0: usize, r1: usize, c1: usize| {

@@ -14,6 +14,12 @@ pub struct MapPair {
     pub i: u16,
     /// Index of the landmark with the second label of the bucket.
     pub j: u16,
+    /// Direction from `i` to `j` in the field frame, rad.
+    pub angle: f64,
+    /// Cosine and sine of `angle`.
+    pub dir: [f64; 2],
+    /// Midpoint of the two landmarks, field frame, m.
+    pub mid: [f64; 2],
 }
 
 /// Map pairs by unordered label pair, each bucket sorted by distance.
@@ -42,10 +48,14 @@ impl PairIndex {
                     continue;
                 }
                 let distance = (a.x - b.x).hypot(a.y - b.y);
+                let angle = (b.y - a.y).atan2(b.x - a.x);
                 by_bucket[bucket(a.label, b.label)].push(MapPair {
                     distance,
                     i: i as u16,
                     j: j as u16,
+                    angle,
+                    dir: [angle.cos(), angle.sin()],
+                    mid: [(a.x + b.x) / 2.0, (a.y + b.y) / 2.0],
                 });
             }
         }

@@ -294,6 +294,7 @@ impl ClapLocal {
                 }
                 let tol = self.cfg.tolerance_sigmas * sigma_d;
                 let heading_body = dby.atan2(dbx);
+                let (cb, sb) = (dbx / d_obs, dby / d_obs);
                 let mid_b = [(o1.x + o2.x) / 2.0, (o1.y + o2.y) / 2.0];
                 let mid_range_sq = mid_b[0] * mid_b[0] + mid_b[1] * mid_b[1];
                 let var_theta = var_d / (d_obs * d_obs);
@@ -303,26 +304,28 @@ impl ClapLocal {
                 for mp in self.index.compatible(o1.label, o2.label, d_obs, tol) {
                     let residual = (mp.distance - d_obs) / sigma_d;
                     let weight = base_weight * (-0.5 * residual * residual).exp();
-                    let orders: &[(u16, u16)] = if same {
-                        &[(mp.i, mp.j), (mp.j, mp.i)]
-                    } else {
-                        &[(mp.i, mp.j)]
-                    };
-                    for &(m1, m2) in orders {
+                    // (map i -> obs 1, map j -> obs 2); for a same-label pair
+                    // also the mirrored ordering, direction reversed
+                    let n_orders = if same { 2 } else { 1 };
+                    for order in 0..n_orders {
                         if self.hyps.len() == self.hyps.capacity() {
                             self.truncated = true;
                             self.counters[reason::HYPOTHESES_TRUNCATED] += 1;
                             continue;
                         }
-                        let w1 = self.map[m1 as usize];
-                        let w2 = self.map[m2 as usize];
-                        let theta = (w2.y - w1.y).atan2(w2.x - w1.x) - heading_body;
-                        let (s, c) = theta.sin_cos();
-                        let mid_w = [(w1.x + w2.x) / 2.0, (w1.y + w2.y) / 2.0];
+                        let (m1, m2, sign, angle_w) = if order == 0 {
+                            (mp.i, mp.j, 1.0, mp.angle)
+                        } else {
+                            (mp.j, mp.i, -1.0, mp.angle + core::f64::consts::PI)
+                        };
+                        let (cw, sw) = (sign * mp.dir[0], sign * mp.dir[1]);
+                        // R(theta) = R(angle_w) R(heading_body)^T, no trigonometry
+                        let c = cw * cb + sw * sb;
+                        let s = sw * cb - cw * sb;
                         let pose = Pose::new(
-                            mid_w[0] - (c * mid_b[0] - s * mid_b[1]),
-                            mid_w[1] - (s * mid_b[0] + c * mid_b[1]),
-                            theta,
+                            mp.mid[0] - (c * mid_b[0] - s * mid_b[1]),
+                            mp.mid[1] - (s * mid_b[0] + c * mid_b[1]),
+                            angle_w - heading_body,
                         );
                         self.hyps.push(PairHypothesis {
                             pose,
@@ -364,12 +367,12 @@ impl ClapLocal {
             total,
             associated: 0,
         };
-        if self.cfg.refine {
-            if let Some((pose, cov, n)) = self.refine(prior) {
-                estimate.pose = pose;
-                estimate.cov = cov;
-                estimate.associated = n;
-            }
+        if self.cfg.refine
+            && let Some((pose, cov, n)) = self.refine(prior)
+        {
+            estimate.pose = pose;
+            estimate.cov = cov;
+            estimate.associated = n;
         }
         Some(estimate)
     }
@@ -407,7 +410,7 @@ impl ClapLocal {
     /// gives the associations, which are fitted, re-associated and re-fitted.
     /// The fit must stay within `delta_t` of the prior.
     fn refine(&mut self, prior: &Pose) -> Option<(Pose, [f64; 9], u32)> {
-        const CANDIDATES: usize = 32;
+        const CANDIDATES: usize = 12;
         let center = prior;
         let window = self.cfg.delta_t;
         let r2 = window * window;

@@ -47,7 +47,7 @@ fn piles(hyps: &[PairHypothesis]) -> Vec<(Pose, usize)> {
             None => piles.push((h.pose, 1)),
         }
     }
-    piles.sort_by(|a, b| b.1.cmp(&a.1));
+    piles.sort_by_key(|p| std::cmp::Reverse(p.1));
     piles
 }
 

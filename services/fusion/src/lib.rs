@@ -152,7 +152,7 @@ impl ParticleFilter {
             return;
         };
         let dt = t - t0;
-        if !self.initialized || !(dt >= 0.0) {
+        if !self.initialized || dt.is_nan() || dt < 0.0 {
             return;
         }
         let d = last.between(odometry);
@@ -199,7 +199,7 @@ impl ParticleFilter {
             p.w *= (1.0 - e) * l + e;
             total += p.w;
         }
-        if !(total > 0.0) || !total.is_finite() {
+        if !total.is_finite() || total <= 0.0 {
             // numerically vanished: keep the particles, equal weights
             let w = 1.0 / self.particles.len() as f64;
             self.particles.iter_mut().for_each(|p| p.w = w);

@@ -15,6 +15,18 @@ pub fn wrap_angle(a: f64) -> f64 {
     if a > -PI && a <= PI {
         return a;
     }
+    // one turn off (sums and differences of wrapped angles): no division
+    if a > PI && a <= 3.0 * PI {
+        let r = a - TAU;
+        if r > -PI && r <= PI {
+            return r;
+        }
+    } else if a <= -PI && a > -3.0 * PI {
+        let r = a + TAU;
+        if r > -PI && r <= PI {
+            return r;
+        }
+    }
     let mut r = a.rem_euclid(TAU);
     if r > PI {
         r -= TAU;

@@ -85,6 +85,8 @@ struct FrameSlot {
 struct Point {
     pose: Pose,
     weight: f64,
+    cos: f64,
+    sin: f64,
 }
 
 /// The global K-means verifier with its preallocated pool.
@@ -98,7 +100,9 @@ pub struct KMeansVerifier {
     next_slot: usize,
     points: Vec<Point>,
     cluster: Vec<u8>,
-    active: Vec<bool>,
+    dist: Vec<f64>,
+    active: Vec<u32>,
+    next_active: Vec<u32>,
     scratch: Vec<f64>,
     grid: Grid,
 }
@@ -137,7 +141,9 @@ impl KMeansVerifier {
             next_slot: 0,
             points: Vec::with_capacity(cap),
             cluster: vec![0; cap],
-            active: vec![false; cap],
+            dist: vec![0.0; cap],
+            active: Vec::with_capacity(cap),
+            next_active: Vec::with_capacity(cap),
             scratch: Vec::with_capacity(cap),
             grid: Grid::new(field, cfg.grid_cell_m, cfg.grid_heading_bins),
         }
@@ -155,10 +161,16 @@ impl KMeansVerifier {
         let base = slot * self.per_frame;
         let mut count = 0;
         for (pose, weight) in hypotheses.into_iter().take(self.per_frame) {
-            if !pose.is_finite() || !(weight.is_finite() && weight > 0.0) {
+            if !(pose.is_finite() && weight.is_finite() && weight > 0.0) {
                 continue;
             }
-            self.ring[base + count] = Point { pose, weight };
+            let (sin, cos) = pose.theta.sin_cos();
+            self.ring[base + count] = Point {
+                pose,
+                weight,
+                cos,
+                sin,
+            };
             count += 1;
         }
         self.slots[slot] = Some(FrameSlot {
@@ -187,64 +199,68 @@ impl KMeansVerifier {
         }
         let seed = self.grid.densest(&self.points)?;
         let mut c = [seed, seed.mirrored()];
-        self.active[..n].fill(true);
+        // the active set shrinks every round (trimmed points leave it), so
+        // later rounds touch fewer points
+        self.active.clear();
+        self.active.extend(0..n as u32);
         for _ in 0..self.cfg.iterations {
             // assign
-            for i in 0..n {
-                if self.active[i] {
-                    let p = &self.points[i].pose;
-                    let d0 = self.metric.distance_sq(p, &c[0]);
-                    let d1 = self.metric.distance_sq(p, &c[1]);
-                    self.cluster[i] = (d1 < d0) as u8;
-                }
+            for &i in &self.active {
+                let i = i as usize;
+                let p = &self.points[i].pose;
+                let d0 = self.metric.distance_sq(p, &c[0]);
+                let d1 = self.metric.distance_sq(p, &c[1]);
+                self.cluster[i] = (d1 < d0) as u8;
+                self.dist[i] = d0.min(d1);
             }
             // trim first, per cluster
+            self.next_active.clear();
             for k in 0..2u8 {
                 self.scratch.clear();
-                for i in 0..n {
-                    if self.active[i] && self.cluster[i] == k {
-                        self.scratch.push(
-                            self.metric
-                                .distance_sq(&self.points[i].pose, &c[k as usize]),
-                        );
+                for &i in &self.active {
+                    if self.cluster[i as usize] == k {
+                        self.scratch.push(self.dist[i as usize]);
                     }
                 }
                 let m = self.scratch.len();
                 let drop = (m as f64 * self.cfg.trim_share).floor() as usize;
-                if drop == 0 || m - drop < 1 {
-                    continue;
-                }
                 let keep = m - drop;
-                let (_, threshold, _) = self
-                    .scratch
-                    .select_nth_unstable_by(keep - 1, f64::total_cmp);
-                let threshold = *threshold;
+                let threshold = if drop == 0 || keep == 0 {
+                    f64::INFINITY
+                } else {
+                    *self
+                        .scratch
+                        .select_nth_unstable_by(keep - 1, f64::total_cmp)
+                        .1
+                };
                 let mut kept = 0;
-                for i in 0..n {
-                    if self.active[i] && self.cluster[i] == k {
-                        let d = self
-                            .metric
-                            .distance_sq(&self.points[i].pose, &c[k as usize]);
-                        // ties at the threshold: keep exactly `keep`
-                        if d > threshold || kept >= keep {
-                            self.active[i] = false;
-                        } else {
-                            kept += 1;
-                        }
+                for &i in &self.active {
+                    // ties at the threshold: keep exactly `keep`
+                    if self.cluster[i as usize] == k
+                        && self.dist[i as usize] <= threshold
+                        && kept < keep.max(1)
+                    {
+                        self.next_active.push(i);
+                        kept += 1;
                     }
                 }
             }
-            // then recompute
-            let mut means = [PoseMean::new(), PoseMean::new()];
-            for i in 0..n {
-                if self.active[i] {
-                    means[self.cluster[i] as usize]
-                        .add(&self.points[i].pose, self.points[i].weight);
-                }
+            core::mem::swap(&mut self.active, &mut self.next_active);
+            // then recompute (heading: circular mean from the cached cos/sin)
+            let mut acc = [[0.0f64; 5]; 2];
+            for &i in &self.active {
+                let p = &self.points[i as usize];
+                let a = &mut acc[self.cluster[i as usize] as usize];
+                a[0] += p.weight;
+                a[1] += p.weight * p.pose.x;
+                a[2] += p.weight * p.pose.y;
+                a[3] += p.weight * p.cos;
+                a[4] += p.weight * p.sin;
             }
             for k in 0..2 {
-                if let Some(m) = means[k].mean() {
-                    c[k] = m;
+                let a = &acc[k];
+                if a[0] > 0.0 && (a[3] != 0.0 || a[4] != 0.0) {
+                    c[k] = Pose::new(a[1] / a[0], a[2] / a[0], a[4].atan2(a[3]));
                 }
             }
         }
@@ -283,10 +299,20 @@ impl KMeansVerifier {
             let Some(slot) = slot else { continue };
             let delta = slot.odometry.between(now);
             let base = s * self.per_frame;
+            let (sd, cd) = delta.theta.sin_cos();
             for p in &self.ring[base..base + slot.count] {
+                // p * delta, with the heading's cos/sin by angle addition
+                let (c, s) = (p.cos, p.sin);
+                let pose = Pose {
+                    x: p.pose.x + c * delta.x - s * delta.y,
+                    y: p.pose.y + s * delta.x + c * delta.y,
+                    theta: claploc_geometry::wrap_angle(p.pose.theta + delta.theta),
+                };
                 self.points.push(Point {
-                    pose: p.pose.compose(&delta),
+                    pose,
                     weight: p.weight,
+                    cos: c * cd - s * sd,
+                    sin: s * cd + c * sd,
                 });
             }
         }

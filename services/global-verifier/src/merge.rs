@@ -179,4 +179,46 @@ mod tests {
             Decision::Reset(turned)
         );
     }
+
+    #[test]
+    fn a_reset_needs_consecutive_confirmations() {
+        let cfg = MergeConfig {
+            confirmations: 2,
+            ..MergeConfig::default()
+        };
+        let m = PoseMetric { heading_scale: 1.5 };
+        let mut policy = MergePolicy::new(&cfg, m);
+        let here = Pose::new(3.0, 1.0, 0.2);
+        let far = Pose::new(5.0, -1.0, 0.2);
+        let odo0 = Pose::IDENTITY;
+        assert_eq!(
+            policy.step(&here, 0, &global(far, 100), &odo0),
+            Decision::Pending(far)
+        );
+        // the robot walked 0.15 m forward; the candidate moved with it: confirmed
+        let odo1 = Pose::new(0.15, 0.0, 0.0);
+        let far1 = far.compose(&Pose::new(0.15, 0.0, 0.0));
+        assert_eq!(
+            policy.step(&here, 0, &global(far1, 100), &odo1),
+            Decision::Reset(far1)
+        );
+        // a candidate elsewhere restarts the count; an agreement clears it
+        assert_eq!(
+            policy.step(&here, 0, &global(far, 100), &odo1),
+            Decision::Pending(far)
+        );
+        let other = Pose::new(-5.0, 2.0, 1.0);
+        assert_eq!(
+            policy.step(&here, 0, &global(other, 100), &odo1),
+            Decision::Pending(other)
+        );
+        assert_eq!(
+            policy.step(&here, 0, &global(here, 100), &odo1),
+            Decision::Agree
+        );
+        assert_eq!(
+            policy.step(&here, 0, &global(other, 100), &odo1),
+            Decision::Pending(other)
+        );
+    }
 }

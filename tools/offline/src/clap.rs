@@ -88,17 +88,17 @@ impl Localizer for ClapLocalizer {
         if self.stage.recovering() && !self.local.hypotheses().is_empty() {
             self.verify();
         }
-        if let Some(p) = self.stage.pose() {
-            if let Some(e) = self.local.cluster(&p) {
-                self.stage.local(
-                    t,
-                    &Measurement {
-                        pose: e.pose,
-                        cov: e.cov,
-                        support: e.support,
-                    },
-                );
-            }
+        if let Some(p) = self.stage.pose()
+            && let Some(e) = self.local.cluster(&p)
+        {
+            self.stage.local(
+                t,
+                &Measurement {
+                    pose: e.pose,
+                    cov: e.cov,
+                    support: e.support,
+                },
+            );
         }
     }
 
