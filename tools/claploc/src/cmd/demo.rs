@@ -129,12 +129,20 @@ fn robot_source(a: &Args, config: &Config) -> Result<RobotSource, String> {
         vision: config.vision.clone(),
         ..SimOptions::default()
     };
+    let description = format!(
+        "simulated robot ({} walk at {} m/s on the {} field, camera {} Hz, seed {})",
+        opts.trajectory.name(),
+        opts.speed,
+        opts.field,
+        opts.vision_hz,
+        opts.seed
+    );
     let sim = Simulator::new(opts).map_err(|e| e.to_string())?;
     let header = sim.header();
     Ok(RobotSource {
         field: header.field,
         initial_pose: header.initial_pose,
-        description: format!("simulated {}", header.description),
+        description,
         length_s: sim.duration(),
         robot: Robot::Sim(Box::new(sim)),
     })
@@ -649,6 +657,13 @@ impl Summary {
             ("imu -> pose", &o.imu_latency),
         ] {
             let p = l.percentiles();
+            if p.count == 0 {
+                println!(
+                    "  {name:<18} {:>8} {:>8} {:>8} {:>8} {:>8}",
+                    0, "-", "-", "-", "-"
+                );
+                continue;
+            }
             println!(
                 "  {name:<18} {:>8} {:>8.3} {:>8.3} {:>8.3} {:>8.3}",
                 p.count,

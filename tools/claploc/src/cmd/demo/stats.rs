@@ -310,12 +310,15 @@ mod tests {
     fn health_accumulates_across_a_restart() {
         let mut s = ServiceHealth::default();
         let h = |cycles, misses, worst| {
-            let mut h = Health::default();
-            h.cycles = cycles;
-            h.deadline_misses = misses;
-            h.worst_cycle_ns = worst;
-            h.rejected[2] = 1;
-            h
+            let mut rejected = [0; shared_types::MAX_REJECT_REASONS];
+            rejected[2] = 1;
+            Health {
+                cycles,
+                deadline_misses: misses,
+                worst_cycle_ns: worst,
+                rejected,
+                ..Health::default()
+            }
         };
         s.update(&h(100, 1, 5_000));
         s.update(&h(600, 2, 4_000));
