@@ -1,7 +1,7 @@
 //! `claploc localize`: the whole pipeline offline, one process, one file.
 
-use crate::progress;
 pub use crate::methods::Method;
+use crate::progress;
 use claploc_offline::{OdometryChoice, PoseWriter};
 use std::io::BufWriter;
 use std::path::PathBuf;

@@ -423,7 +423,10 @@ mod run_tests {
         .args;
         run(a).unwrap();
         let md = std::fs::read_to_string(dir.path().join("particles.md")).unwrap();
-        assert!(md.contains("| particles | position MAE at 0 % (m) |"), "{md}");
+        assert!(
+            md.contains("| particles | position MAE at 0 % (m) |"),
+            "{md}"
+        );
         let json: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(dir.path().join("particles.json")).unwrap(),
         )
