@@ -145,7 +145,11 @@ pub struct MergeConfig {
     /// A reset also needs the global centroid's support within `delta_t` to
     /// exceed the current estimate's by this factor. Default 2.
     pub support_ratio: f64,
-    /// A reset needs at least this many supporting hypotheses. Default 20.
+    /// The factor while the local path is still supplying estimates (a
+    /// working track is not given up for a modestly bigger pile). Default 4.
+    pub support_ratio_tracking: f64,
+    /// A reset (and bootstrapping) needs at least this many supporting
+    /// hypotheses in the pool. Default 65 (measured, see the README).
     pub min_support: u32,
     /// A reset needs the same candidate to win this many verifier runs in a row. Default 2.
     pub confirmations: u32,
@@ -156,7 +160,8 @@ impl Default for MergeConfig {
         Self {
             delta_c: 0.5,
             support_ratio: 2.0,
-            min_support: 20,
+            support_ratio_tracking: 4.0,
+            min_support: 65,
             confirmations: 2,
         }
     }
@@ -166,6 +171,11 @@ impl MergeConfig {
     pub(crate) fn validate(&self, v: &mut Validator) {
         v.positive("merge.delta_c", self.delta_c);
         v.positive("merge.support_ratio", self.support_ratio);
+        v.check(
+            self.support_ratio_tracking >= self.support_ratio,
+            "merge.support_ratio_tracking",
+            "must not be less than merge.support_ratio",
+        );
         v.check(
             (1..=20).contains(&self.confirmations),
             "merge.confirmations",

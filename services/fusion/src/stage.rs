@@ -209,7 +209,8 @@ impl FusionStage {
             }
             return Decision::WeakGlobal;
         }
-        let d = self.policy.step(&p, prior_support, g, odometry);
+        let tracking = self.now - self.last_local_t <= self.odometry_only_after;
+        let d = self.policy.step(&p, prior_support, g, odometry, tracking);
         if let Decision::Reset(q) = d {
             self.reset_to(&q, None);
             self.resets += 1;
@@ -299,7 +300,7 @@ mod tests {
         );
         assert!(s.pose().is_none());
         assert_eq!(
-            s.global(&global_at(p, 50), 0, &Pose::IDENTITY),
+            s.global(&global_at(p, 100), 0, &Pose::IDENTITY),
             Decision::Reset(p)
         );
         let q = s.pose().unwrap();

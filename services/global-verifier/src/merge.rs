@@ -10,6 +10,10 @@
 //! 2. **support**: the chosen centroid has at least `merge.min_support`
 //!    pooled hypotheses within `delta_t`;
 //! 3. **clearly better**: that support exceeds `merge.support_ratio` times the
+//!    support of the current estimate (`merge.support_ratio_tracking` times
+//!    while the local path is still supplying estimates: ambiguous
+//!    constellations seen with few landmarks make consistent wrong piles, and a
+//!    working track should not be thrown away for a modestly bigger one),
 //!    support of the current estimate, counted on the same pooled hypotheses
 //!    carried to the same time.
 //!
@@ -42,13 +46,16 @@ pub enum Decision {
 }
 
 /// Applies the policy. `current_support` is the verifier's
-/// [`crate::KMeansVerifier::support_near`] of the current estimate.
+/// [`crate::KMeansVerifier::support_near`] of the current estimate;
+/// `tracking` says the local path is currently supplying estimates (then
+/// the stricter `merge.support_ratio_tracking` applies).
 pub fn decide(
     cfg: &MergeConfig,
     metric: &PoseMetric,
     current: &Pose,
     current_support: u32,
     global: &GlobalResult,
+    tracking: bool,
 ) -> Decision {
     let chosen = global.chosen_pose();
     if metric.distance(current, &chosen) <= cfg.delta_c {
@@ -58,7 +65,12 @@ pub fn decide(
     if support < cfg.min_support {
         return Decision::WeakGlobal;
     }
-    if (support as f64) <= cfg.support_ratio * current_support as f64 {
+    let ratio = if tracking {
+        cfg.support_ratio_tracking
+    } else {
+        cfg.support_ratio
+    };
+    if (support as f64) <= ratio * current_support as f64 {
         return Decision::NotClearlyBetter;
     }
     Decision::Reset(chosen)
@@ -97,8 +109,16 @@ impl MergePolicy {
         current_support: u32,
         global: &GlobalResult,
         odometry: &Pose,
+        tracking: bool,
     ) -> Decision {
-        let d = decide(&self.cfg, &self.metric, current, current_support, global);
+        let d = decide(
+            &self.cfg,
+            &self.metric,
+            current,
+            current_support,
+            global,
+            tracking,
+        );
         let Decision::Reset(q) = d else {
             self.candidate = None;
             return d;
@@ -146,37 +166,59 @@ mod tests {
         let far = Pose::new(5.0, -1.0, 0.2);
         // agree within delta_c, whatever the supports
         assert_eq!(
-            decide(&cfg, &m, &here, 0, &global(near, 500)),
+            decide(&cfg, &m, &here, 0, &global(near, 500), false),
             Decision::Agree
         );
         // far but weakly supported
         assert_eq!(
-            decide(&cfg, &m, &here, 0, &global(far, cfg.min_support - 1)),
+            decide(&cfg, &m, &here, 0, &global(far, cfg.min_support - 1), false),
             Decision::WeakGlobal
         );
         // far, supported, but the current estimate is as well supported (a wrong pile)
         assert_eq!(
-            decide(&cfg, &m, &here, 60, &global(far, 100)),
+            decide(&cfg, &m, &here, 60, &global(far, 100), false),
             Decision::NotClearlyBetter
         );
         assert_eq!(
-            decide(&cfg, &m, &here, 50, &global(far, 100)),
+            decide(&cfg, &m, &here, 50, &global(far, 100), false),
             Decision::NotClearlyBetter
         );
         // far, supported, more than twice better: reset to it
         assert_eq!(
-            decide(&cfg, &m, &here, 49, &global(far, 100)),
+            decide(&cfg, &m, &here, 49, &global(far, 100), false),
             Decision::Reset(far)
         );
         assert_eq!(
-            decide(&cfg, &m, &here, 0, &global(far, 100)),
+            decide(&cfg, &m, &here, 0, &global(far, 100), false),
             Decision::Reset(far)
         );
         // a heading-only disagreement counts through the metric
         let turned = Pose::new(3.0, 1.0, 0.2 + 0.5);
         assert_eq!(
-            decide(&cfg, &m, &here, 0, &global(turned, 100)),
+            decide(&cfg, &m, &here, 0, &global(turned, 100), false),
             Decision::Reset(turned)
+        );
+    }
+
+    #[test]
+    fn a_working_track_needs_a_clearly_bigger_pile() {
+        let cfg = MergeConfig::default();
+        let m = PoseMetric { heading_scale: 1.5 };
+        let here = Pose::new(3.0, 1.0, 0.2);
+        let far = Pose::new(5.0, -1.0, 0.2);
+        let ratio = cfg.support_ratio_tracking;
+        let support = (ratio * 20.0) as u32;
+        assert_eq!(
+            decide(&cfg, &m, &here, 20, &global(far, support), true),
+            Decision::NotClearlyBetter
+        );
+        assert_eq!(
+            decide(&cfg, &m, &here, 20, &global(far, support + 1), true),
+            Decision::Reset(far)
+        );
+        assert_eq!(
+            decide(&cfg, &m, &here, 20, &global(far, 81), false),
+            Decision::Reset(far)
         );
     }
 
@@ -192,32 +234,32 @@ mod tests {
         let far = Pose::new(5.0, -1.0, 0.2);
         let odo0 = Pose::IDENTITY;
         assert_eq!(
-            policy.step(&here, 0, &global(far, 100), &odo0),
+            policy.step(&here, 0, &global(far, 100), &odo0, false),
             Decision::Pending(far)
         );
         // the robot walked 0.15 m forward; the candidate moved with it: confirmed
         let odo1 = Pose::new(0.15, 0.0, 0.0);
         let far1 = far.compose(&Pose::new(0.15, 0.0, 0.0));
         assert_eq!(
-            policy.step(&here, 0, &global(far1, 100), &odo1),
+            policy.step(&here, 0, &global(far1, 100), &odo1, false),
             Decision::Reset(far1)
         );
         // a candidate elsewhere restarts the count; an agreement clears it
         assert_eq!(
-            policy.step(&here, 0, &global(far, 100), &odo1),
+            policy.step(&here, 0, &global(far, 100), &odo1, false),
             Decision::Pending(far)
         );
         let other = Pose::new(-5.0, 2.0, 1.0);
         assert_eq!(
-            policy.step(&here, 0, &global(other, 100), &odo1),
+            policy.step(&here, 0, &global(other, 100), &odo1, false),
             Decision::Pending(other)
         );
         assert_eq!(
-            policy.step(&here, 0, &global(here, 100), &odo1),
+            policy.step(&here, 0, &global(here, 100), &odo1, false),
             Decision::Agree
         );
         assert_eq!(
-            policy.step(&here, 0, &global(other, 100), &odo1),
+            policy.step(&here, 0, &global(other, 100), &odo1, false),
             Decision::Pending(other)
         );
     }
