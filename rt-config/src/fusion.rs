@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FusionConfig {
-    /// Number of particles. Default 300 (chosen by measurement, see the README).
+    /// Number of particles. Default 100: the smallest count within 5 % of
+    /// 10,000 particles on the simulated suite (`claploc experiment particles`).
     pub particles: usize,
     /// RNG seed (ChaCha8). Default 1.
     pub seed: u64,
@@ -53,7 +54,7 @@ pub struct FusionConfig {
 impl Default for FusionConfig {
     fn default() -> Self {
         Self {
-            particles: 300,
+            particles: 100,
             seed: 1,
             noise_trans_per_m: 0.05,
             noise_trans_per_rad: 0.01,
