@@ -32,8 +32,10 @@ const AFTER_RESTART_S: f64 = 2.5;
 /// The demo's length: warm-up plus each kill's outage and watch, with room.
 const DEMO_S: f64 = 22.0;
 /// "Back to accuracy": every pose of the half second after the 2 s of
-/// recovery is within these of the truth.
-const ACCURATE_POS_M: f64 = 0.3;
+/// recovery is within these of the truth: not diverged by the evaluator's
+/// definition (the paper's 0.5 m / 0.15 rad; the pipeline's normal error on
+/// this scenario is 0.1-0.35 m, 1-3 deg).
+const ACCURATE_POS_M: f64 = 0.5;
 const ACCURATE_HEADING_RAD: f64 = 0.15;
 /// "Keeps publishing": no gap between consecutive poses longer than this
 /// (shorter than any outage: the restart back-off alone is 0.2 s).

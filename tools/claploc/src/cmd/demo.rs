@@ -203,11 +203,17 @@ impl Observed {
             self.odometry_only_poses += 1;
         }
         self.poses_this_second += 1;
-        self.poses.push(PoseRow {
+        let row = PoseRow {
             t: p.header.stamp_ns as f64 * 1e-9,
             pose: Pose::new(p.pose.x, p.pose.y, p.pose.theta),
             localized: p.status & pose_status::NOT_LOCALIZED == 0,
-        });
+        };
+        // A pose published for a local or global estimate carries the
+        // newest odometry stamp again: the newer pose of one time wins.
+        match self.poses.last_mut() {
+            Some(last) if last.t == row.t => *last = row,
+            _ => self.poses.push(row),
+        }
         self.last_pose = Some(*p);
     }
 }
