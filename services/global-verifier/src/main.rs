@@ -7,6 +7,12 @@
 //! were carried with a heading that is lost). The prior that picks a
 //! centroid comes from the newest `FusedPose`: its position while `FALLEN`,
 //! its pose while localized, `localize.start_prior` while `NOT_LOCALIZED`.
+//!
+//! A fusion process that restarts comes back `NOT_LOCALIZED`. Unless a
+//! `ResetRequest` asked for that (`OWN_HALF`, `GLOBAL`), the verifier keeps
+//! the last localized pose, carried with the odometry, as the prior, and
+//! verifies every new frame until fusion is localized again: the restarted
+//! fusion bootstraps on the right one of the two symmetric answers, at once.
 //! Publishes `GlobalEstimate` (valid 0 with too few hypotheses) stamped with
 //! the odometry time the pool was carried to, with the prior's support.
 //!
@@ -19,8 +25,8 @@ use claploc_runtime::{Runtime, Wake, topics};
 use global_verifier::{KMeansVerifier, Prior};
 use rt_config::{Config, StartPrior};
 use shared_types::{
-    FusedPose, GlobalEstimate, Hypotheses, MAX_HYPOTHESES, Odometry, Pose2d, odometry_status,
-    pose_status,
+    FusedPose, GlobalEstimate, Hypotheses, MAX_HYPOTHESES, Odometry, Pose2d, ResetRequest,
+    odometry_status, pose_status, reset_kind,
 };
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -89,6 +95,9 @@ struct Service {
     /// The newest fused pose.
     fused: Option<FusedPose>,
     fallen: bool,
+    /// The last localized fused pose and the odometry pose of that time,
+    /// while fusion is expected to come back to it.
+    remembered: Option<(Pose, Pose)>,
     last_frame_ns: Option<u64>,
     /// `origin_ns` of the newest pooled frame (the chain an answer continues).
     origin_ns: u64,
@@ -107,6 +116,9 @@ impl Service {
             self.verifier.clear();
             rt.reject(reject::ODOMETRY_REINITIALISED);
         }
+        if o.status & odometry_status::REINITIALISED != 0 {
+            self.remembered = None;
+        }
         self.odometry = Some((o.header.stamp_ns, p));
     }
 
@@ -121,6 +133,35 @@ impl Service {
         }
         self.fallen = fallen;
         self.fused = Some(*f);
+        if f.status & pose_status::NOT_LOCALIZED == 0
+            && let Some((_, odometry)) = self.odometry
+        {
+            self.remembered = Some((pose_of(&f.pose), odometry));
+        }
+    }
+
+    fn reset_request(&mut self, r: &ResetRequest) {
+        match r.kind {
+            // fusion forgets its pose on purpose: so does the verifier
+            reset_kind::OWN_HALF => {
+                self.start_prior = StartPrior::OwnHalf;
+                self.remembered = None;
+            }
+            reset_kind::GLOBAL => {
+                self.start_prior = StartPrior::None;
+                self.remembered = None;
+            }
+            _ => {}
+        }
+    }
+
+    /// Fusion is not localized but had a pose it did not give up on purpose
+    /// (it restarted): every frame is verified until it is back.
+    fn fusion_came_back(&self) -> bool {
+        self.remembered.is_some()
+            && self
+                .fused
+                .is_some_and(|f| f.status & pose_status::NOT_LOCALIZED != 0)
     }
 
     /// The localized fused pose and the prior it gives (as the offline
@@ -133,9 +174,14 @@ impl Service {
         let prior = match localized {
             Some(p) if self.fallen => Prior::Position(p),
             Some(p) => Prior::Pose(p),
-            None => match self.start_prior {
-                StartPrior::OwnHalf => Prior::OwnHalf,
-                StartPrior::None => Prior::None,
+            None => match (self.remembered, self.odometry) {
+                (Some((pose, then)), Some((_, now))) => {
+                    Prior::Pose(pose.compose(&then.between(&now)))
+                }
+                _ => match self.start_prior {
+                    StartPrior::OwnHalf => Prior::OwnHalf,
+                    StartPrior::None => Prior::None,
+                },
             },
         };
         (localized, prior)
@@ -218,6 +264,7 @@ fn run(args: Args) -> Result<(), String> {
         .subscriber(&topics::ODOMETRY)
         .map_err(|e| e.to_string())?;
     let poses = rt.subscriber(&topics::POSE).map_err(|e| e.to_string())?;
+    let resets = rt.subscriber(&topics::RESET).map_err(|e| e.to_string())?;
     let estimates = rt
         .publisher(&topics::GLOBAL_ESTIMATE)
         .map_err(|e| e.to_string())?;
@@ -227,6 +274,7 @@ fn run(args: Args) -> Result<(), String> {
         odometry: None,
         fused: None,
         fallen: false,
+        remembered: None,
         last_frame_ns: None,
         origin_ns: 0,
         out: GlobalEstimate::default(),
@@ -245,7 +293,8 @@ fn run(args: Args) -> Result<(), String> {
             // keeps up with their buffers
             let o = odometry.drain(|m| service.odometry_sample(&rt, m));
             let p = poses.drain(|m| service.pose_sample(&rt, m));
-            for e in [o.err(), p.err()].into_iter().flatten() {
+            let r = resets.drain(|m| service.reset_request(m));
+            for e in [o.err(), p.err(), r.err()].into_iter().flatten() {
                 report(e);
             }
             let run_now = match wake {
@@ -255,8 +304,9 @@ fn run(args: Args) -> Result<(), String> {
                     if let Err(e) = hypotheses.drain(|h| pooled |= service.frame(&rt, h)) {
                         report(e);
                     }
-                    // while down, every new frame is verified at once
-                    pooled && service.fallen
+                    // while down, or while a restarted fusion bootstraps,
+                    // every new frame is verified at once
+                    pooled && (service.fallen || service.fusion_came_back())
                 }
             };
             if run_now

@@ -1,0 +1,624 @@
+//! The pipeline over real shared memory: the five real service processes
+//! (`claploc-intake`, `-inekf`, `-clap-local`, `-global-verifier`,
+//! `-fusion`) under this test's own prefix, fed by this test process as the
+//! robot (IMU, kinematics, landmark detections, a referee placement), read
+//! back as `FusedPose` and `Health`.
+//!
+//! Needs the service binaries next to this test's directory
+//! (`target/<profile>/`): `cargo test --workspace` builds them.
+//!
+//! The tests run one at a time (they play scenarios in real time on a
+//! shared machine); each tears its prefix down and checks nothing is left.
+
+use claploc_integration_tests::{Peer, TestPrefix, field, workspace_binary};
+use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream};
+use claploc_runtime::{Publisher, Runtime, Subscriber, topics};
+use claploc_sim::{SimOptions, VisionNoise};
+use rt_config::Config;
+use scenario::{PoseRow, Record, Scenario};
+use shared_types::{
+    Foot, FusedPose, Health, ImuSample, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, Odometry,
+    Pose2d, ResetRequest, pose_status, reset_kind,
+};
+use std::collections::HashMap;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+const SERVICES: [&str; 5] = ["intake", "inekf", "clap-local", "global-verifier", "fusion"];
+/// A bound against hanging, not a timing assertion.
+const WAIT: Duration = Duration::from_secs(20);
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn ns(t: f64) -> u64 {
+    (t * 1e9).round() as u64
+}
+
+/// Service processes, killed (SIGKILL) on drop unless stopped before.
+struct Services {
+    children: Vec<(String, Child)>,
+}
+
+impl Services {
+    fn start(names: &[&str], prefix: &str) -> Self {
+        let mut children = Vec::new();
+        for name in names {
+            let bin = workspace_binary(&format!("claploc-{name}"));
+            assert!(
+                bin.exists(),
+                "{} is missing: build the workspace's binaries first (`cargo test --workspace` does)",
+                bin.display()
+            );
+            let child = Command::new(&bin)
+                .args(["--prefix", prefix])
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::inherit())
+                .spawn()
+                .unwrap_or_else(|e| panic!("cannot start {}: {e}", bin.display()));
+            children.push((name.to_string(), child));
+        }
+        Self { children }
+    }
+
+    fn pid(&self, name: &str) -> i32 {
+        let (_, c) = self
+            .children
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no service {name}"));
+        c.id() as i32
+    }
+
+    fn signal(&self, name: &str, signal: i32) {
+        // SAFETY: kill(2) on our own child's pid.
+        assert_eq!(unsafe { libc::kill(self.pid(name), signal) }, 0);
+    }
+
+    /// Names of the services that exited already.
+    fn exited(&mut self) -> Vec<String> {
+        self.children
+            .iter_mut()
+            .filter_map(|(n, c)| c.try_wait().ok().flatten().map(|s| format!("{n}: {s}")))
+            .collect()
+    }
+
+    /// SIGTERM to all, then their exit statuses.
+    fn stop(mut self) -> Vec<(String, ExitStatus)> {
+        for (_, c) in &self.children {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+        }
+        let deadline = Instant::now() + WAIT;
+        let mut out = Vec::new();
+        for (name, mut c) in std::mem::take(&mut self.children) {
+            let status = loop {
+                if let Some(s) = c.try_wait().expect("try_wait") {
+                    break s;
+                }
+                if Instant::now() > deadline {
+                    let _ = c.kill();
+                    panic!("{name} did not exit after SIGTERM");
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            };
+            out.push((name, status));
+        }
+        out
+    }
+}
+
+impl Drop for Services {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn assert_clean_exit(statuses: &[(String, ExitStatus)]) {
+    for (name, s) in statuses {
+        assert_eq!(s.code(), Some(0), "{name} exited with {s}");
+    }
+}
+
+/// Waits for a `Health` report of every name that satisfies `ok`; returns
+/// the newest report of each.
+fn wait_for_health(
+    health: &Subscriber<Health>,
+    services: &mut Services,
+    names: &[&str],
+    mut ok: impl FnMut(&Health) -> bool,
+) -> HashMap<String, Health> {
+    let deadline = Instant::now() + WAIT;
+    let mut seen: HashMap<String, Health> = HashMap::new();
+    loop {
+        health
+            .drain(|h| {
+                if ok(h) {
+                    seen.insert(h.service_name().to_string(), *h);
+                }
+            })
+            .unwrap();
+        if names.iter().all(|n| seen.contains_key(*n)) {
+            return seen;
+        }
+        let gone = services.exited();
+        assert!(gone.is_empty(), "services exited: {gone:?}");
+        assert!(
+            Instant::now() < deadline,
+            "no matching Health from {:?} in time",
+            names
+                .iter()
+                .filter(|n| !seen.contains_key(**n))
+                .collect::<Vec<_>>()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn imu_message(t: f64, gyro: [f64; 3], accel: [f64; 3]) -> ImuSample {
+    let mut m = ImuSample::default();
+    m.header.stamp_ns = ns(t);
+    m.gyro = gyro;
+    m.accel = accel;
+    m
+}
+
+fn kinematics_message(t: f64, feet: &[scenario::FootRecord]) -> LegKinematics {
+    let mut m = LegKinematics::default();
+    m.header.stamp_ns = ns(t);
+    for (dst, f) in m.feet.iter_mut().zip(feet) {
+        *dst = Foot {
+            id: f.id,
+            contact: f.contact as u8,
+            has_cov: f.cov.is_some() as u8,
+            _pad: [0; 5],
+            pos: f.pos,
+            cov: f.cov.unwrap_or([0.0; 3]),
+        };
+    }
+    m.count = feet.len().min(MAX_FEET) as u32;
+    m
+}
+
+/// The robot's side of the test: publishes sensor data in real time.
+struct Robot {
+    imu: Publisher<ImuSample>,
+    kinematics: Publisher<LegKinematics>,
+    detections: Publisher<LandmarkFrame>,
+}
+
+impl Robot {
+    fn new(rt: &Runtime) -> Self {
+        Self {
+            imu: rt.publisher(&topics::IMU).unwrap(),
+            kinematics: rt.publisher(&topics::KINEMATICS).unwrap(),
+            detections: rt.publisher(&topics::DETECTIONS).unwrap(),
+        }
+    }
+
+    /// Plays the records with `t` in `[from, to)` at their time after
+    /// `start` (host), kinematics before the IMU sample of the same instant;
+    /// calls `between` after every instant. Returns the IMU samples sent.
+    fn play(
+        &self,
+        records: &[Record],
+        from: f64,
+        to: f64,
+        start: Instant,
+        landmarks: bool,
+        mut between: impl FnMut(),
+    ) -> usize {
+        let mut imu = 0;
+        let slice: Vec<&Record> = records
+            .iter()
+            .filter(|r| r.t() >= from && r.t() < to)
+            .collect();
+        let mut i = 0;
+        while i < slice.len() {
+            let t = slice[i].t();
+            let mut j = i;
+            while j < slice.len() && slice[j].t() == t {
+                j += 1;
+            }
+            let due = start + Duration::from_secs_f64(t);
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+            for r in &slice[i..j] {
+                if let Record::Kinematics { t, feet } = r {
+                    self.kinematics
+                        .publish(&kinematics_message(*t, feet))
+                        .unwrap();
+                }
+            }
+            for r in &slice[i..j] {
+                match r {
+                    Record::Imu { t, gyro, accel } => {
+                        self.imu.publish(&imu_message(*t, *gyro, *accel)).unwrap();
+                        imu += 1;
+                    }
+                    Record::Landmarks { t, observations } if landmarks => {
+                        let (frame, _) = intake::adapter::frame_from_observations(*t, observations);
+                        self.detections.publish(&frame).unwrap();
+                    }
+                    _ => {}
+                }
+            }
+            between();
+            i = j;
+        }
+        imu
+    }
+}
+
+/// The last pose of each odometry stamp, as poses CSV rows.
+fn rows_of(poses: &[FusedPose]) -> Vec<PoseRow> {
+    let mut rows: Vec<PoseRow> = Vec::with_capacity(poses.len());
+    for p in poses {
+        let row = PoseRow {
+            t: p.header.stamp_ns as f64 * 1e-9,
+            pose: claploc_geometry::Pose::new(p.pose.x, p.pose.y, p.pose.theta),
+            localized: p.status & pose_status::NOT_LOCALIZED == 0,
+        };
+        match rows.last_mut() {
+            Some(last) if last.t == row.t => *last = row,
+            _ => rows.push(row),
+        }
+    }
+    rows
+}
+
+fn offline_rows(scenario: &Scenario, config: &Config) -> Vec<PoseRow> {
+    let (_, odometry) = odometry_stream(scenario, OdometryChoice::Inekf, &config.inekf).unwrap();
+    let mut localizer = ClapLocalizer::new(config, scenario.header.initial_pose).unwrap();
+    let mut rows = Vec::with_capacity(odometry.len());
+    claploc_offline::run(
+        &mut localizer,
+        &odometry,
+        &scenario.landmarks,
+        |r| {
+            rows.push(PoseRow {
+                t: r.t,
+                pose: r.out.pose,
+                localized: r.out.status & pose_status::NOT_LOCALIZED == 0,
+            });
+            Ok(())
+        },
+        |_| {},
+    )
+    .unwrap();
+    rows
+}
+
+#[test]
+fn the_five_processes_track_a_simulated_walk_as_well_as_the_offline_run() {
+    let _serial = serial();
+    const SCENARIO_S: f64 = 20.0;
+    let config = Config::default();
+    let scenario = claploc_sim::generate(&SimOptions {
+        duration: Some(SCENARIO_S),
+        noise: VisionNoise::PaperReal,
+        raw_imu: true,
+        initial_pose: true,
+        ..SimOptions::default()
+    })
+    .unwrap();
+    let initial = scenario
+        .header
+        .initial_pose
+        .expect("the sim writes the initial pose");
+    let offline = claploc_eval::evaluate(&scenario.truth, &offline_rows(&scenario, &config));
+    let records = scenario.records();
+    let imu_records = scenario.imu.len();
+
+    let prefix = TestPrefix::new("pipeline");
+    let (poses, wall_rate_hz) = {
+        let mut services = Services::start(&SERVICES, prefix.as_str());
+        let rt = Runtime::with_prefix("pipeline-test", prefix.as_str()).unwrap();
+        let robot = Robot::new(&rt);
+        let reset = rt.publisher(&topics::RESET).unwrap();
+        let pose_sub = rt.subscriber(&topics::POSE).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        // every service reports from inside its loop: all ports exist
+        wait_for_health(&health, &mut services, &SERVICES, |_| true);
+
+        // the referee places the robot
+        let mut place = ResetRequest {
+            kind: reset_kind::SET_POSE,
+            pose: Pose2d {
+                x: initial.x,
+                y: initial.y,
+                theta: initial.theta,
+            },
+            ..ResetRequest::default()
+        };
+        place.header.stamp_ns = 0;
+        reset.publish(&place).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+
+        let mut poses: Vec<FusedPose> = Vec::with_capacity(2 * imu_records);
+        let start = Instant::now();
+        let sent = robot.play(&records, 0.0, f64::INFINITY, start, true, || {
+            pose_sub.drain(|p| poses.push(*p)).unwrap();
+        });
+        assert_eq!(sent, imu_records);
+        std::thread::sleep(Duration::from_millis(300));
+        pose_sub.drain(|p| poses.push(*p)).unwrap();
+        let gone = services.exited();
+        assert!(gone.is_empty(), "services exited during the run: {gone:?}");
+        assert_clean_exit(&services.stop());
+        let span = poses.last().unwrap().header.publish_ns - poses[0].header.publish_ns;
+        let distinct = rows_of(&poses).len();
+        (poses, (distinct - 1) as f64 / (span as f64 * 1e-9))
+    };
+    let report = prefix.finish();
+    assert!(
+        report.was_clean(),
+        "stale resources after a clean stop: {report:?}"
+    );
+
+    let rows = rows_of(&poses);
+    let live = claploc_eval::evaluate(&scenario.truth, &rows);
+    println!(
+        "pipeline: {} poses ({} odometry stamps of {imu_records} IMU samples) at {wall_rate_hz:.1} Hz; \
+         position MAE {:.4} m (offline {:.4} m), heading MAE {:.2} deg (offline {:.2} deg), \
+         scored {} (offline {})",
+        poses.len(),
+        rows.len(),
+        live.pos_mae_m,
+        offline.pos_mae_m,
+        live.heading_mae_deg,
+        offline.heading_mae_deg,
+        live.scored,
+        offline.scored
+    );
+    // a pose for (nearly) every IMU sample: 500 Hz on the scenario's clock
+    // (a loaded machine loses a few samples to full subscriber buffers)
+    assert!(
+        rows.len() as f64 >= 0.9 * imu_records as f64,
+        "{} odometry stamps for {imu_records} IMU samples",
+        rows.len()
+    );
+    assert!(
+        live.scored as f64 >= 0.9 * offline.scored as f64,
+        "localized poses: {} live, {} offline",
+        live.scored,
+        offline.scored
+    );
+    assert!(
+        (live.pos_mae_m - offline.pos_mae_m).abs() <= 0.05,
+        "position MAE {:.4} m live vs {:.4} m offline",
+        live.pos_mae_m,
+        offline.pos_mae_m
+    );
+}
+
+fn frame(stamp_ns: u64, landmarks: &[Landmark]) -> LandmarkFrame {
+    let mut f = LandmarkFrame::default();
+    f.header.stamp_ns = stamp_ns;
+    for l in landmarks {
+        f.push(*l);
+    }
+    f
+}
+
+#[test]
+fn corrupt_frames_and_samples_from_a_foreign_publisher_are_rejected_and_counted() {
+    use claploc_inekf::RejectReason;
+    use intake::reason;
+    let _serial = serial();
+    let prefix = TestPrefix::new("hostile");
+    {
+        let mut services = Services::start(&["intake", "inekf"], prefix.as_str());
+        let rt = Runtime::with_prefix("foreign", prefix.as_str()).unwrap();
+        let detections = rt.publisher(&topics::DETECTIONS).unwrap();
+        let imu = rt.publisher(&topics::IMU).unwrap();
+        let kinematics = rt.publisher(&topics::KINEMATICS).unwrap();
+        let landmarks = rt.subscriber(&topics::LANDMARKS).unwrap();
+        let odometry = rt.subscriber(&topics::ODOMETRY).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        wait_for_health(&health, &mut services, &["intake", "inekf"], |_| true);
+
+        let good = [
+            Landmark {
+                label: 0,
+                confidence: 1.0,
+                x: 2.0,
+                y: 1.0,
+                ..Landmark::default()
+            },
+            Landmark {
+                label: 1,
+                confidence: 0.8,
+                x: 3.0,
+                y: -1.0,
+                ..Landmark::default()
+            },
+        ];
+        let mut too_many = frame(1_025_000_000, &good);
+        too_many.count = 1000;
+        let mut nan = frame(1_050_000_000, &good);
+        nan.landmarks[1].y = f64::NAN;
+        let backwards = frame(500_000_000, &good);
+        for f in [
+            frame(1_000_000_000, &good),
+            too_many,
+            nan,
+            backwards,
+            frame(1_100_000_000, &good),
+        ] {
+            detections.publish(&f).unwrap();
+            // slower than intake.max_rate_hz: no frame is thinned
+            std::thread::sleep(Duration::from_millis(25));
+        }
+
+        let (mut frames, mut odo) = (Vec::<LandmarkFrame>::new(), Vec::<Odometry>::new());
+        let bad_kinematics = LegKinematics {
+            count: 1000,
+            ..LegKinematics::default()
+        };
+        kinematics.publish(&bad_kinematics).unwrap();
+        for k in 0..20 {
+            let t = 1.0 + k as f64 * 0.002;
+            let gyro = if k == 10 {
+                [f64::NAN, 0.0, 0.0]
+            } else {
+                [0.0; 3]
+            };
+            imu.publish(&imu_message(t, gyro, [0.0, 0.0, 9.81]))
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(2));
+            // read as it comes: more than a subscriber's buffer is sent
+            odometry.drain(|o| odo.push(*o)).unwrap();
+        }
+
+        let deadline = Instant::now() + WAIT;
+        while (frames.len() < 2 || odo.len() < 19) && Instant::now() < deadline {
+            landmarks.drain(|f| frames.push(*f)).unwrap();
+            odometry.drain(|o| odo.push(*o)).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        landmarks.drain(|f| frames.push(*f)).unwrap();
+        odometry.drain(|o| odo.push(*o)).unwrap();
+        let stamps: Vec<u64> = frames.iter().map(|f| f.header.stamp_ns).collect();
+        assert_eq!(
+            stamps,
+            vec![1_000_000_000, 1_100_000_000],
+            "only the good frames"
+        );
+        assert!(frames.iter().all(|f| f.landmarks().len() == 2));
+        assert_eq!(odo.len(), 19, "every IMU sample but the NaN one");
+        assert!(
+            odo.iter()
+                .all(|o| o.planar.x.is_finite() && o.planar.theta.is_finite())
+        );
+
+        let reports = wait_for_health(&health, &mut services, &["intake", "inekf"], |h| {
+            let r = &h.rejected;
+            match h.service_name() {
+                "intake" => {
+                    r[reason::COUNT_OVER_CAPACITY] >= 1
+                        && r[reason::NON_FINITE] >= 1
+                        && r[reason::TIMESTAMP_BACKWARDS] >= 1
+                }
+                "inekf" => {
+                    r[RejectReason::ImuNonFinite.code()] >= 1
+                        && r[RejectReason::TooManyFeet.code()] >= 1
+                }
+                _ => false,
+            }
+        });
+        let intake_rejected = reports["intake"].rejected;
+        assert_eq!(
+            intake_rejected[reason::COUNT_OVER_CAPACITY]
+                + intake_rejected[reason::NON_FINITE]
+                + intake_rejected[reason::TIMESTAMP_BACKWARDS],
+            3,
+            "{intake_rejected:?}"
+        );
+        let gone = services.exited();
+        assert!(gone.is_empty(), "a service died of bad input: {gone:?}");
+        assert_clean_exit(&services.stop());
+    }
+    let report = prefix.finish();
+    assert!(report.was_clean(), "{report:?}");
+}
+
+#[test]
+fn a_stopped_subscriber_blocks_no_publisher() {
+    let _serial = serial();
+    let scenario = claploc_sim::generate(&SimOptions {
+        duration: Some(4.0),
+        ..SimOptions::default()
+    })
+    .unwrap();
+    let records = scenario.records();
+    let prefix = TestPrefix::new("sigstop");
+    {
+        let names = ["inekf", "clap-local", "fusion"];
+        let mut services = Services::start(&names, prefix.as_str());
+        let rt = Runtime::with_prefix("robot", prefix.as_str()).unwrap();
+        let robot = Robot::new(&rt);
+        let pose_sub = rt.subscriber(&topics::POSE).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        wait_for_health(&health, &mut services, &names, |_| true);
+        let mut imu_reader = Peer::spawn(
+            env!("CARGO_BIN_EXE_claploc-test-peer"),
+            &[
+                "subscribe",
+                "--prefix",
+                prefix.as_str(),
+                "--name",
+                "imu-reader",
+            ],
+        );
+        imu_reader.expect("ready");
+
+        // Poses (their odometry stamps, s) received while the records of
+        // [from, to) are played; every stamp must come, within a margin for
+        // samples a busy machine loses, and none may stall for long: a
+        // blocked publisher would leave a gap as long as the stop.
+        let start = Instant::now();
+        let window = |from: f64, to: f64, what: &str| {
+            let mut stamps = Vec::new();
+            let sent = robot.play(&records, from, to, start, false, || {
+                pose_sub
+                    .drain(|p| stamps.push(p.header.stamp_ns as f64 * 1e-9))
+                    .unwrap();
+            });
+            std::thread::sleep(Duration::from_millis(50));
+            pose_sub
+                .drain(|p| stamps.push(p.header.stamp_ns as f64 * 1e-9))
+                .unwrap();
+            let gap = stamps
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .fold(stamps.first().map_or(to - from, |f| f - from), f64::max);
+            println!(
+                "{what}: {} poses for {sent} IMU samples, longest gap {gap:.3} s",
+                stamps.len()
+            );
+            assert!(
+                stamps.len() * 10 >= sent * 9,
+                "{what}: {} poses for {sent} samples",
+                stamps.len()
+            );
+            assert!(gap < 0.25, "{what}: no pose for {gap:.3} s");
+        };
+        window(0.0, 1.0, "before");
+
+        // clap-local reads odometry and poses; the peer reads the IMU
+        services.signal("clap-local", libc::SIGSTOP);
+        imu_reader.signal(libc::SIGSTOP);
+        window(1.0, 3.0, "two readers stopped");
+
+        services.signal("clap-local", libc::SIGCONT);
+        imu_reader.signal(libc::SIGCONT);
+        window(3.0, 4.0, "after");
+        // the stopped reader runs on: its health comes again
+        health.drain(|_| {}).unwrap();
+        wait_for_health(&health, &mut services, &["clap-local"], |_| true);
+
+        imu_reader.signal(libc::SIGTERM);
+        let line = imu_reader.expect("summary");
+        // it missed what was sent while it stood still, and nobody waited for it
+        let (received, drops) = (field(&line, "received"), field(&line, "drops"));
+        assert!(received > 0 && drops > 0, "{line}");
+        assert!(imu_reader.wait().success());
+        let gone = services.exited();
+        assert!(gone.is_empty(), "{gone:?}");
+        assert_clean_exit(&services.stop());
+    }
+    let report = prefix.finish();
+    assert!(report.was_clean(), "{report:?}");
+}
