@@ -27,7 +27,7 @@ pub use error::{ConfigError, Validator};
 pub use field::{FieldConfig, FieldDimensions, LandmarkMap, MapLandmark};
 pub use fusion::FusionConfig;
 pub use inekf::InekfConfig;
-pub use intake::{IntakeConfig, KeepOrder};
+pub use intake::{CameraMount, Cidr, IntakeConfig, KeepOrder};
 pub use localize::{LocalizeConfig, StartPrior};
 pub use runtime::{MAX_PREFIX_LEN, RuntimeConfig, ServiceSettings};
 pub use vision::VisionConfig;
