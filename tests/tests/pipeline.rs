@@ -46,24 +46,33 @@ struct Services {
 
 impl Services {
     fn start(names: &[&str], prefix: &str) -> Self {
-        let mut children = Vec::new();
+        let mut services = Self {
+            children: Vec::new(),
+        };
         for name in names {
-            let bin = workspace_binary(&format!("claploc-{name}"));
-            assert!(
-                bin.exists(),
-                "{} is missing: build the workspace's binaries first (`cargo test --workspace` does)",
-                bin.display()
-            );
-            let child = Command::new(&bin)
-                .args(["--prefix", prefix])
-                .stdin(Stdio::null())
-                .stdout(Stdio::null())
-                .stderr(Stdio::inherit())
-                .spawn()
-                .unwrap_or_else(|e| panic!("cannot start {}: {e}", bin.display()));
-            children.push((name.to_string(), child));
+            services.spawn(name, prefix, &[], Stdio::null());
         }
-        Self { children }
+        services
+    }
+
+    /// Starts `claploc-<name> --prefix P <extra>` with the given stdin.
+    fn spawn(&mut self, name: &str, prefix: &str, extra: &[&str], stdin: Stdio) -> &mut Child {
+        let bin = workspace_binary(&format!("claploc-{name}"));
+        assert!(
+            bin.exists(),
+            "{} is missing: build the workspace's binaries first (`cargo test --workspace` does)",
+            bin.display()
+        );
+        let child = Command::new(&bin)
+            .args(["--prefix", prefix])
+            .args(extra)
+            .stdin(stdin)
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", bin.display()));
+        self.children.push((name.to_string(), child));
+        &mut self.children.last_mut().expect("just pushed").1
     }
 
     fn pid(&self, name: &str) -> i32 {
@@ -615,6 +624,66 @@ fn a_stopped_subscriber_blocks_no_publisher() {
         let (received, drops) = (field(&line, "received"), field(&line, "drops"));
         assert!(received > 0 && drops > 0, "{line}");
         assert!(imu_reader.wait().success());
+        let gone = services.exited();
+        assert!(gone.is_empty(), "{gone:?}");
+        assert_clean_exit(&services.stop());
+    }
+    let report = prefix.finish();
+    assert!(report.was_clean(), "{report:?}");
+}
+
+#[test]
+fn intake_plays_json_lines_from_stdin_and_counts_the_bad_ones() {
+    use std::io::Write;
+    let _serial = serial();
+    let prefix = TestPrefix::new("stdin");
+    {
+        let rt = Runtime::with_prefix("bench", prefix.as_str()).unwrap();
+        let landmarks = rt.subscriber(&topics::LANDMARKS).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        let mut services = Services {
+            children: Vec::new(),
+        };
+        let mut stdin = services
+            .spawn("intake", prefix.as_str(), &["--stdin"], Stdio::piped())
+            .stdin
+            .take()
+            .expect("piped stdin");
+        wait_for_health(&health, &mut services, &["intake"], |_| true);
+        let lines = [
+            r#"{"type":"header","format":"claploc-scenario","version":1,"field":"adult-size"}"#,
+            r#"{"type":"landmarks","t":0.0,"observations":[{"label":"L","x":3.0,"y":0.0},{"label":"X","x":1.0,"y":1.0}]}"#,
+            r#"{"type":"imu","t":0.002,"gyro":[0,0,0],"accel":[0,0,9.81]}"#,
+            "this is not JSON",
+            r#"{"type":"landmarks","t":0.05,"observations":[{"label":"Q","x":1.0,"y":0.0}]}"#,
+            r#"{"type":"landmarks","t":0.05,"observations":[{"label":"G","x":4.0,"y":1.0,"confidence":0.7}]}"#,
+            r#"{"type":"landmarks","t":0.1,"observations":[]}"#,
+        ];
+        for line in lines {
+            writeln!(stdin, "{line}").unwrap();
+        }
+        stdin.flush().unwrap();
+        drop(stdin); // the end of the stream ends the adapter, not the service
+
+        let deadline = Instant::now() + WAIT;
+        let mut frames: Vec<LandmarkFrame> = Vec::new();
+        while frames.len() < 3 && Instant::now() < deadline {
+            landmarks.drain(|f| frames.push(*f)).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let stamps: Vec<u64> = frames.iter().map(|f| f.header.stamp_ns).collect();
+        assert_eq!(stamps, vec![0, 50_000_000, 100_000_000]);
+        let first: Vec<(u8, f64)> = frames[0]
+            .landmarks()
+            .iter()
+            .map(|l| (l.label, l.x))
+            .collect();
+        assert_eq!(first, vec![(2, 1.0), (0, 3.0)], "closest first");
+        assert_eq!(frames[1].landmarks()[0].confidence, 0.7);
+        assert_eq!(frames[2].count, 0);
+        wait_for_health(&health, &mut services, &["intake"], |h| {
+            h.rejected[intake::reason::BAD_RECORD] == 2
+        });
         let gone = services.exited();
         assert!(gone.is_empty(), "{gone:?}");
         assert_clean_exit(&services.stop());
