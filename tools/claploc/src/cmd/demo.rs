@@ -14,7 +14,7 @@
 //! `Health`, restarts, CPU and memory of every service from `/proc`) and an
 //! SVG of estimate against truth.
 
-mod feed;
+pub(crate) mod feed;
 mod stats;
 
 use crate::cmd::run::{POLL_PERIOD, STOP_TIMEOUT, check_prefix, locate_services, print_stopped};

@@ -5,6 +5,15 @@
 //! wakes on each sample through the WaitSet exactly as the services do and
 //! answers; the report gives one hop (publish -> reader has the sample) and
 //! the round trip as HdrHistogram percentiles.
+//!
+//! Without `--raw` the probe reads every service of a running stack
+//! (`claploc run --prefix P`) and reports each hop and the two end-to-end
+//! chains from the message headers ([`hops`]), plus each service's latest
+//! `Health`; `--inject` also plays a simulated robot into the stack
+//! ([`pipeline`]).
+
+mod hops;
+mod pipeline;
 
 use claploc_runtime::admin;
 use claploc_runtime::probe::{LatencyStats, RawProbe, RawProbeReport, run_echo};
@@ -27,9 +36,21 @@ pub struct Args {
     /// Print the report as JSON with stable keys.
     #[arg(long)]
     json: bool,
-    /// iceoryx2 prefix (default: a fresh one for this run, removed after).
+    /// iceoryx2 prefix: of the stack to probe (default: the config's
+    /// `runtime.prefix`); with `--raw` a fresh one for this run, removed after.
     #[arg(long)]
     prefix: Option<String>,
+    /// Drive the pipeline with a simulated robot (500 Hz IMU and
+    /// kinematics, landmark frames at --frame-hz) while measuring.
+    #[arg(long, conflicts_with = "raw")]
+    inject: bool,
+    /// Camera rate of the injected landmark frames, Hz.
+    #[arg(long, default_value_t = 40.0)]
+    frame_hz: f64,
+    /// Config (TOML): the stack's prefix and the injected robot's field
+    /// and vision model; built-in defaults when omitted.
+    #[arg(long)]
+    config: Option<std::path::PathBuf>,
     /// The echo side of `--raw` (started by the probe itself).
     #[arg(long, hide = true)]
     raw_echo: bool,
@@ -43,12 +64,6 @@ pub fn run(a: Args) -> Result<(), String> {
             .ok_or("--raw-echo needs the --prefix of the probe")?;
         return run_echo(&prefix).map(|_| ()).map_err(|e| e.to_string());
     }
-    if !a.raw {
-        return Err(
-            "the pipeline probe is not available yet; `claploc probe --raw` measures the transport"
-                .to_string(),
-        );
-    }
     if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 86_400.0) {
         return Err(format!(
             "--duration must be within (0, 86400] s (got {})",
@@ -60,6 +75,9 @@ pub fn run(a: Args) -> Result<(), String> {
             "--rate must be within [1, 10000] Hz (got {})",
             a.rate
         ));
+    }
+    if !a.raw {
+        return probe_pipeline(&a);
     }
     let own_prefix = a.prefix.is_none();
     let prefix = a
@@ -75,6 +93,52 @@ pub fn run(a: Args) -> Result<(), String> {
         println!("{}", to_json(&report, &a, &prefix));
     } else {
         print!("{}", table(&report, &a, &prefix));
+    }
+    Ok(())
+}
+
+fn probe_pipeline(a: &Args) -> Result<(), String> {
+    if !(a.frame_hz.is_finite() && (1.0..=200.0).contains(&a.frame_hz)) {
+        return Err(format!(
+            "--frame-hz must be within [1, 200] Hz (got {})",
+            a.frame_hz
+        ));
+    }
+    let config =
+        rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
+    let prefix = a
+        .prefix
+        .clone()
+        .unwrap_or_else(|| config.runtime.prefix.clone());
+    claploc_runtime::shutdown::install().map_err(|e| e.to_string())?;
+    let o = pipeline::Options {
+        duration: a.duration,
+        prefix: &prefix,
+        inject: a.inject,
+        frame_hz: a.frame_hz,
+        config: &config,
+        live: pipeline::live_wanted(a.json),
+    };
+    let report = pipeline::measure(&o)?;
+    if a.json {
+        let v = pipeline::to_json(&report, &o, machine());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+        );
+    } else {
+        print!("{}", pipeline::table(&report, &o, machine()));
+    }
+    if report.hops.poses == 0 && !report.interrupted {
+        return Err(format!(
+            "no fused pose was read under prefix {prefix:?} in {:.1} s: is the stack running (`claploc run --prefix {prefix}`){}?",
+            report.elapsed_s,
+            if a.inject {
+                ""
+            } else {
+                " and a robot publishing (or pass --inject)"
+            }
+        ));
     }
     Ok(())
 }
