@@ -16,7 +16,11 @@
 //!   `claploc/detections` (the process's main loop reads them);
 //! * [`adapter`]: sources on their own thread that hand frames to the main
 //!   loop over a channel: a scenario file or JSON Lines on stdin, both read
-//!   with the strict scenario reader and played at their records' pace.
+//!   with the strict scenario reader and played at their records' pace;
+//! * [`udp`]: datagrams (JSON or a compact binary form) from allow-listed
+//!   senders, read by the main loop from a non-blocking socket on its tick
+//!   (`intake.udp_poll_ms`); detections given as 3-D camera points are
+//!   projected with the `[intake.camera]` mount.
 //!
 //! The validator and the limiter are pure: the host time is an argument, no
 //! clock is read, nothing allocates per frame.
@@ -25,6 +29,7 @@
 pub mod adapter;
 mod log;
 mod rate;
+pub mod udp;
 mod validate;
 
 pub use log::RejectLog;
@@ -67,10 +72,19 @@ pub mod reason {
     /// stamps: the source restarted, its frame is the new time base.
     pub const SOURCE_RESTARTED: usize = 11;
     /// An adapter's record the scenario reader refused (bad JSON, a missing
-    /// key, a wrong type, a non-finite number, time going backwards, ...).
+    /// key, a wrong type, a non-finite number, time going backwards, ...),
+    /// or a UDP datagram with a missing key, a wrong type or an
+    /// out-of-range value.
     pub const BAD_RECORD: usize = 12;
+    /// A UDP datagram from a sender outside `intake.udp_allow`.
+    pub const UDP_NOT_ALLOWED: usize = 13;
+    /// A UDP datagram longer than `intake.udp_max_datagram`.
+    pub const UDP_OVERSIZE: usize = 14;
+    /// A UDP datagram that is neither JSON nor the binary form (bad magic,
+    /// version or length), or JSON that is not an object.
+    pub const UDP_MALFORMED: usize = 15;
     /// Number of codes.
-    pub const COUNT: usize = 13;
+    pub const COUNT: usize = 16;
     /// The codes' names, by code.
     pub const NAMES: [&str; COUNT] = [
         "count_over_capacity",
@@ -86,6 +100,9 @@ pub mod reason {
         "capped",
         "source_restarted",
         "bad_record",
+        "udp_not_allowed",
+        "udp_oversize",
+        "udp_malformed",
     ];
     const _: () = assert!(COUNT <= shared_types::MAX_REJECT_REASONS);
 }

@@ -3,7 +3,8 @@
 //!
 //! Reads `LandmarkFrame`s a vision process publishes on `claploc/detections`
 //! (and, with `--scenario FILE` or `--stdin`, the `landmarks` records of the
-//! scenario format), checks each with [`intake::FrameValidator`], paces them
+//! scenario format, and with `[intake] udp_bind` the datagrams of the UDP
+//! adapter), checks each with [`intake::FrameValidator`], paces them
 //! with [`intake::RateLimiter`] and publishes them on `claploc/landmarks`.
 //! Rejections are counted in `Health` under the [`intake::reason`] codes and
 //! logged at most once per second per reason. Exits 0 on SIGINT/SIGTERM,
@@ -12,6 +13,7 @@
 use clap::Parser;
 use claploc_runtime::{Publisher, Runtime, Wake, monotonic_ns, topics};
 use intake::adapter::{Adapter, AdapterEvent};
+use intake::udp::{Datagram, UdpInput};
 use intake::{FrameValidator, Offer, RateLimiter, RejectLog, reason};
 use rt_config::Config;
 use shared_types::LandmarkFrame;
@@ -50,13 +52,20 @@ fn main() -> ExitCode {
     }
 }
 
+/// Datagrams read from the UDP socket per tick at most (a flood beyond it
+/// waits in the socket buffer, where the kernel drops the excess).
+const UDP_PER_TICK: usize = 256;
+
 /// Everything the loop's callback changes.
 struct Intake {
     validator: FrameValidator,
+    /// The UDP stream's own time base.
+    udp_validator: FrameValidator,
     limiter: RateLimiter,
     log: RejectLog,
     out: LandmarkFrame,
     publish_errors: u64,
+    last_error_ns: u64,
 }
 
 impl Intake {
@@ -78,8 +87,14 @@ impl Intake {
         publisher: &Publisher<LandmarkFrame>,
         frame: &LandmarkFrame,
         now: u64,
+        udp: bool,
     ) {
-        match self.validator.validate(frame, now, &mut self.out) {
+        let validator = if udp {
+            &mut self.udp_validator
+        } else {
+            &mut self.validator
+        };
+        match validator.validate(frame, now, &mut self.out) {
             Err(code) => self.reject(rt, code, 1, now, ""),
             Ok(accepted) => {
                 for (code, n) in accepted.counts() {
@@ -94,6 +109,14 @@ impl Intake {
                     Offer::Replaced => self.reject(rt, reason::RATE_LIMITED, 1, now, ""),
                 }
             }
+        }
+    }
+
+    /// A socket error: logged at most once per second, never fatal.
+    fn log_error(&mut self, now: u64, e: &str) {
+        if now.saturating_sub(self.last_error_ns) >= 1_000_000_000 || self.last_error_ns == 0 {
+            self.last_error_ns = now.max(1);
+            eprintln!("{NAME}: {e}");
         }
     }
 
@@ -122,6 +145,14 @@ fn run(args: Args) -> Result<(), String> {
     }
 
     let tick = Duration::from_secs_f64(1.0 / config.intake.max_rate_hz);
+    let mut udp = UdpInput::bind(&config.intake)?;
+    if let Some(addr) = udp.as_ref().and_then(|u| u.local_addr()) {
+        eprintln!("{NAME}: UDP adapter on {addr}");
+    }
+    let tick = match &udp {
+        Some(_) => tick.min(Duration::from_secs_f64(config.intake.udp_poll_ms * 1e-3)),
+        None => tick,
+    };
     let rt = Runtime::new(NAME, &config.runtime)
         .map_err(|e| e.to_string())?
         .with_period(tick);
@@ -133,10 +164,12 @@ fn run(args: Args) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let mut state = Intake {
         validator: FrameValidator::new(&config),
+        udp_validator: FrameValidator::new(&config),
         limiter: RateLimiter::new(config.intake.max_rate_hz),
         log: RejectLog::new(1_000_000_000),
         out: LandmarkFrame::default(),
         publish_errors: 0,
+        last_error_ns: 0,
     };
 
     // Shared-memory frames wake the loop; adapters and held frames are
@@ -146,7 +179,7 @@ fn run(args: Args) -> Result<(), String> {
         .run(&[&detections], Some(tick), |wake| {
             let now = monotonic_ns();
             if let Wake::Input(_) = wake {
-                let drained = detections.drain(|f| state.frame(&rt, &landmarks, f, now));
+                let drained = detections.drain(|f| state.frame(&rt, &landmarks, f, now, false));
                 if let Err(e) = drained {
                     eprintln!("{NAME}: {e}");
                 }
@@ -158,7 +191,7 @@ fn run(args: Args) -> Result<(), String> {
                             if overflow > 0 {
                                 state.reject(&rt, reason::CAPPED, overflow as u64, now, "");
                             }
-                            state.frame(&rt, &landmarks, &frame, now);
+                            state.frame(&rt, &landmarks, &frame, now, false);
                         }
                         AdapterEvent::BadRecord(m) => {
                             state.reject(&rt, reason::BAD_RECORD, 1, now, &format!(": {m}"))
@@ -170,6 +203,28 @@ fn run(args: Args) -> Result<(), String> {
                             eprintln!("{NAME}: adapter {} stopped: {m}", a.name())
                         }
                     }
+                }
+            }
+            if let Some(u) = udp.as_mut() {
+                let polled = u.poll(UDP_PER_TICK, |d| match d {
+                    Datagram::Frame(mut d) => {
+                        for (code, n) in d.dropped.iter().enumerate().filter(|(_, n)| **n > 0) {
+                            state.reject(&rt, code, *n as u64, now, " (udp)");
+                        }
+                        // the chain starts at the datagram's arrival
+                        d.frame.header.origin_ns = now;
+                        state.frame(&rt, &landmarks, &d.frame, now, true);
+                    }
+                    Datagram::Rejected { error, from } => state.reject(
+                        &rt,
+                        error.code,
+                        1,
+                        now,
+                        &format!(" (udp from {from}: {})", error.detail),
+                    ),
+                });
+                if let Err(e) = polled {
+                    state.log_error(now, &e);
                 }
             }
             if let Some(frame) = state.limiter.take_due(now) {
