@@ -49,6 +49,12 @@ pub struct FusionConfig {
     pub reset_heading_std: f64,
     /// Heading std added to every particle when a fall is seen or reported, rad. Default 0.6.
     pub fall_heading_std: f64,
+    /// Output smoothing: a correction by a local estimate is shown
+    /// gradually, decaying with this time constant, s (0: at once; resets
+    /// always at once). Default 0.05.
+    pub smoothing_s: f64,
+    /// Corrections larger than this (m, or rad in heading) are shown at once. Default 0.2.
+    pub smoothing_max_m: f64,
 }
 
 impl Default for FusionConfig {
@@ -72,6 +78,8 @@ impl Default for FusionConfig {
             reset_pos_std: 0.15,
             reset_heading_std: 0.05,
             fall_heading_std: 0.6,
+            smoothing_s: 0.05,
+            smoothing_max_m: 0.2,
         }
     }
 }
@@ -87,6 +95,8 @@ impl FusionConfig {
             ("fusion.noise_trans_per_sqrt_s", self.noise_trans_per_sqrt_s),
             ("fusion.noise_rot_per_sqrt_s", self.noise_rot_per_sqrt_s),
             ("fusion.fall_heading_std", self.fall_heading_std),
+            ("fusion.smoothing_s", self.smoothing_s),
+            ("fusion.smoothing_max_m", self.smoothing_max_m),
         ] {
             v.non_negative(k, x);
         }

@@ -70,6 +70,14 @@ pub struct ParticleFilter {
     last_odometry: Option<(f64, Pose)>,
     initialized: bool,
     resamples: u64,
+    /// Odometry increment not yet applied to the particles (body frame of
+    /// the last flush), the distance and angle it accumulated, and its time.
+    pending: Pose,
+    pending_trans: f64,
+    pending_rot: f64,
+    pending_dt: f64,
+    /// Weighted mean and covariance of the particles at the last flush.
+    cached: Estimate,
 }
 
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
@@ -88,6 +96,14 @@ impl ParticleFilter {
             last_odometry: None,
             initialized: false,
             resamples: 0,
+            pending: Pose::IDENTITY,
+            pending_trans: 0.0,
+            pending_rot: 0.0,
+            pending_dt: 0.0,
+            cached: Estimate {
+                pose: Pose::IDENTITY,
+                cov: [0.0; 9],
+            },
         }
     }
 
@@ -123,11 +139,21 @@ impl ParticleFilter {
             p.w = w;
         }
         self.initialized = true;
+        self.clear_pending();
+        self.cached = self.particle_estimate();
+    }
+
+    fn clear_pending(&mut self) {
+        self.pending = Pose::IDENTITY;
+        self.pending_trans = 0.0;
+        self.pending_rot = 0.0;
+        self.pending_dt = 0.0;
     }
 
     /// Forgets the particles (not localized until the next [`Self::reset`]).
     pub fn uninitialize(&mut self) {
         self.initialized = false;
+        self.clear_pending();
     }
 
     /// Takes `odometry` at `t` as the reference of the next increment without
@@ -138,15 +164,23 @@ impl ParticleFilter {
 
     /// Adds heading noise of the configured fall std to every particle.
     pub fn widen_heading(&mut self) {
+        self.flush();
         let s = self.cfg.fall_heading_std;
         for p in &mut self.particles {
             p.theta = claploc_geometry::wrap_angle(p.theta + s * normal(&mut self.rng));
         }
+        self.cached = self.particle_estimate();
     }
 
     /// Moves the particles by the odometry increment since the previous
     /// sample (odometry-frame pose `odometry` at time `t`, s). Samples going
     /// back in time only re-anchor.
+    ///
+    /// The increment is accumulated and applied to the particles, with motion
+    /// noise for the whole accumulated distance and angle, only when they are
+    /// needed (before a measurement, a reset, a widening): the motion noise is
+    /// then independent of the odometry rate, and a 500 Hz odometry costs one
+    /// pose composition per sample instead of one per particle.
     pub fn predict(&mut self, t: f64, odometry: &Pose) {
         let Some((t0, last)) = self.last_odometry.replace((t, *odometry)) else {
             return;
@@ -156,8 +190,19 @@ impl ParticleFilter {
             return;
         }
         let d = last.between(odometry);
-        let trans = d.x.hypot(d.y);
-        let rot = d.theta.abs();
+        self.pending = self.pending.compose(&d);
+        self.pending_trans += d.x.hypot(d.y);
+        self.pending_rot += d.theta.abs();
+        self.pending_dt += dt;
+    }
+
+    /// Applies the pending odometry increment to every particle with its noise.
+    fn flush(&mut self) {
+        if self.pending_dt == 0.0 && self.pending == Pose::IDENTITY {
+            return;
+        }
+        let d = self.pending;
+        let (trans, rot, dt) = (self.pending_trans, self.pending_rot, self.pending_dt);
         let c = &self.cfg;
         let st = c.noise_trans_per_m * trans
             + c.noise_trans_per_rad * rot
@@ -174,6 +219,8 @@ impl ParticleFilter {
             p.y += s * dx + co * dy;
             p.theta = claploc_geometry::wrap_angle(p.theta + dh);
         }
+        self.clear_pending();
+        self.cached = self.particle_estimate();
     }
 
     /// Weights the particles by a local estimate; resamples when needed.
@@ -182,6 +229,7 @@ impl ParticleFilter {
         if !self.initialized || !m.pose.is_finite() || !m.cov.iter().all(|x| x.is_finite()) {
             return false;
         }
+        self.flush();
         let c = &self.cfg;
         let widen = (c.support_reference / m.support.max(1) as f64).max(1.0);
         let var = |v: f64, floor: f64| (v.max(0.0) * c.meas_inflation).max(floor * floor) * widen;
@@ -203,6 +251,7 @@ impl ParticleFilter {
             // numerically vanished: keep the particles, equal weights
             let w = 1.0 / self.particles.len() as f64;
             self.particles.iter_mut().for_each(|p| p.w = w);
+            self.cached = self.particle_estimate();
             return true;
         }
         let mut sum_sq = 0.0;
@@ -215,6 +264,7 @@ impl ParticleFilter {
             let k = self.cfg.roughening;
             self.resample([k * vx.sqrt(), k * vy.sqrt(), k * vh.sqrt()]);
         }
+        self.cached = self.particle_estimate();
         true
     }
 
@@ -246,8 +296,17 @@ impl ParticleFilter {
         self.resamples += 1;
     }
 
-    /// Weighted mean (circular in heading) and covariance.
+    /// The estimate now: the particles' weighted mean (circular in heading)
+    /// and covariance at their last change, carried by the pending odometry.
     pub fn estimate(&self) -> Estimate {
+        Estimate {
+            pose: self.cached.pose.compose(&self.pending),
+            cov: self.cached.cov,
+        }
+    }
+
+    /// Weighted mean (circular in heading) and covariance of the particles.
+    fn particle_estimate(&self) -> Estimate {
         let (mut sw, mut sx, mut sy, mut sc, mut ss) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for p in &self.particles {
             sw += p.w;

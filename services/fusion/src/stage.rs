@@ -51,6 +51,12 @@ pub struct FusionStage {
     resets: u32,
     fallen: bool,
     recovering: bool,
+    /// Output smoothing: the part of the last corrections not yet shown,
+    /// (x, y, heading) in the field frame, decaying with `smoothing_s`.
+    offset: [f64; 3],
+    smoothing_s: f64,
+    smoothing_max: f64,
+    last_t: Option<f64>,
 }
 
 impl FusionStage {
@@ -80,6 +86,10 @@ impl FusionStage {
             resets: 0,
             fallen: false,
             recovering: false,
+            offset: [0.0; 3],
+            smoothing_s: config.fusion.smoothing_s,
+            smoothing_max: config.fusion.smoothing_max_m,
+            last_t: None,
         };
         if let Some(p) = initial {
             stage.reset_to(&p, None);
@@ -122,6 +132,8 @@ impl FusionStage {
             Track::Filter(f) => f.reset(pose, spread),
         }
         self.policy.clear();
+        // a reset is a real jump: shown at once
+        self.offset = [0.0; 3];
     }
 
     /// One odometry sample at `t` (s): the odometry-frame pose and whether
@@ -149,7 +161,20 @@ impl FusionStage {
             (Track::Direct(_), _) => {}
             (Track::Filter(f), _) => f.predict(t, odometry),
         }
+        if let Some(dt) = self.dt_since(t) {
+            let k = if self.smoothing_s > 0.0 {
+                (-dt / self.smoothing_s).exp()
+            } else {
+                0.0
+            };
+            self.offset.iter_mut().for_each(|o| *o *= k);
+        }
+        self.last_t = Some(t);
         fall_begins
+    }
+
+    fn dt_since(&self, t: f64) -> Option<f64> {
+        self.last_t.map(|t0| (t - t0).max(0.0))
     }
 
     fn begin_fall(&mut self) {
@@ -170,6 +195,7 @@ impl FusionStage {
         if self.fallen {
             return;
         }
+        let before = self.pose();
         let used = match &mut self.track {
             Track::Direct(p @ Some(_)) => {
                 *p = Some((m.pose, m.cov));
@@ -178,6 +204,20 @@ impl FusionStage {
             Track::Direct(None) => false,
             Track::Filter(f) => f.update(m),
         };
+        if let (Some(b), Some(a)) = (before, self.pose()) {
+            // the correction is shown gradually (no 500 Hz step), unless big
+            let o = [
+                self.offset[0] + b.x - a.x,
+                self.offset[1] + b.y - a.y,
+                self.offset[2] + claploc_geometry::angle_diff(b.theta, a.theta),
+            ];
+            let small = o[0].hypot(o[1]) <= self.smoothing_max && o[2].abs() <= self.smoothing_max;
+            self.offset = if self.smoothing_s > 0.0 && small {
+                o
+            } else {
+                [0.0; 3]
+            };
+        }
         if used {
             self.local_support = m.support;
             self.last_local_t = t;
@@ -249,6 +289,11 @@ impl FusionStage {
             }
             _ => (Pose::IDENTITY, [0.0; 9], pose_status::NOT_LOCALIZED),
         };
+        let pose = Pose::new(
+            pose.x + self.offset[0],
+            pose.y + self.offset[1],
+            pose.theta + self.offset[2],
+        );
         if self.now - self.last_local_t > self.odometry_only_after {
             status |= pose_status::ODOMETRY_ONLY;
         }
