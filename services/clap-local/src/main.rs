@@ -21,7 +21,7 @@
 use clap::Parser;
 use clap_local::{ClapLocal, RawObservation, reason};
 use claploc_geometry::{Pose, PoseHistory};
-use claploc_runtime::{Runtime, Wake, topics};
+use claploc_runtime::{Runtime, StampGate, Wake, topics};
 use rt_config::Config;
 use shared_types::{
     FusedPose, Hypotheses, Hypothesis, LandmarkFrame, LocalEstimate, MAX_HYPOTHESES, MAX_LANDMARKS,
@@ -40,8 +40,12 @@ const PERIOD: Duration = Duration::from_millis(10);
 const HISTORY: usize = 512;
 /// Reason code: a frame whose `count` exceeds the message capacity.
 const FRAME_COUNT_OVER_CAPACITY: usize = reason::COUNT;
-/// Reason code: a frame not newer than the previous frame used.
+/// Reason code: a frame not newer than the previous frame used (after
+/// [`RESYNC_AFTER_FRAMES`] such frames in a row the source counts as
+/// restarted and its frames are used again).
 const FRAME_OUT_OF_ORDER: usize = reason::COUNT + 1;
+/// Frames in a row going back in time before their source counts as restarted.
+const RESYNC_AFTER_FRAMES: u32 = 10;
 /// Reason code: a frame replaced by a newer one waiting with it.
 const SUPERSEDED: usize = reason::COUNT + 2;
 /// Reason code: an odometry or fused-pose sample with non-finite values or
@@ -93,7 +97,7 @@ struct Service {
     odometry: PoseHistory,
     fused: PoseHistory,
     localized: bool,
-    last_frame_ns: Option<u64>,
+    frames: StampGate,
     hypotheses: Box<Hypotheses>,
     estimate: LocalEstimate,
 }
@@ -134,11 +138,10 @@ impl Service {
             return false;
         }
         let stamp = frame.header.stamp_ns;
-        if self.last_frame_ns.is_some_and(|last| stamp <= last) {
+        if !self.frames.check(stamp).accepted() {
             rt.reject(FRAME_OUT_OF_ORDER);
             return false;
         }
-        self.last_frame_ns = Some(stamp);
         let t = seconds(stamp);
         self.local
             .set_observations(frame.landmarks().iter().map(RawObservation::from));
@@ -231,7 +234,7 @@ fn run(args: Args) -> Result<(), String> {
         odometry: PoseHistory::new(HISTORY),
         fused: PoseHistory::new(HISTORY),
         localized: false,
-        last_frame_ns: None,
+        frames: StampGate::new(RESYNC_AFTER_FRAMES),
         hypotheses: Box::new(Hypotheses::empty()),
         estimate: LocalEstimate::default(),
     };

@@ -30,7 +30,7 @@
 
 use clap::Parser;
 use claploc_geometry::{Pose, PoseHistory};
-use claploc_runtime::{Runtime, Wake, topics};
+use claploc_runtime::{Runtime, StampGate, StampVerdict, Wake, topics};
 use fusion::{FusionStage, Measurement};
 use global_verifier::GlobalResult;
 use rt_config::{Config, StartPrior};
@@ -48,25 +48,35 @@ const NAME: &str = "fusion";
 const PERIOD: Duration = Duration::from_millis(2);
 /// Odometry samples kept to carry estimates to "now" (1 s at 500 Hz).
 const HISTORY: usize = 512;
+/// Odometry samples in a row going back in time before their source counts
+/// as restarted (0.1 s at 500 Hz; a restarted InEKF says so at once with
+/// `REINITIALISED`).
+const RESYNC_AFTER_SAMPLES: u32 = 50;
+/// Estimates in a row going back in time before their source counts as restarted.
+const RESYNC_AFTER_ESTIMATES: u32 = 10;
 
 /// Reason codes of the fusion's `Health::rejected`.
 pub mod reject {
     /// An odometry sample with a non-finite pose.
     pub const ODOMETRY_NON_FINITE: usize = 0;
-    /// An odometry sample not newer than the previous one.
+    /// An odometry sample not newer than the previous one (after
+    /// `RESYNC_AFTER_SAMPLES` in a row, or at once with `REINITIALISED`, the
+    /// source counts as restarted and its samples are used again).
     pub const ODOMETRY_OUT_OF_ORDER: usize = 1;
     /// An odometry sample without the `VALID` status bit.
     pub const ODOMETRY_NOT_VALID: usize = 2;
     /// A local estimate with a non-finite pose or covariance.
     pub const LOCAL_NON_FINITE: usize = 3;
-    /// A local estimate not newer than the previous one.
+    /// A local estimate not newer than the previous one (resynced after
+    /// `RESYNC_AFTER_ESTIMATES` in a row).
     pub const LOCAL_OUT_OF_ORDER: usize = 4;
     /// A local estimate stamped more than `localize.odometry_only_after_s`
     /// after the newest odometry sample.
     pub const LOCAL_FROM_FUTURE: usize = 5;
     /// A global estimate with non-finite centroids or a `chosen` not 0 or 1.
     pub const GLOBAL_INVALID: usize = 6;
-    /// A global estimate older than the previous one.
+    /// A global estimate older than the previous one (resynced after
+    /// `RESYNC_AFTER_ESTIMATES` in a row).
     pub const GLOBAL_OUT_OF_ORDER: usize = 7;
     /// A reset request of an unknown kind.
     pub const RESET_UNKNOWN_KIND: usize = 8;
@@ -134,8 +144,9 @@ struct Service {
     /// Continuous-frame odometry by time.
     history: PoseHistory,
     last_odometry_ns: Option<u64>,
-    last_local_ns: Option<u64>,
-    last_global_ns: Option<u64>,
+    odometry_gate: StampGate,
+    local_gate: StampGate,
+    global_gate: StampGate,
     published_resets: u32,
     out: FusedPose,
 }
@@ -152,16 +163,28 @@ impl Service {
             rt.reject(reject::ODOMETRY_NOT_VALID);
             return false;
         }
-        if self
-            .last_odometry_ns
-            .is_some_and(|t| o.header.stamp_ns <= t)
-        {
+        let reinitialised = o.status & odometry_status::REINITIALISED != 0;
+        if reinitialised {
+            // a new odometry frame, possibly on a new time base
+            self.odometry_gate.reset();
+        }
+        let verdict = self.odometry_gate.check(o.header.stamp_ns);
+        if !verdict.accepted() {
             rt.reject(reject::ODOMETRY_OUT_OF_ORDER);
             return false;
         }
-        if o.status & odometry_status::REINITIALISED != 0
-            && let Some((_, last)) = self.history.newest()
+        let last_continuous = self.history.newest().map(|(_, p)| p);
+        if verdict == StampVerdict::Resynced
+            || self
+                .last_odometry_ns
+                .is_some_and(|t| o.header.stamp_ns <= t)
         {
+            // the time base restarted: times of the old one mean nothing
+            self.history.clear();
+            self.local_gate.reset();
+            self.global_gate.reset();
+        }
+        if reinitialised && let Some(last) = last_continuous {
             // continue where the old frame ended (the motion during the
             // source's restart is not known; the landmarks correct it)
             self.frame_offset = last.compose(&raw.inverse());
@@ -197,10 +220,6 @@ impl Service {
             rt.reject(reject::LOCAL_NON_FINITE);
             return false;
         }
-        if self.last_local_ns.is_some_and(|t| e.header.stamp_ns <= t) {
-            rt.reject(reject::LOCAL_OUT_OF_ORDER);
-            return false;
-        }
         let t = seconds(e.header.stamp_ns);
         if let Some((now, _)) = self.history.newest()
             && t > now + self.odometry_only_after
@@ -208,7 +227,10 @@ impl Service {
             rt.reject(reject::LOCAL_FROM_FUTURE);
             return false;
         }
-        self.last_local_ns = Some(e.header.stamp_ns);
+        if !self.local_gate.check(e.header.stamp_ns).accepted() {
+            rt.reject(reject::LOCAL_OUT_OF_ORDER);
+            return false;
+        }
         let m = Measurement {
             pose: pose.compose(&self.carry_from(t)),
             cov: e.cov,
@@ -227,11 +249,10 @@ impl Service {
             rt.reject(reject::GLOBAL_INVALID);
             return false;
         }
-        if self.last_global_ns.is_some_and(|t| g.header.stamp_ns < t) {
+        if !self.global_gate.check(g.header.stamp_ns).accepted() {
             rt.reject(reject::GLOBAL_OUT_OF_ORDER);
             return false;
         }
-        self.last_global_ns = Some(g.header.stamp_ns);
         let d = self.carry_from(seconds(g.header.stamp_ns));
         let result = GlobalResult {
             centroids: [centroids[0].compose(&d), centroids[1].compose(&d)],
@@ -329,8 +350,9 @@ fn run(args: Args) -> Result<(), String> {
         frame_offset: Pose::IDENTITY,
         history: PoseHistory::new(HISTORY),
         last_odometry_ns: None,
-        last_local_ns: None,
-        last_global_ns: None,
+        odometry_gate: StampGate::new(RESYNC_AFTER_SAMPLES),
+        local_gate: StampGate::new(RESYNC_AFTER_ESTIMATES),
+        global_gate: StampGate::new(RESYNC_AFTER_ESTIMATES).allowing_equal(),
         published_resets: 0,
         out: FusedPose::default(),
     };

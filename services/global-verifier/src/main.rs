@@ -21,7 +21,7 @@
 
 use clap::Parser;
 use claploc_geometry::Pose;
-use claploc_runtime::{Runtime, Wake, topics};
+use claploc_runtime::{Runtime, StampGate, Wake, topics};
 use global_verifier::{KMeansVerifier, Prior};
 use rt_config::{Config, StartPrior};
 use shared_types::{
@@ -34,6 +34,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 const NAME: &str = "global-verifier";
+/// Frames in a row going back in time before their source counts as restarted.
+const RESYNC_AFTER_FRAMES: u32 = 10;
 
 /// Reason codes of the verifier's `Health::rejected`.
 pub mod reject {
@@ -44,7 +46,8 @@ pub mod reject {
     /// A hypothesis with a non-finite pose or a weight that is not positive
     /// (skipped; the rest of its frame is pooled).
     pub const BAD_HYPOTHESIS: usize = 2;
-    /// A `Hypotheses` message not newer than the previous one (rejected).
+    /// A `Hypotheses` message not newer than the previous one (rejected;
+    /// after `RESYNC_AFTER_FRAMES` in a row the source counts as restarted).
     pub const OUT_OF_ORDER: usize = 3;
     /// An odometry or fused-pose sample with non-finite values (ignored).
     pub const BAD_STREAM_SAMPLE: usize = 4;
@@ -98,7 +101,7 @@ struct Service {
     /// The last localized fused pose and the odometry pose of that time,
     /// while fusion is expected to come back to it.
     remembered: Option<(Pose, Pose)>,
-    last_frame_ns: Option<u64>,
+    frames: StampGate,
     /// `origin_ns` of the newest pooled frame (the chain an answer continues).
     origin_ns: u64,
     out: GlobalEstimate,
@@ -198,11 +201,10 @@ impl Service {
             rt.reject(reject::NON_FINITE_ODOMETRY);
             return false;
         }
-        if self.last_frame_ns.is_some_and(|t| h.header.stamp_ns <= t) {
+        if !self.frames.check(h.header.stamp_ns).accepted() {
             rt.reject(reject::OUT_OF_ORDER);
             return false;
         }
-        self.last_frame_ns = Some(h.header.stamp_ns);
         self.origin_ns = h.header.origin_ns;
         let good = |p: &shared_types::Hypothesis| {
             pose_of(&p.pose).is_finite() && p.weight.is_finite() && p.weight > 0.0
@@ -275,7 +277,7 @@ fn run(args: Args) -> Result<(), String> {
         fused: None,
         fallen: false,
         remembered: None,
-        last_frame_ns: None,
+        frames: StampGate::new(RESYNC_AFTER_FRAMES),
         origin_ns: 0,
         out: GlobalEstimate::default(),
     };

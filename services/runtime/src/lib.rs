@@ -21,6 +21,8 @@
 //!   SIGINT/SIGTERM.
 //! * [`admin`]: dead-node cleanup for the supervisor and prefix teardown for
 //!   tests; [`Backoff`]: the supervisor's restart delays; [`probe`]: the raw transport latency probe.
+//! * [`StampGate`]: an input's guard against stamps going backwards, with
+//!   a resync for a source that restarted its clock.
 //!
 //! # A complete service
 //!
@@ -85,6 +87,7 @@ pub mod probe;
 pub mod process;
 mod runtime;
 pub mod shutdown;
+mod stamp;
 mod timer;
 pub mod topics;
 
@@ -93,5 +96,6 @@ pub use clock::monotonic_ns;
 pub use error::RuntimeError;
 pub use port::{Input, Publisher, Subscriber, open_event, open_service};
 pub use runtime::{Exit, Runtime, Wake};
+pub use stamp::{StampGate, StampVerdict};
 pub use timer::Timer;
 pub use topics::{Message, Qos, Topic};

@@ -1,0 +1,128 @@
+//! [`StampGate`]: one input's guard against measurement times going
+//! backwards, with a resync for a source that restarted its clock.
+
+/// What [`StampGate::check`] decided about a message's `stamp_ns`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StampVerdict {
+    /// Newer than the previous accepted stamp: use the message.
+    Newer,
+    /// Older than the previous one, but the source has sent only such
+    /// messages for the gate's `resync_after` checks: it restarted its
+    /// clock, this stamp is the new time base. Use the message (and forget
+    /// what depends on the old time base).
+    Resynced,
+    /// Older than the previous accepted stamp: reject it.
+    Backwards,
+    /// Equal to the previous accepted stamp (a resend): reject it.
+    Duplicate,
+}
+
+impl StampVerdict {
+    /// True for [`StampVerdict::Newer`] and [`StampVerdict::Resynced`].
+    pub fn accepted(self) -> bool {
+        matches!(self, StampVerdict::Newer | StampVerdict::Resynced)
+    }
+}
+
+/// Accepts stamps that increase; after `resync_after` backward stamps in a
+/// row the next one starts a new time base (a single stray old message is
+/// only rejected, a restarted source is followed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StampGate {
+    last: Option<u64>,
+    backwards_in_row: u32,
+    resync_after: u32,
+    allow_equal: bool,
+}
+
+impl StampGate {
+    /// A gate that resyncs after `resync_after` (at least 1) backward stamps in a row.
+    pub fn new(resync_after: u32) -> Self {
+        Self {
+            last: None,
+            backwards_in_row: 0,
+            resync_after: resync_after.max(1),
+            allow_equal: false,
+        }
+    }
+
+    /// The same gate, but a stamp equal to the previous one is [`StampVerdict::Newer`]
+    /// (for answers that may repeat the time they refer to).
+    pub fn allowing_equal(mut self) -> Self {
+        self.allow_equal = true;
+        self
+    }
+
+    /// Checks a message's stamp; accepted stamps become the reference.
+    pub fn check(&mut self, stamp_ns: u64) -> StampVerdict {
+        let verdict = match self.last {
+            None => StampVerdict::Newer,
+            Some(last) if stamp_ns > last || (self.allow_equal && stamp_ns == last) => {
+                StampVerdict::Newer
+            }
+            Some(last) if stamp_ns == last => return StampVerdict::Duplicate,
+            Some(_) if self.backwards_in_row + 1 >= self.resync_after => StampVerdict::Resynced,
+            Some(_) => {
+                self.backwards_in_row += 1;
+                return StampVerdict::Backwards;
+            }
+        };
+        self.backwards_in_row = 0;
+        self.last = Some(stamp_ns);
+        verdict
+    }
+
+    /// Forgets the reference: the next stamp is accepted whatever it is.
+    pub fn reset(&mut self) {
+        self.last = None;
+        self.backwards_in_row = 0;
+    }
+
+    /// The last accepted stamp.
+    pub fn last(&self) -> Option<u64> {
+        self.last
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn increasing_stamps_pass_and_old_ones_are_rejected() {
+        let mut g = StampGate::new(3);
+        assert_eq!(g.check(10), StampVerdict::Newer);
+        assert_eq!(g.check(20), StampVerdict::Newer);
+        assert_eq!(g.check(20), StampVerdict::Duplicate);
+        assert_eq!(g.check(15), StampVerdict::Backwards);
+        assert_eq!(
+            g.check(30),
+            StampVerdict::Newer,
+            "a stray old one is only rejected"
+        );
+        assert_eq!(g.last(), Some(30));
+        assert!(!StampVerdict::Backwards.accepted() && StampVerdict::Resynced.accepted());
+    }
+
+    #[test]
+    fn a_restarted_source_is_followed_after_enough_backward_stamps() {
+        let mut g = StampGate::new(3);
+        g.check(1_000);
+        assert_eq!(g.check(1), StampVerdict::Backwards);
+        assert_eq!(g.check(2), StampVerdict::Backwards);
+        assert_eq!(g.check(3), StampVerdict::Resynced);
+        assert_eq!(g.check(4), StampVerdict::Newer);
+        assert_eq!(g.last(), Some(4));
+    }
+
+    #[test]
+    fn equal_stamps_can_be_allowed_and_reset_forgets() {
+        let mut g = StampGate::new(1).allowing_equal();
+        g.check(5);
+        assert_eq!(g.check(5), StampVerdict::Newer);
+        assert_eq!(g.check(4), StampVerdict::Resynced, "resync_after 1");
+        g.reset();
+        assert_eq!(g.last(), None);
+        assert_eq!(g.check(0), StampVerdict::Newer);
+    }
+}
