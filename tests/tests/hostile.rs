@@ -1,0 +1,691 @@
+//! The bad-input suite: hostile inputs at every door of the system, each
+//! with the rejection it must be counted under or the error message it must
+//! produce.
+//!
+//! * UDP datagrams through the pure decoder (and the sender/size check);
+//! * landmark frames as a vision process could publish them into
+//!   `claploc/detections`, through the pure validator;
+//! * a few of both through a real socket and real shared memory into a
+//!   running `claploc-intake` (own iceoryx2 prefix), checked on its
+//!   `Health` counters, with a good frame still coming out behind them;
+//! * scenario files (the strict reader's messages) and config files
+//!   (`rt_config` errors naming the key).
+
+use claploc_integration_tests::{TestPrefix, workspace_binary};
+use claploc_runtime::{Runtime, topics};
+use intake::FrameValidator;
+use intake::reason;
+use intake::udp::{DatagramDecoder, admit, encode_binary};
+use rt_config::{Config, IntakeConfig};
+use shared_types::{Health, Landmark, LandmarkFrame};
+use std::net::{IpAddr, UdpSocket};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A bound against hanging, not a timing assertion.
+const WAIT: Duration = Duration::from_secs(20);
+const MS: u64 = 1_000_000;
+
+fn lm(label: u8, confidence: f32, x: f64, y: f64) -> Landmark {
+    Landmark {
+        label,
+        _pad: [0; 3],
+        confidence,
+        x,
+        y,
+    }
+}
+
+fn binary(edit: impl Fn(&mut Vec<u8>)) -> Vec<u8> {
+    let mut b = encode_binary(1.0, &[lm(0, 0.5, 1.0, 1.0), lm(1, 0.9, 2.0, -1.0)]);
+    edit(&mut b);
+    b
+}
+
+fn observations(n: usize) -> String {
+    let one = r#"{"label":"L","x":1,"y":1}"#;
+    format!(
+        r#"{{"camera_t":1,"observations":[{}]}}"#,
+        vec![one; n].join(",")
+    )
+}
+
+/// Datagrams the decoder must reject, with the code each is counted under.
+fn hostile_datagrams() -> Vec<(&'static str, Vec<u8>, usize)> {
+    let j = |s: &str| s.as_bytes().to_vec();
+    vec![
+        ("empty", vec![], reason::UDP_MALFORMED),
+        (
+            "garbage",
+            vec![0xff, 0xfe, 0x00, 0x12],
+            reason::UDP_MALFORMED,
+        ),
+        ("plain text", j("hello robot"), reason::UDP_MALFORMED),
+        (
+            "truncated JSON",
+            j(r#"{"camera_t":1,"observations":["#),
+            reason::UDP_MALFORMED,
+        ),
+        ("JSON array", j("[1,2,3]"), reason::UDP_MALFORMED),
+        ("JSON string", j(r#""landmarks""#), reason::UDP_MALFORMED),
+        (
+            "NaN literal",
+            j(r#"{"camera_t":NaN,"observations":[]}"#),
+            reason::UDP_MALFORMED,
+        ),
+        (
+            "huge number",
+            j(r#"{"camera_t":1e400,"observations":[]}"#),
+            reason::UDP_MALFORMED,
+        ),
+        (
+            "missing camera_t",
+            j(r#"{"observations":[]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "missing observations",
+            j(r#"{"camera_t":1}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "camera_t a string",
+            j(r#"{"camera_t":"now","observations":[]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "camera_t negative",
+            j(r#"{"camera_t":-0.1,"observations":[]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "camera_t too large",
+            j(r#"{"camera_t":1e12,"observations":[]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "wrong type",
+            j(r#"{"type":"odometry","camera_t":1,"observations":[]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "observations an object",
+            j(r#"{"camera_t":1,"observations":{"label":"L"}}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "observation a number",
+            j(r#"{"camera_t":1,"observations":[7]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "label missing",
+            j(r#"{"camera_t":1,"observations":[{"x":1,"y":1}]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "label a number",
+            j(r#"{"camera_t":1,"observations":[{"label":0,"x":1,"y":1}]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "x missing",
+            j(r#"{"camera_t":1,"observations":[{"label":"L","y":1}]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "y a bool",
+            j(r#"{"camera_t":1,"observations":[{"label":"L","x":1,"y":true}]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "confidence 2",
+            j(r#"{"camera_t":1,"observations":[{"label":"L","x":1,"y":1,"confidence":2}]}"#),
+            reason::CONFIDENCE_OUT_OF_RANGE,
+        ),
+        (
+            "confidence negative",
+            j(r#"{"camera_t":1,"observations":[{"label":"L","x":1,"y":1,"confidence":-1}]}"#),
+            reason::CONFIDENCE_OUT_OF_RANGE,
+        ),
+        (
+            "point behind the camera",
+            j(r#"{"camera_t":1,"observations":[{"label":"G","p":[0,0,-2]}]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "point of 2 numbers",
+            j(r#"{"camera_t":1,"observations":[{"label":"G","p":[0,2]}]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "head yaw out of range",
+            j(r#"{"camera_t":1,"head_yaw":7,"observations":[]}"#),
+            reason::BAD_RECORD,
+        ),
+        (
+            "33 observations",
+            observations(33).into_bytes(),
+            reason::COUNT_OVER_CAPACITY,
+        ),
+        (
+            "binary: header only, cut",
+            binary(|b| b.truncate(12)),
+            reason::UDP_MALFORMED,
+        ),
+        (
+            "binary: version 9",
+            binary(|b| b[4] = 9),
+            reason::UDP_MALFORMED,
+        ),
+        (
+            "binary: reserved set",
+            binary(|b| b[5] = 0x80),
+            reason::UDP_MALFORMED,
+        ),
+        (
+            "binary: count says 3",
+            binary(|b| b[6] = 3),
+            reason::UDP_MALFORMED,
+        ),
+        (
+            "binary: trailing byte",
+            binary(|b| b.push(0)),
+            reason::UDP_MALFORMED,
+        ),
+        (
+            "binary: count 1000",
+            binary(|b| b[6..8].copy_from_slice(&1000u16.to_le_bytes())),
+            reason::COUNT_OVER_CAPACITY,
+        ),
+        (
+            "binary: camera_t NaN",
+            binary(|b| b[8..16].copy_from_slice(&f64::NAN.to_le_bytes())),
+            reason::NON_FINITE,
+        ),
+        (
+            "binary: camera_t negative",
+            binary(|b| b[8..16].copy_from_slice(&(-5.0f64).to_le_bytes())),
+            reason::BAD_RECORD,
+        ),
+        (
+            "binary: confidence NaN",
+            binary(|b| b[17..21].copy_from_slice(&f32::NAN.to_le_bytes())),
+            reason::NON_FINITE,
+        ),
+        (
+            "binary: confidence 7",
+            binary(|b| b[38..42].copy_from_slice(&7.0f32.to_le_bytes())),
+            reason::CONFIDENCE_OUT_OF_RANGE,
+        ),
+        (
+            "binary: x infinite",
+            binary(|b| b[21..29].copy_from_slice(&f64::INFINITY.to_le_bytes())),
+            reason::NON_FINITE,
+        ),
+        (
+            "binary: y NaN",
+            binary(|b| b[50..58].copy_from_slice(&f64::NAN.to_le_bytes())),
+            reason::NON_FINITE,
+        ),
+    ]
+}
+
+#[test]
+fn hostile_datagrams_are_rejected_with_their_reason() {
+    let decoder = DatagramDecoder::new(&IntakeConfig::default());
+    let cases = hostile_datagrams();
+    for (name, bytes, code) in &cases {
+        match decoder.decode(bytes) {
+            Ok(d) => panic!("{name}: accepted as {d:?}"),
+            Err(e) => assert_eq!(
+                e.code,
+                *code,
+                "{name}: counted as {} ({}), expected {}",
+                reason::NAMES[e.code],
+                e.detail,
+                reason::NAMES[*code]
+            ),
+        }
+    }
+    // the good datagrams the cases are made from pass
+    assert!(decoder.decode(&binary(|_| {})).is_ok());
+    assert!(decoder.decode(observations(32).as_bytes()).is_ok());
+}
+
+#[test]
+fn datagrams_with_unknown_labels_lose_only_those_detections() {
+    let decoder = DatagramDecoder::new(&IntakeConfig::default());
+    for (name, bytes) in [
+        ("json label Z", br#"{"camera_t":1,"observations":[{"label":"Z","x":1,"y":1},{"label":"T","x":1,"y":2}]}"#.to_vec()),
+        ("binary label 200", binary(|b| b[16] = 200)),
+    ] {
+        let d = decoder.decode(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(d.dropped[reason::UNKNOWN_LABEL], 1, "{name}");
+        assert_eq!(d.frame.count, 1, "{name}");
+    }
+}
+
+#[test]
+fn senders_outside_the_allow_list_and_oversize_datagrams_are_dropped() {
+    let mut c = IntakeConfig {
+        udp_allow: vec!["192.168.10.0/24".into(), "10.0.0.7".into()],
+        ..IntakeConfig::default()
+    };
+    let allow = c.allow_list();
+    let cases: &[(&str, usize, Result<(), usize>)] = &[
+        ("192.168.10.20", 100, Ok(())),
+        ("10.0.0.7", 100, Ok(())),
+        ("192.168.11.20", 100, Err(reason::UDP_NOT_ALLOWED)),
+        ("10.0.0.8", 100, Err(reason::UDP_NOT_ALLOWED)),
+        ("127.0.0.1", 100, Err(reason::UDP_NOT_ALLOWED)),
+        ("::ffff:10.0.0.7", 100, Ok(())),
+        ("fe80::1", 100, Err(reason::UDP_NOT_ALLOWED)),
+        ("10.0.0.7", 8193, Err(reason::UDP_OVERSIZE)),
+    ];
+    for (ip, len, want) in cases {
+        let ip: IpAddr = ip.parse().unwrap();
+        assert_eq!(
+            admit(&allow, ip, *len, c.udp_max_datagram),
+            *want,
+            "{ip} {len}"
+        );
+    }
+    c.udp_allow.clear();
+    assert!(c.allow_list().is_empty(), "an empty list admits nobody");
+}
+
+fn frame(stamp_ns: u64, landmarks: &[Landmark]) -> LandmarkFrame {
+    let mut f = LandmarkFrame::default();
+    f.header.stamp_ns = stamp_ns;
+    for l in landmarks {
+        f.push(*l);
+    }
+    f
+}
+
+fn good() -> [Landmark; 2] {
+    [lm(0, 1.0, 2.0, 1.0), lm(1, 0.8, 3.0, -1.0)]
+}
+
+/// Frames a buggy vision process could publish into `claploc/detections`,
+/// each after an accepted frame at stamp 1 s, host time 1 s, arriving at
+/// host time 1.02 s.
+fn hostile_frames() -> Vec<(&'static str, LandmarkFrame, usize)> {
+    let t = 1_020 * MS;
+    let edit = |f: &dyn Fn(&mut LandmarkFrame)| {
+        let mut x = frame(t, &good());
+        f(&mut x);
+        x
+    };
+    vec![
+        (
+            "count 1000",
+            edit(&|f| f.count = 1000),
+            reason::COUNT_OVER_CAPACITY,
+        ),
+        (
+            "count u32::MAX",
+            edit(&|f| f.count = u32::MAX),
+            reason::COUNT_OVER_CAPACITY,
+        ),
+        (
+            "count 33",
+            edit(&|f| f.count = 33),
+            reason::COUNT_OVER_CAPACITY,
+        ),
+        (
+            "x NaN",
+            edit(&|f| f.landmarks[0].x = f64::NAN),
+            reason::NON_FINITE,
+        ),
+        (
+            "y -inf",
+            edit(&|f| f.landmarks[1].y = f64::NEG_INFINITY),
+            reason::NON_FINITE,
+        ),
+        (
+            "confidence NaN",
+            edit(&|f| f.landmarks[0].confidence = f32::NAN),
+            reason::NON_FINITE,
+        ),
+        (
+            "confidence 3",
+            edit(&|f| f.landmarks[1].confidence = 3.0),
+            reason::CONFIDENCE_OUT_OF_RANGE,
+        ),
+        (
+            "confidence negative",
+            edit(&|f| f.landmarks[1].confidence = -0.5),
+            reason::CONFIDENCE_OUT_OF_RANGE,
+        ),
+        (
+            "stamp backwards",
+            frame(900 * MS, &good()),
+            reason::TIMESTAMP_BACKWARDS,
+        ),
+        (
+            "stamp repeated",
+            frame(1_000 * MS, &good()),
+            reason::TIMESTAMP_DUPLICATE,
+        ),
+        (
+            "stamp 10 s ahead",
+            frame(11_000 * MS, &good()),
+            reason::TIMESTAMP_FUTURE,
+        ),
+    ]
+}
+
+#[test]
+fn hostile_frames_in_shared_memory_are_rejected_with_their_reason() {
+    let config = Config::default();
+    for (name, f, code) in hostile_frames() {
+        let mut v = FrameValidator::new(&config);
+        let mut out = LandmarkFrame::default();
+        v.validate(&frame(1_000 * MS, &good()), 1_000 * MS, &mut out)
+            .unwrap();
+        assert_eq!(v.validate(&f, 1_020 * MS, &mut out), Err(code), "{name}");
+        // the stream goes on after the rejection
+        assert!(
+            v.validate(&frame(1_040 * MS, &good()), 1_040 * MS, &mut out)
+                .is_ok(),
+            "{name}: the next good frame"
+        );
+    }
+    // dropped detections, not rejected frames
+    let mut v = FrameValidator::new(&config);
+    let mut out = LandmarkFrame::default();
+    let a = v
+        .validate(
+            &frame(
+                MS,
+                &[
+                    lm(77, 1.0, 1.0, 1.0),
+                    lm(0, 1.0, 100.0, 0.0),
+                    lm(2, 1.0, 1.0, 0.0),
+                ],
+            ),
+            MS,
+            &mut out,
+        )
+        .unwrap();
+    assert_eq!(a.dropped[reason::UNKNOWN_LABEL], 1);
+    assert_eq!(a.dropped[reason::BEYOND_RANGE], 1);
+    assert_eq!(out.count, 1);
+}
+
+#[test]
+fn hostile_scenario_files_are_refused_with_a_message_naming_the_line() {
+    let header =
+        r#"{"type":"header","format":"claploc-scenario","version":1,"field":"adult-size"}"#;
+    let good = r#"{"type":"imu","t":1,"gyro":[0,0,0],"accel":[0,0,9.81]}"#;
+    let cases: &[(&str, &str)] = &[
+        ("", "header"),
+        ("\u{0}\u{1}\u{2}", "bad JSON"),
+        (
+            r#"{"type":"imu","t":0,"gyro":[0,0,0],"accel":[0,0,0]}"#,
+            "header",
+        ),
+        (
+            r#"{"type":"header","format":"other","version":1,"field":"adult-size"}"#,
+            "format",
+        ),
+        (
+            r#"{"type":"header","format":"claploc-scenario","version":99,"field":"adult-size"}"#,
+            "version",
+        ),
+        (
+            r#"{"type":"header","format":"claploc-scenario","version":1,"field":"moon"}"#,
+            "moon",
+        ),
+    ];
+    for (text, needle) in cases {
+        let e = scenario::Scenario::from_reader(text.as_bytes(), "bad.jsonl").unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains("bad.jsonl") && m.contains(needle),
+            "{text:?}: {m}"
+        );
+    }
+    let body: &[(&str, &str)] = &[
+        ("{not json", "bad JSON"),
+        (
+            r#"{"type":"imu","t":1,"gyro":[0,0,0],"accel":[0,0,NaN]}"#,
+            "bad JSON",
+        ),
+        (
+            r#"{"type":"imu","t":0.5,"gyro":[0,0,0],"accel":[0,0,0]}"#,
+            "time goes backwards",
+        ),
+        (
+            r#"{"type":"imu","t":"x","gyro":[0,0,0],"accel":[0,0,0]}"#,
+            "expected a number",
+        ),
+        (
+            r#"{"type":"imu","t":2,"gyro":[0,0],"accel":[0,0,0]}"#,
+            "expected 3 numbers",
+        ),
+        (
+            r#"{"type":"landmarks","t":2,"observations":[{"label":"Y","x":1,"y":1}]}"#,
+            "unknown label",
+        ),
+        (
+            r#"{"type":"landmarks","t":2,"observations":[{"label":"L","y":1}]}"#,
+            "missing key `x`",
+        ),
+        (
+            r#"{"type":"landmarks","t":2,"observations":[{"label":"L","x":1,"y":1,"confidence":9}]}"#,
+            "outside [0, 1]",
+        ),
+        (
+            r#"{"type":"landmarks","t":2}"#,
+            "missing key `observations`",
+        ),
+        (r#"{"type":"teleport","t":2}"#, "teleport"),
+    ];
+    for (line, needle) in body {
+        let text = format!("{header}\n{good}\n{line}\n");
+        let e = scenario::Scenario::from_reader(text.as_bytes(), "bad.jsonl").unwrap_err();
+        let m = e.to_string();
+        assert_eq!(e.line, 3, "{line}: {m}");
+        assert!(
+            m.contains("bad.jsonl:3") && m.contains(needle),
+            "{line}: {m}"
+        );
+    }
+}
+
+#[test]
+fn hostile_config_files_are_refused_with_the_key_named() {
+    let cases: &[(&str, &str)] = &[
+        ("[intake\nmax_rate_hz = 1", "invalid table header"),
+        ("[intake]\nmax_rate_hz = \"fast\"\n", "max_rate_hz"),
+        ("[intake]\nmax_rate_hz = nan\n", "intake.max_rate_hz"),
+        ("[intake]\nmax_rate_hz = inf\n", "intake.max_rate_hz"),
+        ("[intake]\nmax_rate_hz = -3.0\n", "intake.max_rate_hz"),
+        (
+            "[intake]\nconfidence_threshold = 2.0\n",
+            "intake.confidence_threshold",
+        ),
+        ("[intake]\nudp_bind = \"0.0.0.0\"\n", "intake.udp_bind"),
+        ("[intake]\nudp_bind = \"999.1.1.1:80\"\n", "intake.udp_bind"),
+        (
+            "[intake]\nudp_allow = [\"10.0.0.0/40\"]\n",
+            "intake.udp_allow",
+        ),
+        ("[intake]\nudp_allow = \"10.0.0.1\"\n", "udp_allow"),
+        (
+            "[intake]\nudp_max_datagram = 1000000\n",
+            "intake.udp_max_datagram",
+        ),
+        ("[intake.camera]\nroll = 9.0\n", "intake.camera.roll"),
+        ("[intake.camera]\ntranslation = [0.0, 0.0]\n", "translation"),
+        ("[intake]\nsecret_backdoor = true\n", "unknown field"),
+        ("[nonsense]\nx = 1\n", "unknown field"),
+        ("[runtime]\nprefix = \"../../etc\"\n", "runtime.prefix"),
+    ];
+    for (text, needle) in cases {
+        let e = Config::from_toml_str(text, None)
+            .map(|_| ())
+            .expect_err(text)
+            .to_string();
+        assert!(e.contains(needle), "{text:?}: {e:?} lacks {needle:?}");
+    }
+    // a file's errors name the file
+    let path = std::env::temp_dir().join(format!("claploc-hostile-{}.toml", std::process::id()));
+    std::fs::write(&path, "[intake]\nudp_poll_ms = 0.0\n").unwrap();
+    let e = Config::load(&path).unwrap_err().to_string();
+    std::fs::remove_file(&path).unwrap();
+    assert!(
+        e.contains(&path.display().to_string()) && e.contains("intake.udp_poll_ms"),
+        "{e}"
+    );
+}
+
+/// A UDP port free at the moment.
+fn free_port() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+#[test]
+fn a_running_intake_counts_hostile_datagrams_and_frames_and_keeps_publishing() {
+    let prefix = TestPrefix::new("hostileproc");
+    let port = free_port();
+    let config_path = std::env::temp_dir().join(format!("{}intake.toml", prefix.as_str()));
+    std::fs::write(
+        &config_path,
+        format!(
+            "[intake]\nmax_rate_hz = 1000.0\nudp_bind = \"127.0.0.1:{port}\"\n\
+             udp_allow = [\"127.0.0.1/32\"]\nudp_max_datagram = 2048\n"
+        ),
+    )
+    .unwrap();
+    let bin = workspace_binary("claploc-intake");
+    assert!(
+        bin.exists(),
+        "{} missing: build the workspace first",
+        bin.display()
+    );
+    let mut child = Command::new(&bin)
+        .args(["--prefix", prefix.as_str(), "--config"])
+        .arg(&config_path)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start claploc-intake");
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let rt = Runtime::with_prefix("hostile", prefix.as_str()).unwrap();
+        let detections = rt.publisher(&topics::DETECTIONS).unwrap();
+        let landmarks = rt.subscriber(&topics::LANDMARKS).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        let newest = |want: &dyn Fn(&Health) -> bool| {
+            let deadline = Instant::now() + WAIT;
+            let mut last = None;
+            loop {
+                health
+                    .drain(|h| {
+                        if h.service_name() == "intake" {
+                            last = Some(*h);
+                        }
+                    })
+                    .unwrap();
+                if let Some(h) = last.filter(|h| want(h)) {
+                    return h;
+                }
+                assert!(
+                    Instant::now() < deadline,
+                    "no matching intake Health in time; last {:?}",
+                    last.map(|h| h.rejected)
+                );
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        };
+        newest(&|_| true);
+
+        let to = format!("127.0.0.1:{port}");
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        // a sender outside the allow list (another loopback address)
+        let stranger = UdpSocket::bind("127.0.0.2:0").unwrap();
+        let pause = || std::thread::sleep(Duration::from_millis(5));
+        let send = |b: &[u8]| {
+            tx.send_to(b, &to).unwrap();
+            pause();
+        };
+        send(br#"{"camera_t":1.0,"observations":[{"label":"L","x":1,"y":1}]}"#);
+        send(b"\x00\x01 garbage");
+        send(&[b' '; 3000]);
+        send(br#"{"camera_t":1.01}"#);
+        send(&binary(|b| b[4] = 7));
+        send(&binary(|b| {
+            b[8..16].copy_from_slice(&f64::NAN.to_le_bytes())
+        }));
+        send(br#"{"camera_t":0.5,"observations":[]}"#);
+        send(br#"{"camera_t":500.0,"observations":[]}"#);
+        send(&observations(40).into_bytes());
+        stranger
+            .send_to(br#"{"camera_t":2.0,"observations":[]}"#, &to)
+            .unwrap();
+        pause();
+        // shared memory: bad counts, NaN, time going backwards
+        let mut over = frame(1_000 * MS, &good());
+        over.count = 5000;
+        let mut nan = frame(1_010 * MS, &good());
+        nan.landmarks[0].x = f64::NAN;
+        for f in [
+            frame(1_000 * MS, &good()),
+            over,
+            nan,
+            frame(990 * MS, &good()),
+            frame(1_030 * MS, &good()),
+        ] {
+            detections.publish(&f).unwrap();
+            pause();
+        }
+        send(&encode_binary(1.05, &[lm(3, 0.9, 4.0, 0.5)]));
+
+        let mut want = [0u64; shared_types::MAX_REJECT_REASONS];
+        want[reason::UDP_MALFORMED] = 2;
+        want[reason::UDP_OVERSIZE] = 1;
+        want[reason::BAD_RECORD] = 1;
+        want[reason::NON_FINITE] = 2;
+        want[reason::TIMESTAMP_BACKWARDS] = 2;
+        want[reason::TIMESTAMP_FUTURE] = 1;
+        want[reason::COUNT_OVER_CAPACITY] = 2;
+        want[reason::UDP_NOT_ALLOWED] = 1;
+        let h = newest(&|h| h.rejected == want);
+        assert_eq!(h.rejected, want);
+
+        // the good ones came out: 2 by UDP, 2 by shared memory
+        let mut out = Vec::new();
+        let deadline = Instant::now() + WAIT;
+        while out.len() < 4 && Instant::now() < deadline {
+            landmarks.drain(|f| out.push(*f)).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let mut stamps: Vec<u64> = out.iter().map(|f| f.header.stamp_ns).collect();
+        stamps.sort_unstable();
+        assert_eq!(
+            stamps,
+            vec![1_000 * MS, 1_000 * MS, 1_030 * MS, 1_050 * MS],
+            "{out:?}"
+        );
+    }));
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let status = child.wait().expect("wait for claploc-intake");
+    let _ = std::fs::remove_file(&config_path);
+    if let Err(p) = result {
+        std::panic::resume_unwind(p);
+    }
+    assert_eq!(
+        status.code(),
+        Some(0),
+        "claploc-intake exited with {status}"
+    );
+    prefix.finish();
+}
