@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# CI check of the Python example: frames published from Python with the
+# iceoryx2 package from PyPI come out of a real claploc-intake.
+#
+#   tools/python/ci_check.sh [TARGET_DIR]     (default target/debug)
+#
+# Creates a virtual environment, installs requirements.txt (the exact
+# iceoryx2 version the Rust side pins), starts claploc-intake under a unique
+# prefix, starts read_landmarks.py on claploc/landmarks, publishes with
+# publish_detections.py and fails unless the frames came out. Skips (exit 0,
+# with a message) only when PyPI cannot be reached.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+bin_dir="$(cd "${1:-target/debug}" && pwd)"
+intake="$bin_dir/claploc-intake"
+[[ -x "$intake" ]] || { echo "ci_check: $intake missing (build the workspace first)" >&2; exit 1; }
+
+work="$(mktemp -d)"
+prefix="clpy$$_"
+intake_pid=""
+reader_pid=""
+cleanup() {
+  [[ -n "$reader_pid" ]] && kill "$reader_pid" 2>/dev/null || true
+  if [[ -n "$intake_pid" ]]; then
+    kill -TERM "$intake_pid" 2>/dev/null || true
+    wait "$intake_pid" 2>/dev/null || true
+  fi
+  # Every process of the prefix has exited: what iceoryx2 keeps after the
+  # last node (its global management segment) goes, as the Rust side's
+  # admin::teardown_prefix does for test prefixes.
+  rm -f /dev/shm/"$prefix"* 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+
+venv="${CLAPLOC_PY_VENV:-$work/venv}"
+if [[ ! -x "$venv/bin/python" ]]; then
+  python3 -m venv "$venv"
+fi
+if ! "$venv/bin/python" -c 'import iceoryx2' 2>/dev/null; then
+  if ! "$venv/bin/pip" install --quiet --disable-pip-version-check \
+      --timeout 20 -r "$here/requirements.txt" 2>"$work/pip.log"; then
+    if grep -qiE "connection|network|resolve|timed out|unreachable|No matching distribution" "$work/pip.log" \
+        && ! "$venv/bin/python" - <<'PY' 2>/dev/null
+import urllib.request
+urllib.request.urlopen("https://pypi.org/simple/iceoryx2/", timeout=10)
+PY
+    then
+      echo "ci_check: SKIPPED: PyPI is unreachable, cannot install iceoryx2 (see below)"
+      tail -3 "$work/pip.log"
+      exit 0
+    fi
+    echo "ci_check: pip install failed:" >&2
+    cat "$work/pip.log" >&2
+    exit 1
+  fi
+fi
+py="$venv/bin/python"
+
+"$intake" --prefix "$prefix" &
+intake_pid=$!
+# The reader subscribes first (history 0: only frames sent after it).
+PYTHONPATH="$here" "$py" "$here/read_landmarks.py" --prefix "$prefix" \
+  --expect 10 --timeout "${CLAPLOC_PY_TIMEOUT:-30}" --ready-file "$work/ready" &
+reader_pid=$!
+for _ in $(seq 300); do
+  [[ -e "$work/ready" ]] && break
+  kill -0 "$reader_pid" 2>/dev/null || break
+  sleep 0.1
+done
+[[ -e "$work/ready" ]] || { echo "ci_check: the reader did not start" >&2; exit 1; }
+kill -0 "$intake_pid" || { echo "ci_check: claploc-intake exited" >&2; exit 1; }
+PYTHONPATH="$here" "$py" "$here/publish_detections.py" --prefix "$prefix" --frames 40 --rate 40
+status=0
+wait "$reader_pid" || status=$?
+reader_pid=""
+kill -TERM "$intake_pid"
+intake_status=0
+wait "$intake_pid" || intake_status=$?
+intake_pid=""
+if [[ $status -ne 0 ]]; then
+  echo "ci_check: FAILED: frames published from Python did not come out of claploc-intake" >&2
+  exit 1
+fi
+if [[ $intake_status -ne 0 ]]; then
+  echo "ci_check: FAILED: claploc-intake exited with $intake_status" >&2
+  exit 1
+fi
+echo "ci_check: ok: Python frames came out of claploc-intake (prefix $prefix)"
