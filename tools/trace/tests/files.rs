@@ -1,0 +1,150 @@
+//! Scenario -> trace -> scenario is exact; bad bytes never panic.
+
+use claploc_geometry::Pose;
+use claploc_trace::{Trace, from_scenario, to_scenario};
+use proptest::prelude::*;
+use scenario::{FootRecord, Observation, Record, Scenario};
+use shared_types::Label;
+
+fn scenario() -> Scenario {
+    let header =
+        scenario::Header::for_preset("kid-size", Some(Pose::new(-1.0, 0.5, 0.3)), "trace test")
+            .expect("a preset");
+    let mut s = Scenario::new(header);
+    for k in 0..400u64 {
+        // times on the ns grid, as a 500 Hz recorder writes them
+        let t = (k * 2_000_000) as f64 / 1e9;
+        s.push(Record::Imu {
+            t,
+            gyro: [0.01 * k as f64, -0.2, 1e-300],
+            accel: [0.1, -0.05, 9.81],
+        });
+        s.push(Record::Kinematics {
+            t,
+            feet: vec![
+                FootRecord {
+                    id: 0,
+                    contact: k % 2 == 0,
+                    pos: [0.0, 0.05, -0.4],
+                    cov: None,
+                },
+                FootRecord {
+                    id: 1,
+                    contact: true,
+                    pos: [0.01, -0.05, -0.4],
+                    cov: Some([1e-4, 2e-4, 3e-4]),
+                },
+            ],
+        });
+        s.push(Record::Odometry {
+            t,
+            pose: Pose::new(0.001 * k as f64, 0.0, 0.0),
+        });
+        s.push(Record::Truth {
+            t,
+            pose: Pose::new(-1.0 + 0.001 * k as f64, 0.5, 0.3),
+        });
+        if k % 12 == 0 {
+            s.push(Record::Landmarks {
+                t: (k * 2_000_000 + 500) as f64 / 1e9,
+                observations: vec![
+                    Observation {
+                        label: Label::L,
+                        x: 1.25,
+                        y: -0.5,
+                        confidence: None,
+                    },
+                    Observation {
+                        label: Label::X,
+                        x: 3.0,
+                        y: 0.1,
+                        confidence: Some(0.75),
+                    },
+                ],
+            });
+        }
+    }
+    s
+}
+
+#[test]
+fn scenario_trace_scenario_is_exact() {
+    let s = scenario();
+    let (trace, loss) = from_scenario(&s).unwrap();
+    assert!(loss.is_exact(), "{loss:?}");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("t.cltrace");
+    trace.save(&path).unwrap();
+    let back = to_scenario(&Trace::load(&path).unwrap(), None).unwrap();
+    assert_eq!(back, s);
+    let info = trace.info();
+    assert_eq!(info[0].count, 400);
+    assert!(
+        (info[0].rate_hz - 500.0).abs() < 1e-6,
+        "{}",
+        info[0].rate_hz
+    );
+    assert_eq!(info[2].count, 34);
+}
+
+#[test]
+fn what_does_not_fit_is_counted() {
+    let mut s = Scenario::new(scenario::Header::for_preset("kid-size", None, "").unwrap());
+    s.push(Record::Landmarks {
+        t: 0.1 + 1e-12,
+        observations: vec![
+            Observation {
+                label: Label::T,
+                x: 1.0,
+                y: 0.0,
+                confidence: Some(0.1),
+            };
+            40
+        ],
+    });
+    let (_, loss) = from_scenario(&s).unwrap();
+    assert_eq!(loss.rounded_times, 1);
+    assert_eq!(loss.changed_confidences, 32, "0.1 is not an f32");
+    assert_eq!(loss.dropped_observations, 8);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    #[test]
+    fn random_bytes_give_an_error_not_a_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
+        let _ = Trace::from_bytes(&bytes);
+        let mut with_magic = claploc_trace::MAGIC.to_vec();
+        with_magic.extend_from_slice(&bytes);
+        if let Err(e) = Trace::from_bytes(&with_magic) {
+            prop_assert!(e.offset as usize <= with_magic.len());
+        }
+    }
+
+    #[test]
+    fn mutated_and_truncated_files_never_panic(
+        flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..6),
+        cut in any::<usize>(),
+    ) {
+        let mut s = scenario();
+        s.imu.truncate(20);
+        s.kinematics.truncate(20);
+        s.odometry.truncate(5);
+        s.truth.truncate(5);
+        s.landmarks.truncate(2);
+        let bytes = from_scenario(&s).unwrap().0.to_bytes();
+        let mut v = bytes.clone();
+        for (at, x) in flips {
+            let i = at % v.len();
+            v[i] ^= x | 1;
+        }
+        v.truncate(cut % (v.len() + 1));
+        match Trace::from_bytes(&v) {
+            Ok(t) => {
+                // whatever parsed must convert or fail cleanly
+                let _ = to_scenario(&t, None);
+            }
+            Err(e) => prop_assert!(e.offset as usize <= v.len(), "{e}"),
+        }
+    }
+}
