@@ -255,7 +255,12 @@ fn run(args: Args) -> Result<(), String> {
         config.validate().map_err(|e| e.to_string())?;
     }
     let verifier = KMeansVerifier::new(&config).map_err(|e| e.to_string())?;
-    let period = Duration::from_secs_f64(1.0 / config.verifier.rate_hz);
+    let period = Duration::try_from_secs_f64(1.0 / config.verifier.rate_hz).map_err(|e| {
+        format!(
+            "verifier.rate_hz = {:?} gives no usable period: {e}",
+            config.verifier.rate_hz
+        )
+    })?;
     let rt = Runtime::new(NAME, &config.runtime)
         .map_err(|e| e.to_string())?
         .with_period(period);
