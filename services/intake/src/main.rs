@@ -7,7 +7,8 @@
 //! adapter), checks each with [`intake::FrameValidator`], paces them
 //! with [`intake::RateLimiter`] and publishes them on `claploc/landmarks`.
 //! Rejections are counted in `Health` under the [`intake::reason`] codes and
-//! logged at most once per second per reason. Exits 0 on SIGINT/SIGTERM,
+//! logged at most once per second per reason (through `tracing`, filtered
+//! by `CLAPLOC_LOG`). Exits 0 on SIGINT/SIGTERM,
 //! 2 with a one-line message when it cannot start.
 
 use clap::Parser;
@@ -42,8 +43,24 @@ struct Args {
     stdin: bool,
 }
 
+/// Logs to stderr (the journal on the robot) through `tracing`, filtered by
+/// `CLAPLOC_LOG` (env-filter syntax, e.g. `info` or
+/// `claploc_intake=debug,warn`; default `info`).
+fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("CLAPLOC_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .with_target(false)
+        .try_init();
+}
+
 fn main() -> ExitCode {
-    match run(Args::parse()) {
+    let args = Args::parse();
+    init_logging();
+    match run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("claploc-intake: {e}");
@@ -74,7 +91,7 @@ impl Intake {
             rt.reject(code);
         }
         if let Some(count) = self.log.note(code, n, now) {
-            eprintln!(
+            tracing::warn!(
                 "{NAME}: rejected {count} x {}{detail}",
                 reason::NAMES[code.min(reason::COUNT - 1)]
             );
@@ -116,7 +133,7 @@ impl Intake {
     fn log_error(&mut self, now: u64, e: &str) {
         if now.saturating_sub(self.last_error_ns) >= 1_000_000_000 || self.last_error_ns == 0 {
             self.last_error_ns = now.max(1);
-            eprintln!("{NAME}: {e}");
+            tracing::error!("{NAME}: {e}");
         }
     }
 
@@ -124,7 +141,7 @@ impl Intake {
         if let Err(e) = publisher.publish(frame) {
             self.publish_errors += 1;
             if self.publish_errors == 1 {
-                eprintln!("{NAME}: warning: {e}");
+                tracing::warn!("{NAME}: {e}");
             }
         }
     }
@@ -147,7 +164,7 @@ fn run(args: Args) -> Result<(), String> {
     let tick = Duration::from_secs_f64(1.0 / config.intake.max_rate_hz);
     let mut udp = UdpInput::bind(&config.intake)?;
     if let Some(addr) = udp.as_ref().and_then(|u| u.local_addr()) {
-        eprintln!("{NAME}: UDP adapter on {addr}");
+        tracing::info!("{NAME}: UDP adapter on {addr}");
     }
     let tick = match &udp {
         Some(_) => tick.min(Duration::from_secs_f64(config.intake.udp_poll_ms * 1e-3)),
@@ -181,7 +198,7 @@ fn run(args: Args) -> Result<(), String> {
             if let Wake::Input(_) = wake {
                 let drained = detections.drain(|f| state.frame(&rt, &landmarks, f, now, false));
                 if let Err(e) = drained {
-                    eprintln!("{NAME}: {e}");
+                    tracing::error!("{NAME}: {e}");
                 }
             }
             for a in adapters.iter_mut() {
@@ -197,10 +214,10 @@ fn run(args: Args) -> Result<(), String> {
                             state.reject(&rt, reason::BAD_RECORD, 1, now, &format!(": {m}"))
                         }
                         AdapterEvent::Ended(None) => {
-                            eprintln!("{NAME}: adapter {} reached its end", a.name())
+                            tracing::info!("{NAME}: adapter {} reached its end", a.name())
                         }
                         AdapterEvent::Ended(Some(m)) => {
-                            eprintln!("{NAME}: adapter {} stopped: {m}", a.name())
+                            tracing::warn!("{NAME}: adapter {} stopped: {m}", a.name())
                         }
                     }
                 }
@@ -233,6 +250,6 @@ fn run(args: Args) -> Result<(), String> {
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;
-    eprintln!("{NAME}: leaving ({exit:?})");
+    tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
 }
