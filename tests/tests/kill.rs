@@ -21,7 +21,7 @@ use shared_types::{FusedPose, TruthPose, pose_status};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 const SERVICES: [&str; 5] = ["intake", "inekf", "clap-local", "global-verifier", "fusion"];
@@ -46,6 +46,25 @@ const RESUME_S: f64 = 0.5;
 /// A bound against hanging, not a timing assertion.
 const WAIT: Duration = Duration::from_secs(60);
 
+/// The tests run one at a time: each starts a whole stack of processes on
+/// a 2-core machine, and the pose-gap checks are about the stack, not about
+/// two stacks competing for the cores.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn serial() -> MutexGuard<'static, ()> {
+    SERIAL
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// `claploc` without `$CARGO`: started by cargo itself, it would build the
+/// services first (for `cargo run -p claploc -- demo`).
+fn claploc() -> Command {
+    let mut cmd = Command::new(workspace_binary("claploc"));
+    cmd.env_remove("CARGO");
+    cmd
+}
+
 /// The test's config: restarts after 0.2 s, odometry-only after 0.1 s
 /// without a local estimate (so the outage of the local path is visible).
 const CONFIG: &str =
@@ -60,7 +79,6 @@ struct Demo {
 
 impl Demo {
     fn start(prefix: &str, dir: &std::path::Path) -> Demo {
-        let claploc = workspace_binary("claploc");
         for b in std::iter::once("claploc".to_string())
             .chain(SERVICES.iter().map(|s| format!("claploc-{s}")))
         {
@@ -73,7 +91,7 @@ impl Demo {
         }
         let config = dir.join("kill.toml");
         std::fs::write(&config, CONFIG).unwrap();
-        let mut child = Command::new(claploc)
+        let mut child = claploc()
             .arg("demo")
             .args(["--prefix", prefix, "--duration", &DEMO_S.to_string()])
             .arg("--config")
@@ -161,6 +179,8 @@ impl Drop for Demo {
 
 #[derive(Clone, Copy)]
 struct PoseSeen {
+    /// The publisher's sequence number (restarts at 0 with a new fusion).
+    seq: u64,
     t: f64,
     x: f64,
     y: f64,
@@ -187,6 +207,7 @@ impl Watch {
         self.poses
             .drain(|p| {
                 seen.push(PoseSeen {
+                    seq: p.header.seq,
                     t: p.header.stamp_ns as f64 * 1e-9,
                     x: p.pose.x,
                     y: p.pose.y,
@@ -256,6 +277,7 @@ struct Kill {
 
 #[test]
 fn every_service_killed_in_turn_is_restarted_and_the_pose_recovers() {
+    let _serial = serial();
     let prefix = TestPrefix::new("kill");
     let dir = std::env::temp_dir().join(format!("claploc-kill-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -308,8 +330,13 @@ fn every_service_killed_in_turn_is_restarted_and_the_pose_recovers() {
             .iter()
             .filter(|p| p.t > k.at - 0.5 && p.t <= k.restarted + AFTER_RESTART_S)
             .collect();
+        // Stamp gaps between consecutive publications of fusion (seq + 1,
+        // or a new fusion process starting over); a seq gap is a pose this
+        // observer missed (its buffer overflowed), which says nothing
+        // about fusion.
         let gap = window
             .windows(2)
+            .filter(|w| w[1].seq == w[0].seq + 1 || w[1].seq < w[0].seq)
             .map(|w| w[1].t - w[0].t)
             .fold(0.0, f64::max);
         let bound = if matches!(k.service, "fusion" | "inekf") {
@@ -379,5 +406,97 @@ fn every_service_killed_in_turn_is_restarted_and_the_pose_recovers() {
         report.was_clean(),
         "the killed services' resources were not all cleaned up: {report:?}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `claploc run` on its own: all five services come up under the given
+/// prefix, a killed one is restarted, SIGTERM stops them in order (sensor
+/// side first) and the launcher exits 0, leaving nothing behind.
+#[test]
+fn run_restarts_a_killed_service_and_stops_all_in_order_on_sigterm() {
+    let _serial = serial();
+    let prefix = TestPrefix::new("run");
+    let dir = std::env::temp_dir().join(format!("claploc-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("run.toml");
+    std::fs::write(&config, CONFIG).unwrap();
+    let mut child = claploc()
+        .arg("run")
+        .arg("--config")
+        .arg(&config)
+        .args(["--prefix", prefix.as_str()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start claploc run");
+    let err = child.stderr.take().unwrap();
+    let (tx, lines) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            eprintln!("run: {line}");
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let wait_for = |what: &dyn Fn() -> bool, why: &str| {
+        let deadline = Instant::now() + WAIT;
+        while !what() {
+            assert!(Instant::now() < deadline, "{why}");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    };
+    let p = prefix.as_str().to_string();
+    wait_for(
+        &|| SERVICES.iter().all(|s| alive_pid(&p, s).is_some()),
+        "the services did not come up",
+    );
+    // mid-run, not in the middle of its start-up
+    std::thread::sleep(Duration::from_secs(1));
+    let victim = alive_pid(&p, "clap-local").unwrap();
+    // SAFETY: kill(2) on a service process of this test's own prefix.
+    assert_eq!(unsafe { libc::kill(victim, libc::SIGKILL) }, 0);
+    wait_for(
+        &|| alive_pid(&p, "clap-local").is_some_and(|pid| pid != victim),
+        "clap-local was not restarted",
+    );
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let deadline = Instant::now() + WAIT;
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "claploc run did not stop");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let lines: Vec<String> = lines.iter().collect();
+    assert!(status.success(), "claploc run: {status}\n{lines:#?}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("clap-local (pid") && l.contains("killed by signal 9 (SIGKILL)")),
+        "the death was not reported: {lines:#?}"
+    );
+    let stopped: Vec<&str> = lines
+        .iter()
+        .filter_map(|l| l.strip_prefix("claploc: stopped "))
+        .collect();
+    let order: Vec<&str> = stopped
+        .iter()
+        .map(|l| l.split(':').next().unwrap())
+        .collect();
+    assert_eq!(order, SERVICES, "{lines:#?}");
+    assert!(
+        stopped
+            .iter()
+            .all(|l| l.ends_with(": exited with status 0")),
+        "every service exits 0 on SIGTERM: {stopped:#?}"
+    );
+    let nodes = admin::list_nodes(&p).unwrap();
+    assert!(nodes.is_empty(), "nodes left: {nodes:?}\n{lines:#?}");
+    let report = prefix.finish();
+    assert!(report.was_clean(), "{report:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }

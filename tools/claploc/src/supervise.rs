@@ -208,6 +208,9 @@ struct Slot {
 pub struct Supervisor {
     prefix: String,
     slots: Vec<Slot>,
+    /// A dead-node cleanup failed (another process of the prefix may have
+    /// been cleaning the same node): retried on every poll until it passes.
+    cleanup_pending: bool,
 }
 
 fn spawn(spec: &ChildSpec) -> Result<Child, SuperviseError> {
@@ -258,6 +261,7 @@ impl Supervisor {
         let mut sup = Supervisor {
             prefix: prefix.to_string(),
             slots: Vec::with_capacity(specs.len()),
+            cleanup_pending: false,
         };
         for spec in specs {
             match spawn(&spec) {
@@ -318,6 +322,9 @@ impl Supervisor {
         if let Some(e) = fatal {
             return Err(e);
         }
+        if self.cleanup_pending {
+            self.cleanup();
+        }
         for slot in &mut self.slots {
             if slot.restart_at.is_some_and(|at| at <= now) {
                 slot.restart_at = None;
@@ -336,12 +343,15 @@ impl Supervisor {
     }
 
     /// Removes the stale resources of the prefix's dead nodes (a failure to
-    /// list them counts as one failed cleanup).
-    fn cleanup(&self) -> CleanupReport {
-        admin::cleanup_dead_nodes_of_prefix(&self.prefix).unwrap_or(CleanupReport {
+    /// list them counts as one failed cleanup); a failure is retried on the
+    /// next poll.
+    fn cleanup(&mut self) -> CleanupReport {
+        let report = admin::cleanup_dead_nodes_of_prefix(&self.prefix).unwrap_or(CleanupReport {
             cleaned: 0,
             failed: 1,
-        })
+        });
+        self.cleanup_pending = report.failed > 0;
+        report
     }
 
     /// The children: name and pid of the running process (`None` while it
@@ -367,8 +377,9 @@ impl Supervisor {
 
     /// Stops every child in start order: SIGTERM, then up to `timeout` for
     /// it to exit, SIGKILL when it did not. Pending restarts are cancelled.
-    /// Afterwards the prefix's dead nodes (of killed children) are cleaned
-    /// up; nothing else of the prefix is removed.
+    /// Afterwards the prefix's dead nodes (of killed children, or of any
+    /// other crashed process) are cleaned up; nothing else of the prefix is
+    /// removed.
     pub fn stop(&mut self, timeout: Duration) -> Vec<Stopped> {
         let mut out = Vec::with_capacity(self.slots.len());
         for slot in &mut self.slots {
@@ -415,9 +426,9 @@ impl Supervisor {
                 },
             });
         }
-        if out.iter().any(|s| !s.clean) {
-            let _ = self.cleanup();
-        }
+        // Killed children left their nodes; a clean exit leaves nothing, and
+        // then this finds nothing to do.
+        self.cleanup();
         out
     }
 }

@@ -23,6 +23,7 @@ use claploc_geometry::Pose;
 use claploc_runtime::{Runtime, admin, shutdown, topics};
 use claploc_sim::{SimOptions, Simulator};
 use feed::{Feed, Published};
+use iceoryx2::service::port_factory::PortFactory as _;
 use rt_config::{Config, FieldDimensions, RuntimeConfig};
 use scenario::{PoseRow, Record, Scenario, TimedPose};
 use shared_types::{FusedPose, Pose2d, ResetRequest, pose_status, reset_kind};
@@ -315,8 +316,24 @@ fn demo(
         "claploc demo: {} for {:.0} s at speed {}, prefix {prefix}",
         source.description, a.duration, a.speed
     );
+    // The wake-up events of the inputs the demo feeds: their listeners
+    // exist once the services wait on them (a sample notified before its
+    // reader's listener exists would wait in the queue unnoticed).
+    let events = [
+        claploc_runtime::open_event(rt.node(), &topics::IMU),
+        claploc_runtime::open_event(rt.node(), &topics::DETECTIONS),
+        claploc_runtime::open_event(rt.node(), &topics::RESET),
+    ];
+    let mut listeners = [0usize; 3];
     let outcome = (|| -> Result<Option<Summary>, String> {
-        if !wait_until_up(&mut sup, names, &feed, &reset)? {
+        let mut listening = || -> Result<[usize; 3], String> {
+            for (n, e) in listeners.iter_mut().zip(&events) {
+                let e = e.as_ref().map_err(|e| e.to_string())?;
+                *n = e.dynamic_config().number_of_listeners();
+            }
+            Ok(listeners)
+        };
+        if !wait_until_up(&mut sup, names, &mut listening)? {
             return Ok(None);
         }
         if let Some(p) = source.initial_pose {
@@ -350,7 +367,7 @@ fn demo(
     drop(sup);
     print_stopped(&stopped);
     // this process's ports and node go before the prefix is torn down
-    drop((feed, reset, poses, landmarks, health, rt));
+    drop((events, feed, reset, poses, landmarks, health, rt));
     let Some(summary) = outcome? else {
         println!("claploc demo: interrupted before the services were up");
         return Ok(());
@@ -385,12 +402,12 @@ fn demo(
 }
 
 /// Waits until every service's node is alive and the inputs the demo
-/// feeds have readers. `Ok(false)`: interrupted by a signal.
+/// feeds (imu, detections, reset) have listeners (`listening` counts them).
+/// `Ok(false)`: interrupted by a signal.
 fn wait_until_up(
     sup: &mut Supervisor,
     names: &[&str],
-    feed: &Feed,
-    reset: &claploc_runtime::Publisher<ResetRequest>,
+    listening: &mut dyn FnMut() -> Result<[usize; 3], String>,
 ) -> Result<bool, String> {
     let deadline = Instant::now() + STARTUP_TIMEOUT;
     let mut events = Vec::new();
@@ -413,24 +430,23 @@ fn wait_until_up(
                     .any(|e| e.name == *n && e.liveness == admin::NodeLiveness::Alive)
             })
             .collect();
-        let (imu_readers, frame_readers) = feed.readers();
+        let [imu_readers, frame_readers, reset_readers] = listening()?;
         let wants = |n: &str| names.contains(&n);
         let inputs_ready = (!wants("inekf") || imu_readers >= 1)
             && (!wants("intake") || frame_readers >= 1)
-            && (!wants("fusion") || reset.subscriber_count() >= 1);
+            && (!wants("fusion") || reset_readers >= 1);
         if down.is_empty() && inputs_ready {
             return Ok(true);
         }
         if Instant::now() >= deadline {
             return Err(format!(
-                "the services did not come up within {} s (not up: {}; readers: imu {imu_readers}, detections {frame_readers}, reset {})",
+                "the services did not come up within {} s (not up: {}; listeners: imu {imu_readers}, detections {frame_readers}, reset {reset_readers})",
                 STARTUP_TIMEOUT.as_secs(),
                 if down.is_empty() {
                     "none".to_string()
                 } else {
                     down.join(", ")
-                },
-                reset.subscriber_count()
+                }
             ));
         }
         std::thread::sleep(POLL_PERIOD);

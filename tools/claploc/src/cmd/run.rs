@@ -147,50 +147,39 @@ pub fn select_services(
 /// The workspace this binary was built from (to build missing services).
 const WORKSPACE_MANIFEST: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../Cargo.toml");
 
-/// The directory of the service binaries: this executable's. When some are
-/// missing and this executable was started by `cargo run` from its target
-/// directory (so `cargo run -p claploc -- demo` built only this package),
-/// they are built first with the same cargo and profile; otherwise the
-/// error says which are missing and how to build them.
+/// The directory of the service binaries: this executable's. When this
+/// executable was started by `cargo run` from its target directory (so
+/// `cargo run -p claploc -- demo` built only this package), the services are
+/// built first with the same cargo and profile (a no-op when they are up to
+/// date; without it a missing or stale service binary from an older build
+/// would be started). Otherwise the error says which are missing and how to
+/// build them.
 pub fn locate_services(names: &[&str]) -> Result<PathBuf, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))?;
     let dir = exe
         .parent()
         .ok_or("own binary has no directory")?
         .to_path_buf();
-    let missing = |dir: &Path| -> Vec<String> {
-        names
-            .iter()
-            .map(|n| service_binary(n))
-            .filter(|b| !dir.join(b).is_file())
-            .collect()
-    };
-    let absent = missing(&dir);
-    if absent.is_empty() {
-        return Ok(dir);
-    }
-    if let Some(cmd) = cargo_build_command(&dir, &absent) {
+    let binaries: Vec<String> = names.iter().map(|n| service_binary(n)).collect();
+    if let Some(mut cmd) = cargo_build_command(&dir, &binaries) {
         eprintln!(
-            "claploc: building the service binaries ({}) next to {} ...",
-            absent.join(", "),
+            "claploc: started by cargo: building the service binaries next to {}",
             dir.display()
         );
-        let mut cmd = cmd;
         let status = cmd
             .status()
             .map_err(|e| format!("cannot run cargo to build the services: {e}"))?;
         if !status.success() {
             return Err(format!("building the services failed ({status})"));
         }
-        let still = missing(&dir);
-        if still.is_empty() {
-            return Ok(dir);
-        }
-        return Err(format!(
-            "after the build, still missing next to {}: {}",
-            dir.display(),
-            still.join(", ")
-        ));
+    }
+    let absent: Vec<&str> = binaries
+        .iter()
+        .filter(|b| !dir.join(b).is_file())
+        .map(String::as_str)
+        .collect();
+    if absent.is_empty() {
+        return Ok(dir);
     }
     Err(format!(
         "service binaries missing next to {}: {} (build them with `cargo build --release --workspace`, or install them beside claploc)",
@@ -204,6 +193,11 @@ pub fn locate_services(names: &[&str]) -> Result<PathBuf, String> {
 /// and cargo started it (`$CARGO` set) from this workspace's sources.
 fn cargo_build_command(bin_dir: &Path, binaries: &[String]) -> Option<Command> {
     let cargo = std::env::var_os("CARGO")?;
+    // `cargo run -p claploc` sets both; a process started by another
+    // package's tests inherits `CARGO` but not this package name.
+    if std::env::var_os("CARGO_PKG_NAME").is_none_or(|p| p != env!("CARGO_PKG_NAME")) {
+        return None;
+    }
     let manifest = Path::new(WORKSPACE_MANIFEST);
     let target_dir = bin_dir.parent()?;
     if !manifest.is_file() || !target_dir.join("CACHEDIR.TAG").is_file() {
