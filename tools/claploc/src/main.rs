@@ -28,8 +28,11 @@ enum Command {
     Experiment(cmd::experiment::Args),
     /// Run the contact-aided InEKF over a scenario's imu and kinematics and write its states CSV.
     Inekf(cmd::inekf::Args),
-    /// Measure latencies (`--raw`: the iceoryx2 transport between two processes).
+    /// Measure latencies: every hop of a running stack (`--inject`: with a
+    /// simulated robot; `--raw`: the iceoryx2 transport between two processes).
     Probe(cmd::probe::Args),
+    /// Record, replay, inspect and convert traces of the shared-memory traffic.
+    Trace(cmd::trace::Args),
     /// Start the real-time services of a config as processes and supervise them.
     Run(cmd::run::Args),
     /// The live demo: the services plus a simulated robot in real time, live
@@ -47,6 +50,7 @@ fn main() -> ExitCode {
         Command::Experiment(a) => cmd::experiment::run(a),
         Command::Inekf(a) => cmd::inekf::run(a),
         Command::Probe(a) => cmd::probe::run(a),
+        Command::Trace(a) => cmd::trace::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Demo(a) => cmd::demo::run(*a),
         Command::Sim(a) => cmd::sim::run(*a),

@@ -8,3 +8,4 @@ pub mod localize;
 pub mod probe;
 pub mod run;
 pub mod sim;
+pub mod trace;

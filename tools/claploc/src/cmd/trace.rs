@@ -1,0 +1,519 @@
+//! `claploc trace record|replay|info|export|import`: byte-exact recordings
+//! of the pipeline's shared-memory traffic (format in `claploc_trace`).
+
+use claploc_runtime::{Message, Publisher, Runtime, RuntimeError, Subscriber, shutdown, topics};
+use claploc_trace::{Payload, ServiceEntry, Trace, append_record, decode, restamp};
+use shared_types::{ImuSample, LandmarkFrame, LegKinematics, names};
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Arguments of `claploc trace`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(clap::Subcommand)]
+enum Cmd {
+    /// Record every message of the chosen services into a trace file.
+    Record(RecordArgs),
+    /// Publish a trace's sensor messages (imu, kinematics, detections)
+    /// into the live services with the recorded timing.
+    Replay(ReplayArgs),
+    /// Services, counts, rates, duration and gaps of a trace.
+    Info {
+        /// Trace file.
+        file: PathBuf,
+    },
+    /// A trace's sensor messages (and odometry, truth) as a scenario file.
+    Export {
+        /// Trace file.
+        file: PathBuf,
+        /// Scenario file to write (JSON Lines).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Field preset of the scenario header when the trace has none (a
+        /// recorded trace); default: the built-in config's.
+        #[arg(long)]
+        field: Option<String>,
+    },
+    /// A scenario file as a trace.
+    Import {
+        /// Scenario file.
+        scenario: PathBuf,
+        /// Trace file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+struct RecordArgs {
+    /// Trace file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Services, comma separated, short (`imu`) or full (`claploc/imu`)
+    /// names; default: every service but the large hypotheses.
+    #[arg(long, value_delimiter = ',')]
+    services: Option<Vec<String>>,
+    /// Recording time, s (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// iceoryx2 prefix of the stack (default: the built-in config's).
+    #[arg(long)]
+    prefix: Option<String>,
+}
+
+#[derive(clap::Args)]
+struct ReplayArgs {
+    /// Trace file.
+    file: PathBuf,
+    /// Speed: a factor (2 = twice as fast) or `max` (no waiting).
+    #[arg(long, default_value = "1")]
+    speed: String,
+    /// Times to play the trace (stamps continue across loops).
+    #[arg(long = "loop", default_value_t = 1)]
+    loops: u64,
+    /// iceoryx2 prefix of the stack (default: the built-in config's).
+    #[arg(long)]
+    prefix: Option<String>,
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<(), String> {
+    match a.cmd {
+        Cmd::Record(r) => record(r),
+        Cmd::Replay(r) => replay(r),
+        Cmd::Info { file } => {
+            print!("{}", info_text(&Trace::load(&file)?, &file));
+            Ok(())
+        }
+        Cmd::Export {
+            file,
+            scenario: out,
+            field,
+        } => {
+            let trace = Trace::load(&file)?;
+            let field = field.unwrap_or_else(|| rt_config::Config::default().field.preset);
+            let fallback = scenario::Header::for_preset(
+                &field,
+                None,
+                &format!("exported from {}", file.display()),
+            )
+            .ok_or_else(|| format!("--field {field}: not a field preset"))?;
+            let s = claploc_trace::to_scenario(&trace, Some(fallback))?;
+            s.save(&out)
+                .map_err(|e| format!("{}: {e}", out.display()))?;
+            println!(
+                "{}: {} imu, {} kinematics, {} frames, {} odometry, {} truth records",
+                out.display(),
+                s.imu.len(),
+                s.kinematics.len(),
+                s.landmarks.len(),
+                s.odometry.len(),
+                s.truth.len()
+            );
+            Ok(())
+        }
+        Cmd::Import {
+            scenario: path,
+            out,
+        } => {
+            let s = scenario::Scenario::load(&path).map_err(|e| e.to_string())?;
+            let (trace, loss) = claploc_trace::from_scenario(&s)?;
+            trace.save(&out)?;
+            println!("{}: {} records", out.display(), trace.records.len());
+            if !loss.is_exact() {
+                println!(
+                    "not exact: {} times rounded to the ns, {} confidences changed (f32, or an explicit 1.0), {} observations and {} feet over capacity dropped",
+                    loss.rounded_times,
+                    loss.changed_confidences,
+                    loss.dropped_observations,
+                    loss.dropped_feet
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+fn prefix_or_default(p: Option<String>) -> String {
+    p.unwrap_or_else(|| rt_config::Config::default().runtime.prefix)
+}
+
+/// `imu` or `claploc/imu` -> the topic's full name.
+fn full_name(n: &str) -> Result<&'static str, String> {
+    let all = topics::all();
+    all.iter()
+        .find(|t| t.name == n || t.name.strip_prefix("claploc/") == Some(n))
+        .map(|t| t.name)
+        .ok_or_else(|| {
+            format!(
+                "unknown service {n:?}; known: {}",
+                all.iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
+            )
+        })
+}
+
+/// One recorded service.
+trait Tap {
+    fn entry(&self) -> ServiceEntry;
+    /// Appends every new message to `out`; the count.
+    fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError>;
+    fn drops(&self) -> u64;
+}
+
+struct Sub<T: Message>(Subscriber<T>);
+
+impl<T: Message + Payload> Tap for Sub<T> {
+    fn entry(&self) -> ServiceEntry {
+        ServiceEntry::of::<T>(self.0.topic().name)
+    }
+    fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError> {
+        self.0.drain(|m| {
+            let h = Payload::header(m);
+            // the message's own time: publication (or, unpublished, measurement)
+            let ts = if h.publish_ns != 0 {
+                h.publish_ns
+            } else {
+                h.stamp_ns
+            };
+            append_record(out, index, ts, &claploc_trace::encode(m));
+        })
+    }
+    fn drops(&self) -> u64 {
+        self.0.drops()
+    }
+}
+
+fn tap(rt: &Runtime, name: &str) -> Result<Box<dyn Tap>, RuntimeError> {
+    fn b<T: Message + Payload>(s: Subscriber<T>) -> Box<dyn Tap> {
+        Box::new(Sub(s))
+    }
+    Ok(match name {
+        names::IMU => b(rt.subscriber(&topics::IMU)?),
+        names::KINEMATICS => b(rt.subscriber(&topics::KINEMATICS)?),
+        names::DETECTIONS => b(rt.subscriber(&topics::DETECTIONS)?),
+        names::LANDMARKS => b(rt.subscriber(&topics::LANDMARKS)?),
+        names::ODOMETRY => b(rt.subscriber(&topics::ODOMETRY)?),
+        names::HYPOTHESES => b(rt.subscriber(&topics::HYPOTHESES)?),
+        names::LOCAL_ESTIMATE => b(rt.subscriber(&topics::LOCAL_ESTIMATE)?),
+        names::GLOBAL_ESTIMATE => b(rt.subscriber(&topics::GLOBAL_ESTIMATE)?),
+        names::POSE => b(rt.subscriber(&topics::POSE)?),
+        names::RESET => b(rt.subscriber(&topics::RESET)?),
+        names::HEALTH => b(rt.subscriber(&topics::HEALTH)?),
+        _ => b(rt.subscriber(&topics::TRUTH)?),
+    })
+}
+
+fn record(a: RecordArgs) -> Result<(), String> {
+    if let Some(d) = a.duration
+        && !(d.is_finite() && d > 0.0 && d <= 86_400.0)
+    {
+        return Err(format!("--duration must be within (0, 86400] s (got {d})"));
+    }
+    let names: Vec<&'static str> = match &a.services {
+        Some(list) => list
+            .iter()
+            .map(|n| full_name(n.trim()))
+            .collect::<Result<_, _>>()?,
+        None => topics::all()
+            .iter()
+            .map(|t| t.name)
+            .filter(|n| *n != names::HYPOTHESES)
+            .collect(),
+    };
+    let prefix = prefix_or_default(a.prefix);
+    shutdown::install().map_err(|e| e.to_string())?;
+    let rt = Runtime::with_prefix("trace-record", &prefix).map_err(|e| e.to_string())?;
+    let taps: Vec<Box<dyn Tap>> = names
+        .iter()
+        .map(|n| tap(&rt, n))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    let header = Trace::new(String::new(), taps.iter().map(|t| t.entry()).collect());
+    let file = std::fs::File::create(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    let io = |e: std::io::Error| format!("{}: {e}", a.out.display());
+    w.write_all(&header.header_bytes()).map_err(io)?;
+    let mut buf = Vec::with_capacity(1 << 16);
+    let mut counts = vec![0u64; taps.len()];
+    let start = Instant::now();
+    eprintln!(
+        "claploc trace record: {} services under prefix {prefix:?} -> {}",
+        taps.len(),
+        a.out.display()
+    );
+    loop {
+        let done = shutdown::requested().is_some()
+            || a.duration
+                .is_some_and(|d| start.elapsed().as_secs_f64() >= d);
+        for (i, t) in taps.iter().enumerate() {
+            counts[i] += t.drain(i as u16, &mut buf).map_err(|e| e.to_string())? as u64;
+        }
+        w.write_all(&buf).map_err(io)?;
+        buf.clear();
+        if done {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    w.flush().map_err(io)?;
+    for (i, t) in taps.iter().enumerate() {
+        println!(
+            "{:<26} {:>9} messages, {} lost (sequence gaps)",
+            names[i],
+            counts[i],
+            t.drops()
+        );
+    }
+    Ok(())
+}
+
+/// One replayed sensor service.
+enum Out {
+    Imu(Publisher<ImuSample>),
+    Kinematics(Publisher<LegKinematics>),
+    Detections(Publisher<LandmarkFrame>),
+}
+
+fn check_layout<T: Payload>(entry: &ServiceEntry) -> Result<(), String> {
+    if entry.carries::<T>() {
+        return Ok(());
+    }
+    let l = shared_types::layout_of::<T>();
+    Err(format!(
+        "refusing to replay {}: the trace's messages are {} ({} bytes, align {}), the live service carries {} ({} bytes, align {})",
+        entry.name, entry.type_name, entry.size, entry.align, l.type_name, l.size, l.align
+    ))
+}
+
+fn send<T: Message + Payload>(
+    p: &Publisher<T>,
+    entry: &ServiceEntry,
+    bytes: &[u8],
+    loop_index: u64,
+    period_ns: u64,
+) -> Result<(), String> {
+    let mut m: T = decode(entry, bytes)?;
+    restamp(Payload::header_mut(&mut m), loop_index, period_ns);
+    p.publish(&m).map(|_| ()).map_err(|e| e.to_string())
+}
+
+fn stamp_of(entry: &ServiceEntry, bytes: &[u8]) -> Option<u64> {
+    // every message starts with its header; stamp_ns is its second u64
+    (entry.size >= 16 && bytes.len() >= 16).then(|| {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(&bytes[8..16]);
+        u64::from_ne_bytes(a)
+    })
+}
+
+fn replay(a: ReplayArgs) -> Result<(), String> {
+    let speed = match a.speed.as_str() {
+        "max" => None,
+        s => match s.parse::<f64>() {
+            Ok(x) if x.is_finite() && x > 0.0 && x <= 1000.0 => Some(x),
+            _ => {
+                return Err(format!(
+                    "--speed must be a factor in (0, 1000] or `max` (got {s:?})"
+                ));
+            }
+        },
+    };
+    if a.loops == 0 {
+        return Err("--loop must be at least 1".to_string());
+    }
+    let trace = Trace::load(&a.file)?;
+    let prefix = prefix_or_default(a.prefix);
+    shutdown::install().map_err(|e| e.to_string())?;
+    let rt = Runtime::with_prefix("trace-replay", &prefix).map_err(|e| e.to_string())?;
+    let e = |e: RuntimeError| e.to_string();
+    let mut outs: Vec<Option<Out>> = Vec::with_capacity(trace.services.len());
+    for s in &trace.services {
+        outs.push(match s.name.as_str() {
+            names::IMU => {
+                check_layout::<ImuSample>(s)?;
+                Some(Out::Imu(rt.publisher(&topics::IMU).map_err(e)?))
+            }
+            names::KINEMATICS => {
+                check_layout::<LegKinematics>(s)?;
+                Some(Out::Kinematics(
+                    rt.publisher(&topics::KINEMATICS).map_err(e)?,
+                ))
+            }
+            names::DETECTIONS => {
+                check_layout::<LandmarkFrame>(s)?;
+                Some(Out::Detections(
+                    rt.publisher(&topics::DETECTIONS).map_err(e)?,
+                ))
+            }
+            _ => None,
+        });
+    }
+    let mut plan: Vec<usize> = (0..trace.records.len())
+        .filter(|&i| outs[trace.records[i].service as usize].is_some())
+        .collect();
+    if plan.is_empty() {
+        return Err(format!(
+            "{}: no imu, kinematics or detections records to replay",
+            a.file.display()
+        ));
+    }
+    plan.sort_by_key(|&i| trace.records[i].timestamp_ns);
+    let stamps: Vec<u64> = plan
+        .iter()
+        .filter_map(|&i| {
+            let r = &trace.records[i];
+            stamp_of(&trace.services[r.service as usize], &r.payload)
+        })
+        .collect();
+    let stamp_period = claploc_trace::loop_period_ns(&stamps);
+    let times: Vec<u64> = plan
+        .iter()
+        .map(|&i| trace.records[i].timestamp_ns)
+        .collect();
+    let wall_period = claploc_trace::loop_period_ns(&times);
+    let t0 = times[0];
+    let start = Instant::now();
+    let mut sent = 0u64;
+    let mut failed = 0u64;
+    'outer: for k in 0..a.loops {
+        for &i in &plan {
+            if shutdown::requested().is_some() {
+                break 'outer;
+            }
+            let r = &trace.records[i];
+            if let Some(speed) = speed {
+                let due_ns = (k * wall_period + (r.timestamp_ns - t0)) as f64 / speed;
+                let due = start + Duration::from_nanos(due_ns as u64);
+                let now = Instant::now();
+                if due > now {
+                    std::thread::sleep(due - now);
+                }
+            }
+            let entry = &trace.services[r.service as usize];
+            let res = match &outs[r.service as usize] {
+                Some(Out::Imu(p)) => send(p, entry, &r.payload, k, stamp_period),
+                Some(Out::Kinematics(p)) => send(p, entry, &r.payload, k, stamp_period),
+                Some(Out::Detections(p)) => send(p, entry, &r.payload, k, stamp_period),
+                None => Ok(()),
+            };
+            match res {
+                Ok(()) => sent += 1,
+                Err(msg) => {
+                    if failed == 0 {
+                        eprintln!("claploc trace replay: {msg}");
+                    }
+                    failed += 1;
+                }
+            }
+        }
+    }
+    println!(
+        "replayed {sent} messages ({} loops requested) in {:.1} s{}",
+        a.loops,
+        start.elapsed().as_secs_f64(),
+        if failed > 0 {
+            format!(", {failed} failed")
+        } else {
+            String::new()
+        }
+    );
+    if failed > 0 {
+        return Err(format!("{failed} messages could not be published"));
+    }
+    Ok(())
+}
+
+fn info_text(t: &Trace, path: &std::path::Path) -> String {
+    let info = t.info();
+    let first = info.iter().filter_map(|i| i.span_ns.map(|s| s.0)).min();
+    let last = info.iter().filter_map(|i| i.span_ns.map(|s| s.1)).max();
+    let duration = match (first, last) {
+        (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+        _ => 0.0,
+    };
+    let mut out = format!(
+        "{}: format v{}, {} records, {:.3} s{}\n\n{:<26} {:<30} {:>7} {:>9} {:>9} {:>12} {:>6} {:>5}\n",
+        path.display(),
+        claploc_trace::VERSION,
+        t.records.len(),
+        duration,
+        if t.metadata.is_empty() {
+            ""
+        } else {
+            ", scenario header in the metadata"
+        },
+        "service",
+        "type",
+        "size",
+        "count",
+        "rate Hz",
+        "max gap ms",
+        "gaps",
+        "back"
+    );
+    for i in &info {
+        out += &format!(
+            "{:<26} {:<30} {:>7} {:>9} {:>9.1} {:>12.1} {:>6} {:>5}\n",
+            i.entry.name,
+            i.entry.type_name,
+            i.entry.size,
+            i.count,
+            i.rate_hz,
+            i.max_gap_ns as f64 * 1e-6,
+            i.gaps,
+            i.backwards
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replay_refuses_another_layout() {
+        assert!(check_layout::<ImuSample>(&ServiceEntry::of::<ImuSample>(names::IMU)).is_ok());
+        let mut old = ServiceEntry::of::<ImuSample>(names::IMU);
+        old.type_name = "claploc::ImuSampleV0".into();
+        let e = check_layout::<ImuSample>(&old).unwrap_err();
+        assert!(e.contains("refusing to replay claploc/imu"), "{e}");
+        assert!(e.contains("claploc::ImuSampleV0") && e.contains("claploc::ImuSampleV1"));
+        let mut bigger = ServiceEntry::of::<ImuSample>(names::IMU);
+        bigger.size += 8;
+        assert!(check_layout::<ImuSample>(&bigger).is_err());
+        assert!(
+            check_layout::<LandmarkFrame>(&ServiceEntry::of::<ImuSample>(names::DETECTIONS))
+                .is_err()
+        );
+    }
+
+    #[test]
+    fn service_names_short_and_full() {
+        assert_eq!(full_name("imu").unwrap(), names::IMU);
+        assert_eq!(full_name("claploc/pose").unwrap(), names::POSE);
+        assert!(
+            full_name("camera")
+                .unwrap_err()
+                .contains("known: claploc/imu")
+        );
+    }
+
+    #[test]
+    fn stamp_is_read_from_the_payload_header() {
+        let mut m = ImuSample::default();
+        m.header.stamp_ns = 123_456_789;
+        m.header.seq = 7;
+        let entry = ServiceEntry::of::<ImuSample>(names::IMU);
+        assert_eq!(
+            stamp_of(&entry, &claploc_trace::encode(&m)),
+            Some(123_456_789)
+        );
+        assert_eq!(stamp_of(&entry, &[0; 4]), None);
+    }
+}
