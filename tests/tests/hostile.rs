@@ -606,6 +606,7 @@ fn a_running_intake_counts_hostile_datagrams_and_frames_and_keeps_publishing() {
             }
         };
         newest(&|_| true);
+        assert_private(prefix.as_str());
 
         let to = format!("127.0.0.1:{port}");
         let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
@@ -688,4 +689,23 @@ fn a_running_intake_counts_hostile_datagrams_and_frames_and_keeps_publishing() {
         "claploc-intake exited with {status}"
     );
     prefix.finish();
+}
+
+/// No shared-memory file of the prefix is writable by group or others,
+/// except iceoryx2's own 16-byte global management segment (created 0666
+/// by iceoryx2 0.10; README "Deploying on the robot").
+fn assert_private(prefix: &str) {
+    use std::os::unix::fs::PermissionsExt;
+    let mut seen = 0;
+    for entry in std::fs::read_dir("/dev/shm").unwrap() {
+        let entry = entry.unwrap();
+        let name = entry.file_name().to_string_lossy().to_string();
+        if !name.starts_with(prefix) || name.ends_with("global_mgmt") {
+            continue;
+        }
+        let mode = entry.metadata().unwrap().permissions().mode();
+        assert_eq!(mode & 0o022, 0, "{name} is writable by others: {mode:o}");
+        seen += 1;
+    }
+    assert!(seen > 0, "no shared-memory files of {prefix} found");
 }

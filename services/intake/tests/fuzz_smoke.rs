@@ -1,0 +1,123 @@
+//! The fuzz targets' properties as proptest runs (CI's short fuzz smoke;
+//! the cargo-fuzz targets in fuzz/ run the same checks for longer): any
+//! bytes into the UDP decoders and the scenario reader give a value or an
+//! error, never a panic, and what is accepted is sane.
+
+use intake::reason;
+use intake::udp::{DatagramDecoder, MAGIC, decode_binary, encode_binary};
+use proptest::prelude::*;
+use rt_config::IntakeConfig;
+use shared_types::{Landmark, MAX_LANDMARKS};
+
+fn decoder() -> DatagramDecoder {
+    DatagramDecoder::new(&IntakeConfig::default())
+}
+
+fn sane(d: &intake::udp::Decoded) {
+    assert!(d.frame.count as usize <= MAX_LANDMARKS);
+    for l in d.frame.landmarks() {
+        assert!(l.x.is_finite() && l.y.is_finite(), "{l:?}");
+        assert!((0.0..=1.0).contains(&l.confidence), "{l:?}");
+    }
+}
+
+/// JSON-ish text: datagram keys, values and punctuation in random order, so
+/// the decoder's paths beyond "not JSON" are reached.
+fn jsonish() -> impl Strategy<Value = String> {
+    let atoms = prop::sample::select(vec![
+        "{",
+        "}",
+        "[",
+        "]",
+        ",",
+        ":",
+        "\"camera_t\"",
+        "\"observations\"",
+        "\"label\"",
+        "\"x\"",
+        "\"y\"",
+        "\"p\"",
+        "\"confidence\"",
+        "\"head_yaw\"",
+        "\"type\"",
+        "\"landmarks\"",
+        "\"L\"",
+        "\"G\"",
+        "\"Q\"",
+        "1",
+        "-1",
+        "0.5",
+        "1e308",
+        "null",
+        "true",
+        "3",
+    ]);
+    prop::collection::vec(atoms, 0..60).prop_map(|v| v.concat())
+}
+
+fn landmark() -> impl Strategy<Value = Landmark> {
+    (0u8..6, -0.5f32..1.5, -30.0f64..30.0, -30.0f64..30.0).prop_map(|(label, confidence, x, y)| {
+        Landmark {
+            label,
+            _pad: [0; 3],
+            confidence,
+            x,
+            y,
+        }
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn any_bytes_decode_or_fail_cleanly(bytes in prop::collection::vec(any::<u8>(), 0..600)) {
+        if let Ok(d) = decoder().decode(&bytes) {
+            sane(&d);
+        }
+        let mut b = MAGIC.to_vec();
+        b.extend_from_slice(&bytes);
+        match decode_binary(&b) {
+            Ok(d) => sane(&d),
+            Err(e) => prop_assert!(e.code < reason::COUNT),
+        }
+    }
+
+    #[test]
+    fn jsonish_text_decodes_or_fails_with_a_reason(text in jsonish()) {
+        match decoder().decode_json(text.as_bytes()) {
+            Ok(d) => sane(&d),
+            Err(e) => prop_assert!(e.code < reason::COUNT && !e.detail.is_empty()),
+        }
+    }
+
+    #[test]
+    fn encoded_frames_decode_to_their_valid_landmarks(
+        t in 0.0f64..1e6,
+        ls in prop::collection::vec(landmark(), 0..=MAX_LANDMARKS),
+    ) {
+        let b = encode_binary(t, &ls);
+        let conf_ok = ls.iter().all(|l| (0.0..=1.0).contains(&l.confidence));
+        match decode_binary(&b) {
+            Ok(d) => {
+                prop_assert!(conf_ok);
+                let known: Vec<Landmark> = ls.iter().copied().filter(|l| l.label < 4).collect();
+                prop_assert_eq!(d.frame.landmarks(), &known[..]);
+                prop_assert_eq!(d.dropped[reason::UNKNOWN_LABEL] as usize, ls.len() - known.len());
+                prop_assert_eq!(d.frame.header.stamp_ns, (t * 1e9).round() as u64);
+            }
+            Err(e) => {
+                prop_assert!(!conf_ok);
+                prop_assert_eq!(e.code, reason::CONFIDENCE_OUT_OF_RANGE);
+            }
+        }
+    }
+
+    #[test]
+    fn any_text_into_the_scenario_reader_fails_with_a_line(text in "(\\PC|\n){0,400}") {
+        if let Err(e) = scenario::Scenario::from_reader(text.as_bytes(), "fuzz.jsonl") {
+            prop_assert!(e.line <= text.split('\n').count() + 1);
+            prop_assert!(e.to_string().contains("fuzz.jsonl"));
+        }
+    }
+}
