@@ -33,6 +33,8 @@ enum Command {
     Probe(cmd::probe::Args),
     /// Record, replay, inspect and convert traces of the shared-memory traffic.
     Trace(cmd::trace::Args),
+    /// Loop a trace's replay into the services and report what degrades.
+    Soak(cmd::soak::Args),
     /// Start the real-time services of a config as processes and supervise them.
     Run(cmd::run::Args),
     /// The live demo: the services plus a simulated robot in real time, live
@@ -51,6 +53,7 @@ fn main() -> ExitCode {
         Command::Inekf(a) => cmd::inekf::run(a),
         Command::Probe(a) => cmd::probe::run(a),
         Command::Trace(a) => cmd::trace::run(a),
+        Command::Soak(a) => cmd::soak::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Demo(a) => cmd::demo::run(*a),
         Command::Sim(a) => cmd::sim::run(*a),

@@ -8,4 +8,5 @@ pub mod localize;
 pub mod probe;
 pub mod run;
 pub mod sim;
+pub mod soak;
 pub mod trace;

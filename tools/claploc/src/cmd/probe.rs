@@ -12,8 +12,8 @@
 //! `Health`; `--inject` also plays a simulated robot into the stack
 //! ([`pipeline`]).
 
-mod hops;
-mod pipeline;
+pub(crate) mod hops;
+pub(crate) mod pipeline;
 
 use claploc_runtime::admin;
 use claploc_runtime::probe::{LatencyStats, RawProbe, RawProbeReport, run_echo};

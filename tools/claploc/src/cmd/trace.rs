@@ -330,86 +330,16 @@ fn replay(a: ReplayArgs) -> Result<(), String> {
     let prefix = prefix_or_default(a.prefix);
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-replay", &prefix).map_err(|e| e.to_string())?;
-    let e = |e: RuntimeError| e.to_string();
-    let mut outs: Vec<Option<Out>> = Vec::with_capacity(trace.services.len());
-    for s in &trace.services {
-        outs.push(match s.name.as_str() {
-            names::IMU => {
-                check_layout::<ImuSample>(s)?;
-                Some(Out::Imu(rt.publisher(&topics::IMU).map_err(e)?))
-            }
-            names::KINEMATICS => {
-                check_layout::<LegKinematics>(s)?;
-                Some(Out::Kinematics(
-                    rt.publisher(&topics::KINEMATICS).map_err(e)?,
-                ))
-            }
-            names::DETECTIONS => {
-                check_layout::<LandmarkFrame>(s)?;
-                Some(Out::Detections(
-                    rt.publisher(&topics::DETECTIONS).map_err(e)?,
-                ))
-            }
-            _ => None,
-        });
-    }
-    let mut plan: Vec<usize> = (0..trace.records.len())
-        .filter(|&i| outs[trace.records[i].service as usize].is_some())
-        .collect();
-    if plan.is_empty() {
-        return Err(format!(
-            "{}: no imu, kinematics or detections records to replay",
-            a.file.display()
-        ));
-    }
-    plan.sort_by_key(|&i| trace.records[i].timestamp_ns);
-    let stamps: Vec<u64> = plan
-        .iter()
-        .filter_map(|&i| {
-            let r = &trace.records[i];
-            stamp_of(&trace.services[r.service as usize], &r.payload)
-        })
-        .collect();
-    let stamp_period = claploc_trace::loop_period_ns(&stamps);
-    let times: Vec<u64> = plan
-        .iter()
-        .map(|&i| trace.records[i].timestamp_ns)
-        .collect();
-    let wall_period = claploc_trace::loop_period_ns(&times);
-    let t0 = times[0];
+    let replayer = Replayer::new(&rt, trace, &a.file.display().to_string())?;
     let start = Instant::now();
     let mut sent = 0u64;
     let mut failed = 0u64;
-    'outer: for k in 0..a.loops {
-        for &i in &plan {
-            if shutdown::requested().is_some() {
-                break 'outer;
-            }
-            let r = &trace.records[i];
-            if let Some(speed) = speed {
-                let due_ns = (k * wall_period + (r.timestamp_ns - t0)) as f64 / speed;
-                let due = start + Duration::from_nanos(due_ns as u64);
-                let now = Instant::now();
-                if due > now {
-                    std::thread::sleep(due - now);
-                }
-            }
-            let entry = &trace.services[r.service as usize];
-            let res = match &outs[r.service as usize] {
-                Some(Out::Imu(p)) => send(p, entry, &r.payload, k, stamp_period),
-                Some(Out::Kinematics(p)) => send(p, entry, &r.payload, k, stamp_period),
-                Some(Out::Detections(p)) => send(p, entry, &r.payload, k, stamp_period),
-                None => Ok(()),
-            };
-            match res {
-                Ok(()) => sent += 1,
-                Err(msg) => {
-                    if failed == 0 {
-                        eprintln!("claploc trace replay: {msg}");
-                    }
-                    failed += 1;
-                }
-            }
+    for k in 0..a.loops {
+        let (s, f, stopped) = replayer.play(k, speed, start, &mut || true);
+        sent += s;
+        failed += f;
+        if stopped {
+            break;
         }
     }
     println!(
@@ -426,6 +356,143 @@ fn replay(a: ReplayArgs) -> Result<(), String> {
         return Err(format!("{failed} messages could not be published"));
     }
     Ok(())
+}
+
+/// Plays a trace's sensor records (imu, kinematics, detections) into the
+/// live services, loop after loop.
+pub(crate) struct Replayer {
+    trace: Trace,
+    outs: Vec<Option<Out>>,
+    plan: Vec<usize>,
+    /// `stamp_ns` shift per loop.
+    pub stamp_period_ns: u64,
+    /// Trace time per loop (timestamps), ns.
+    pub wall_period_ns: u64,
+    t0: u64,
+}
+
+impl Replayer {
+    /// Publishers for the trace's sensor services (layouts checked);
+    /// `name` names the trace in errors.
+    pub(crate) fn new(rt: &Runtime, trace: Trace, name: &str) -> Result<Self, String> {
+        let e = |e: RuntimeError| e.to_string();
+        let mut outs: Vec<Option<Out>> = Vec::with_capacity(trace.services.len());
+        for s in &trace.services {
+            outs.push(match s.name.as_str() {
+                names::IMU => {
+                    check_layout::<ImuSample>(s)?;
+                    Some(Out::Imu(rt.publisher(&topics::IMU).map_err(e)?))
+                }
+                names::KINEMATICS => {
+                    check_layout::<LegKinematics>(s)?;
+                    Some(Out::Kinematics(
+                        rt.publisher(&topics::KINEMATICS).map_err(e)?,
+                    ))
+                }
+                names::DETECTIONS => {
+                    check_layout::<LandmarkFrame>(s)?;
+                    Some(Out::Detections(
+                        rt.publisher(&topics::DETECTIONS).map_err(e)?,
+                    ))
+                }
+                _ => None,
+            });
+        }
+        let mut plan: Vec<usize> = (0..trace.records.len())
+            .filter(|&i| outs[trace.records[i].service as usize].is_some())
+            .collect();
+        if plan.is_empty() {
+            return Err(format!(
+                "{name}: no imu, kinematics or detections records to replay"
+            ));
+        }
+        plan.sort_by_key(|&i| trace.records[i].timestamp_ns);
+        let stamps: Vec<u64> = plan
+            .iter()
+            .filter_map(|&i| {
+                let r = &trace.records[i];
+                stamp_of(&trace.services[r.service as usize], &r.payload)
+            })
+            .collect();
+        let times: Vec<u64> = plan
+            .iter()
+            .map(|&i| trace.records[i].timestamp_ns)
+            .collect();
+        Ok(Self {
+            stamp_period_ns: claploc_trace::loop_period_ns(&stamps),
+            wall_period_ns: claploc_trace::loop_period_ns(&times),
+            t0: times[0],
+            trace,
+            outs,
+            plan,
+        })
+    }
+
+    /// Subscribers of the replayed services (imu, detections), for waiting
+    /// until the services read them.
+    pub(crate) fn readers(&self) -> usize {
+        self.outs
+            .iter()
+            .flatten()
+            .map(|o| match o {
+                Out::Imu(p) => p.subscriber_count().min(1),
+                Out::Kinematics(_) => 1,
+                Out::Detections(p) => p.subscriber_count().min(1),
+            })
+            .min()
+            .unwrap_or(0)
+    }
+
+    /// Plays loop `k` (`speed` None: as fast as possible), timed from
+    /// `start` (loop `k` begins `k` loop periods after it). `between` runs
+    /// before every wait and may stop the replay by returning false.
+    /// (sent, failed, stopped).
+    pub(crate) fn play(
+        &self,
+        k: u64,
+        speed: Option<f64>,
+        start: Instant,
+        between: &mut dyn FnMut() -> bool,
+    ) -> (u64, u64, bool) {
+        let (mut sent, mut failed) = (0u64, 0u64);
+        for &i in &self.plan {
+            if shutdown::requested().is_some() {
+                return (sent, failed, true);
+            }
+            let r = &self.trace.records[i];
+            if let Some(speed) = speed {
+                let due_ns = (k * self.wall_period_ns + (r.timestamp_ns - self.t0)) as f64 / speed;
+                let due = start + Duration::from_nanos(due_ns as u64);
+                if due > Instant::now() {
+                    if !between() {
+                        return (sent, failed, true);
+                    }
+                    let now = Instant::now();
+                    if due > now {
+                        std::thread::sleep(due - now);
+                    }
+                }
+            }
+            let entry = &self.trace.services[r.service as usize];
+            let p = self.stamp_period_ns;
+            let res = match &self.outs[r.service as usize] {
+                Some(Out::Imu(o)) => send(o, entry, &r.payload, k, p),
+                Some(Out::Kinematics(o)) => send(o, entry, &r.payload, k, p),
+                Some(Out::Detections(o)) => send(o, entry, &r.payload, k, p),
+                None => Ok(()),
+            };
+            match res {
+                Ok(()) => sent += 1,
+                Err(msg) => {
+                    if failed == 0 {
+                        eprintln!("claploc trace replay: {msg}");
+                    }
+                    failed += 1;
+                }
+            }
+        }
+        (sent, failed, false)
+    }
 }
 
 fn info_text(t: &Trace, path: &std::path::Path) -> String {

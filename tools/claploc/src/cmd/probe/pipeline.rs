@@ -55,7 +55,23 @@ pub struct Report {
     pub interrupted: bool,
 }
 
-struct Ports {
+impl Report {
+    /// Nothing measured yet.
+    pub(crate) fn new() -> Self {
+        Self {
+            hops: HopStats::new(),
+            health: BTreeMap::new(),
+            received: BTreeMap::new(),
+            probe_drops: 0,
+            injected: (0, 0, 0),
+            elapsed_s: 0.0,
+            interrupted: false,
+        }
+    }
+}
+
+/// Subscribers on every measured topic and the health topic.
+pub(crate) struct Ports {
     detections: Subscriber<shared_types::LandmarkFrame>,
     landmarks: Subscriber<shared_types::LandmarkFrame>,
     local: Subscriber<shared_types::LocalEstimate>,
@@ -66,7 +82,8 @@ struct Ports {
 }
 
 impl Ports {
-    fn new(rt: &Runtime) -> Result<Self, String> {
+    /// Opens them for `rt`'s node.
+    pub(crate) fn new(rt: &Runtime) -> Result<Self, String> {
         let e = |e: claploc_runtime::RuntimeError| e.to_string();
         Ok(Self {
             detections: rt.subscriber(&topics::DETECTIONS).map_err(e)?,
@@ -80,7 +97,7 @@ impl Ports {
     }
 
     /// Reads everything new, upstream topics first.
-    fn drain(&self, r: &mut Report) -> Result<(), String> {
+    pub(crate) fn drain(&self, r: &mut Report) -> Result<(), String> {
         let e = |e: claploc_runtime::RuntimeError| e.to_string();
         let hops = &mut r.hops;
         let mut n = [0usize; 7];
@@ -130,7 +147,8 @@ impl Ports {
         Ok(())
     }
 
-    fn drops(&self) -> u64 {
+    /// Samples the probe's subscribers lost.
+    pub(crate) fn drops(&self) -> u64 {
         self.detections.drops()
             + self.landmarks.drops()
             + self.local.drops()
@@ -200,15 +218,7 @@ fn wait_for_readers(
 pub fn measure(o: &Options) -> Result<Report, String> {
     let rt = Runtime::with_prefix("probe", o.prefix).map_err(|e| e.to_string())?;
     let ports = Ports::new(&rt)?;
-    let mut report = Report {
-        hops: HopStats::new(),
-        health: BTreeMap::new(),
-        received: BTreeMap::new(),
-        probe_drops: 0,
-        injected: (0, 0, 0),
-        elapsed_s: 0.0,
-        interrupted: false,
-    };
+    let mut report = Report::new();
     let mut robot = None;
     if o.inject {
         let reset_pub = rt.publisher(&topics::RESET).map_err(|e| e.to_string())?;
