@@ -14,7 +14,7 @@ use crate::supervise::{ChildSpec, Supervisor};
 use claploc_runtime::{Runtime, admin, shutdown, topics};
 use claploc_trace::Trace;
 use rt_config::{Config, RuntimeConfig};
-use shared_types::{FusedPose, Health};
+use shared_types::{FusedPose, Health, pose_status};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -70,6 +70,10 @@ struct Determinism {
 
 impl Determinism {
     fn pose(&mut self, p: &FusedPose, period_ns: u64) {
+        // an unlocalized pose is a placeholder: comparing those says nothing
+        if p.status & pose_status::LOCALIZED == 0 {
+            return;
+        }
         let s = p.header.stamp_ns;
         let first = *self.first_stamp.get_or_insert(s);
         if period_ns == 0 || s < first {
@@ -335,7 +339,7 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         failures.push("no Health report after the warm-up loop (soak too short?)".to_string());
     }
     println!(
-        "\ndeterminism: {} poses of loops 2.. compared with loop 1 at the same relative stamp: largest difference {:.6} m, {:.6} rad",
+        "\ndeterminism: {} localized poses of loops 2.. compared with loop 1 at the same relative stamp: largest difference {:.6} m, {:.6} rad",
         det.compared, det.max_pos, det.max_heading
     );
     if restarts > 0 {
