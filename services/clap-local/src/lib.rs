@@ -142,8 +142,12 @@ pub struct ClapLocal {
     metric: PoseMetric,
     map: Vec<MapLandmark>,
     index: PairIndex,
+    /// Map landmark indices by label (for the refinement's nearest search).
+    by_label: [Vec<u16>; Label::COUNT],
     obs: Vec<Observation>,
     hyps: Vec<PairHypothesis>,
+    /// Indices of the hypotheses within `delta_t` of the prior.
+    near: Vec<u32>,
     assoc: [Option<u16>; MAX_LANDMARKS],
     truncated: bool,
     counters: [u64; reason::COUNT],
@@ -166,7 +170,15 @@ impl ClapLocal {
             },
             obs: Vec::with_capacity(n_obs),
             hyps: Vec::with_capacity(cfg.max_hypotheses),
+            near: Vec::with_capacity(cfg.max_hypotheses),
             index,
+            by_label: core::array::from_fn(|k| {
+                map.iter()
+                    .enumerate()
+                    .filter(|(_, l)| l.label as usize == k)
+                    .map(|(i, _)| i as u16)
+                    .collect()
+            }),
             map,
             cfg: cfg.clone(),
             vision: vision.clone(),
@@ -303,7 +315,8 @@ impl ClapLocal {
                 let base_weight = 1.0 / (2.0 * var_pos + hs * hs * var_theta);
                 for mp in self.index.compatible(o1.label, o2.label, d_obs, tol) {
                     let residual = (mp.distance - d_obs) / sigma_d;
-                    let weight = base_weight * (-0.5 * residual * residual).exp();
+                    // a Cauchy-shaped likelihood of the distance residual
+                    let weight = base_weight / (1.0 + 0.5 * residual * residual);
                     // (map i -> obs 1, map j -> obs 2); for a same-label pair
                     // also the mirrored ordering, direction reversed
                     let n_orders = if same { 2 } else { 1 };
@@ -343,13 +356,22 @@ impl ClapLocal {
     /// hypothesis lies within `delta_t` of the prior.
     pub fn cluster(&mut self, prior: &Pose) -> Option<LocalEstimate> {
         let total = self.hyps.len() as u32;
+        // every round works on the hypotheses of the first window
+        let r2 = self.cfg.delta_t * self.cfg.delta_t;
+        self.near.clear();
+        for (k, h) in self.hyps.iter().enumerate() {
+            if self.metric.distance_sq(&h.pose, prior) < r2 {
+                self.near.push(k as u32);
+            }
+        }
         let mut center = *prior;
         let mut radius = self.cfg.delta_t;
         let mut found: Option<(Pose, f64, u32)> = None;
         for _ in 0..self.cfg.cluster_rounds {
             let r2 = radius * radius;
             let mut mean = PoseMean::new();
-            for h in &self.hyps {
+            for &k in &self.near {
+                let h = &self.hyps[k as usize];
                 if self.metric.distance_sq(&h.pose, &center) < r2 {
                     mean.add(&h.pose, h.weight);
                 }
@@ -381,7 +403,8 @@ impl ClapLocal {
     fn spread_covariance(&self, center: &Pose, window: f64, support: u32) -> [f64; 9] {
         let r2 = window * window;
         let (mut sxx, mut syy, mut shh, mut w) = (0.0, 0.0, 0.0, 0.0);
-        for h in &self.hyps {
+        for &k in &self.near {
+            let h = &self.hyps[k as usize];
             if self.metric.distance_sq(&h.pose, center) < r2 {
                 let dx = h.pose.x - center.x;
                 let dy = h.pose.y - center.y;
@@ -413,12 +436,9 @@ impl ClapLocal {
         const CANDIDATES: usize = 12;
         let center = prior;
         let window = self.cfg.delta_t;
-        let r2 = window * window;
         let mut cand = [(0.0f64, usize::MAX); CANDIDATES];
-        for (k, h) in self.hyps.iter().enumerate() {
-            if self.metric.distance_sq(&h.pose, center) >= r2 {
-                continue;
-            }
+        for &k in &self.near {
+            let (k, h) = (k as usize, &self.hyps[k as usize]);
             // keep the heaviest: cand sorted by weight, descending
             if h.weight > cand[CANDIDATES - 1].0 || cand[CANDIDATES - 1].1 == usize::MAX {
                 let mut p = CANDIDATES - 1;
@@ -472,7 +492,8 @@ impl ClapLocal {
         for o in &self.obs {
             let w = pose.transform_point([o.x, o.y]);
             let mut best = f64::INFINITY;
-            for l in self.map.iter().filter(|l| l.label == o.label) {
+            for &m in &self.by_label[o.label as usize] {
+                let l = &self.map[m as usize];
                 best = best.min((l.x - w[0]).powi(2) + (l.y - w[1]).powi(2));
             }
             let z2 = best / (o.sigma * o.sigma);
@@ -504,18 +525,17 @@ impl ClapLocal {
         for (i, o) in self.obs.iter().enumerate() {
             let w = pose.transform_point([o.x, o.y]);
             let gate = self.cfg.refine_gate_sigmas * o.sigma;
+            let gate2 = gate * gate;
             let mut best: Option<(u16, f64)> = None;
-            for (m, l) in self.map.iter().enumerate() {
-                if l.label != o.label {
-                    continue;
-                }
-                let d = (l.x - w[0]).hypot(l.y - w[1]);
-                if d <= gate && best.is_none_or(|(_, bd)| d < bd) {
-                    best = Some((m as u16, d));
+            for &m in &self.by_label[o.label as usize] {
+                let l = &self.map[m as usize];
+                let d2 = (l.x - w[0]) * (l.x - w[0]) + (l.y - w[1]) * (l.y - w[1]);
+                if d2 <= gate2 && best.is_none_or(|(_, bd)| d2 < bd) {
+                    best = Some((m, d2));
                 }
             }
             self.assoc[i] = best.map(|(m, _)| m);
-            dist[i] = best.map_or(f64::INFINITY, |(_, d)| d / o.sigma);
+            dist[i] = best.map_or(f64::INFINITY, |(_, d2)| d2.sqrt() / o.sigma);
         }
         let n = self.obs.len();
         for i in 0..n {
