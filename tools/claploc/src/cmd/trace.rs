@@ -1,10 +1,13 @@
 //! `claploc trace record|replay|info|export|import`: byte-exact recordings
 //! of the pipeline's shared-memory traffic (format in `claploc_trace`).
 
-use claploc_runtime::{Message, Publisher, Runtime, RuntimeError, Subscriber, shutdown, topics};
+use claploc_runtime::{
+    Input, Message, Publisher, Runtime, RuntimeError, Subscriber, Wake, shutdown, topics,
+};
 use claploc_trace::{Payload, ServiceEntry, Trace, append_record, decode, restamp};
 use shared_types::{ImuSample, LandmarkFrame, LegKinematics, names};
 use std::io::Write;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -160,6 +163,7 @@ fn full_name(n: &str) -> Result<&'static str, String> {
 /// One recorded service.
 trait Tap {
     fn entry(&self) -> ServiceEntry;
+    fn input(&self) -> &dyn Input;
     /// Appends every new message to `out`; the count.
     fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError>;
     fn drops(&self) -> u64;
@@ -170,6 +174,9 @@ struct Sub<T: Message>(Subscriber<T>);
 impl<T: Message + Payload> Tap for Sub<T> {
     fn entry(&self) -> ServiceEntry {
         ServiceEntry::of::<T>(self.0.topic().name)
+    }
+    fn input(&self) -> &dyn Input {
+        &self.0
     }
     fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError> {
         self.0.drain(|m| {
@@ -246,20 +253,45 @@ fn record(a: RecordArgs) -> Result<(), String> {
         taps.len(),
         a.out.display()
     );
-    loop {
-        let done = shutdown::requested().is_some()
-            || a.duration
-                .is_some_and(|d| start.elapsed().as_secs_f64() >= d);
+    // Woken by every recorded service's notification, as the services
+    // are (a poll loop falls behind the 16-sample buffers under load); the
+    // 50 ms tick ends the recording on time when nothing arrives.
+    let inputs: Vec<&dyn Input> = taps.iter().map(|t| t.input()).collect();
+    let mut failure: Option<String> = None;
+    let drain_all = |buf: &mut Vec<u8>, counts: &mut [u64]| -> Result<(), String> {
         for (i, t) in taps.iter().enumerate() {
-            counts[i] += t.drain(i as u16, &mut buf).map_err(|e| e.to_string())? as u64;
+            counts[i] += t.drain(i as u16, buf).map_err(|e| e.to_string())? as u64;
         }
-        w.write_all(&buf).map_err(io)?;
+        Ok(())
+    };
+    rt.run(&inputs, Some(Duration::from_millis(50)), |wake| {
+        let res = match wake {
+            Wake::Input(i) => taps[i]
+                .drain(i as u16, &mut buf)
+                .map(|n| counts[i] += n as u64)
+                .map_err(|e| e.to_string()),
+            Wake::Tick { .. } => Ok(()),
+        }
+        .and_then(|()| w.write_all(&buf).map_err(io));
         buf.clear();
-        if done {
-            break;
+        if let Err(e) = res {
+            failure = Some(e);
+            return ControlFlow::Break(());
         }
-        std::thread::sleep(Duration::from_millis(1));
+        if a.duration
+            .is_some_and(|d| start.elapsed().as_secs_f64() >= d)
+        {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .map_err(|e| e.to_string())?;
+    if let Some(e) = failure {
+        return Err(e);
     }
+    drain_all(&mut buf, &mut counts)?;
+    w.write_all(&buf).map_err(io)?;
     w.flush().map_err(io)?;
     for (i, t) in taps.iter().enumerate() {
         println!(
