@@ -52,13 +52,20 @@ fn raw_probe_reports_both_latencies_and_cleans_up() {
 }
 
 #[test]
-fn probe_without_a_mode_says_what_exists() {
+fn probe_without_a_stack_says_what_exists() {
+    // the pipeline probe under a prefix where nothing runs: no pose in 0.5 s
+    let prefix = format!("claploc_probe_nostack_{}_", std::process::id());
     let out = Command::new(env!("CARGO_BIN_EXE_claploc"))
-        .args(["probe"])
+        .args(["probe", "--duration", "0.5", "--prefix", &prefix])
         .output()
         .expect("run claploc");
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--raw"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("no fused pose"), "{stderr}");
+    assert!(
+        stderr.contains("--inject") && stderr.contains("--raw"),
+        "{stderr}"
+    );
 }
 
 #[test]

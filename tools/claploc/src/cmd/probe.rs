@@ -131,7 +131,7 @@ fn probe_pipeline(a: &Args) -> Result<(), String> {
     }
     if report.hops.poses == 0 && !report.interrupted {
         return Err(format!(
-            "no fused pose was read under prefix {prefix:?} in {:.1} s: is the stack running (`claploc run --prefix {prefix}`){}?",
+            "no fused pose was read under prefix {prefix:?} in {:.1} s: is the stack running (`claploc run --prefix {prefix}`){}? (`claploc probe --raw` measures the transport alone)",
             report.elapsed_s,
             if a.inject {
                 ""
