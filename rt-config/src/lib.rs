@@ -21,8 +21,8 @@ mod vision;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-pub use baselines::{AmclConfig, IlmConfig};
 pub use crate::clap::{ClapConfig, MergeConfig, VerifierConfig};
+pub use baselines::{AmclConfig, IlmConfig};
 pub use error::{ConfigError, Validator};
 pub use field::{FieldConfig, FieldDimensions, LandmarkMap, MapLandmark};
 pub use fusion::FusionConfig;
