@@ -396,6 +396,17 @@ fn run(args: Args) -> Result<(), String> {
             if let Err(e) = drained {
                 eprintln!("{NAME}: {e}");
             }
+            // a reset request whose notification came before our listener was
+            // attached would otherwise wait for the next one: look on every wake
+            if i != 3
+                && let Err(e) = resets.drain(|m| {
+                    if service.reset(&rt, m) {
+                        publish(&service.out);
+                    }
+                })
+            {
+                eprintln!("{NAME}: {e}");
+            }
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;
