@@ -285,7 +285,12 @@ impl Service {
                 return false;
             }
         }
-        self.fill_now(r.header.origin_ns)
+        // a reset is answered with a pose at once, also before any odometry
+        // (stamped with the request's time): the requester sees it was taken
+        if !self.fill_now(r.header.origin_ns) {
+            self.fill(r.header.stamp_ns, r.header.origin_ns);
+        }
+        true
     }
 
     /// Fills the pose at the newest odometry time; `false` before any odometry.

@@ -128,10 +128,14 @@ fn robot_source(a: &Args, config: &Config) -> Result<RobotSource, String> {
         field: preset,
         duration: Some(a.duration * a.speed + 0.5),
         vision: config.vision.clone(),
+        // the range-dependent error of the config's vision model, the one the
+        // services assume (the simulator's default is the paper's uniform
+        // +-0.5 m simulation, which needs config/sim-uniform.toml)
+        noise: claploc_sim::VisionNoise::PaperReal,
         ..SimOptions::default()
     };
     let description = format!(
-        "simulated robot ({} walk at {} m/s on the {} field, camera {} Hz, seed {})",
+        "simulated robot ({} walk at {} m/s on the {} field, camera {} Hz, paper-real noise, seed {})",
         opts.trajectory.name(),
         opts.speed,
         opts.field,
@@ -347,7 +351,27 @@ fn demo(
                 ..ResetRequest::default()
             };
             r.header.stamp_ns = 0;
-            reset.publish(&r).map_err(|e| e.to_string())?;
+            // fusion answers a reset with a pose at once; until it has (its
+            // reset reader may not be connected yet: the verifier also listens
+            // on the reset topic), send it again, before any sensor sample
+            let deadline = Instant::now() + STARTUP_TIMEOUT;
+            let mut confirmed = false;
+            while !confirmed && Instant::now() < deadline && shutdown::requested().is_none() {
+                reset.publish(&r).map_err(|e| e.to_string())?;
+                let until = Instant::now() + std::time::Duration::from_millis(200);
+                while !confirmed && Instant::now() < until {
+                    poses
+                        .drain(|m: &FusedPose| confirmed |= m.resets >= 1)
+                        .map_err(|e| e.to_string())?;
+                    std::thread::sleep(std::time::Duration::from_millis(5));
+                }
+            }
+            if !confirmed {
+                return Err(
+                    "fusion did not take the initial pose (SET_POSE) within the start-up time"
+                        .into(),
+                );
+            }
             println!(
                 "initial pose sent (SET_POSE): ({:.2}, {:.2}, {:.1} deg)",
                 p.x,
