@@ -189,6 +189,10 @@ impl Service {
             // source's restart is not known; the landmarks correct it)
             self.frame_offset = last.compose(&raw.inverse());
             rt.reject(reject::ODOMETRY_REINITIALISED);
+            // a fresh filter's first seconds (velocity and biases converging)
+            // turn its yaw: the heading is treated as uncertain, as after a
+            // fall, until the verifier gives it back
+            self.stage.fall_reported();
         }
         let odometry = self.frame_offset.compose(&raw);
         let t = seconds(o.header.stamp_ns);
