@@ -74,18 +74,6 @@ fn main() -> ExitCode {
     }
 }
 
-fn pose_of(p: &Pose2d) -> Pose {
-    Pose::new(p.x, p.y, p.theta)
-}
-
-fn pose2d(p: &Pose) -> Pose2d {
-    Pose2d {
-        x: p.x,
-        y: p.y,
-        theta: p.theta,
-    }
-}
-
 fn seconds(stamp_ns: u64) -> f64 {
     stamp_ns as f64 * 1e-9
 }
@@ -110,7 +98,7 @@ impl Service {
         }
         if !self
             .odometry
-            .push(seconds(o.header.stamp_ns), pose_of(&o.planar))
+            .push(seconds(o.header.stamp_ns), Pose::from(o.planar))
         {
             rt.reject(STREAM_SAMPLE_INVALID);
         }
@@ -125,7 +113,7 @@ impl Service {
         if self.localized
             && !self
                 .fused
-                .push(seconds(p.header.stamp_ns), pose_of(&p.pose))
+                .push(seconds(p.header.stamp_ns), Pose::from(p.pose))
         {
             rt.reject(STREAM_SAMPLE_INVALID);
         }
@@ -177,12 +165,12 @@ impl Service {
         self.estimate = LocalEstimate {
             header,
             frame_seq: frame.header.seq,
-            prior: pose2d(&prior.unwrap_or(Pose::IDENTITY)),
+            prior: Pose2d::from(prior.unwrap_or(Pose::IDENTITY)),
             total: self.local.hypotheses().len() as u32,
             ..LocalEstimate::default()
         };
         if let Some(e) = estimate {
-            self.estimate.pose = pose2d(&e.pose);
+            self.estimate.pose = Pose2d::from(e.pose);
             self.estimate.cov = e.cov;
             self.estimate.support = e.support;
             self.estimate.total = e.total;
@@ -191,12 +179,12 @@ impl Service {
         let h = &mut *self.hypotheses;
         h.header = header;
         h.frame_seq = frame.header.seq;
-        h.odometry_at_frame = pose2d(&odometry);
+        h.odometry_at_frame = Pose2d::from(odometry);
         h.truncated = self.local.truncated() as u32;
         let n = self.local.hypotheses().len().min(MAX_HYPOTHESES);
         for (dst, src) in h.poses.iter_mut().zip(&self.local.hypotheses()[..n]) {
             *dst = Hypothesis {
-                pose: pose2d(&src.pose),
+                pose: Pose2d::from(src.pose),
                 weight: src.weight,
             };
         }

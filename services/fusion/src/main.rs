@@ -126,10 +126,6 @@ fn main() -> ExitCode {
     }
 }
 
-fn pose_of(p: &Pose2d) -> Pose {
-    Pose::new(p.x, p.y, p.theta)
-}
-
 fn seconds(stamp_ns: u64) -> f64 {
     stamp_ns as f64 * 1e-9
 }
@@ -154,7 +150,7 @@ struct Service {
 impl Service {
     /// One odometry sample; `true` when a pose should be published.
     fn odometry(&mut self, rt: &Runtime, o: &Odometry) -> bool {
-        let raw = pose_of(&o.planar);
+        let raw = Pose::from(o.planar);
         if !raw.is_finite() {
             rt.reject(reject::ODOMETRY_NON_FINITE);
             return false;
@@ -190,9 +186,9 @@ impl Service {
             self.frame_offset = last.compose(&raw.inverse());
             rt.reject(reject::ODOMETRY_REINITIALISED);
             // a fresh filter's first seconds (velocity and biases converging)
-            // turn its yaw: the heading is treated as uncertain, as after a
-            // fall, until the verifier gives it back
-            self.stage.fall_reported();
+            // turn its yaw: the heading spread is widened for the local
+            // estimates to pull it back
+            self.stage.odometry_restarted();
         }
         let odometry = self.frame_offset.compose(&raw);
         let t = seconds(o.header.stamp_ns);
@@ -219,7 +215,7 @@ impl Service {
         if e.valid != 1 {
             return false;
         }
-        let pose = pose_of(&e.pose);
+        let pose = Pose::from(e.pose);
         if !pose.is_finite() || !e.cov.iter().all(|c| c.is_finite()) {
             rt.reject(reject::LOCAL_NON_FINITE);
             return false;
@@ -248,7 +244,7 @@ impl Service {
         if g.valid != 1 {
             return false;
         }
-        let centroids = [pose_of(&g.centroids[0]), pose_of(&g.centroids[1])];
+        let centroids = [Pose::from(g.centroids[0]), Pose::from(g.centroids[1])];
         if !centroids.iter().all(Pose::is_finite) || g.chosen > 1 {
             rt.reject(reject::GLOBAL_INVALID);
             return false;
@@ -272,7 +268,7 @@ impl Service {
     fn reset(&mut self, rt: &Runtime, r: &ResetRequest) -> bool {
         match r.kind {
             reset_kind::SET_POSE => {
-                let pose = pose_of(&r.pose);
+                let pose = Pose::from(r.pose);
                 if !pose.is_finite() || !r.spread.iter().all(|s| s.is_finite() && *s >= 0.0) {
                     rt.reject(reject::RESET_INVALID_POSE);
                     return false;

@@ -77,18 +77,6 @@ fn main() -> ExitCode {
     }
 }
 
-fn pose_of(p: &Pose2d) -> Pose {
-    Pose::new(p.x, p.y, p.theta)
-}
-
-fn pose2d(p: &Pose) -> Pose2d {
-    Pose2d {
-        x: p.x,
-        y: p.y,
-        theta: p.theta,
-    }
-}
-
 /// Everything the loop's callback changes.
 struct Service {
     verifier: KMeansVerifier,
@@ -109,7 +97,7 @@ struct Service {
 
 impl Service {
     fn odometry_sample(&mut self, rt: &Runtime, o: &Odometry) {
-        let p = pose_of(&o.planar);
+        let p = Pose::from(o.planar);
         if !p.is_finite() {
             rt.reject(reject::BAD_STREAM_SAMPLE);
             return;
@@ -126,7 +114,7 @@ impl Service {
     }
 
     fn pose_sample(&mut self, rt: &Runtime, f: &FusedPose) {
-        if !pose_of(&f.pose).is_finite() {
+        if !Pose::from(f.pose).is_finite() {
             rt.reject(reject::BAD_STREAM_SAMPLE);
             return;
         }
@@ -139,7 +127,7 @@ impl Service {
         if f.status & pose_status::NOT_LOCALIZED == 0
             && let Some((_, odometry)) = self.odometry
         {
-            self.remembered = Some((pose_of(&f.pose), odometry));
+            self.remembered = Some((Pose::from(f.pose), odometry));
         }
     }
 
@@ -173,7 +161,7 @@ impl Service {
         let localized = self
             .fused
             .filter(|f| f.status & pose_status::NOT_LOCALIZED == 0)
-            .map(|f| pose_of(&f.pose));
+            .map(|f| Pose::from(f.pose));
         let prior = match localized {
             Some(p) if self.fallen => Prior::Position(p),
             Some(p) => Prior::Pose(p),
@@ -196,7 +184,7 @@ impl Service {
             rt.reject(reject::COUNT_OVER_CAPACITY);
             return false;
         }
-        let odometry = pose_of(&h.odometry_at_frame);
+        let odometry = Pose::from(h.odometry_at_frame);
         if !odometry.is_finite() {
             rt.reject(reject::NON_FINITE_ODOMETRY);
             return false;
@@ -207,7 +195,7 @@ impl Service {
         }
         self.origin_ns = h.header.origin_ns;
         let good = |p: &shared_types::Hypothesis| {
-            pose_of(&p.pose).is_finite() && p.weight.is_finite() && p.weight > 0.0
+            Pose::from(p.pose).is_finite() && p.weight.is_finite() && p.weight > 0.0
         };
         for _ in h.poses().iter().filter(|p| !good(p)) {
             rt.reject(reject::BAD_HYPOTHESIS);
@@ -217,7 +205,7 @@ impl Service {
             h.poses()
                 .iter()
                 .filter(|p| good(p))
-                .map(|p| (pose_of(&p.pose), p.weight)),
+                .map(|p| (Pose::from(p.pose), p.weight)),
         );
         true
     }
@@ -237,7 +225,7 @@ impl Service {
             ..GlobalEstimate::default()
         };
         if let Some(g) = self.verifier.step(&now, prior) {
-            self.out.centroids = [pose2d(&g.centroids[0]), pose2d(&g.centroids[1])];
+            self.out.centroids = [Pose2d::from(g.centroids[0]), Pose2d::from(g.centroids[1])];
             self.out.support = g.support;
             self.out.chosen = g.chosen as u32;
             self.out.pooled = g.pooled;
