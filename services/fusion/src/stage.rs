@@ -185,6 +185,15 @@ impl FusionStage {
         self.recovering = self.pose().is_some();
     }
 
+    /// The odometry source restarted: its first seconds may turn the yaw,
+    /// so the particles' heading is widened (no verifier override: the local
+    /// estimates pull it back).
+    pub fn odometry_restarted(&mut self) {
+        if let Track::Filter(f) = &mut self.track {
+            f.widen_heading();
+        }
+    }
+
     /// A fall reported from outside (`ResetRequest` of kind fallen).
     pub fn fall_reported(&mut self) {
         self.begin_fall();
