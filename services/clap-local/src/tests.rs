@@ -298,11 +298,64 @@ proptest! {
         let dp = dist * (1.0 - heading_part * heading_part).sqrt();
         let prior = Pose::new(truth.x + dp * offset.1.cos(), truth.y + dp * offset.1.sin(), truth.theta + dh);
         prop_assume!(m.distance(&prior, &truth) < cfg.clap.delta_t);
-        let est = clap.step(observe(&truth, &subset), &prior);
+        let obs = observe(&truth, &subset);
+        let est = clap.step(obs.clone(), &prior);
         let est = est.expect("an estimate");
-        prop_assert!(est.pose.distance(&truth) < 1e-9, "{:?} vs {:?}", est.pose, truth);
-        prop_assert!(est.pose.heading_error(&truth) < 1e-9);
+        // A few landmarks can be explained exactly by more than one pose
+        // (two same-label corners have twins elsewhere on the map at the
+        // same distance): the estimate must be one of the exact
+        // explanations inside the window, and the truth when it is the only one.
+        let exact = exact_explanations(&obs, &map);
+        let candidates: Vec<Pose> = exact
+            .into_iter()
+            .filter(|p| m.distance(p, &prior) < cfg.clap.delta_t)
+            .collect();
+        prop_assert!(candidates.iter().any(|p| p.distance(&truth) < 1e-6 && p.heading_error(&truth) < 1e-6),
+            "the truth must be an exact explanation");
+        prop_assert!(
+            candidates.iter().any(|p| est.pose.distance(p) < 1e-9 && est.pose.heading_error(p) < 1e-9),
+            "{:?} is no exact explanation (truth {:?}, {} candidates)", est.pose, truth, candidates.len()
+        );
+        if candidates.len() == 1 {
+            prop_assert!(est.pose.distance(&truth) < 1e-9, "{:?} vs {:?}", est.pose, truth);
+            prop_assert!(est.pose.heading_error(&truth) < 1e-9);
+        }
     }
+}
+
+/// Every pose that maps all observations onto same-label map landmarks
+/// (within 1e-6 m), by brute force over the map pairs of the first two.
+fn exact_explanations(obs: &[RawObservation], map: &[MapLandmark]) -> Vec<Pose> {
+    let (o0, o1) = (&obs[0], &obs[1]);
+    let d_obs = (o1.x - o0.x).hypot(o1.y - o0.y);
+    let mut out: Vec<Pose> = Vec::new();
+    for a in map.iter().filter(|l| l.label as u8 == o0.label) {
+        for b in map.iter().filter(|l| l.label as u8 == o1.label) {
+            if ((b.x - a.x).hypot(b.y - a.y) - d_obs).abs() > 1e-9 {
+                continue;
+            }
+            let theta = (b.y - a.y).atan2(b.x - a.x) - (o1.y - o0.y).atan2(o1.x - o0.x);
+            let (s, c) = theta.sin_cos();
+            let pose = Pose::new(
+                a.x - (c * o0.x - s * o0.y),
+                a.y - (s * o0.x + c * o0.y),
+                theta,
+            );
+            let explains = obs.iter().all(|o| {
+                let w = pose.transform_point([o.x, o.y]);
+                map.iter()
+                    .any(|l| l.label as u8 == o.label && (l.x - w[0]).hypot(l.y - w[1]) < 1e-6)
+            });
+            if explains
+                && !out
+                    .iter()
+                    .any(|p| p.distance(&pose) < 1e-6 && p.heading_error(&pose) < 1e-6)
+            {
+                out.push(pose);
+            }
+        }
+    }
+    out
 }
 
 /// With up to 120 % random false landmarks added to noiseless real ones, the
