@@ -36,6 +36,15 @@ pub struct ClapConfig {
     pub refine_gate_sigmas: f64,
     /// Refinement rounds (re-associate, re-fit). Default 2.
     pub refine_rounds: usize,
+    /// Keep foreign observations out of the verifier's pool: under a pose the
+    /// frame's local cluster confirmed, an observation lying farther outside
+    /// the field's outermost landmarks than `foreign_margin_m` plus
+    /// `refine_gate_sigmas` of its error cannot be a landmark of this field
+    /// (a neighbouring field, spectators), and its pair hypotheses are not
+    /// pooled. Default true.
+    pub foreign_gate: bool,
+    /// Margin of the foreign gate beyond the outermost landmark lines, m. Default 0.5.
+    pub foreign_margin_m: f64,
 }
 
 impl Default for ClapConfig {
@@ -53,6 +62,8 @@ impl Default for ClapConfig {
             refine: true,
             refine_gate_sigmas: 3.0,
             refine_rounds: 2,
+            foreign_gate: true,
+            foreign_margin_m: 0.5,
         }
     }
 }
@@ -84,6 +95,7 @@ impl ClapConfig {
         );
         v.positive("clap.refine_gate_sigmas", self.refine_gate_sigmas);
         v.count_in_range("clap.refine_rounds", self.refine_rounds, 1, 20);
+        v.non_negative("clap.foreign_margin_m", self.foreign_margin_m);
     }
 }
 

@@ -30,6 +30,14 @@
 //!    `refine_gate_sigmas`, and re-fitted) gives the pose; its information
 //!    matrix gives the covariance. The fit is kept only when it stays inside
 //!    the final cluster window.
+//! 5. **Pool for the verifier** ([`ClapLocal::pool_hypotheses`]): the frame's
+//!    hypotheses, less those of *foreign* observations when the frame
+//!    confirmed a pose: under it, an observation farther outside the field's
+//!    outermost landmarks than `foreign_margin_m` plus `refine_gate_sigmas` of
+//!    its error is no landmark of this field (a neighbouring field beside
+//!    ours, spectators), yet its pairs with real ones and with its own field's
+//!    features make consistent wrong piles. Without a confirmed pose (lost,
+//!    kidnapped, bootstrapping) nothing is gated: the verifier must stay global.
 //!
 //! Everything is preallocated in [`ClapLocal::new`]; a step allocates nothing.
 #![warn(missing_docs)]
@@ -69,6 +77,15 @@ pub mod reason {
         "hypotheses_truncated",
         "too_few_landmarks",
     ];
+}
+
+/// The mask bit of observation `i` (none beyond the mask's 32 bits:
+/// `MAX_LANDMARKS` is 32, so every observation has one).
+fn bit(i: usize) -> u32 {
+    u32::try_from(i)
+        .ok()
+        .and_then(|i| 1u32.checked_shl(i))
+        .unwrap_or(0)
 }
 
 /// One raw observation as the step takes it (from a `LandmarkFrame` or a scenario).
@@ -144,6 +161,8 @@ pub struct ClapLocal {
     index: PairIndex,
     /// Map landmark indices by label (for the refinement's nearest search).
     by_label: [Vec<u16>; Label::COUNT],
+    /// Largest |x| and |y| of the map's landmarks: the outermost lines, m.
+    extent: [f64; 2],
     obs: Vec<Observation>,
     hyps: Vec<PairHypothesis>,
     /// Indices of the hypotheses within `delta_t` of the prior.
@@ -163,6 +182,9 @@ impl ClapLocal {
     /// Builds the local path for an explicit map.
     pub fn with_map(cfg: &ClapConfig, vision: &VisionConfig, map: Vec<MapLandmark>) -> Self {
         let index = PairIndex::new(&map);
+        let extent = map.iter().fold([0.0f64; 2], |e, l| {
+            [e[0].max(l.x.abs()), e[1].max(l.y.abs())]
+        });
         let n_obs = cfg.max_landmarks.min(MAX_LANDMARKS);
         Self {
             metric: PoseMetric {
@@ -180,6 +202,7 @@ impl ClapLocal {
                     .collect()
             }),
             map,
+            extent,
             cfg: cfg.clone(),
             vision: vision.clone(),
             assoc: [None; MAX_LANDMARKS],
@@ -211,6 +234,42 @@ impl ClapLocal {
     /// The hypotheses of the last frame.
     pub fn hypotheses(&self) -> &[PairHypothesis] {
         &self.hyps
+    }
+
+    /// Bit `i` set: observation `i` of [`Self::observations`] lies, under
+    /// `pose`, farther outside the outermost landmark lines than
+    /// `foreign_margin_m` plus `refine_gate_sigmas` of its error (in x or
+    /// y): it cannot be a landmark of this field.
+    pub fn foreign_observations(&self, pose: &Pose) -> u32 {
+        let mut mask = 0;
+        for (i, o) in self.obs.iter().enumerate() {
+            let w = pose.transform_point([o.x, o.y]);
+            let slack = self.cfg.foreign_margin_m + self.cfg.refine_gate_sigmas * o.sigma;
+            // not `>`: a non-finite pose gates nothing
+            let inside =
+                w[0].abs() <= self.extent[0] + slack && w[1].abs() <= self.extent[1] + slack;
+            if !inside && w[0].is_finite() && w[1].is_finite() {
+                mask |= bit(i);
+            }
+        }
+        mask
+    }
+
+    /// The frame's hypotheses for the verifier's pool. `confirmed` is a pose
+    /// this frame confirmed (its local estimate, when the prior is trusted):
+    /// then the hypotheses of [`Self::foreign_observations`] under it are left
+    /// out (with `clap.foreign_gate`); without one, all are given.
+    pub fn pool_hypotheses(
+        &self,
+        confirmed: Option<&Pose>,
+    ) -> impl Iterator<Item = &PairHypothesis> + '_ {
+        let mask = match confirmed {
+            Some(p) if self.cfg.foreign_gate => self.foreign_observations(p),
+            _ => 0,
+        };
+        self.hyps
+            .iter()
+            .filter(move |h| mask & (bit(h.obs[0].into()) | bit(h.obs[1].into())) == 0)
     }
 
     /// True when the last frame hit the hypothesis capacity.

@@ -24,8 +24,8 @@ use claploc_geometry::{Pose, PoseHistory};
 use claploc_runtime::{Runtime, StampGate, Wake, topics};
 use rt_config::Config;
 use shared_types::{
-    FusedPose, Hypotheses, Hypothesis, LandmarkFrame, LocalEstimate, MAX_HYPOTHESES, MAX_LANDMARKS,
-    Odometry, Pose2d, odometry_status, pose_status,
+    FusedPose, Hypotheses, Hypothesis, LandmarkFrame, LocalEstimate, MAX_LANDMARKS, Odometry,
+    Pose2d, odometry_status, pose_status,
 };
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -85,6 +85,10 @@ struct Service {
     odometry: PoseHistory,
     fused: PoseHistory,
     localized: bool,
+    /// Fusion says the heading is lost (a fall, until the verifier gives it
+    /// back): the frame's estimate confirms no pose to gate foreign
+    /// observations by.
+    fallen: bool,
     frames: StampGate,
     hypotheses: Box<Hypotheses>,
     estimate: LocalEstimate,
@@ -106,6 +110,7 @@ impl Service {
 
     fn pose_sample(&mut self, rt: &Runtime, p: &FusedPose) {
         self.localized = p.status & pose_status::NOT_LOCALIZED == 0;
+        self.fallen = p.status & pose_status::FALLEN != 0;
         if !self.localized || p.status & pose_status::RESET != 0 {
             // the pose jumped (or is none): no interpolation across it
             self.fused.clear();
@@ -181,12 +186,19 @@ impl Service {
         h.frame_seq = frame.header.seq;
         h.odometry_at_frame = Pose2d::from(odometry);
         h.truncated = self.local.truncated() as u32;
-        let n = self.local.hypotheses().len().min(MAX_HYPOTHESES);
-        for (dst, src) in h.poses.iter_mut().zip(&self.local.hypotheses()[..n]) {
+        // the pool's foreign gate, as the offline run does (tools/offline/src/clap.rs)
+        let confirmed = estimate.filter(|_| !self.fallen).map(|e| e.pose);
+        let mut n = 0;
+        for (dst, src) in h
+            .poses
+            .iter_mut()
+            .zip(self.local.pool_hypotheses(confirmed.as_ref()))
+        {
             *dst = Hypothesis {
                 pose: Pose2d::from(src.pose),
                 weight: src.weight,
             };
+            n += 1;
         }
         h.count = n as u32;
         true
@@ -222,6 +234,7 @@ fn run(args: Args) -> Result<(), String> {
         odometry: PoseHistory::new(HISTORY),
         fused: PoseHistory::new(HISTORY),
         localized: false,
+        fallen: false,
         frames: StampGate::new(RESYNC_AFTER_FRAMES),
         hypotheses: Box::new(Hypotheses::empty()),
         estimate: LocalEstimate::default(),

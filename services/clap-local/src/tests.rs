@@ -426,3 +426,101 @@ fn false_landmarks_rarely_move_the_estimate() {
         100.0 * share
     );
 }
+
+/// The landmarks of a neighbouring field beside ours (shifted along +y by the
+/// field width plus two borders, as the simulator places it).
+fn neighbour_map(cfg: &Config) -> Vec<MapLandmark> {
+    let d = cfg.field_dimensions().unwrap();
+    let shift = d.width + 2.0 * d.border;
+    d.landmark_map()
+        .landmarks
+        .iter()
+        .map(|l| MapLandmark {
+            y: l.y + shift,
+            ..*l
+        })
+        .collect()
+}
+
+#[test]
+fn a_neighbouring_field_is_kept_out_of_the_pool_under_a_confirmed_pose() {
+    let mut cfg = Config::default();
+    cfg.clap.max_landmarks = 32;
+    let mut clap = ClapLocal::new(&cfg).unwrap();
+    // near our corner, looking over the touchline at the neighbour's penalty area
+    let truth = Pose::new(5.6, 2.0, 0.8);
+    let ours = visible(&truth, clap.map(), 110f64.to_radians(), 8.0);
+    let theirs = visible(&truth, &neighbour_map(&cfg), 110f64.to_radians(), 8.0);
+    assert!(ours.len() >= 2 && theirs.len() >= 2);
+    let mut obs = observe(&truth, &ours);
+    obs.extend(observe(&truth, &theirs));
+    clap.set_observations(obs);
+    clap.generate();
+    let mask = clap.foreign_observations(&truth);
+    for (i, o) in clap.observations().iter().enumerate() {
+        let w = truth.transform_point([o.x, o.y]);
+        // ours lie on the lines (|y| <= 4.5), theirs beyond 6.5
+        assert_eq!(mask & (1 << i) != 0, w[1] > 6.0, "observation {i} at {w:?}");
+    }
+    let all = clap.hypotheses().len();
+    assert!(clap.pool_hypotheses(None).count() == all);
+    let pooled: Vec<PairHypothesis> = clap.pool_hypotheses(Some(&truth)).copied().collect();
+    assert!(!pooled.is_empty() && pooled.len() < all);
+    assert!(
+        pooled
+            .iter()
+            .all(|h| mask & (1 << h.obs[0] | 1 << h.obs[1]) == 0)
+    );
+    // the true pile is kept whole: every pair of our landmarks
+    let n = ours.len();
+    let at_truth = pooled
+        .iter()
+        .filter(|h| h.pose.distance(&truth) < 1e-6 && h.pose.heading_error(&truth) < 1e-6)
+        .count();
+    assert!(at_truth >= n * (n - 1) / 2, "{at_truth} at the truth");
+    // switched off, nothing is gated
+    let mut off = cfg.clone();
+    off.clap.foreign_gate = false;
+    let mut clap_off = ClapLocal::new(&off).unwrap();
+    clap_off.set_observations(clap.observations().iter().map(|o| RawObservation {
+        label: o.label as u8,
+        x: o.x,
+        y: o.y,
+    }));
+    clap_off.generate();
+    assert_eq!(clap_off.pool_hypotheses(Some(&truth)).count(), all);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// Our own landmarks are never gated as foreign: seen from anywhere on
+    /// the field and its border, with errors up to 3 sigma per axis (the
+    /// gate's own allowance) and a prior off by up to 0.1 m and 0.02 rad.
+    #[test]
+    fn our_landmarks_are_never_foreign(
+        truth in field_pose(),
+        offsets in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 32),
+        prior_err in (-0.1f64..0.1, -0.1f64..0.1, -0.02f64..0.02),
+    ) {
+        let mut cfg = Config::default();
+        cfg.clap.max_landmarks = 32;
+        let mut clap = ClapLocal::new(&cfg).unwrap();
+        let seen = visible(&truth, clap.map(), 110f64.to_radians(), 8.0);
+        let obs: Vec<RawObservation> = observe(&truth, &seen)
+            .into_iter()
+            .zip(&offsets)
+            .map(|(o, (u, v))| {
+                let s = 3.0 * cfg.vision.position_sigma(o.x.hypot(o.y));
+                RawObservation { x: o.x + u * s, y: o.y + v * s, ..o }
+            })
+            .collect();
+        clap.set_observations(obs);
+        let prior = Pose::new(
+            truth.x + prior_err.0,
+            truth.y + prior_err.1,
+            truth.theta + prior_err.2,
+        );
+        prop_assert_eq!(clap.foreign_observations(&prior), 0);
+    }
+}

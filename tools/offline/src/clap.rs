@@ -81,16 +81,29 @@ impl Localizer for ClapLocalizer {
             }));
         self.local.generate();
         let odometry = self.last_odometry;
-        self.verifier.push_frame(
-            &odometry,
-            self.local.hypotheses().iter().map(|h| (h.pose, h.weight)),
-        );
-        if self.stage.recovering() && !self.local.hypotheses().is_empty() {
-            self.verify();
+        let recovering = self.stage.recovering();
+        if recovering {
+            // the heading is lost: no pose to gate by, the verifier answers now
+            self.verifier.push_frame(
+                &odometry,
+                self.local.pool_hypotheses(None).map(|h| (h.pose, h.weight)),
+            );
+            if !self.local.hypotheses().is_empty() {
+                self.verify();
+            }
         }
-        if let Some(p) = self.stage.pose()
-            && let Some(e) = self.local.cluster(&p)
-        {
+        let estimate = self.stage.pose().and_then(|p| self.local.cluster(&p));
+        if !recovering {
+            // the frame's own estimate confirms the pose its foreign
+            // observations are judged by (clap_local::ClapLocal::pool_hypotheses)
+            self.verifier.push_frame(
+                &odometry,
+                self.local
+                    .pool_hypotheses(estimate.as_ref().map(|e| &e.pose))
+                    .map(|h| (h.pose, h.weight)),
+            );
+        }
+        if let Some(e) = estimate {
             self.stage.local(
                 t,
                 &Measurement {
