@@ -89,19 +89,20 @@ fn sequence_gaps_are_counted_as_drops_and_reported_in_health() {
         peer.expect("sent next_seq=1");
         assert_eq!(imu.drain(|_| {}).unwrap(), 1, "the baseline sample");
 
-        // 50 more while nobody reads: the buffer of 16 keeps the newest.
-        peer.send("send 50");
-        peer.expect("sent next_seq=51");
+        // 50 more than the buffer while nobody reads: it keeps the newest.
+        let buffer = topics::IMU.qos.subscriber_buffer as u64;
+        let n = buffer + 50;
+        peer.send(&format!("send {n}"));
+        peer.expect(&format!("sent next_seq={}", n + 1));
         let mut seqs = Vec::new();
         imu.drain(|s| seqs.push(s.header.seq)).unwrap();
-        let buffer = topics::IMU.qos.subscriber_buffer as u64;
-        assert_eq!(seqs, ((51 - buffer)..51).collect::<Vec<u64>>());
-        assert_eq!(imu.drops(), 50 - buffer);
+        assert_eq!(seqs, ((n + 1 - buffer)..(n + 1)).collect::<Vec<u64>>());
+        assert_eq!(imu.drops(), 50);
 
         rt.publish_health(&[&imu]);
         let report = health.latest().unwrap().expect("a health report");
         assert_eq!(report.service_name(), "observer");
-        assert_eq!(report.drops, 50 - buffer);
+        assert_eq!(report.drops, 50);
         assert!(report.rss_bytes > 0);
 
         peer.send("exit");

@@ -127,6 +127,14 @@ impl ParticleFilter {
         self.particles.is_empty()
     }
 
+    /// Restarts the random stream from the configured seed: after it, the
+    /// same calls give the same estimates however long the filter ran
+    /// before (a placement followed by the same inputs: replayed trace
+    /// loops, regression runs).
+    pub fn reseed(&mut self) {
+        self.rng = ChaCha8Rng::seed_from_u64(self.cfg.seed);
+    }
+
     /// Redraws every particle around `pose` with the given stds (m, rad);
     /// `None` uses the configured reset spread.
     pub fn reset(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {

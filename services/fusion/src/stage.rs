@@ -268,8 +268,12 @@ impl FusionStage {
     }
 
     /// Sets the pose from outside (referee placement, penalty return);
-    /// `spread` (m, rad) or the configured reset spread.
+    /// `spread` (m, rad) or the configured reset spread. A placement starts over, the particles' random stream included
+    /// ([`ParticleFilter::reseed`]).
     pub fn set_pose(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {
+        if let Track::Filter(f) = &mut self.track {
+            f.reseed();
+        }
         self.reset_to(pose, spread);
         self.recovering = false;
         self.resets += 1;
@@ -360,6 +364,71 @@ mod tests {
         let q = s.pose().unwrap();
         assert!(q.distance(&p) < 0.1);
         assert!(s.output().status & pose_status::LOCALIZED != 0);
+    }
+
+    /// Drives `s` over 2 s of odometry (continuing from `odo`) and local
+    /// estimates of a robot walking from `start`; the outputs along the
+    /// way and the last odometry pose.
+    fn drive(s: &mut FusionStage, t0: f64, odo: Pose, start: &Pose) -> (Vec<StageOutput>, Pose) {
+        let (mut odo, mut truth) = (odo, *start);
+        let step = Pose::new(0.0006, 0.0, 0.0004);
+        let mut out = Vec::new();
+        for k in 1..=1000 {
+            let t = t0 + k as f64 * 0.002;
+            odo = odo.compose(&step);
+            truth = truth.compose(&step);
+            s.odometry(t, &odo, false);
+            if k % 25 == 0 {
+                s.local(
+                    t,
+                    &measurement(Pose::new(truth.x + 0.02, truth.y - 0.01, truth.theta)),
+                );
+            }
+            out.push(s.output());
+        }
+        (out, odo)
+    }
+
+    #[test]
+    fn a_placement_starts_over_with_the_same_random_stream() {
+        let cfg = Config::default();
+        let start = Pose::new(-2.0, 1.0, 0.3);
+        let odo0 = Pose::new(3.0, -1.0, 0.5);
+        let mut fresh = FusionStage::new(&cfg, None);
+        fresh.odometry(0.0, &odo0, false);
+        fresh.set_pose(&start, None);
+        let (first, _) = drive(&mut fresh, 0.0, odo0, &start);
+        // a stage that ran elsewhere first, then is placed at the same pose
+        let mut used = FusionStage::new(&cfg, None);
+        let elsewhere = Pose::new(4.0, 2.0, -1.0);
+        used.odometry(0.0, &odo0, false);
+        used.set_pose(&elsewhere, None);
+        let (_, odo) = drive(&mut used, 0.0, odo0, &elsewhere);
+        used.set_pose(&start, None);
+        let (again, _) = drive(&mut used, 2.0, odo, &start);
+        // the same up to the rounding of increments in another odometry frame
+        for (a, b) in first.iter().zip(&again) {
+            assert!(
+                a.pose.distance(&b.pose) < 1e-9,
+                "{:?} vs {:?}",
+                a.pose,
+                b.pose
+            );
+            assert!(a.pose.heading_error(&b.pose) < 1e-9);
+        }
+        // without the reseed the random streams differ, and so do the poses
+        let mut unseeded = FusionStage::new(&cfg, None);
+        unseeded.odometry(0.0, &odo0, false);
+        unseeded.set_pose(&elsewhere, None);
+        let (_, odo) = drive(&mut unseeded, 0.0, odo0, &elsewhere);
+        unseeded.reset_to(&start, None);
+        let (other, _) = drive(&mut unseeded, 2.0, odo, &start);
+        assert!(
+            first
+                .iter()
+                .zip(&other)
+                .any(|(a, b)| a.pose.distance(&b.pose) > 1e-6)
+        );
     }
 
     #[test]

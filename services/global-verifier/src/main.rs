@@ -133,6 +133,9 @@ impl Service {
 
     fn reset_request(&mut self, r: &ResetRequest) {
         match r.kind {
+            // the robot was placed (picked up and put down): the pooled
+            // hypotheses, carried by odometry, are from where it was
+            reset_kind::SET_POSE => self.verifier.clear(),
             // fusion forgets its pose on purpose: so does the verifier
             reset_kind::OWN_HALF => {
                 self.start_prior = StartPrior::OwnHalf;

@@ -3,9 +3,12 @@
 //! Every process opens a service only through its [`Topic`] constant here, so
 //! all of them ask iceoryx2 for the same QoS (a mismatch would be an open
 //! error in the second process) and the same payload type (the compiler
-//! checks it). Buffer sizes follow the rates: a subscriber reading at 100 Hz
-//! from a 500 Hz stream finds up to 5 new samples per wake-up, so the
-//! 500 Hz streams get 16; the frame-rate streams 8.
+//! checks it). Buffer sizes follow the rates and the longest time a reader
+//! may be off the CPU without losing a sample: the 500 Hz streams get 64
+//! (128 ms at 500 Hz; 12.8 ms when a trace is replayed at 10x), the
+//! frame-rate streams 16 (400 ms at 40 Hz). A 100 Hz reader of a 500 Hz
+//! stream finds about 5 new samples per wake-up. The messages are small
+//! (ImuSample 80 B, FusedPose 136 B), so this costs kilobytes.
 
 use core::marker::PhantomData;
 use iceoryx2::prelude::ZeroCopySend;
@@ -65,13 +68,13 @@ pub struct Qos {
 impl Qos {
     /// A 500 Hz stream (IMU, kinematics, odometry, fused pose).
     pub const STREAM: Qos = Qos {
-        subscriber_buffer: 16,
+        subscriber_buffer: 64,
         max_publishers: 2,
         max_subscribers: 8,
     };
     /// A frame-rate stream (landmark frames and the estimates made from them).
     pub const FRAMES: Qos = Qos {
-        subscriber_buffer: 8,
+        subscriber_buffer: 16,
         max_publishers: 2,
         max_subscribers: 8,
     };

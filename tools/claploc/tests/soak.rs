@@ -85,6 +85,7 @@ fn soak_reports_every_part_and_gates_on_its_verdict() {
         "inekf -> fusion",
         "rss start MB",
         "determinism:",
+        "each loop starts with SET_POSE",
         "restarts 0",
     ] {
         assert!(stdout.contains(part), "missing {part:?}:\n{stdout}");

@@ -62,10 +62,16 @@ struct HealthSpan {
 #[derive(Default)]
 struct Determinism {
     first_stamp: Option<u64>,
+    /// The loop whose start placement (`SET_POSE`) was sent last: poses
+    /// stamped in an earlier loop that arrive after it were computed across
+    /// the placement (in flight when it came) and are not compared.
+    placed: u64,
     loop0: HashMap<u64, (f64, f64, f64)>,
     compared: u64,
     max_pos: f64,
     max_heading: f64,
+    /// Loop and time into the loop (s) of the largest position difference.
+    max_pos_at: (u64, f64),
 }
 
 impl Determinism {
@@ -80,6 +86,9 @@ impl Determinism {
             return;
         }
         let k = (s - first) / period_ns;
+        if k < self.placed {
+            return;
+        }
         let rel = s - k * period_ns;
         let v = (p.pose.x, p.pose.y, p.pose.theta);
         if k == 0 {
@@ -87,7 +96,11 @@ impl Determinism {
             self.loop0.insert(rel, v);
         } else if let Some(a) = self.loop0.get(&rel) {
             self.compared += 1;
-            self.max_pos = self.max_pos.max((a.0 - v.0).hypot(a.1 - v.1));
+            let d = (a.0 - v.0).hypot(a.1 - v.1);
+            if d > self.max_pos {
+                self.max_pos = d;
+                self.max_pos_at = (k + 1, (rel - first) as f64 * 1e-9);
+            }
             self.max_heading = self
                 .max_heading
                 .max(claploc_geometry::angle_diff(a.2, v.2).abs());
@@ -137,7 +150,24 @@ pub fn run(a: Args) -> Result<(), String> {
             a.report_every
         ));
     }
-    let config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
+    let mut config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
+    // The intake's flood limit is in frames per second of wall-clock time: a
+    // replay at X times the speed sends X times the camera's rate, which must
+    // not count as a flood (the services started here get the scaled limit).
+    let scaled_rate = (config.intake.max_rate_hz * a.speed).min(1000.0);
+    if a.speed > 1.0 && !a.attach {
+        println!(
+            "--speed {}: intake.max_rate_hz {} -> {scaled_rate} for the services started here",
+            a.speed, config.intake.max_rate_hz
+        );
+        config.intake.max_rate_hz = scaled_rate;
+        config.validate().map_err(|e| e.to_string())?;
+    } else if a.speed > 1.0 {
+        println!(
+            "warning: --attach at --speed {}: the running intake's max_rate_hz ({}) thins frames above it unless it was started with at least {scaled_rate}",
+            a.speed, config.intake.max_rate_hz
+        );
+    }
     let trace = Trace::load(&a.trace)?;
     let own_prefix = a.prefix.is_none() && !a.attach;
     let prefix = match &a.prefix {
@@ -159,8 +189,10 @@ pub fn run(a: Args) -> Result<(), String> {
             .collect();
         let bin_dir = locate_services(&names)?;
         let config_path = match &a.config {
-            Some(p) => std::fs::canonicalize(p).map_err(|e| format!("{}: {e}", p.display()))?,
-            None => {
+            Some(p) if a.speed <= 1.0 => {
+                std::fs::canonicalize(p).map_err(|e| format!("{}: {e}", p.display()))?
+            }
+            _ => {
                 std::fs::create_dir_all(&temp_dir)
                     .map_err(|e| format!("{}: {e}", temp_dir.display()))?;
                 let path = temp_dir.join("config.toml");
@@ -192,7 +224,18 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
     let rt = Runtime::with_prefix("soak", prefix).map_err(|e| e.to_string())?;
     let ports = Ports::new(&rt)?;
     let poses = rt.subscriber(&topics::POSE).map_err(|e| e.to_string())?;
-    let replayer = Replayer::new(&rt, trace, &a.trace.display().to_string())?;
+    let replayer = Replayer::new(&rt, trace, &a.trace.display().to_string(), true)?;
+    match replayer.start_pose() {
+        Some((from, p)) => println!(
+            "each loop starts with SET_POSE ({:.3}, {:.3}, {:.1} deg), the trace's first {from}",
+            p.x,
+            p.y,
+            p.theta.to_degrees()
+        ),
+        None => println!(
+            "the trace has no fused pose or truth: loops start without SET_POSE, the services carry their state over (loops will differ)"
+        ),
+    }
     // the services are up once they read the replayed inputs
     let deadline = Instant::now() + Duration::from_secs(20);
     let mut events = Vec::new();
@@ -270,7 +313,11 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         }
         now < end
     };
+    let placing = replayer.start_pose().is_some();
     loop {
+        if placing {
+            det.placed = loops;
+        }
         let (s, f, stopped) = replayer.play(loops, Some(a.speed), start, &mut || {
             between(
                 warm,
@@ -339,8 +386,8 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         failures.push("no Health report after the warm-up loop (soak too short?)".to_string());
     }
     println!(
-        "\ndeterminism: {} localized poses of loops 2.. compared with loop 1 at the same relative stamp: largest difference {:.6} m, {:.6} rad",
-        det.compared, det.max_pos, det.max_heading
+        "\ndeterminism: {} localized poses of loops 2.. compared with loop 1 at the same relative stamp: largest difference {:.6} m (loop {}, {:.3} s into it), {:.6} rad",
+        det.compared, det.max_pos, det.max_pos_at.0, det.max_pos_at.1, det.max_heading
     );
     if restarts > 0 {
         failures.push(format!("{restarts} restarts"));

@@ -5,7 +5,10 @@ use claploc_runtime::{
     Input, Message, Publisher, Runtime, RuntimeError, Subscriber, Wake, shutdown, topics,
 };
 use claploc_trace::{Payload, ServiceEntry, Trace, append_record, decode, restamp};
-use shared_types::{ImuSample, LandmarkFrame, LegKinematics, names};
+use shared_types::{
+    FusedPose, ImuSample, LandmarkFrame, LegKinematics, Pose2d, ResetRequest, TruthPose, names,
+    pose_status, reset_kind,
+};
 use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -79,6 +82,10 @@ struct ReplayArgs {
     /// Times to play the trace (stamps continue across loops).
     #[arg(long = "loop", default_value_t = 1)]
     loops: u64,
+    /// Do not place the robot at the trace's start pose (a `SET_POSE`
+    /// reset) at the start of each loop.
+    #[arg(long)]
+    no_set_pose: bool,
     /// iceoryx2 prefix of the stack (default: the built-in config's).
     #[arg(long)]
     prefix: Option<String>,
@@ -362,7 +369,19 @@ fn replay(a: ReplayArgs) -> Result<(), String> {
     let prefix = prefix_or_default(a.prefix);
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-replay", &prefix).map_err(|e| e.to_string())?;
-    let replayer = Replayer::new(&rt, trace, &a.file.display().to_string())?;
+    let replayer = Replayer::new(&rt, trace, &a.file.display().to_string(), !a.no_set_pose)?;
+    match replayer.start_pose() {
+        Some((from, p)) => println!(
+            "each loop starts with SET_POSE ({:.3}, {:.3}, {:.1} deg), the trace's first {from}",
+            p.x,
+            p.y,
+            p.theta.to_degrees()
+        ),
+        None if !a.no_set_pose => {
+            println!("the trace has no fused pose or truth: loops start without SET_POSE")
+        }
+        None => {}
+    }
     let start = Instant::now();
     let mut sent = 0u64;
     let mut failed = 0u64;
@@ -391,11 +410,19 @@ fn replay(a: ReplayArgs) -> Result<(), String> {
 }
 
 /// Plays a trace's sensor records (imu, kinematics, detections) into the
-/// live services, loop after loop.
+/// live services, loop after loop. Each loop can begin with a `SET_POSE`
+/// reset to the trace's start pose (its first localized fused pose, else
+/// its first truth): the services then begin every loop from the same
+/// pose, which is what makes loops comparable (the robot "is placed" at
+/// the start again, as the referee does; the trace's end and start are
+/// generally not the same place).
 pub(crate) struct Replayer {
     trace: Trace,
     outs: Vec<Option<Out>>,
     plan: Vec<usize>,
+    /// Where the trace starts (what it came from, the pose, its stamp), and
+    /// the publisher of the loop-start resets.
+    placement: Option<(&'static str, Pose2d, u64, Publisher<ResetRequest>)>,
     /// `stamp_ns` shift per loop.
     pub stamp_period_ns: u64,
     /// Trace time per loop (timestamps), ns.
@@ -405,8 +432,14 @@ pub(crate) struct Replayer {
 
 impl Replayer {
     /// Publishers for the trace's sensor services (layouts checked);
-    /// `name` names the trace in errors.
-    pub(crate) fn new(rt: &Runtime, trace: Trace, name: &str) -> Result<Self, String> {
+    /// `name` names the trace in errors; `set_pose`: place the robot at
+    /// the trace's start pose at the start of each loop, when it has one.
+    pub(crate) fn new(
+        rt: &Runtime,
+        trace: Trace,
+        name: &str,
+        set_pose: bool,
+    ) -> Result<Self, String> {
         let e = |e: RuntimeError| e.to_string();
         let mut outs: Vec<Option<Out>> = Vec::with_capacity(trace.services.len());
         for s in &trace.services {
@@ -450,6 +483,12 @@ impl Replayer {
             .iter()
             .map(|&i| trace.records[i].timestamp_ns)
             .collect();
+        let placement = match start_pose(&trace) {
+            Some((from, pose, stamp)) if set_pose => {
+                Some((from, pose, stamp, rt.publisher(&topics::RESET).map_err(e)?))
+            }
+            _ => None,
+        };
         Ok(Self {
             stamp_period_ns: claploc_trace::loop_period_ns(&stamps),
             wall_period_ns: claploc_trace::loop_period_ns(&times),
@@ -457,7 +496,13 @@ impl Replayer {
             trace,
             outs,
             plan,
+            placement,
         })
+    }
+
+    /// The pose each loop starts with (`SET_POSE`), and what it came from.
+    pub(crate) fn start_pose(&self) -> Option<(&'static str, Pose2d)> {
+        self.placement.as_ref().map(|(from, p, _, _)| (*from, *p))
     }
 
     /// Subscribers of the replayed services (imu, detections), for waiting
@@ -487,6 +532,24 @@ impl Replayer {
         between: &mut dyn FnMut() -> bool,
     ) -> (u64, u64, bool) {
         let (mut sent, mut failed) = (0u64, 0u64);
+        if let Some((_, pose, stamp, publisher)) = &self.placement {
+            let mut r = ResetRequest {
+                kind: reset_kind::SET_POSE,
+                pose: *pose,
+                ..ResetRequest::default()
+            };
+            r.header.stamp_ns = *stamp;
+            restamp(&mut r.header, k, self.stamp_period_ns);
+            r.header.origin_ns = claploc_runtime::monotonic_ns();
+            // a command to the services, not a replayed record: not in `sent`
+            match publisher.publish(&r) {
+                Ok(_) => {}
+                Err(e) => {
+                    eprintln!("claploc trace replay: loop {k}: SET_POSE not published: {e}");
+                    failed += 1;
+                }
+            }
+        }
         for &i in &self.plan {
             if shutdown::requested().is_some() {
                 return (sent, failed, true);
@@ -525,6 +588,37 @@ impl Replayer {
         }
         (sent, failed, false)
     }
+}
+
+/// The trace's start pose: its first localized fused pose (what the
+/// services believed when the recording began), else its first truth
+/// (imported scenarios); with its `stamp_ns`. Records that do not decode
+/// are skipped (a foreign layout is refused elsewhere).
+fn start_pose(trace: &Trace) -> Option<(&'static str, Pose2d, u64)> {
+    let first = |service: &str, pick: &dyn Fn(&[u8], &ServiceEntry) -> Option<(Pose2d, u64)>| {
+        let idx = trace.services.iter().position(|s| s.name == service)?;
+        let entry = &trace.services[idx];
+        trace
+            .records
+            .iter()
+            .filter(|r| r.service as usize == idx)
+            .filter_map(|r| pick(&r.payload, entry).map(|p| (r.timestamp_ns, p)))
+            .min_by_key(|(t, _)| *t)
+            .map(|(_, p)| p)
+    };
+    let finite = |p: &Pose2d| p.x.is_finite() && p.y.is_finite() && p.theta.is_finite();
+    if let Some((p, s)) = first(names::POSE, &|b, e| {
+        let m: FusedPose = decode(e, b).ok()?;
+        (m.status & pose_status::LOCALIZED != 0 && finite(&m.pose))
+            .then_some((m.pose, m.header.stamp_ns))
+    }) {
+        return Some(("fused pose", p, s));
+    }
+    first(names::TRUTH, &|b, e| {
+        let m: TruthPose = decode(e, b).ok()?;
+        finite(&m.pose).then_some((m.pose, m.header.stamp_ns))
+    })
+    .map(|(p, s)| ("truth", p, s))
 }
 
 fn info_text(t: &Trace, path: &std::path::Path) -> String {
