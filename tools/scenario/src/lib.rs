@@ -7,6 +7,7 @@
 //! for the offline runner.
 #![warn(missing_docs)]
 
+mod fast;
 mod poses;
 mod reader;
 mod writer;

@@ -1,5 +1,6 @@
 //! The strict streaming reader.
 
+use crate::fast::parse_hot;
 use crate::{FORMAT_NAME, FORMAT_VERSION, FootRecord, Header, Observation, Record};
 use claploc_geometry::Pose;
 use rt_config::{FieldConfig, FieldDimensions};
@@ -39,6 +40,9 @@ pub struct ScenarioReader<R> {
     buf: String,
     header: Header,
     last_t: f64,
+    /// Try the typed fast path (`fast.rs`) before the strict path; off only
+    /// in the tests that compare the two.
+    fast_path: bool,
 }
 
 type Res<T> = Result<T, String>;
@@ -59,11 +63,12 @@ impl<R: BufRead> ScenarioReader<R> {
                 ignore_types: Vec::new(),
             },
             last_t: 0.0,
+            fast_path: true,
         };
-        let obj = match r.next_object()? {
-            Some(o) => o,
-            None => return Err(r.err_at(0, "empty file: the header line is missing")),
-        };
+        if !r.next_line()? {
+            return Err(r.err_at(0, "empty file: the header line is missing"));
+        }
+        let obj = r.object()?;
         let ty = obj.get("type").and_then(Value::as_str).unwrap_or("");
         if ty != "header" {
             return Err(r.err("the first record must be the header (`\"type\":\"header\"`)"));
@@ -80,10 +85,16 @@ impl<R: BufRead> ScenarioReader<R> {
     /// The next record; `Ok(None)` at the end of the file.
     pub fn next_record(&mut self) -> Result<Option<Record>, ScenarioError> {
         loop {
-            let obj = match self.next_object()? {
-                Some(o) => o,
-                None => return Ok(None),
-            };
+            if !self.next_line()? {
+                return Ok(None);
+            }
+            if self.fast_path
+                && let Some(rec) = parse_hot(self.line())
+            {
+                self.check_time(rec.t())?;
+                return Ok(Some(rec));
+            }
+            let obj = self.object()?;
             let ty = match obj.get("type") {
                 Some(Value::String(s)) => s.as_str(),
                 Some(_) => return Err(self.err("key `type`: expected a string")),
@@ -128,8 +139,8 @@ impl<R: BufRead> ScenarioReader<R> {
         Ok(())
     }
 
-    /// Reads the next non-blank line as a JSON object.
-    fn next_object(&mut self) -> Result<Option<Map<String, Value>>, ScenarioError> {
+    /// Reads the next non-blank line into the buffer; `false` at the end.
+    fn next_line(&mut self) -> Result<bool, ScenarioError> {
         loop {
             self.buf.clear();
             let n = self.input.read_line(&mut self.buf).map_err(|e| {
@@ -141,18 +152,26 @@ impl<R: BufRead> ScenarioReader<R> {
                 }
             })?;
             if n == 0 {
-                return Ok(None);
+                return Ok(false);
             }
             self.line_no += 1;
-            let text = self.buf.trim_end_matches(['\n', '\r']);
-            if text.trim().is_empty() {
-                continue;
+            if !self.line().trim().is_empty() {
+                return Ok(true);
             }
-            return match serde_json::from_str::<Value>(text) {
-                Ok(Value::Object(m)) => Ok(Some(m)),
-                Ok(_) => Err(self.err("expected a JSON object")),
-                Err(e) => Err(self.err(&format!("bad JSON: {e}"))),
-            };
+        }
+    }
+
+    /// The current line without its line end.
+    fn line(&self) -> &str {
+        self.buf.trim_end_matches(['\n', '\r'])
+    }
+
+    /// The current line as a JSON object (the strict path).
+    fn object(&self) -> Result<Map<String, Value>, ScenarioError> {
+        match serde_json::from_str::<Value>(self.line()) {
+            Ok(Value::Object(m)) => Ok(m),
+            Ok(_) => Err(self.err("expected a JSON object")),
+            Err(e) => Err(self.err(&format!("bad JSON: {e}"))),
         }
     }
 
@@ -475,7 +494,20 @@ mod tests {
         r#"{"type":"header","format":"claploc-scenario","version":1,"field":"adult-size"}"#;
 
     fn read(text: &str) -> Result<Scenario, ScenarioError> {
-        Scenario::from_reader(text.as_bytes(), "s.jsonl")
+        let fast = Scenario::from_reader(text.as_bytes(), "s.jsonl");
+        assert_eq!(fast, read_with(text.as_bytes(), false), "{text}");
+        fast
+    }
+
+    /// Reads with or without the typed fast path.
+    fn read_with(bytes: &[u8], fast_path: bool) -> Result<Scenario, ScenarioError> {
+        let mut r = ScenarioReader::new(bytes, "s.jsonl")?;
+        r.fast_path = fast_path;
+        let mut s = Scenario::new(r.header().clone());
+        while let Some(rec) = r.next_record()? {
+            s.push(rec);
+        }
+        Ok(s)
     }
 
     #[test]
@@ -729,6 +761,104 @@ mod tests {
                 input.extend_from_slice(&line);
                 input.push(b'\n');
                 let _ = Scenario::from_reader(&input[..], "f");
+            }
+        }
+
+        /// Lines of every hot kind, with optional keys, unknown keys and
+        /// numbers in all the forms JSON allows.
+        const HOT: &[&str] = &[
+            r#"{"type":"imu","t":1,"gyro":[-0.0,1e-3,-2E+2],"accel":[0.02,0,9.81]}"#,
+            r#"{"type":"kinematics","t":1,"feet":[{"id":0,"contact":true,"pos":[0.02,0.1,-0.85],"cov":[9e-6,9e-6,9e-6]},{"id":3,"contact":false,"pos":[1,2,3],"cov":null,"x":[{}]}]}"#,
+            r#"{"type":"landmarks","t":1,"observations":[{"label":"L","x":2.1,"y":0.8,"confidence":0.9},{"label":"G","x":-1,"y":5e0,"confidence":null}],"n":2}"#,
+            r#"{"type":"odometry","t":1,"x":0.31,"y":-0.02,"theta":0.05,"note":"a\u00e9\n"}"#,
+            r#"{ "type" : "truth" , "t" : 1.5 , "x" : 123456789012345678901234 , "y" : -0 , "theta" : 31.4 }"#,
+        ];
+
+        fn same_on_both_paths(input: &[u8]) -> Result<(), TestCaseError> {
+            let fast = read_with(input, true);
+            let strict = read_with(input, false);
+            prop_assert_eq!(&fast, &strict, "{}", String::from_utf8_lossy(input));
+            Ok(())
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(3000))]
+            /// The fast path changes nothing: mutated lines (a byte replaced,
+            /// inserted or removed, the line cut) give the same records or the
+            /// same FILE:LINE error on both paths.
+            #[test]
+            fn fast_and_strict_paths_agree_on_mutated_lines(
+                which in 0usize..5,
+                edits in proptest::collection::vec((0u8..3, 0usize..400, any::<u8>()), 0..3),
+                cut in 0usize..400,
+            ) {
+                let mut line = HOT[which].as_bytes().to_vec();
+                for (op, pos, byte) in edits {
+                    let p = pos % (line.len() + 1);
+                    match op {
+                        0 if p < line.len() => line[p] = byte,
+                        1 => line.insert(p, byte),
+                        _ if p < line.len() => {
+                            line.remove(p);
+                        }
+                        _ => {}
+                    }
+                }
+                line.truncate(cut.max(1).min(line.len()));
+                let mut input = format!("{HEADER}\n{}\n", HOT[(which + 1) % HOT.len()]).into_bytes();
+                input.extend_from_slice(&line);
+                input.push(b'\n');
+                same_on_both_paths(&input)?;
+            }
+
+            /// Written numbers of any magnitude read back to the same bits on
+            /// both paths.
+            #[test]
+            fn fast_and_strict_paths_agree_on_written_records(
+                bits in proptest::collection::vec(any::<u64>(), 12),
+                t in 0.0f64..1e6,
+                id in any::<u8>(),
+                contact in any::<bool>(),
+            ) {
+                let v: Vec<f64> = bits
+                    .iter()
+                    .map(|&b| f64::from_bits(b))
+                    .map(|x| if x.is_finite() { x } else { 0.5 })
+                    .collect();
+                let header = Header::for_preset("spl", None, "").unwrap();
+                let mut w = crate::ScenarioWriter::new(Vec::new(), &header).unwrap();
+                let records = [
+                    Record::Imu { t, gyro: [v[0], v[1], v[2]], accel: [v[3], v[4], v[5]] },
+                    Record::Kinematics {
+                        t,
+                        feet: vec![FootRecord {
+                            id,
+                            contact,
+                            pos: [v[6], v[7], v[8]],
+                            cov: Some([v[9].abs(), v[10].abs(), v[11].abs()]),
+                        }],
+                    },
+                    Record::Odometry { t, pose: Pose::new(v[0], v[1], v[2]) },
+                    Record::Landmarks {
+                        t,
+                        observations: vec![Observation {
+                            label: Label::X,
+                            x: v[3],
+                            y: v[4],
+                            confidence: Some(v[5].abs().fract()),
+                        }],
+                    },
+                    Record::Truth { t, pose: Pose::new(v[6], v[7], v[8]) },
+                ];
+                for r in &records {
+                    w.write(r).unwrap();
+                }
+                let bytes = w.finish().unwrap();
+                same_on_both_paths(&bytes)?;
+                let s = read_with(&bytes, true).unwrap();
+                prop_assert_eq!(s.imu.len() + s.kinematics.len() + s.odometry.len()
+                    + s.landmarks.len() + s.truth.len(), 5);
+                prop_assert_eq!(s.imu[0].gyro[0].to_bits(), v[0].to_bits());
             }
         }
     }
