@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 mod clap;
+mod fixed;
 mod odometry;
 mod runner;
 

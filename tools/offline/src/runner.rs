@@ -2,6 +2,7 @@
 
 use crate::Localizer;
 use crate::OdometrySample;
+use crate::fixed::{push_fixed, push_u64};
 use claploc_geometry::{Pose, angle_diff};
 use scenario::LandmarkRecord;
 use shared_types::pose_status;
@@ -110,7 +111,7 @@ pub fn run(
 pub struct PoseWriter<W: Write> {
     out: W,
     last_resets: u32,
-    line: String,
+    line: Vec<u8>,
 }
 
 impl<W: Write> PoseWriter<W> {
@@ -120,30 +121,31 @@ impl<W: Write> PoseWriter<W> {
         Ok(Self {
             out,
             last_resets: 0,
-            line: String::with_capacity(128),
+            line: Vec::with_capacity(128),
         })
     }
 
     /// Writes one row; `reset` is 1 on the row where the reset count grew.
     pub fn write(&mut self, row: &Row) -> io::Result<()> {
-        use std::fmt::Write as _;
         let o = &row.out;
         let reset = (o.resets > self.last_resets) as u8;
         self.last_resets = o.resets;
-        self.line.clear();
-        let _ = writeln!(
-            self.line,
-            "{:.4},{:.6},{:.6},{:.6},{},{},{},{}",
-            row.t,
-            o.pose.x,
-            o.pose.y,
-            o.pose.theta,
-            status_name(o.status),
-            o.local_support,
-            o.global_support,
-            reset
-        );
-        self.out.write_all(self.line.as_bytes())
+        // the bytes of "{:.4},{:.6},{:.6},{:.6},{},{},{},{}\n" (fixed.rs)
+        let l = &mut self.line;
+        l.clear();
+        push_fixed(l, row.t, 4);
+        for v in [o.pose.x, o.pose.y, o.pose.theta] {
+            l.push(b',');
+            push_fixed(l, v, 6);
+        }
+        l.push(b',');
+        l.extend_from_slice(status_name(o.status).as_bytes());
+        for n in [o.local_support, o.global_support, u32::from(reset)] {
+            l.push(b',');
+            push_u64(l, u64::from(n));
+        }
+        l.push(b'\n');
+        self.out.write_all(l)
     }
 
     /// Flushes and returns the writer.
@@ -191,6 +193,56 @@ mod tests {
             (last.x - -2.0).abs() < 1e-9 && (last.y - -2.0).abs() < 1e-9 && last.theta.abs() < 1e-9
         );
         assert_eq!(status_name(rows[0].out.status), "odometry_only");
+    }
+
+    #[test]
+    fn rows_are_the_text_of_the_format_string() {
+        let mut w = PoseWriter::new(Vec::new()).unwrap();
+        let mut expected = String::from("t,x,y,theta,status,local_support,global_support,reset\n");
+        let mut resets = 0;
+        for i in 0..2000u32 {
+            // values of every size and sign, exact ties, -0.0
+            let v = |k: u32| {
+                let s = f64::from(i.wrapping_mul(2_654_435_761).rotate_left(k)) / 7.0e6 - 300.0;
+                match (i + k) % 7 {
+                    0 => -0.0,
+                    1 => f64::from(i) / 128.0,
+                    2 => s * 1e9,
+                    _ => s,
+                }
+            };
+            let grew = i % 3 == 0;
+            resets += u32::from(grew);
+            let row = Row {
+                t: f64::from(i) * 0.002,
+                out: PoseOutput {
+                    pose: Pose {
+                        x: v(1),
+                        y: v(2),
+                        theta: v(3),
+                    },
+                    status: [0, pose_status::NOT_LOCALIZED, pose_status::ODOMETRY_ONLY]
+                        [i as usize % 3],
+                    local_support: i * 7,
+                    global_support: u32::MAX - i,
+                    resets,
+                },
+            };
+            w.write(&row).unwrap();
+            let o = &row.out;
+            expected.push_str(&format!(
+                "{:.4},{:.6},{:.6},{:.6},{},{},{},{}\n",
+                row.t,
+                o.pose.x,
+                o.pose.y,
+                o.pose.theta,
+                status_name(o.status),
+                o.local_support,
+                o.global_support,
+                u8::from(grew)
+            ));
+        }
+        assert_eq!(String::from_utf8(w.finish().unwrap()).unwrap(), expected);
     }
 
     struct Recorder(Vec<(char, f64)>);
