@@ -21,14 +21,13 @@
 use clap::Parser;
 use clap_local::{ClapLocal, RawObservation, reason};
 use claploc_geometry::{Pose, PoseHistory};
+use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, StampGate, Wake, topics};
-use rt_config::Config;
 use shared_types::{
     FusedPose, Hypotheses, Hypothesis, LandmarkFrame, LocalEstimate, MAX_LANDMARKS, Odometry,
     Pose2d, odometry_status, pose_status,
 };
 use std::ops::ControlFlow;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -56,22 +55,12 @@ const STREAM_SAMPLE_INVALID: usize = reason::COUNT + 3;
 #[derive(Parser, Debug)]
 #[command(name = "claploc-clap-local", version)]
 struct Args {
-    /// Config file (TOML); the built-in defaults without it.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
-    #[arg(long, value_name = "P")]
-    prefix: Option<String>,
+    #[command(flatten)]
+    service: ServiceArgs,
 }
 
 fn main() -> ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("claploc-clap-local: {e}");
-            ExitCode::from(2)
-        }
-    }
+    service::main("claploc-clap-local", run)
 }
 
 fn seconds(stamp_ns: u64) -> f64 {
@@ -206,11 +195,7 @@ impl Service {
 }
 
 fn run(args: Args) -> Result<(), String> {
-    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
-    if let Some(p) = args.prefix {
-        config.runtime.prefix = p;
-        config.validate().map_err(|e| e.to_string())?;
-    }
+    let config = args.service.load()?;
     let local = ClapLocal::new(&config).map_err(|e| e.to_string())?;
     let rt = Runtime::new(NAME, &config.runtime)
         .map_err(|e| e.to_string())?
@@ -240,12 +225,9 @@ fn run(args: Args) -> Result<(), String> {
         estimate: LocalEstimate::default(),
     };
     let mut newest = LandmarkFrame::default();
-    let mut errors = 0u64;
+    let mut errors = ThinnedLog::new(NAME, "port");
     let mut report = |e: claploc_runtime::RuntimeError| {
-        errors += 1;
-        if errors == 1 || errors.is_power_of_two() {
-            eprintln!("{NAME}: warning ({errors} so far): {e}");
-        }
+        errors.error(&e);
     };
 
     let exit = rt
@@ -284,6 +266,6 @@ fn run(args: Args) -> Result<(), String> {
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;
-    eprintln!("{NAME}: leaving ({exit:?})");
+    tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
 }

@@ -30,16 +30,16 @@
 
 use clap::Parser;
 use claploc_geometry::{Pose, PoseHistory};
+use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, StampGate, StampVerdict, Wake, topics};
 use fusion::{FusionStage, Measurement};
 use global_verifier::GlobalResult;
-use rt_config::{Config, StartPrior};
+use rt_config::StartPrior;
 use shared_types::{
     FusedPose, GlobalEstimate, LocalEstimate, Odometry, Pose2d, ResetRequest, odometry_status,
     pose_status, reset_kind,
 };
 use std::ops::ControlFlow;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -91,12 +91,8 @@ pub mod reject {
 #[derive(Parser, Debug)]
 #[command(name = "claploc-fusion", version)]
 struct Args {
-    /// Config file (TOML); the built-in defaults without it.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
-    #[arg(long, value_name = "P")]
-    prefix: Option<String>,
+    #[command(flatten)]
+    service: ServiceArgs,
     /// The pose at start, field frame: `x,y,theta` (m, m, rad).
     #[arg(long, value_name = "X,Y,THETA", value_parser = parse_pose, allow_hyphen_values = true)]
     initial_pose: Option<Pose>,
@@ -117,13 +113,7 @@ fn parse_pose(s: &str) -> Result<Pose, String> {
 }
 
 fn main() -> ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("claploc-fusion: {e}");
-            ExitCode::from(2)
-        }
-    }
+    service::main("claploc-fusion", run)
 }
 
 fn seconds(stamp_ns: u64) -> f64 {
@@ -330,11 +320,7 @@ impl Service {
 }
 
 fn run(args: Args) -> Result<(), String> {
-    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
-    if let Some(p) = args.prefix {
-        config.runtime.prefix = p;
-        config.validate().map_err(|e| e.to_string())?;
-    }
+    let config = args.service.load()?;
     let rt = Runtime::new(NAME, &config.runtime)
         .map_err(|e| e.to_string())?
         .with_period(PERIOD);
@@ -361,15 +347,13 @@ fn run(args: Args) -> Result<(), String> {
         published_resets: 0,
         out: FusedPose::default(),
     };
-    let mut errors = 0u64;
+    let mut publish_errors = ThinnedLog::new(NAME, "publish");
     let mut publish = |out: &FusedPose| {
         if let Err(e) = poses.publish(out) {
-            errors += 1;
-            if errors == 1 || errors.is_power_of_two() {
-                eprintln!("{NAME}: warning ({errors} so far): {e}");
-            }
+            publish_errors.error(&e);
         }
     };
+    let mut read_errors = ThinnedLog::new(NAME, "read");
 
     let exit = rt
         .run(&[&odometry, &locals, &globals, &resets], None, |wake| {
@@ -399,7 +383,7 @@ fn run(args: Args) -> Result<(), String> {
                 }),
             };
             if let Err(e) = drained {
-                eprintln!("{NAME}: {e}");
+                read_errors.error(&e);
             }
             // a reset request whose notification came before our listener was
             // attached would otherwise wait for the next one: look on every wake
@@ -410,11 +394,11 @@ fn run(args: Args) -> Result<(), String> {
                     }
                 })
             {
-                eprintln!("{NAME}: {e}");
+                read_errors.error(&e);
             }
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;
-    eprintln!("{NAME}: leaving ({exit:?})");
+    tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
 }

@@ -21,15 +21,15 @@
 
 use clap::Parser;
 use claploc_geometry::Pose;
+use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, StampGate, Wake, topics};
 use global_verifier::{KMeansVerifier, Prior};
-use rt_config::{Config, StartPrior};
+use rt_config::StartPrior;
 use shared_types::{
     FusedPose, GlobalEstimate, Hypotheses, MAX_HYPOTHESES, Odometry, Pose2d, ResetRequest,
     odometry_status, pose_status, reset_kind,
 };
 use std::ops::ControlFlow;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -59,22 +59,12 @@ pub mod reject {
 #[derive(Parser, Debug)]
 #[command(name = "claploc-global-verifier", version)]
 struct Args {
-    /// Config file (TOML); the built-in defaults without it.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
-    #[arg(long, value_name = "P")]
-    prefix: Option<String>,
+    #[command(flatten)]
+    service: ServiceArgs,
 }
 
 fn main() -> ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("claploc-global-verifier: {e}");
-            ExitCode::from(2)
-        }
-    }
+    service::main("claploc-global-verifier", run)
 }
 
 /// Everything the loop's callback changes.
@@ -240,11 +230,7 @@ impl Service {
 }
 
 fn run(args: Args) -> Result<(), String> {
-    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
-    if let Some(p) = args.prefix {
-        config.runtime.prefix = p;
-        config.validate().map_err(|e| e.to_string())?;
-    }
+    let config = args.service.load()?;
     let verifier = KMeansVerifier::new(&config).map_err(|e| e.to_string())?;
     let period = Duration::try_from_secs_f64(1.0 / config.verifier.rate_hz).map_err(|e| {
         format!(
@@ -277,12 +263,9 @@ fn run(args: Args) -> Result<(), String> {
         origin_ns: 0,
         out: GlobalEstimate::default(),
     };
-    let mut errors = 0u64;
+    let mut errors = ThinnedLog::new(NAME, "port");
     let mut report = |e: claploc_runtime::RuntimeError| {
-        errors += 1;
-        if errors == 1 || errors.is_power_of_two() {
-            eprintln!("{NAME}: warning ({errors} so far): {e}");
-        }
+        errors.error(&e);
     };
 
     let exit = rt
@@ -316,6 +299,6 @@ fn run(args: Args) -> Result<(), String> {
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;
-    eprintln!("{NAME}: leaving ({exit:?})");
+    tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
 }

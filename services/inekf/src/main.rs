@@ -20,11 +20,10 @@
 
 use clap::Parser;
 use claploc_inekf::{FootMeasurement, ImuHold, Inekf, RejectReason};
+use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, Wake, topics};
-use rt_config::Config;
 use shared_types::{MAX_FEET, Odometry, odometry_status};
 use std::ops::ControlFlow;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -49,22 +48,12 @@ const RESYNC_AFTER_SAMPLES: u32 = 50;
 #[derive(Parser, Debug)]
 #[command(name = "claploc-inekf", version)]
 struct Args {
-    /// Config file (TOML); the built-in defaults without it.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
-    #[arg(long, value_name = "P")]
-    prefix: Option<String>,
+    #[command(flatten)]
+    service: ServiceArgs,
 }
 
 fn main() -> ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("claploc-inekf: {e}");
-            ExitCode::from(2)
-        }
-    }
+    service::main("claploc-inekf", run)
 }
 
 #[derive(Clone, Copy, Default)]
@@ -184,11 +173,7 @@ impl Service {
 }
 
 fn run(args: Args) -> Result<(), String> {
-    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
-    if let Some(p) = args.prefix {
-        config.runtime.prefix = p;
-        config.validate().map_err(|e| e.to_string())?;
-    }
+    let config = args.service.load()?;
     let filter = Inekf::new(&config.inekf, ImuHold::Previous).map_err(|e| e.to_string())?;
     let rt = Runtime::new(NAME, &config.runtime)
         .map_err(|e| e.to_string())?
@@ -208,7 +193,8 @@ fn run(args: Args) -> Result<(), String> {
         reinitialised: true,
         out: Odometry::default(),
     };
-    let mut publish_errors = 0u64;
+    let mut publish_errors = ThinnedLog::new(NAME, "publish");
+    let mut read_errors = ThinnedLog::new(NAME, "read");
 
     let exit = rt
         .run(&[&imu, &kinematics], None, |wake| {
@@ -220,20 +206,17 @@ fn run(args: Args) -> Result<(), String> {
                     if service.imu(&rt, s)
                         && let Err(e) = odometry.publish(&service.out)
                     {
-                        publish_errors += 1;
-                        if publish_errors == 1 {
-                            eprintln!("{NAME}: warning: {e}");
-                        }
+                        publish_errors.error(&e);
                     }
                 });
                 for e in [k.err(), i.err()].into_iter().flatten() {
-                    eprintln!("{NAME}: {e}");
+                    read_errors.error(&e);
                 }
             }
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;
-    eprintln!(
+    tracing::info!(
         "{NAME}: leaving ({exit:?}); rejected: {}",
         service.filter.counters()
     );

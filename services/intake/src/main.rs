@@ -12,11 +12,11 @@
 //! 2 with a one-line message when it cannot start.
 
 use clap::Parser;
+use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Publisher, Runtime, Wake, monotonic_ns, topics};
 use intake::adapter::{Adapter, AdapterEvent};
 use intake::udp::{Datagram, UdpInput};
 use intake::{FrameValidator, Offer, RateLimiter, RejectLog, reason};
-use rt_config::Config;
 use shared_types::LandmarkFrame;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -29,12 +29,8 @@ const NAME: &str = "intake";
 #[derive(Parser, Debug)]
 #[command(name = "claploc-intake", version)]
 struct Args {
-    /// Config file (TOML); the built-in defaults without it.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// iceoryx2 prefix of the stack (overrides `[runtime] prefix`).
-    #[arg(long, value_name = "P")]
-    prefix: Option<String>,
+    #[command(flatten)]
+    service: ServiceArgs,
     /// Also play the `landmarks` records of this scenario file, at their pace.
     #[arg(long, value_name = "FILE", conflicts_with = "stdin")]
     scenario: Option<PathBuf>,
@@ -43,30 +39,8 @@ struct Args {
     stdin: bool,
 }
 
-/// Logs to stderr (the journal on the robot) through `tracing`, filtered by
-/// `CLAPLOC_LOG` (env-filter syntax, e.g. `info` or
-/// `claploc_intake=debug,warn`; default `info`).
-fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_env("CLAPLOC_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_ansi(false)
-        .with_target(false)
-        .try_init();
-}
-
 fn main() -> ExitCode {
-    let args = Args::parse();
-    init_logging();
-    match run(args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("claploc-intake: {e}");
-            ExitCode::from(2)
-        }
-    }
+    service::main("claploc-intake", run)
 }
 
 /// Datagrams read from the UDP socket per tick at most (a flood beyond it
@@ -81,7 +55,7 @@ struct Intake {
     limiter: RateLimiter,
     log: RejectLog,
     out: LandmarkFrame,
-    publish_errors: u64,
+    publish_errors: ThinnedLog,
     last_error_ns: u64,
 }
 
@@ -139,20 +113,13 @@ impl Intake {
 
     fn publish(&mut self, publisher: &Publisher<LandmarkFrame>, frame: &LandmarkFrame) {
         if let Err(e) = publisher.publish(frame) {
-            self.publish_errors += 1;
-            if self.publish_errors == 1 {
-                tracing::warn!("{NAME}: {e}");
-            }
+            self.publish_errors.error(&e);
         }
     }
 }
 
 fn run(args: Args) -> Result<(), String> {
-    let mut config = Config::load_or_default(args.config.as_deref()).map_err(|e| e.to_string())?;
-    if let Some(p) = args.prefix {
-        config.runtime.prefix = p;
-        config.validate().map_err(|e| e.to_string())?;
-    }
+    let config = args.service.load()?;
     let mut adapters: Vec<Adapter> = Vec::new();
     if let Some(path) = &args.scenario {
         adapters.push(Adapter::scenario_file(path)?);
@@ -185,7 +152,7 @@ fn run(args: Args) -> Result<(), String> {
         limiter: RateLimiter::new(config.intake.max_rate_hz),
         log: RejectLog::new(1_000_000_000),
         out: LandmarkFrame::default(),
-        publish_errors: 0,
+        publish_errors: ThinnedLog::new(NAME, "publish"),
         last_error_ns: 0,
     };
 

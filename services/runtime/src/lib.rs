@@ -23,6 +23,9 @@
 //!   tests; [`Backoff`]: the supervisor's restart delays; [`probe`]: the raw transport latency probe.
 //! * [`StampGate`]: an input's guard against stamps going backwards, with
 //!   a resync for a source that restarted its clock.
+//! * [`service`]: what every service `main` shares: `--config`/`--prefix`
+//!   ([`service::ServiceArgs`]), logging through `tracing` filtered by
+//!   `CLAPLOC_LOG`, thinned error logs for loops, the exit status.
 //!
 //! # A complete service
 //!
@@ -58,16 +61,16 @@
 //!                 out.header.stamp_ns = sample.header.stamp_ns;
 //!                 out.header.origin_ns = sample.header.origin_ns;
 //!                 if let Err(e) = odometry.publish(&out) {
-//!                     eprintln!("inekf: {e}");
+//!                     tracing::warn!("inekf: {e}");
 //!                 }
 //!             });
 //!             if let Err(e) = drained {
-//!                 eprintln!("inekf: {e}");
+//!                 tracing::warn!("inekf: {e}");
 //!             }
 //!         }
 //!         ControlFlow::Continue(())
 //!     })?;
-//!     eprintln!("inekf: leaving ({exit:?})");
+//!     tracing::info!("inekf: leaving ({exit:?})");
 //!     Ok(()) // ports, then the runtime and its node, drop here: nothing stale
 //! }
 //! ```
@@ -86,6 +89,7 @@ mod port;
 pub mod probe;
 pub mod process;
 mod runtime;
+pub mod service;
 pub mod shutdown;
 mod stamp;
 mod timer;

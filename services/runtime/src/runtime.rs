@@ -70,7 +70,7 @@ impl Runtime {
             None => ProcessSetup::default(),
         };
         for w in &setup.warnings {
-            eprintln!("{name}: warning: {w}");
+            tracing::warn!("{name}: {w}");
         }
         let health_period = Duration::from_secs_f64(1.0 / config.health_hz.clamp(0.01, 100.0));
         Self::create(name, &config.prefix, health_period, setup)
@@ -173,7 +173,7 @@ impl Runtime {
         if let Err(e) = self.health_pub.publish(&report) {
             // Health is best effort: say it once, keep the service running.
             if self.health_errors.replace(self.health_errors.get() + 1) == 0 {
-                eprintln!("{}: warning: health report not published: {e}", self.name);
+                tracing::warn!("{}: health report not published: {e}", self.name);
             }
         }
     }
