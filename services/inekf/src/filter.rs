@@ -206,7 +206,9 @@ pub struct Inekf {
     slot_foot: [Option<u8>; CAPACITY],
     gyro_bias: Vector3<f64>,
     accel_bias: Vector3<f64>,
-    cov: Covariance,
+    /// Boxed with `scratch` so that committing a step swaps two pointers,
+    /// not two 5.8 kB matrices.
+    cov: Box<Covariance>,
 
     // Time keeping.
     time: f64,
@@ -214,9 +216,9 @@ pub struct Inekf {
     last_kinematics: Option<f64>,
     counters: RejectCounters,
 
-    // Preallocated scratch.
-    scratch_a: Covariance,
-    scratch_b: Covariance,
+    /// Preallocated: a step computes its covariance here and, when it is
+    /// finite, swaps it with `cov`.
+    scratch: Box<Covariance>,
 }
 
 /// `m[3i.., 3j..]` as a 3x3 block.
@@ -234,6 +236,23 @@ fn set_block(m: &mut Covariance, i: usize, j: usize, b: &Matrix3<f64>) {
 fn add_block(m: &mut Covariance, i: usize, j: usize, b: &Matrix3<f64>) {
     let mut v = m.fixed_view_mut::<3, 3>(3 * i, 3 * j);
     v += b;
+}
+
+/// Every entry is finite. `x * 0` is zero for a finite `x` and NaN
+/// otherwise, and a NaN survives the sum: a branch-free pass in independent
+/// lanes that vectorises (an early-exit `all` over the entries does not).
+#[inline]
+fn all_finite(m: &Covariance) -> bool {
+    let s = m.as_slice();
+    let mut acc = [0.0f64; 8];
+    let chunks = s.chunks_exact(acc.len());
+    let tail = chunks.remainder().iter().fold(0.0, |a, x| a + x * 0.0);
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x * 0.0;
+        }
+    }
+    acc.iter().sum::<f64>() + tail == 0.0
 }
 
 /// Active block indices in storage order.
@@ -331,13 +350,12 @@ impl Inekf {
             slot_foot: [None; CAPACITY],
             gyro_bias: Vector3::zeros(),
             accel_bias: Vector3::zeros(),
-            cov: Covariance::zeros(),
+            cov: Box::new(Covariance::zeros()),
             time: 0.0,
             anchor: None,
             last_kinematics: None,
             counters: RejectCounters::default(),
-            scratch_a: Covariance::zeros(),
-            scratch_b: Covariance::zeros(),
+            scratch: Box::new(Covariance::zeros()),
         };
         f.reset(&Pose::IDENTITY);
         Ok(f)
@@ -355,7 +373,7 @@ impl Inekf {
         self.slot_foot = [None; CAPACITY];
         self.gyro_bias = Vector3::zeros();
         self.accel_bias = Vector3::zeros();
-        self.cov = Covariance::zeros();
+        self.cov.fill(0.0);
         let diag = [
             (PHI, self.initial_var[0]),
             (VEL, self.initial_var[1]),
@@ -616,10 +634,10 @@ impl Inekf {
         }
         let active = self.active();
         self.propagate_covariance(&active, &w, &a, dt, &g1, &g2);
-        if !self.scratch_a.iter().all(|x| x.is_finite()) {
+        if !all_finite(&self.scratch) {
             return self.reject(RejectReason::NonFiniteResult);
         }
-        std::mem::swap(&mut self.cov, &mut self.scratch_a);
+        std::mem::swap(&mut self.cov, &mut self.scratch);
         self.rotation = rotation;
         self.velocity = velocity;
         self.position = position;
@@ -699,7 +717,8 @@ impl Inekf {
         n
     }
 
-    /// Writes the propagated covariance into `scratch_a` (uses `scratch_b`).
+    /// Writes the propagated covariance `Phi (P + Ad Qc Ad^T dt) Phi^T` into
+    /// `scratch`, in place there.
     fn propagate_covariance(
         &mut self,
         active: &Active,
@@ -709,6 +728,9 @@ impl Inekf {
         g1: &Matrix3<f64>,
         g2: &Matrix3<f64>,
     ) {
+        let mut e = [(0, 0, Matrix3::zeros()); 8 + CAPACITY];
+        let ne = self.transition(w, a, dt, g1, g2, &mut e);
+        let e = &e[..ne];
         let act = active.as_slice();
         let r = self.rotation;
         // P + Ad Qc Ad^T dt. Ad's first block column is (R, [v]x R, [p]x R,
@@ -729,8 +751,8 @@ impl Inekf {
                 _ => self.contact_var,
             }
         };
-        let q = &mut self.scratch_b;
-        q.copy_from(&self.cov);
+        let q = &mut *self.scratch;
+        q.copy_from(&*self.cov);
         let group = &act[..act.len() - 2];
         for (n, &i) in group.iter().enumerate() {
             let li = lever(i) * (self.gyro_var * dt);
@@ -758,13 +780,11 @@ impl Inekf {
             &(Matrix3::identity() * (self.accel_bias_var * dt)),
         );
 
-        let mut e = [(0, 0, Matrix3::zeros()); 8 + CAPACITY];
-        let ne = self.transition(w, a, dt, g1, g2, &mut e);
-        let e = &e[..ne];
         // In place (see the entry order in `transition`): Phi * Q, row blocks
         // r += E[r, j] Q[j, .]; then (Phi Q) * Phi^T, column blocks
-        // c += (Phi Q)[., j] E[c, j]^T.
-        let q = &mut self.scratch_b;
+        // c += (Phi Q)[., j] E[c, j]^T, on the upper block triangle only (rows
+        // up to c in storage order; the active list is ascending): the result
+        // is symmetric, the lower triangle is its mirror.
         for (row, j, ej) in e {
             for &c in act {
                 let b = ej * block(q, *j, c);
@@ -773,23 +793,20 @@ impl Inekf {
         }
         for (col, j, ej) in e {
             let et = ej.transpose();
-            for &rb in act {
+            for &rb in act.iter().take_while(|&&rb| rb <= *col) {
                 let b = block(q, rb, *j) * et;
                 add_block(q, rb, *col, &b);
             }
         }
-        // Symmetrise the active block in place; the result is in scratch_a.
-        let out = &mut self.scratch_b;
-        for (a, &i) in act.iter().enumerate() {
-            for &j in &act[..a] {
-                let b = (block(out, i, j) + block(out, j, i).transpose()) * 0.5;
-                set_block(out, i, j, &b);
-                set_block(out, j, i, &b.transpose());
+        // Mirror the upper triangle; make the diagonal blocks exactly symmetric.
+        for (n, &i) in act.iter().enumerate() {
+            let d = block(q, i, i);
+            set_block(q, i, i, &((d + d.transpose()) * 0.5));
+            for &j in &act[n + 1..] {
+                let b = block(q, i, j);
+                set_block(q, j, i, &b.transpose());
             }
-            let d = block(out, i, i);
-            set_block(out, i, i, &((d + d.transpose()) * 0.5));
         }
-        std::mem::swap(&mut self.scratch_a, &mut self.scratch_b);
     }
 
     // ------------------------------------------------------------ correction
@@ -814,12 +831,27 @@ impl Inekf {
         pos: &[Vector3<f64>],
         var: &[Vector3<f64>],
     ) -> Result<(), RejectReason> {
-        // Callers pass distinct occupied slots, at most CAPACITY of them.
+        // Callers pass distinct occupied slots, at most CAPACITY of them. One
+        // monomorphised update per measurement size: fixed-length inner loops.
         let m = slots.len().min(pos.len()).min(var.len()).min(CAPACITY);
-        if m == 0 {
-            return Ok(());
+        const _: () = assert!(CAPACITY == 4, "correct() dispatches 1 to 4 feet");
+        match m {
+            0 => Ok(()),
+            1 => self.correct_n::<3>(slots, pos, var),
+            2 => self.correct_n::<6>(slots, pos, var),
+            3 => self.correct_n::<9>(slots, pos, var),
+            _ => self.correct_n::<MEAS>(slots, pos, var),
         }
-        let n_meas = 3 * m;
+    }
+
+    /// [`Inekf::correct`] for `N / 3` feet (the first `N / 3` of `slots`).
+    fn correct_n<const N: usize>(
+        &mut self,
+        slots: &[usize],
+        pos: &[Vector3<f64>],
+        var: &[Vector3<f64>],
+    ) -> Result<(), RejectReason> {
+        let m = N / 3;
         let active = self.active();
         // Scalar indices of the active state.
         let mut rows = [0usize; DIM];
@@ -832,56 +864,71 @@ impl Inekf {
         }
         let rows = &rows[..n];
         let r = self.rotation;
-        let p_cov = &self.cov;
-        // Innovation z and P H^T (by scalar state index).
-        let mut z = [0.0; MEAS];
-        let mut pht = [[0.0; MEAS]; DIM];
+        // Column-major storage: entry (i, j) at `j * DIM + i`; symmetric.
+        let p = self.cov.as_slice();
+        // Innovation z and P H^T (by scalar state index; inactive rows zero).
+        let mut z = [0.0; N];
+        let mut pht = [[0.0; N]; DIM];
         for (k, &slot) in slots[..m].iter().enumerate() {
             let zk = r * pos[k] + self.position - self.contacts[slot];
-            let fb = foot_block(slot);
-            for a in 0..3 {
-                z[3 * k + a] = zk[a];
+            let (foot_col, pos_col) = (3 * foot_block(slot), 3 * POS);
+            for c in 0..3 {
+                z[3 * k + c] = zk[c];
+                let foot = &p[(foot_col + c) * DIM..][..DIM];
+                let body = &p[(pos_col + c) * DIM..][..DIM];
                 for &i in rows {
-                    pht[i][3 * k + a] = p_cov[(i, 3 * fb + a)] - p_cov[(i, 3 * POS + a)];
+                    pht[i][3 * k + c] = foot[i] - body[i];
                 }
             }
         }
         // S = H P H^T + N.
-        let mut s_mat = [[0.0; MEAS]; MEAS];
+        let mut s_mat = [[0.0; N]; N];
         for (k, &slot) in slots[..m].iter().enumerate() {
-            let fb = foot_block(slot);
             let noise = r * Matrix3::from_diagonal(&var[k]) * r.transpose();
-            for a in 0..3 {
-                let row = 3 * k + a;
-                for col in 0..n_meas {
-                    s_mat[row][col] = pht[3 * fb + a][col] - pht[3 * POS + a][col];
+            let fb = foot_block(slot);
+            for c in 0..3 {
+                let row = &mut s_mat[3 * k + c];
+                for col in 0..N {
+                    row[col] = pht[3 * fb + c][col] - pht[3 * POS + c][col];
                 }
                 for b in 0..3 {
-                    s_mat[row][3 * k + b] += noise[(a, b)];
+                    row[3 * k + b] += noise[(c, b)];
                 }
             }
         }
         // S is symmetric in exact arithmetic; use its lower triangle.
-        let Some(l) = cholesky(&s_mat, n_meas) else {
+        let Some(l) = cholesky(&s_mat) else {
             return self.reject(RejectReason::SingularInnovation);
         };
-        // w = L^-1 z; M = P H^T L^-T (row i solves L m_i = pht_i).
-        let w = forward_solve(&l, n_meas, &z);
-        let mut gain = [[0.0; MEAS]; DIM];
+        // w = L^-1 z; M = P H^T L^-T (row i solves L m_i = pht_i), stored
+        // transposed (`gain_t[c][i] = M[i, c]`, zero on inactive rows) so that
+        // the update below runs down contiguous columns.
+        let w = forward_solve(&l, &z);
+        let mut gain_t = [[0.0; DIM]; N];
         let mut delta = [0.0; DIM];
         for &i in rows {
-            gain[i] = forward_solve(&l, n_meas, &pht[i]);
-            delta[i] = (0..n_meas).map(|c| gain[i][c] * w[c]).sum();
+            let m_i = forward_solve(&l, &pht[i]);
+            delta[i] = dot(&m_i, &w);
+            for (g, x) in gain_t.iter_mut().zip(m_i) {
+                g[i] = x;
+            }
         }
-        // P' = P - M M^T on the active block.
-        let out = &mut self.scratch_a;
-        out.copy_from(p_cov);
-        for (a, &i) in rows.iter().enumerate() {
-            for &j in &rows[..=a] {
-                let mm: f64 = (0..n_meas).map(|c| gain[i][c] * gain[j][c]).sum();
-                let v = p_cov[(i, j)] - mm;
-                out[(i, j)] = v;
-                out[(j, i)] = v;
+        // P' = P - M M^T, every active column whole (inactive rows have a zero
+        // gain and stay zero). Exactly symmetric without mirroring: entry
+        // (i, j) sums the same products `m_i[c] m_j[c]` in the same order as
+        // (j, i), and P is exactly symmetric.
+        let out = self.scratch.as_mut_slice();
+        out.copy_from_slice(p);
+        for &j in rows {
+            let m_j: [f64; N] = std::array::from_fn(|c| gain_t[c][j]);
+            let col = &mut out[j * DIM..][..DIM];
+            let p_col = &p[j * DIM..][..DIM];
+            for i in 0..DIM {
+                let mut mm = 0.0;
+                for c in 0..N {
+                    mm += gain_t[c][i] * m_j[c];
+                }
+                col[i] = p_col[i] - mm;
             }
         }
         let part = |b: usize| Vector3::new(delta[3 * b], delta[3 * b + 1], delta[3 * b + 2]);
@@ -908,10 +955,10 @@ impl Inekf {
             .chain(&accel_bias)
             .chain(contacts.iter().flat_map(|c| c.iter()))
             .all(|x| x.is_finite());
-        if !mean_finite || !self.scratch_a.iter().all(|x| x.is_finite()) {
+        if !mean_finite || !all_finite(&self.scratch) {
             return self.reject(RejectReason::NonFiniteResult);
         }
-        std::mem::swap(&mut self.cov, &mut self.scratch_a);
+        std::mem::swap(&mut self.cov, &mut self.scratch);
         self.rotation = rotation;
         self.velocity = velocity;
         self.position = position;
@@ -988,7 +1035,7 @@ impl Inekf {
             }
             max_diag = max_diag.max(self.cov[(i, i)]);
         }
-        let mut m = self.cov;
+        let mut m = *self.cov;
         let eps = 1e-9 * (max_diag + 1e-12);
         for i in 0..DIM {
             m[(i, i)] += if is_active[i / 3] { eps } else { 1.0 };
@@ -1132,13 +1179,13 @@ impl Inekf {
     }
 }
 
-/// Lower Cholesky factor of the leading `n x n` block of a symmetric matrix
-/// (its lower triangle is read); `None` unless positive definite and finite.
+/// Lower Cholesky factor of a symmetric matrix (its lower triangle is
+/// read); `None` unless positive definite and finite.
 // Textbook index loops: the row and column indices address two matrices.
 #[allow(clippy::needless_range_loop)]
-fn cholesky(s: &[[f64; MEAS]; MEAS], n: usize) -> Option<[[f64; MEAS]; MEAS]> {
-    let mut l = [[0.0; MEAS]; MEAS];
-    for j in 0..n {
+fn cholesky<const N: usize>(s: &[[f64; N]; N]) -> Option<[[f64; N]; N]> {
+    let mut l = [[0.0; N]; N];
+    for j in 0..N {
         let mut d = s[j][j];
         for k in 0..j {
             d -= l[j][k] * l[j][k];
@@ -1148,7 +1195,7 @@ fn cholesky(s: &[[f64; MEAS]; MEAS], n: usize) -> Option<[[f64; MEAS]; MEAS]> {
         }
         let d = d.sqrt();
         l[j][j] = d;
-        for i in j + 1..n {
+        for i in j + 1..N {
             let mut x = s[i][j];
             for k in 0..j {
                 x -= l[i][k] * l[j][k];
@@ -1159,11 +1206,11 @@ fn cholesky(s: &[[f64; MEAS]; MEAS], n: usize) -> Option<[[f64; MEAS]; MEAS]> {
     Some(l)
 }
 
-/// `L^-1 b` for the lower triangular `n x n` factor `L`.
+/// `L^-1 b` for the lower triangular factor `L`.
 #[allow(clippy::needless_range_loop)]
-fn forward_solve(l: &[[f64; MEAS]; MEAS], n: usize, b: &[f64; MEAS]) -> [f64; MEAS] {
-    let mut y = [0.0; MEAS];
-    for i in 0..n {
+fn forward_solve<const N: usize>(l: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
+    let mut y = [0.0; N];
+    for i in 0..N {
         let mut x = b[i];
         for k in 0..i {
             x -= l[i][k] * y[k];
@@ -1171,6 +1218,12 @@ fn forward_solve(l: &[[f64; MEAS]; MEAS], n: usize, b: &[f64; MEAS]) -> [f64; ME
         y[i] = x / l[i][i];
     }
     y
+}
+
+/// `a . b`.
+#[inline]
+fn dot<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]
@@ -1350,7 +1403,7 @@ mod tests {
                 p0.fixed_columns_mut::<3>(3 * b).fill(0.0);
             }
         }
-        f.cov = p0;
+        *f.cov = p0;
         let (gyro, accel, dt) = ([0.4, -0.2, 0.9], [0.3, 0.1, 9.7], 0.01);
         let w = Vector3::from(gyro) - f.gyro_bias;
         let a = Vector3::from(accel) - f.accel_bias;
@@ -1405,7 +1458,7 @@ mod tests {
         }
         let dense = phi * (p0 + g * qc * g.transpose() * dt) * phi.transpose();
         f.propagate(&gyro, &accel, dt).unwrap();
-        let err = (f.cov - dense).amax();
+        let err = (*f.cov - dense).amax();
         assert!(err < 1e-15 * dense.amax().max(1.0) * 100.0, "error {err}");
     }
 
