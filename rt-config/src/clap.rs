@@ -45,6 +45,11 @@ pub struct ClapConfig {
     pub foreign_gate: bool,
     /// Margin of the foreign gate beyond the outermost landmark lines, m. Default 0.5.
     pub foreign_margin_m: f64,
+    /// Pair hypotheses placing the robot farther than this beyond the
+    /// field's border (the carpet it walks on) are not generated: no robot
+    /// stands there, but a neighbouring field's features matched to ours put
+    /// it there, m. Default 0.5.
+    pub area_margin_m: f64,
 }
 
 impl Default for ClapConfig {
@@ -64,6 +69,7 @@ impl Default for ClapConfig {
             refine_rounds: 2,
             foreign_gate: true,
             foreign_margin_m: 0.5,
+            area_margin_m: 0.5,
         }
     }
 }
@@ -96,6 +102,7 @@ impl ClapConfig {
         v.positive("clap.refine_gate_sigmas", self.refine_gate_sigmas);
         v.count_in_range("clap.refine_rounds", self.refine_rounds, 1, 20);
         v.non_negative("clap.foreign_margin_m", self.foreign_margin_m);
+        v.non_negative("clap.area_margin_m", self.area_margin_m);
     }
 }
 
@@ -103,7 +110,10 @@ impl ClapConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VerifierConfig {
-    /// Rate of the verifier, Hz. Default 2.
+    /// Rate of the verifier, Hz. Default 8: after a kidnap the answer then
+    /// waits for the pool's turnover (`pool_frames` frames), not for the
+    /// schedule (measured in the README: same-half kidnap recovery 1.0 s at
+    /// 2 Hz, 0.6 s at 8 Hz).
     pub rate_hz: f64,
     /// Landmark frames pooled. Default 20.
     pub pool_frames: usize,
@@ -122,7 +132,7 @@ pub struct VerifierConfig {
 impl Default for VerifierConfig {
     fn default() -> Self {
         Self {
-            rate_hz: 2.0,
+            rate_hz: 8.0,
             pool_frames: 20,
             iterations: 8,
             trim_share: 0.3,

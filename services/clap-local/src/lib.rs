@@ -12,6 +12,9 @@
 //!    `p = m_w - R(theta) m_b` (`m` the pair's midpoint; equal to the paper's
 //!    `p1w - R p1b` without noise, half the lever arm with it). Same-label
 //!    pairs give both orderings: the mirrored hypothesis, heading + pi (eq. 2).
+//!    Hypotheses placing the robot beyond the field's border plus
+//!    `clap.area_margin_m` are not generated (no robot stands there; a
+//!    neighbouring field's features matched to ours put it there).
 //!    The compatibility tolerance is `clap.tolerance_sigmas` standard
 //!    deviations of the observed distance, from the vision error model of both
 //!    ranges. Each hypothesis carries a weight, the inverse of its geometric
@@ -163,6 +166,9 @@ pub struct ClapLocal {
     by_label: [Vec<u16>; Label::COUNT],
     /// Largest |x| and |y| of the map's landmarks: the outermost lines, m.
     extent: [f64; 2],
+    /// Largest |x| and |y| of a hypothesis' position (the field with its
+    /// border plus `clap.area_margin_m`), m; infinite with [`Self::with_map`].
+    area: [f64; 2],
     obs: Vec<Observation>,
     hyps: Vec<PairHypothesis>,
     /// Indices of the hypotheses within `delta_t` of the prior.
@@ -175,11 +181,16 @@ pub struct ClapLocal {
 impl ClapLocal {
     /// Builds the local path for the config's field and parameters.
     pub fn new(config: &Config) -> Result<Self, ConfigError> {
-        let map = config.field_dimensions()?.landmark_map().landmarks;
-        Ok(Self::with_map(&config.clap, &config.vision, map))
+        let field = config.field_dimensions()?;
+        let mut local =
+            Self::with_map(&config.clap, &config.vision, field.landmark_map().landmarks);
+        let m = field.border + config.clap.area_margin_m;
+        local.area = [field.length / 2.0 + m, field.width / 2.0 + m];
+        Ok(local)
     }
 
-    /// Builds the local path for an explicit map.
+    /// Builds the local path for an explicit map (no field area: hypotheses
+    /// anywhere are generated).
     pub fn with_map(cfg: &ClapConfig, vision: &VisionConfig, map: Vec<MapLandmark>) -> Self {
         let index = PairIndex::new(&map);
         let extent = map.iter().fold([0.0f64; 2], |e, l| {
@@ -203,6 +214,7 @@ impl ClapLocal {
             }),
             map,
             extent,
+            area: [f64::INFINITY; 2],
             cfg: cfg.clone(),
             vision: vision.clone(),
             assoc: [None; MAX_LANDMARKS],
@@ -380,11 +392,6 @@ impl ClapLocal {
                     // also the mirrored ordering, direction reversed
                     let n_orders = if same { 2 } else { 1 };
                     for order in 0..n_orders {
-                        if self.hyps.len() == self.hyps.capacity() {
-                            self.truncated = true;
-                            self.counters[reason::HYPOTHESES_TRUNCATED] += 1;
-                            continue;
-                        }
                         let (m1, m2, sign, angle_w) = if order == 0 {
                             (mp.i, mp.j, 1.0, mp.angle)
                         } else {
@@ -399,6 +406,15 @@ impl ClapLocal {
                             mp.mid[1] - (s * mid_b[0] + c * mid_b[1]),
                             angle_w - heading_body,
                         );
+                        // off the carpet (NaN too): no robot stands there
+                        if !(pose.x.abs() <= self.area[0] && pose.y.abs() <= self.area[1]) {
+                            continue;
+                        }
+                        if self.hyps.len() == self.hyps.capacity() {
+                            self.truncated = true;
+                            self.counters[reason::HYPOTHESES_TRUNCATED] += 1;
+                            continue;
+                        }
                         self.hyps.push(PairHypothesis {
                             pose,
                             weight,

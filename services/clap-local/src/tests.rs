@@ -524,3 +524,50 @@ proptest! {
         prop_assert_eq!(clap.foreign_observations(&prior), 0);
     }
 }
+
+#[test]
+fn hypotheses_off_the_carpet_are_not_generated() {
+    let mut cfg = Config::default();
+    cfg.clap.max_landmarks = 32;
+    let d = cfg.field_dimensions().unwrap();
+    let mut clap = ClapLocal::new(&cfg).unwrap();
+    // on our field, looking at the neighbouring field only
+    let truth = Pose::new(1.8, 3.0, 1.6);
+    let theirs = visible(&truth, &neighbour_map(&cfg), 110f64.to_radians(), 8.0);
+    assert!(theirs.len() >= 3);
+    let obs = observe(&truth, &theirs);
+    // without the area, their features matched to ours put the robot on
+    // the neighbouring field's spot of our field, shifted off our carpet
+    let mut anywhere = ClapLocal::with_map(&cfg.clap, &cfg.vision, clap.map().to_vec());
+    anywhere.set_observations(obs.iter().copied());
+    anywhere.generate();
+    let shift = d.width + 2.0 * d.border;
+    let shifted = Pose::new(truth.x, truth.y - shift, truth.theta);
+    let at = |hyps: &[PairHypothesis], p: &Pose| {
+        hyps.iter()
+            .filter(|h| h.pose.distance(p) < 1e-6 && h.pose.heading_error(p) < 1e-6)
+            .count()
+    };
+    let n = theirs.len();
+    assert_eq!(at(anywhere.hypotheses(), &shifted), n * (n - 1) / 2);
+    clap.set_observations(obs);
+    clap.generate();
+    let (ax, ay) = (
+        d.length / 2.0 + d.border + cfg.clap.area_margin_m,
+        d.width / 2.0 + d.border + cfg.clap.area_margin_m,
+    );
+    assert!(clap.hypotheses().len() < anywhere.hypotheses().len());
+    assert!(
+        clap.hypotheses()
+            .iter()
+            .all(|h| h.pose.x.abs() <= ax && h.pose.y.abs() <= ay)
+    );
+    assert_eq!(at(clap.hypotheses(), &shifted), 0);
+    // every hypothesis on the carpet is still there
+    let on_carpet = anywhere
+        .hypotheses()
+        .iter()
+        .filter(|h| h.pose.x.abs() <= ax && h.pose.y.abs() <= ay)
+        .count();
+    assert_eq!(clap.hypotheses().len(), on_carpet);
+}
