@@ -48,22 +48,9 @@ fn wrap(a: f64) -> f64 {
     claploc_geometry::wrap_angle(a)
 }
 
-/// How the test hands the simulator's IMU samples to the filter.
-#[derive(Clone, Copy, PartialEq)]
-enum Imu {
-    /// As written.
-    Raw,
-    /// Re-expressed for the exact zero-order-hold model. The simulator backs
-    /// its IMU out of the first-order rule `v' = v + (R a + g) dt` (see
-    /// claploc-sim's docs), the filter (like the reference implementation)
-    /// integrates a constant sample exactly, `v' = v + (R Gamma_1(w dt) a +
-    /// g) dt`. `a' = Gamma_1(w dt)^-1 a` gives the filter the simulator's
-    /// velocity step exactly; the position steps then differ by
-    /// `R (Gamma_2 Gamma_1^-1 - I/2) a dt^2`, about 1e-9 m per step.
-    ExactZoh,
-}
-
-fn run(opts: SimOptions, imu_mode: Imu) -> Errors {
+/// The simulator's IMU samples go to the filter as written: both use the
+/// exact zero-order-hold model (claploc-sim's docs).
+fn run(opts: SimOptions) -> Errors {
     let mut sim = Simulator::new(opts).unwrap();
     let mut f = Inekf::new(&InekfConfig::default(), ImuHold::Previous).unwrap();
     let s0 = sim.true_state();
@@ -86,13 +73,8 @@ fn run(opts: SimOptions, imu_mode: Imu) -> Errors {
             }
             _ => {}
         });
-        let (t, gyro, mut accel) = imu.expect("raw IMU every tick");
+        let (t, gyro, accel) = imu.expect("raw IMU every tick");
         assert_eq!(t, truth.t);
-        if imu_mode == Imu::ExactZoh {
-            let dt = 1.0 / f64::from(claploc_sim::IMU_HZ);
-            let g1 = claploc_inekf::so3::gamma1(&(Vector3::from(gyro) * dt));
-            accel = (g1.try_inverse().unwrap() * Vector3::from(accel)).into();
-        }
         f.imu(t, gyro, accel).unwrap();
         if let Some((tk, n)) = n_feet {
             f.kinematics(tk, &feet[..n]).unwrap();
@@ -129,7 +111,7 @@ fn walk(seed: u64) -> SimOptions {
 #[test]
 fn noisy_walk_stays_within_the_drift_velocity_and_tilt_bounds() {
     for seed in [1, 2] {
-        let e = run(walk(seed), Imu::Raw);
+        let e = run(walk(seed));
         eprintln!("seed {seed}: {e:?}");
         assert!(
             e.distance > 0.8 * 0.3 * DURATION,
@@ -163,8 +145,13 @@ fn noisy_walk_stays_within_the_drift_velocity_and_tilt_bounds() {
 
 #[test]
 fn noiseless_walk_matches_the_truth_to_a_millimetre() {
-    let e = run(walk(1).noiseless(), Imu::ExactZoh);
-    eprintln!("noiseless, exact-ZOH samples: {e:?}");
+    let e = run(walk(1).noiseless());
+    eprintln!("noiseless: {e:?}");
+    assert!(
+        e.distance > 0.8 * 0.3 * DURATION,
+        "walked only {} m",
+        e.distance
+    );
     assert!(e.max_position < 1e-3, "position error {} m", e.max_position);
     assert!(
         e.max_velocity < 1e-3,
@@ -172,18 +159,4 @@ fn noiseless_walk_matches_the_truth_to_a_millimetre() {
         e.max_velocity
     );
     assert!(e.final_yaw.abs() < 1e-3, "yaw error {} rad", e.final_yaw);
-    // As written, the simulator's first-order samples differ from the exact
-    // model by O(|w dt| |a| dt) per step: millimetres over the minute.
-    let raw = run(walk(1).noiseless(), Imu::Raw);
-    eprintln!("noiseless, raw samples: {raw:?}");
-    assert!(
-        raw.max_position < 5e-3,
-        "position error {} m",
-        raw.max_position
-    );
-    assert!(
-        raw.max_velocity < 1e-3,
-        "velocity error {} m/s",
-        raw.max_velocity
-    );
 }

@@ -8,22 +8,26 @@
 //! falls pivoting about the feet) and sampled on the 500 Hz grid
 //! `t_k = k / 500`. The true state `(R_k, p_k, v_k)` and the IMU sample `k`
 //! (gyro `w_k`, specific force `a_k`, body frame, written at `t_k`) are
-//! defined together so that zero-order-hold integration reproduces the true
-//! states exactly (to rounding), with `dt = 0.002 s` and `g = (0, 0, -9.81)`:
+//! defined together so that the exact integration of the sample held
+//! constant over `[t_k, t_{k+1}]` (zero-order hold, what the InEKF and the
+//! reference implementation integrate) reproduces the true states to
+//! rounding, with `dt = 0.002 s`, `g = (0, 0, -9.81)` and `phi_k = w_k dt`:
 //!
 //! ```text
-//! R_{k+1} = R_k Exp(w_k dt)
-//! v_{k+1} = v_k + (R_k a_k + g) dt
-//! p_{k+1} = p_k + v_k dt + (R_k a_k + g) dt^2 / 2
+//! R_{k+1} = R_k Exp(phi_k)
+//! v_{k+1} = v_k + (R_k Gamma_1(phi_k) a_k + g) dt
+//! p_{k+1} = p_k + v_k dt + (R_k Gamma_2(phi_k) a_k + g / 2) dt^2
 //! ```
 //!
-//! To get there, the planned attitude and velocity are sampled at `t_{k+1}`
-//! and the IMU is backed out of consecutive states: `w_k = Log(R_k^T
-//! R_{k+1}) / dt`, `a_k = R_k^T ((v_{k+1} - v_k) / dt - g)`; the position is
-//! the integral above (so it differs from the planned path by the trapezoid
-//! rule's error, micrometres, never the other way round). Truth records
-//! (100 Hz) are the planar part of `(R_k, p_k)`: the body origin on the ground
-//! plane and the heading of the body x axis.
+//! (`Gamma_m(phi) = sum_n [phi]x^n / (n + m)!`: `Gamma_1` is the integral
+//! of the rotation over the step, `Gamma_2` its double integral.) To get
+//! there, the planned attitude and velocity are sampled at `t_{k+1}` and the
+//! IMU is backed out of consecutive states: `w_k = Log(R_k^T R_{k+1}) / dt`,
+//! `a_k = Gamma_1(phi_k)^-1 R_k^T ((v_{k+1} - v_k) / dt - g)`; the position
+//! is the double integral above (so it differs from the planned path by
+//! micrometres, never the other way round). Truth records (100 Hz) are the
+//! planar part of `(R_k, p_k)`: the body origin on the ground plane and the
+//! heading of the body x axis.
 //!
 //! Leg kinematics (500 Hz, the IMU's timestamps): two feet alternate stance
 //! with double support; a stance foot is fixed at a world point `d` and

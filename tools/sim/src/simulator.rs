@@ -226,13 +226,22 @@ impl Simulator {
             }
             None => (next.r, next.v),
         };
+        // The sample held constant over [t, t_next] that moves the state
+        // exactly to the planned attitude and velocity (crate docs): rate
+        // from the relative rotation, specific force from the velocity step
+        // through the inverse of the rotation's integral Gamma_1.
         let s = self.state;
         let rel = so3::mul(&so3::transpose(&s.r), &r_felt);
-        let w = so3::log(&rel).map(|x| x / dt);
-        let a_world: Vec3 = std::array::from_fn(|i| (v_felt[i] - s.v[i]) / dt);
-        let f_body = so3::mul_t_vec(&s.r, &std::array::from_fn(|i| a_world[i] - GRAVITY[i]));
+        let phi = so3::log(&rel);
+        let w = phi.map(|x| x / dt);
+        let dv_body = so3::mul_t_vec(
+            &s.r,
+            &std::array::from_fn(|i| (v_felt[i] - s.v[i]) / dt - GRAVITY[i]),
+        );
+        let f_body = so3::mul_vec(&so3::gamma1_inverse(&phi), &dv_body);
+        let dp = so3::mul_vec(&s.r, &so3::mul_vec(&so3::gamma2(&phi), &f_body));
         let p_felt: Vec3 =
-            std::array::from_fn(|i| s.p[i] + s.v[i] * dt + 0.5 * a_world[i] * dt * dt);
+            std::array::from_fn(|i| s.p[i] + s.v[i] * dt + (dp[i] + 0.5 * GRAVITY[i]) * dt * dt);
 
         if self.opts.raw_imu {
             let (gn, an) = (self.opts.gyro_noise, self.opts.accel_noise);
@@ -302,8 +311,9 @@ impl Simulator {
             out(&Record::Truth { t, pose: truth });
         }
 
-        // advance the true state: R_{k+1} = R_k Exp(w dt), v_{k+1} = v_k + a dt,
-        // p_{k+1} = p_k + v_k dt + a dt^2 / 2, then any unfelt jump
+        // advance the true state: R_{k+1} = R_k Exp(w dt), v_{k+1} the planned
+        // velocity, p_{k+1} the held sample's double integral, then any
+        // unfelt jump
         let mut p_next = p_felt;
         if let Some(j) = &jump {
             let q = j.transform_point([p_felt[0], p_felt[1]]);

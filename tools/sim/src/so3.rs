@@ -79,6 +79,66 @@ pub fn exp(w: &Vec3) -> Mat3 {
     m
 }
 
+/// Angle below which [`gamma2`] and [`gamma1_inverse`] use their Taylor
+/// series, rad: there the series truncated after theta^8 err by < 1e-17,
+/// while the closed forms lose up to 1e-13 to cancellation.
+const SERIES_BELOW: f64 = 0.1;
+
+/// `I + a K + b K^2` with `K = [w]x`.
+fn quadratic(w: &Vec3, a: f64, b: f64) -> Mat3 {
+    let k = [[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]];
+    let k2 = mul(&k, &k);
+    let mut m = IDENTITY;
+    for i in 0..3 {
+        for j in 0..3 {
+            m[i][j] += a * k[i][j] + b * k2[i][j];
+        }
+    }
+    m
+}
+
+/// `Gamma_2(w) = sum_n [w]x^n / (n + 2)!`, the double integral of the
+/// rotation: a constant body rate `w / dt` and specific force `f` held over
+/// `dt` move the position by `R Gamma_2(w) f dt^2` (plus `v dt + g dt^2 / 2`).
+pub fn gamma2(w: &Vec3) -> Mat3 {
+    let t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+    let t = t2.sqrt();
+    let (c, e) = if t < SERIES_BELOW {
+        let (t4, t6, t8) = (t2 * t2, t2 * t2 * t2, t2 * t2 * t2 * t2);
+        (
+            1.0 / 6.0 - t2 / 120.0 + t4 / 5040.0 - t6 / 362_880.0 + t8 / 39_916_800.0,
+            1.0 / 24.0 - t2 / 720.0 + t4 / 40_320.0 - t6 / 3_628_800.0 + t8 / 479_001_600.0,
+        )
+    } else {
+        (
+            (t - t.sin()) / (t2 * t),
+            (t2 + 2.0 * t.cos() - 2.0) / (2.0 * t2 * t2),
+        )
+    };
+    let mut m = quadratic(w, c, e);
+    for (i, row) in m.iter_mut().enumerate() {
+        row[i] -= 0.5;
+    }
+    m
+}
+
+/// `Gamma_1(w)^-1`, the inverse of the left Jacobian `Gamma_1(w) = sum_n
+/// [w]x^n / (n + 1)!` (the integral of the rotation over the step): `I - K/2
+/// + (1 - (t/2) cot(t/2)) / t^2 K^2` with `K = [w]x`, `t = |w| < 2 pi`.
+pub fn gamma1_inverse(w: &Vec3) -> Mat3 {
+    let t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+    let t = t2.sqrt();
+    let h = if t < SERIES_BELOW {
+        let (t4, t6, t8) = (t2 * t2, t2 * t2 * t2, t2 * t2 * t2 * t2);
+        // (x/2) cot(x/2) = sum_n (-1)^n B_2n x^2n / (2n)!
+        1.0 / 12.0 + t2 / 720.0 + t4 / 30_240.0 + t6 / 1_209_600.0 + t8 / 47_900_160.0
+    } else {
+        let half = 0.5 * t;
+        (1.0 - half * half.cos() / half.sin()) / t2
+    };
+    quadratic(w, -0.5, h)
+}
+
 /// The logarithm map, inverse of [`exp`] for rotations by less than pi.
 pub fn log(r: &Mat3) -> Vec3 {
     let tr = r[0][0] + r[1][1] + r[2][2];
@@ -126,6 +186,43 @@ mod tests {
             for i in 0..3 {
                 assert!((back[i] - w[i]).abs() < 1e-12, "{w:?} -> {back:?}");
             }
+        }
+    }
+
+    /// `sum_n [w]x^n / (n + m)!` term by term.
+    fn gamma_series(w: &Vec3, m: u32) -> Mat3 {
+        let k = [[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]];
+        let mut term = IDENTITY;
+        let mut fact: f64 = (1..=m).map(f64::from).product();
+        let mut sum = term.map(|row| row.map(|x| x / fact));
+        for n in 1..40u32 {
+            term = mul(&term, &k);
+            fact *= f64::from(n + m);
+            for i in 0..3 {
+                for j in 0..3 {
+                    sum[i][j] += term[i][j] / fact;
+                }
+            }
+        }
+        sum
+    }
+
+    #[test]
+    fn gamma2_and_the_inverse_left_jacobian_on_both_sides_of_the_switch() {
+        for theta in [
+            0.0, 1e-9, 1e-4, 0.02, 0.099_999, 0.1, 0.100_001, 0.7, 2.0, 3.1, 5.0,
+        ] {
+            let n = (0.09f64 + 0.25 + 0.64).sqrt();
+            let w = [0.3 / n * theta, -0.5 / n * theta, 0.8 / n * theta];
+            assert!(
+                close(&gamma2(&w), &gamma_series(&w, 2), 1e-13),
+                "Gamma_2 at {theta}"
+            );
+            let product = mul(&gamma_series(&w, 1), &gamma1_inverse(&w));
+            assert!(
+                close(&product, &IDENTITY, 1e-12),
+                "Gamma_1^-1 at {theta}: {product:?}"
+            );
         }
     }
 

@@ -16,9 +16,33 @@ fn noiseless(kind: TrajectoryKind) -> SimOptions {
     .noiseless()
 }
 
-/// Integrates the IMU by zero-order hold from the header's initial pose at
-/// rest and returns the largest planar position and heading error against
-/// the truth records, plus the integrated state at the end.
+/// `sum_n [phi]x^n / (n + m)!`, summed term by term (independent of the
+/// simulator's closed forms).
+fn gamma_series(phi: &Vec3, m: u32) -> Mat3 {
+    let k = [
+        [0.0, -phi[2], phi[1]],
+        [phi[2], 0.0, -phi[0]],
+        [-phi[1], phi[0], 0.0],
+    ];
+    let mut fact: f64 = (1..=m).map(f64::from).product();
+    let mut term = so3::IDENTITY;
+    let mut sum = term.map(|row| row.map(|x| x / fact));
+    for n in 1..20u32 {
+        term = so3::mul(&term, &k);
+        fact *= f64::from(n + m);
+        for i in 0..3 {
+            for j in 0..3 {
+                sum[i][j] += term[i][j] / fact;
+            }
+        }
+    }
+    sum
+}
+
+/// Integrates the IMU exactly under zero-order hold (each sample constant
+/// until the next) from the header's initial pose at rest and returns the
+/// largest planar position and heading error against the truth records,
+/// plus the integrated state at the end.
 fn integrate(s: &Scenario, body_height: f64) -> (f64, f64, Vec3, Mat3) {
     let p0 = s.header.initial_pose.expect("initial pose");
     let mut r = so3::rot_z(p0.theta);
@@ -37,11 +61,12 @@ fn integrate(s: &Scenario, body_height: f64) -> (f64, f64, Vec3, Mat3) {
             max_yaw = max_yaw.max(yaw);
             truth.next();
         }
-        let ra = so3::mul_vec(&r, &imu.accel);
-        let a: Vec3 = std::array::from_fn(|i| ra[i] + GRAVITY[i]);
-        p = std::array::from_fn(|i| p[i] + v[i] * DT + 0.5 * a[i] * DT * DT);
-        v = std::array::from_fn(|i| v[i] + a[i] * DT);
-        r = so3::mul(&r, &so3::exp(&imu.gyro.map(|w| w * DT)));
+        let phi = imu.gyro.map(|w| w * DT);
+        let dv = so3::mul_vec(&r, &so3::mul_vec(&gamma_series(&phi, 1), &imu.accel));
+        let dp = so3::mul_vec(&r, &so3::mul_vec(&gamma_series(&phi, 2), &imu.accel));
+        p = std::array::from_fn(|i| p[i] + v[i] * DT + (dp[i] + 0.5 * GRAVITY[i]) * DT * DT);
+        v = std::array::from_fn(|i| v[i] + (dv[i] + GRAVITY[i]) * DT);
+        r = so3::mul(&r, &so3::exp(&phi));
     }
     (max_pos, max_yaw, p, r)
 }
