@@ -11,9 +11,10 @@ mod runner;
 
 pub use clap::ClapLocalizer;
 pub use odometry::{
-    DeadReckoning, OdometryChoice, OdometrySample, OdometrySource, odometry_stream,
+    DeadReckoning, OdometryChoice, OdometrySample, OdometrySource, RunError, choose_source,
+    odometry_stream, run_scenario_with,
 };
-pub use runner::{PoseOutput, PoseWriter, Row, run, status_name};
+pub use runner::{PoseOutput, PoseWriter, Row, Runner, run, status_name};
 
 use claploc_geometry::Pose;
 use scenario::Observation;

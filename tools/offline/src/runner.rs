@@ -68,43 +68,82 @@ pub fn run(
     mut on_row: impl FnMut(&Row) -> io::Result<()>,
     mut progress: impl FnMut(f64),
 ) -> io::Result<()> {
-    let mut next_frame = 0;
-    let n = odometry.len();
-    let step = (n / 200).max(1);
-    let mut was_fallen = false;
-    for (i, od) in odometry.iter().enumerate() {
+    let mut runner = Runner::new(landmarks, odometry.len());
+    for od in odometry {
+        on_row(&runner.sample(localizer, od))?;
+        runner.progress(&mut progress);
+    }
+    progress(1.0);
+    Ok(())
+}
+
+/// The event loop of [`run`], one odometry sample at a time, for sources
+/// that produce their samples while the localizer runs.
+pub struct Runner<'a> {
+    landmarks: &'a [LandmarkRecord],
+    next_frame: usize,
+    prev: Option<OdometrySample>,
+    was_fallen: bool,
+    done: usize,
+    total: usize,
+}
+
+impl<'a> Runner<'a> {
+    /// A run over `landmarks` (in time order) and `total` odometry samples to
+    /// come (for the progress share only).
+    pub fn new(landmarks: &'a [LandmarkRecord], total: usize) -> Self {
+        Self {
+            landmarks,
+            next_frame: 0,
+            prev: None,
+            was_fallen: false,
+            done: 0,
+            total,
+        }
+    }
+
+    /// Feeds the next odometry sample, after every landmark frame before it,
+    /// and gives its row; frames at the sample's own time come after the
+    /// sample.
+    pub fn sample(&mut self, localizer: &mut dyn Localizer, od: &OdometrySample) -> Row {
+        let landmarks = self.landmarks;
         // frames strictly before this sample: odometry interpolated to the frame time
-        while next_frame < landmarks.len() && landmarks[next_frame].t < od.t {
-            let f = &landmarks[next_frame];
-            if i > 0 {
-                let prev = &odometry[i - 1];
+        while let Some(f) = landmarks.get(self.next_frame).filter(|f| f.t < od.t) {
+            if let Some(prev) = &self.prev {
                 localizer.odometry(f.t, &interpolate(prev, od, f.t.max(prev.t)));
             }
             // a frame before the first odometry sample has no prior motion: it
             // is still given to the localizer (bootstrapping)
             localizer.landmarks(f.t, &f.observations);
-            next_frame += 1;
+            self.next_frame += 1;
         }
-        if od.fallen != was_fallen {
+        if od.fallen != self.was_fallen {
             localizer.fall(od.t, od.fallen);
-            was_fallen = od.fallen;
+            self.was_fallen = od.fallen;
         }
         localizer.odometry(od.t, &od.pose);
-        while next_frame < landmarks.len() && landmarks[next_frame].t == od.t {
-            let f = &landmarks[next_frame];
+        while let Some(f) = landmarks.get(self.next_frame).filter(|f| f.t == od.t) {
             localizer.landmarks(f.t, &f.observations);
-            next_frame += 1;
+            self.next_frame += 1;
         }
-        on_row(&Row {
+        self.prev = Some(*od);
+        self.done += 1;
+        Row {
             t: od.t,
             out: localizer.output(),
-        })?;
-        if i % step == 0 {
-            progress(i as f64 / n as f64);
         }
     }
-    progress(1.0);
-    Ok(())
+
+    /// Calls `progress` with the share done, every 1/200 of the total
+    /// (after the first sample and then every `total / 200`).
+    pub fn progress(&self, progress: &mut impl FnMut(f64)) {
+        let Some(i) = self.done.checked_sub(1) else {
+            return;
+        };
+        if i % (self.total / 200).max(1) == 0 {
+            progress(i as f64 / self.total.max(1) as f64);
+        }
+    }
 }
 
 /// Writes the poses CSV: `t,x,y,theta,status,local_support,global_support,reset`.

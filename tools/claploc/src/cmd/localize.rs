@@ -2,9 +2,10 @@
 
 pub use crate::methods::Method;
 use crate::progress;
-use claploc_offline::{OdometryChoice, PoseWriter};
+use claploc_offline::{OdometryChoice, PoseWriter, RunError};
 use std::io::BufWriter;
 use std::path::PathBuf;
+use std::time::Instant;
 
 /// Odometry sources.
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -35,20 +36,26 @@ pub struct Args {
     /// Config file (TOML); built-in defaults when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Print the wall time of each phase (read, run, flush) to stderr.
+    #[arg(long)]
+    timings: bool,
 }
 
 /// Runs the command.
 pub fn run(a: Args) -> Result<(), String> {
+    let start = Instant::now();
     let config =
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
     let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
+    let read = start.elapsed();
     let choice = match a.odometry {
         OdometryArg::Inekf => OdometryChoice::Inekf,
         OdometryArg::Records => OdometryChoice::Records,
         OdometryArg::Auto => OdometryChoice::Auto,
     };
-    let (_source, odometry) = claploc_offline::odometry_stream(&s, choice, &config.inekf)
-        .map_err(|e| format!("{}: {e}", a.scenario.display()))?;
+    let in_scenario = |e: String| format!("{}: {e}", a.scenario.display());
+    // before the output file exists: a scenario without the chosen source
+    claploc_offline::choose_source(&s, choice).map_err(in_scenario)?;
     // the field comes from the scenario's header (methods::config_for)
     let mut localizer = crate::methods::build(a.method, &config, &s.header)?;
     let file =
@@ -56,16 +63,113 @@ pub fn run(a: Args) -> Result<(), String> {
     let mut w =
         PoseWriter::new(BufWriter::with_capacity(1 << 20, file)).map_err(|e| e.to_string())?;
     let pb = progress::bar("localize");
-    claploc_offline::run(
+    claploc_offline::run_scenario_with(
+        &s,
+        choice,
+        &config.inekf,
         localizer.as_mut(),
-        &odometry,
-        &s.landmarks,
         |row| w.write(row),
         |f| pb.set_position((f * 1000.0) as u64),
     )
-    .map_err(|e| format!("{}: {e}", a.output.display()))?;
+    .map_err(|e| match e {
+        RunError::Odometry(m) => in_scenario(m),
+        RunError::Output(e) => format!("{}: {e}", a.output.display()),
+    })?;
     pb.finish_and_clear();
+    let ran = start.elapsed();
     w.finish()
         .map_err(|e| format!("{}: {e}", a.output.display()))?;
+    if a.timings {
+        let total = start.elapsed();
+        eprintln!(
+            "timings: read {:.3} s, run {:.3} s (odometry, {}, output), flush {:.3} s, total {:.3} s",
+            read.as_secs_f64(),
+            (ran - read).as_secs_f64(),
+            a.method.name(),
+            (total - ran).as_secs_f64(),
+            total.as_secs_f64()
+        );
+    }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+    use claploc_sim::{SimOptions, TrajectoryKind, generate};
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn localize(args: &[&str]) -> Result<(), String> {
+        let mut v = vec!["localize"];
+        v.extend_from_slice(args);
+        run(Cli::try_parse_from(v).map_err(|e| e.to_string())?.args)
+    }
+
+    #[test]
+    fn runs_twice_to_the_same_bytes_and_checks_the_source_first() {
+        let dir = tempfile::tempdir().unwrap();
+        let scenario = dir.path().join("s.jsonl");
+        let s = generate(&SimOptions {
+            trajectory: TrajectoryKind::C,
+            duration: Some(10.0),
+            ..SimOptions::default()
+        })
+        .unwrap();
+        s.save(&scenario).unwrap();
+        let scenario = scenario.to_str().unwrap();
+        let out = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+        for odometry in ["auto", "records"] {
+            let (a, b) = (out("a.csv"), out("b.csv"));
+            for o in [&a, &b] {
+                let args = [
+                    "--scenario",
+                    scenario,
+                    "--output",
+                    o,
+                    "--method",
+                    "clap",
+                    "--odometry",
+                    odometry,
+                    "--timings",
+                ];
+                localize(&args).unwrap();
+            }
+            let a = std::fs::read(a).unwrap();
+            assert_eq!(a, std::fs::read(b).unwrap(), "--odometry {odometry}");
+            // one row per odometry sample: 500 Hz (InEKF) or 100 Hz (records)
+            let rows = a.iter().filter(|&&c| c == b'\n').count() - 1;
+            let expected = if odometry == "auto" {
+                s.imu.len()
+            } else {
+                s.odometry.len()
+            };
+            assert_eq!(rows, expected, "--odometry {odometry}");
+        }
+        // no imu and kinematics: the error names the scenario, no output file
+        let mut records_only = s.clone();
+        records_only.imu.clear();
+        let path = dir.path().join("records.jsonl");
+        records_only.save(&path).unwrap();
+        let never = out("never.csv");
+        let args = [
+            "--scenario",
+            path.to_str().unwrap(),
+            "--output",
+            &never,
+            "--odometry",
+            "inekf",
+        ];
+        let e = localize(&args).unwrap_err();
+        assert!(
+            e.contains("records.jsonl") && e.contains("no imu and kinematics"),
+            "{e}"
+        );
+        assert!(!std::path::Path::new(&never).exists());
+    }
 }
