@@ -86,6 +86,8 @@ fn soak_reports_every_part_and_gates_on_its_verdict() {
         "rss start MB",
         "determinism:",
         "each loop starts with SET_POSE",
+        "raw iceoryx2 hop in the same run",
+        "p99 / raw p99 =",
         "restarts 0",
     ] {
         assert!(stdout.contains(part), "missing {part:?}:\n{stdout}");

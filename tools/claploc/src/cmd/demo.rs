@@ -309,6 +309,9 @@ fn demo(
     let landmarks = rt
         .subscriber(&topics::LANDMARKS)
         .map_err(|e| e.to_string())?;
+    let locals = rt
+        .subscriber(&topics::LOCAL_ESTIMATE)
+        .map_err(|e| e.to_string())?;
     let health = rt.subscriber(&topics::HEALTH).map_err(|e| e.to_string())?;
 
     let specs = names
@@ -381,7 +384,17 @@ fn demo(
         } else {
             println!("no initial pose in the scenario: fusion bootstraps on its own");
         }
-        run_live(a, &mut source, &mut sup, &feed, &poses, &landmarks, &health).map(Some)
+        run_live(
+            a,
+            &mut source,
+            &mut sup,
+            &feed,
+            &poses,
+            &landmarks,
+            &locals,
+            &health,
+        )
+        .map(Some)
     })();
     let stopped = sup.stop(STOP_TIMEOUT);
     let restarts: Vec<(String, u32)> = names
@@ -493,6 +506,7 @@ fn run_live(
     feed: &Feed,
     poses: &claploc_runtime::Subscriber<FusedPose>,
     landmarks: &claploc_runtime::Subscriber<shared_types::LandmarkFrame>,
+    locals: &claploc_runtime::Subscriber<shared_types::LocalEstimate>,
     health: &claploc_runtime::Subscriber<shared_types::Health>,
 ) -> Result<Summary, String> {
     let mut obs = Observed::new();
@@ -533,6 +547,12 @@ fn run_live(
             // a full or broken service: say it, keep the demo going
             eprintln!("claploc demo: publish: {e}");
         }
+        // upstream first: a pose reflecting a frame needs its estimate noted
+        let _ = locals.drain(|e| {
+            if e.valid == 1 {
+                obs.origins.estimated(e.header.origin_ns);
+            }
+        });
         let _ = poses.drain(|p| obs.pose(p));
         let _ = landmarks.drain(|_| obs.frames_this_second += 1);
         let _ = health.drain(|h| {

@@ -84,7 +84,7 @@ pub fn run(a: Args) -> Result<(), String> {
         .prefix
         .clone()
         .unwrap_or_else(|| format!("claploc_probe_{}_", std::process::id()));
-    let report = measure(&prefix, &a)?;
+    let report = measure_raw(&prefix, a.duration, a.rate)?;
     if own_prefix {
         // Both processes are gone: nothing of the run may stay behind.
         admin::teardown_prefix(&prefix).map_err(|e| e.to_string())?;
@@ -143,7 +143,14 @@ fn probe_pipeline(a: &Args) -> Result<(), String> {
     Ok(())
 }
 
-fn measure(prefix: &str, a: &Args) -> Result<RawProbeReport, String> {
+/// The raw transport measurement under `prefix` (the caller's own: the
+/// caller tears it down): starts the echo process, pings at `rate` Hz for
+/// `duration_s`, stops the echo.
+pub(crate) fn measure_raw(
+    prefix: &str,
+    duration_s: f64,
+    rate: f64,
+) -> Result<RawProbeReport, String> {
     let probe = RawProbe::new(prefix).map_err(|e| e.to_string())?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))?;
     let mut echo = Command::new(exe)
@@ -158,7 +165,7 @@ fn measure(prefix: &str, a: &Args) -> Result<RawProbeReport, String> {
         .and_then(|up| {
             if up {
                 probe
-                    .measure(Duration::from_secs_f64(a.duration), a.rate)
+                    .measure(Duration::from_secs_f64(duration_s), rate)
                     .map_err(|e| e.to_string())
             } else {
                 Err("the echo process did not answer within 10 s".to_string())

@@ -3,8 +3,12 @@
 //! (per report interval and overall), resident memory at the start (after
 //! the first loop, the warm-up) and the end, restarts, and how far each
 //! loop's fused poses are from the first loop's at the same relative stamp.
+//! The raw iceoryx2 hop is measured in the same run (a 500 Hz ping between
+//! two processes of the soak's own, on its own prefix) and each stage's p99
+//! is reported as a ratio to it.
 //! Exits non-zero on a drop, a restart, memory growth over
-//! `--max-rss-growth-mb`, or an end-to-end p99 over `--max-p99-us`.
+//! `--max-rss-growth-mb`, an end-to-end p99 over `--max-p99-us`, or a
+//! stage's p99 over `--max-hop-ratio` times the raw hop's.
 
 use crate::cmd::probe::hops::{Hop, HopStats};
 use crate::cmd::probe::pipeline::{Ports, Report};
@@ -46,6 +50,11 @@ pub struct Args {
     /// Largest allowed end-to-end p99 (frame -> pose and imu -> pose), us.
     #[arg(long, default_value_t = 1000.0)]
     max_p99_us: f64,
+    /// Largest allowed ratio of a stage's p99 (sensor -> intake, ...,
+    /// inekf -> fusion) to the raw iceoryx2 hop's p99, measured in the same
+    /// run by a ping stream between two processes of the soak's own.
+    #[arg(long, default_value_t = 3.0)]
+    max_hop_ratio: f64,
     /// Seconds between interval reports.
     #[arg(long, default_value_t = 60.0)]
     report_every: f64,
@@ -143,6 +152,12 @@ pub fn run(a: Args) -> Result<(), String> {
     }
     if !(a.speed.is_finite() && a.speed > 0.0 && a.speed <= 100.0) {
         return Err(format!("--speed must be within (0, 100] (got {})", a.speed));
+    }
+    if !(a.max_hop_ratio.is_finite() && a.max_hop_ratio > 0.0) {
+        return Err(format!(
+            "--max-hop-ratio must be a positive number (got {})",
+            a.max_hop_ratio
+        ));
     }
     if !(a.report_every.is_finite() && a.report_every >= 0.5) {
         return Err(format!(
@@ -254,6 +269,14 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         }
         std::thread::sleep(POLL_PERIOD);
     }
+    // the raw transport, measured alongside for the whole soak on its own
+    // prefix (ports are not Send: the probe lives in its thread)
+    let raw_prefix = format!("{prefix}raw_");
+    let raw = {
+        let raw_prefix = raw_prefix.clone();
+        let duration = a.duration;
+        std::thread::spawn(move || crate::cmd::probe::measure_raw(&raw_prefix, duration, 500.0))
+    };
     let mut report = Report::new();
     let mut det = Determinism::default();
     let mut health: BTreeMap<String, HealthSpan> = BTreeMap::new();
@@ -346,6 +369,11 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         &mut pose_count,
         loops,
     );
+    let raw = raw
+        .join()
+        .map_err(|_| "the raw transport probe thread panicked".to_string())
+        .and_then(|r| r);
+    let _ = admin::teardown_prefix(&raw_prefix);
     if let Some(e) = stop_err {
         return Err(e);
     }
@@ -394,6 +422,36 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
     }
     if failed > 0 {
         failures.push(format!("{failed} messages could not be published"));
+    }
+    match &raw {
+        Ok(r) => {
+            let raw_p99 = r.one_hop.p99_ns.max(1);
+            println!(
+                "\nraw iceoryx2 hop in the same run (500 Hz ping between two processes, same wake-up): n {} p50 {:.1} p99 {:.1} p99.9 {:.1} max {:.1} us",
+                r.one_hop.count,
+                us(r.one_hop.p50_ns),
+                us(r.one_hop.p99_ns),
+                us(r.one_hop.p999_ns),
+                us(r.one_hop.max_ns)
+            );
+            for hop in Hop::ALL.into_iter().filter(|h| h.is_stage()) {
+                let s = report.hops.total(hop);
+                if s.count == 0 {
+                    continue;
+                }
+                let ratio = s.p99_ns as f64 / raw_p99 as f64;
+                println!("  {:<20} p99 / raw p99 = {ratio:.2}", hop.label());
+                if ratio > a.max_hop_ratio {
+                    failures.push(format!(
+                        "{} p99 {:.1} us is {ratio:.2}x the raw hop's (over {}x)",
+                        hop.label(),
+                        us(s.p99_ns),
+                        a.max_hop_ratio
+                    ));
+                }
+            }
+        }
+        Err(e) => failures.push(format!("raw transport probe: {e}")),
     }
     for hop in [Hop::FrameToPose, Hop::ImuToPose] {
         let p99 = us(report.hops.total(hop).p99_ns);

@@ -7,11 +7,17 @@ use shared_types::Health;
 use std::collections::VecDeque;
 
 /// Origins (`origin_ns`) of the samples the demo published recently, per
-/// kind, to tell which input started a fused pose's chain.
+/// kind, to tell which input started a fused pose's chain. Only the first
+/// pose of an origin reflects it (later ones with the same origin continue
+/// the chain: the verifier's answer carries the newest frame it pooled),
+/// and a frame is reflected only when clap-local made a valid estimate of
+/// it (a frame without one changes no pose at once).
 #[derive(Debug, Default)]
 pub struct Origins {
-    imu: VecDeque<u64>,
-    frames: VecDeque<u64>,
+    /// (origin, already reflected by a pose).
+    imu: VecDeque<(u64, bool)>,
+    /// (origin, valid local estimate seen, already reflected by a pose).
+    frames: VecDeque<(u64, bool, bool)>,
 }
 
 /// Which input a fused pose came from.
@@ -34,7 +40,7 @@ impl Origins {
         if self.imu.len() == KEEP_IMU {
             self.imu.pop_front();
         }
-        self.imu.push_back(origin_ns);
+        self.imu.push_back((origin_ns, false));
     }
 
     /// Notes a detections frame's origin.
@@ -42,16 +48,30 @@ impl Origins {
         if self.frames.len() == KEEP_FRAMES {
             self.frames.pop_front();
         }
-        self.frames.push_back(origin_ns);
+        self.frames.push_back((origin_ns, false, false));
     }
 
-    /// The kind of input that published `origin_ns`, if it was one of ours.
-    pub fn classify(&self, origin_ns: u64) -> Option<Source> {
+    /// Notes a valid local estimate made from the frame of `origin_ns`.
+    pub fn estimated(&mut self, origin_ns: u64) {
+        if let Ok(i) = self.frames.binary_search_by_key(&origin_ns, |f| f.0) {
+            self.frames[i].1 = true;
+        }
+    }
+
+    /// The kind of input whose sample `origin_ns` a pose reflects first;
+    /// `None` for a later pose of the same origin, a frame without a valid
+    /// estimate, or an origin that is not one of ours.
+    pub fn classify(&mut self, origin_ns: u64) -> Option<Source> {
         // Published in increasing monotonic time: sorted, binary search.
-        if self.frames.binary_search(&origin_ns).is_ok() {
-            Some(Source::Landmarks)
-        } else if self.imu.binary_search(&origin_ns).is_ok() {
-            Some(Source::Imu)
+        if let Ok(i) = self.frames.binary_search_by_key(&origin_ns, |f| f.0) {
+            let f = &mut self.frames[i];
+            let first = f.1 && !f.2;
+            f.2 = true;
+            first.then_some(Source::Landmarks)
+        } else if let Ok(i) = self.imu.binary_search_by_key(&origin_ns, |f| f.0) {
+            let first = !self.imu[i].1;
+            self.imu[i].1 = true;
+            first.then_some(Source::Imu)
         } else {
             None
         }
@@ -284,8 +304,15 @@ mod tests {
         }
         o.frame(1001);
         o.frame(5001);
+        o.frame(5003);
+        o.estimated(5001);
         assert_eq!(o.classify(5001), Some(Source::Landmarks));
+        assert_eq!(o.classify(5001), None, "only the first pose of an origin");
+        assert_eq!(o.classify(5003), None, "no valid estimate of that frame");
+        o.estimated(5003);
+        assert_eq!(o.classify(5003), None, "a later pose does not reflect it");
         assert_eq!(o.classify(1000 + 2 * 2999), Some(Source::Imu));
+        assert_eq!(o.classify(1000 + 2 * 2999), None);
         assert_eq!(o.classify(1000), None, "forgotten: older than KEEP_IMU");
         assert_eq!(o.classify(7), None);
     }

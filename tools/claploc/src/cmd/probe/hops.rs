@@ -71,6 +71,11 @@ impl Hop {
     fn index(self) -> usize {
         self as usize
     }
+
+    /// One stage (a service's hop), not an end-to-end chain.
+    pub fn is_stage(self) -> bool {
+        !matches!(self, Hop::FrameToPose | Hop::ImuToPose)
+    }
 }
 
 /// Which topic a header was read from.
@@ -219,6 +224,15 @@ impl HopStats {
         }
     }
 
+    /// The local estimate of `origin` had no support: it changes no pose,
+    /// so no pose reflects its frame (a later pose of the same origin is
+    /// the verifier's answer, which carries the newest frame it pooled, and
+    /// must not count as the frame's latency).
+    pub fn no_estimate(&mut self, origin: u64) {
+        self.local.take(origin);
+        self.detections.take(origin);
+    }
+
     /// Percentiles of `hop` over the whole run.
     pub fn total(&self, hop: Hop) -> LatencyStats {
         LatencyStats::of(&self.total[hop.index()])
@@ -281,6 +295,21 @@ mod tests {
         s.next_interval();
         assert_eq!(s.interval(Hop::ImuToPose).count, 0);
         assert_eq!(s.total(Hop::ImuToPose).count, 1);
+    }
+
+    #[test]
+    fn a_frame_without_an_estimate_is_reflected_by_no_pose() {
+        let mut s = HopStats::new();
+        s.observe(Seen::Detections, &h(100, 100));
+        s.observe(Seen::Landmarks, &h(100, 150));
+        s.observe(Seen::LocalEstimate, &h(100, 300));
+        s.no_estimate(100);
+        // the verifier's answer, much later, carries the same origin
+        s.observe(Seen::Pose, &h(100, 90_000));
+        assert_eq!(s.total(Hop::IntakeLocal).count, 1);
+        assert_eq!(s.total(Hop::LocalFusion).count, 0);
+        assert_eq!(s.total(Hop::FrameToPose).count, 0);
+        assert_eq!(s.unmatched_poses, 1);
     }
 
     #[test]

@@ -111,7 +111,12 @@ impl Ports {
             .map_err(e)?;
         n[2] = self
             .local
-            .drain(|m| hops.observe(Seen::LocalEstimate, &m.header))
+            .drain(|m| {
+                hops.observe(Seen::LocalEstimate, &m.header);
+                if m.valid != 1 {
+                    hops.no_estimate(m.header.origin_ns);
+                }
+            })
             .map_err(e)?;
         n[3] = self
             .imu
