@@ -4,10 +4,11 @@
 //! The reader is strict and streaming: it reports the first bad line as
 //! `FILE:LINE: what is wrong`, never panics on any input, and holds one line
 //! at a time. [`Scenario::load`] collects a whole file into per-type vectors
-//! for the offline runner.
+//! for the offline runner (a large file on two threads, `load.rs`).
 #![warn(missing_docs)]
 
 mod fast;
+mod load;
 mod poses;
 mod reader;
 mod writer;
@@ -216,15 +217,11 @@ impl Scenario {
         }
     }
 
-    /// Reads a whole scenario file.
+    /// Reads a whole scenario file; a large one (4 MiB and more) on two
+    /// threads, with the same records and the same first error as
+    /// [`Scenario::from_reader`] (`load.rs`).
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let file = std::fs::File::open(path).map_err(|e| ScenarioError {
-            file: path.display().to_string(),
-            line: 0,
-            message: format!("cannot open: {e}"),
-        })?;
-        let reader = std::io::BufReader::with_capacity(1 << 20, file);
-        Self::from_reader(reader, &path.display().to_string())
+        load::load(path)
     }
 
     /// Reads a whole scenario from any buffered reader; `name` is used in errors.

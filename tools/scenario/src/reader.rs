@@ -43,6 +43,14 @@ pub struct ScenarioReader<R> {
     /// Try the typed fast path (`fast.rs`) before the strict path; off only
     /// in the tests that compare the two.
     fast_path: bool,
+    /// Bytes read so far, line ends included.
+    consumed: u64,
+    /// The reader ends before a line that starts at or after this byte (a
+    /// part of a file read on two threads, `load.rs`); `u64::MAX` otherwise.
+    stop_at: u64,
+    /// The first time checked for order (`load.rs` checks it against the end
+    /// of the part before).
+    first_t: Option<f64>,
 }
 
 type Res<T> = Result<T, String>;
@@ -64,6 +72,9 @@ impl<R: BufRead> ScenarioReader<R> {
             },
             last_t: 0.0,
             fast_path: true,
+            consumed: 0,
+            stop_at: u64::MAX,
+            first_t: None,
         };
         if !r.next_line()? {
             return Err(r.err_at(0, "empty file: the header line is missing"));
@@ -75,6 +86,36 @@ impl<R: BufRead> ScenarioReader<R> {
         }
         r.header = parse_header(&obj).map_err(|m| r.err(&m))?;
         Ok(r)
+    }
+
+    /// A reader of the second part of a file whose header is `header`:
+    /// `input` starts at a line start after the header; line numbers count
+    /// from that line, and time order is checked from there on (the caller
+    /// checks [`Self::times`] against the end of the part before).
+    pub(crate) fn continuing(input: R, name: &str, header: Header) -> Self {
+        Self {
+            input,
+            name: name.to_string(),
+            line_no: 0,
+            buf: String::with_capacity(512),
+            header,
+            last_t: f64::NEG_INFINITY,
+            fast_path: true,
+            consumed: 0,
+            stop_at: u64::MAX,
+            first_t: None,
+        }
+    }
+
+    /// Ends the reader before the first line that starts at or after byte
+    /// `offset` of its input.
+    pub(crate) fn stop_at(&mut self, offset: u64) {
+        self.stop_at = offset;
+    }
+
+    /// The first record time checked for order, and the last.
+    pub(crate) fn times(&self) -> (Option<f64>, f64) {
+        (self.first_t, self.last_t)
     }
 
     /// The header.
@@ -136,12 +177,16 @@ impl<R: BufRead> ScenarioReader<R> {
             )));
         }
         self.last_t = t;
+        self.first_t.get_or_insert(t);
         Ok(())
     }
 
     /// Reads the next non-blank line into the buffer; `false` at the end.
     fn next_line(&mut self) -> Result<bool, ScenarioError> {
         loop {
+            if self.consumed >= self.stop_at {
+                return Ok(false);
+            }
             self.buf.clear();
             let n = self.input.read_line(&mut self.buf).map_err(|e| {
                 let line = self.line_no + 1;
@@ -154,6 +199,7 @@ impl<R: BufRead> ScenarioReader<R> {
             if n == 0 {
                 return Ok(false);
             }
+            self.consumed += n as u64;
             self.line_no += 1;
             if !self.line().trim().is_empty() {
                 return Ok(true);
