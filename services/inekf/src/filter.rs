@@ -268,6 +268,65 @@ impl Active {
     }
 }
 
+/// A non-identity block of the transition `Phi = I + E`, kept in the form
+/// whose products are cheapest (a third of the blocks are a scaled identity
+/// or a cross-product matrix).
+#[derive(Debug, Clone, Copy)]
+enum Block {
+    /// `s I`.
+    Scaled(f64),
+    /// `[u]x`, the cross-product matrix of `u`.
+    Cross(Vector3<f64>),
+    /// Any block.
+    Dense(Matrix3<f64>),
+}
+
+impl Block {
+    /// The block as a matrix.
+    #[cfg(test)]
+    fn matrix(&self) -> Matrix3<f64> {
+        match self {
+            Block::Scaled(s) => Matrix3::identity() * *s,
+            Block::Cross(u) => skew(u),
+            Block::Dense(e) => *e,
+        }
+    }
+
+    /// `self * m`.
+    #[inline]
+    fn times(&self, m: &Matrix3<f64>) -> Matrix3<f64> {
+        match self {
+            Block::Scaled(s) => m * *s,
+            // Column k of [u]x m is u x m_k.
+            Block::Cross(u) => Matrix3::from_columns(&[
+                u.cross(&m.column(0)),
+                u.cross(&m.column(1)),
+                u.cross(&m.column(2)),
+            ]),
+            Block::Dense(e) => e * m,
+        }
+    }
+
+    /// `m * self^T`.
+    #[inline]
+    fn times_transposed_by(&self, m: &Matrix3<f64>) -> Matrix3<f64> {
+        match self {
+            Block::Scaled(s) => m * *s,
+            // Row k of m [u]x^T is (u x m_k)^T, m_k row k of m as a column.
+            Block::Cross(u) => Matrix3::from_rows(&[
+                u.cross(&m.row(0).transpose()).transpose(),
+                u.cross(&m.row(1).transpose()).transpose(),
+                u.cross(&m.row(2).transpose()).transpose(),
+            ]),
+            Block::Dense(e) => m * e.transpose(),
+        }
+    }
+}
+
+/// The entries `(row, col, E[row, col])` of one step's transition, in the
+/// order of [`Inekf::transition`].
+type Transition = [(usize, usize, Block); 8 + CAPACITY];
+
 /// 4-point Gauss-Legendre nodes and weights on [-1, 1].
 const GAUSS4: [(f64, f64); 4] = [
     (-0.861_136_311_594_052_6, 0.347_854_845_137_453_85),
@@ -664,10 +723,9 @@ impl Inekf {
         dt: f64,
         g1: &Matrix3<f64>,
         g2: &Matrix3<f64>,
-        out: &mut [(usize, usize, Matrix3<f64>); 8 + CAPACITY],
+        out: &mut Transition,
     ) -> usize {
         let g = Vector3::from(GRAVITY);
-        let gx = skew(&g);
         let r = self.rotation;
         let (v, p) = (self.velocity, self.position);
         let rg1dt = r * g1 * dt;
@@ -685,7 +743,7 @@ impl Inekf {
             jp += skew(&u_p) * e0 * h;
         }
         let mut n = 0;
-        let mut put = |row: usize, col: usize, e: Matrix3<f64>| {
+        let mut put = |row: usize, col: usize, e: Block| {
             out[n] = (row, col, e);
             n += 1;
         };
@@ -693,24 +751,28 @@ impl Inekf {
         // updated before any row (column) it reads is: p reads phi, v and the
         // biases; v reads phi and the biases; phi and the feet read b_g; the
         // bias rows never change.
-        put(POS, PHI, gx * (0.5 * dt * dt));
-        put(POS, VEL, Matrix3::identity() * dt);
+        put(POS, PHI, Block::Cross(g * (0.5 * dt * dt)));
+        put(POS, VEL, Block::Scaled(dt));
         put(
             POS,
             BIAS_G,
-            -skew(&(p + v * dt + g * (0.5 * dt * dt))) * rg1dt - r * jp,
+            Block::Dense(-skew(&(p + v * dt + g * (0.5 * dt * dt))) * rg1dt - r * jp),
         );
-        put(POS, BIAS_A, -rg2dt2);
-        put(VEL, PHI, gx * dt);
-        put(VEL, BIAS_G, -skew(&(v + g * dt)) * rg1dt - r * jv);
-        put(VEL, BIAS_A, -rg1dt);
-        put(PHI, BIAS_G, -rg1dt);
+        put(POS, BIAS_A, Block::Dense(-rg2dt2));
+        put(VEL, PHI, Block::Cross(g * dt));
+        put(
+            VEL,
+            BIAS_G,
+            Block::Dense(-skew(&(v + g * dt)) * rg1dt - r * jv),
+        );
+        put(VEL, BIAS_A, Block::Dense(-rg1dt));
+        put(PHI, BIAS_G, Block::Dense(-rg1dt));
         for (slot, id) in self.slot_foot.iter().enumerate() {
             if id.is_some() {
                 put(
                     foot_block(slot),
                     BIAS_G,
-                    -skew(&self.contacts[slot]) * rg1dt,
+                    Block::Dense(-skew(&self.contacts[slot]) * rg1dt),
                 );
             }
         }
@@ -728,22 +790,36 @@ impl Inekf {
         g1: &Matrix3<f64>,
         g2: &Matrix3<f64>,
     ) {
-        let mut e = [(0, 0, Matrix3::zeros()); 8 + CAPACITY];
+        let mut e: Transition = [(0, 0, Block::Scaled(0.0)); 8 + CAPACITY];
         let ne = self.transition(w, a, dt, g1, g2, &mut e);
         let e = &e[..ne];
         let act = active.as_slice();
-        let r = self.rotation;
         // P + Ad Qc Ad^T dt. Ad's first block column is (R, [v]x R, [p]x R,
-        // [d]x R, ...); its diagonal blocks are R; the isotropic noises give
-        // R (q I) R^T = q I on the diagonal.
-        let lever = |b: usize| -> Matrix3<f64> {
+        // [d]x R, ...) = L_b R with L_phi = I and L_b = [x_b]x (x_b the
+        // block's vector); its diagonal blocks are R. The gyro noise couples
+        // blocks i and j through L_i R R^T L_j^T = L_i L_j^T, with [x]x [y]x^T
+        // = (x . y) I - y x^T for two cross-product matrices; the isotropic
+        // noises give R (q I) R^T = q I on the diagonal.
+        let vector_of = |b: usize| -> Vector3<f64> {
             match b {
-                PHI => r,
-                VEL => skew(&self.velocity) * r,
-                POS => skew(&self.position) * r,
-                _ => skew(&self.contacts[b - 3]) * r,
+                VEL => self.velocity,
+                POS => self.position,
+                _ => self.contacts[b - 3],
             }
         };
+        let coupling = |i: usize, j: usize| -> Matrix3<f64> {
+            match (i, j) {
+                (PHI, PHI) => Matrix3::identity(),
+                (PHI, _) => skew(&vector_of(j)).transpose(),
+                (_, PHI) => skew(&vector_of(i)),
+                _ => {
+                    let (x, y) = (vector_of(i), vector_of(j));
+                    Matrix3::identity() * x.dot(&y) - y * x.transpose()
+                }
+            }
+        };
+        // The group part: the active list without the two bias blocks.
+        let group = &act[..act.len() - 2];
         let own_var = |b: usize| -> f64 {
             match b {
                 PHI | POS => 0.0,
@@ -753,11 +829,9 @@ impl Inekf {
         };
         let q = &mut *self.scratch;
         q.copy_from(&*self.cov);
-        let group = &act[..act.len() - 2];
         for (n, &i) in group.iter().enumerate() {
-            let li = lever(i) * (self.gyro_var * dt);
             for &j in &group[n..] {
-                let mut b = li * lever(j).transpose();
+                let mut b = coupling(i, j) * (self.gyro_var * dt);
                 if i == j {
                     b += Matrix3::identity() * (own_var(i) * dt);
                     add_block(q, i, i, &b);
@@ -780,22 +854,31 @@ impl Inekf {
             &(Matrix3::identity() * (self.accel_bias_var * dt)),
         );
 
-        // In place (see the entry order in `transition`): Phi * Q, row blocks
-        // r += E[r, j] Q[j, .]; then (Phi Q) * Phi^T, column blocks
-        // c += (Phi Q)[., j] E[c, j]^T, on the upper block triangle only (rows
-        // up to c in storage order; the active list is ascending): the result
-        // is symmetric, the lower triangle is its mirror.
-        for (row, j, ej) in e {
+        // In place (see the entry order in `transition`; its entries come
+        // grouped by row): Phi * Q, row blocks r += sum_j E[r, j] Q[j, .]; then
+        // (Phi Q) * Phi^T, column blocks c += sum_j (Phi Q)[., j] E[c, j]^T,
+        // on the upper block triangle only (rows up to c in storage order; the
+        // active list is ascending): the result is symmetric, the lower
+        // triangle is its mirror. Each block is loaded and stored once per
+        // group, the sum taken in the entries' order.
+        for group in e.chunk_by(|x, y| x.0 == y.0) {
+            let row = group[0].0;
             for &c in act {
-                let b = ej * block(q, *j, c);
-                add_block(q, *row, c, &b);
+                let mut acc = block(q, row, c);
+                for (_, j, ej) in group {
+                    acc += ej.times(&block(q, *j, c));
+                }
+                set_block(q, row, c, &acc);
             }
         }
-        for (col, j, ej) in e {
-            let et = ej.transpose();
-            for &rb in act.iter().take_while(|&&rb| rb <= *col) {
-                let b = block(q, rb, *j) * et;
-                add_block(q, rb, *col, &b);
+        for group in e.chunk_by(|x, y| x.0 == y.0) {
+            let col = group[0].0;
+            for &rb in act.iter().take_while(|&&rb| rb <= col) {
+                let mut acc = block(q, rb, col);
+                for (_, j, ej) in group {
+                    acc += ej.times_transposed_by(&block(q, rb, *j));
+                }
+                set_block(q, rb, col, &acc);
             }
         }
         // Mirror the upper triangle; make the diagonal blocks exactly symmetric.
@@ -1333,11 +1416,12 @@ mod tests {
             let w = Vector3::from(gyro) - est.gyro_bias;
             let a = Vector3::from(accel) - est.accel_bias;
             let (_, g1, g2) = gammas(&(w * dt));
-            let mut e = [(0, 0, Matrix3::zeros()); 8 + CAPACITY];
+            let mut e: Transition = [(0, 0, Block::Scaled(0.0)); 8 + CAPACITY];
             let n = est.transition(&w, &a, dt, &g1, &g2, &mut e);
             let mut phi = SMatrix::<f64, DIM, DIM>::identity();
             for (r, c, b) in &e[..n] {
-                phi.fixed_view_mut::<3, 3>(3 * r, 3 * c).copy_from(b);
+                phi.fixed_view_mut::<3, 3>(3 * r, 3 * c)
+                    .copy_from(&b.matrix());
             }
             let mut est1 = est.clone();
             est1.propagate(&gyro, &accel, dt).unwrap();
@@ -1408,11 +1492,11 @@ mod tests {
         let w = Vector3::from(gyro) - f.gyro_bias;
         let a = Vector3::from(accel) - f.accel_bias;
         let (_, g1, g2) = gammas(&(w * dt));
-        let mut e = [(0, 0, Matrix3::zeros()); 8 + CAPACITY];
+        let mut e: Transition = [(0, 0, Block::Scaled(0.0)); 8 + CAPACITY];
         let n = f.transition(&w, &a, dt, &g1, &g2, &mut e);
         let mut phi = Covariance::identity();
         for (r, c, b) in &e[..n] {
-            set_block(&mut phi, *r, *c, b);
+            set_block(&mut phi, *r, *c, &b.matrix());
         }
         let r = f.rotation;
         let mut g = Covariance::identity();
