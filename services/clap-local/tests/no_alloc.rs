@@ -1,27 +1,11 @@
 //! A local step allocates nothing after construction (counting allocator).
 
 use clap_local::{ClapLocal, RawObservation};
+use claploc_alloc_count::{CountingAllocator, allocations};
 use claploc_geometry::Pose;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn local_step_does_not_allocate() {
@@ -57,14 +41,14 @@ fn local_step_does_not_allocate() {
     }
     // warm-up
     let _ = clap.step(frames[0].iter().copied(), &truth);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut n = 0;
     for f in &frames {
         if clap.step(f.iter().copied(), &truth).is_some() {
             n += 1;
         }
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(n > 0);
     assert_eq!(
         after - before,

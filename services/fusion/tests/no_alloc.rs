@@ -1,27 +1,11 @@
 //! A fusion step allocates nothing (counting allocator).
 
+use claploc_alloc_count::{CountingAllocator, allocations};
 use claploc_geometry::Pose;
 use fusion::{Measurement, ParticleFilter};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn fusion_steps_do_not_allocate() {
@@ -32,7 +16,7 @@ fn fusion_steps_do_not_allocate() {
         cov: [0.001, 0.0, 0.0, 0.0, 0.001, 0.0, 0.0, 0.0, 0.001],
         support: 20,
     };
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut o = Pose::IDENTITY;
     for k in 0..500 {
         o = o.compose(&Pose::new(0.001, 0.0, 0.001));
@@ -46,6 +30,6 @@ fn fusion_steps_do_not_allocate() {
         }
         let _ = f.estimate();
     }
-    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0);
+    assert_eq!(allocations() - before, 0);
     assert!(f.resamples() > 0, "resampling was exercised");
 }

@@ -1,28 +1,12 @@
 //! A verifier step allocates nothing after construction (counting allocator).
 
 use clap_local::{ClapLocal, RawObservation};
+use claploc_alloc_count::{CountingAllocator, allocations};
 use claploc_geometry::Pose;
 use global_verifier::{KMeansVerifier, Prior};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn verifier_step_does_not_allocate() {
@@ -54,7 +38,7 @@ fn verifier_step_does_not_allocate() {
         ver.push_frame(&Pose::IDENTITY, hyps.iter().copied());
     }
     let _ = ver.step(&Pose::IDENTITY, Prior::OwnHalf);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut answers = 0;
     for k in 0..20 {
         ver.push_frame(&Pose::new(0.01 * k as f64, 0.0, 0.0), hyps.iter().copied());
@@ -62,6 +46,6 @@ fn verifier_step_does_not_allocate() {
             .step(&Pose::new(0.01 * k as f64, 0.0, 0.0), Prior::Pose(truth))
             .is_some() as usize;
     }
-    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0);
+    assert_eq!(allocations() - before, 0);
     assert_eq!(answers, 20);
 }

@@ -2,51 +2,12 @@
 //! propagations, kinematic corrections, touchdowns, lift-offs, rejections and
 //! odometry readouts allocate nothing (counted by a global allocator).
 
+use claploc_alloc_count::{CountingAllocator, allocations_in};
 use claploc_inekf::{FootMeasurement, ImuHold, Inekf};
 use rt_config::InekfConfig;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note() {
-    if COUNTING.with(Cell::get) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn feet(k: usize) -> [FootMeasurement; 2] {
     // Alternate stance every 100 steps with 10 steps of double support.
@@ -95,12 +56,11 @@ fn steps_do_not_allocate() {
     for k in 0..500 {
         sink += step(&mut f, k);
     }
-    COUNTING.with(|c| c.set(true));
-    for k in 500..20_500 {
-        sink += step(&mut f, k);
-    }
-    COUNTING.with(|c| c.set(false));
-    let n = ALLOCATIONS.load(Ordering::Relaxed);
+    let ((), n) = allocations_in(|| {
+        for k in 500..20_500 {
+            sink += step(&mut f, k);
+        }
+    });
     assert!(sink.is_finite());
     assert!(f.counters().total() > 0, "the loop exercised rejections");
     assert_eq!(n, 0, "{n} allocations in 20000 steps");

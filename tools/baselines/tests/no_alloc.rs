@@ -2,49 +2,16 @@
 //! allocator wrapper (this test binary only) on the test's own thread (the
 //! test harness allocates on its threads at any time).
 
+use claploc_alloc_count::{CountingAllocator, allocations};
 use claploc_baselines::{Amcl, Ilm, IlmVariant};
 use claploc_geometry::Pose;
 use claploc_offline::Localizer;
 use rt_config::Config;
 use scenario::Observation;
 use shared_types::Label;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count() {
-    // try_with: no count while the thread's locals are being torn down
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: forwarded unchanged to the system allocator
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: forwarded unchanged to the system allocator
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn frames(truth: &Pose, map: &rt_config::LandmarkMap) -> Vec<Vec<Observation>> {
     let mut real: Vec<Observation> = map
