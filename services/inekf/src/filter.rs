@@ -1757,6 +1757,106 @@ mod tests {
         assert!(f.check_covariance().is_ok());
     }
 
+    /// The stacked correction (monomorphised per number of feet) equals the
+    /// textbook dense Kalman update `K = P H^T S^-1`, `P' = P - K S K^T`,
+    /// `delta = K z`, for every number of feet the state can hold.
+    #[test]
+    fn correction_matches_the_dense_kalman_update_for_every_foot_count() {
+        let cfg = InekfConfig {
+            max_feet: CAPACITY,
+            ..InekfConfig::default()
+        };
+        for m in 1..=CAPACITY {
+            let mut f = Inekf::new(&cfg, ImuHold::Previous).unwrap();
+            f.imu(0.0, [0.0; 3], [0.0, 0.0, 9.81]).unwrap();
+            let body = |k: usize, t: f64| {
+                let k = k as f64;
+                [0.1 * k - 0.15 + 0.01 * t, 0.1 - 0.07 * k, -0.6 - 0.01 * k]
+            };
+            let feet = |t: f64| -> Vec<FootMeasurement> {
+                (0..m)
+                    .map(|k| FootMeasurement {
+                        cov: (k % 2 == 1).then_some([1e-5, 2e-5, 3e-5]),
+                        ..foot(k as u8, true, body(k, t))
+                    })
+                    .collect()
+            };
+            f.kinematics(0.0, &feet(0.0)).unwrap();
+            // A few steps correlate everything; the feet appear to drift.
+            for n in 1..20 {
+                let t = n as f64 * 0.002;
+                f.imu(t, [0.3, -0.2, 0.5], [0.4, -0.1, 9.9]).unwrap();
+                f.kinematics(t, &feet(t)).unwrap();
+            }
+            let t = 0.04;
+            f.imu(t, [0.3, -0.2, 0.5], [0.4, -0.1, 9.9]).unwrap();
+            let before = f.clone();
+            let step = f.kinematics(t, &feet(1.0)).unwrap();
+            assert_eq!(step.corrected as usize, m);
+
+            // Dense reference on the full storage (inactive slots are zero,
+            // the measured feet take slots 0..m).
+            let p = before.cov.clone_owned();
+            let r = before.rotation;
+            let n_meas = 3 * m;
+            let mut h = nalgebra::DMatrix::<f64>::zeros(n_meas, DIM);
+            let mut noise = nalgebra::DMatrix::<f64>::zeros(n_meas, n_meas);
+            let mut z = nalgebra::DVector::<f64>::zeros(n_meas);
+            for (k, fm) in feet(1.0).iter().enumerate() {
+                for c in 0..3 {
+                    h[(3 * k + c, 3 * POS + c)] = -1.0;
+                    h[(3 * k + c, 3 * foot_block(k) + c)] = 1.0;
+                }
+                let var = before.variance_of(fm);
+                let nk = r * Matrix3::from_diagonal(&var) * r.transpose();
+                let zk = r * Vector3::from(fm.pos) + before.position - before.contacts[k];
+                for a in 0..3 {
+                    z[3 * k + a] = zk[a];
+                    for b in 0..3 {
+                        noise[(3 * k + a, 3 * k + b)] = nk[(a, b)];
+                    }
+                }
+            }
+            let pd = nalgebra::DMatrix::from_fn(DIM, DIM, |i, j| p[(i, j)]);
+            let s_mat = &h * &pd * h.transpose() + noise;
+            let gain = &pd * h.transpose() * s_mat.clone().try_inverse().unwrap();
+            let p_ref = &pd - &gain * &s_mat * gain.transpose();
+            let delta = &gain * z;
+            let scale = pd.amax();
+            let err = (0..DIM)
+                .flat_map(|i| (0..DIM).map(move |j| (i, j)))
+                .map(|(i, j)| (f.cov[(i, j)] - p_ref[(i, j)]).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-13 * scale, "{m} feet: covariance error {err}");
+            let jl = gamma1(&Vector3::new(delta[0], delta[1], delta[2]));
+            let dr = exp(&Vector3::new(delta[0], delta[1], delta[2]));
+            let d_pos = Vector3::new(delta[6], delta[7], delta[8]);
+            let p_ref = dr * before.position + jl * d_pos;
+            assert!(
+                (f.position() - p_ref).amax() < 1e-12,
+                "{m} feet: position {} vs {p_ref}",
+                f.position()
+            );
+            assert!((before.position - p_ref).amax() > 1e-6, "a real correction");
+            assert!(f.check_covariance().is_ok());
+        }
+    }
+
+    #[test]
+    fn all_finite_finds_a_non_finite_entry_anywhere() {
+        let mut m = Covariance::from_fn(|i, j| 1e300 * (i as f64 - j as f64));
+        assert!(all_finite(&m));
+        for at in [0, 5, 8, DIM * DIM - 2, DIM * DIM - 1] {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let keep = m.as_slice()[at];
+                m.as_mut_slice()[at] = bad;
+                assert!(!all_finite(&m), "{bad} at {at}");
+                m.as_mut_slice()[at] = keep;
+            }
+        }
+        assert!(all_finite(&m));
+    }
+
     #[test]
     fn planar_covariance_at_the_origin_is_the_position_and_yaw_blocks() {
         let f = filter();
