@@ -360,6 +360,17 @@ fn run(args: Args) -> Result<(), String> {
             let Wake::Input(i) = wake else {
                 return ControlFlow::Continue(());
             };
+            // resets first, on every wake: a placement sent before a sample
+            // applies before it however the wake-ups were ordered (and a
+            // request whose notification came before our listener was
+            // attached does not wait for the next one)
+            if let Err(e) = resets.drain(|m| {
+                if service.reset(&rt, m) {
+                    publish(&service.out);
+                }
+            }) {
+                read_errors.error(&e);
+            }
             let drained = match i {
                 0 => odometry.drain(|m| {
                     if service.odometry(&rt, m) {
@@ -376,24 +387,9 @@ fn run(args: Args) -> Result<(), String> {
                         publish(&service.out);
                     }
                 }),
-                _ => resets.drain(|m| {
-                    if service.reset(&rt, m) {
-                        publish(&service.out);
-                    }
-                }),
+                _ => Ok(0),
             };
             if let Err(e) = drained {
-                read_errors.error(&e);
-            }
-            // a reset request whose notification came before our listener was
-            // attached would otherwise wait for the next one: look on every wake
-            if i != 3
-                && let Err(e) = resets.drain(|m| {
-                    if service.reset(&rt, m) {
-                        publish(&service.out);
-                    }
-                })
-            {
                 read_errors.error(&e);
             }
             ControlFlow::Continue(())

@@ -313,6 +313,12 @@ fn demo(
         .subscriber(&topics::LOCAL_ESTIMATE)
         .map_err(|e| e.to_string())?;
     let health = rt.subscriber(&topics::HEALTH).map_err(|e| e.to_string())?;
+    let outputs = Outputs {
+        poses,
+        landmarks,
+        locals,
+        health,
+    };
 
     let specs = names
         .iter()
@@ -363,7 +369,8 @@ fn demo(
                 reset.publish(&r).map_err(|e| e.to_string())?;
                 let until = Instant::now() + std::time::Duration::from_millis(200);
                 while !confirmed && Instant::now() < until {
-                    poses
+                    outputs
+                        .poses
                         .drain(|m: &FusedPose| confirmed |= m.resets >= 1)
                         .map_err(|e| e.to_string())?;
                     std::thread::sleep(std::time::Duration::from_millis(5));
@@ -384,17 +391,7 @@ fn demo(
         } else {
             println!("no initial pose in the scenario: fusion bootstraps on its own");
         }
-        run_live(
-            a,
-            &mut source,
-            &mut sup,
-            &feed,
-            &poses,
-            &landmarks,
-            &locals,
-            &health,
-        )
-        .map(Some)
+        run_live(a, &mut source, &mut sup, &feed, &outputs).map(Some)
     })();
     let stopped = sup.stop(STOP_TIMEOUT);
     let restarts: Vec<(String, u32)> = names
@@ -404,7 +401,7 @@ fn demo(
     drop(sup);
     print_stopped(&stopped);
     // this process's ports and node go before the prefix is torn down
-    drop((events, feed, reset, poses, landmarks, health, rt));
+    drop((events, feed, reset, outputs, rt));
     let Some(summary) = outcome? else {
         println!("claploc demo: interrupted before the services were up");
         return Ok(());
@@ -499,16 +496,27 @@ struct Summary {
     interrupted: bool,
 }
 
+/// What the demo reads from the stack.
+struct Outputs {
+    poses: claploc_runtime::Subscriber<FusedPose>,
+    landmarks: claploc_runtime::Subscriber<shared_types::LandmarkFrame>,
+    locals: claploc_runtime::Subscriber<shared_types::LocalEstimate>,
+    health: claploc_runtime::Subscriber<shared_types::Health>,
+}
+
 fn run_live(
     a: &Args,
     source: &mut RobotSource,
     sup: &mut Supervisor,
     feed: &Feed,
-    poses: &claploc_runtime::Subscriber<FusedPose>,
-    landmarks: &claploc_runtime::Subscriber<shared_types::LandmarkFrame>,
-    locals: &claploc_runtime::Subscriber<shared_types::LocalEstimate>,
-    health: &claploc_runtime::Subscriber<shared_types::Health>,
+    out: &Outputs,
 ) -> Result<Summary, String> {
+    let Outputs {
+        poses,
+        landmarks,
+        locals,
+        health,
+    } = out;
     let mut obs = Observed::new();
     let names: Vec<String> = sup.children().map(|(n, _)| n.to_string()).collect();
     for (name, pid) in sup.children() {

@@ -55,6 +55,12 @@ pub struct Args {
     /// run by a ping stream between two processes of the soak's own.
     #[arg(long, default_value_t = 3.0)]
     max_hop_ratio: f64,
+    /// Seconds into each loop after which its poses count as settled in
+    /// the determinism report (the trace's end and start are not the same
+    /// motion state: the InEKF and the particles need a moment after the
+    /// seam).
+    #[arg(long, default_value_t = 3.0)]
+    settle_s: f64,
     /// Seconds between interval reports.
     #[arg(long, default_value_t = 60.0)]
     report_every: f64,
@@ -81,6 +87,11 @@ struct Determinism {
     max_heading: f64,
     /// Loop and time into the loop (s) of the largest position difference.
     max_pos_at: (u64, f64),
+    /// Time into a loop (ns) after which it counts as settled.
+    settle_ns: u64,
+    /// The largest differences of settled poses (m, rad).
+    settled_pos: f64,
+    settled_heading: f64,
 }
 
 impl Determinism {
@@ -110,9 +121,12 @@ impl Determinism {
                 self.max_pos = d;
                 self.max_pos_at = (k + 1, (rel - first) as f64 * 1e-9);
             }
-            self.max_heading = self
-                .max_heading
-                .max(claploc_geometry::angle_diff(a.2, v.2).abs());
+            let dh = claploc_geometry::angle_diff(a.2, v.2).abs();
+            self.max_heading = self.max_heading.max(dh);
+            if rel - first >= self.settle_ns {
+                self.settled_pos = self.settled_pos.max(d);
+                self.settled_heading = self.settled_heading.max(dh);
+            }
         }
     }
 }
@@ -152,6 +166,12 @@ pub fn run(a: Args) -> Result<(), String> {
     }
     if !(a.speed.is_finite() && a.speed > 0.0 && a.speed <= 100.0) {
         return Err(format!("--speed must be within (0, 100] (got {})", a.speed));
+    }
+    if !(a.settle_s.is_finite() && a.settle_s >= 0.0) {
+        return Err(format!(
+            "--settle-s must be a non-negative number (got {})",
+            a.settle_s
+        ));
     }
     if !(a.max_hop_ratio.is_finite() && a.max_hop_ratio > 0.0) {
         return Err(format!(
@@ -235,12 +255,145 @@ pub fn run(a: Args) -> Result<(), String> {
     result
 }
 
+/// What the replay thread reports once its publishers are up.
+struct ReplaySetup {
+    stamp_period_ns: u64,
+    start_pose: Option<(&'static str, shared_types::Pose2d)>,
+}
+
+/// What the replay thread did: messages sent, failed, loops started, and
+/// the schedule slips (total shift, times) when it fell behind.
+type ReplayResult = Result<(u64, u64, u64, (Duration, u64)), String>;
+
+/// The replay side of a soak, on its own thread with its own node (ports
+/// are not `Send`): it only publishes, like a sensor driver, so the
+/// latencies it starts are not delayed by the soak's reading and reporting.
+/// Everything the replay thread gets.
+struct ReplayJob {
+    trace: Trace,
+    /// The trace's name in errors.
+    name: String,
+    prefix: String,
+    speed: f64,
+    /// When to stop at the latest.
+    end: Instant,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// The loop being played.
+    current_loop: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    setup: std::sync::mpsc::Sender<Result<ReplaySetup, String>>,
+}
+
+fn spawn_replay(job: ReplayJob) -> std::thread::JoinHandle<ReplayResult> {
+    let ReplayJob {
+        trace,
+        name,
+        prefix,
+        speed,
+        end,
+        stop,
+        current_loop,
+        setup,
+    } = job;
+    use std::sync::atomic::Ordering;
+    std::thread::spawn(move || {
+        let made = Runtime::with_prefix("soak-replay", &prefix)
+            .map_err(|e| e.to_string())
+            .and_then(|rt| Replayer::new(&rt, trace, &name, true).map(|r| (rt, r)));
+        let (_rt, replayer) = match made {
+            Ok(x) => x,
+            Err(e) => {
+                let _ = setup.send(Err(e.clone()));
+                return Err(e);
+            }
+        };
+        // the services are up once they read the replayed inputs
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while replayer.readers() == 0 {
+            if stop.load(Ordering::Relaxed) || shutdown::requested().is_some() {
+                let e = "interrupted before the services were up".to_string();
+                let _ = setup.send(Err(e.clone()));
+                return Err(e);
+            }
+            if Instant::now() >= deadline {
+                let e = format!(
+                    "no service read the replayed inputs under prefix {prefix:?} within 20 s"
+                );
+                let _ = setup.send(Err(e.clone()));
+                return Err(e);
+            }
+            std::thread::sleep(POLL_PERIOD);
+        }
+        let _ = setup.send(Ok(ReplaySetup {
+            stamp_period_ns: replayer.stamp_period_ns,
+            start_pose: replayer.start_pose(),
+        }));
+        let start = Instant::now();
+        let (mut sent, mut failed, mut k) = (0u64, 0u64, 0u64);
+        loop {
+            current_loop.store(k, Ordering::Relaxed);
+            let (s, f, stopped) = replayer.play(k, Some(speed), start, &mut || {
+                !stop.load(Ordering::Relaxed) && Instant::now() < end
+            });
+            sent += s;
+            failed += f;
+            if stopped || Instant::now() >= end || stop.load(Ordering::Relaxed) {
+                return Ok((sent, failed, k + 1, replayer.slips()));
+            }
+            k += 1;
+        }
+    })
+}
+
 fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> Result<(), String> {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
     let rt = Runtime::with_prefix("soak", prefix).map_err(|e| e.to_string())?;
     let ports = Ports::new(&rt)?;
     let poses = rt.subscriber(&topics::POSE).map_err(|e| e.to_string())?;
-    let replayer = Replayer::new(&rt, trace, &a.trace.display().to_string(), true)?;
-    match replayer.start_pose() {
+    let stop = Arc::new(AtomicBool::new(false));
+    let current_loop = Arc::new(AtomicU64::new(0));
+    let (setup_tx, setup_rx) = std::sync::mpsc::channel();
+    // the end is set once the services are up; until then a generous bound
+    let setup_deadline = Instant::now() + Duration::from_secs(30);
+    let end_after_setup = Duration::from_secs_f64(a.duration);
+    let replay = spawn_replay(ReplayJob {
+        trace,
+        name: a.trace.display().to_string(),
+        prefix: prefix.to_string(),
+        speed: a.speed,
+        end: setup_deadline + end_after_setup,
+        stop: stop.clone(),
+        current_loop: current_loop.clone(),
+        setup: setup_tx,
+    });
+    let mut events = Vec::new();
+    let setup = loop {
+        match setup_rx.recv_timeout(POLL_PERIOD) {
+            Ok(Ok(s)) => break s,
+            Ok(Err(e)) => {
+                let _ = replay.join();
+                return Err(e);
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(match replay.join() {
+                    Ok(Err(e)) => e,
+                    _ => "the replay thread ended before it started".to_string(),
+                });
+            }
+        }
+        if shutdown::requested().is_some() {
+            stop.store(true, Ordering::Relaxed);
+        }
+        if let Some(s) = sup.as_mut()
+            && let Err(e) = s.poll(Instant::now(), &mut events)
+        {
+            stop.store(true, Ordering::Relaxed);
+            let _ = replay.join();
+            return Err(e.to_string());
+        }
+    };
+    match setup.start_pose {
         Some((from, p)) => println!(
             "each loop starts with SET_POSE ({:.3}, {:.3}, {:.1} deg), the trace's first {from}",
             p.x,
@@ -251,24 +404,6 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
             "the trace has no fused pose or truth: loops start without SET_POSE, the services carry their state over (loops will differ)"
         ),
     }
-    // the services are up once they read the replayed inputs
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let mut events = Vec::new();
-    while replayer.readers() == 0 {
-        if shutdown::requested().is_some() {
-            return Err("interrupted before the services were up".to_string());
-        }
-        if let Some(s) = sup.as_mut() {
-            s.poll(Instant::now(), &mut events)
-                .map_err(|e| e.to_string())?;
-        }
-        if Instant::now() >= deadline {
-            return Err(format!(
-                "no service read the replayed inputs under prefix {prefix:?} within 20 s"
-            ));
-        }
-        std::thread::sleep(POLL_PERIOD);
-    }
     // the raw transport, measured alongside for the whole soak on its own
     // prefix (ports are not Send: the probe lives in its thread)
     let raw_prefix = format!("{prefix}raw_");
@@ -278,32 +413,34 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         std::thread::spawn(move || crate::cmd::probe::measure_raw(&raw_prefix, duration, 500.0))
     };
     let mut report = Report::new();
-    let mut det = Determinism::default();
+    let mut det = Determinism {
+        settle_ns: (a.settle_s * 1e9) as u64,
+        ..Determinism::default()
+    };
     let mut health: BTreeMap<String, HealthSpan> = BTreeMap::new();
-    let mut warm = false;
-    let mut messages = 0u64;
-    let mut failed = 0u64;
     let mut pose_count = 0u64;
     let mut event_log: Vec<String> = Vec::new();
     let start = Instant::now();
-    let end = start + Duration::from_secs_f64(a.duration);
+    let end = start + end_after_setup;
     let mut next_report = start + Duration::from_secs_f64(a.report_every);
-    let period = replayer.stamp_period_ns;
-    let mut loops = 0u64;
+    let period = setup.stamp_period_ns;
+    let placing = setup.start_pose.is_some();
     let mut stop_err: Option<String> = None;
-    let mut between = |warm: bool,
-                       report: &mut Report,
-                       health: &mut BTreeMap<String, HealthSpan>,
-                       det: &mut Determinism,
-                       pose_count: &mut u64,
-                       loops: u64|
-     -> bool {
-        if let Err(e) = ports.drain(report) {
+    // the reading side: drains every 2 ms (the 64-sample buffers hold
+    // 12.8 ms of a 500 Hz stream replayed at 10x)
+    loop {
+        let loops = current_loop.load(Ordering::Relaxed);
+        if placing {
+            det.placed = loops;
+        }
+        // after the first loop: the warm-up is over, memory counts from here
+        let warm = loops > 0;
+        if let Err(e) = ports.drain(&mut report) {
             stop_err.get_or_insert(e);
-            return false;
+            break;
         }
         let _ = poses.drain(|p| {
-            *pose_count += 1;
+            pose_count += 1;
             det.pose(p, period);
         });
         if warm {
@@ -334,41 +471,35 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
             );
             report.hops.next_interval();
         }
-        now < end
-    };
-    let placing = replayer.start_pose().is_some();
-    loop {
-        if placing {
-            det.placed = loops;
-        }
-        let (s, f, stopped) = replayer.play(loops, Some(a.speed), start, &mut || {
-            between(
-                warm,
-                &mut report,
-                &mut health,
-                &mut det,
-                &mut pose_count,
-                loops,
-            )
-        });
-        messages += s;
-        failed += f;
-        if stopped || Instant::now() >= end {
+        if shutdown::requested().is_some() || now >= end || replay.is_finished() {
             break;
         }
-        loops += 1;
-        // after the first loop: the warm-up is over, memory counts from here
-        warm = true;
+        std::thread::sleep(Duration::from_millis(2));
     }
+    stop.store(true, Ordering::Relaxed);
+    let (messages, failed, loops, slips) = match replay.join() {
+        Ok(Ok(r)) => r,
+        Ok(Err(e)) => {
+            stop_err.get_or_insert(e);
+            (0, 0, 0, (Duration::ZERO, 0))
+        }
+        Err(_) => {
+            stop_err.get_or_insert("the replay thread panicked".to_string());
+            (0, 0, 0, (Duration::ZERO, 0))
+        }
+    };
+    // the last poses of the last loop
     std::thread::sleep(Duration::from_millis(100));
-    between(
-        true,
-        &mut report,
-        &mut health,
-        &mut det,
-        &mut pose_count,
-        loops,
-    );
+    let _ = ports.drain(&mut report);
+    let _ = poses.drain(|p| {
+        pose_count += 1;
+        det.pose(p, period);
+    });
+    for (name, h) in &report.health {
+        if let Some(s) = health.get_mut(name) {
+            s.last = *h;
+        }
+    }
     let raw = raw
         .join()
         .map_err(|_| "the raw transport probe thread panicked".to_string())
@@ -384,19 +515,37 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
     println!(
         "\nclaploc soak: {:.1} s, {} loops started, {messages} messages replayed ({failed} failed), {pose_count} poses received, restarts {restarts}\n\noverall latency:\n{}",
         start.elapsed().as_secs_f64(),
-        loops + 1,
+        loops,
         hop_lines(&report.hops, false)
     );
+    if slips.1 > 0 {
+        println!(
+            "the replay fell behind its schedule {} times (the soak process was off the CPU) and moved on instead of bursting: {:.1} ms in total",
+            slips.1,
+            slips.0.as_secs_f64() * 1e3
+        );
+    }
     println!(
-        "{:<16} {:>7} {:>8} {:>12} {:>13} {:>13} {:>10}",
-        "service", "drops", "misses", "worst (us)", "rss start MB", "rss end MB", "growth MB"
+        "{:<16} {:>7} {:>13} {:>8} {:>12} {:>13} {:>13} {:>10}",
+        "service",
+        "drops",
+        "warm-up drops",
+        "misses",
+        "worst (us)",
+        "rss start MB",
+        "rss end MB",
+        "growth MB"
     );
     let mut failures = Vec::new();
     for (name, h) in &health {
         let growth = h.last.rss_bytes as f64 / 1e6 - h.first.rss_bytes as f64 / 1e6;
+        // drops after the warm-up loop (the services' first samples may
+        // arrive before their loops run); a restart resets the counters
+        let drops = h.last.drops.saturating_sub(h.first.drops);
         println!(
-            "{name:<16} {:>7} {:>8} {:>12.1} {:>13.2} {:>13.2} {:>10.3}",
-            h.last.drops,
+            "{name:<16} {:>7} {:>13} {:>8} {:>12.1} {:>13.2} {:>13.2} {:>10.3}",
+            drops,
+            h.first.drops,
             h.last.deadline_misses,
             us(h.last.worst_cycle_ns),
             h.first.rss_bytes as f64 / 1e6,
@@ -406,16 +555,23 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         if growth > a.max_rss_growth_mb {
             failures.push(format!("{name}: RSS grew {growth:.3} MB"));
         }
-        if h.last.drops > 0 {
-            failures.push(format!("{name}: {} drops", h.last.drops));
+        if drops > 0 {
+            failures.push(format!("{name}: {drops} drops after the warm-up"));
         }
     }
     if health.is_empty() {
         failures.push("no Health report after the warm-up loop (soak too short?)".to_string());
     }
     println!(
-        "\ndeterminism: {} localized poses of loops 2.. compared with loop 1 at the same relative stamp: largest difference {:.6} m (loop {}, {:.3} s into it), {:.6} rad",
-        det.compared, det.max_pos, det.max_pos_at.0, det.max_pos_at.1, det.max_heading
+        "\ndeterminism: {} localized poses of loops 2.. compared with loop 1 at the same relative stamp: largest difference {:.6} m (loop {}, {:.3} s into it), {:.6} rad; {:.3} s or more into a loop: {:.6} m, {:.6} rad",
+        det.compared,
+        det.max_pos,
+        det.max_pos_at.0,
+        det.max_pos_at.1,
+        det.max_heading,
+        a.settle_s,
+        det.settled_pos,
+        det.settled_heading
     );
     if restarts > 0 {
         failures.push(format!("{restarts} restarts"));

@@ -409,6 +409,12 @@ fn replay(a: ReplayArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// A replay later than this behind its schedule (wall time at speed 1,
+/// divided by the speed above it) shifts the schedule instead of catching
+/// up: the catch-up burst stays within 10 samples of a 500 Hz stream, far
+/// inside the readers' 64-sample buffers.
+pub(crate) const MAX_LATE: Duration = Duration::from_millis(20);
+
 /// Plays a trace's sensor records (imu, kinematics, detections) into the
 /// live services, loop after loop. Each loop can begin with a `SET_POSE`
 /// reset to the trace's start pose (its first localized fused pose, else
@@ -423,11 +429,17 @@ pub(crate) struct Replayer {
     /// Where the trace starts (what it came from, the pose, its stamp), and
     /// the publisher of the loop-start resets.
     placement: Option<(&'static str, Pose2d, u64, Publisher<ResetRequest>)>,
+    /// Fusion's pose stream, watched for its publisher: fusion opens its
+    /// reset subscriber before it, so a placement sent after it is read.
+    fusion_up: Option<Subscriber<FusedPose>>,
     /// `stamp_ns` shift per loop.
     pub stamp_period_ns: u64,
     /// Trace time per loop (timestamps), ns.
     pub wall_period_ns: u64,
     t0: u64,
+    /// How far the schedule was shifted because the replay fell behind,
+    /// and how often.
+    slip: std::cell::Cell<(Duration, u64)>,
 }
 
 impl Replayer {
@@ -489,15 +501,27 @@ impl Replayer {
             }
             _ => None,
         };
+        let fusion_up = match &placement {
+            Some(_) => Some(rt.subscriber(&topics::POSE).map_err(e)?),
+            None => None,
+        };
         Ok(Self {
+            fusion_up,
             stamp_period_ns: claploc_trace::loop_period_ns(&stamps),
             wall_period_ns: claploc_trace::loop_period_ns(&times),
             t0: times[0],
+            slip: std::cell::Cell::new((Duration::ZERO, 0)),
             trace,
             outs,
             plan,
             placement,
         })
+    }
+
+    /// How far the replay's schedule moved because it fell more than
+    /// [`MAX_LATE`] behind (total, times).
+    pub(crate) fn slips(&self) -> (Duration, u64) {
+        self.slip.get()
     }
 
     /// The pose each loop starts with (`SET_POSE`), and what it came from.
@@ -507,7 +531,12 @@ impl Replayer {
 
     /// Subscribers of the replayed services (imu, detections), for waiting
     /// until the services read them.
+    /// (A loop-start placement also needs fusion up to read it.)
     pub(crate) fn readers(&self) -> usize {
+        let placement = self
+            .fusion_up
+            .as_ref()
+            .map_or(1, |p| p.publisher_count().min(1));
         self.outs
             .iter()
             .flatten()
@@ -518,6 +547,7 @@ impl Replayer {
             })
             .min()
             .unwrap_or(0)
+            .min(placement)
     }
 
     /// Plays loop `k` (`speed` None: as fast as possible), timed from
@@ -557,8 +587,19 @@ impl Replayer {
             let r = &self.trace.records[i];
             if let Some(speed) = speed {
                 let due_ns = (k * self.wall_period_ns + (r.timestamp_ns - self.t0)) as f64 / speed;
-                let due = start + Duration::from_nanos(due_ns as u64);
-                if due > Instant::now() {
+                let (shift, slips) = self.slip.get();
+                let due = start + shift + Duration::from_nanos(due_ns as u64);
+                let now = Instant::now();
+                // (a burst after a lateness `l` is l x 500 Hz x speed samples
+                // per stream: the limit is wall time at speed 1)
+                if now > due + MAX_LATE.div_f64(speed.max(1.0)) {
+                    // Behind (this process was off the CPU): the schedule
+                    // moves on instead of publishing the backlog in a burst
+                    // no sensor would send, which would flood the readers'
+                    // buffers; the samples keep their spacing and stamps.
+                    self.slip.set((shift + (now - due), slips + 1));
+                }
+                if due > now {
                     if !between() {
                         return (sent, failed, true);
                     }
@@ -595,7 +636,9 @@ impl Replayer {
 /// (imported scenarios); with its `stamp_ns`. Records that do not decode
 /// are skipped (a foreign layout is refused elsewhere).
 fn start_pose(trace: &Trace) -> Option<(&'static str, Pose2d, u64)> {
-    let first = |service: &str, pick: &dyn Fn(&[u8], &ServiceEntry) -> Option<(Pose2d, u64)>| {
+    /// A record's pose and stamp, if it has a usable one.
+    type Pick<'a> = &'a dyn Fn(&[u8], &ServiceEntry) -> Option<(Pose2d, u64)>;
+    let first = |service: &str, pick: Pick| {
         let idx = trace.services.iter().position(|s| s.name == service)?;
         let entry = &trace.services[idx];
         trace
