@@ -1842,6 +1842,69 @@ mod tests {
         }
     }
 
+    /// The gyro-bias blocks of `v` and `p` take their residual integrals
+    /// with the 4-point Gauss-Legendre rule: against a 256-panel composite
+    /// of the same rule it is exact to rounding at 500 Hz and at the gap
+    /// limit. (Printed for the README: what a 2-point rule would err.)
+    #[test]
+    fn residual_integrals_are_exact_at_500_hz_and_at_the_gap_limit() {
+        let mut f = filter();
+        f.rotation = exp(&Vector3::new(0.2, -0.1, 0.7));
+        f.velocity = Vector3::new(0.3, -0.2, 0.05);
+        f.position = Vector3::new(1.0, 2.0, 0.6);
+        let a = Vector3::new(0.7, -0.4, 9.6);
+        let integrals = |w: &Vector3<f64>, dt: f64, rule: &[(f64, f64)], panels: usize| {
+            let (mut jv, mut jp) = (Matrix3::zeros(), Matrix3::zeros());
+            for k in 0..panels {
+                let (lo, len) = (dt * k as f64 / panels as f64, dt / panels as f64);
+                for &(x, wt) in rule {
+                    let s = lo + 0.5 * len * (1.0 + x);
+                    let (e0, e1, e2) = gammas(&(w * s));
+                    let u_p = (e1 * ((dt - s) * s) + e2 * (s * s)) * a;
+                    jv += skew(&(e1 * a * s)) * e0 * (0.5 * len * wt);
+                    jp += skew(&u_p) * e0 * (0.5 * len * wt);
+                }
+            }
+            (jv, jp)
+        };
+        let gauss2 = [(-(1.0f64 / 3.0).sqrt(), 1.0), ((1.0f64 / 3.0).sqrt(), 1.0)];
+        for (rate, dt) in [(1.0, 0.002), (10.0, 0.002), (2.6, 0.05)] {
+            let w = Vector3::new(0.3, -0.5, 0.8).normalize() * rate;
+            let (_, g1, g2) = gammas(&(w * dt));
+            let mut e: Transition = [(0, 0, Block::Scaled(0.0)); 8 + CAPACITY];
+            let n = f.transition(&w, &a, dt, &g1, &g2, &mut e);
+            let entry = |row, col| {
+                e[..n]
+                    .iter()
+                    .find(|x| (x.0, x.1) == (row, col))
+                    .map(|x| x.2.matrix())
+                    .unwrap()
+            };
+            let (jv, jp) = integrals(&w, dt, &GAUSS4, 256);
+            let g = Vector3::from(GRAVITY);
+            let r = f.rotation;
+            let (v, p) = (f.velocity, f.position);
+            let rg1dt = r * g1 * dt;
+            let ev = -skew(&(v + g * dt)) * rg1dt - r * jv;
+            let ep = -skew(&(p + v * dt + g * (0.5 * dt * dt))) * rg1dt - r * jp;
+            let err = [
+                (entry(VEL, BIAS_G) - ev).amax() / jv.amax(),
+                (entry(POS, BIAS_G) - ep).amax() / jp.amax(),
+            ];
+            let (jv2, _) = integrals(&w, dt, &gauss2, 1);
+            eprintln!(
+                "|w| {rate} rad/s, dt {dt} s: J_v {:.2e}, relative error of the 4-point rule \
+                 (v, p) {:.1e} / {:.1e}, 2-point rule on J_v {:.1e} absolute",
+                jv.amax(),
+                err[0],
+                err[1],
+                (jv2 - jv).amax()
+            );
+            // The 2-point rule errs by 1e-8 relative at 10 rad/s and 500 Hz.
+            assert!(err.iter().all(|&x| x < 1e-12), "{err:?}");
+        }
+    }
+
     #[test]
     fn all_finite_finds_a_non_finite_entry_anywhere() {
         let mut m = Covariance::from_fn(|i, j| 1e300 * (i as f64 - j as f64));
