@@ -27,7 +27,8 @@ use std::fmt;
 /// The record of `text` (one line, without its line end) when the strict path
 /// would accept it and it is of a hot kind; `None` otherwise.
 pub(crate) fn parse_hot(text: &str) -> Option<Record> {
-    serde_json::from_str::<HotLine>(text).ok()?.into_record()
+    crate::canonical::parse(text)
+        .or_else(|| serde_json::from_str::<HotLine>(text).ok()?.into_record())
 }
 
 /// The record kinds the fast path builds.

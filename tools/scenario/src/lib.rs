@@ -7,6 +7,7 @@
 //! for the offline runner (a large file on two threads, `load.rs`).
 #![warn(missing_docs)]
 
+mod canonical;
 mod fast;
 mod load;
 mod poses;
