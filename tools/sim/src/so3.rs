@@ -123,8 +123,9 @@ pub fn gamma2(w: &Vec3) -> Mat3 {
 }
 
 /// `Gamma_1(w)^-1`, the inverse of the left Jacobian `Gamma_1(w) = sum_n
-/// [w]x^n / (n + 1)!` (the integral of the rotation over the step): `I - K/2
-/// + (1 - (t/2) cot(t/2)) / t^2 K^2` with `K = [w]x`, `t = |w| < 2 pi`.
+/// [w]x^n / (n + 1)!` (the integral of the rotation over the step):
+/// `I - K / 2 + h K^2` with `K = [w]x`, `t = |w| < 2 pi` and
+/// `h = (1 - (t/2) cot(t/2)) / t^2`.
 pub fn gamma1_inverse(w: &Vec3) -> Mat3 {
     let t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
     let t = t2.sqrt();
