@@ -26,6 +26,10 @@ pub struct IntakeConfig {
     /// Frames published per second at most; a flood above it is thinned,
     /// the newest frame wins, Hz. Default 100.
     pub max_rate_hz: f64,
+    /// Frames that may go out back to back above `max_rate_hz` (a camera's
+    /// frames delivered together after a stall of the sender or the
+    /// network), refilled at `max_rate_hz`. Default 3.
+    pub max_burst: u32,
     /// A frame's stamp may advance at most this much more than the host
     /// clock did since the previous accepted frame; further is "from the
     /// future", s. Default 0.05.
@@ -160,6 +164,7 @@ impl Default for IntakeConfig {
     fn default() -> Self {
         Self {
             max_rate_hz: 100.0,
+            max_burst: 3,
             max_future_s: 0.05,
             confidence_threshold: 0.0,
             keep: KeepOrder::Closest,
@@ -176,6 +181,7 @@ impl Default for IntakeConfig {
 impl IntakeConfig {
     pub(crate) fn validate(&self, v: &mut Validator) {
         v.in_range("intake.max_rate_hz", self.max_rate_hz, 1.0, 1000.0);
+        v.count_in_range("intake.max_burst", self.max_burst as usize, 1, 100);
         v.positive("intake.max_future_s", self.max_future_s);
         v.in_range(
             "intake.confidence_threshold",

@@ -149,7 +149,7 @@ fn run(args: Args) -> Result<(), String> {
     let mut state = Intake {
         validator: FrameValidator::new(&config),
         udp_validator: FrameValidator::new(&config),
-        limiter: RateLimiter::new(config.intake.max_rate_hz),
+        limiter: RateLimiter::new(config.intake.max_rate_hz, config.intake.max_burst),
         log: RejectLog::new(1_000_000_000),
         out: LandmarkFrame::default(),
         publish_errors: ThinnedLog::new(NAME, "publish"),
