@@ -125,6 +125,11 @@ pub struct VerifierConfig {
     pub min_hypotheses: usize,
     /// Cell size of the density grid that seeds K-means, m. Default 0.5.
     pub grid_cell_m: f64,
+    /// After this many frames in a row with hypotheses but no local estimate
+    /// (the track lost its support: a kidnap, a wrong pose), the verifier
+    /// answers on every frame until the local path finds support again; 0:
+    /// never. Default 3.
+    pub lost_after_frames: u32,
     /// Heading bins of the density grid. Default 12.
     pub grid_heading_bins: usize,
 }
@@ -139,6 +144,7 @@ impl Default for VerifierConfig {
             min_hypotheses: 6,
             grid_cell_m: 0.5,
             grid_heading_bins: 12,
+            lost_after_frames: 3,
         }
     }
 }

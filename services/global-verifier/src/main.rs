@@ -4,7 +4,10 @@
 //! [`global_verifier::KMeansVerifier`] and runs it at `verifier.rate_hz` on
 //! a timerfd tick, and on every new frame of hypotheses while the fused pose
 //! says `FALLEN` (the pool is cleared when `FALLEN` rises: its hypotheses
-//! were carried with a heading that is lost). The prior that picks a
+//! were carried with a heading that is lost), and while the local path has
+//! lost its support (`verifier.lost_after_frames` frames in a row of
+//! `claploc/local-estimate` invalid although the frame had hypotheses, as
+//! after a kidnap). The prior that picks a
 //! centroid comes from the newest `FusedPose`: its position while `FALLEN`,
 //! its pose while localized, `localize.start_prior` while `NOT_LOCALIZED`.
 //!
@@ -26,8 +29,8 @@ use claploc_runtime::{Runtime, StampGate, Wake, topics};
 use global_verifier::{KMeansVerifier, Prior};
 use rt_config::StartPrior;
 use shared_types::{
-    FusedPose, GlobalEstimate, Hypotheses, MAX_HYPOTHESES, Odometry, Pose2d, ResetRequest,
-    odometry_status, pose_status, reset_kind,
+    FusedPose, GlobalEstimate, Hypotheses, LocalEstimate, MAX_HYPOTHESES, Odometry, Pose2d,
+    ResetRequest, odometry_status, pose_status, reset_kind,
 };
 use std::ops::ControlFlow;
 use std::process::ExitCode;
@@ -82,6 +85,10 @@ struct Service {
     frames: StampGate,
     /// `origin_ns` of the newest pooled frame (the chain an answer continues).
     origin_ns: u64,
+    /// Frames in a row whose local estimate was invalid although the frame
+    /// had hypotheses (the track lost its support), and the config's limit.
+    unsupported_frames: u32,
+    lost_after_frames: u32,
     out: GlobalEstimate,
 }
 
@@ -119,6 +126,21 @@ impl Service {
         {
             self.remembered = Some((Pose::from(f.pose), odometry));
         }
+    }
+
+    /// A local estimate of clap-local (published before its frame's
+    /// hypotheses): counts the frames without support, as the offline run does.
+    fn local_estimate(&mut self, e: &LocalEstimate) {
+        if e.valid != 0 {
+            self.unsupported_frames = 0;
+        } else if e.total > 0 {
+            self.unsupported_frames = self.unsupported_frames.saturating_add(1);
+        }
+    }
+
+    /// The local path lost its support: every new frame is verified.
+    fn lost(&self) -> bool {
+        self.lost_after_frames > 0 && self.unsupported_frames >= self.lost_after_frames
     }
 
     fn reset_request(&mut self, r: &ResetRequest) {
@@ -248,6 +270,9 @@ fn run(args: Args) -> Result<(), String> {
         .subscriber(&topics::ODOMETRY)
         .map_err(|e| e.to_string())?;
     let poses = rt.subscriber(&topics::POSE).map_err(|e| e.to_string())?;
+    let locals = rt
+        .subscriber(&topics::LOCAL_ESTIMATE)
+        .map_err(|e| e.to_string())?;
     let resets = rt.subscriber(&topics::RESET).map_err(|e| e.to_string())?;
     let estimates = rt
         .publisher(&topics::GLOBAL_ESTIMATE)
@@ -261,6 +286,8 @@ fn run(args: Args) -> Result<(), String> {
         remembered: None,
         frames: StampGate::new(RESYNC_AFTER_FRAMES),
         origin_ns: 0,
+        unsupported_frames: 0,
+        lost_after_frames: config.verifier.lost_after_frames,
         out: GlobalEstimate::default(),
     };
     let mut errors = ThinnedLog::new(NAME, "port");
@@ -275,7 +302,8 @@ fn run(args: Args) -> Result<(), String> {
             let o = odometry.drain(|m| service.odometry_sample(&rt, m));
             let p = poses.drain(|m| service.pose_sample(&rt, m));
             let r = resets.drain(|m| service.reset_request(m));
-            for e in [o.err(), p.err(), r.err()].into_iter().flatten() {
+            let l = locals.drain(|m| service.local_estimate(m));
+            for e in [o.err(), p.err(), r.err(), l.err()].into_iter().flatten() {
                 report(e);
             }
             let run_now = match wake {
@@ -285,9 +313,10 @@ fn run(args: Args) -> Result<(), String> {
                     if let Err(e) = hypotheses.drain(|h| pooled |= service.frame(&rt, h)) {
                         report(e);
                     }
-                    // while down, or while a restarted fusion bootstraps,
-                    // every new frame is verified at once
-                    pooled && (service.fallen || service.fusion_came_back())
+                    // while down, while a restarted fusion bootstraps, or
+                    // while the local path has lost its support, every new
+                    // frame is verified at once
+                    pooled && (service.fallen || service.fusion_came_back() || service.lost())
                 }
             };
             if run_now

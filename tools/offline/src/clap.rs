@@ -4,7 +4,8 @@
 //! * the local path ([`ClapLocal`], the clap-local process) on every
 //!   landmark frame, with the fused pose as prior;
 //! * the global verifier ([`KMeansVerifier`], the global-verifier process)
-//!   at `verifier.rate_hz`, and on every frame while recovering from a fall;
+//!   at `verifier.rate_hz`, and on every frame while recovering from a fall
+//!   or while the local path has lost its support (`verifier.lost_after_frames`);
 //! * the merge stage ([`FusionStage`], the fusion process): the particle
 //!   filter (or Alg. 1's direct replacement with `localize.particle_filter =
 //!   false`), bootstrapping, the reset policy, falls.
@@ -26,6 +27,9 @@ pub struct ClapLocalizer {
     next_verify: f64,
     last_odometry: Pose,
     fallen: bool,
+    /// Frames in a row with hypotheses but no local estimate.
+    unsupported_frames: u32,
+    lost_after_frames: u32,
 }
 
 impl ClapLocalizer {
@@ -39,6 +43,8 @@ impl ClapLocalizer {
             next_verify: 0.0,
             last_odometry: Pose::IDENTITY,
             fallen: false,
+            unsupported_frames: 0,
+            lost_after_frames: config.verifier.lost_after_frames,
         })
     }
 
@@ -102,6 +108,15 @@ impl Localizer for ClapLocalizer {
                     .pool_hypotheses(estimate.as_ref().map(|e| &e.pose))
                     .map(|h| (h.pose, h.weight)),
             );
+            // as the verifier process does from the local estimates it reads
+            self.unsupported_frames = match estimate {
+                Some(_) => 0,
+                None if self.local.hypotheses().is_empty() => self.unsupported_frames,
+                None => self.unsupported_frames.saturating_add(1),
+            };
+            if self.lost_after_frames > 0 && self.unsupported_frames >= self.lost_after_frames {
+                self.verify();
+            }
         }
         if let Some(e) = estimate {
             self.stage.local(
