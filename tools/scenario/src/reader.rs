@@ -1,4 +1,8 @@
-//! The strict streaming reader.
+//! The strict streaming reader. A record line first tries the fast paths
+//! (`canonical.rs`: the writer's own imu and kinematics lines; `fast.rs`:
+//! any layout of the five record kinds), which answer only for lines this
+//! strict path would accept, with the same record; every other line, and
+//! every error message, is this path's.
 
 use crate::fast::parse_hot;
 use crate::{FORMAT_NAME, FORMAT_VERSION, FootRecord, Header, Observation, Record};
