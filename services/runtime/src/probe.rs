@@ -118,6 +118,10 @@ pub struct RawProbeReport {
     pub one_hop: LatencyStats,
     /// Ping publish -> pong in hand back in the probe.
     pub round_trip: LatencyStats,
+    /// How late the probe's own periodic timerfd ticks woke it (against the
+    /// earliest tick grid that fits them): the machine's wake-up floor, which
+    /// no process chain on it can beat.
+    pub timer_lateness: LatencyStats,
     /// Pongs lost to sequence gaps (should be 0).
     pub drops: u64,
     /// Probe loop deadline misses (ticks that came too late).
@@ -195,9 +199,18 @@ impl RawProbe {
         let mut answered = 0u64;
         let mut after = 0u64;
         let mut msg = ProbeSample::default();
+        let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
+        // per tick: its wake-up time minus its place on the grid (the grid's
+        // origin is taken at the end as the smallest of these)
+        let mut ticks: Vec<u64> = Vec::with_capacity(to_send as usize + 16);
+        let mut tick_index = 0u64;
         let exit = self.rt.run(&[&self.pong], Some(period), |w| {
             match w {
-                Wake::Tick { .. } => {
+                Wake::Tick { missed } => {
+                    // late against the oldest tick that was due (a wake-up
+                    // after `missed` whole periods is that much later)
+                    ticks.push(monotonic_ns().wrapping_sub(tick_index.wrapping_mul(period_ns)));
+                    tick_index += missed + 1;
                     if sent < to_send {
                         msg.header.origin_ns = 0;
                         if self.ping.publish(&msg).is_ok() {
@@ -226,12 +239,19 @@ impl RawProbe {
             }
             ControlFlow::Continue(())
         })?;
+        let mut lateness = latency_histogram();
+        if let Some(origin) = ticks.iter().min() {
+            for t in &ticks {
+                lateness.saturating_record((t - origin).max(1));
+            }
+        }
         Ok(RawProbeReport {
             rate_hz,
             sent,
             answered,
             one_hop: LatencyStats::of(&one_hop),
             round_trip: LatencyStats::of(&round_trip),
+            timer_lateness: LatencyStats::of(&lateness),
             drops: self.pong.drops() - drops_before,
             deadline_misses: self.rt.health().deadline_misses() - misses_before,
             interrupted: match exit {

@@ -35,6 +35,14 @@ fn raw_probe_reports_both_latencies_and_cleans_up() {
         );
         assert!(0.0 < p50 && p50 <= p99 && p99 <= max, "{hop}: {h}");
     }
+    // one lateness per tick: every ping's tick and the grace ticks after
+    let late = &v["timer_lateness"];
+    assert!(late["count"].as_u64().unwrap() >= 100, "{late}");
+    assert!(
+        late["p50_us"].as_f64().unwrap() <= late["p99_us"].as_f64().unwrap()
+            && late["p99_us"].as_f64().unwrap() <= late["max_us"].as_f64().unwrap(),
+        "{late}"
+    );
     assert!(
         v["one_hop"]["p50_us"].as_f64() <= v["round_trip"]["p50_us"].as_f64(),
         "one hop is part of the round trip: {v}"

@@ -239,6 +239,7 @@ fn to_json(r: &RawProbeReport, a: &Args, prefix: &str) -> String {
         "interrupted": r.interrupted.is_some(),
         "one_hop": stats_json(&r.one_hop),
         "round_trip": stats_json(&r.round_trip),
+        "timer_lateness": stats_json(&r.timer_lateness),
         "machine": { "cpus": cpus, "model": model },
     });
     serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
@@ -265,6 +266,8 @@ fn table(r: &RawProbeReport, a: &Args, prefix: &str) -> String {
     );
     out += &row("one hop", &r.one_hop);
     out += &row("round trip", &r.round_trip);
+    out += &row("timer late", &r.timer_lateness);
+    out += "(timer late: how late the probe's own periodic timerfd woke it, the\n machine's wake-up floor that no process chain on it can beat)\n";
     out += &format!(
         "\nsent {}, answered {}, drops {}, probe deadline misses {}{}\n",
         r.sent,

@@ -590,6 +590,13 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
                 us(r.one_hop.p999_ns),
                 us(r.one_hop.max_ns)
             );
+            println!(
+                "the machine's timer wake-up lateness in the same run (the probe's 500 Hz timerfd): p50 {:.1} p99 {:.1} p99.9 {:.1} max {:.1} us",
+                us(r.timer_lateness.p50_ns),
+                us(r.timer_lateness.p99_ns),
+                us(r.timer_lateness.p999_ns),
+                us(r.timer_lateness.max_ns)
+            );
             for hop in Hop::ALL.into_iter().filter(|h| h.is_stage()) {
                 let s = report.hops.total(hop);
                 if s.count == 0 {
