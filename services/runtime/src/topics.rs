@@ -4,9 +4,11 @@
 //! all of them ask iceoryx2 for the same QoS (a mismatch would be an open
 //! error in the second process) and the same payload type (the compiler
 //! checks it). Buffer sizes follow the rates and the longest time a reader
-//! may be off the CPU without losing a sample: the 500 Hz streams get 64
-//! (128 ms at 500 Hz; 12.8 ms when a trace is replayed at 10x), the
-//! frame-rate streams 16 (400 ms at 40 Hz). A 100 Hz reader of a 500 Hz
+//! may be off the CPU without losing a sample: the 500 Hz streams get 256
+//! (0.5 s at 500 Hz; 51 ms when a trace is replayed at 10x: a one-hour
+//! soak at 10x on the 2-core development VM lost 0.15 % of the IMU samples
+//! with 64, in the VM's stalls of up to 250 ms), the frame-rate streams 16
+//! (400 ms at 40 Hz). A 100 Hz reader of a 500 Hz
 //! stream finds about 5 new samples per wake-up. The messages are small
 //! (ImuSample 80 B, FusedPose 136 B), so this costs kilobytes.
 
@@ -68,7 +70,7 @@ pub struct Qos {
 impl Qos {
     /// A 500 Hz stream (IMU, kinematics, odometry, fused pose).
     pub const STREAM: Qos = Qos {
-        subscriber_buffer: 64,
+        subscriber_buffer: 256,
         max_publishers: 2,
         max_subscribers: 8,
     };

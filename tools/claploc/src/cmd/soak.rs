@@ -61,6 +61,11 @@ pub struct Args {
     /// seam).
     #[arg(long, default_value_t = 3.0)]
     settle_s: f64,
+    /// The warm-up ends after the first loop or after this many seconds,
+    /// whichever comes first (a long trace plays one loop only); memory
+    /// growth and drops count from then on.
+    #[arg(long, default_value_t = 30.0)]
+    warm_up_s: f64,
     /// Seconds between interval reports.
     #[arg(long, default_value_t = 60.0)]
     report_every: f64,
@@ -166,6 +171,12 @@ pub fn run(a: Args) -> Result<(), String> {
     }
     if !(a.speed.is_finite() && a.speed > 0.0 && a.speed <= 100.0) {
         return Err(format!("--speed must be within (0, 100] (got {})", a.speed));
+    }
+    if !(a.warm_up_s.is_finite() && a.warm_up_s >= 0.0) {
+        return Err(format!(
+            "--warm-up-s must be a non-negative number (got {})",
+            a.warm_up_s
+        ));
     }
     if !(a.settle_s.is_finite() && a.settle_s >= 0.0) {
         return Err(format!(
@@ -433,8 +444,9 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         if placing {
             det.placed = loops;
         }
-        // after the first loop: the warm-up is over, memory counts from here
-        let warm = loops > 0;
+        // after the first loop or --warm-up-s, whichever comes first: the
+        // warm-up is over, memory and drops count from here
+        let warm = loops > 0 || start.elapsed().as_secs_f64() >= a.warm_up_s;
         if let Err(e) = ports.drain(&mut report) {
             stop_err.get_or_insert(e);
             break;
@@ -560,7 +572,7 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         }
     }
     if health.is_empty() {
-        failures.push("no Health report after the warm-up loop (soak too short?)".to_string());
+        failures.push("no Health report after the warm-up (soak too short?)".to_string());
     }
     println!(
         "\ndeterminism: {} localized poses of loops 2.. compared with loop 1 at the same relative stamp: largest difference {:.6} m (loop {}, {:.3} s into it), {:.6} rad; {:.3} s or more into a loop: {:.6} m, {:.6} rad",
