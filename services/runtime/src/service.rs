@@ -70,13 +70,27 @@ pub fn init_logging() {
 /// A service's `main`: parses the command line, starts logging, runs
 /// `run`; exit status 0 when it returns `Ok` (a signal asked it to stop),
 /// 2 with the error as one line on stderr (`binary: what`) when it could
-/// not start or failed.
+/// not start or failed. An error after SIGINT/SIGTERM arrived is the stop
+/// it asked for (iceoryx2 reports a service open interrupted by the signal
+/// as an error): exit 0, said at info level.
 pub fn main<A: clap::Parser>(binary: &str, run: impl FnOnce(A) -> Result<(), String>) -> ExitCode {
     let args = A::parse();
     init_logging();
-    match run(args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+    // before anything slow: a stop request during start-up is then seen
+    // (an install failure is reported by `Runtime::new` again)
+    let _ = crate::shutdown::install();
+    let result = run(args);
+    exit_status(binary, result, crate::shutdown::requested())
+}
+
+fn exit_status(binary: &str, result: Result<(), String>, stop: Option<i32>) -> ExitCode {
+    match (result, stop) {
+        (Ok(()), _) => ExitCode::SUCCESS,
+        (Err(e), Some(signal)) => {
+            tracing::info!("{binary}: stopped while starting (signal {signal}): {e}");
+            ExitCode::SUCCESS
+        }
+        (Err(e), None) => {
             tracing::error!("{binary}: {e}");
             ExitCode::from(2)
         }
@@ -158,6 +172,14 @@ mod tests {
             e.contains("--prefix") && e.contains("runtime.prefix"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn an_error_after_a_stop_request_is_the_stop() {
+        let e = || Err("cannot open service: Interrupt".to_string());
+        assert_eq!(exit_status("t", e(), Some(15)), ExitCode::SUCCESS);
+        assert_eq!(exit_status("t", e(), None), ExitCode::from(2));
+        assert_eq!(exit_status("t", Ok(()), None), ExitCode::SUCCESS);
     }
 
     #[test]

@@ -81,9 +81,11 @@ impl Qos {
         max_subscribers: 8,
     };
     /// Large messages at frame rate (hypotheses, 128 KiB each): a short
-    /// buffer keeps the shared memory small; the verifier reads every wake-up.
+    /// buffer keeps the shared memory small; the verifier reads every
+    /// wake-up. 8 frames: 200 ms at 40 Hz (the one-hour soak at 10x lost one
+    /// message with 4, 10 ms at that speed, in a VM stall).
     pub const BULK: Qos = Qos {
-        subscriber_buffer: 4,
+        subscriber_buffer: 8,
         max_publishers: 2,
         max_subscribers: 8,
     };
