@@ -495,7 +495,8 @@ impl Replayer {
             .iter()
             .map(|&i| trace.records[i].timestamp_ns)
             .collect();
-        let placement = match start_pose(&trace) {
+        let first_stamp = stamps.iter().min().copied().unwrap_or(0);
+        let placement = match start_pose(&trace, first_stamp) {
             Some((from, pose, stamp)) if set_pose => {
                 Some((from, pose, stamp, rt.publisher(&topics::RESET).map_err(e)?))
             }
@@ -631,11 +632,18 @@ impl Replayer {
     }
 }
 
+/// How far from the first sensor sample a start pose may be stamped: a
+/// pose from later in the trace (the robot localized only then) is not
+/// where the replay starts.
+const START_POSE_WITHIN_NS: u64 = 200_000_000;
+
 /// The trace's start pose: its first localized fused pose (what the
 /// services believed when the recording began), else its first truth
-/// (imported scenarios); with its `stamp_ns`. Records that do not decode
-/// are skipped (a foreign layout is refused elsewhere).
-fn start_pose(trace: &Trace) -> Option<(&'static str, Pose2d, u64)> {
+/// (imported scenarios); with its `stamp_ns`, which must be within
+/// [`START_POSE_WITHIN_NS`] of the first sensor sample's `first_stamp`.
+/// Records that do not decode are skipped (a foreign layout is refused
+/// elsewhere).
+fn start_pose(trace: &Trace, first_stamp: u64) -> Option<(&'static str, Pose2d, u64)> {
     /// A record's pose and stamp, if it has a usable one.
     type Pick<'a> = &'a dyn Fn(&[u8], &ServiceEntry) -> Option<(Pose2d, u64)>;
     let first = |service: &str, pick: Pick| {
@@ -648,6 +656,7 @@ fn start_pose(trace: &Trace) -> Option<(&'static str, Pose2d, u64)> {
             .filter_map(|r| pick(&r.payload, entry).map(|p| (r.timestamp_ns, p)))
             .min_by_key(|(t, _)| *t)
             .map(|(_, p)| p)
+            .filter(|(_, stamp)| stamp.abs_diff(first_stamp) <= START_POSE_WITHIN_NS)
     };
     let finite = |p: &Pose2d| p.x.is_finite() && p.y.is_finite() && p.theta.is_finite();
     if let Some((p, s)) = first(names::POSE, &|b, e| {
@@ -738,6 +747,60 @@ mod tests {
                 .unwrap_err()
                 .contains("known: claploc/imu")
         );
+    }
+
+    #[test]
+    fn the_start_pose_is_a_localized_pose_or_the_truth_near_the_first_sample() {
+        let fused = |stamp_ns: u64, status: u32, x: f64| {
+            let mut m = FusedPose::default();
+            m.header.stamp_ns = stamp_ns;
+            m.status = status;
+            m.pose.x = x;
+            claploc_trace::encode(&m)
+        };
+        let truth = |stamp_ns: u64, x: f64| {
+            let mut m = TruthPose::default();
+            m.header.stamp_ns = stamp_ns;
+            m.pose.x = x;
+            claploc_trace::encode(&m)
+        };
+        let record =
+            |service: u16, timestamp_ns: u64, payload: Vec<u8>| claploc_trace::TraceRecord {
+                service,
+                timestamp_ns,
+                payload,
+            };
+        let s = 1_000_000_000u64;
+        let trace = |records| Trace {
+            metadata: String::new(),
+            services: vec![
+                ServiceEntry::of::<FusedPose>(names::POSE),
+                ServiceEntry::of::<TruthPose>(names::TRUTH),
+            ],
+            records,
+        };
+        // the first localized pose, not an earlier unlocalized one
+        let t = trace(vec![
+            record(0, s, fused(s, pose_status::NOT_LOCALIZED, 9.0)),
+            record(0, s + 1, fused(s + 1, pose_status::LOCALIZED, 1.0)),
+            record(1, s, truth(s, 2.0)),
+        ]);
+        let (from, p, _) = start_pose(&t, s).unwrap();
+        assert_eq!((from, p.x), ("fused pose", 1.0));
+        // localized only 5 s in: not where the replay starts; the truth is
+        let t = trace(vec![
+            record(0, 6 * s, fused(6 * s, pose_status::LOCALIZED, 1.0)),
+            record(1, s, truth(s, 2.0)),
+        ]);
+        let (from, p, _) = start_pose(&t, s).unwrap();
+        assert_eq!((from, p.x), ("truth", 2.0));
+        // neither near the start: no placement
+        let t = trace(vec![record(
+            0,
+            6 * s,
+            fused(6 * s, pose_status::LOCALIZED, 1.0),
+        )]);
+        assert!(start_pose(&t, s).is_none());
     }
 
     #[test]
