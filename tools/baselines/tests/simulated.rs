@@ -4,11 +4,10 @@
 
 use claploc_baselines::{Amcl, Ilm, IlmVariant};
 use claploc_eval::{Metrics, evaluate};
-use claploc_offline::{Localizer, OdometryChoice, odometry_stream, run};
+use claploc_offline::{Localizer, OdometryChoice, odometry_stream, run_rows};
 use claploc_sim::{SimOptions, TrajectoryKind, VisionNoise};
 use rt_config::Config;
-use scenario::{PoseRow, Scenario};
-use shared_types::pose_status;
+use scenario::Scenario;
 
 fn scenario(outlier_ratio: f64) -> Scenario {
     let opts = SimOptions {
@@ -34,22 +33,7 @@ fn score(method: &str, s: &Scenario) -> Metrics {
         _ => Box::new(Ilm::new(&config, &map, initial, IlmVariant::Ransac).unwrap()),
     };
     let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
-    let mut rows = Vec::new();
-    run(
-        loc.as_mut(),
-        &odometry,
-        &s.landmarks,
-        |r| {
-            rows.push(PoseRow {
-                t: r.t,
-                pose: r.out.pose,
-                localized: r.out.status & pose_status::NOT_LOCALIZED == 0,
-            });
-            Ok(())
-        },
-        |_| {},
-    )
-    .unwrap();
+    let rows = run_rows(loc.as_mut(), &odometry, &s.landmarks).unwrap();
     evaluate(&s.truth, &rows)
 }
 

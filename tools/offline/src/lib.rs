@@ -14,7 +14,7 @@ pub use odometry::{
     DeadReckoning, OdometryChoice, OdometrySample, OdometrySource, RunError, choose_source,
     odometry_stream, run_scenario_with,
 };
-pub use runner::{PoseOutput, PoseWriter, Row, Runner, run, status_name};
+pub use runner::{PoseOutput, PoseWriter, Row, Runner, run, run_rows, status_name};
 
 use claploc_geometry::Pose;
 use scenario::Observation;

@@ -4,7 +4,7 @@ use crate::Localizer;
 use crate::OdometrySample;
 use crate::fixed::{push_fixed, push_u64};
 use claploc_geometry::{Pose, angle_diff};
-use scenario::LandmarkRecord;
+use scenario::{LandmarkRecord, PoseRow};
 use shared_types::pose_status;
 use std::io::{self, Write};
 
@@ -30,6 +30,17 @@ pub struct Row {
     pub t: f64,
     /// The localizer's output.
     pub out: PoseOutput,
+}
+
+impl Row {
+    /// The row as the evaluator scores it (pose, time, localized or not).
+    pub fn pose_row(&self) -> PoseRow {
+        PoseRow {
+            t: self.t,
+            pose: self.out.pose,
+            localized: self.out.status & pose_status::NOT_LOCALIZED == 0,
+        }
+    }
 }
 
 /// The `status` column's word for a status bit set.
@@ -75,6 +86,26 @@ pub fn run(
     }
     progress(1.0);
     Ok(())
+}
+
+/// [`run`] collecting every row as the evaluator scores it.
+pub fn run_rows(
+    localizer: &mut dyn Localizer,
+    odometry: &[OdometrySample],
+    landmarks: &[LandmarkRecord],
+) -> io::Result<Vec<PoseRow>> {
+    let mut rows = Vec::with_capacity(odometry.len());
+    run(
+        localizer,
+        odometry,
+        landmarks,
+        |r| {
+            rows.push(r.pose_row());
+            Ok(())
+        },
+        |_| {},
+    )?;
+    Ok(rows)
 }
 
 /// The event loop of [`run`], one odometry sample at a time, for sources

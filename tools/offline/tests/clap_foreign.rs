@@ -4,30 +4,15 @@
 //! with ours make consistent wrong piles, and without the foreign gates
 //! (`clap.area_margin_m`, `clap.foreign_gate`) the verifier resets to one.
 
-use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream, run};
+use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream, run_rows};
 use claploc_sim::{SimOptions, TrajectoryKind, VisionNoise, generate};
 use rt_config::Config;
-use scenario::{PoseRow, Scenario};
+use scenario::Scenario;
 
 fn divergence(s: &Scenario, config: &Config) -> f64 {
     let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
     let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let mut rows = Vec::new();
-    run(
-        &mut clap,
-        &odometry,
-        &s.landmarks,
-        |r| {
-            rows.push(PoseRow {
-                t: r.t,
-                pose: r.out.pose,
-                localized: r.out.status & shared_types::pose_status::NOT_LOCALIZED == 0,
-            });
-            Ok(())
-        },
-        |_| {},
-    )
-    .unwrap();
+    let rows = run_rows(&mut clap, &odometry, &s.landmarks).unwrap();
     claploc_eval::evaluate(&s.truth, &rows).divergence_pct
 }
 

@@ -6,30 +6,15 @@
 //! appearing, the schedule decides: seeds 2 and 4 of these 60 s walks
 //! recover equally fast either way, 0.60 and 0.73 s.)
 
-use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream, run};
+use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream, run_rows};
 use claploc_sim::{KidnapTarget, SimOptions, TrajectoryKind, VisionNoise, generate};
 use rt_config::Config;
-use scenario::{PoseRow, Scenario};
+use scenario::Scenario;
 
 fn recovery(s: &Scenario, config: &Config) -> Option<f64> {
     let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
     let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let mut rows = Vec::new();
-    run(
-        &mut clap,
-        &odometry,
-        &s.landmarks,
-        |r| {
-            rows.push(PoseRow {
-                t: r.t,
-                pose: r.out.pose,
-                localized: r.out.status & shared_types::pose_status::NOT_LOCALIZED == 0,
-            });
-            Ok(())
-        },
-        |_| {},
-    )
-    .unwrap();
+    let rows = run_rows(&mut clap, &odometry, &s.landmarks).unwrap();
     let m = claploc_eval::evaluate(&s.truth, &rows);
     assert_eq!(m.kidnaps, 1);
     m.recovery_s

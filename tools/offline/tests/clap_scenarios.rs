@@ -19,11 +19,7 @@ fn localize(s: &Scenario, choice: OdometryChoice) -> (Vec<u8>, Vec<PoseRow>) {
         &odometry,
         &s.landmarks,
         |r| {
-            rows.push(PoseRow {
-                t: r.t,
-                pose: r.out.pose,
-                localized: r.out.status & shared_types::pose_status::NOT_LOCALIZED == 0,
-            });
+            rows.push(r.pose_row());
             w.write(r)
         },
         |_| {},

@@ -7,7 +7,6 @@ use claploc_eval::Metrics;
 use claploc_offline::{OdometryChoice, OdometrySample};
 use rt_config::Config;
 use scenario::{PoseRow, Scenario, TimedPose};
-use shared_types::pose_status;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -57,22 +56,8 @@ pub fn run_method(
     keep_track: bool,
 ) -> Result<MethodRun, String> {
     let mut localizer = methods::build(method, config, &scenario.header)?;
-    let mut rows: Vec<PoseRow> = Vec::with_capacity(odometry.len());
-    claploc_offline::run(
-        localizer.as_mut(),
-        odometry,
-        &scenario.landmarks,
-        |r| {
-            rows.push(PoseRow {
-                t: r.t,
-                pose: r.out.pose,
-                localized: r.out.status & pose_status::NOT_LOCALIZED == 0,
-            });
-            Ok(())
-        },
-        |_| {},
-    )
-    .map_err(|e| format!("{}: {e}", method.name()))?;
+    let rows = claploc_offline::run_rows(localizer.as_mut(), odometry, &scenario.landmarks)
+        .map_err(|e| format!("{}: {e}", method.name()))?;
     Ok(MethodRun {
         method,
         metrics: claploc_eval::evaluate(&scenario.truth, &rows),
