@@ -62,6 +62,44 @@ pub struct Header {
     pub publish_ns: u64,
 }
 
+/// A message that starts with a [`Header`]: every message of this crate
+/// (the runtime's ports stamp it, traces restamp it).
+pub trait Stamped {
+    /// The header.
+    fn header(&self) -> &Header;
+    /// The header, writable.
+    fn header_mut(&mut self) -> &mut Header;
+}
+
+/// Implements [`Stamped`] for structs with a `header: Header` field.
+#[macro_export]
+macro_rules! impl_stamped {
+    ($($t:ty),* $(,)?) => {
+        $(impl $crate::Stamped for $t {
+            fn header(&self) -> &$crate::Header {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut $crate::Header {
+                &mut self.header
+            }
+        })*
+    };
+}
+
+impl_stamped!(
+    ImuSample,
+    LegKinematics,
+    LandmarkFrame,
+    Odometry,
+    Hypotheses,
+    LocalEstimate,
+    GlobalEstimate,
+    FusedPose,
+    ResetRequest,
+    Health,
+    TruthPose,
+);
+
 /// A planar pose, field or odometry frame (the containing message says which).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]

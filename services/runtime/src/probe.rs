@@ -13,7 +13,7 @@ use crate::clock::monotonic_ns;
 use crate::error::RuntimeError;
 use crate::port::{Publisher, Subscriber};
 use crate::runtime::{Exit, Runtime, Wake};
-use crate::topics::{Message, Qos, Topic};
+use crate::topics::{Qos, Topic};
 use core::ops::ControlFlow;
 use hdrhistogram::Histogram;
 use iceoryx2_bb_derive_macros::ZeroCopySend;
@@ -40,14 +40,7 @@ pub struct ProbeSample {
 
 const _: () = assert!(core::mem::size_of::<ProbeSample>() == 80);
 
-impl Message for ProbeSample {
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
-    }
-}
+shared_types::impl_stamped!(ProbeSample);
 
 /// Pings, probe -> echo (a 500 Hz stream's QoS).
 pub const PING: Topic<ProbeSample> = Topic::new(

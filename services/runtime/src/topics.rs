@@ -10,50 +10,22 @@
 //! with 64, in the VM's stalls of up to 250 ms), the frame-rate streams 16
 //! (400 ms at 40 Hz). A 100 Hz reader of a 500 Hz
 //! stream finds about 5 new samples per wake-up. The messages are small
-//! (ImuSample 80 B, FusedPose 136 B), so this costs kilobytes.
+//! (ImuSample 80 B, LegKinematics 264 B), so this costs at most a few hundred
+//! kilobytes of shared memory per stream.
 
 use core::marker::PhantomData;
 use iceoryx2::prelude::ZeroCopySend;
 use shared_types::{
-    FusedPose, GlobalEstimate, Header, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics,
-    LocalEstimate, Odometry, ResetRequest, TruthPose, names,
+    FusedPose, GlobalEstimate, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics,
+    LocalEstimate, Odometry, ResetRequest, Stamped, TruthPose, names,
 };
 
 /// A message that can travel through the runtime: a `#[repr(C)]`
-/// `ZeroCopySend` struct that starts with a [`Header`] the publisher stamps.
-pub trait Message: ZeroCopySend + Copy + core::fmt::Debug + 'static {
-    /// The header.
-    fn header(&self) -> &Header;
-    /// The header, writable.
-    fn header_mut(&mut self) -> &mut Header;
-}
+/// `ZeroCopySend` struct that starts with a [`shared_types::Header`] the publisher stamps
+/// ([`Stamped`]).
+pub trait Message: ZeroCopySend + Copy + core::fmt::Debug + Stamped + 'static {}
 
-macro_rules! impl_message {
-    ($($t:ty),* $(,)?) => {
-        $(impl Message for $t {
-            fn header(&self) -> &Header {
-                &self.header
-            }
-            fn header_mut(&mut self) -> &mut Header {
-                &mut self.header
-            }
-        })*
-    };
-}
-
-impl_message!(
-    ImuSample,
-    LegKinematics,
-    LandmarkFrame,
-    Odometry,
-    Hypotheses,
-    LocalEstimate,
-    GlobalEstimate,
-    FusedPose,
-    ResetRequest,
-    Health,
-    TruthPose,
-);
+impl<T: ZeroCopySend + Copy + core::fmt::Debug + Stamped + 'static> Message for T {}
 
 /// Quality of service of one publish-subscribe service (and its event).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,8 +2,8 @@
 
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 use shared_types::{
-    FusedPose, GlobalEstimate, Header, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics,
-    LocalEstimate, Odometry, ResetRequest, TruthPose,
+    FusedPose, GlobalEstimate, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics,
+    LocalEstimate, Odometry, ResetRequest, Stamped, TruthPose,
 };
 
 mod sealed {
@@ -17,25 +17,13 @@ mod sealed {
 /// (checked by that crate's layout assertions), so every byte pattern of
 /// their size is a valid value and their bytes have no uninitialised
 /// padding.
-pub trait Payload: ZeroCopySend + Copy + sealed::Sealed + 'static {
-    /// The header.
-    fn header(&self) -> &Header;
-    /// The header, writable.
-    fn header_mut(&mut self) -> &mut Header;
-}
+pub trait Payload: ZeroCopySend + Copy + Stamped + sealed::Sealed + 'static {}
 
 macro_rules! payload {
     ($($t:ty),* $(,)?) => {
         $(
             impl sealed::Sealed for $t {}
-            impl Payload for $t {
-                fn header(&self) -> &Header {
-                    &self.header
-                }
-                fn header_mut(&mut self) -> &mut Header {
-                    &mut self.header
-                }
-            }
+            impl Payload for $t {}
         )*
     };
 }

@@ -6,8 +6,8 @@ use claploc_runtime::{
 };
 use claploc_trace::{Payload, ServiceEntry, Trace, append_record, decode, restamp};
 use shared_types::{
-    FusedPose, ImuSample, LandmarkFrame, LegKinematics, Pose2d, ResetRequest, TruthPose, names,
-    pose_status, reset_kind,
+    FusedPose, ImuSample, LandmarkFrame, LegKinematics, Pose2d, ResetRequest, Stamped, TruthPose,
+    names, pose_status, reset_kind,
 };
 use std::io::Write;
 use std::ops::ControlFlow;
@@ -187,7 +187,7 @@ impl<T: Message + Payload> Tap for Sub<T> {
     }
     fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError> {
         self.0.drain(|m| {
-            let h = Payload::header(m);
+            let h = Stamped::header(m);
             // the message's own time: publication (or, unpublished, measurement)
             let ts = if h.publish_ns != 0 {
                 h.publish_ns
@@ -337,7 +337,7 @@ fn send<T: Message + Payload>(
     period_ns: u64,
 ) -> Result<(), String> {
     let mut m: T = decode(entry, bytes)?;
-    restamp(Payload::header_mut(&mut m), loop_index, period_ns);
+    restamp(Stamped::header_mut(&mut m), loop_index, period_ns);
     p.publish(&m).map(|_| ()).map_err(|e| e.to_string())
 }
 
