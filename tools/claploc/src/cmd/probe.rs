@@ -195,11 +195,13 @@ fn stop(child: &mut Child) -> Result<(), String> {
     }
 }
 
-fn us(ns: u64) -> f64 {
+/// ns as us, for the reports.
+pub(crate) fn us(ns: u64) -> f64 {
     ns as f64 / 1000.0
 }
 
-fn stats_json(s: &LatencyStats) -> serde_json::Value {
+/// Percentiles as JSON with stable keys (us).
+pub(crate) fn stats_json(s: &LatencyStats) -> serde_json::Value {
     serde_json::json!({
         "count": s.count,
         "p50_us": us(s.p50_ns),

@@ -12,6 +12,7 @@
 
 use crate::cmd::probe::hops::{Hop, HopStats};
 use crate::cmd::probe::pipeline::{Ports, Report};
+use crate::cmd::probe::us;
 use crate::cmd::run::{POLL_PERIOD, STOP_TIMEOUT, check_prefix, locate_services, print_stopped};
 use crate::cmd::trace::Replayer;
 use crate::supervise::{ChildSpec, Supervisor};
@@ -134,10 +135,6 @@ impl Determinism {
             }
         }
     }
-}
-
-fn us(ns: u64) -> f64 {
-    ns as f64 / 1000.0
 }
 
 fn hop_lines(h: &HopStats, interval: bool) -> String {

@@ -4,8 +4,8 @@
 //! real time, as `claploc demo` does).
 
 use super::hops::{Hop, HopStats, Seen};
+use super::{stats_json, us};
 use crate::cmd::demo::feed::{Feed, Published};
-use claploc_runtime::probe::LatencyStats;
 use claploc_runtime::{Runtime, Subscriber, shutdown, topics};
 use claploc_sim::{SimOptions, Simulator};
 use rt_config::Config;
@@ -290,10 +290,6 @@ pub fn measure(o: &Options) -> Result<Report, String> {
     Ok(report)
 }
 
-fn us(ns: u64) -> f64 {
-    ns as f64 / 1000.0
-}
-
 fn live_line(r: &Report, t: f64) -> String {
     let mut s = format!("{t:5.0} s");
     for hop in [Hop::FrameToPose, Hop::ImuToPose] {
@@ -311,18 +307,6 @@ fn live_line(r: &Report, t: f64) -> String {
     let drops: u64 = r.health.values().map(|h| h.drops).sum();
     s += &format!("  misses {misses} drops {drops}");
     s
-}
-
-fn stats_json(s: &LatencyStats) -> serde_json::Value {
-    serde_json::json!({
-        "count": s.count,
-        "p50_us": us(s.p50_ns),
-        "p90_us": us(s.p90_ns),
-        "p99_us": us(s.p99_ns),
-        "p99_9_us": us(s.p999_ns),
-        "max_us": us(s.max_ns),
-        "mean_us": s.mean_ns / 1000.0,
-    })
 }
 
 /// The report as JSON with stable keys.
