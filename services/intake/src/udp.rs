@@ -48,6 +48,7 @@
 
 use crate::reason;
 use rt_config::{CameraMount, Cidr, IntakeConfig};
+use scenario::json_kind;
 use serde_json::{Map, Value};
 use shared_types::{Label, Landmark, LandmarkFrame, MAX_LANDMARKS};
 use std::io::ErrorKind;
@@ -193,17 +194,6 @@ fn bad(detail: impl Into<String>) -> DecodeError {
     DecodeError::new(reason::BAD_RECORD, detail)
 }
 
-fn kind(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
-}
-
 fn number(o: &Obj, key: &str, at: &str) -> Result<Option<f64>, DecodeError> {
     match o.get(key) {
         None => Ok(None),
@@ -216,7 +206,7 @@ fn number(o: &Obj, key: &str, at: &str) -> Result<Option<f64>, DecodeError> {
         },
         Some(v) => Err(bad(format!(
             "{at}`{key}`: expected a number, got {}",
-            kind(v)
+            json_kind(v)
         ))),
     }
 }
@@ -283,7 +273,7 @@ impl DatagramDecoder {
         let Value::Object(o) = value else {
             return Err(malformed(format!(
                 "expected a JSON object, got {}",
-                kind(&value)
+                json_kind(&value)
             )));
         };
         match o.get("type") {
@@ -303,7 +293,7 @@ impl DatagramDecoder {
             Some(v) => {
                 return Err(bad(format!(
                     "`observations`: expected an array, got {}",
-                    kind(v)
+                    json_kind(v)
                 )));
             }
         };
@@ -321,7 +311,7 @@ impl DatagramDecoder {
         for (i, v) in list.iter().enumerate() {
             let at = format!("observations[{i}]: ");
             let Value::Object(ob) = v else {
-                return Err(bad(format!("{at}expected an object, got {}", kind(v))));
+                return Err(bad(format!("{at}expected an object, got {}", json_kind(v))));
             };
             let label = match ob.get("label") {
                 None => return Err(bad(format!("{at}missing key `label`"))),
@@ -329,7 +319,7 @@ impl DatagramDecoder {
                 Some(v) => {
                     return Err(bad(format!(
                         "{at}`label`: expected a string, got {}",
-                        kind(v)
+                        json_kind(v)
                     )));
                 }
             };
@@ -365,7 +355,7 @@ impl DatagramDecoder {
         let Value::Array(a) = p else {
             return Err(bad(format!(
                 "{at}`p`: expected an array of 3 numbers, got {}",
-                kind(p)
+                json_kind(p)
             )));
         };
         if a.len() != 3 {
@@ -380,7 +370,7 @@ impl DatagramDecoder {
                 v => {
                     return Err(bad(format!(
                         "{at}`p[{k}]`: expected a number, got {}",
-                        kind(v)
+                        json_kind(v)
                     )));
                 }
             };

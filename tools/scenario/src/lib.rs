@@ -15,7 +15,7 @@ mod reader;
 mod writer;
 
 pub use poses::{PoseRow, PosesError, read_poses, read_poses_str};
-pub use reader::{ScenarioError, ScenarioReader};
+pub use reader::{ScenarioError, ScenarioReader, json_kind};
 pub use writer::ScenarioWriter;
 
 use claploc_geometry::Pose;

@@ -245,7 +245,8 @@ impl<R: BufRead> Iterator for ScenarioReader<R> {
     }
 }
 
-fn kind(v: &Value) -> &'static str {
+/// A JSON value's kind as error messages name it ("a string", "null").
+pub fn json_kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "null",
         Value::Bool(_) => "a boolean",
@@ -266,7 +267,10 @@ fn number(v: &Value, what: &str) -> Res<f64> {
             .as_f64()
             .filter(|x| x.is_finite())
             .ok_or_else(|| format!("{what}: not a finite number")),
-        other => Err(format!("{what}: expected a number, got {}", kind(other))),
+        other => Err(format!(
+            "{what}: expected a number, got {}",
+            json_kind(other)
+        )),
     }
 }
 
@@ -283,9 +287,12 @@ fn time(o: &Map<String, Value>) -> Res<f64> {
 }
 
 fn vec3(v: &Value, what: &str) -> Res<[f64; 3]> {
-    let a = v
-        .as_array()
-        .ok_or_else(|| format!("{what}: expected an array of 3 numbers, got {}", kind(v)))?;
+    let a = v.as_array().ok_or_else(|| {
+        format!(
+            "{what}: expected an array of 3 numbers, got {}",
+            json_kind(v)
+        )
+    })?;
     if a.len() != 3 {
         return Err(format!("{what}: expected 3 numbers, got {}", a.len()));
     }
@@ -320,7 +327,7 @@ fn parse_header(o: &Map<String, Value>) -> Res<Header> {
         Some(v) => {
             return Err(format!(
                 "header: key `version`: expected a number, got {}",
-                kind(v)
+                json_kind(v)
             ));
         }
         None => return Err("header: missing key `version`".into()),
@@ -347,7 +354,7 @@ fn parse_header(o: &Map<String, Value>) -> Res<Header> {
         v => {
             return Err(format!(
                 "header: key `field`: expected a preset name or an object, got {}",
-                kind(v)
+                json_kind(v)
             ));
         }
     };
@@ -359,7 +366,7 @@ fn parse_header(o: &Map<String, Value>) -> Res<Header> {
         Some(v) => {
             return Err(format!(
                 "header: key `initial_pose`: expected an object, got {}",
-                kind(v)
+                json_kind(v)
             ));
         }
     };
@@ -369,7 +376,7 @@ fn parse_header(o: &Map<String, Value>) -> Res<Header> {
         Some(v) => {
             return Err(format!(
                 "header: key `description`: expected a string, got {}",
-                kind(v)
+                json_kind(v)
             ));
         }
     };
@@ -386,7 +393,7 @@ fn parse_header(o: &Map<String, Value>) -> Res<Header> {
         Some(v) => {
             return Err(format!(
                 "header: key `ignore_types`: expected an array, got {}",
-                kind(v)
+                json_kind(v)
             ));
         }
     };
@@ -412,7 +419,7 @@ fn parse_kinematics(o: &Map<String, Value>) -> Res<Record> {
     let feet_v = get(o, "feet")?;
     let arr = feet_v
         .as_array()
-        .ok_or_else(|| format!("key `feet`: expected an array, got {}", kind(feet_v)))?;
+        .ok_or_else(|| format!("key `feet`: expected an array, got {}", json_kind(feet_v)))?;
     if arr.len() > MAX_FEET {
         return Err(format!(
             "key `feet`: {} feet, at most {MAX_FEET} supported",
@@ -423,7 +430,7 @@ fn parse_kinematics(o: &Map<String, Value>) -> Res<Record> {
     for (i, f) in arr.iter().enumerate() {
         let fo = f
             .as_object()
-            .ok_or_else(|| format!("feet[{i}]: expected an object, got {}", kind(f)))?;
+            .ok_or_else(|| format!("feet[{i}]: expected an object, got {}", json_kind(f)))?;
         let id = match get(fo, "id").map_err(|e| format!("feet[{i}]: {e}"))? {
             Value::Number(n) => {
                 n.as_u64().filter(|&x| x <= u8::MAX as u64).ok_or_else(|| {
@@ -433,7 +440,7 @@ fn parse_kinematics(o: &Map<String, Value>) -> Res<Record> {
             v => {
                 return Err(format!(
                     "feet[{i}]: key `id`: expected an integer, got {}",
-                    kind(v)
+                    json_kind(v)
                 ));
             }
         };
@@ -445,7 +452,7 @@ fn parse_kinematics(o: &Map<String, Value>) -> Res<Record> {
             v => {
                 return Err(format!(
                     "feet[{i}]: key `contact`: expected a boolean, got {}",
-                    kind(v)
+                    json_kind(v)
                 ));
             }
         };
@@ -492,14 +499,20 @@ fn parse_truth(o: &Map<String, Value>) -> Res<Record> {
 fn parse_landmarks(o: &Map<String, Value>) -> Res<Record> {
     let t = time(o)?;
     let v = get(o, "observations")?;
-    let arr = v
-        .as_array()
-        .ok_or_else(|| format!("key `observations`: expected an array, got {}", kind(v)))?;
+    let arr = v.as_array().ok_or_else(|| {
+        format!(
+            "key `observations`: expected an array, got {}",
+            json_kind(v)
+        )
+    })?;
     let mut observations = Vec::with_capacity(arr.len());
     for (i, ob) in arr.iter().enumerate() {
-        let oo = ob
-            .as_object()
-            .ok_or_else(|| format!("observations[{i}]: expected an object, got {}", kind(ob)))?;
+        let oo = ob.as_object().ok_or_else(|| {
+            format!(
+                "observations[{i}]: expected an object, got {}",
+                json_kind(ob)
+            )
+        })?;
         let label = match get(oo, "label").map_err(|e| format!("observations[{i}]: {e}"))? {
             Value::String(s) => Label::from_name(s).ok_or_else(|| {
                 format!("observations[{i}]: unknown label {s:?} (expected L, T, X or G)")
@@ -507,7 +520,7 @@ fn parse_landmarks(o: &Map<String, Value>) -> Res<Record> {
             v => {
                 return Err(format!(
                     "observations[{i}]: key `label`: expected a string, got {}",
-                    kind(v)
+                    json_kind(v)
                 ));
             }
         };
