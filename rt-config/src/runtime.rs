@@ -13,6 +13,10 @@ use serde::{Deserialize, Serialize};
 /// to it to form file names, which must stay under the OS limit of 255).
 pub const MAX_PREFIX_LEN: usize = 64;
 
+/// Largest accepted `runtime.cpu_dma_latency_us`, us (1 s; a larger request
+/// would not restrict any idle state).
+pub const MAX_CPU_DMA_LATENCY_US: u32 = 1_000_000;
+
 /// `[runtime]`: process settings of the real-time services.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -31,6 +35,14 @@ pub struct RuntimeConfig {
     /// A child that ran this long since its last start resets the back-off to
     /// `restart_backoff_initial_s`, s. Default 10.0.
     pub restart_backoff_reset_s: f64,
+    /// Longest CPU wake-up latency the launcher asks the kernel for while the
+    /// stack runs (PM QoS, `/dev/cpu_dma_latency`), us: idle cores stay in
+    /// idle states that exit within it (0: they poll instead of halting).
+    /// Trades idle power for the wake-up time of the next sample. Used where
+    /// permitted (the file is root's by default), a warning where not.
+    /// Absent (default): no request, the kernel's own idle policy.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cpu_dma_latency_us: Option<u32>,
     /// `[runtime.intake]`: the vision-landmark intake.
     pub intake: ServiceSettings,
     /// `[runtime.inekf]`: the 500 Hz invariant EKF.
@@ -53,6 +65,7 @@ impl Default for RuntimeConfig {
             restart_backoff_initial_s: 0.1,
             restart_backoff_max_s: 5.0,
             restart_backoff_reset_s: 10.0,
+            cpu_dma_latency_us: None,
             intake: ServiceSettings::default(),
             inekf: ServiceSettings::default(),
             clap_local: ServiceSettings::default(),
@@ -146,6 +159,14 @@ impl RuntimeConfig {
             "runtime.restart_backoff_reset_s",
             self.restart_backoff_reset_s,
         );
+        if let Some(us) = self.cpu_dma_latency_us {
+            v.count_in_range(
+                "runtime.cpu_dma_latency_us",
+                us as usize,
+                0,
+                MAX_CPU_DMA_LATENCY_US as usize,
+            );
+        }
         for name in Self::SERVICE_NAMES {
             if let Some(s) = self.service(name) {
                 s.validate(&format!("runtime.{name}"), v);
@@ -196,6 +217,11 @@ mod tests {
             ("[runtime]\nprefix = \"\"\n", "runtime.prefix"),
             ("[runtime]\nprefix = \"a/b\"\n", "runtime.prefix"),
             ("[runtime]\nhealth_hz = 0.0\n", "runtime.health_hz"),
+            (
+                "[runtime]\ncpu_dma_latency_us = 2000000\n",
+                "runtime.cpu_dma_latency_us",
+            ),
+            ("[runtime]\ncpu_dma_latency_us = -1\n", "cpu_dma_latency_us"),
             (
                 "[runtime]\nrestart_backoff_initial_s = 2.0\nrestart_backoff_max_s = 1.0\n",
                 "runtime.restart_backoff_max_s",

@@ -1,6 +1,8 @@
 //! Process setup for a real-time service: core pinning, `SCHED_FIFO`,
-//! `mlockall`. Each is used where the OS permits it; where not, a warning
-//! says what was not applied and why, and the service runs anyway.
+//! `mlockall`, and for the launcher the CPU wake-up latency request
+//! ([`request_cpu_latency`]). Each is used where the OS permits it; where
+//! not, a warning says what was not applied and why, and the service runs
+//! anyway.
 
 use rt_config::ServiceSettings;
 
@@ -64,8 +66,71 @@ pub fn apply_process_settings(settings: &ServiceSettings) -> ProcessSetup {
     out
 }
 
+/// The kernel's PM QoS interface for the longest CPU wake-up latency the
+/// system may allow itself.
+pub const CPU_DMA_LATENCY_PATH: &str = "/dev/cpu_dma_latency";
+
+/// A held PM QoS request: while it lives, the kernel keeps every idle CPU in
+/// idle states whose exit latency is at most the requested one (0: polling
+/// idle, no halt). Dropping it closes the file, which withdraws the request.
+#[derive(Debug)]
+pub struct CpuLatencyRequest {
+    _file: std::fs::File,
+    /// The requested latency, us.
+    pub latency_us: u32,
+}
+
+/// Asks the kernel (through [`CPU_DMA_LATENCY_PATH`]) to wake idle CPUs within
+/// `latency_us` for as long as the returned request is held. This trades idle
+/// power for wake-up latency: a core that may not sleep deeply takes the
+/// next sample's wake-up in microseconds instead of the deep state's exit
+/// time (on this project's VM the halted vCPU's wake-up dominated the IMU ->
+/// pose latency). The error says why it could not be applied (the file is
+/// root's by default; deploy/ has a udev rule for the service's group).
+pub fn request_cpu_latency(latency_us: u32) -> Result<CpuLatencyRequest, String> {
+    request_cpu_latency_at(std::path::Path::new(CPU_DMA_LATENCY_PATH), latency_us)
+}
+
+fn request_cpu_latency_at(
+    path: &std::path::Path,
+    latency_us: u32,
+) -> Result<CpuLatencyRequest, String> {
+    use std::io::Write;
+    let value = i32::try_from(latency_us)
+        .map_err(|_| format!("{latency_us} us does not fit the kernel's 32-bit request"))?;
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    // The kernel reads the binary form (a native-endian s32) of one write.
+    file.write_all(&value.to_ne_bytes())
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(CpuLatencyRequest {
+        _file: file,
+        latency_us,
+    })
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn cpu_latency_request_writes_the_binary_value_and_names_the_file_on_error() {
+        let dir = std::env::temp_dir().join(format!("claploc-pmqos-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("cpu_dma_latency");
+        std::fs::write(&path, b"").unwrap();
+        let req = request_cpu_latency_at(&path, 7).unwrap();
+        assert_eq!(req.latency_us, 7);
+        drop(req);
+        assert_eq!(std::fs::read(&path).unwrap(), 7i32.to_ne_bytes());
+        let missing = dir.join("absent");
+        let err = request_cpu_latency_at(&missing, 0).unwrap_err();
+        assert!(err.contains("absent"), "{err}");
+        let err = request_cpu_latency_at(&path, u32::MAX).unwrap_err();
+        assert!(err.contains("32-bit"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     use super::*;
 
     #[test]

@@ -13,6 +13,7 @@
 
 use claploc_runtime::Backoff;
 use claploc_runtime::admin::{self, CleanupReport};
+use claploc_runtime::process::{CpuLatencyRequest, request_cpu_latency};
 use rt_config::RuntimeConfig;
 use std::ffi::OsString;
 use std::fmt;
@@ -211,6 +212,8 @@ pub struct Supervisor {
     /// A dead-node cleanup failed (another process of the prefix may have
     /// been cleaning the same node): retried on every poll until it passes.
     cleanup_pending: bool,
+    /// `runtime.cpu_dma_latency_us`, held while the stack runs.
+    cpu_latency: Option<CpuLatencyRequest>,
 }
 
 fn spawn(spec: &ChildSpec) -> Result<Child, SuperviseError> {
@@ -251,17 +254,32 @@ fn signal(child: &Child, sig: i32) {
 
 impl Supervisor {
     /// Starts every child of `specs` in order, the restart back-off from
-    /// `runtime` (`restart_backoff_*`). When one cannot be started, the ones
-    /// already started are stopped again and the error is returned.
+    /// `runtime` (`restart_backoff_*`), after asking the kernel for
+    /// `runtime.cpu_dma_latency_us` when set (held until the supervisor is
+    /// dropped; a warning on stderr where it is not permitted). When one
+    /// child cannot be started, the ones already started are stopped again
+    /// and the error is returned.
     pub fn start(
         specs: Vec<ChildSpec>,
         prefix: &str,
         runtime: &RuntimeConfig,
     ) -> Result<Self, SuperviseError> {
+        let cpu_latency = runtime
+            .cpu_dma_latency_us
+            .and_then(|us| match request_cpu_latency(us) {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    eprintln!(
+                        "claploc: warning: runtime.cpu_dma_latency_us = {us} not applied ({e}; needs root or write access, see deploy/); idle cores keep the kernel's own idle policy"
+                    );
+                    None
+                }
+            });
         let mut sup = Supervisor {
             prefix: prefix.to_string(),
             slots: Vec::with_capacity(specs.len()),
             cleanup_pending: false,
+            cpu_latency,
         };
         for spec in specs {
             match spawn(&spec) {
@@ -373,6 +391,12 @@ impl Supervisor {
     /// The iceoryx2 prefix.
     pub fn prefix(&self) -> &str {
         &self.prefix
+    }
+
+    /// The CPU wake-up latency request in effect, us (`None`: none asked
+    /// for, or not permitted).
+    pub fn cpu_latency_us(&self) -> Option<u32> {
+        self.cpu_latency.as_ref().map(|r| r.latency_us)
     }
 
     /// Stops every child in start order: SIGTERM, then up to `timeout` for

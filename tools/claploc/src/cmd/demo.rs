@@ -329,6 +329,9 @@ fn demo(
         "claploc demo: {} for {:.0} s at speed {}, prefix {prefix}",
         source.description, a.duration, a.speed
     );
+    if let Some(us) = sup.cpu_latency_us() {
+        println!("claploc demo: CPU wake-up latency held at {us} us (runtime.cpu_dma_latency_us)");
+    }
     // The wake-up events of the inputs the demo feeds: their listeners
     // exist once the services wait on them (a sample notified before its
     // reader's listener exists would wait in the queue unnoticed).

@@ -60,6 +60,9 @@ pub fn run(a: Args) -> Result<(), String> {
     for (name, pid) in sup.children() {
         eprintln!("claploc run: started {name} (pid {})", pid.unwrap_or(0));
     }
+    if let Some(us) = sup.cpu_latency_us() {
+        eprintln!("claploc run: CPU wake-up latency held at {us} us (runtime.cpu_dma_latency_us)");
+    }
     eprintln!(
         "claploc run: {} services under prefix {prefix:?}; Ctrl-C or SIGTERM stops them",
         names.len()
