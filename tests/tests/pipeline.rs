@@ -294,6 +294,7 @@ fn offline_rows(scenario: &Scenario, config: &Config) -> Vec<PoseRow> {
         &mut localizer,
         &odometry,
         &scenario.landmarks,
+        config.localize.output_hz,
         |r| {
             rows.push(PoseRow {
                 t: r.t,
@@ -690,4 +691,163 @@ fn intake_plays_json_lines_from_stdin_and_counts_the_bad_ones() {
     }
     let report = prefix.finish();
     assert!(report.was_clean(), "{report:?}");
+}
+
+/// How the machine stalls in [`a_stall_during_a_turn_is_recovered_within_two_seconds`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stall {
+    /// Everything stops (the robot's drivers and all five services: a VM or
+    /// a host that deschedules the whole machine); afterwards the robot
+    /// delivers its backlog at once.
+    Machine,
+    /// The five services stop (SIGSTOP) while the robot keeps publishing in
+    /// real time into their buffers.
+    Services,
+}
+
+#[test]
+fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
+    let _serial = serial();
+    const SCENARIO_S: f64 = 32.0;
+    // the VM's own stalls reach 0.4 s; the 500 Hz buffers hold 0.5 s
+    const STALL: Duration = Duration::from_millis(300);
+    // the default walk turns at 5.0-7.4 s and 24.2-26.7 s (0.6 rad/s)
+    let stalls = [(6.0, Stall::Machine), (25.5, Stall::Services)];
+    let config = Config::default();
+    let scenario = claploc_sim::generate(&SimOptions {
+        duration: Some(SCENARIO_S),
+        noise: VisionNoise::PaperReal,
+        raw_imu: true,
+        initial_pose: true,
+        ..SimOptions::default()
+    })
+    .unwrap();
+    for (t, _) in stalls {
+        let turning = scenario
+            .truth
+            .windows(2)
+            .filter(|w| (w[0].t - t).abs() < 0.05)
+            .any(|w| w[1].pose.heading_error(&w[0].pose) / (w[1].t - w[0].t) > 0.3);
+        assert!(turning, "the walk does not turn at {t} s");
+    }
+    let initial = scenario.header.initial_pose.expect("initial pose");
+    let records = scenario.records();
+
+    let prefix = TestPrefix::new("stall");
+    let poses = {
+        let mut services = Services::start(&SERVICES, prefix.as_str());
+        let rt = Runtime::with_prefix("stall-test", prefix.as_str()).unwrap();
+        let robot = Robot::new(&rt);
+        let reset = rt.publisher(&topics::RESET).unwrap();
+        let pose_sub = rt.subscriber(&topics::POSE).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        wait_for_health(&health, &mut services, &SERVICES, |_| true);
+        let mut place = ResetRequest {
+            kind: reset_kind::SET_POSE,
+            pose: Pose2d {
+                x: initial.x,
+                y: initial.y,
+                theta: initial.theta,
+            },
+            ..ResetRequest::default()
+        };
+        place.header.stamp_ns = 0;
+        reset.publish(&place).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+
+        let mut poses: Vec<FusedPose> = Vec::new();
+        let mut next = 0;
+        let mut stopped_until: Option<Instant> = None;
+        let signal_all = |sig: i32| {
+            for name in SERVICES {
+                services.signal(name, sig);
+            }
+        };
+        let start = Instant::now();
+        robot.play(&records, 0.0, f64::INFINITY, start, true, || {
+            pose_sub.drain(|p| poses.push(*p)).unwrap();
+            if let Some(until) = stopped_until
+                && Instant::now() >= until
+            {
+                signal_all(libc::SIGCONT);
+                stopped_until = None;
+            }
+            if next < stalls.len() && start.elapsed().as_secs_f64() >= stalls[next].0 {
+                signal_all(libc::SIGSTOP);
+                match stalls[next].1 {
+                    Stall::Machine => {
+                        std::thread::sleep(STALL);
+                        signal_all(libc::SIGCONT);
+                    }
+                    Stall::Services => stopped_until = Some(Instant::now() + STALL),
+                }
+                next += 1;
+            }
+        });
+        if stopped_until.is_some() {
+            signal_all(libc::SIGCONT);
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        pose_sub.drain(|p| poses.push(*p)).unwrap();
+        // the backlog of a stall is a burst of kinematics and IMU samples:
+        // the kinematics must wait for their IMU samples, none dropped
+        // (inekf's reason code after the filter's own: the held queue was full)
+        let held_dropped = claploc_inekf::RejectReason::COUNT;
+        let inekf = wait_for_health(&health, &mut services, &["inekf"], |h| h.cycles > 0);
+        assert_eq!(
+            inekf["inekf"].rejected[held_dropped], 0,
+            "inekf dropped held kinematics: {:?}",
+            inekf["inekf"].rejected
+        );
+        let gone = services.exited();
+        assert!(gone.is_empty(), "services exited during the run: {gone:?}");
+        assert_clean_exit(&services.stop());
+        poses
+    };
+    let report = prefix.finish();
+    assert!(report.was_clean(), "stale resources: {report:?}");
+
+    let rows = rows_of(&poses);
+    let truth = claploc_eval::Truth::new(&scenario.truth);
+    let error = |r: &PoseRow| {
+        truth
+            .at(r.t)
+            .map(|p| (p.distance(&r.pose), p.heading_error(&r.pose)))
+    };
+    for (i, (t, kind)) in stalls.iter().enumerate() {
+        let window_end = stalls.get(i + 1).map_or(SCENARIO_S, |s| s.0);
+        let mut worst_before = (0.0f64, 0.0f64);
+        let mut worst_after = (0.0f64, 0.0f64);
+        let mut trace = String::new();
+        let mut next_print = t - 0.5;
+        for r in rows.iter().filter(|r| r.t >= t - 0.5 && r.t < window_end) {
+            let Some((d, h)) = error(r) else { continue };
+            if r.t >= next_print {
+                trace.push_str(&format!(" {:.2}s:{:.3}m/{:.1}deg", r.t, d, h.to_degrees()));
+                next_print += 0.25;
+            }
+            let w = if r.t >= t + 2.0 {
+                &mut worst_after
+            } else {
+                &mut worst_before
+            };
+            w.0 = w.0.max(d);
+            w.1 = w.1.max(h);
+        }
+        println!(
+            "stall {kind:?} at {t} s: worst error in the 2 s after it {:.3} m / {:.2} deg, then {:.3} m / {:.2} deg;{trace}",
+            worst_before.0,
+            worst_before.1.to_degrees(),
+            worst_after.0,
+            worst_after.1.to_degrees()
+        );
+        // the live run's failure this guards against stayed 0.39 m / 6 deg
+        // off 2.5 s after a stall; normal operation peaks near 0.06 m / 2.3 deg
+        assert!(
+            worst_after.0 <= 0.2 && worst_after.1 <= 4f64.to_radians(),
+            "stall {kind:?} at {t} s: still {:.3} m / {:.2} deg off 2 s later",
+            worst_after.0,
+            worst_after.1.to_degrees()
+        );
+    }
 }

@@ -30,8 +30,12 @@ use std::time::Duration;
 const NAME: &str = "inekf";
 /// The IMU period: a cycle longer than this is a deadline miss.
 const PERIOD: Duration = Duration::from_millis(2);
-/// Kinematics messages held while waiting for the IMU sample of their time.
-const HELD_KINEMATICS: usize = 16;
+/// Kinematics messages held while waiting for the IMU sample of their time:
+/// as many as the kinematics subscriber buffers. After a stall both streams
+/// arrive as one backlog, and a wake drains every kinematics message before
+/// the IMU samples of the same times; a smaller queue dropped the stall's
+/// contact corrections (642 of them after a 0.4 s stall).
+const HELD_KINEMATICS: usize = topics::KINEMATICS.qos.subscriber_buffer;
 /// Reason code: a held kinematics message was dropped (the queue was full:
 /// no IMU sample of its time arrived).
 const HELD_QUEUE_FULL: usize = RejectReason::COUNT;
@@ -66,7 +70,7 @@ struct HeldKinematics {
 /// Everything the loop's callback changes.
 struct Service {
     filter: Inekf,
-    held: [HeldKinematics; HELD_KINEMATICS],
+    held: Box<[HeldKinematics; HELD_KINEMATICS]>,
     n_held: usize,
     have_imu: bool,
     backwards_in_row: u32,
@@ -185,7 +189,7 @@ fn run(args: Args) -> Result<(), String> {
     let odometry = rt.publisher(&topics::ODOMETRY).map_err(|e| e.to_string())?;
     let mut service = Service {
         filter,
-        held: [HeldKinematics::default(); HELD_KINEMATICS],
+        held: Box::new([HeldKinematics::default(); HELD_KINEMATICS]),
         n_held: 0,
         have_imu: false,
         backwards_in_row: 0,
