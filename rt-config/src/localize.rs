@@ -20,7 +20,16 @@ pub enum StartPrior {
 pub struct LocalizeConfig {
     /// Prior used without an initial pose. Default `own-half`.
     pub start_prior: StartPrior,
-    /// Output rate of the offline runner when carried by odometry records, Hz. Default 100.
+    /// Least output rate of the offline runner (`claploc localize`, every
+    /// method), Hz; at least 100 (the poses CSV contract: at least 100 rows
+    /// per second of input). Every odometry sample gives a row; where two
+    /// samples lie more than `1 / output_hz` apart (odometry records slower
+    /// than this, or a gap in them), rows on the grid `k / output_hz` fill
+    /// the gap, each the output after the earlier sample carried forward by
+    /// the velocity of the odometry interval before it (causal: no later
+    /// sample or landmark frame goes into them). Odometry at this rate or
+    /// faster (the InEKF at 500 Hz, 100 Hz records) gets one row per sample.
+    /// Default 100.
     pub output_hz: f64,
     /// Without a local estimate for this long, the pose is flagged
     /// odometry-only, s. Default 0.5.

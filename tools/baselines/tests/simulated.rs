@@ -33,7 +33,13 @@ fn score(method: &str, s: &Scenario) -> Metrics {
         _ => Box::new(Ilm::new(&config, &map, initial, IlmVariant::Ransac).unwrap()),
     };
     let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
-    let rows = run_rows(loc.as_mut(), &odometry, &s.landmarks).unwrap();
+    let rows = run_rows(
+        loc.as_mut(),
+        &odometry,
+        &s.landmarks,
+        config.localize.output_hz,
+    )
+    .unwrap();
     evaluate(&s.truth, &rows)
 }
 

@@ -142,11 +142,13 @@ const CHUNKS_IN_FLIGHT: usize = 4;
 /// source, the filter runs on a second thread and hands its samples over in
 /// chunks through a bounded queue while the localizer works on the earlier
 /// ones; the rows do not depend on the schedule (one producer, one
-/// consumer, order kept). Returns the source used.
+/// consumer, order kept). Rows come at least at `output_hz`
+/// (`localize.output_hz`, see [`Runner`]). Returns the source used.
 pub fn run_scenario_with(
     scenario: &Scenario,
     choice: OdometryChoice,
     inekf: &InekfConfig,
+    output_hz: f64,
     localizer: &mut dyn Localizer,
     mut on_row: impl FnMut(&Row) -> io::Result<()>,
     mut progress: impl FnMut(f64),
@@ -154,15 +156,17 @@ pub fn run_scenario_with(
     let source = choose_source(scenario, choice).map_err(RunError::Odometry)?;
     match source {
         OdometrySource::Records => {
-            let mut runner = Runner::new(&scenario.landmarks, scenario.odometry.len());
+            let mut runner = Runner::new(&scenario.landmarks, scenario.odometry.len(), output_hz);
             for r in &scenario.odometry {
-                on_row(&runner.sample(localizer, &record_sample(r))).map_err(RunError::Output)?;
+                runner
+                    .sample(localizer, &record_sample(r), &mut on_row)
+                    .map_err(RunError::Output)?;
                 runner.progress(&mut progress);
             }
         }
         OdometrySource::Inekf => {
             // one callback per IMU record (claploc_inekf::offline::run_scenario)
-            let mut runner = Runner::new(&scenario.landmarks, scenario.imu.len());
+            let mut runner = Runner::new(&scenario.landmarks, scenario.imu.len(), output_hz);
             let (full_tx, full_rx) = sync_channel::<Vec<OdometrySample>>(CHUNKS_IN_FLIGHT);
             let (empty_tx, empty_rx) = sync_channel::<Vec<OdometrySample>>(CHUNKS_IN_FLIGHT + 2);
             std::thread::scope(|scope| {
@@ -186,7 +190,7 @@ pub fn run_scenario_with(
                 let mut written = Ok(());
                 'chunks: for mut chunk in full_rx.iter() {
                     for od in &chunk {
-                        if let Err(e) = on_row(&runner.sample(localizer, od)) {
+                        if let Err(e) = runner.sample(localizer, od, &mut on_row) {
                             written = Err(RunError::Output(e));
                             break 'chunks;
                         }

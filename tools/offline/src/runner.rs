@@ -69,19 +69,22 @@ fn interpolate(a: &OdometrySample, b: &OdometrySample, t: f64) -> Pose {
 }
 
 /// Runs `localizer` over the odometry stream and landmark frames (and tells
-/// it when the odometry source sees a fall begin); calls
-/// `on_row` once per odometry sample (after every landmark frame up to and
-/// including that time) and `progress` with the share done now and then.
+/// it when the odometry source sees a fall begin); calls `on_row` once per
+/// odometry sample (after every landmark frame up to and including that
+/// time), and on the `output_hz` grid in gaps between samples longer than
+/// `1 / output_hz` ([`Runner`]), and `progress` with the share done now and
+/// then.
 pub fn run(
     localizer: &mut dyn Localizer,
     odometry: &[OdometrySample],
     landmarks: &[LandmarkRecord],
+    output_hz: f64,
     mut on_row: impl FnMut(&Row) -> io::Result<()>,
     mut progress: impl FnMut(f64),
 ) -> io::Result<()> {
-    let mut runner = Runner::new(landmarks, odometry.len());
+    let mut runner = Runner::new(landmarks, odometry.len(), output_hz);
     for od in odometry {
-        on_row(&runner.sample(localizer, od))?;
+        runner.sample(localizer, od, &mut on_row)?;
         runner.progress(&mut progress);
     }
     progress(1.0);
@@ -93,12 +96,14 @@ pub fn run_rows(
     localizer: &mut dyn Localizer,
     odometry: &[OdometrySample],
     landmarks: &[LandmarkRecord],
+    output_hz: f64,
 ) -> io::Result<Vec<PoseRow>> {
     let mut rows = Vec::with_capacity(odometry.len());
     run(
         localizer,
         odometry,
         landmarks,
+        output_hz,
         |r| {
             rows.push(r.pose_row());
             Ok(())
@@ -108,35 +113,62 @@ pub fn run_rows(
     Ok(rows)
 }
 
+/// Times closer than this count as equal when the runner decides whether a
+/// gap between odometry samples needs rows of its own, s (well below any
+/// output period, above the rounding of times written with a few decimals).
+const TICK_TOLERANCE_S: f64 = 1e-6;
+
 /// The event loop of [`run`], one odometry sample at a time, for sources
 /// that produce their samples while the localizer runs.
+///
+/// Every odometry sample gives a row. Where two samples lie more than
+/// `1 / output_hz` apart (odometry records slower than `localize.output_hz`,
+/// or a gap in them), the rows in between fall on the grid `k / output_hz`:
+/// each is the output after the earlier sample, carried forward by the
+/// velocity of the last odometry interval before it (held where there is
+/// none yet). Only data up to the earlier sample goes into them: the later
+/// sample and the landmark frames between the two come after these rows.
+/// Streams at or above `output_hz` without gaps get exactly one row per sample.
 pub struct Runner<'a> {
     landmarks: &'a [LandmarkRecord],
     next_frame: usize,
     prev: Option<OdometrySample>,
+    /// The sample before `prev`, for the velocity that carries the in-between rows.
+    before_prev: Option<OdometrySample>,
     was_fallen: bool,
     done: usize,
     total: usize,
+    output_hz: f64,
 }
 
 impl<'a> Runner<'a> {
     /// A run over `landmarks` (in time order) and `total` odometry samples to
-    /// come (for the progress share only).
-    pub fn new(landmarks: &'a [LandmarkRecord], total: usize) -> Self {
+    /// come (for the progress share only), with rows at least at `output_hz`
+    /// (Hz; not positive or not finite: one row per sample only).
+    pub fn new(landmarks: &'a [LandmarkRecord], total: usize, output_hz: f64) -> Self {
         Self {
             landmarks,
             next_frame: 0,
             prev: None,
+            before_prev: None,
             was_fallen: false,
             done: 0,
             total,
+            output_hz,
         }
     }
 
     /// Feeds the next odometry sample, after every landmark frame before it,
-    /// and gives its row; frames at the sample's own time come after the
+    /// and gives its row to `on_row`, after the rows on the output grid in
+    /// the gap before it; frames at the sample's own time come after the
     /// sample.
-    pub fn sample(&mut self, localizer: &mut dyn Localizer, od: &OdometrySample) -> Row {
+    pub fn sample(
+        &mut self,
+        localizer: &mut dyn Localizer,
+        od: &OdometrySample,
+        on_row: &mut impl FnMut(&Row) -> io::Result<()>,
+    ) -> io::Result<()> {
+        self.fill_gap(localizer, od.t, on_row)?;
         let landmarks = self.landmarks;
         // frames strictly before this sample: odometry interpolated to the frame time
         while let Some(f) = landmarks.get(self.next_frame).filter(|f| f.t < od.t) {
@@ -157,11 +189,53 @@ impl<'a> Runner<'a> {
             localizer.landmarks(f.t, &f.observations);
             self.next_frame += 1;
         }
-        self.prev = Some(*od);
+        self.before_prev = self.prev.replace(*od);
         self.done += 1;
-        Row {
+        on_row(&Row {
             t: od.t,
             out: localizer.output(),
+        })
+    }
+
+    /// The rows on the `output_hz` grid strictly between the last sample and
+    /// `next_t`, when those are more than one output period apart.
+    fn fill_gap(
+        &self,
+        localizer: &dyn Localizer,
+        next_t: f64,
+        on_row: &mut impl FnMut(&Row) -> io::Result<()>,
+    ) -> io::Result<()> {
+        let hz = self.output_hz;
+        let Some(prev) = self.prev.filter(|_| hz > 0.0 && hz.is_finite()) else {
+            return Ok(());
+        };
+        if next_t - prev.t <= 1.0 / hz + TICK_TOLERANCE_S {
+            return Ok(());
+        }
+        let last = localizer.output();
+        // the odometry increment per second of the last interval (body frame)
+        let velocity = self
+            .before_prev
+            .filter(|b| prev.t > b.t)
+            .map(|b| (b.pose.between(&prev.pose), prev.t - b.t));
+        let mut k = ((prev.t + TICK_TOLERANCE_S) * hz).floor() + 1.0;
+        loop {
+            let t = k / hz;
+            if t >= next_t - TICK_TOLERANCE_S {
+                return Ok(());
+            }
+            k += 1.0;
+            if t <= prev.t + TICK_TOLERANCE_S {
+                continue;
+            }
+            let mut out = last;
+            if let Some((step, dt)) = velocity {
+                let u = (t - prev.t) / dt;
+                out.pose = last
+                    .pose
+                    .compose(&Pose::new(u * step.x, u * step.y, u * step.theta));
+            }
+            on_row(&Row { t, out })?;
         }
     }
 
@@ -250,6 +324,7 @@ mod tests {
             &mut dr,
             &odo,
             &[],
+            100.0,
             |r| {
                 rows.push(*r);
                 Ok(())
@@ -352,7 +427,7 @@ mod tests {
             },
         ];
         let mut r = Recorder(Vec::new());
-        run(&mut r, &odo, &frames, |_| Ok(()), |_| {}).unwrap();
+        run(&mut r, &odo, &frames, 100.0, |_| Ok(()), |_| {}).unwrap();
         assert_eq!(
             r.0,
             vec![
@@ -366,5 +441,145 @@ mod tests {
                 ('l', 0.02)
             ]
         );
+    }
+
+    /// Dead-reckoning rows of a straight walk at 0.3 m/s along +x with
+    /// odometry samples every `step` s, at `output_hz`.
+    fn walk_rows(step: f64, n: usize, output_hz: f64) -> Vec<Row> {
+        let odo: Vec<OdometrySample> = (0..n)
+            .map(|i| {
+                let t = i as f64 * step;
+                OdometrySample {
+                    t,
+                    pose: Pose::new(0.3 * t, 0.0, 0.0),
+                    fallen: false,
+                }
+            })
+            .collect();
+        let mut dr = DeadReckoning::new(Some(Pose::new(-3.0, -2.0, 0.0)));
+        let mut rows = Vec::new();
+        run(
+            &mut dr,
+            &odo,
+            &[],
+            output_hz,
+            |r| {
+                rows.push(*r);
+                Ok(())
+            },
+            |_| {},
+        )
+        .unwrap();
+        rows
+    }
+
+    #[test]
+    fn ten_hz_odometry_gives_rows_at_the_output_rate() {
+        // 10 Hz records over 10 s: rows every 0.01 s, on the grid k / 100
+        let rows = walk_rows(0.1, 101, 100.0);
+        assert_eq!(rows.len(), 1001);
+        for (k, r) in rows.iter().enumerate() {
+            assert!((r.t - k as f64 / 100.0).abs() < 1e-9, "row {k} at {}", r.t);
+            // the walk has constant velocity: carrying the last pose forward
+            // by the last interval's velocity is exact; before the second
+            // sample there is no velocity yet and the first pose holds
+            let x = -3.0 + 0.3 * if k < 10 { 0.0 } else { r.t };
+            let p = r.out.pose;
+            assert!(
+                (p.x - x).abs() < 1e-9 && (p.y + 2.0).abs() < 1e-12 && p.theta == 0.0,
+                "row {k}: {p:?}"
+            );
+        }
+        // 250 Hz output: 25 rows per odometry interval
+        let rows = walk_rows(0.1, 11, 250.0);
+        assert_eq!(rows.len(), 251);
+        assert!(rows.windows(2).all(|w| w[1].t - w[0].t < 0.004 + 1e-9));
+    }
+
+    #[test]
+    fn streams_at_the_output_rate_or_faster_keep_one_row_per_sample() {
+        for (step, n) in [(0.01, 1001), (0.002, 5001), (0.005, 2001)] {
+            let rows = walk_rows(step, n, 100.0);
+            assert_eq!(rows.len(), n, "step {step}");
+            for (i, r) in rows.iter().enumerate() {
+                assert_eq!(r.t, i as f64 * step);
+            }
+        }
+        // a missing 100 Hz sample: one row fills the gap
+        let odo: Vec<OdometrySample> = [0.0, 0.01, 0.03, 0.04]
+            .iter()
+            .map(|&t| OdometrySample {
+                t,
+                pose: Pose::IDENTITY,
+                fallen: false,
+            })
+            .collect();
+        let mut times = Vec::new();
+        let mut dr = DeadReckoning::new(None);
+        run(
+            &mut dr,
+            &odo,
+            &[],
+            100.0,
+            |r| {
+                times.push(r.t);
+                Ok(())
+            },
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(times, vec![0.0, 0.01, 0.02, 0.03, 0.04]);
+    }
+
+    /// Outputs x = the number of landmark frames seen so far.
+    struct FrameCounter(f64);
+    impl Localizer for FrameCounter {
+        fn odometry(&mut self, _t: f64, _o: &Pose) {}
+        fn landmarks(&mut self, _t: f64, _o: &[Observation]) {
+            self.0 += 1.0;
+        }
+        fn output(&self) -> PoseOutput {
+            PoseOutput {
+                pose: Pose::new(self.0, 0.0, 0.0),
+                ..PoseOutput::default()
+            }
+        }
+    }
+
+    #[test]
+    fn rows_between_samples_use_no_later_data() {
+        // 10 Hz odometry standing still; a frame at 0.15 and one at 0.2
+        let odo: Vec<OdometrySample> = [0.0, 0.1, 0.2, 0.3]
+            .iter()
+            .map(|&t| OdometrySample {
+                t,
+                pose: Pose::IDENTITY,
+                fallen: false,
+            })
+            .collect();
+        let frame = |t| LandmarkRecord {
+            t,
+            observations: vec![],
+        };
+        let mut rows = Vec::new();
+        run(
+            &mut FrameCounter(0.0),
+            &odo,
+            &[frame(0.15), frame(0.2)],
+            100.0,
+            |r| {
+                rows.push((r.t, r.out.pose.x));
+                Ok(())
+            },
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(rows.len(), 31);
+        for &(t, seen) in &rows {
+            // rows up to the sample at 0.2 (exclusive) know no frame: the one
+            // at 0.15 reaches the localizer with the sample at 0.2
+            let expected = if t < 0.2 - 1e-9 { 0.0 } else { 2.0 };
+            assert_eq!(seen, expected, "row at {t}");
+        }
     }
 }

@@ -12,7 +12,13 @@ use scenario::Scenario;
 fn divergence(s: &Scenario, config: &Config) -> f64 {
     let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
     let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let rows = run_rows(&mut clap, &odometry, &s.landmarks).unwrap();
+    let rows = run_rows(
+        &mut clap,
+        &odometry,
+        &s.landmarks,
+        config.localize.output_hz,
+    )
+    .unwrap();
     claploc_eval::evaluate(&s.truth, &rows).divergence_pct
 }
 

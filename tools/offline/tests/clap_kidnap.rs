@@ -14,7 +14,13 @@ use scenario::Scenario;
 fn recovery(s: &Scenario, config: &Config) -> Option<f64> {
     let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
     let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let rows = run_rows(&mut clap, &odometry, &s.landmarks).unwrap();
+    let rows = run_rows(
+        &mut clap,
+        &odometry,
+        &s.landmarks,
+        config.localize.output_hz,
+    )
+    .unwrap();
     let m = claploc_eval::evaluate(&s.truth, &rows);
     assert_eq!(m.kidnaps, 1);
     m.recovery_s

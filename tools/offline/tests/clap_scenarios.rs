@@ -18,6 +18,7 @@ fn localize(s: &Scenario, choice: OdometryChoice) -> (Vec<u8>, Vec<PoseRow>) {
         &mut clap,
         &odometry,
         &s.landmarks,
+        config.localize.output_hz,
         |r| {
             rows.push(r.pose_row());
             w.write(r)
@@ -80,6 +81,7 @@ fn recovers_the_heading_after_a_fall() {
         &mut dead,
         &odo,
         &[],
+        rt_config::LocalizeConfig::default().output_hz,
         |r| {
             if r.t > t_end - 8.0 {
                 dr_rows.push(PoseRow {

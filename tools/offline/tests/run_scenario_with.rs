@@ -34,6 +34,7 @@ fn both_ways(
         make().as_mut(),
         &odometry,
         &s.landmarks,
+        cfg.localize.output_hz,
         |r| w.write(r),
         |f| shares.push(f),
     )
@@ -45,6 +46,7 @@ fn both_ways(
         s,
         choice,
         &cfg.inekf,
+        cfg.localize.output_hz,
         make().as_mut(),
         |r| w.write(r),
         |f| shares.push(f),
@@ -101,6 +103,7 @@ fn an_output_error_stops_the_run() {
             &s,
             choice,
             &cfg.inekf,
+            cfg.localize.output_hz,
             &mut dead,
             |_| {
                 rows += 1;
@@ -139,6 +142,7 @@ fn a_missing_source_is_an_error_before_any_row() {
         &s,
         OdometryChoice::Auto,
         &cfg.inekf,
+        cfg.localize.output_hz,
         &mut dead,
         |_| {
             rows += 1;
@@ -149,4 +153,47 @@ fn a_missing_source_is_an_error_before_any_row() {
     .unwrap_err();
     assert!(e.to_string().contains("no odometry records"), "{e}");
     assert_eq!(rows, 0);
+}
+
+#[test]
+fn ten_hz_odometry_records_give_rows_at_the_output_rate() {
+    // the 100 Hz records thinned to every tenth: 10 Hz odometry
+    let mut s = scenario(20.0);
+    s.imu.clear();
+    s.odometry = s.odometry.iter().step_by(10).copied().collect();
+    let mut cfg = config(&s);
+    for hz in [100.0, 200.0] {
+        cfg.localize.output_hz = hz;
+        for clap in [false, true] {
+            let mut localizer: Box<dyn Localizer> = if clap {
+                Box::new(ClapLocalizer::new(&cfg, s.header.initial_pose).unwrap())
+            } else {
+                Box::new(DeadReckoning::new(s.header.initial_pose))
+            };
+            let mut rows = Vec::new();
+            run_scenario_with(
+                &s,
+                OdometryChoice::Records,
+                &cfg.inekf,
+                hz,
+                localizer.as_mut(),
+                |r| {
+                    rows.push(r.pose_row());
+                    Ok(())
+                },
+                |_| {},
+            )
+            .unwrap();
+            let span = s.odometry.last().unwrap().t - s.odometry[0].t;
+            assert_eq!(rows.len(), (span * hz).round() as usize + 1, "{hz} Hz");
+            assert!(
+                rows.windows(2)
+                    .all(|w| w[1].t > w[0].t && w[1].t - w[0].t < 1.0 / hz + 1e-6),
+                "{hz} Hz"
+            );
+            let m = claploc_eval::evaluate(&s.truth, &rows);
+            assert!((m.output_hz - hz).abs() < 0.5, "{hz} Hz: {m:?}");
+            assert!(m.pos_mae_m.is_finite(), "{m:?}");
+        }
+    }
 }

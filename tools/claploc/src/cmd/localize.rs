@@ -67,6 +67,7 @@ pub fn run(a: Args) -> Result<(), String> {
         &s,
         choice,
         &config.inekf,
+        config.localize.output_hz,
         localizer.as_mut(),
         |row| w.write(row),
         |f| pb.set_position((f * 1000.0) as u64),

@@ -56,8 +56,13 @@ pub fn run_method(
     keep_track: bool,
 ) -> Result<MethodRun, String> {
     let mut localizer = methods::build(method, config, &scenario.header)?;
-    let rows = claploc_offline::run_rows(localizer.as_mut(), odometry, &scenario.landmarks)
-        .map_err(|e| format!("{}: {e}", method.name()))?;
+    let rows = claploc_offline::run_rows(
+        localizer.as_mut(),
+        odometry,
+        &scenario.landmarks,
+        config.localize.output_hz,
+    )
+    .map_err(|e| format!("{}: {e}", method.name()))?;
     Ok(MethodRun {
         method,
         metrics: claploc_eval::evaluate(&scenario.truth, &rows),
