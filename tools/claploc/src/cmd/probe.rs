@@ -48,7 +48,9 @@ pub struct Args {
     #[arg(long, default_value_t = 40.0)]
     frame_hz: f64,
     /// Config (TOML): the stack's prefix and the injected robot's field
-    /// and vision model; built-in defaults when omitted.
+    /// and vision model; with `--raw`, its `runtime.cpu_dma_latency_us` is
+    /// held during the measurement as the launcher holds it. Built-in
+    /// defaults when omitted.
     #[arg(long)]
     config: Option<std::path::PathBuf>,
     /// The echo side of `--raw` (started by the probe itself).
@@ -84,15 +86,29 @@ pub fn run(a: Args) -> Result<(), String> {
         .prefix
         .clone()
         .unwrap_or_else(|| format!("claploc_probe_{}_", std::process::id()));
+    // the config's CPU wake-up latency request, as the launcher would hold it
+    let config =
+        rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
+    let cpu_latency = config.runtime.cpu_dma_latency_us.and_then(|us| {
+        claploc_runtime::process::request_cpu_latency(us)
+            .map_err(|e| {
+                eprintln!(
+                    "claploc probe: warning: runtime.cpu_dma_latency_us = {us} not applied ({e})"
+                )
+            })
+            .ok()
+    });
+    let cpu_latency_us = cpu_latency.as_ref().map(|r| r.latency_us);
     let report = measure_raw(&prefix, a.duration, a.rate)?;
+    drop(cpu_latency);
     if own_prefix {
         // Both processes are gone: nothing of the run may stay behind.
         admin::teardown_prefix(&prefix).map_err(|e| e.to_string())?;
     }
     if a.json {
-        println!("{}", to_json(&report, &a, &prefix));
+        println!("{}", to_json(&report, &a, &prefix, cpu_latency_us));
     } else {
-        print!("{}", table(&report, &a, &prefix));
+        print!("{}", table(&report, &a, &prefix, cpu_latency_us));
     }
     Ok(())
 }
@@ -227,7 +243,7 @@ fn machine() -> (usize, String) {
     (cpus, model)
 }
 
-fn to_json(r: &RawProbeReport, a: &Args, prefix: &str) -> String {
+fn to_json(r: &RawProbeReport, a: &Args, prefix: &str, cpu_latency_us: Option<u32>) -> String {
     let (cpus, model) = machine();
     let v = serde_json::json!({
         "mode": "raw",
@@ -243,11 +259,12 @@ fn to_json(r: &RawProbeReport, a: &Args, prefix: &str) -> String {
         "round_trip": stats_json(&r.round_trip),
         "timer_lateness": stats_json(&r.timer_lateness),
         "machine": { "cpus": cpus, "model": model },
+        "cpu_dma_latency_us": cpu_latency_us,
     });
     serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
 }
 
-fn table(r: &RawProbeReport, a: &Args, prefix: &str) -> String {
+fn table(r: &RawProbeReport, a: &Args, prefix: &str, cpu_latency_us: Option<u32>) -> String {
     let (cpus, model) = machine();
     let row = |name: &str, s: &LatencyStats| {
         format!(
@@ -262,9 +279,18 @@ fn table(r: &RawProbeReport, a: &Args, prefix: &str) -> String {
     };
     let mut out = format!(
         "raw iceoryx2 transport: 2 processes, {} Hz for {} s, publish+notify -> WaitSet wake-up\n\
-         machine: {cpus} CPUs, {model}; prefix {prefix}\n\n\
+         machine: {cpus} CPUs, {model}; prefix {prefix}; CPU wake-up latency request: {}\n\n\
          {:<11} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8}   (us)\n",
-        r.rate_hz, a.duration, "", "count", "p50", "p90", "p99", "p99.9", "max"
+        r.rate_hz,
+        a.duration,
+        cpu_latency_us.map_or("none".to_string(), |us| format!("{us} us")),
+        "",
+        "count",
+        "p50",
+        "p90",
+        "p99",
+        "p99.9",
+        "max"
     );
     out += &row("one hop", &r.one_hop);
     out += &row("round trip", &r.round_trip);
