@@ -1,4 +1,4 @@
-//! The camera: what is in view, misses, noise, false detections and the cap.
+//! The camera: what is in view, misses, noise, the cap, and false detections.
 
 use crate::options::{SimOptions, VisionNoise};
 use claploc_geometry::{Pose, wrap_angle};
@@ -20,6 +20,8 @@ pub(crate) enum Source {
     Neighbour,
     /// A persistent false feature.
     Bystander,
+    /// A random false detection appended after the cap (the outlier ratio).
+    Outlier,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -36,13 +38,16 @@ pub struct DetectionStats {
     pub frames: u64,
     /// Frames taken while looking down or lying (empty).
     pub blind_frames: u64,
-    /// Real detections of our field's landmarks, before the cap.
+    /// Detections of our field's landmarks kept by the cap (written).
     pub real: u64,
-    /// Random false detections added (the outlier ratio's numerator), before the cap.
+    /// Random false detections appended after the cap (the outlier ratio's
+    /// numerator; `outliers / real` is the ratio).
     pub outliers: u64,
-    /// Detections of the neighbour field and bystanders, before the cap.
+    /// Detections of the neighbour field and bystanders kept by the cap (written).
     pub foreign: u64,
-    /// Detections written after the cap.
+    /// Seen features the cap left out (ours, the neighbour's, bystanders).
+    pub capped: u64,
+    /// Detections written: `real + foreign + outliers`.
     pub written: u64,
 }
 
@@ -50,6 +55,16 @@ pub struct DetectionStats {
 struct Candidate {
     obs: Observation,
     range: f64,
+    source: Source,
+}
+
+/// Closest first; the tie-breaks make the order total (deterministic output).
+fn closest_first(a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
+    a.range
+        .total_cmp(&b.range)
+        .then(a.obs.x.total_cmp(&b.obs.x))
+        .then(a.obs.y.total_cmp(&b.obs.y))
+        .then((a.obs.label as u8).cmp(&(b.obs.label as u8)))
 }
 
 /// The camera model. Visibility is decided on the true position (range and
@@ -70,6 +85,8 @@ pub(crate) struct Camera {
     noise: VisionNoise,
     vision: VisionConfig,
     outlier_ratio: f64,
+    /// Most false detections one frame gets.
+    max_outliers: u64,
     stats: DetectionStats,
 }
 
@@ -105,7 +122,7 @@ impl Camera {
             });
         }
         Self {
-            candidates: Vec::with_capacity(features.len() * 7 + 16),
+            candidates: Vec::with_capacity(features.len().max(opts.max_frame_detections())),
             features,
             half_fov: opts.fov / 2.0,
             max_range: opts.max_range,
@@ -118,6 +135,7 @@ impl Camera {
             noise: opts.noise,
             vision: opts.vision.clone(),
             outlier_ratio: opts.outlier_ratio,
+            max_outliers: (opts.max_frame_detections() - opts.max_landmarks) as u64,
             stats: DetectionStats::default(),
         }
     }
@@ -159,7 +177,6 @@ impl Camera {
         }
         let pan = self.pan(t);
         self.candidates.clear();
-        let mut real = 0u64;
         for f in &self.features {
             let b = pose.inverse_transform_point(f.pos);
             let range = b[0].hypot(b[1]);
@@ -182,19 +199,33 @@ impl Camera {
             self.candidates.push(Candidate {
                 range: obs.x.hypot(obs.y),
                 obs,
+                source: f.source,
             });
-            match f.source {
-                Source::Map => real += 1,
-                Source::Neighbour | Source::Bystander => self.stats.foreign += 1,
-            }
         }
+        // the detector's cap is on the real features it sees (ours, the
+        // neighbour field's, bystanders), closest first (unstable sort: no
+        // allocation; the tie-breaks keep it deterministic)
+        self.candidates.sort_unstable_by(closest_first);
+        let seen = self.candidates.len();
+        self.candidates.truncate(self.max_landmarks);
+        self.stats.capped += (seen - self.candidates.len()) as u64;
+        let real = self
+            .candidates
+            .iter()
+            .filter(|c| c.source == Source::Map)
+            .count() as u64;
         self.stats.real += real;
-        // stochastic rounding: the long-run mean is exactly ratio * real
+        self.stats.foreign += self.candidates.len() as u64 - real;
+        // the paper's robustness test appends R false detections per real
+        // one after the detector; stochastic rounding keeps the long-run
+        // mean exactly R * real
         let want = self.outlier_ratio * real as f64;
         let mut n = want.floor() as u64;
         if outlier_rng.gen_bool((want - want.floor()).clamp(0.0, 1.0)) {
             n += 1;
         }
+        // (only rounding error can exceed the validated frame size)
+        let n = n.min(self.max_outliers);
         self.stats.outliers += n;
         let r0 = OUTLIER_MIN_RANGE.min(self.max_range);
         for _ in 0..n {
@@ -209,20 +240,15 @@ impl Camera {
                 y: range * bearing.sin(),
                 confidence: None,
             };
-            self.candidates.push(Candidate { obs, range });
+            self.candidates.push(Candidate {
+                obs,
+                range,
+                source: Source::Outlier,
+            });
         }
-        // the detector's cap is on all detections, closest first
-        // (unstable sort: no allocation; the tie-breaks keep it deterministic)
-        self.candidates.sort_unstable_by(|a, b| {
-            a.range
-                .total_cmp(&b.range)
-                .then(a.obs.x.total_cmp(&b.obs.x))
-                .then(a.obs.y.total_cmp(&b.obs.y))
-                .then((a.obs.label as u8).cmp(&(b.obs.label as u8)))
-        });
-        for c in self.candidates.iter().take(self.max_landmarks) {
-            out.push(c.obs);
-        }
+        // the frame is written closest first, false detections mixed in
+        self.candidates.sort_unstable_by(closest_first);
+        out.extend(self.candidates.iter().map(|c| c.obs));
         self.stats.written += out.len() as u64;
     }
 

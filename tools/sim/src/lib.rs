@@ -42,12 +42,12 @@
 //! Frames at [`SimOptions::vision_hz`] (put on the 500 Hz grid), landmarks
 //! visible within [`SimOptions::max_range`] and the field of view around the
 //! scanning head, each missed with [`SimOptions::miss_prob`], with the chosen
-//! [`VisionNoise`]. False detections: [`SimOptions::outlier_ratio`] times the
-//! frame's real detections (stochastically rounded, so the long-run mean is
-//! exact), a neighbouring field, bystanders. The cap
-//! ([`SimOptions::max_landmarks`], closest first) is applied to all
-//! detections, false ones included, as the real detector's node does; the
-//! outlier ratio is therefore a ratio before the cap.
+//! [`VisionNoise`]. The cap ([`SimOptions::max_landmarks`], closest first,
+//! the detector node's limit) applies to what the camera really sees: our
+//! field's landmarks, a neighbouring field's, bystanders. The random false
+//! detections of [`SimOptions::outlier_ratio`] are appended after it, as in
+//! the paper's robustness test: the ratio times the frame's kept detections
+//! of our field (stochastically rounded, so the long-run mean is exact).
 //!
 //! # Use
 //!

@@ -1,6 +1,7 @@
 //! Everything a simulated scenario is made of, with documented defaults.
 
 use rt_config::{FieldDimensions, VisionConfig};
+use shared_types::MAX_LANDMARKS;
 use std::fmt;
 
 /// The IMU and kinematics rate, Hz. Fixed: the motion is defined on this grid.
@@ -150,8 +151,11 @@ pub struct SimOptions {
     pub max_range: f64,
     /// Probability that a visible feature is not detected in a frame. Default 0.05.
     pub miss_prob: f64,
-    /// Detections kept per frame, closest first (the paper's YOLO node: 7). Applied to
-    /// all detections, false ones included. Default 7.
+    /// Detections kept per frame, closest first (the paper's YOLO node: 7).
+    /// The cap is on what the camera really sees: our field's landmarks, the
+    /// neighbouring field's and the bystanders compete for it; the random
+    /// false detections of [`SimOptions::outlier_ratio`] are appended after
+    /// it. Default 7.
     pub max_landmarks: usize,
     /// Head pan amplitude, rad (camera yaw relative to the body is
     /// `amp * sin(2 pi t / period)`; observations stay in the body frame). Default 30 degrees.
@@ -168,7 +172,12 @@ pub struct SimOptions {
     pub vision: VisionConfig,
     /// False detections per real detection of a frame (0 to 5; the paper
     /// tests 0.2 to 1.2), at random places in the view with random labels,
-    /// counted before the cap. Default 0.
+    /// appended after the cap as in the paper's robustness test (5 real
+    /// detections at 1.0: 5 false ones added). A frame with `n` of our
+    /// field's landmarks gets `ratio * n` of them, stochastically rounded
+    /// (the long-run mean is exact). Neighbour-field and bystander
+    /// detections are not counted in `n`. A frame then holds up to
+    /// [`SimOptions::max_frame_detections`]. Default 0.
     pub outlier_ratio: f64,
     /// A neighbouring field's landmarks beside ours (shifted along +y by the
     /// field width plus two borders). Default false.
@@ -422,6 +431,21 @@ impl SimOptions {
             within("noise_amp", amp, 0.0, 10.0)?;
         }
         within("outlier_ratio", self.outlier_ratio, 0.0, 5.0)?;
+        // the appended false detections must all reach the localizer: a
+        // frame with them must fit a landmark frame (without them a larger
+        // cap is allowed; the live feed keeps the closest MAX_LANDMARKS)
+        let most = self.max_frame_detections();
+        if self.outlier_ratio > 0.0 && most > MAX_LANDMARKS {
+            return Err(SimError::new(
+                "outlier_ratio",
+                format!(
+                    "{} kept plus {} appended false detections make frames of up to {most}, \
+                     more than a landmark frame holds ({MAX_LANDMARKS}); lower the ratio or max_landmarks",
+                    self.max_landmarks,
+                    most - self.max_landmarks
+                ),
+            ));
+        }
         if self.bystanders > 1000 {
             return Err(SimError::new("bystanders", "at most 1000"));
         }
@@ -450,6 +474,19 @@ impl SimOptions {
             }
         }
         Ok(())
+    }
+
+    /// The most detections a camera frame can hold: the cap's
+    /// `max_landmarks` real ones plus the false detections appended for them
+    /// (`ceil(outlier_ratio * max_landmarks)`, the stochastic rounding's
+    /// upper end). With false detections, [`SimOptions::validate`] keeps it
+    /// within a landmark frame's capacity ([`MAX_LANDMARKS`]); a localizer that should see
+    /// every appended false detection needs a cap (`clap.max_landmarks`) of
+    /// at least this.
+    pub fn max_frame_detections(&self) -> usize {
+        let extra = (self.outlier_ratio * self.max_landmarks as f64 - 1e-9).ceil();
+        self.max_landmarks
+            .saturating_add(if extra > 0.0 { extra as usize } else { 0 })
     }
 
     /// A one-line summary of the options for the scenario header.

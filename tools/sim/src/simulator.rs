@@ -148,7 +148,7 @@ impl Simulator {
             truth_every: u64::from(IMU_HZ / opts.truth_hz),
             initial,
             feet: Vec::with_capacity(2),
-            observations: Vec::with_capacity(opts.max_landmarks),
+            observations: Vec::with_capacity(opts.max_frame_detections()),
             timeline,
             opts,
         })

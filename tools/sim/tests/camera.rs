@@ -116,17 +116,22 @@ fn count_real_and_false(s: &Scenario) -> (usize, usize) {
 
 #[test]
 fn outlier_ratio_is_met_on_average() {
-    // the ratio is defined before the cap: measure it with a cap that never binds
+    // the paper's test: R false detections appended per real one after the
+    // detector's cap; measured with the default cap of 7
+    let plain = claploc_sim::generate(&exact(TrajectoryKind::Tour, 400.0)).unwrap();
+    let (real0, fake0) = count_real_and_false(&plain);
+    assert_eq!(fake0, 0);
     for ratio in [0.2, 0.7, 1.2] {
         let opts = SimOptions {
             outlier_ratio: ratio,
-            max_landmarks: 1000,
             ..exact(TrajectoryKind::Tour, 400.0)
         };
+        assert_eq!(opts.max_landmarks, SimOptions::default().max_landmarks);
         let s = claploc_sim::generate(&opts).unwrap();
         let (real, fake) = count_real_and_false(&s);
         let measured = fake as f64 / real as f64;
         assert!(real > 20_000, "{real}");
+        assert_eq!(real, real0, "false detections pushed real ones out");
         assert!(
             (measured - ratio).abs() <= 0.02 * ratio,
             "ratio {ratio}: measured {measured} over {real} real detections"
@@ -135,11 +140,92 @@ fn outlier_ratio_is_met_on_average() {
 }
 
 #[test]
-fn outliers_do_not_change_the_real_detections() {
+fn false_detections_are_appended_after_the_cap() {
+    // every frame: the real features (ours, the neighbour field's,
+    // bystanders) within the cap, then floor or ceil of ratio x ours added
     let base = SimOptions {
-        max_landmarks: 1000,
-        ..exact(TrajectoryKind::Box, 30.0)
+        neighbour_field: true,
+        bystanders: 8,
+        ..exact(TrajectoryKind::Tour, 120.0)
     };
+    let ratio = 1.3;
+    let a = claploc_sim::generate(&base).unwrap();
+    let b = claploc_sim::generate(&SimOptions {
+        outlier_ratio: ratio,
+        ..base.clone()
+    })
+    .unwrap();
+    let map = a.header.field.landmark_map();
+    let (mut full, mut most) = (0, 0);
+    for (fa, fb) in a.landmarks.iter().zip(&b.landmarks) {
+        assert!(fa.observations.len() <= base.max_landmarks);
+        if fa.observations.len() == base.max_landmarks {
+            full += 1;
+        }
+        for o in &fa.observations {
+            assert!(fb.observations.contains(o), "t {}: {o:?} pushed out", fa.t);
+        }
+        let pose = truth_at(&a, fa.t);
+        let ours = fa
+            .observations
+            .iter()
+            .filter(|o| on_map(&map, &pose, o))
+            .count();
+        let added = fb.observations.len() - fa.observations.len();
+        let want = ratio * ours as f64;
+        assert!(
+            added == want.floor() as usize || added == want.ceil() as usize,
+            "t {}: {added} false for {ours} real",
+            fa.t
+        );
+        most = most.max(fb.observations.len());
+        // still closest first
+        assert!(
+            fb.observations
+                .windows(2)
+                .all(|w| w[0].x.hypot(w[0].y) <= w[1].x.hypot(w[1].y))
+        );
+    }
+    assert!(full > 100, "the cap hardly applied: {full} full frames");
+    assert!(most > base.max_landmarks, "{most}");
+    let opts = SimOptions {
+        outlier_ratio: ratio,
+        ..base
+    };
+    assert!(most <= opts.max_frame_detections(), "{most}");
+    assert!(opts.max_frame_detections() <= shared_types::MAX_LANDMARKS);
+}
+
+#[test]
+fn frames_that_would_overflow_a_landmark_frame_are_rejected() {
+    let ok = SimOptions {
+        outlier_ratio: 1.2,
+        ..SimOptions::default()
+    };
+    assert_eq!(ok.max_frame_detections(), 7 + 9);
+    assert!(ok.validate().is_ok());
+    let too_many = SimOptions {
+        outlier_ratio: 4.0,
+        ..SimOptions::default()
+    };
+    assert_eq!(too_many.max_frame_detections(), 7 + 28);
+    let e = too_many.validate().unwrap_err();
+    assert_eq!(e.option, "outlier_ratio");
+    assert!(e.message.contains("32"), "{e}");
+    // a smaller cap leaves room for the same ratio
+    assert!(
+        SimOptions {
+            max_landmarks: 6,
+            ..too_many
+        }
+        .validate()
+        .is_ok()
+    );
+}
+
+#[test]
+fn outliers_do_not_change_the_real_detections() {
+    let base = exact(TrajectoryKind::Box, 30.0);
     let a = claploc_sim::generate(&base).unwrap();
     let b = claploc_sim::generate(&SimOptions {
         outlier_ratio: 1.0,

@@ -56,6 +56,9 @@ pub fn run(a: Args) -> Result<(), String> {
     let in_scenario = |e: String| format!("{}: {e}", a.scenario.display());
     // before the output file exists: a scenario without the chosen source
     claploc_offline::choose_source(&s, choice).map_err(in_scenario)?;
+    if let Some(note) = cap_note(&s, config.clap.max_landmarks) {
+        eprintln!("{note}");
+    }
     // the field comes from the scenario's header (methods::config_for)
     let mut localizer = crate::methods::build(a.method, &config, &s.header)?;
     let file =
@@ -94,6 +97,28 @@ pub fn run(a: Args) -> Result<(), String> {
     Ok(())
 }
 
+/// A note when the scenario's frames hold more detections than the methods
+/// use (`clap.max_landmarks`, closest first): e.g. `claploc sim
+/// --outlier-ratio` appends false detections after the detector's cap of 7,
+/// and a localizer at the default 7 would cut them again.
+fn cap_note(s: &scenario::Scenario, cap: usize) -> Option<String> {
+    let over = s
+        .landmarks
+        .iter()
+        .filter(|f| f.observations.len() > cap)
+        .count();
+    let most = s.landmarks.iter().map(|f| f.observations.len()).max()?;
+    (over > 0).then(|| {
+        format!(
+            "note: {over} of {} landmark frames hold more than clap.max_landmarks = {cap} \
+             detections (up to {most}); the method uses the closest {cap} of each \
+             (set clap.max_landmarks to {} in --config to use them all)",
+            s.landmarks.len(),
+            most.min(shared_types::MAX_LANDMARKS)
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,6 +129,27 @@ mod tests {
     struct Cli {
         #[command(flatten)]
         args: Args,
+    }
+
+    #[test]
+    fn frames_beyond_the_methods_cap_are_noted() {
+        let clean = generate(&SimOptions {
+            duration: Some(5.0),
+            raw_imu: false,
+            ..SimOptions::default()
+        })
+        .unwrap();
+        assert_eq!(cap_note(&clean, 7), None);
+        let outliers = generate(&SimOptions {
+            duration: Some(5.0),
+            raw_imu: false,
+            outlier_ratio: 1.2,
+            ..SimOptions::default()
+        })
+        .unwrap();
+        let note = cap_note(&outliers, 7).expect("a note");
+        assert!(note.contains("clap.max_landmarks = 7"), "{note}");
+        assert_eq!(cap_note(&outliers, 16), None);
     }
 
     fn localize(args: &[&str]) -> Result<(), String> {

@@ -137,7 +137,9 @@ pub struct Args {
     /// Probability that a visible landmark is missed in a frame.
     #[arg(long, default_value_t = defaults().miss_prob)]
     miss_prob: f64,
-    /// Detections kept per frame, closest first (false ones included).
+    /// Real detections kept per frame, closest first (the detector's cap): our
+    /// field's landmarks, the neighbouring field's and bystanders compete for
+    /// it; --outlier-ratio's false detections are appended after it.
     #[arg(long, default_value_t = defaults().max_landmarks)]
     max_landmarks: usize,
     /// Head pan amplitude, degrees (0: the head looks straight ahead).
@@ -158,7 +160,12 @@ pub struct Args {
     /// Half width of the uniform noise, m.
     #[arg(long, default_value_t = default_noise_amp())]
     noise_amp: f64,
-    /// False detections per real detection of a frame (0 to 5), before the cap.
+    /// False detections appended per real detection of our field kept by the
+    /// cap (0 to 5; the paper's 20-120 % test: 5 real at 1.0, 5 false added),
+    /// at random places in the view, random labels; stochastically rounded
+    /// per frame (the mean is exact). Frames then hold up to max-landmarks +
+    /// ceil(ratio x max-landmarks) detections (at most 32); a localizer sees
+    /// them all only with clap.max_landmarks at least that (16 at 1.2).
     #[arg(long, default_value_t = defaults().outlier_ratio)]
     outlier_ratio: f64,
     /// Add a neighbouring field's landmarks beside ours (+y, one field width plus two borders).

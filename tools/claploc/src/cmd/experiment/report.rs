@@ -72,6 +72,8 @@ pub struct Context {
     pub ratios: Vec<f64>,
     /// Simulator seed.
     pub seed: u64,
+    /// The methods' `clap.max_landmarks` (raised to the largest frame).
+    pub localizer_cap: usize,
 }
 
 /// `x` with `prec` decimals, `-` when not finite.
@@ -460,8 +462,10 @@ pub fn markdown(ctx: &Context, outcomes: &[Outcome]) -> String {
     let _ = writeln!(
         s,
         "Made by `{}`. Every scenario is simulated in memory by `claploc-sim` (seed {}, {} s each, \
-         adult-size field, 40 Hz camera with 110 degree view and at most 7 detections per frame, \
-         odometry records with 3 % scale error and 0.002 rad/s yaw drift), every method runs \
+         adult-size field, 40 Hz camera with 110 degree view and at most 7 real detections per \
+         frame, the false ones appended after that cap as in the paper, every method's \
+         `clap.max_landmarks` raised to {} so that it sees them all; odometry records with 3 % \
+         scale error and 0.002 rad/s yaw drift), every method runs \
          through the offline runner of `claploc localize` and is scored by the evaluator of \
          `claploc eval`. Sweep: trajectories c, x and zigzag with the paper's range-dependent \
          noise (`--noise paper-real`) at false-detection ratios {}; the paper's simulation: box \
@@ -472,6 +476,7 @@ pub fn markdown(ctx: &Context, outcomes: &[Outcome]) -> String {
         ctx.command,
         ctx.seed,
         ctx.duration_s,
+        ctx.localizer_cap,
         ratio_list.join(", ")
     );
 
@@ -742,6 +747,7 @@ mod tests {
                 duration_s: 120.0,
                 ratios: vec![0.0, 1.2],
                 seed: 1,
+                localizer_cap: 16,
             },
             &fake(),
         );

@@ -43,7 +43,7 @@ pub fn run(a: Args) -> Result<(), String> {
         FULL_DURATION_S
     });
     let ratios = sweep_ratios(a.ratios)?;
-    let configs = a.common.configs()?;
+    let mut configs = a.common.configs()?;
     let threads = a.common.threads()?;
     let out = &a.common.out;
     a.common.create_out()?;
@@ -53,6 +53,7 @@ pub fn run(a: Args) -> Result<(), String> {
             .map_err(|e| format!("cannot create {}: {e}", scenario_dir.display()))?;
     }
     let specs = suite::robustness(duration, &ratios, a.common.seed);
+    let localizer_cap = raise_landmark_cap(&mut configs, &specs);
     let pb = progress::bar("experiment robustness");
     pb.set_length((specs.len() * Method::ALL.len()) as u64);
     let outcomes = runner::parallel_map(&specs, threads, |spec| {
@@ -102,6 +103,7 @@ pub fn run(a: Args) -> Result<(), String> {
         duration_s: duration,
         ratios,
         seed: a.common.seed,
+        localizer_cap,
     };
     write_outputs(out, &ctx, &outcomes)?;
     println!("Position MAE ± std (m), 0 % false detections:\n");
@@ -128,6 +130,24 @@ pub fn run(a: Args) -> Result<(), String> {
         started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// Raises every method's `clap.max_landmarks` so that it holds the largest
+/// frame of the suite: the paper appends the false detections to the
+/// observations after the detector's cap of 7, so a localizer that cut the
+/// frame back to 7 would not run the paper's test (real detections pushed
+/// out, the ratio lowered). Frames without false detections have at most the
+/// simulator's 7, so this changes nothing at 0 %. Returns the cap used.
+fn raise_landmark_cap(configs: &mut super::Configs, specs: &[suite::Spec]) -> usize {
+    let frame = specs
+        .iter()
+        .map(|s| s.sim_options().max_frame_detections())
+        .max()
+        .unwrap_or(0);
+    for c in [&mut configs.paper_real, &mut configs.uniform] {
+        c.clap.max_landmarks = c.clap.max_landmarks.max(frame);
+    }
+    configs.paper_real.clap.max_landmarks
 }
 
 /// Writes report.md, results.json and the figures into `out`.
@@ -250,5 +270,33 @@ mod tests {
         assert_eq!(kidnap["methods"]["clap"]["kidnaps"], 1);
         assert!(out.join("scenarios/kidnap-same-half-0.jsonl").exists());
         assert!(json["checks"].as_array().is_some_and(|c| !c.is_empty()));
+        // the methods see every appended false detection
+        assert!(md.contains("`clap.max_landmarks` raised to 16"), "{md}");
+        let s = scenario::Scenario::load(&out.join("scenarios/x-paper-real-120.jsonl")).unwrap();
+        let most = s.landmarks.iter().map(|f| f.observations.len()).max();
+        assert!(most.is_some_and(|n| n > 7 && n <= 16), "{most:?}");
+    }
+
+    #[test]
+    fn the_methods_cap_holds_the_largest_frame_of_the_suite() {
+        let common = Common {
+            out: "unused".into(),
+            config: None,
+            uniform_config: None,
+            seed: 1,
+            jobs: None,
+        };
+        let mut configs = common.configs().unwrap();
+        let specs = suite::robustness(10.0, &[0.0, 1.2], 1);
+        // 7 real detections, ceil(1.2 x 7) = 9 false ones
+        assert_eq!(raise_landmark_cap(&mut configs, &specs), 16);
+        assert_eq!(configs.uniform.clap.max_landmarks, 16);
+        let mut configs = common.configs().unwrap();
+        let clean = suite::robustness(10.0, &[0.0], 1);
+        assert_eq!(
+            raise_landmark_cap(&mut configs, &clean),
+            7,
+            "unchanged at 0 %"
+        );
     }
 }
