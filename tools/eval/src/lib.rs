@@ -24,6 +24,10 @@ pub const JUMP_TURN_RATE: f64 = 4.0;
 pub const RECOVERY_HOLD_S: f64 = 1.0;
 /// Gaps between consecutive poses longer than this do not count as covered, s.
 pub const COVERAGE_GAP_S: f64 = 0.1;
+/// Slack on [`COVERAGE_GAP_S`] for the rounding of times, s: poses at
+/// exactly 10 Hz (`k * 0.1`, or times read from text) lie 0.1 s apart only
+/// up to a few ulps, often just above it.
+pub const COVERAGE_TOLERANCE_S: f64 = 1e-6;
 
 /// The scores of one run. Field names are the stable `--json` keys.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -190,7 +194,7 @@ pub fn evaluate(truth: &[TimedPose], poses: &[PoseRow]) -> Metrics {
         let (t0, t1) = (truth[0].t, truth[truth.len() - 1].t);
         let mut covered = 0.0;
         for w in localized.windows(2) {
-            if w[1].t - w[0].t <= COVERAGE_GAP_S {
+            if w[1].t - w[0].t <= COVERAGE_GAP_S + COVERAGE_TOLERANCE_S {
                 let a = w[0].t.max(t0);
                 let b = w[1].t.min(t1);
                 if b > a {
@@ -460,6 +464,32 @@ mod tests {
             .collect();
         let m = evaluate(&truth, &stuck);
         assert!(!m.recovered && m.recovery_s.is_none());
+    }
+
+    #[test]
+    fn poses_at_exactly_ten_hz_cover_the_whole_run() {
+        // k * 0.1 (as computed) and k / 10 (as read from "0.3"): spacings a
+        // few ulps either side of 0.1
+        for times in [
+            (0..=600).map(|k| k as f64 * 0.1).collect::<Vec<_>>(),
+            (0..=600).map(|k| k as f64 / 10.0).collect(),
+        ] {
+            let truth: Vec<TimedPose> = times
+                .iter()
+                .map(|&t| TimedPose {
+                    t,
+                    pose: Pose::new(0.3 * t, 0.0, 0.0),
+                })
+                .collect();
+            let m = evaluate(&truth, &rows_from(&truth));
+            assert!((m.coverage - 1.0).abs() < 1e-9, "coverage {}", m.coverage);
+        }
+        // a gap of 0.2 s still is one
+        let truth = truth_line(101, 0.1, 0.3);
+        let mut poses = rows_from(&truth);
+        poses.remove(50);
+        let m = evaluate(&truth, &poses);
+        assert!((m.coverage - 0.98).abs() < 1e-9, "coverage {}", m.coverage);
     }
 
     #[test]
