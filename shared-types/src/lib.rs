@@ -239,9 +239,13 @@ pub struct Landmark {
 }
 
 /// One camera frame of landmark detections.
+///
+/// V2 (808 bytes): room for 32 landmarks ([`MAX_LANDMARKS`], V1 had 16 and
+/// 424 bytes); a V1 publisher and a V2 subscriber refuse to connect. Foreign
+/// publishers (`tools/python`) mirror the V2 layout and name.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("claploc::LandmarkFrameV1")]
+#[type_name("claploc::LandmarkFrameV2")]
 pub struct LandmarkFrame {
     /// Header; `stamp_ns` is the camera exposure time.
     pub header: Header,
@@ -391,9 +395,13 @@ pub struct LocalEstimate {
 }
 
 /// The global K-means verifier's answer.
+///
+/// V2 (same 104 bytes): `prior_support` in the last 4 bytes of V1's
+/// padding (a V1 reader would take it for padding, a V2 reader would read a
+/// V1 publisher's zero padding as no support: hence the new name).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("claploc::GlobalEstimateV1")]
+#[type_name("claploc::GlobalEstimateV2")]
 pub struct GlobalEstimate {
     /// Header; `stamp_ns` is the time the pooled hypotheses were carried to.
     pub header: Header,
@@ -600,6 +608,32 @@ assert_layout!(
     8
 );
 
+// The same sizes as literals, one per message. A failing line here means the
+// layout changed: change the size => bump the version in the type name
+// (`claploc::<Name>V<n>`, the rule at the top of this file and in
+// docs/design.md: message layouts are public), note what changed in the
+// type's doc, and update the mirrors (tools/python) and this number.
+const _: () = assert!(core::mem::size_of::<Header>() == 32);
+const _: () = assert!(core::mem::size_of::<Pose2d>() == 24);
+const _: () = assert!(core::mem::size_of::<ImuSample>() == 80);
+const _: () = assert!(core::mem::size_of::<Foot>() == 56);
+const _: () = assert!(core::mem::size_of::<LegKinematics>() == 264);
+const _: () = assert!(core::mem::size_of::<Landmark>() == 24);
+const _: () = assert!(core::mem::size_of::<LandmarkFrame>() == 808);
+const _: () = assert!(core::mem::size_of::<Odometry>() == 216);
+const _: () = assert!(core::mem::size_of::<Hypothesis>() == 32);
+const _: () = assert!(core::mem::size_of::<Hypotheses>() == 131_144);
+const _: () = assert!(core::mem::size_of::<LocalEstimate>() == 176);
+const _: () = assert!(core::mem::size_of::<GlobalEstimate>() == 104);
+const _: () = assert!(core::mem::size_of::<FusedPose>() == 136);
+const _: () = assert!(core::mem::size_of::<ResetRequest>() == 88);
+const _: () = assert!(core::mem::size_of::<TruthPose>() == 56);
+const _: () = assert!(core::mem::size_of::<Health>() == 240);
+// Layout changes that keep the size (a field in former padding) break
+// these offsets instead; the same rule applies.
+const _: () = assert!(core::mem::offset_of!(GlobalEstimate, prior_support) == 100);
+const _: () = assert!(core::mem::offset_of!(GlobalEstimate, valid) == 96);
+
 // Field offsets a foreign mirror (tools/python) depends on.
 const _: () = assert!(core::mem::offset_of!(LandmarkFrame, count) == 32);
 const _: () = assert!(core::mem::offset_of!(LandmarkFrame, landmarks) == 40);
@@ -662,6 +696,66 @@ mod tests {
             for b in &names[i + 1..] {
                 assert_ne!(a, b);
             }
+        }
+    }
+
+    /// Every message's type name and size, pinned: a layout change that
+    /// keeps the old name (or a new name without a layout change) fails here.
+    #[test]
+    fn layouts_are_pinned_with_their_versions() {
+        let pinned = [
+            (layout_of::<ImuSample>(), "claploc::ImuSampleV1", 80),
+            (
+                layout_of::<LegKinematics>(),
+                "claploc::LegKinematicsV1",
+                264,
+            ),
+            (
+                layout_of::<LandmarkFrame>(),
+                "claploc::LandmarkFrameV2",
+                808,
+            ),
+            (layout_of::<Odometry>(), "claploc::OdometryV1", 216),
+            (layout_of::<Hypotheses>(), "claploc::HypothesesV1", 131_144),
+            (
+                layout_of::<LocalEstimate>(),
+                "claploc::LocalEstimateV1",
+                176,
+            ),
+            (
+                layout_of::<GlobalEstimate>(),
+                "claploc::GlobalEstimateV2",
+                104,
+            ),
+            (layout_of::<FusedPose>(), "claploc::FusedPoseV1", 136),
+            (layout_of::<ResetRequest>(), "claploc::ResetRequestV1", 88),
+            (layout_of::<Health>(), "claploc::HealthV1", 240),
+            (layout_of::<TruthPose>(), "claploc::TruthPoseV1", 56),
+        ];
+        for (layout, name, size) in pinned {
+            assert_eq!(
+                (layout.type_name, layout.size, layout.align),
+                (name, size, 8)
+            );
+        }
+    }
+
+    /// The Python mirror names the type, size and capacity the Rust side has.
+    #[test]
+    fn the_python_mirror_matches() {
+        extern crate std;
+        use std::format;
+        let py = include_str!("../../tools/python/claploc_messages.py");
+        let l = layout_of::<LandmarkFrame>();
+        for needle in [
+            format!("return \"{}\"", l.type_name),
+            format!("ctypes.sizeof(LandmarkFrame) == {}", l.size),
+            format!("MAX_LANDMARKS = {MAX_LANDMARKS}\n"),
+        ] {
+            assert!(
+                py.contains(&needle),
+                "tools/python/claploc_messages.py: no {needle}"
+            );
         }
     }
 

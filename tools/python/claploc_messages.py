@@ -1,7 +1,7 @@
 """ctypes mirrors of claploc's shared-memory messages and the service QoS.
 
 Mirrors shared-types/src/lib.rs (`Header`, `Landmark`, `LandmarkFrame`,
-type name "claploc::LandmarkFrameV1", 808 bytes) and
+type name "claploc::LandmarkFrameV2", 808 bytes) and
 services/runtime/src/topics.rs (`Qos::FRAMES`): iceoryx2 compares only the
 size, alignment and type name when a service is opened, so the sizes are
 asserted here and the QoS below must stay equal to the Rust side's.
@@ -66,7 +66,7 @@ class LandmarkFrame(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The Rust side's #[type_name]: iceoryx2 checks it on open."""
-        return "claploc::LandmarkFrameV1"
+        return "claploc::LandmarkFrameV2"
 
 
 assert ctypes.sizeof(Header) == 32
