@@ -8,7 +8,9 @@
 //!   verifier are alive (without local estimates the stage flags the pose
 //!   `ODOMETRY_ONLY` after `localize.odometry_only_after_s`);
 //! * each valid `LocalEstimate` weights the particles, carried from its
-//!   frame's time to the newest odometry time with the odometry increments;
+//!   frame's time to the newest odometry time with the odometry increments
+//!   (one stamped after the newest odometry waits until the odometry
+//!   reaches its time);
 //! * each valid `GlobalEstimate` goes to the merge policy (bootstrap, reset,
 //!   recovery after a fall), its centroids carried the same way;
 //! * each `ResetRequest` sets the pose (`SET_POSE`), re-initialises
@@ -30,6 +32,7 @@
 
 use clap::Parser;
 use claploc_geometry::{Pose, PoseHistory};
+use claploc_runtime::health::HealthCounters;
 use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, StampGate, StampVerdict, Wake, topics};
 use fusion::{FusionStage, Measurement};
@@ -85,6 +88,60 @@ pub mod reject {
     pub const RESET_INVALID_POSE: usize = 9;
     /// The odometry restarted its frame (counted; the stage was re-anchored).
     pub const ODOMETRY_REINITIALISED: usize = 10;
+    /// An estimate waiting for the odometry of its time was dropped: more
+    /// than [`super::PENDING`] of one kind were waiting (the odometry
+    /// stalled); the newest are kept.
+    pub const PENDING_DROPPED: usize = 11;
+}
+
+/// Estimates of each kind that may wait for the odometry of their time.
+const PENDING: usize = 8;
+
+/// Estimates stamped after the newest odometry sample, oldest first. Such an
+/// estimate cannot be carried to "now" (the odometry increment from its time
+/// does not exist yet), and taking it as it is would count the motion between
+/// the newest odometry and its time twice: once in the estimate, again when
+/// that odometry arrives (after a stall the odometry backlog can be behind
+/// the frames). It waits until the odometry reaches its time.
+struct Pending<T> {
+    items: [T; PENDING],
+    len: usize,
+}
+
+impl<T: Copy + Default> Pending<T> {
+    fn new() -> Self {
+        Self {
+            items: [T::default(); PENDING],
+            len: 0,
+        }
+    }
+
+    /// Queues `item`; `false` when the oldest waiting one had to go.
+    fn push(&mut self, item: T) -> bool {
+        let kept = self.len < PENDING;
+        if !kept {
+            self.items.copy_within(1.., 0);
+            self.len -= 1;
+        }
+        self.items[self.len] = item;
+        self.len += 1;
+        kept
+    }
+
+    /// Removes and returns the oldest item whose stamp `ready` accepts.
+    fn pop_ready(&mut self, ready: impl Fn(&T) -> bool) -> Option<T> {
+        if self.len == 0 || !ready(&self.items[0]) {
+            return None;
+        }
+        let first = self.items[0];
+        self.items.copy_within(1..self.len, 0);
+        self.len -= 1;
+        Some(first)
+    }
+
+    fn clear(&mut self) {
+        self.len = 0;
+    }
 }
 
 /// The fusion stage of claploc.
@@ -133,13 +190,32 @@ struct Service {
     odometry_gate: StampGate,
     local_gate: StampGate,
     global_gate: StampGate,
+    pending_locals: Pending<LocalEstimate>,
+    pending_globals: Pending<GlobalEstimate>,
     published_resets: u32,
     out: FusedPose,
 }
 
 impl Service {
+    fn new(config: &rt_config::Config, initial_pose: Option<Pose>) -> Self {
+        Self {
+            stage: FusionStage::new(config, initial_pose),
+            odometry_only_after: config.localize.odometry_only_after_s,
+            frame_offset: Pose::IDENTITY,
+            history: PoseHistory::new(HISTORY),
+            last_odometry_ns: None,
+            odometry_gate: StampGate::new(RESYNC_AFTER_SAMPLES),
+            local_gate: StampGate::new(RESYNC_AFTER_ESTIMATES),
+            global_gate: StampGate::new(RESYNC_AFTER_ESTIMATES).allowing_equal(),
+            pending_locals: Pending::new(),
+            pending_globals: Pending::new(),
+            published_resets: 0,
+            out: FusedPose::default(),
+        }
+    }
+
     /// One odometry sample; `true` when a pose should be published.
-    fn odometry(&mut self, rt: &Runtime, o: &Odometry) -> bool {
+    fn odometry(&mut self, rt: &HealthCounters, o: &Odometry) -> bool {
         let raw = Pose::from(o.planar);
         if !raw.is_finite() {
             rt.reject(reject::ODOMETRY_NON_FINITE);
@@ -169,6 +245,8 @@ impl Service {
             self.history.clear();
             self.local_gate.reset();
             self.global_gate.reset();
+            self.pending_locals.clear();
+            self.pending_globals.clear();
         }
         if reinitialised && let Some(last) = last_continuous {
             // continue where the old frame ended (the motion during the
@@ -201,7 +279,37 @@ impl Service {
             .unwrap_or(Pose::IDENTITY)
     }
 
-    fn local(&mut self, rt: &Runtime, e: &LocalEstimate) -> bool {
+    /// Whether the odometry has not reached `t` yet (an estimate of that
+    /// time must wait; without any odometry there is nothing to wait for).
+    fn ahead_of_odometry(&self, t: f64) -> bool {
+        self.history.newest().is_some_and(|(now, _)| t > now)
+    }
+
+    /// Applies the waiting estimates the odometry has reached, oldest
+    /// first; `publish` gets the pose after each.
+    fn apply_pending(&mut self, publish: &mut impl FnMut(&FusedPose)) {
+        let Some((now, _)) = self.history.newest() else {
+            return;
+        };
+        while let Some(e) = self
+            .pending_locals
+            .pop_ready(|e| seconds(e.header.stamp_ns) <= now)
+        {
+            if self.apply_local(&e) {
+                publish(&self.out);
+            }
+        }
+        while let Some(g) = self
+            .pending_globals
+            .pop_ready(|g| seconds(g.header.stamp_ns) <= now)
+        {
+            if self.apply_global(&g) {
+                publish(&self.out);
+            }
+        }
+    }
+
+    fn local(&mut self, rt: &HealthCounters, e: &LocalEstimate) -> bool {
         if e.valid != 1 {
             return false;
         }
@@ -221,8 +329,19 @@ impl Service {
             rt.reject(reject::LOCAL_OUT_OF_ORDER);
             return false;
         }
+        if self.ahead_of_odometry(t) {
+            if !self.pending_locals.push(*e) {
+                rt.reject(reject::PENDING_DROPPED);
+            }
+            return false;
+        }
+        self.apply_local(e)
+    }
+
+    fn apply_local(&mut self, e: &LocalEstimate) -> bool {
+        let t = seconds(e.header.stamp_ns);
         let m = Measurement {
-            pose: pose.compose(&self.carry_from(t)),
+            pose: Pose::from(e.pose).compose(&self.carry_from(t)),
             cov: e.cov,
             support: e.support,
         };
@@ -230,7 +349,7 @@ impl Service {
         self.fill_now(e.header.origin_ns)
     }
 
-    fn global(&mut self, rt: &Runtime, g: &GlobalEstimate) -> bool {
+    fn global(&mut self, rt: &HealthCounters, g: &GlobalEstimate) -> bool {
         if g.valid != 1 {
             return false;
         }
@@ -243,6 +362,17 @@ impl Service {
             rt.reject(reject::GLOBAL_OUT_OF_ORDER);
             return false;
         }
+        if self.ahead_of_odometry(seconds(g.header.stamp_ns)) {
+            if !self.pending_globals.push(*g) {
+                rt.reject(reject::PENDING_DROPPED);
+            }
+            return false;
+        }
+        self.apply_global(g)
+    }
+
+    fn apply_global(&mut self, g: &GlobalEstimate) -> bool {
+        let centroids = [Pose::from(g.centroids[0]), Pose::from(g.centroids[1])];
         let d = self.carry_from(seconds(g.header.stamp_ns));
         let result = GlobalResult {
             centroids: [centroids[0].compose(&d), centroids[1].compose(&d)],
@@ -255,7 +385,7 @@ impl Service {
         self.fill_now(g.header.origin_ns)
     }
 
-    fn reset(&mut self, rt: &Runtime, r: &ResetRequest) -> bool {
+    fn reset(&mut self, rt: &HealthCounters, r: &ResetRequest) -> bool {
         match r.kind {
             reset_kind::SET_POSE => {
                 let pose = Pose::from(r.pose);
@@ -275,6 +405,9 @@ impl Service {
                 return false;
             }
         }
+        // estimates waiting for the odometry were made before the reset
+        self.pending_locals.clear();
+        self.pending_globals.clear();
         // a reset is answered with a pose at once, also before any odometry
         // (stamped with the request's time): the requester sees it was taken
         if !self.fill_now(r.header.origin_ns) {
@@ -335,18 +468,7 @@ fn run(args: Args) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let resets = rt.subscriber(&topics::RESET).map_err(|e| e.to_string())?;
     let poses = rt.publisher(&topics::POSE).map_err(|e| e.to_string())?;
-    let mut service = Service {
-        stage: FusionStage::new(&config, args.initial_pose),
-        odometry_only_after: config.localize.odometry_only_after_s,
-        frame_offset: Pose::IDENTITY,
-        history: PoseHistory::new(HISTORY),
-        last_odometry_ns: None,
-        odometry_gate: StampGate::new(RESYNC_AFTER_SAMPLES),
-        local_gate: StampGate::new(RESYNC_AFTER_ESTIMATES),
-        global_gate: StampGate::new(RESYNC_AFTER_ESTIMATES).allowing_equal(),
-        published_resets: 0,
-        out: FusedPose::default(),
-    };
+    let mut service = Service::new(&config, args.initial_pose);
     let mut publish_errors = ThinnedLog::new(NAME, "publish");
     let mut publish = |out: &FusedPose| {
         if let Err(e) = poses.publish(out) {
@@ -365,25 +487,27 @@ fn run(args: Args) -> Result<(), String> {
             // request whose notification came before our listener was
             // attached does not wait for the next one)
             if let Err(e) = resets.drain(|m| {
-                if service.reset(&rt, m) {
+                if service.reset(rt.health(), m) {
                     publish(&service.out);
                 }
             }) {
                 read_errors.error(&e);
             }
             let drained = match i {
-                0 => odometry.drain(|m| {
-                    if service.odometry(&rt, m) {
-                        publish(&service.out);
-                    }
-                }),
+                0 => odometry
+                    .drain(|m| {
+                        if service.odometry(rt.health(), m) {
+                            publish(&service.out);
+                        }
+                    })
+                    .inspect(|_| service.apply_pending(&mut publish)),
                 1 => locals.drain(|m| {
-                    if service.local(&rt, m) {
+                    if service.local(rt.health(), m) {
                         publish(&service.out);
                     }
                 }),
                 2 => globals.drain(|m| {
-                    if service.global(&rt, m) {
+                    if service.global(rt.health(), m) {
                         publish(&service.out);
                     }
                 }),
@@ -397,4 +521,102 @@ fn run(args: Args) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Turning in place-and-forward: 0.3 m/s, 0.6 rad/s; odometry = truth.
+    fn truth(t: f64) -> Pose {
+        let w = 0.6;
+        let v = 0.3;
+        Pose::new(v / w * (w * t).sin(), v / w * (1.0 - (w * t).cos()), w * t)
+    }
+
+    fn odometry_at(k: u64) -> Odometry {
+        let t = k as f64 * 0.002;
+        let mut o = Odometry {
+            planar: Pose2d::from(truth(t)),
+            status: odometry_status::VALID,
+            ..Odometry::default()
+        };
+        o.header.stamp_ns = k * 2_000_000;
+        o
+    }
+
+    fn estimate_at(t_ns: u64) -> LocalEstimate {
+        let mut e = LocalEstimate {
+            pose: Pose2d::from(truth(t_ns as f64 * 1e-9)),
+            cov: [4e-4, 0.0, 0.0, 0.0, 4e-4, 0.0, 0.0, 0.0, 1e-4],
+            support: 20,
+            total: 40,
+            valid: 1,
+            ..LocalEstimate::default()
+        };
+        e.header.stamp_ns = t_ns;
+        e
+    }
+
+    /// Plays odometry samples `0..=last` with the estimate delivered after
+    /// odometry sample `deliver_after`; returns the final pose.
+    fn play(deliver_after: u64, last: u64, estimate: &LocalEstimate) -> (Pose, HealthCounters) {
+        let health = HealthCounters::new(2_000_000);
+        let mut s = Service::new(&rt_config::Config::default(), Some(Pose::IDENTITY));
+        let mut published = 0;
+        let mut publish = |_: &FusedPose| published += 1;
+        for k in 0..=last {
+            if s.odometry(&health, &odometry_at(k)) {
+                publish(&s.out);
+            }
+            s.apply_pending(&mut publish);
+            if k == deliver_after && s.local(&health, estimate) {
+                publish(&s.out);
+            }
+        }
+        (s.stage.output().pose, health)
+    }
+
+    #[test]
+    fn an_estimate_ahead_of_the_odometry_waits_for_it() {
+        // frame at 1.0 s, while turning; the odometry is 0.2 s behind when
+        // the estimate arrives (the backlog after a stall)
+        let e = estimate_at(1_000_000_000);
+        let (in_order, _) = play(500, 650, &e);
+        let (early, health) = play(400, 650, &e);
+        let end = truth(1.3);
+        assert!(
+            in_order.distance(&end) < 0.03 && in_order.heading_error(&end) < 0.02,
+            "{in_order:?} vs {end:?}"
+        );
+        // the same as delivered in order: the motion 0.8 -> 1.0 s is not
+        // counted twice (taken as it was, the pose came out 4 mm off here:
+        // the filter takes the displaced estimate mostly as an outlier)
+        assert!(
+            early.distance(&in_order) < 1e-9 && early.heading_error(&in_order) < 1e-9,
+            "{early:?} vs {in_order:?}"
+        );
+        assert_eq!(health.rejected()[reject::PENDING_DROPPED], 0);
+    }
+
+    #[test]
+    fn waiting_estimates_are_bounded_and_dropped_by_a_reset() {
+        let health = HealthCounters::new(2_000_000);
+        let mut s = Service::new(&rt_config::Config::default(), Some(Pose::IDENTITY));
+        assert!(s.odometry(&health, &odometry_at(0)));
+        for i in 1..=(PENDING as u64 + 2) {
+            assert!(!s.local(&health, &estimate_at(i * 10_000_000)));
+        }
+        assert_eq!(s.pending_locals.len, PENDING);
+        assert_eq!(health.rejected()[reject::PENDING_DROPPED], 2);
+        // the oldest went: the first waiting one is the third estimate
+        assert_eq!(s.pending_locals.items[0].header.stamp_ns, 30_000_000);
+        let mut place = ResetRequest {
+            kind: reset_kind::SET_POSE,
+            ..ResetRequest::default()
+        };
+        place.header.stamp_ns = 1;
+        assert!(s.reset(&health, &place));
+        assert_eq!(s.pending_locals.len, 0);
+    }
 }

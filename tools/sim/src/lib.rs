@@ -86,7 +86,7 @@ pub use camera::DetectionStats;
 pub use options::{
     IMU_HZ, KidnapTarget, OdometryNoise, SimError, SimOptions, TrajectoryKind, VisionNoise,
 };
-pub use simulator::{GRAVITY, Simulator, TrueState};
+pub use simulator::{GRAVITY, ODOMETRY_SCALE_SPREAD, Simulator, TrueState};
 
 use scenario::{Scenario, ScenarioWriter};
 use std::io::{self, Write};

@@ -199,7 +199,11 @@ pub struct SimOptions {
     pub kinematics_noise: f64,
     /// Odometry error preset. Default [`OdometryNoise::Drift`].
     pub odom_noise: OdometryNoise,
-    /// Odometry scale error: it reports `1 + this` times the distance walked. Default 0.03.
+    /// Odometry scale error, typical magnitude: each run draws its own from
+    /// the seed, magnitude uniform within +-50 % of `|this|`, sign random
+    /// (0.03: the odometry reports 1.015 to 1.045 or 0.955 to 0.985 times
+    /// the distance walked; [`crate::Simulator::odometry_scale_error`] and
+    /// the header say which). 0: none. Default 0.03.
     pub odom_scale_error: f64,
     /// Odometry yaw drift, rad/s. Default 0.002.
     pub odom_yaw_drift: f64,
@@ -543,7 +547,7 @@ impl SimOptions {
         match self.odom_noise {
             OdometryNoise::Paper => s.push_str("; odometry paper noise"),
             OdometryNoise::Drift => s.push_str(&format!(
-                "; odometry scale error {}, yaw drift {} rad/s",
+                "; odometry scale error {} +-50 % random sign, yaw drift {} rad/s",
                 self.odom_scale_error, self.odom_yaw_drift
             )),
         }

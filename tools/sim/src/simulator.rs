@@ -43,6 +43,7 @@ mod stream {
     pub const CAMERA: u64 = 4;
     pub const OUTLIERS: u64 = 5;
     pub const WORLD: u64 = 6;
+    pub const ODOMETRY_SCALE: u64 = 7;
 }
 
 fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
@@ -56,6 +57,28 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = 1.0 - rng.r#gen::<f64>();
     let u2: f64 = rng.r#gen::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// Share of the configured magnitude by which a run's odometry scale error
+/// may differ from it: the magnitude is uniform in `[1 - this, 1 + this]`
+/// times the configured one.
+pub const ODOMETRY_SCALE_SPREAD: f64 = 0.5;
+
+/// A run's odometry scale error for the configured `typical` one: its
+/// magnitude uniform within +-[`ODOMETRY_SCALE_SPREAD`] of `|typical|`, its
+/// sign random (a robot's odometry over- or under-reports; which, and by how
+/// much, differs between robots and runs). 0 stays 0.
+fn draw_scale_error(typical: f64, rng: &mut ChaCha8Rng) -> f64 {
+    if typical == 0.0 {
+        return 0.0;
+    }
+    let magnitude =
+        typical.abs() * rng.gen_range(1.0 - ODOMETRY_SCALE_SPREAD..=1.0 + ODOMETRY_SCALE_SPREAD);
+    if rng.gen_bool(0.5) {
+        magnitude
+    } else {
+        -magnitude
+    }
 }
 
 /// The simulated robot. Construct with [`Simulator::new`], then either pull
@@ -83,6 +106,8 @@ pub struct Simulator {
     outlier_rng: ChaCha8Rng,
     gyro_bias: Vec3,
     accel_bias: Vec3,
+    /// This run's odometry scale error (drawn from the seed).
+    odom_scale_error: f64,
     odom_pose: Pose,
     odom_last_truth: Pose,
     /// Jumps since the last odometry record (hidden from it).
@@ -124,7 +149,12 @@ impl Simulator {
             v: plan.v,
         };
         let initial = state.planar();
+        let odom_scale_error = draw_scale_error(
+            opts.odom_scale_error,
+            &mut rng(opts.seed, stream::ODOMETRY_SCALE),
+        );
         Ok(Self {
+            odom_scale_error,
             field,
             gait,
             camera,
@@ -165,7 +195,14 @@ impl Simulator {
             field_name: self.opts.field.clone(),
             field: self.field,
             initial_pose: self.opts.initial_pose.then_some(self.initial),
-            description: self.opts.describe(),
+            description: match self.opts.odom_noise {
+                OdometryNoise::Drift if self.opts.odom_scale_error != 0.0 => format!(
+                    "{} (this run's scale error {:+.5})",
+                    self.opts.describe(),
+                    self.odom_scale_error
+                ),
+                _ => self.opts.describe(),
+            },
             ignore_types: Vec::new(),
         }
     }
@@ -183,6 +220,16 @@ impl Simulator {
     /// The true state at the next tick to be emitted.
     pub fn true_state(&self) -> TrueState {
         self.state
+    }
+
+    /// This run's odometry scale error: the odometry reports `1 + this`
+    /// times the distance walked ([`SimOptions::odom_scale_error`] is its
+    /// typical magnitude; 0 with [`OdometryNoise::Paper`]).
+    pub fn odometry_scale_error(&self) -> f64 {
+        match self.opts.odom_noise {
+            OdometryNoise::Drift => self.odom_scale_error,
+            OdometryNoise::Paper => 0.0,
+        }
     }
 
     /// Detection counts so far.
@@ -344,7 +391,7 @@ impl Simulator {
             let dt = f64::from(self.opts.odometry_hz).recip();
             let (scale, drift, nxy, nth) = match self.opts.odom_noise {
                 OdometryNoise::Drift => (
-                    1.0 + self.opts.odom_scale_error,
+                    1.0 + self.odom_scale_error,
                     self.opts.odom_yaw_drift,
                     self.opts.odom_step_noise_xy,
                     self.opts.odom_step_noise_theta,

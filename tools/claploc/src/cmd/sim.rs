@@ -195,7 +195,9 @@ pub struct Args {
     /// Odometry error model.
     #[arg(long, value_enum, default_value = "drift")]
     odom_noise: OdomNoiseArg,
-    /// Odometry scale error (reports 1 + this times the distance).
+    /// Odometry scale error, typical magnitude: each run draws its own from the
+    /// seed, magnitude within +-50 % of this, random sign (0.03: 1.5-4.5 % over
+    /// or under; the header says which); 0: none.
     #[arg(long, default_value_t = defaults().odom_scale_error, allow_negative_numbers = true)]
     odom_scale_error: f64,
     /// Odometry yaw drift, rad/s.

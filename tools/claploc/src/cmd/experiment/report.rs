@@ -74,6 +74,8 @@ pub struct Context {
     pub seed: u64,
     /// The methods' `clap.max_landmarks` (raised to the largest frame).
     pub localizer_cap: usize,
+    /// The odometry scale error the seed draws (the same for every scenario).
+    pub odometry_scale_error: f64,
 }
 
 /// `x` with `prec` decimals, `-` when not finite.
@@ -464,8 +466,9 @@ pub fn markdown(ctx: &Context, outcomes: &[Outcome]) -> String {
         "Made by `{}`. Every scenario is simulated in memory by `claploc-sim` (seed {}, {} s each, \
          adult-size field, 40 Hz camera with 110 degree view and at most 7 real detections per \
          frame, the false ones appended after that cap as in the paper, every method's \
-         `clap.max_landmarks` raised to {} so that it sees them all; odometry records with 3 % \
-         scale error and 0.002 rad/s yaw drift), every method runs \
+         `clap.max_landmarks` raised to {} so that it sees them all; odometry records with \
+         0.002 rad/s yaw drift and a scale error drawn from the seed, 1.5-4.5 % either way: \
+         {:+.2} % here), every method runs \
          through the offline runner of `claploc localize` and is scored by the evaluator of \
          `claploc eval`. Sweep: trajectories c, x and zigzag with the paper's range-dependent \
          noise (`--noise paper-real`) at false-detection ratios {}; the paper's simulation: box \
@@ -477,6 +480,7 @@ pub fn markdown(ctx: &Context, outcomes: &[Outcome]) -> String {
         ctx.seed,
         ctx.duration_s,
         ctx.localizer_cap,
+        100.0 * ctx.odometry_scale_error,
         ratio_list.join(", ")
     );
 
@@ -748,6 +752,7 @@ mod tests {
                 ratios: vec![0.0, 1.2],
                 seed: 1,
                 localizer_cap: 16,
+                odometry_scale_error: -0.03,
             },
             &fake(),
         );

@@ -104,6 +104,7 @@ pub fn run(a: Args) -> Result<(), String> {
         ratios,
         seed: a.common.seed,
         localizer_cap,
+        odometry_scale_error: odometry_scale_error(&specs)?,
     };
     write_outputs(out, &ctx, &outcomes)?;
     println!("Position MAE ± std (m), 0 % false detections:\n");
@@ -148,6 +149,16 @@ fn raise_landmark_cap(configs: &mut super::Configs, specs: &[suite::Spec]) -> us
         c.clap.max_landmarks = c.clap.max_landmarks.max(frame);
     }
     configs.paper_real.clap.max_landmarks
+}
+
+/// The odometry scale error of the suite's scenarios (one seed: one draw).
+fn odometry_scale_error(specs: &[suite::Spec]) -> Result<f64, String> {
+    match specs.first() {
+        Some(s) => claploc_sim::Simulator::new(s.sim_options())
+            .map(|sim| sim.odometry_scale_error())
+            .map_err(|e| e.to_string()),
+        None => Ok(0.0),
+    }
 }
 
 /// Writes report.md, results.json and the figures into `out`.
