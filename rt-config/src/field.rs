@@ -406,46 +406,191 @@ mod tests {
         map.of_label(label).count()
     }
 
-    #[test]
-    fn adult_size_map_has_31_landmarks_at_pinned_places() {
-        let map = FieldDimensions::ADULT_SIZE.landmark_map();
-        assert_eq!(map.len(), 31);
-        assert_eq!(count(&map, Label::L), 12);
-        assert_eq!(count(&map, Label::T), 10);
-        assert_eq!(count(&map, Label::X), 5);
-        assert_eq!(count(&map, Label::G), 4);
-        let has = |label, x: f64, y: f64| {
-            map.landmarks
-                .iter()
-                .any(|l| l.label == label && (l.x - x).abs() < 1e-12 && (l.y - y).abs() < 1e-12)
-        };
+    /// Adult size: 14 x 9, goal area 1 x 4, penalty area 3 x 6, penalty mark
+    /// 2.1 from the goal line, centre circle 3, goal 2.6 wide.
+    const ADULT_SIZE_MAP: [(Label, f64, f64); 31] = [
         // field corners
-        for (x, y) in [(7.0, 4.5), (7.0, -4.5), (-7.0, 4.5), (-7.0, -4.5)] {
-            assert!(has(Label::L, x, y), "corner {x} {y}");
+        (Label::L, 7.0, 4.5),
+        (Label::L, 7.0, -4.5),
+        (Label::L, -7.0, 4.5),
+        (Label::L, -7.0, -4.5),
+        // goal-area corners away from the goal line
+        (Label::L, 6.0, 2.0),
+        (Label::L, 6.0, -2.0),
+        (Label::L, -6.0, 2.0),
+        (Label::L, -6.0, -2.0),
+        // penalty-area corners away from the goal line
+        (Label::L, 4.0, 3.0),
+        (Label::L, 4.0, -3.0),
+        (Label::L, -4.0, 3.0),
+        (Label::L, -4.0, -3.0),
+        // goal-area lines meeting the goal lines
+        (Label::T, 7.0, 2.0),
+        (Label::T, 7.0, -2.0),
+        (Label::T, -7.0, 2.0),
+        (Label::T, -7.0, -2.0),
+        // penalty-area lines meeting the goal lines
+        (Label::T, 7.0, 3.0),
+        (Label::T, 7.0, -3.0),
+        (Label::T, -7.0, 3.0),
+        (Label::T, -7.0, -3.0),
+        // halfway line meeting the touchlines
+        (Label::T, 0.0, 4.5),
+        (Label::T, 0.0, -4.5),
+        // centre mark, penalty marks
+        (Label::X, 0.0, 0.0),
+        (Label::X, 4.9, 0.0),
+        (Label::X, -4.9, 0.0),
+        // halfway line crossing the centre circle
+        (Label::X, 0.0, 1.5),
+        (Label::X, 0.0, -1.5),
+        // goal posts
+        (Label::G, 7.0, 1.3),
+        (Label::G, 7.0, -1.3),
+        (Label::G, -7.0, 1.3),
+        (Label::G, -7.0, -1.3),
+    ];
+
+    /// Kid size: 9 x 6, goal area 1 x 3, penalty area 2 x 5, penalty mark 1.5,
+    /// centre circle 1.5, goal 2.6 wide.
+    const KID_SIZE_MAP: [(Label, f64, f64); 31] = [
+        // field corners
+        (Label::L, 4.5, 3.0),
+        (Label::L, 4.5, -3.0),
+        (Label::L, -4.5, 3.0),
+        (Label::L, -4.5, -3.0),
+        // goal-area corners away from the goal line
+        (Label::L, 3.5, 1.5),
+        (Label::L, 3.5, -1.5),
+        (Label::L, -3.5, 1.5),
+        (Label::L, -3.5, -1.5),
+        // penalty-area corners away from the goal line
+        (Label::L, 2.5, 2.5),
+        (Label::L, 2.5, -2.5),
+        (Label::L, -2.5, 2.5),
+        (Label::L, -2.5, -2.5),
+        // goal-area lines meeting the goal lines
+        (Label::T, 4.5, 1.5),
+        (Label::T, 4.5, -1.5),
+        (Label::T, -4.5, 1.5),
+        (Label::T, -4.5, -1.5),
+        // penalty-area lines meeting the goal lines
+        (Label::T, 4.5, 2.5),
+        (Label::T, 4.5, -2.5),
+        (Label::T, -4.5, 2.5),
+        (Label::T, -4.5, -2.5),
+        // halfway line meeting the touchlines
+        (Label::T, 0.0, 3.0),
+        (Label::T, 0.0, -3.0),
+        // centre mark, penalty marks
+        (Label::X, 0.0, 0.0),
+        (Label::X, 3.0, 0.0),
+        (Label::X, -3.0, 0.0),
+        // halfway line crossing the centre circle
+        (Label::X, 0.0, 0.75),
+        (Label::X, 0.0, -0.75),
+        // goal posts
+        (Label::G, 4.5, 1.3),
+        (Label::G, 4.5, -1.3),
+        (Label::G, -4.5, 1.3),
+        (Label::G, -4.5, -1.3),
+    ];
+
+    /// SPL: 9 x 6, goal area 0.6 x 2.2, penalty area 1.65 x 4, penalty mark 1.3,
+    /// centre circle 1.5, goal 1.6 wide (posts at y = +-0.8).
+    const SPL_MAP: [(Label, f64, f64); 31] = [
+        // field corners
+        (Label::L, 4.5, 3.0),
+        (Label::L, 4.5, -3.0),
+        (Label::L, -4.5, 3.0),
+        (Label::L, -4.5, -3.0),
+        // goal-area corners away from the goal line
+        (Label::L, 3.9, 1.1),
+        (Label::L, 3.9, -1.1),
+        (Label::L, -3.9, 1.1),
+        (Label::L, -3.9, -1.1),
+        // penalty-area corners away from the goal line
+        (Label::L, 2.85, 2.0),
+        (Label::L, 2.85, -2.0),
+        (Label::L, -2.85, 2.0),
+        (Label::L, -2.85, -2.0),
+        // goal-area lines meeting the goal lines
+        (Label::T, 4.5, 1.1),
+        (Label::T, 4.5, -1.1),
+        (Label::T, -4.5, 1.1),
+        (Label::T, -4.5, -1.1),
+        // penalty-area lines meeting the goal lines
+        (Label::T, 4.5, 2.0),
+        (Label::T, 4.5, -2.0),
+        (Label::T, -4.5, 2.0),
+        (Label::T, -4.5, -2.0),
+        // halfway line meeting the touchlines
+        (Label::T, 0.0, 3.0),
+        (Label::T, 0.0, -3.0),
+        // centre mark, penalty marks
+        (Label::X, 0.0, 0.0),
+        (Label::X, 3.2, 0.0),
+        (Label::X, -3.2, 0.0),
+        // halfway line crossing the centre circle
+        (Label::X, 0.0, 0.75),
+        (Label::X, 0.0, -0.75),
+        // goal posts
+        (Label::G, 4.5, 0.8),
+        (Label::G, 4.5, -0.8),
+        (Label::G, -4.5, 0.8),
+        (Label::G, -4.5, -0.8),
+    ];
+
+    /// `(label, x, y)` sorted by label, then x, then y.
+    fn sorted(mut v: Vec<(Label, f64, f64)>) -> Vec<(Label, f64, f64)> {
+        v.sort_by(|a, b| {
+            (a.0 as u8)
+                .cmp(&(b.0 as u8))
+                .then(a.1.total_cmp(&b.1))
+                .then(a.2.total_cmp(&b.2))
+        });
+        v
+    }
+
+    /// The preset's map is exactly `expected` (in any order), with no two
+    /// landmarks at one place.
+    fn assert_map(name: &str, expected: &[(Label, f64, f64); 31]) {
+        let map = FieldDimensions::preset(name).unwrap().landmark_map();
+        let got = sorted(map.landmarks.iter().map(|l| (l.label, l.x, l.y)).collect());
+        let want = sorted(expected.to_vec());
+        assert_eq!(got.len(), want.len(), "{name}");
+        for (g, w) in got.iter().zip(&want) {
+            assert!(
+                g.0 == w.0 && (g.1 - w.1).abs() < 1e-12 && (g.2 - w.2).abs() < 1e-12,
+                "{name}: {g:?}, expected {w:?}"
+            );
         }
-        // goal-area and penalty-area corners away from the goal line
-        for (x, y) in [(6.0, 2.0), (6.0, -2.0), (-6.0, 2.0), (-6.0, -2.0)] {
-            assert!(has(Label::L, x, y), "goal area {x} {y}");
+        for (i, a) in map.landmarks.iter().enumerate() {
+            for b in &map.landmarks[i + 1..] {
+                assert!(
+                    (a.x - b.x).abs() > 1e-9 || (a.y - b.y).abs() > 1e-9,
+                    "{name}: {a:?} and {b:?} at one place"
+                );
+            }
         }
-        for (x, y) in [(4.0, 3.0), (4.0, -3.0), (-4.0, 3.0), (-4.0, -3.0)] {
-            assert!(has(Label::L, x, y), "penalty area {x} {y}");
+        for (label, n) in [(Label::L, 12), (Label::T, 10), (Label::X, 5), (Label::G, 4)] {
+            assert_eq!(count(&map, label), n, "{name}: {label:?}");
         }
-        for (x, y) in [
-            (7.0, 2.0),
-            (7.0, 3.0),
-            (-7.0, -2.0),
-            (-7.0, -3.0),
-            (0.0, 4.5),
-            (0.0, -4.5),
-        ] {
-            assert!(has(Label::T, x, y), "T {x} {y}");
-        }
-        for (x, y) in [(0.0, 0.0), (4.9, 0.0), (-4.9, 0.0), (0.0, 1.5), (0.0, -1.5)] {
-            assert!(has(Label::X, x, y), "X {x} {y}");
-        }
-        for (x, y) in [(7.0, 1.3), (7.0, -1.3), (-7.0, 1.3), (-7.0, -1.3)] {
-            assert!(has(Label::G, x, y), "G {x} {y}");
-        }
+    }
+
+    #[test]
+    fn adult_size_map_is_pinned() {
+        assert_map("adult-size", &ADULT_SIZE_MAP);
+    }
+
+    #[test]
+    fn kid_size_map_is_pinned() {
+        assert_map("kid-size", &KID_SIZE_MAP);
+    }
+
+    #[test]
+    fn spl_map_is_pinned() {
+        assert_map("spl", &SPL_MAP);
     }
 
     #[test]
@@ -462,23 +607,6 @@ mod tests {
                 );
             }
         }
-    }
-
-    #[test]
-    fn kid_size_and_spl_values() {
-        let k = FieldDimensions::KID_SIZE.landmark_map();
-        assert!(
-            k.landmarks
-                .iter()
-                .any(|l| l.label == Label::X && (l.x - 3.0).abs() < 1e-12)
-        );
-        let s = FieldDimensions::SPL.landmark_map();
-        assert!(s.landmarks.iter().any(|l| l.label == Label::G
-            && (l.x - 4.5).abs() < 1e-12
-            && (l.y - 0.8).abs() < 1e-12));
-        assert!(s.landmarks.iter().any(|l| l.label == Label::L
-            && (l.x - 2.85).abs() < 1e-12
-            && (l.y - 2.0).abs() < 1e-12));
     }
 
     #[test]
