@@ -129,7 +129,12 @@ pub struct SimOptions {
     pub foot_spacing: f64,
     /// Swing foot apex height, m. Default 0.05.
     pub step_height: f64,
-    /// Kidnap: when the robot is picked up, s; `None`: after `laps` box laps. Default `None`.
+    /// Kidnap: when the robot is picked up, s (the truth jumps at the first
+    /// tick at or after it). The box walk is cut early enough for the robot
+    /// to stop and stand at least 1 s before; before 1 s it is picked up at
+    /// 1 s (it stands from the start), and a fall before it delays it by the
+    /// fall. `None`: half of `duration` if given, else 1 s after `laps` box
+    /// laps. Default `None`.
     pub kidnap_at: Option<f64>,
     /// Kidnap: where it is put down. Default [`KidnapTarget::OtherHalf`].
     pub kidnap_target: KidnapTarget,
@@ -507,9 +512,11 @@ impl SimOptions {
         }
         s.push_str(&format!(", speed {} m/s", self.speed));
         if self.trajectory == TrajectoryKind::Kidnap {
-            let at = self
-                .kidnap_at
-                .map_or("after the laps".to_string(), |t| format!("at {t} s"));
+            let at = match (self.kidnap_at, self.duration) {
+                (Some(t), _) => format!("at {t} s"),
+                (None, Some(d)) => format!("at {} s (half the duration)", d / 2.0),
+                (None, None) => format!("1 s after the {} box laps", self.laps),
+            };
             let to = match self.kidnap_target {
                 KidnapTarget::SameHalf => "same half",
                 KidnapTarget::OtherHalf => "other half",

@@ -350,15 +350,23 @@ impl Timeline {
         };
         b.stand(STAND_TIME);
         if kind == TrajectoryKind::Kidnap {
-            let at = opts.kidnap_at.or(opts.duration.map(|t| t / 2.0));
-            match at {
+            match kidnap_time(opts) {
                 Some(t) => {
+                    // picked up at rest at exactly t: the walk is cut early
+                    // enough to stop (a rest-to-rest part lasts at most two
+                    // ramps longer than the time it covered) and stand
+                    // STAND_TIME; a turn in place under way is completed
+                    // first, which can only delay it
                     b.legs_until(&|laps| route(kind, d, laps), t);
-                    b.cut_at(t);
+                    b.cut_at((t - STAND_TIME - 2.0 * opts.accel_time).max(0.0));
+                    let rest = (t - b.time()).max(STAND_TIME);
+                    b.stand(rest);
                 }
-                None => b.legs(&route(kind, d, opts.laps)),
+                None => {
+                    b.legs(&route(kind, d, opts.laps));
+                    b.stand(STAND_TIME);
+                }
             }
-            b.stand(STAND_TIME);
             let post = |laps| kidnap_route(opts.kidnap_target, d, laps);
             let put_down = first_pose(&post(1))
                 .ok_or_else(|| SimError::new("trajectory", "kidnap route has no walk"))?;
@@ -491,6 +499,13 @@ impl Timeline {
             PhaseKind::Jump(_) => level(Pose::IDENTITY, true),
         }
     }
+}
+
+/// When a kidnap is planned to happen, s: `kidnap_at`, else half the
+/// duration; `None` (no duration): after the laps. Only the kidnap
+/// trajectory is kidnapped.
+pub(crate) fn kidnap_time(opts: &SimOptions) -> Option<f64> {
+    opts.kidnap_at.or(opts.duration.map(|t| t / 2.0))
 }
 
 /// Pitched forward by `beta` about the ground point: body at pivot + Rz Ry (0, 0, h).

@@ -166,9 +166,9 @@ fn slip_and_kidnap_are_in_the_truth_only() {
         .find(|w| w[0].pose.distance(&w[1].pose) > 0.5)
         .expect("a kidnap");
     assert!(
-        jump[0].t > 30.0 && jump[0].t < 34.0,
+        jump[0].t < 30.0 && jump[1].t >= 30.0 && jump[1].t < 30.0 + 0.011,
         "kidnapped at {}",
-        jump[0].t
+        jump[1].t
     );
     assert!(
         jump[1].pose.x > 0.0 && jump[1].pose.x < 4.0,

@@ -213,3 +213,73 @@ fn odometry_heading_drifts_at_the_configured_rate() {
     }
     assert!(unwrapped > 0.2, "{unwrapped}");
 }
+
+/// The first truth record after the kidnap's jump, and the scenario.
+fn kidnap(kidnap_at: Option<f64>, duration: Option<f64>) -> (f64, Scenario) {
+    let s = claploc_sim::generate(
+        &SimOptions {
+            trajectory: TrajectoryKind::Kidnap,
+            kidnap_at,
+            duration,
+            raw_imu: false,
+            ..SimOptions::default()
+        }
+        .noiseless(),
+    )
+    .unwrap();
+    let w = s
+        .truth
+        .windows(2)
+        .find(|w| w[0].pose.distance(&w[1].pose) > 0.5)
+        .expect("a kidnap");
+    // picked up standing: still for the second before
+    let before: Vec<_> = s
+        .truth
+        .iter()
+        .filter(|p| p.t > w[0].t - 1.0 && p.t <= w[0].t)
+        .collect();
+    assert!(before.len() >= 100);
+    assert!(before.iter().all(|p| p.pose.distance(&w[0].pose) < 1e-9));
+    (w[1].t, s)
+}
+
+#[test]
+fn the_kidnap_happens_at_kidnap_at_and_the_header_says_when() {
+    for at in [1.0, 12.3, 30.0, 47.0] {
+        let (t, s) = kidnap(Some(at), Some(80.0));
+        assert!(
+            t >= at - 1e-9 && t < at + 0.0101,
+            "--kidnap-at {at}: jump at {t}"
+        );
+        assert!(
+            s.header.description.contains(&format!("kidnap at {at} s")),
+            "{}",
+            s.header.description
+        );
+    }
+    // default with a duration: half of it
+    let (t, s) = kidnap(None, Some(80.0));
+    assert!((40.0..40.0101).contains(&t), "{t}");
+    assert!(
+        s.header
+            .description
+            .contains("kidnap at 40 s (half the duration)")
+    );
+    // without: 1 s after the laps (the laps end at rest)
+    let (t, s) = kidnap(None, None);
+    assert!(s.header.description.contains("1 s after the 3 box laps"));
+    let one_lap = SimOptions {
+        laps: 3,
+        duration: None,
+        raw_imu: false,
+        ..SimOptions::default()
+    }
+    .noiseless();
+    let boxed = claploc_sim::generate(&one_lap).unwrap();
+    // a box run ends with 1 s standing after its laps
+    let laps_end = boxed.truth.last().unwrap().t - 1.0;
+    assert!(
+        (t - (laps_end + 1.0)).abs() < 0.0101,
+        "{t} vs laps to {laps_end}"
+    );
+}

@@ -40,7 +40,8 @@ pub enum TrajectoryArg {
     Tour,
     /// A square in the right half with a full turn in place at every corner.
     Spin,
-    /// Box laps, then picked up and put down elsewhere (see --kidnap-to, --kidnap-at).
+    /// Box laps, then picked up at --kidnap-at (default: half the duration, or
+    /// after the laps) and put down elsewhere (--kidnap-to).
     Kidnap,
 }
 
@@ -109,7 +110,9 @@ pub struct Args {
     /// Peak yaw rate of turns in place, rad/s.
     #[arg(long, default_value_t = defaults().turn_rate)]
     turn_rate: f64,
-    /// Kidnap: when the robot is picked up, s (default: after the laps, or half the duration).
+    /// Kidnap: when the robot is picked up, s: the truth jumps at this time
+    /// (the walk stops in time to stand at least 1 s before; at least 1 s).
+    /// Default: half the duration with --duration, else 1 s after the box laps.
     #[arg(long)]
     kidnap_at: Option<f64>,
     /// Kidnap: where the robot is put down.
