@@ -109,8 +109,11 @@ pub struct SimOptions {
     pub speed: f64,
     /// Scenario length, s; `None`: the route's laps plus 1 s standing. Default `None`.
     pub duration: Option<f64>,
-    /// Radius of the rounded path corners, m (shrunk where the legs are short).
-    /// Corners sharper than 100 degrees are a stop and a turn in place instead. Default 0.5.
+    /// Radius of the rounded path corners, m (shrunk where the legs are short):
+    /// the path leaves a corner's point aside, by `r (1 / sin(a / 2) - 1)` for
+    /// a corner of interior angle `a` (0.207 m at 90 degrees: the box passes
+    /// that far inside each penalty-area corner). Corners turning more than
+    /// 135 degrees are a stop and a turn in place instead. Default 0.5.
     pub corner_radius: f64,
     /// Time to accelerate from rest to `speed` and back, s (cosine ramp, peak
     /// acceleration `pi/2 * speed / ramp`). Default 1.0.

@@ -283,3 +283,23 @@ fn the_kidnap_happens_at_kidnap_at_and_the_header_says_when() {
         "{t} vs laps to {laps_end}"
     );
 }
+
+#[test]
+fn the_box_passes_inside_the_penalty_area_corners_by_the_rounding() {
+    let s = one_lap(TrajectoryKind::Box);
+    let r = SimOptions::default().corner_radius;
+    let want = r * (2f64.sqrt() - 1.0);
+    let hl = D.length / 2.0;
+    let (x0, y0) = (hl - D.penalty_area_length, D.penalty_area_width / 2.0);
+    for corner in [[hl, -y0], [hl, y0], [x0, y0], [x0, -y0]] {
+        let closest = s
+            .truth
+            .iter()
+            .map(|p| (p.pose.x - corner[0]).hypot(p.pose.y - corner[1]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (closest - want).abs() < 2e-3,
+            "{corner:?}: {closest} m, want {want}"
+        );
+    }
+}

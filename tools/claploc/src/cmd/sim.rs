@@ -104,7 +104,10 @@ pub struct Args {
     /// Scenario length, s (default: the laps plus 1 s).
     #[arg(long)]
     duration: Option<f64>,
-    /// Radius of the rounded path corners, m.
+    /// Radius of the rounded path corners, m: the path passes r (sqrt 2 - 1)
+    /// inside a 90 degree corner (0.207 m: the box misses the penalty-area
+    /// corners by that); corners turning more than 135 degrees are a stop and a
+    /// turn in place.
     #[arg(long, default_value_t = defaults().corner_radius)]
     corner_radius: f64,
     /// Peak yaw rate of turns in place, rad/s.
