@@ -709,8 +709,12 @@ enum Stall {
 fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
     let _serial = serial();
     const SCENARIO_S: f64 = 32.0;
-    // the VM's own stalls reach 0.4 s; the 500 Hz buffers hold 0.5 s
-    const STALL: Duration = Duration::from_millis(300);
+    // the VM's own stalls reach 0.4 s, one demo run saw one over 1 s; the
+    // 500 Hz buffers hold 2 s. Before the fixes this guards, a 1 s stall
+    // of the machine during the turn left the pose 1.0 m / 18.7 deg off
+    // (the InEKF applied the backlog's kinematics after the IMU samples of
+    // their time) or 0.22 m / 17 deg (with 256-sample buffers: samples lost)
+    const STALL: Duration = Duration::from_millis(1000);
     // the default walk turns at 5.0-7.4 s and 24.2-26.7 s (0.6 rad/s)
     let stalls = [(6.0, Stall::Machine), (25.5, Stall::Services)];
     let config = Config::default();
@@ -734,7 +738,7 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
     let records = scenario.records();
 
     let prefix = TestPrefix::new("stall");
-    let poses = {
+    let (poses, inekf_rejected) = {
         let mut services = Services::start(&SERVICES, prefix.as_str());
         let rt = Runtime::with_prefix("stall-test", prefix.as_str()).unwrap();
         let robot = Robot::new(&rt);
@@ -792,17 +796,11 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
         // the backlog of a stall is a burst of kinematics and IMU samples:
         // the kinematics must wait for their IMU samples, none dropped
         // (inekf's reason code after the filter's own: the held queue was full)
-        let held_dropped = claploc_inekf::RejectReason::COUNT;
         let inekf = wait_for_health(&health, &mut services, &["inekf"], |h| h.cycles > 0);
-        assert_eq!(
-            inekf["inekf"].rejected[held_dropped], 0,
-            "inekf dropped held kinematics: {:?}",
-            inekf["inekf"].rejected
-        );
         let gone = services.exited();
         assert!(gone.is_empty(), "services exited during the run: {gone:?}");
         assert_clean_exit(&services.stop());
-        poses
+        (poses, inekf["inekf"].rejected)
     };
     let report = prefix.finish();
     assert!(report.was_clean(), "stale resources: {report:?}");
@@ -814,6 +812,7 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
             .at(r.t)
             .map(|p| (p.distance(&r.pose), p.heading_error(&r.pose)))
     };
+    println!("inekf rejected by reason: {inekf_rejected:?}");
     for (i, (t, kind)) in stalls.iter().enumerate() {
         let window_end = stalls.get(i + 1).map_or(SCENARIO_S, |s| s.0);
         let mut worst_before = (0.0f64, 0.0f64);
@@ -850,4 +849,15 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
             worst_after.1.to_degrees()
         );
     }
+    // the backlog of a stall is a burst of kinematics and IMU samples: the
+    // kinematics wait for their IMU samples, none is dropped (inekf's
+    // reason code after the filter's own: the held queue was full), and no
+    // IMU sample is lost (a gap)
+    let held_dropped = claploc_inekf::RejectReason::COUNT;
+    let gaps = claploc_inekf::RejectReason::ImuGap.code();
+    assert_eq!(
+        (inekf_rejected[held_dropped], inekf_rejected[gaps]),
+        (0, 0),
+        "inekf dropped kinematics or saw IMU gaps: {inekf_rejected:?}"
+    );
 }

@@ -203,10 +203,17 @@ fn run(args: Args) -> Result<(), String> {
     let exit = rt
         .run(&[&imu, &kinematics], None, |wake| {
             if let Wake::Input(_) = wake {
-                // kinematics first: a message of the same instant as an IMU
-                // sample must be held before that sample is stepped
-                let k = kinematics.drain(|m| service.kinematics(&rt, m));
+                // kinematics first, and again before every IMU sample: a
+                // message of the same instant as an IMU sample is published
+                // before it and must be held before that sample is stepped.
+                // A backlog (after a stall) is still arriving while it is
+                // drained; kinematics read only once up front would come in
+                // after the IMU samples of their time and correct a later state.
+                let mut k = kinematics.drain(|m| service.kinematics(&rt, m)).map(|_| ());
                 let i = imu.drain(|s| {
+                    if let Err(e) = kinematics.drain(|m| service.kinematics(&rt, m)) {
+                        k = Err(e);
+                    }
                     if service.imu(&rt, s)
                         && let Err(e) = odometry.publish(&service.out)
                     {

@@ -4,14 +4,17 @@
 //! all of them ask iceoryx2 for the same QoS (a mismatch would be an open
 //! error in the second process) and the same payload type (the compiler
 //! checks it). Buffer sizes follow the rates and the longest time a reader
-//! may be off the CPU without losing a sample: the 500 Hz streams get 256
-//! (0.5 s at 500 Hz; 51 ms when a trace is replayed at 10x: a one-hour
+//! may be off the CPU without losing a sample: the 500 Hz streams get 1024
+//! (2 s at 500 Hz; 0.2 s when a trace is replayed at 10x: a one-hour
 //! soak at 10x on the 2-core development VM lost 0.15 % of the IMU samples
-//! with 64, in the VM's stalls of up to 250 ms), the frame-rate streams 16
-//! (400 ms at 40 Hz). A 100 Hz reader of a 500 Hz
+//! with 64, in the VM's stalls of up to 250 ms; and with 256, a live stall
+//! of 1 s during a turn overflowed the InEKF's buffer when the robot's
+//! backlog arrived at once: the lost samples' rotation, 17 deg, was gone),
+//! the frame-rate streams 16 (400 ms at 40 Hz; only the newest frame
+//! matters after a stall). A 100 Hz reader of a 500 Hz
 //! stream finds about 5 new samples per wake-up. The messages are small
-//! (ImuSample 80 B, LegKinematics 264 B), so this costs at most a few hundred
-//! kilobytes of shared memory per stream.
+//! (ImuSample 80 B, LegKinematics 264 B), so this costs at most about 2 MB of
+//! shared memory per stream.
 
 use core::marker::PhantomData;
 use iceoryx2::prelude::ZeroCopySend;
@@ -42,7 +45,7 @@ pub struct Qos {
 impl Qos {
     /// A 500 Hz stream (IMU, kinematics, odometry, fused pose).
     pub const STREAM: Qos = Qos {
-        subscriber_buffer: 256,
+        subscriber_buffer: 1024,
         max_publishers: 2,
         max_subscribers: 8,
     };
