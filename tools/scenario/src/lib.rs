@@ -176,7 +176,14 @@ pub struct LandmarkRecord {
 }
 
 /// A whole scenario in memory, records split by type (each in time order).
-#[derive(Debug, Clone, PartialEq)]
+///
+/// It also remembers the order in which its records came (the file's order
+/// for a loaded scenario, the order of [`Scenario::push`] for one built in
+/// code), so that [`Scenario::records`] and [`Scenario::save`] give records
+/// of equal time in that order (the format: "Equal times are allowed; their
+/// order is kept"). Two scenarios are equal when their records and that
+/// order are.
+#[derive(Debug, Clone)]
 pub struct Scenario {
     /// The header.
     pub header: Header,
@@ -190,6 +197,31 @@ pub struct Scenario {
     pub landmarks: Vec<LandmarkRecord>,
     /// Ground truth.
     pub truth: Vec<TimedPose>,
+    /// The kind (`kind::*`) of every record pushed, in push order: the
+    /// merge order of [`Scenario::records`] while it matches the vectors.
+    order: Vec<u8>,
+}
+
+/// The record kinds of [`Scenario`]'s order, numbered as
+/// [`Scenario::records`] orders equal-time records of vectors edited directly.
+mod kind {
+    pub const IMU: u8 = 0;
+    pub const KINEMATICS: u8 = 1;
+    pub const ODOMETRY: u8 = 2;
+    pub const LANDMARKS: u8 = 3;
+    pub const TRUTH: u8 = 4;
+}
+
+impl PartialEq for Scenario {
+    fn eq(&self, other: &Self) -> bool {
+        self.header == other.header
+            && self.imu == other.imu
+            && self.kinematics == other.kinematics
+            && self.odometry == other.odometry
+            && self.landmarks == other.landmarks
+            && self.truth == other.truth
+            && self.merge_order() == other.merge_order()
+    }
 }
 
 impl Scenario {
@@ -202,20 +234,36 @@ impl Scenario {
             odometry: Vec::new(),
             landmarks: Vec::new(),
             truth: Vec::new(),
+            order: Vec::new(),
         }
     }
 
-    /// Adds a record to its vector.
+    /// Adds a record to its vector (and its place to the order of
+    /// [`Scenario::records`]).
     pub fn push(&mut self, record: Record) {
-        match record {
-            Record::Imu { t, gyro, accel } => self.imu.push(ImuRecord { t, gyro, accel }),
-            Record::Kinematics { t, feet } => self.kinematics.push(KinematicsRecord { t, feet }),
-            Record::Odometry { t, pose } => self.odometry.push(TimedPose { t, pose }),
-            Record::Landmarks { t, observations } => {
-                self.landmarks.push(LandmarkRecord { t, observations })
+        let k = match record {
+            Record::Imu { t, gyro, accel } => {
+                self.imu.push(ImuRecord { t, gyro, accel });
+                kind::IMU
             }
-            Record::Truth { t, pose } => self.truth.push(TimedPose { t, pose }),
-        }
+            Record::Kinematics { t, feet } => {
+                self.kinematics.push(KinematicsRecord { t, feet });
+                kind::KINEMATICS
+            }
+            Record::Odometry { t, pose } => {
+                self.odometry.push(TimedPose { t, pose });
+                kind::ODOMETRY
+            }
+            Record::Landmarks { t, observations } => {
+                self.landmarks.push(LandmarkRecord { t, observations });
+                kind::LANDMARKS
+            }
+            Record::Truth { t, pose } => {
+                self.truth.push(TimedPose { t, pose });
+                kind::TRUTH
+            }
+        };
+        self.order.push(k);
     }
 
     /// Reads a whole scenario file; a large one (4 MiB and more) on two
@@ -248,39 +296,128 @@ impl Scenario {
             .max(last(self.truth.last().map(|r| r.t)))
     }
 
-    /// All records merged back into one time-ordered stream (stable: for
-    /// equal times, imu, kinematics, odometry, landmarks, truth).
+    /// Appends `other`'s records after this scenario's (the second part of
+    /// a file read in two).
+    pub(crate) fn append(&mut self, other: &mut Scenario) {
+        self.imu.append(&mut other.imu);
+        self.kinematics.append(&mut other.kinematics);
+        self.odometry.append(&mut other.odometry);
+        self.landmarks.append(&mut other.landmarks);
+        self.truth.append(&mut other.truth);
+        self.order.append(&mut other.order);
+    }
+
+    fn lens(&self) -> [usize; 5] {
+        [
+            self.imu.len(),
+            self.kinematics.len(),
+            self.odometry.len(),
+            self.landmarks.len(),
+            self.truth.len(),
+        ]
+    }
+
+    fn time_of(&self, k: u8, i: usize) -> f64 {
+        match k {
+            kind::IMU => self.imu[i].t,
+            kind::KINEMATICS => self.kinematics[i].t,
+            kind::ODOMETRY => self.odometry[i].t,
+            kind::LANDMARKS => self.landmarks[i].t,
+            _ => self.truth[i].t,
+        }
+    }
+
+    /// The kinds of [`Scenario::records`] in turn: the push order when it
+    /// still describes the vectors (as many of each kind, times in order),
+    /// otherwise (vectors edited directly) by time, equal times in `kind`
+    /// order.
+    fn merge_order(&self) -> std::borrow::Cow<'_, [u8]> {
+        let lens = self.lens();
+        let mut counts = [0usize; 5];
+        for &k in &self.order {
+            counts[usize::from(k)] += 1;
+        }
+        if counts == lens {
+            let mut next = [0usize; 5];
+            let mut last = f64::NEG_INFINITY;
+            let in_order = self.order.iter().all(|&k| {
+                let t = self.time_of(k, next[usize::from(k)]);
+                next[usize::from(k)] += 1;
+                let ok = t >= last;
+                last = t;
+                ok
+            });
+            if in_order {
+                return std::borrow::Cow::Borrowed(&self.order);
+            }
+        }
+        let mut next = [0usize; 5];
+        let mut order = Vec::with_capacity(lens.iter().sum());
+        loop {
+            // the earliest next record; the lowest kind on a tie
+            let mut best: Option<(u8, f64)> = None;
+            for k in 0..5u8 {
+                let i = next[usize::from(k)];
+                if i < lens[usize::from(k)] {
+                    let t = self.time_of(k, i);
+                    if best.is_none_or(|(_, bt)| t < bt) {
+                        best = Some((k, t));
+                    }
+                }
+            }
+            let Some((k, _)) = best else {
+                break;
+            };
+            next[usize::from(k)] += 1;
+            order.push(k);
+        }
+        std::borrow::Cow::Owned(order)
+    }
+
+    /// All records merged back into one time-ordered stream: in the order
+    /// they came (a loaded file's order, or the order of [`Scenario::push`]),
+    /// equal times included. After the vectors were edited directly: by
+    /// time, equal times as imu, kinematics, odometry, landmarks, truth.
     pub fn records(&self) -> Vec<Record> {
-        let mut out = Vec::with_capacity(
-            self.imu.len()
-                + self.kinematics.len()
-                + self.odometry.len()
-                + self.landmarks.len()
-                + self.truth.len(),
-        );
-        out.extend(self.imu.iter().map(|r| Record::Imu {
-            t: r.t,
-            gyro: r.gyro,
-            accel: r.accel,
-        }));
-        out.extend(self.kinematics.iter().map(|r| Record::Kinematics {
-            t: r.t,
-            feet: r.feet.clone(),
-        }));
-        out.extend(self.odometry.iter().map(|r| Record::Odometry {
-            t: r.t,
-            pose: r.pose,
-        }));
-        out.extend(self.landmarks.iter().map(|r| Record::Landmarks {
-            t: r.t,
-            observations: r.observations.clone(),
-        }));
-        out.extend(self.truth.iter().map(|r| Record::Truth {
-            t: r.t,
-            pose: r.pose,
-        }));
-        // stable sort keeps the type order above for equal times
-        out.sort_by(|a, b| a.t().total_cmp(&b.t()));
+        let order = self.merge_order();
+        let mut out = Vec::with_capacity(order.len());
+        let mut next = [0usize; 5];
+        for &k in order.iter() {
+            let i = next[usize::from(k)];
+            next[usize::from(k)] += 1;
+            out.push(match k {
+                kind::IMU => {
+                    let r = &self.imu[i];
+                    Record::Imu {
+                        t: r.t,
+                        gyro: r.gyro,
+                        accel: r.accel,
+                    }
+                }
+                kind::KINEMATICS => {
+                    let r = &self.kinematics[i];
+                    Record::Kinematics {
+                        t: r.t,
+                        feet: r.feet.clone(),
+                    }
+                }
+                kind::ODOMETRY => Record::Odometry {
+                    t: self.odometry[i].t,
+                    pose: self.odometry[i].pose,
+                },
+                kind::LANDMARKS => {
+                    let r = &self.landmarks[i];
+                    Record::Landmarks {
+                        t: r.t,
+                        observations: r.observations.clone(),
+                    }
+                }
+                _ => Record::Truth {
+                    t: self.truth[i].t,
+                    pose: self.truth[i].pose,
+                },
+            });
+        }
         out
     }
 

@@ -62,11 +62,7 @@ pub(crate) fn load_in_two(path: &Path, file: File, cut: u64) -> Result<Scenario,
         if first_t.is_some_and(|t| t < first.times().1) {
             return Ok(None);
         }
-        s.imu.append(&mut rest.imu);
-        s.kinematics.append(&mut rest.kinematics);
-        s.odometry.append(&mut rest.odometry);
-        s.landmarks.append(&mut rest.landmarks);
-        s.truth.append(&mut rest.truth);
+        s.append(&mut rest);
         Ok(Some(s))
     })?;
     match joined {

@@ -319,4 +319,99 @@ mod tests {
             .is_err()
         );
     }
+
+    /// Equal-time records of different kinds in an order that is not the
+    /// kinds' (truth, landmarks, odometry before imu), as a file may have them.
+    fn equal_times_out_of_kind_order() -> Scenario {
+        let mut s = Scenario::new(Header::for_preset("spl", None, "").unwrap());
+        let pose = |x| Pose::new(x, 0.0, 0.0);
+        for k in 0..4000u32 {
+            let t = f64::from(k / 4) * 0.01;
+            match k % 8 {
+                0 => s.push(Record::Truth { t, pose: pose(t) }),
+                1 => s.push(Record::Landmarks {
+                    t,
+                    observations: vec![],
+                }),
+                2 => s.push(Record::Odometry { t, pose: pose(-t) }),
+                3 | 4 => s.push(Record::Imu {
+                    t,
+                    gyro: [0.0, 0.0, t],
+                    accel: [0.0, 0.0, 9.81],
+                }),
+                5 => s.push(Record::Kinematics { t, feet: vec![] }),
+                6 => s.push(Record::Odometry { t, pose: pose(t) }),
+                _ => s.push(Record::Truth {
+                    t,
+                    pose: pose(2.0 * t),
+                }),
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn equal_time_records_keep_their_order_through_load_and_save() {
+        let s = equal_times_out_of_kind_order();
+        let kinds: Vec<&str> = s
+            .records()
+            .iter()
+            .take(8)
+            .map(|r| match r {
+                Record::Imu { .. } => "imu",
+                Record::Kinematics { .. } => "kinematics",
+                Record::Odometry { .. } => "odometry",
+                Record::Landmarks { .. } => "landmarks",
+                Record::Truth { .. } => "truth",
+            })
+            .collect();
+        // records built in code: in the order pushed
+        assert_eq!(
+            kinds,
+            [
+                "truth",
+                "landmarks",
+                "odometry",
+                "imu",
+                "imu",
+                "kinematics",
+                "odometry",
+                "truth"
+            ]
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.jsonl"), dir.path().join("b.jsonl"));
+        s.save(&a).unwrap();
+        let loaded = Scenario::load(&a).unwrap();
+        assert_eq!(loaded, s);
+        loaded.save(&b).unwrap();
+        let bytes = std::fs::read(&a).unwrap();
+        assert_eq!(bytes, std::fs::read(&b).unwrap(), "load -> save reordered");
+        // read in two parts, cut anywhere: the same order
+        for cut in [bytes.len() as u64 / 3, bytes.len() as u64 / 2, 12_345] {
+            let two = crate::load::load_in_two(&a, std::fs::File::open(&a).unwrap(), cut);
+            assert_eq!(two.unwrap().records(), s.records(), "cut {cut}");
+        }
+    }
+
+    #[test]
+    fn vectors_edited_directly_merge_by_time_then_kind() {
+        let mut s = equal_times_out_of_kind_order();
+        s.truth.truncate(10);
+        let r = s.records();
+        assert!(matches!(r[0], Record::Imu { .. }), "{:?}", r[0]);
+        assert!(r.windows(2).all(|w| w[0].t() <= w[1].t()));
+        assert_eq!(
+            r.len(),
+            s.imu.len() + s.kinematics.len() + s.odometry.len() + s.landmarks.len() + 10
+        );
+        // and a scenario equals its own file
+        let mut buf = Vec::new();
+        let mut w = ScenarioWriter::new(&mut buf, &s.header).unwrap();
+        for rec in &r {
+            w.write(rec).unwrap();
+        }
+        w.finish().unwrap();
+        assert_eq!(Scenario::from_reader(&buf[..], "mem").unwrap(), s);
+    }
 }
