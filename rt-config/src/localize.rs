@@ -29,7 +29,9 @@ pub struct LocalizeConfig {
     /// the velocity of the odometry interval before it (causal: no later
     /// sample or landmark frame goes into them). Odometry at this rate or
     /// faster (the InEKF at 500 Hz, 100 Hz records) gets one row per sample.
-    /// Default 100.
+    /// The grid rows add to the samples' rows: a rate whose grid misses the
+    /// samples gives more rows than it says (250 Hz over 100 Hz records:
+    /// 300 rows per second). Default 100.
     pub output_hz: f64,
     /// Without a local estimate for this long, the pose is flagged
     /// odometry-only, s. Default 0.5.
