@@ -42,12 +42,32 @@ impl std::error::Error for PosesError {}
 
 /// Reads a poses CSV file.
 pub fn read_poses(path: &Path) -> Result<Vec<PoseRow>, PosesError> {
-    let text = std::fs::read_to_string(path).map_err(|e| PosesError {
-        file: path.display().to_string(),
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| PosesError {
+        file: name.clone(),
         line: 0,
         message: format!("cannot read: {e}"),
     })?;
-    read_poses_str(&text, &path.display().to_string())
+    read_poses_str(utf8(&bytes, &name)?, &name)
+}
+
+/// `bytes` as text, or the line of the first byte that is not UTF-8.
+fn utf8<'a>(bytes: &'a [u8], name: &str) -> Result<&'a str, PosesError> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let before = &bytes[..e.valid_up_to()];
+        let line_start = before
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1);
+        PosesError {
+            file: name.to_string(),
+            line: before.iter().filter(|&&b| b == b'\n').count() + 1,
+            message: format!(
+                "not UTF-8 text (byte {} of the line)",
+                e.valid_up_to() - line_start + 1
+            ),
+        }
+    })
 }
 
 /// Parses poses CSV text; `name` is used in errors.
@@ -58,7 +78,7 @@ pub fn read_poses_str(text: &str, name: &str) -> Result<Vec<PoseRow>, PosesError
         message,
     };
     let mut lines = text.lines().enumerate();
-    let (_, header) = lines
+    let (header_index, header) = lines
         .by_ref()
         .find(|(_, l)| !l.trim().is_empty())
         .ok_or_else(|| {
@@ -72,7 +92,7 @@ pub fn read_poses_str(text: &str, name: &str) -> Result<Vec<PoseRow>, PosesError
     let (Some(ct), Some(cx), Some(cy), Some(ch)) = (find("t"), find("x"), find("y"), find("theta"))
     else {
         return Err(err(
-            1,
+            header_index + 1,
             format!("header {header:?} lacks one of the columns t, x, y, theta"),
         ));
     };
@@ -147,9 +167,31 @@ mod tests {
                 "p:3: time goes backwards",
             ),
             ("t,x,y,theta\n0,NaN,2,0\n", "not a finite number"),
+            // the header after blank lines: its own line number
+            ("\n  \n\na,b\n", "p:4: header"),
+            ("\n\nt,x,y,theta\n0,1,2\n", "p:4: 3 fields"),
         ] {
             let e = read_poses_str(text, "p").unwrap_err().to_string();
             assert!(e.contains(msg), "{text:?}: {e}");
         }
+    }
+
+    #[test]
+    fn invalid_utf8_names_its_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.csv");
+        std::fs::write(&path, b"t,x,y,theta\n0,1,2,0\n0.01,1,\xff2,0\n").unwrap();
+        let e = read_poses(&path).unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        assert!(
+            e.to_string()
+                .contains(":3: not UTF-8 text (byte 8 of the line)"),
+            "{e}"
+        );
+        // on the first line, and good files still read
+        std::fs::write(&path, b"\xc3(t,x,y,theta\n").unwrap();
+        assert_eq!(read_poses(&path).unwrap_err().line, 1);
+        std::fs::write(&path, "t,x,y,theta\n0,1,2,0\n").unwrap();
+        assert_eq!(read_poses(&path).unwrap().len(), 1);
     }
 }
