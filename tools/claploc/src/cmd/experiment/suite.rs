@@ -14,6 +14,18 @@ pub const PAPER_TRAJECTORIES: [TrajectoryKind; 3] =
 /// Half width of the paper's simulated uniform landmark noise, m.
 pub const UNIFORM_AMP_M: f64 = 0.5;
 
+/// The kidnap comes this long after half the duration, s: the simulator's
+/// stop before a pick-up at `T` (1 s standing after a rest-to-rest stop of at
+/// most two 1 s ramps) then starts at half the duration, so the robot is
+/// picked up where its walk was then (300 s: in the box's corner arc at
+/// (4.0, 2.6), heading -100 degrees; the pick-up of the results before
+/// `--kidnap-at` became the jump's time). At exactly half the duration it would be picked up on the top edge
+/// heading -x, the opposite of the put-down's heading: the put-down's mirror
+/// pose is then nearer the prior than the put-down itself, and every method
+/// settles on the mirror (all 50 % diverged, never recovered), which a
+/// symmetric field cannot tell apart.
+pub const KIDNAP_AFTER_HALF_S: f64 = 3.0;
+
 /// The landmark error model of a scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Noise {
@@ -111,6 +123,8 @@ impl Spec {
             outlier_ratio: self.outlier_ratio,
             neighbour_field: self.kind == Kind::NeighbourField,
             kidnap_target: KidnapTarget::SameHalf,
+            kidnap_at: (self.kind == Kind::KidnapSameHalf)
+                .then_some(self.duration / 2.0 + KIDNAP_AFTER_HALF_S),
             raw_imu: false,
             ..SimOptions::default()
         }
@@ -191,5 +205,36 @@ mod tests {
             assert_eq!(o.neighbour_field, sp.kind == Kind::NeighbourField);
             assert_eq!(o.seed, 7);
         }
+    }
+
+    #[test]
+    fn the_kidnap_puts_the_robot_down_nearer_the_prior_than_its_mirror() {
+        // a symmetric field cannot tell a pose from its mirror (rotated by
+        // pi about the centre); the one nearer the prior is taken
+        let spec = robustness(300.0, &[0.0], 1)
+            .into_iter()
+            .find(|s| s.kind == Kind::KidnapSameHalf)
+            .unwrap();
+        let s = claploc_sim::generate(&spec.sim_options()).unwrap();
+        let w = s
+            .truth
+            .windows(2)
+            .find(|w| w[0].pose.distance(&w[1].pose) > 0.5)
+            .expect("a kidnap");
+        assert!(
+            (w[1].t - (150.0 + KIDNAP_AFTER_HALF_S)).abs() < 0.011,
+            "{}",
+            w[1].t
+        );
+        let (up, down) = (w[0].pose, w[1].pose);
+        let mirror =
+            claploc_geometry::Pose::new(-down.x, -down.y, down.theta + std::f64::consts::PI);
+        let metric = |a: &claploc_geometry::Pose, b: &claploc_geometry::Pose| {
+            a.distance(b) + 1.5 * claploc_geometry::angle_diff(a.theta, b.theta).abs()
+        };
+        assert!(
+            metric(&up, &down) < metric(&up, &mirror),
+            "picked up at {up:?}: the put-down {down:?} is farther than its mirror"
+        );
     }
 }
