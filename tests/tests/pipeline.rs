@@ -717,7 +717,6 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
     const STALL: Duration = Duration::from_millis(1000);
     // the default walk turns at 5.0-7.4 s and 24.2-26.7 s (0.6 rad/s)
     let stalls = [(6.0, Stall::Machine), (25.5, Stall::Services)];
-    let config = Config::default();
     let scenario = claploc_sim::generate(&SimOptions {
         duration: Some(SCENARIO_S),
         noise: VisionNoise::PaperReal,
