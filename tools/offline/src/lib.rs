@@ -1,7 +1,9 @@
 //! The offline runner: feeds a scenario's odometry and landmark frames, in
 //! time order, to a [`Localizer`] and collects one pose row per odometry
-//! sample. Every method of `claploc localize` is a [`Localizer`]; the runner
-//! is the same for all of them, so their outputs are comparable row for row.
+//! sample, plus rows on the `localize.output_hz` grid where samples lie
+//! farther apart ([`Runner`]). Every method of `claploc localize` is a
+//! [`Localizer`]; the runner is the same for all of them, so their outputs
+//! are comparable row for row.
 #![warn(missing_docs)]
 
 mod clap;
