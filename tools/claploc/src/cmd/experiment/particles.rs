@@ -223,7 +223,7 @@ pub fn run(a: Args) -> Result<(), String> {
         return Err("--fusion-seeds: must be at least 1".into());
     }
     let ratios = sweep_ratios(a.ratios)?;
-    let configs = a.common.configs()?;
+    let mut configs = a.common.configs()?;
     if !configs.paper_real.localize.particle_filter {
         return Err(
             "the config turns the particle filter off (localize.particle_filter = false): \
@@ -247,6 +247,8 @@ pub fn run(a: Args) -> Result<(), String> {
             })
         })
         .collect();
+    // as in the robustness experiment: CLAP sees every appended false detection
+    let localizer_cap = super::robustness::raise_landmark_cap(&mut configs, &specs);
     let scenarios = runner::parallel_map(&specs, threads, |sp| {
         let s =
             claploc_sim::generate(&sp.sim_options()).map_err(|e| format!("{}: {e}", sp.id()))?;
@@ -289,10 +291,12 @@ pub fn run(a: Args) -> Result<(), String> {
     let scenario_list: Vec<String> = specs.iter().map(Spec::id).collect();
     let mut md = format!(
         "# Particle count of the fusion stage\n\nMade by `{}`. CLAP (the config's values, \
-         `fusion.particles` overridden, fusion seeds 1..={}) on {} simulated scenarios of {} s \
+         `fusion.particles` overridden, fusion seeds 1..={}, `clap.max_landmarks` raised to {} \
+         so that it sees every appended false detection) on {} simulated scenarios of {} s \
          ({}); MAE averaged over the runs.\n\n",
         command_line(),
         a.fusion_seeds,
+        localizer_cap,
         specs.len(),
         a.duration,
         scenario_list.join(", ")

@@ -139,7 +139,7 @@ pub fn run(a: Args) -> Result<(), String> {
 /// frame back to 7 would not run the paper's test (real detections pushed
 /// out, the ratio lowered). Frames without false detections have at most the
 /// simulator's 7, so this changes nothing at 0 %. Returns the cap used.
-fn raise_landmark_cap(configs: &mut super::Configs, specs: &[suite::Spec]) -> usize {
+pub(super) fn raise_landmark_cap(configs: &mut super::Configs, specs: &[suite::Spec]) -> usize {
     let frame = specs
         .iter()
         .map(|s| s.sim_options().max_frame_detections())
