@@ -28,7 +28,6 @@ fn recovery(s: &Scenario, config: &Config) -> Option<f64> {
 
 #[test]
 fn a_kidnap_is_corrected_once_the_pool_has_turned_over() {
-    let mut faster = 0;
     for (seed, ratio) in [(1, 0.0), (1, 1.2), (3, 1.2)] {
         let s = generate(&SimOptions {
             seed,
@@ -48,19 +47,14 @@ fn a_kidnap_is_corrected_once_the_pool_has_turned_over() {
         let fast = recovery(&s, &config).expect("recovered");
         // the 20-frame pool (0.5 s) holds the old pile for about 0.35 s
         assert!(fast < 0.7, "seed {seed}: recovered after {fast:.2} s");
-        // on the verifier's schedule alone it takes as long or longer (0.60
-        // / 0.47 / 0.60 s; 0.47 / 0.34 / 0.60 s with it: on seed 3 spurious
-        // local estimates near the old pose keep the schedule in charge)
+        // on the verifier's schedule alone it takes longer (0.55 / 0.55 /
+        // 0.55 s; 0.33 / 0.42 / 0.40 s with it)
         let mut scheduled = config.clone();
         scheduled.verifier.lost_after_frames = 0;
         let slow = recovery(&s, &scheduled).expect("recovered");
         assert!(
-            slow >= fast - 1e-9,
+            slow > fast,
             "seed {seed}: {slow:.2} s on the schedule, {fast:.2} s"
         );
-        if slow > fast + 0.05 {
-            faster += 1;
-        }
     }
-    assert!(faster >= 2, "faster than the schedule on {faster} of 3");
 }
