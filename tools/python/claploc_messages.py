@@ -23,7 +23,7 @@ LANDMARKS = "claploc/landmarks"
 NOTIFY_SUFFIX = "/notify"
 
 # services/runtime/src/topics.rs, Qos::FRAMES
-SUBSCRIBER_BUFFER = 16
+SUBSCRIBER_BUFFER = 80
 MAX_PUBLISHERS = 2
 MAX_SUBSCRIBERS = 8
 # Qos::max_event_ports(): max(publishers + subscribers, 16)

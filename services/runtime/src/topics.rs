@@ -10,8 +10,10 @@
 //! with 64, in the VM's stalls of up to 250 ms; and with 256, a live stall
 //! of 1 s during a turn overflowed the InEKF's buffer when the robot's
 //! backlog arrived at once: the lost samples' rotation, 17 deg, was gone),
-//! the frame-rate streams 16 (400 ms at 40 Hz; only the newest frame
-//! matters after a stall). A 100 Hz reader of a 500 Hz
+//! the frame-rate streams 80 (2 s at 40 Hz like the 500 Hz streams, 0.2 s
+//! at 10x: a soak at 10x lost 6 frames in the intake with 16, 40 ms there,
+//! in a minute when the VM's own timer lateness reached p99 4 ms; only the
+//! newest frame matters after a stall, but a lost one counts as a drop). A 100 Hz reader of a 500 Hz
 //! stream finds about 5 new samples per wake-up. The messages are small
 //! (ImuSample 80 B, LegKinematics 264 B), so this costs at most about 2 MB of
 //! shared memory per stream.
@@ -51,7 +53,7 @@ impl Qos {
     };
     /// A frame-rate stream (landmark frames and the estimates made from them).
     pub const FRAMES: Qos = Qos {
-        subscriber_buffer: 16,
+        subscriber_buffer: 80,
         max_publishers: 2,
         max_subscribers: 8,
     };
