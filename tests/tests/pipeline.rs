@@ -547,8 +547,11 @@ fn corrupt_frames_and_samples_from_a_foreign_publisher_are_rejected_and_counted(
 #[test]
 fn a_stopped_subscriber_blocks_no_publisher() {
     let _serial = serial();
+    // the readers stand still longer than a 500 Hz buffer holds (1024
+    // samples, 2.05 s), so the stopped one must miss samples
+    let stop_s = topics::IMU.qos.subscriber_buffer as f64 / 500.0 + 1.0;
     let scenario = claploc_sim::generate(&SimOptions {
-        duration: Some(4.0),
+        duration: Some(2.0 + stop_s),
         ..SimOptions::default()
     })
     .unwrap();
@@ -610,11 +613,11 @@ fn a_stopped_subscriber_blocks_no_publisher() {
         // clap-local reads odometry and poses; the peer reads the IMU
         services.signal("clap-local", libc::SIGSTOP);
         imu_reader.signal(libc::SIGSTOP);
-        window(1.0, 3.0, "two readers stopped");
+        window(1.0, 1.0 + stop_s, "two readers stopped");
 
         services.signal("clap-local", libc::SIGCONT);
         imu_reader.signal(libc::SIGCONT);
-        window(3.0, 4.0, "after");
+        window(1.0 + stop_s, 2.0 + stop_s, "after");
         // the stopped reader runs on: its health comes again
         health.drain(|_| {}).unwrap();
         wait_for_health(&health, &mut services, &["clap-local"], |_| true);
