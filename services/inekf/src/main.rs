@@ -32,9 +32,9 @@ const NAME: &str = "inekf";
 const PERIOD: Duration = Duration::from_millis(2);
 /// Kinematics messages held while waiting for the IMU sample of their time:
 /// as many as the kinematics subscriber buffers. After a stall both streams
-/// arrive as one backlog, and a wake drains every kinematics message before
-/// the IMU samples of the same times; a smaller queue dropped the stall's
-/// contact corrections (642 of them after a 0.4 s stall).
+/// arrive as one backlog, and the kinematics waiting in the buffer are all
+/// drained before the first IMU sample of the backlog is stepped; a queue of
+/// 16 dropped the stall's contact corrections (642 after a 0.4 s stall).
 const HELD_KINEMATICS: usize = topics::KINEMATICS.qos.subscriber_buffer;
 /// Reason code: a held kinematics message was dropped (the queue was full:
 /// no IMU sample of its time arrived).
