@@ -309,19 +309,38 @@ fn offline_rows(scenario: &Scenario, config: &Config) -> Vec<PoseRow> {
     rows
 }
 
-#[test]
-fn the_five_processes_track_a_simulated_walk_as_well_as_the_offline_run() {
-    let _serial = serial();
-    const SCENARIO_S: f64 = 20.0;
-    let config = Config::default();
-    let scenario = claploc_sim::generate(&SimOptions {
-        duration: Some(SCENARIO_S),
+/// The default box walk with the paper's range-dependent noise, raw IMU
+/// and the initial pose in the header.
+fn simulated_walk(duration_s: f64) -> Scenario {
+    claploc_sim::generate(&SimOptions {
+        duration: Some(duration_s),
         noise: VisionNoise::PaperReal,
         raw_imu: true,
         initial_pose: true,
         ..SimOptions::default()
     })
-    .unwrap();
+    .unwrap()
+}
+
+/// The referee places the robot (`SET_POSE` at stamp 0) and gives fusion
+/// time to take it.
+fn place(reset: &Publisher<ResetRequest>, pose: &claploc_geometry::Pose) {
+    let mut place = ResetRequest {
+        kind: reset_kind::SET_POSE,
+        pose: Pose2d::from(*pose),
+        ..ResetRequest::default()
+    };
+    place.header.stamp_ns = 0;
+    reset.publish(&place).unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+}
+
+#[test]
+fn the_five_processes_track_a_simulated_walk_as_well_as_the_offline_run() {
+    let _serial = serial();
+    const SCENARIO_S: f64 = 20.0;
+    let config = Config::default();
+    let scenario = simulated_walk(SCENARIO_S);
     let initial = scenario
         .header
         .initial_pose
@@ -341,19 +360,7 @@ fn the_five_processes_track_a_simulated_walk_as_well_as_the_offline_run() {
         // every service reports from inside its loop: all ports exist
         wait_for_health(&health, &mut services, &SERVICES, |_| true);
 
-        // the referee places the robot
-        let mut place = ResetRequest {
-            kind: reset_kind::SET_POSE,
-            pose: Pose2d {
-                x: initial.x,
-                y: initial.y,
-                theta: initial.theta,
-            },
-            ..ResetRequest::default()
-        };
-        place.header.stamp_ns = 0;
-        reset.publish(&place).unwrap();
-        std::thread::sleep(Duration::from_millis(100));
+        place(&reset, &initial);
 
         let mut poses: Vec<FusedPose> = Vec::with_capacity(2 * imu_records);
         let start = Instant::now();
@@ -720,14 +727,7 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
     const STALL: Duration = Duration::from_millis(1000);
     // the default walk turns at 5.0-7.4 s and 24.2-26.7 s (0.6 rad/s)
     let stalls = [(6.0, Stall::Machine), (25.5, Stall::Services)];
-    let scenario = claploc_sim::generate(&SimOptions {
-        duration: Some(SCENARIO_S),
-        noise: VisionNoise::PaperReal,
-        raw_imu: true,
-        initial_pose: true,
-        ..SimOptions::default()
-    })
-    .unwrap();
+    let scenario = simulated_walk(SCENARIO_S);
     for (t, _) in stalls {
         let turning = scenario
             .truth
@@ -748,18 +748,7 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
         let pose_sub = rt.subscriber(&topics::POSE).unwrap();
         let health = rt.subscriber(&topics::HEALTH).unwrap();
         wait_for_health(&health, &mut services, &SERVICES, |_| true);
-        let mut place = ResetRequest {
-            kind: reset_kind::SET_POSE,
-            pose: Pose2d {
-                x: initial.x,
-                y: initial.y,
-                theta: initial.theta,
-            },
-            ..ResetRequest::default()
-        };
-        place.header.stamp_ns = 0;
-        reset.publish(&place).unwrap();
-        std::thread::sleep(Duration::from_millis(100));
+        place(&reset, &initial);
 
         let mut poses: Vec<FusedPose> = Vec::new();
         let mut next = 0;
