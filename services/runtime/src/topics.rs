@@ -15,8 +15,8 @@
 //! in a minute when the VM's own timer lateness reached p99 4 ms; only the
 //! newest frame matters after a stall, but a lost one counts as a drop). A 100 Hz reader of a 500 Hz
 //! stream finds about 5 new samples per wake-up. The messages are small
-//! (ImuSample 80 B, LegKinematics 264 B), so this costs at most about 2 MB of
-//! shared memory per stream.
+//! (ImuSample 80 B, LegKinematics 264 B): at most 1024 samples x 8
+//! subscribers x 264 B = 2.2 MB of shared memory for the largest 500 Hz stream.
 
 use core::marker::PhantomData;
 use iceoryx2::prelude::ZeroCopySend;
