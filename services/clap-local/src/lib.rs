@@ -47,9 +47,11 @@
 
 mod fit;
 mod index;
+pub mod node;
 
 pub use fit::{FitInformation, RigidFit};
 pub use index::{MapPair, PairIndex};
+pub use node::LocalNode;
 
 use claploc_geometry::{Pose, PoseMean, PoseMetric};
 use rt_config::{ClapConfig, Config, ConfigError, MapLandmark, VisionConfig};

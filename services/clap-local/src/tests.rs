@@ -495,24 +495,39 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
 
     /// Our own landmarks are never gated as foreign: seen from anywhere on
-    /// the field and its border, with errors up to 3 sigma per axis (the
-    /// gate's own allowance) and a prior off by up to 0.1 m and 0.02 rad.
+    /// the field and its border, each with an error of any direction up to
+    /// `refine_gate_sigmas` (3) sigma of its observed range (the gate's own
+    /// allowance, in x or y under any rotation: a disc, not a box of 3 sigma
+    /// per body axis, whose corners reach 4.2 sigma in a field axis), and a
+    /// prior off by up to 0.1 m and 0.02 rad (inside `foreign_margin_m`).
     #[test]
     fn our_landmarks_are_never_foreign(
         truth in field_pose(),
-        offsets in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 32),
+        errors in proptest::collection::vec((0.0f64..=1.0, -PI..PI), 32),
         prior_err in (-0.1f64..0.1, -0.1f64..0.1, -0.02f64..0.02),
     ) {
         let mut cfg = Config::default();
         cfg.clap.max_landmarks = 32;
         let mut clap = ClapLocal::new(&cfg).unwrap();
         let seen = visible(&truth, clap.map(), 110f64.to_radians(), 8.0);
+        let sigmas = cfg.clap.refine_gate_sigmas;
         let obs: Vec<RawObservation> = observe(&truth, &seen)
             .into_iter()
-            .zip(&offsets)
-            .map(|(o, (u, v))| {
-                let s = 3.0 * cfg.vision.position_sigma(o.x.hypot(o.y));
-                RawObservation { x: o.x + u * s, y: o.y + v * s, ..o }
+            .zip(&errors)
+            .map(|(o, (share, dir))| {
+                // the gate knows the observed range only: an error that put
+                // the detection nearer (a smaller sigma) is cut to the
+                // allowance there, until it is within it (sigma has a
+                // positive floor: the cuts end)
+                let allowance = |e: f64| {
+                    let r = (o.x + e * dir.cos()).hypot(o.y + e * dir.sin());
+                    sigmas * cfg.vision.position_sigma(r)
+                };
+                let mut e = share * allowance(0.0);
+                while e > allowance(e) {
+                    e = allowance(e);
+                }
+                RawObservation { x: o.x + e * dir.cos(), y: o.y + e * dir.sin(), ..o }
             })
             .collect();
         clap.set_observations(obs);

@@ -30,7 +30,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rt_config::FusionConfig;
 
+pub mod merge;
+pub mod node;
 mod stage;
+pub use global_verifier::{GlobalResult, Prior};
+pub use node::FusionNode;
 pub use stage::{FusionStage, StageOutput};
 
 #[derive(Debug, Clone, Copy, Default)]

@@ -1,6 +1,5 @@
-//! `claploc-fusion`: the merge stage as a process.
-//!
-//! Drives [`fusion::FusionStage`] with the messages of the pipeline:
+//! `claploc-fusion`: the merge stage as a process: receives, calls
+//! [`fusion::FusionNode`], publishes. What the node does with each message:
 //!
 //! * each `Odometry` sample (fallen = `odometry_status::FALLEN`) predicts,
 //!   and a `FusedPose` is published for it on `claploc/pose` (stamp and
@@ -27,21 +26,16 @@
 //! The initial pose: a `SET_POSE` reset request (how a referee placement
 //! arrives on the robot), or `--initial-pose x,y,theta`.
 //!
-//! `Health::rejected` codes: see [`reject`]. Exits 0 on SIGINT/SIGTERM, 2
+//! `Health::rejected` codes: [`fusion::node::reject`]. Exits 0 on SIGINT/SIGTERM, 2
 //! with a one-line message when it cannot start.
 
 use clap::Parser;
-use claploc_geometry::{Pose, PoseHistory};
-use claploc_runtime::health::HealthCounters;
+use claploc_geometry::Pose;
 use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
-use claploc_runtime::{Runtime, StampGate, StampVerdict, Wake, topics};
-use fusion::{FusionStage, Measurement};
-use global_verifier::GlobalResult;
-use rt_config::StartPrior;
-use shared_types::{
-    FusedPose, GlobalEstimate, LocalEstimate, Odometry, Pose2d, ResetRequest, odometry_status,
-    pose_status, reset_kind,
-};
+use claploc_runtime::{Runtime, Wake, topics};
+use fusion::FusionNode;
+use fusion::node::reject;
+use shared_types::FusedPose;
 use std::ops::ControlFlow;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -49,100 +43,6 @@ use std::time::Duration;
 const NAME: &str = "fusion";
 /// The odometry period: a cycle longer than this is a deadline miss.
 const PERIOD: Duration = Duration::from_millis(2);
-/// Odometry samples kept to carry estimates to "now" (1 s at 500 Hz).
-const HISTORY: usize = 512;
-/// Odometry samples in a row going back in time before their source counts
-/// as restarted (0.1 s at 500 Hz; a restarted InEKF says so at once with
-/// `REINITIALISED`).
-const RESYNC_AFTER_SAMPLES: u32 = 50;
-/// Estimates in a row going back in time before their source counts as restarted.
-const RESYNC_AFTER_ESTIMATES: u32 = 10;
-
-/// Reason codes of the fusion's `Health::rejected`.
-pub mod reject {
-    /// An odometry sample with a non-finite pose.
-    pub const ODOMETRY_NON_FINITE: usize = 0;
-    /// An odometry sample not newer than the previous one (after
-    /// `RESYNC_AFTER_SAMPLES` in a row, or at once with `REINITIALISED`, the
-    /// source counts as restarted and its samples are used again).
-    pub const ODOMETRY_OUT_OF_ORDER: usize = 1;
-    /// An odometry sample without the `VALID` status bit.
-    pub const ODOMETRY_NOT_VALID: usize = 2;
-    /// A local estimate with a non-finite pose or covariance.
-    pub const LOCAL_NON_FINITE: usize = 3;
-    /// A local estimate not newer than the previous one (resynced after
-    /// `RESYNC_AFTER_ESTIMATES` in a row).
-    pub const LOCAL_OUT_OF_ORDER: usize = 4;
-    /// A local estimate stamped more than `localize.odometry_only_after_s`
-    /// after the newest odometry sample.
-    pub const LOCAL_FROM_FUTURE: usize = 5;
-    /// A global estimate with non-finite centroids or a `chosen` not 0 or 1.
-    pub const GLOBAL_INVALID: usize = 6;
-    /// A global estimate older than the previous one (resynced after
-    /// `RESYNC_AFTER_ESTIMATES` in a row).
-    pub const GLOBAL_OUT_OF_ORDER: usize = 7;
-    /// A reset request of an unknown kind.
-    pub const RESET_UNKNOWN_KIND: usize = 8;
-    /// A `SET_POSE` request with a non-finite pose or a negative or
-    /// non-finite spread.
-    pub const RESET_INVALID_POSE: usize = 9;
-    /// The odometry restarted its frame (counted; the stage was re-anchored).
-    pub const ODOMETRY_REINITIALISED: usize = 10;
-    /// An estimate waiting for the odometry of its time was dropped: more
-    /// than [`super::PENDING`] of one kind were waiting (the odometry
-    /// stalled); the newest are kept.
-    pub const PENDING_DROPPED: usize = 11;
-}
-
-/// Estimates of each kind that may wait for the odometry of their time.
-const PENDING: usize = 8;
-
-/// Estimates stamped after the newest odometry sample, oldest first. Such an
-/// estimate cannot be carried to "now" (the odometry increment from its time
-/// does not exist yet), and taking it as it is would count the motion between
-/// the newest odometry and its time twice: once in the estimate, again when
-/// that odometry arrives (after a stall the odometry backlog can be behind
-/// the frames). It waits until the odometry reaches its time.
-struct Pending<T> {
-    items: [T; PENDING],
-    len: usize,
-}
-
-impl<T: Copy + Default> Pending<T> {
-    fn new() -> Self {
-        Self {
-            items: [T::default(); PENDING],
-            len: 0,
-        }
-    }
-
-    /// Queues `item`; `false` when the oldest waiting one had to go.
-    fn push(&mut self, item: T) -> bool {
-        let kept = self.len < PENDING;
-        if !kept {
-            self.items.copy_within(1.., 0);
-            self.len -= 1;
-        }
-        self.items[self.len] = item;
-        self.len += 1;
-        kept
-    }
-
-    /// Removes and returns the oldest item whose stamp `ready` accepts.
-    fn pop_ready(&mut self, ready: impl Fn(&T) -> bool) -> Option<T> {
-        if self.len == 0 || !ready(&self.items[0]) {
-            return None;
-        }
-        let first = self.items[0];
-        self.items.copy_within(1..self.len, 0);
-        self.len -= 1;
-        Some(first)
-    }
-
-    fn clear(&mut self) {
-        self.len = 0;
-    }
-}
 
 /// The fusion stage of claploc.
 #[derive(Parser, Debug)]
@@ -173,285 +73,6 @@ fn main() -> ExitCode {
     service::main("claploc-fusion", run)
 }
 
-fn seconds(stamp_ns: u64) -> f64 {
-    stamp_ns as f64 * 1e-9
-}
-
-/// Everything the loop's callback changes.
-struct Service {
-    stage: FusionStage,
-    odometry_only_after: f64,
-    /// Maps the odometry source's frame onto the continuous frame the
-    /// stage sees (changes when the source re-initialises).
-    frame_offset: Pose,
-    /// Continuous-frame odometry by time.
-    history: PoseHistory,
-    last_odometry_ns: Option<u64>,
-    odometry_gate: StampGate,
-    local_gate: StampGate,
-    global_gate: StampGate,
-    pending_locals: Pending<LocalEstimate>,
-    pending_globals: Pending<GlobalEstimate>,
-    published_resets: u32,
-    out: FusedPose,
-}
-
-impl Service {
-    fn new(config: &rt_config::Config, initial_pose: Option<Pose>) -> Self {
-        Self {
-            stage: FusionStage::new(config, initial_pose),
-            odometry_only_after: config.localize.odometry_only_after_s,
-            frame_offset: Pose::IDENTITY,
-            history: PoseHistory::new(HISTORY),
-            last_odometry_ns: None,
-            odometry_gate: StampGate::new(RESYNC_AFTER_SAMPLES),
-            local_gate: StampGate::new(RESYNC_AFTER_ESTIMATES),
-            global_gate: StampGate::new(RESYNC_AFTER_ESTIMATES).allowing_equal(),
-            pending_locals: Pending::new(),
-            pending_globals: Pending::new(),
-            published_resets: 0,
-            out: FusedPose::default(),
-        }
-    }
-
-    /// One odometry sample; `true` when a pose should be published.
-    fn odometry(&mut self, rt: &HealthCounters, o: &Odometry) -> bool {
-        let raw = Pose::from(o.planar);
-        if !raw.is_finite() {
-            rt.reject(reject::ODOMETRY_NON_FINITE);
-            return false;
-        }
-        if o.status & odometry_status::VALID == 0 {
-            rt.reject(reject::ODOMETRY_NOT_VALID);
-            return false;
-        }
-        let reinitialised = o.status & odometry_status::REINITIALISED != 0;
-        if reinitialised {
-            // a new odometry frame, possibly on a new time base
-            self.odometry_gate.reset();
-        }
-        let verdict = self.odometry_gate.check(o.header.stamp_ns);
-        if !verdict.accepted() {
-            rt.reject(reject::ODOMETRY_OUT_OF_ORDER);
-            return false;
-        }
-        let last_continuous = self.history.newest().map(|(_, p)| p);
-        if verdict == StampVerdict::Resynced
-            || self
-                .last_odometry_ns
-                .is_some_and(|t| o.header.stamp_ns <= t)
-        {
-            // the time base restarted: times of the old one mean nothing
-            self.history.clear();
-            self.local_gate.reset();
-            self.global_gate.reset();
-            self.pending_locals.clear();
-            self.pending_globals.clear();
-        }
-        if reinitialised && let Some(last) = last_continuous {
-            // continue where the old frame ended (the motion during the
-            // source's restart is not known; the landmarks correct it)
-            self.frame_offset = last.compose(&raw.inverse());
-            rt.reject(reject::ODOMETRY_REINITIALISED);
-            // a fresh filter's first seconds (velocity and biases converging)
-            // turn its yaw: the heading spread is widened for the local
-            // estimates to pull it back
-            self.stage.odometry_restarted();
-        }
-        let odometry = self.frame_offset.compose(&raw);
-        let t = seconds(o.header.stamp_ns);
-        self.last_odometry_ns = Some(o.header.stamp_ns);
-        self.history.push(t, odometry);
-        // a fall beginning clears the verifier's pool: the verifier sees
-        // the FALLEN bit of the poses and does it itself
-        let _fall_begins =
-            self.stage
-                .odometry(t, &odometry, o.status & odometry_status::FALLEN != 0);
-        self.fill(o.header.stamp_ns, o.header.origin_ns);
-        true
-    }
-
-    /// The increment from `t` to the newest odometry, identity when unknown.
-    fn carry_from(&self, t: f64) -> Pose {
-        self.history
-            .newest()
-            .and_then(|(now, _)| self.history.increment(t, now))
-            .unwrap_or(Pose::IDENTITY)
-    }
-
-    /// Whether the odometry has not reached `t` yet (an estimate of that
-    /// time must wait; without any odometry there is nothing to wait for).
-    fn ahead_of_odometry(&self, t: f64) -> bool {
-        self.history.newest().is_some_and(|(now, _)| t > now)
-    }
-
-    /// Applies the waiting estimates the odometry has reached, oldest
-    /// first; `publish` gets the pose after each.
-    fn apply_pending(&mut self, publish: &mut impl FnMut(&FusedPose)) {
-        let Some((now, _)) = self.history.newest() else {
-            return;
-        };
-        while let Some(e) = self
-            .pending_locals
-            .pop_ready(|e| seconds(e.header.stamp_ns) <= now)
-        {
-            if self.apply_local(&e) {
-                publish(&self.out);
-            }
-        }
-        while let Some(g) = self
-            .pending_globals
-            .pop_ready(|g| seconds(g.header.stamp_ns) <= now)
-        {
-            if self.apply_global(&g) {
-                publish(&self.out);
-            }
-        }
-    }
-
-    fn local(&mut self, rt: &HealthCounters, e: &LocalEstimate) -> bool {
-        if e.valid != 1 {
-            return false;
-        }
-        let pose = Pose::from(e.pose);
-        if !pose.is_finite() || !e.cov.iter().all(|c| c.is_finite()) {
-            rt.reject(reject::LOCAL_NON_FINITE);
-            return false;
-        }
-        let t = seconds(e.header.stamp_ns);
-        if let Some((now, _)) = self.history.newest()
-            && t > now + self.odometry_only_after
-        {
-            rt.reject(reject::LOCAL_FROM_FUTURE);
-            return false;
-        }
-        if !self.local_gate.check(e.header.stamp_ns).accepted() {
-            rt.reject(reject::LOCAL_OUT_OF_ORDER);
-            return false;
-        }
-        if self.ahead_of_odometry(t) {
-            if !self.pending_locals.push(*e) {
-                rt.reject(reject::PENDING_DROPPED);
-            }
-            return false;
-        }
-        self.apply_local(e)
-    }
-
-    fn apply_local(&mut self, e: &LocalEstimate) -> bool {
-        let t = seconds(e.header.stamp_ns);
-        let m = Measurement {
-            pose: Pose::from(e.pose).compose(&self.carry_from(t)),
-            cov: e.cov,
-            support: e.support,
-        };
-        self.stage.local(t, &m);
-        self.fill_now(e.header.origin_ns)
-    }
-
-    fn global(&mut self, rt: &HealthCounters, g: &GlobalEstimate) -> bool {
-        if g.valid != 1 {
-            return false;
-        }
-        let centroids = [Pose::from(g.centroids[0]), Pose::from(g.centroids[1])];
-        if !centroids.iter().all(Pose::is_finite) || g.chosen > 1 {
-            rt.reject(reject::GLOBAL_INVALID);
-            return false;
-        }
-        if !self.global_gate.check(g.header.stamp_ns).accepted() {
-            rt.reject(reject::GLOBAL_OUT_OF_ORDER);
-            return false;
-        }
-        if self.ahead_of_odometry(seconds(g.header.stamp_ns)) {
-            if !self.pending_globals.push(*g) {
-                rt.reject(reject::PENDING_DROPPED);
-            }
-            return false;
-        }
-        self.apply_global(g)
-    }
-
-    fn apply_global(&mut self, g: &GlobalEstimate) -> bool {
-        let centroids = [Pose::from(g.centroids[0]), Pose::from(g.centroids[1])];
-        let d = self.carry_from(seconds(g.header.stamp_ns));
-        let result = GlobalResult {
-            centroids: [centroids[0].compose(&d), centroids[1].compose(&d)],
-            support: g.support,
-            chosen: g.chosen as usize,
-            pooled: g.pooled,
-        };
-        let odometry = self.history.newest().map_or(Pose::IDENTITY, |(_, p)| p);
-        self.stage.global(&result, g.prior_support, &odometry);
-        self.fill_now(g.header.origin_ns)
-    }
-
-    fn reset(&mut self, rt: &HealthCounters, r: &ResetRequest) -> bool {
-        match r.kind {
-            reset_kind::SET_POSE => {
-                let pose = Pose::from(r.pose);
-                if !pose.is_finite() || !r.spread.iter().all(|s| s.is_finite() && *s >= 0.0) {
-                    rt.reject(reject::RESET_INVALID_POSE);
-                    return false;
-                }
-                let spread =
-                    (r.spread != [0.0; 3]).then(|| (r.spread[0].max(r.spread[1]), r.spread[2]));
-                self.stage.set_pose(&pose, spread);
-            }
-            reset_kind::OWN_HALF => self.stage.reinitialize(StartPrior::OwnHalf),
-            reset_kind::GLOBAL => self.stage.reinitialize(StartPrior::None),
-            reset_kind::FALLEN => self.stage.fall_reported(),
-            _ => {
-                rt.reject(reject::RESET_UNKNOWN_KIND);
-                return false;
-            }
-        }
-        // estimates waiting for the odometry were made before the reset
-        self.pending_locals.clear();
-        self.pending_globals.clear();
-        // a reset is answered with a pose at once, also before any odometry
-        // (stamped with the request's time): the requester sees it was taken
-        if !self.fill_now(r.header.origin_ns) {
-            self.fill(r.header.stamp_ns, r.header.origin_ns);
-        }
-        true
-    }
-
-    /// Fills the pose at the newest odometry time; `false` before any odometry.
-    fn fill_now(&mut self, origin_ns: u64) -> bool {
-        match self.last_odometry_ns {
-            Some(stamp) => {
-                self.fill(stamp, origin_ns);
-                true
-            }
-            None => false,
-        }
-    }
-
-    fn fill(&mut self, stamp_ns: u64, origin_ns: u64) {
-        let o = self.stage.output();
-        let mut status = o.status;
-        if o.resets != self.published_resets {
-            status |= pose_status::RESET;
-            self.published_resets = o.resets;
-        }
-        self.out = FusedPose {
-            header: shared_types::Header {
-                stamp_ns,
-                origin_ns,
-                ..shared_types::Header::default()
-            },
-            pose: Pose2d {
-                x: o.pose.x,
-                y: o.pose.y,
-                theta: o.pose.theta,
-            },
-            cov: o.cov,
-            status,
-            resets: o.resets,
-        };
-    }
-}
-
 fn run(args: Args) -> Result<(), String> {
     let config = args.service.load()?;
     let rt = Runtime::new(NAME, &config.runtime)
@@ -468,7 +89,8 @@ fn run(args: Args) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let resets = rt.subscriber(&topics::RESET).map_err(|e| e.to_string())?;
     let poses = rt.publisher(&topics::POSE).map_err(|e| e.to_string())?;
-    let mut service = Service::new(&config, args.initial_pose);
+    let mut service = FusionNode::new(&config, args.initial_pose);
+    let mut seen = [0u64; reject::COUNT];
     let mut publish_errors = ThinnedLog::new(NAME, "publish");
     let mut publish = |out: &FusedPose| {
         if let Err(e) = poses.publish(out) {
@@ -487,8 +109,8 @@ fn run(args: Args) -> Result<(), String> {
             // request whose notification came before our listener was
             // attached does not wait for the next one)
             if let Err(e) = resets.drain(|m| {
-                if service.reset(rt.health(), m) {
-                    publish(&service.out);
+                if service.reset(m) {
+                    publish(service.out());
                 }
             }) {
                 read_errors.error(&e);
@@ -496,19 +118,19 @@ fn run(args: Args) -> Result<(), String> {
             let drained = match i {
                 0 => odometry
                     .drain(|m| {
-                        if service.odometry(rt.health(), m) {
-                            publish(&service.out);
+                        if service.odometry(m) {
+                            publish(service.out());
                         }
                     })
                     .inspect(|_| service.apply_pending(&mut publish)),
                 1 => locals.drain(|m| {
-                    if service.local(rt.health(), m) {
-                        publish(&service.out);
+                    if service.local(m) {
+                        publish(service.out());
                     }
                 }),
                 2 => globals.drain(|m| {
-                    if service.global(rt.health(), m) {
-                        publish(&service.out);
+                    if service.global(m) {
+                        publish(service.out());
                     }
                 }),
                 _ => Ok(0),
@@ -516,107 +138,10 @@ fn run(args: Args) -> Result<(), String> {
             if let Err(e) = drained {
                 read_errors.error(&e);
             }
+            rt.health().take_counts(0, service.counters(), &mut seen);
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;
     tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Turning in place-and-forward: 0.3 m/s, 0.6 rad/s; odometry = truth.
-    fn truth(t: f64) -> Pose {
-        let w = 0.6;
-        let v = 0.3;
-        Pose::new(v / w * (w * t).sin(), v / w * (1.0 - (w * t).cos()), w * t)
-    }
-
-    fn odometry_at(k: u64) -> Odometry {
-        let t = k as f64 * 0.002;
-        let mut o = Odometry {
-            planar: Pose2d::from(truth(t)),
-            status: odometry_status::VALID,
-            ..Odometry::default()
-        };
-        o.header.stamp_ns = k * 2_000_000;
-        o
-    }
-
-    fn estimate_at(t_ns: u64) -> LocalEstimate {
-        let mut e = LocalEstimate {
-            pose: Pose2d::from(truth(t_ns as f64 * 1e-9)),
-            cov: [4e-4, 0.0, 0.0, 0.0, 4e-4, 0.0, 0.0, 0.0, 1e-4],
-            support: 20,
-            total: 40,
-            valid: 1,
-            ..LocalEstimate::default()
-        };
-        e.header.stamp_ns = t_ns;
-        e
-    }
-
-    /// Plays odometry samples `0..=last` with the estimate delivered after
-    /// odometry sample `deliver_after`; returns the final pose.
-    fn play(deliver_after: u64, last: u64, estimate: &LocalEstimate) -> (Pose, HealthCounters) {
-        let health = HealthCounters::new(2_000_000);
-        let mut s = Service::new(&rt_config::Config::default(), Some(Pose::IDENTITY));
-        let mut published = 0;
-        let mut publish = |_: &FusedPose| published += 1;
-        for k in 0..=last {
-            if s.odometry(&health, &odometry_at(k)) {
-                publish(&s.out);
-            }
-            s.apply_pending(&mut publish);
-            if k == deliver_after && s.local(&health, estimate) {
-                publish(&s.out);
-            }
-        }
-        (s.stage.output().pose, health)
-    }
-
-    #[test]
-    fn an_estimate_ahead_of_the_odometry_waits_for_it() {
-        // frame at 1.0 s, while turning; the odometry is 0.2 s behind when
-        // the estimate arrives (the backlog after a stall)
-        let e = estimate_at(1_000_000_000);
-        let (in_order, _) = play(500, 650, &e);
-        let (early, health) = play(400, 650, &e);
-        let end = truth(1.3);
-        assert!(
-            in_order.distance(&end) < 0.03 && in_order.heading_error(&end) < 0.02,
-            "{in_order:?} vs {end:?}"
-        );
-        // the same as delivered in order: the motion 0.8 -> 1.0 s is not
-        // counted twice (taken as it was, the pose came out 4 mm off here:
-        // the filter takes the displaced estimate mostly as an outlier)
-        assert!(
-            early.distance(&in_order) < 1e-9 && early.heading_error(&in_order) < 1e-9,
-            "{early:?} vs {in_order:?}"
-        );
-        assert_eq!(health.rejected()[reject::PENDING_DROPPED], 0);
-    }
-
-    #[test]
-    fn waiting_estimates_are_bounded_and_dropped_by_a_reset() {
-        let health = HealthCounters::new(2_000_000);
-        let mut s = Service::new(&rt_config::Config::default(), Some(Pose::IDENTITY));
-        assert!(s.odometry(&health, &odometry_at(0)));
-        for i in 1..=(PENDING as u64 + 2) {
-            assert!(!s.local(&health, &estimate_at(i * 10_000_000)));
-        }
-        assert_eq!(s.pending_locals.len, PENDING);
-        assert_eq!(health.rejected()[reject::PENDING_DROPPED], 2);
-        // the oldest went: the first waiting one is the third estimate
-        assert_eq!(s.pending_locals.items[0].header.stamp_ns, 30_000_000);
-        let mut place = ResetRequest {
-            kind: reset_kind::SET_POSE,
-            ..ResetRequest::default()
-        };
-        place.header.stamp_ns = 1;
-        assert!(s.reset(&health, &place));
-        assert_eq!(s.pending_locals.len, 0);
-    }
 }

@@ -4,9 +4,9 @@
 //! from outside, and fall handling. The fusion process and the offline
 //! runner both drive this one struct.
 
+use crate::merge::{Decision, MergePolicy};
 use crate::{Measurement, ParticleFilter};
 use claploc_geometry::{Pose, PoseMetric};
-use global_verifier::merge::{Decision, MergePolicy};
 use global_verifier::{GlobalResult, Prior};
 use rt_config::{Config, MergeConfig, StartPrior};
 use shared_types::pose_status;

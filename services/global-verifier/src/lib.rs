@@ -24,11 +24,12 @@
 //!   point-symmetric field the two supports tie exactly; only the prior
 //!   (the current estimate, or the own half when bootstrapping) decides.
 //!
-//! [`merge::decide`] is the reset policy between the local estimate and the
-//! verifier's answer. All buffers are preallocated; a step allocates nothing.
+//! The reset policy between the local estimate and the verifier's answer
+//! is fusion's (`fusion::merge`). All buffers are preallocated; a step allocates nothing.
 #![warn(missing_docs)]
 
-pub mod merge;
+pub mod node;
+pub use node::VerifierNode;
 
 use claploc_geometry::{Pose, PoseMean, PoseMetric};
 use rt_config::{Config, ConfigError, FieldDimensions, VerifierConfig};

@@ -69,6 +69,20 @@ impl HealthCounters {
         self.rejected.set(r);
     }
 
+    /// Brings the rejections up to a node's own counters: `now[i]` is the
+    /// node's count for code `base + i`, `seen` what was taken over before
+    /// (the same length, kept by the caller). Nodes count their rejections
+    /// themselves (they know no runtime); the service calls this after
+    /// each step.
+    pub fn take_counts(&self, base: usize, now: &[u64], seen: &mut [u64]) {
+        let mut r = self.rejected.get();
+        for (i, (n, s)) in now.iter().zip(seen.iter_mut()).enumerate() {
+            r[(base + i).min(MAX_REJECT_REASONS - 1)] += n.saturating_sub(*s);
+            *s = *n;
+        }
+        self.rejected.set(r);
+    }
+
     /// Cycles so far.
     pub fn cycles(&self) -> u64 {
         self.cycles.get()

@@ -91,7 +91,6 @@ pub mod process;
 mod runtime;
 pub mod service;
 pub mod shutdown;
-mod stamp;
 mod timer;
 pub mod topics;
 
@@ -100,6 +99,6 @@ pub use clock::monotonic_ns;
 pub use error::RuntimeError;
 pub use port::{Input, Publisher, Subscriber, open_event, open_service};
 pub use runtime::{Exit, Runtime, Wake};
-pub use stamp::{StampGate, StampVerdict};
+pub use shared_types::stamp::{StampGate, StampVerdict};
 pub use timer::Timer;
 pub use topics::{Message, Qos, Topic};

@@ -23,8 +23,8 @@
 //!
 //! Otherwise the local estimate stands.
 
-use crate::GlobalResult;
 use claploc_geometry::{Pose, PoseMetric};
+use global_verifier::GlobalResult;
 use rt_config::MergeConfig;
 
 /// The outcome of comparing the current estimate with the verifier's answer.

@@ -1,0 +1,300 @@
+//! The verifier node: everything the global-verifier process does with one
+//! message, as a pure step, so that the process (`claploc-global-verifier`)
+//! and the offline run (`claploc localize`) run the same code.
+//!
+//! It pools the frames' `Hypotheses` in a [`KMeansVerifier`]. It verifies
+//! ([`VerifierNode::verify`]) when [`VerifierNode::due`] says so: every
+//! `1 / verifier.rate_hz` of odometry time (the schedule runs on the
+//! stamps of the odometry it reads, not on a wall clock, so a replay
+//! verifies at the same points), and on every new pooled frame while the
+//! fused pose says `FALLEN` (the pool is cleared when `FALLEN` rises: its
+//! hypotheses were carried with a heading that is lost), while a restarted
+//! fusion bootstraps, and while the local path has lost its support
+//! (`verifier.lost_after_frames` frames in a row of invalid
+//! `LocalEstimate`s although the frame had hypotheses, as after a kidnap).
+//!
+//! The prior that picks a centroid comes from the newest `FusedPose`: its
+//! position while `FALLEN`, its pose while localized,
+//! `localize.start_prior` while `NOT_LOCALIZED`. A fusion process that
+//! restarts comes back `NOT_LOCALIZED`; unless a `ResetRequest` asked for
+//! that (`OWN_HALF`, `GLOBAL`), the node keeps the last localized pose,
+//! carried with the odometry, as the prior, and verifies every new frame
+//! until fusion is localized again.
+//!
+//! A `GlobalEstimate` (valid 0 with too few hypotheses) is stamped with the
+//! odometry time the pool was carried to and carries the prior's support.
+//! Rejections are counted by [`reject`] code ([`VerifierNode::counters`]).
+
+use crate::{KMeansVerifier, Prior};
+use claploc_geometry::Pose;
+use rt_config::{Config, ConfigError, StartPrior};
+use shared_types::stamp::StampGate;
+use shared_types::{
+    FusedPose, GlobalEstimate, Hypotheses, LocalEstimate, MAX_HYPOTHESES, Odometry, Pose2d,
+    ResetRequest, odometry_status, pose_status, reset_kind,
+};
+
+/// Frames in a row going back in time before their source counts as restarted.
+const RESYNC_AFTER_FRAMES: u32 = 10;
+
+/// Reason codes of the verifier's `Health::rejected`.
+pub mod reject {
+    /// A `Hypotheses` message whose `count` exceeds the capacity (rejected whole).
+    pub const COUNT_OVER_CAPACITY: usize = 0;
+    /// A `Hypotheses` message with a non-finite odometry pose (rejected whole).
+    pub const NON_FINITE_ODOMETRY: usize = 1;
+    /// A hypothesis with a non-finite pose or a weight that is not positive
+    /// (skipped; the rest of its frame is pooled).
+    pub const BAD_HYPOTHESIS: usize = 2;
+    /// A `Hypotheses` message not newer than the previous one (rejected;
+    /// after `RESYNC_AFTER_FRAMES` in a row the source counts as restarted).
+    pub const OUT_OF_ORDER: usize = 3;
+    /// An odometry or fused-pose sample with non-finite values (ignored).
+    pub const BAD_STREAM_SAMPLE: usize = 4;
+    /// The pool was cleared because the odometry restarted its frame.
+    pub const ODOMETRY_REINITIALISED: usize = 5;
+    /// Number of codes.
+    pub const COUNT: usize = 6;
+}
+
+/// The verifier process's state and policy; see the module doc.
+pub struct VerifierNode {
+    verifier: KMeansVerifier,
+    start_prior: StartPrior,
+    /// The newest odometry: stamp and pose.
+    odometry: Option<(u64, Pose)>,
+    /// The newest fused pose.
+    fused: Option<FusedPose>,
+    fallen: bool,
+    /// The last localized fused pose and the odometry pose of that time,
+    /// while fusion is expected to come back to it.
+    remembered: Option<(Pose, Pose)>,
+    frames: StampGate,
+    /// `origin_ns` of the newest pooled frame (the chain an answer continues).
+    origin_ns: u64,
+    /// Frames in a row whose local estimate was invalid although the frame
+    /// had hypotheses (the track lost its support), and the config's limit.
+    unsupported_frames: u32,
+    lost_after_frames: u32,
+    /// The verifier's period in odometry time, ns, and the stamp from which
+    /// the next scheduled run is due.
+    period_ns: u64,
+    next_due_ns: Option<u64>,
+    /// A frame was pooled since the last run.
+    pooled_frame: bool,
+    out: GlobalEstimate,
+    counters: [u64; reject::COUNT],
+}
+
+impl VerifierNode {
+    /// A node for the config.
+    pub fn new(config: &Config) -> Result<Self, ConfigError> {
+        Ok(Self {
+            verifier: KMeansVerifier::new(config)?,
+            start_prior: config.localize.start_prior,
+            odometry: None,
+            fused: None,
+            fallen: false,
+            remembered: None,
+            frames: StampGate::new(RESYNC_AFTER_FRAMES),
+            origin_ns: 0,
+            unsupported_frames: 0,
+            lost_after_frames: config.verifier.lost_after_frames,
+            period_ns: (1e9 / config.verifier.rate_hz).round() as u64,
+            next_due_ns: None,
+            pooled_frame: false,
+            out: GlobalEstimate::default(),
+            counters: [0; reject::COUNT],
+        })
+    }
+
+    /// The answer of the last [`Self::verify`] that returned `true`.
+    pub fn out(&self) -> &GlobalEstimate {
+        &self.out
+    }
+
+    /// Rejections by [`reject`] code since construction.
+    pub fn counters(&self) -> &[u64; reject::COUNT] {
+        &self.counters
+    }
+
+    fn count(&mut self, code: usize) {
+        self.counters[code] += 1;
+    }
+
+    /// Whether a run is due now: the schedule's time has come in the
+    /// odometry's stamps, or a frame was pooled while down, while a
+    /// restarted fusion bootstraps or while the local path has lost its
+    /// support.
+    pub fn due(&self) -> bool {
+        let scheduled = match (self.odometry, self.next_due_ns) {
+            (Some((stamp, _)), Some(next)) => stamp >= next,
+            (Some(_), None) => true,
+            (None, _) => false,
+        };
+        scheduled || (self.pooled_frame && (self.fallen || self.fusion_came_back() || self.lost()))
+    }
+
+    /// One odometry sample.
+    pub fn odometry_sample(&mut self, o: &Odometry) {
+        let p = Pose::from(o.planar);
+        if !p.is_finite() {
+            self.count(reject::BAD_STREAM_SAMPLE);
+            return;
+        }
+        if o.status & odometry_status::REINITIALISED != 0 && self.verifier.pooled() > 0 {
+            // the pooled frames' odometry poses are in the old frame
+            self.verifier.clear();
+            self.count(reject::ODOMETRY_REINITIALISED);
+        }
+        if o.status & odometry_status::REINITIALISED != 0 {
+            self.remembered = None;
+        }
+        self.odometry = Some((o.header.stamp_ns, p));
+    }
+
+    /// One fused pose.
+    pub fn pose_sample(&mut self, f: &FusedPose) {
+        if !Pose::from(f.pose).is_finite() {
+            self.count(reject::BAD_STREAM_SAMPLE);
+            return;
+        }
+        let fallen = f.status & pose_status::FALLEN != 0;
+        if fallen && !self.fallen {
+            self.verifier.clear();
+        }
+        self.fallen = fallen;
+        self.fused = Some(*f);
+        if f.status & pose_status::NOT_LOCALIZED == 0
+            && let Some((_, odometry)) = self.odometry
+        {
+            self.remembered = Some((Pose::from(f.pose), odometry));
+        }
+    }
+
+    /// A local estimate of clap-local (published before its frame's
+    /// hypotheses): counts the frames without support, as the offline run does.
+    pub fn local_estimate(&mut self, e: &LocalEstimate) {
+        if e.valid != 0 {
+            self.unsupported_frames = 0;
+        } else if e.total > 0 {
+            self.unsupported_frames = self.unsupported_frames.saturating_add(1);
+        }
+    }
+
+    /// The local path lost its support: every new frame is verified.
+    fn lost(&self) -> bool {
+        self.lost_after_frames > 0 && self.unsupported_frames >= self.lost_after_frames
+    }
+
+    /// A reset request.
+    pub fn reset_request(&mut self, r: &ResetRequest) {
+        match r.kind {
+            // the robot was placed (picked up and put down): the pooled
+            // hypotheses, carried by odometry, are from where it was
+            reset_kind::SET_POSE => self.verifier.clear(),
+            // fusion forgets its pose on purpose: so does the verifier
+            reset_kind::OWN_HALF => {
+                self.start_prior = StartPrior::OwnHalf;
+                self.remembered = None;
+            }
+            reset_kind::GLOBAL => {
+                self.start_prior = StartPrior::None;
+                self.remembered = None;
+            }
+            _ => {}
+        }
+    }
+
+    /// Fusion is not localized but had a pose it did not give up on purpose
+    /// (it restarted): every frame is verified until it is back.
+    fn fusion_came_back(&self) -> bool {
+        self.remembered.is_some()
+            && self
+                .fused
+                .is_some_and(|f| f.status & pose_status::NOT_LOCALIZED != 0)
+    }
+
+    /// The localized fused pose and the prior it gives (as the offline
+    /// runner's `FusionStage::prior`).
+    fn prior(&self) -> (Option<Pose>, Prior) {
+        let localized = self
+            .fused
+            .filter(|f| f.status & pose_status::NOT_LOCALIZED == 0)
+            .map(|f| Pose::from(f.pose));
+        let prior = match localized {
+            Some(p) if self.fallen => Prior::Position(p),
+            Some(p) => Prior::Pose(p),
+            None => match (self.remembered, self.odometry) {
+                (Some((pose, then)), Some((_, now))) => {
+                    Prior::Pose(pose.compose(&then.between(&now)))
+                }
+                _ => match self.start_prior {
+                    StartPrior::OwnHalf => Prior::OwnHalf,
+                    StartPrior::None => Prior::None,
+                },
+            },
+        };
+        (localized, prior)
+    }
+
+    /// Pools one frame; `true` when it was used.
+    pub fn frame(&mut self, h: &Hypotheses) -> bool {
+        if h.count as usize > MAX_HYPOTHESES {
+            self.count(reject::COUNT_OVER_CAPACITY);
+            return false;
+        }
+        let odometry = Pose::from(h.odometry_at_frame);
+        if !odometry.is_finite() {
+            self.count(reject::NON_FINITE_ODOMETRY);
+            return false;
+        }
+        if !self.frames.check(h.header.stamp_ns).accepted() {
+            self.count(reject::OUT_OF_ORDER);
+            return false;
+        }
+        self.origin_ns = h.header.origin_ns;
+        let good = |p: &shared_types::Hypothesis| {
+            Pose::from(p.pose).is_finite() && p.weight.is_finite() && p.weight > 0.0
+        };
+        for _ in h.poses().iter().filter(|p| !good(p)) {
+            self.count(reject::BAD_HYPOTHESIS);
+        }
+        self.verifier.push_frame(
+            &odometry,
+            h.poses()
+                .iter()
+                .filter(|p| good(p))
+                .map(|p| (Pose::from(p.pose), p.weight)),
+        );
+        self.pooled_frame = true;
+        true
+    }
+
+    /// One verifier run; fills `out`, `false` when there is no odometry yet.
+    pub fn verify(&mut self) -> bool {
+        let Some((stamp_ns, now)) = self.odometry else {
+            return false;
+        };
+        self.next_due_ns = Some(stamp_ns.saturating_add(self.period_ns));
+        self.pooled_frame = false;
+        let (localized, prior) = self.prior();
+        self.out = GlobalEstimate {
+            header: shared_types::Header {
+                stamp_ns,
+                origin_ns: self.origin_ns,
+                ..shared_types::Header::default()
+            },
+            ..GlobalEstimate::default()
+        };
+        if let Some(g) = self.verifier.step(&now, prior) {
+            self.out.centroids = [Pose2d::from(g.centroids[0]), Pose2d::from(g.centroids[1])];
+            self.out.support = g.support;
+            self.out.chosen = g.chosen as u32;
+            self.out.pooled = g.pooled;
+            self.out.valid = 1;
+            self.out.prior_support = localized.map_or(0, |p| self.verifier.support_near(&p));
+        }
+        true
+    }
+}
