@@ -1,133 +1,147 @@
-//! The CLAP method of the offline run: the same three steps the real-time
-//! processes run, composed in one process on scenario time:
+//! The CLAP method of the offline run: the live pipeline's nodes, composed in
+//! one process on scenario time, fed the same messages the processes
+//! exchange over shared memory, in the order the pipeline makes them:
 //!
-//! * the local path ([`ClapLocal`], the clap-local process) on every
-//!   landmark frame, with the fused pose as prior;
-//! * the global verifier ([`KMeansVerifier`], the global-verifier process)
-//!   at `verifier.rate_hz`, and on every frame while recovering from a fall
-//!   or while the local path has lost its support (`verifier.lost_after_frames`);
-//! * the merge stage ([`FusionStage`], the fusion process): the particle
-//!   filter (or Alg. 1's direct replacement with `localize.particle_filter =
-//!   false`), bootstrapping, the reset policy, falls.
+//! * each landmark frame is built and screened as the intake does it
+//!   ([`intake::adapter::frame_from_observations`], [`FrameValidator`]:
+//!   confidence threshold, range, the `clap.max_landmarks` cap and its
+//!   `keep` rule), then goes to the local node ([`LocalNode`], the
+//!   clap-local process); its `LocalEstimate` goes to the verifier node and
+//!   the fusion node, then its `Hypotheses` to the verifier node;
+//! * each odometry sample (an `Odometry` message, `FALLEN` while the source
+//!   sees the robot down) goes to the fusion node ([`FusionNode`], the
+//!   fusion process), then to the local and verifier nodes; every fused pose
+//!   the fusion node gives goes to the local and verifier nodes, as the
+//!   processes read `claploc/pose`;
+//! * the verifier node ([`VerifierNode`], the global-verifier process)
+//!   runs when it says it is due (its schedule on the odometry stamps, and
+//!   its frame triggers), and its `GlobalEstimate` goes to the fusion node.
+//!
+//! What differs from the live processes is only when a message arrives,
+//! never what is done with it: here every message is handled before the
+//! next input, as a lockstep replay would deliver it.
 
 use crate::{Localizer, PoseOutput};
-use clap_local::{ClapLocal, RawObservation};
+use clap_local::LocalNode;
 use claploc_geometry::Pose;
-use fusion::{FusionStage, Measurement};
-use global_verifier::KMeansVerifier;
+use intake::FrameValidator;
+use intake::adapter::frame_from_observations;
+use fusion::FusionNode;
+use global_verifier::VerifierNode;
 use rt_config::{Config, ConfigError};
 use scenario::Observation;
+use shared_types::{FusedPose, LandmarkFrame, Odometry, Pose2d, odometry_status};
 
-/// CLAP: local path, verifier and merge stage.
+/// CLAP: the intake's screening, the local, verifier and fusion nodes.
 pub struct ClapLocalizer {
-    local: ClapLocal,
-    verifier: KMeansVerifier,
-    stage: FusionStage,
-    verify_period: f64,
-    next_verify: f64,
-    last_odometry: Pose,
+    intake: FrameValidator,
+    local: LocalNode,
+    verifier: VerifierNode,
+    fusion: FusionNode,
+    /// The screened frame (reused: no allocation per frame).
+    screened: LandmarkFrame,
     fallen: bool,
-    /// Frames in a row with hypotheses but no local estimate.
-    unsupported_frames: u32,
-    lost_after_frames: u32,
+    /// Frames the intake's screening rejected whole.
+    frames_rejected: u64,
 }
 
 impl ClapLocalizer {
     /// A localizer for the config; `initial` is the scenario's initial pose.
     pub fn new(config: &Config, initial: Option<Pose>) -> Result<Self, ConfigError> {
         Ok(Self {
-            local: ClapLocal::new(config)?,
-            verifier: KMeansVerifier::new(config)?,
-            stage: FusionStage::new(config, initial),
-            verify_period: 1.0 / config.verifier.rate_hz,
-            next_verify: 0.0,
-            last_odometry: Pose::IDENTITY,
+            intake: FrameValidator::new(config),
+            local: LocalNode::new(config)?,
+            verifier: VerifierNode::new(config)?,
+            fusion: FusionNode::new(config, initial),
+            screened: LandmarkFrame::default(),
             fallen: false,
-            unsupported_frames: 0,
-            lost_after_frames: config.verifier.lost_after_frames,
+            frames_rejected: 0,
         })
     }
 
-    /// Counters of the local path by reason code.
+    /// Counters of the local path by reason code ([`clap_local::reason`]).
     pub fn local_counters(&self) -> &[u64] {
-        self.local.counters()
+        &self.local.counters()[..clap_local::reason::COUNT]
     }
 
-    fn verify(&mut self) {
-        let prior = self.stage.prior();
-        if let Some(g) = self.verifier.step(&self.last_odometry, prior) {
-            let support = self
-                .stage
-                .pose()
-                .map_or(0, |p| self.verifier.support_near(&p));
-            let odometry = self.last_odometry;
-            self.stage.global(&g, support, &odometry);
+    /// Landmark frames the intake's screening rejected whole.
+    pub fn frames_rejected(&self) -> u64 {
+        self.frames_rejected
+    }
+
+    /// A fused pose, to the nodes that read `claploc/pose`.
+    fn pose_to_readers(local: &mut LocalNode, verifier: &mut VerifierNode, p: &FusedPose) {
+        local.pose_sample(p);
+        verifier.pose_sample(p);
+    }
+
+    /// Applies the estimates the fusion node holds for the odometry.
+    fn fusion_pending(&mut self) {
+        let (local, verifier) = (&mut self.local, &mut self.verifier);
+        self.fusion
+            .apply_pending(&mut |p| Self::pose_to_readers(local, verifier, p));
+    }
+
+    /// Runs the verifier when it is due; its answer goes to fusion.
+    fn verify_if_due(&mut self) {
+        if self.verifier.due() && self.verifier.verify() {
+            let g = *self.verifier.out();
+            if self.fusion.global(&g) {
+                let p = *self.fusion.out();
+                Self::pose_to_readers(&mut self.local, &mut self.verifier, &p);
+            }
         }
     }
 }
 
 impl Localizer for ClapLocalizer {
     fn odometry(&mut self, t: f64, odometry: &Pose) {
-        self.last_odometry = *odometry;
-        if self.stage.odometry(t, odometry, self.fallen) {
-            self.verifier.clear();
+        let mut o = Odometry {
+            planar: Pose2d::from(*odometry),
+            status: odometry_status::VALID,
+            ..Odometry::default()
+        };
+        if self.fallen {
+            o.status |= odometry_status::FALLEN;
         }
-        if t >= self.next_verify {
-            self.next_verify = t + self.verify_period;
-            self.verify();
+        o.header.stamp_ns = stamp_ns(t);
+        if self.fusion.odometry(&o) {
+            let p = *self.fusion.out();
+            Self::pose_to_readers(&mut self.local, &mut self.verifier, &p);
         }
+        self.fusion_pending();
+        self.local.odometry_sample(&o);
+        self.verifier.odometry_sample(&o);
+        self.verify_if_due();
     }
 
+    /// The live processes see only the odometry source's own samples: the
+    /// nodes carry a frame's estimate to them with their histories.
+    fn odometry_at_frame(&mut self, _t: f64, _odometry: &Pose) {}
+
     fn landmarks(&mut self, t: f64, observations: &[Observation]) {
-        self.local
-            .set_observations(observations.iter().map(|o| RawObservation {
-                label: o.label as u8,
-                x: o.x,
-                y: o.y,
-            }));
-        self.local.generate();
-        let odometry = self.last_odometry;
-        let recovering = self.stage.recovering();
-        if recovering {
-            // the heading is lost: no pose to gate by, the verifier answers now
-            self.verifier.push_frame(
-                &odometry,
-                self.local.pool_hypotheses(None).map(|h| (h.pose, h.weight)),
-            );
-            if !self.local.hypotheses().is_empty() {
-                self.verify();
-            }
+        let (frame, _left_out) = frame_from_observations(t, observations);
+        // the host time of a replay is the frame's own time
+        if self
+            .intake
+            .validate(&frame, frame.header.stamp_ns, &mut self.screened)
+            .is_err()
+        {
+            self.frames_rejected += 1;
+            return;
         }
-        let estimate = self.stage.pose().and_then(|p| self.local.cluster(&p));
-        if !recovering {
-            // the frame's own estimate confirms the pose its foreign
-            // observations are judged by (clap_local::ClapLocal::pool_hypotheses)
-            self.verifier.push_frame(
-                &odometry,
-                self.local
-                    .pool_hypotheses(estimate.as_ref().map(|e| &e.pose))
-                    .map(|h| (h.pose, h.weight)),
-            );
-            // as the verifier process does from the local estimates it reads
-            self.unsupported_frames = match estimate {
-                Some(_) => 0,
-                None if self.local.hypotheses().is_empty() => self.unsupported_frames,
-                None => self.unsupported_frames.saturating_add(1),
-            };
-            if self.lost_after_frames > 0 && self.unsupported_frames >= self.lost_after_frames {
-                self.verify();
-            }
+        if !self.local.frame(&self.screened) {
+            return;
         }
-        if let Some(e) = estimate {
-            self.stage.local(
-                t,
-                &Measurement {
-                    pose: e.pose,
-                    cov: e.cov,
-                    support: e.support,
-                },
-            );
+        // the estimate first (fusion waits for it), then the hypotheses
+        let estimate = *self.local.estimate();
+        self.verifier.local_estimate(&estimate);
+        if self.fusion.local(&estimate) {
+            let p = *self.fusion.out();
+            Self::pose_to_readers(&mut self.local, &mut self.verifier, &p);
         }
+        self.verifier.frame(self.local.hypotheses());
+        self.verify_if_due();
     }
 
     fn fall(&mut self, _t: f64, fallen: bool) {
@@ -136,7 +150,7 @@ impl Localizer for ClapLocalizer {
     }
 
     fn output(&self) -> PoseOutput {
-        let o = self.stage.output();
+        let o = self.fusion.output();
         PoseOutput {
             pose: o.pose,
             status: o.status,
@@ -145,4 +159,10 @@ impl Localizer for ClapLocalizer {
             resets: o.resets,
         }
     }
+}
+
+/// Scenario time (s) as a message stamp (ns), as the intake stamps a
+/// scenario record.
+fn stamp_ns(t: f64) -> u64 {
+    (t * 1e9).round() as u64
 }

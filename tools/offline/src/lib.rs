@@ -29,6 +29,12 @@ use scenario::Observation;
 pub trait Localizer {
     /// The odometry-frame pose at time `t` (s); only increments are meaningful.
     fn odometry(&mut self, t: f64, odometry: &Pose);
+    /// The odometry interpolated to a landmark frame's time `t`, given just
+    /// before that frame (not a sample of the source). The default takes it
+    /// as a sample.
+    fn odometry_at_frame(&mut self, t: f64, odometry: &Pose) {
+        self.odometry(t, odometry);
+    }
     /// One camera frame of observations (body frame) at time `t`.
     fn landmarks(&mut self, t: f64, observations: &[Observation]);
     /// The odometry source's fall flag changed at `t` (s) to `fallen`

@@ -173,7 +173,7 @@ impl<'a> Runner<'a> {
         // frames strictly before this sample: odometry interpolated to the frame time
         while let Some(f) = landmarks.get(self.next_frame).filter(|f| f.t < od.t) {
             if let Some(prev) = &self.prev {
-                localizer.odometry(f.t, &interpolate(prev, od, f.t.max(prev.t)));
+                localizer.odometry_at_frame(f.t, &interpolate(prev, od, f.t.max(prev.t)));
             }
             // a frame before the first odometry sample has no prior motion: it
             // is still given to the localizer (bootstrapping)
