@@ -74,7 +74,17 @@ pub fn init_logging() {
 /// it asked for (iceoryx2 reports a service open interrupted by the signal
 /// as an error): exit 0, said at info level.
 pub fn main<A: clap::Parser>(binary: &str, run: impl FnOnce(A) -> Result<(), String>) -> ExitCode {
-    let args = A::parse();
+    main_from(binary, std::env::args_os(), run)
+}
+
+/// [`main`] with the command line given (its first item is the program's
+/// name): the launcher runs a service from its own executable this way.
+pub fn main_from<A: clap::Parser>(
+    binary: &str,
+    command_line: impl IntoIterator<Item = std::ffi::OsString>,
+    run: impl FnOnce(A) -> Result<(), String>,
+) -> ExitCode {
+    let args = A::parse_from(command_line);
     init_logging();
     // before anything slow: a stop request during start-up is then seen
     // (an install failure is reported by `Runtime::new` again)

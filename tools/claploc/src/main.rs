@@ -45,6 +45,31 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // `claploc service NAME ARGS...`: the launcher runs each service from
+    // this executable (one build gives the whole stack); not a user command
+    let mut argv = std::env::args_os();
+    if let (Some(_), Some(first)) = (argv.next(), argv.next())
+        && first == "service"
+    {
+        let Some(name) = argv.next() else {
+            eprintln!(
+                "claploc service: which service? one of {:?}",
+                rt_config::RuntimeConfig::SERVICE_NAMES
+            );
+            return ExitCode::from(2);
+        };
+        let program = format!("claploc-{}", name.to_string_lossy());
+        let command_line = std::iter::once(program.into()).chain(argv);
+        return claploc_services::run_named(&name.to_string_lossy(), command_line).unwrap_or_else(
+            || {
+                eprintln!(
+                    "claploc service: no service {name:?} (one of {:?})",
+                    rt_config::RuntimeConfig::SERVICE_NAMES
+                );
+                ExitCode::from(2)
+            },
+        );
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Localize(a) => cmd::localize::run(a),

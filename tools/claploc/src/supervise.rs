@@ -39,13 +39,16 @@ pub struct ChildSpec {
 }
 
 impl ChildSpec {
-    /// The service `name` of a claploc stack: `<bin_dir>/claploc-<name>
-    /// --config <config> --prefix <prefix>`.
-    pub fn service(name: &str, bin_dir: &Path, config: &Path, prefix: &str) -> Self {
+    /// The service `name` of a claploc stack, run from the launcher's own
+    /// executable `exe`: `<exe> service <name> --config <config> --prefix
+    /// <prefix>` (the same build as the launcher, always).
+    pub fn service(name: &str, exe: &Path, config: &Path, prefix: &str) -> Self {
         Self {
             name: name.to_string(),
-            program: bin_dir.join(service_binary(name)),
+            program: exe.to_path_buf(),
             args: vec![
+                "service".into(),
+                name.into(),
                 "--config".into(),
                 config.as_os_str().to_owned(),
                 "--prefix".into(),
@@ -53,11 +56,6 @@ impl ChildSpec {
             ],
         }
     }
-}
-
-/// The binary name of service `name`.
-pub fn service_binary(name: &str) -> String {
-    format!("claploc-{name}")
 }
 
 /// Why supervision could not go on.
@@ -660,18 +658,22 @@ mod tests {
     fn service_specs_follow_the_binary_contract() {
         let s = ChildSpec::service(
             "clap-local",
-            Path::new("/opt/claploc/bin"),
+            Path::new("/opt/claploc/bin/claploc"),
             Path::new("/etc/claploc.toml"),
             "robot3_",
         );
-        assert_eq!(
-            s.program,
-            PathBuf::from("/opt/claploc/bin/claploc-clap-local")
-        );
+        assert_eq!(s.program, PathBuf::from("/opt/claploc/bin/claploc"));
         let args: Vec<_> = s.args.iter().map(|a| a.to_str().unwrap()).collect();
         assert_eq!(
             args,
-            ["--config", "/etc/claploc.toml", "--prefix", "robot3_"]
+            [
+                "service",
+                "clap-local",
+                "--config",
+                "/etc/claploc.toml",
+                "--prefix",
+                "robot3_"
+            ]
         );
     }
 }

@@ -24,10 +24,10 @@
 use crate::{Localizer, PoseOutput};
 use clap_local::LocalNode;
 use claploc_geometry::Pose;
-use intake::FrameValidator;
-use intake::adapter::frame_from_observations;
 use fusion::FusionNode;
 use global_verifier::VerifierNode;
+use intake::FrameValidator;
+use intake::adapter::frame_from_observations;
 use rt_config::{Config, ConfigError};
 use scenario::Observation;
 use shared_types::{FusedPose, LandmarkFrame, Odometry, Pose2d, odometry_status};

@@ -14,10 +14,9 @@
 //! down: other processes of the robot may use it; only dead nodes are
 //! cleaned up.
 
-use crate::supervise::{ChildSpec, Event, Stopped, Supervisor, service_binary};
+use crate::supervise::{ChildSpec, Event, Stopped, Supervisor};
 use rt_config::{Config, RuntimeConfig};
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// Time each child gets to exit after SIGTERM before it is killed.
@@ -147,81 +146,12 @@ pub fn select_services(
     Ok(names)
 }
 
-/// The workspace this binary was built from (to build missing services).
-const WORKSPACE_MANIFEST: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../Cargo.toml");
-
-/// The directory of the service binaries: this executable's. When this
-/// executable was started by `cargo run` from its target directory (so
-/// `cargo run -p claploc -- demo` built only this package), the services are
-/// built first with the same cargo and profile (a no-op when they are up to
-/// date; without it a missing or stale service binary from an older build
-/// would be started). Otherwise the error says which are missing and how to
-/// build them.
-pub fn locate_services(names: &[&str]) -> Result<PathBuf, String> {
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))?;
-    let dir = exe
-        .parent()
-        .ok_or("own binary has no directory")?
-        .to_path_buf();
-    let binaries: Vec<String> = names.iter().map(|n| service_binary(n)).collect();
-    if let Some(mut cmd) = cargo_build_command(&dir, &binaries) {
-        eprintln!(
-            "claploc: started by cargo: building the service binaries next to {}",
-            dir.display()
-        );
-        let status = cmd
-            .status()
-            .map_err(|e| format!("cannot run cargo to build the services: {e}"))?;
-        if !status.success() {
-            return Err(format!("building the services failed ({status})"));
-        }
-    }
-    let absent: Vec<&str> = binaries
-        .iter()
-        .filter(|b| !dir.join(b).is_file())
-        .map(String::as_str)
-        .collect();
-    if absent.is_empty() {
-        return Ok(dir);
-    }
-    Err(format!(
-        "service binaries missing next to {}: {} (build them with `cargo build --release --workspace`, or install them beside claploc)",
-        dir.display(),
-        absent.join(", ")
-    ))
-}
-
-/// `cargo build --profile P --target-dir T --bin ...` when this executable
-/// lies in a cargo target directory (`T/<profile>/claploc`, `T/CACHEDIR.TAG`)
-/// and cargo started it (`$CARGO` set) from this workspace's sources.
-fn cargo_build_command(bin_dir: &Path, binaries: &[String]) -> Option<Command> {
-    let cargo = std::env::var_os("CARGO")?;
-    // `cargo run -p claploc` sets both; a process started by another
-    // package's tests inherits `CARGO` but not this package name.
-    if std::env::var_os("CARGO_PKG_NAME").is_none_or(|p| p != env!("CARGO_PKG_NAME")) {
-        return None;
-    }
-    let manifest = Path::new(WORKSPACE_MANIFEST);
-    let target_dir = bin_dir.parent()?;
-    if !manifest.is_file() || !target_dir.join("CACHEDIR.TAG").is_file() {
-        return None;
-    }
-    let profile = match bin_dir.file_name()?.to_str()? {
-        "debug" => "dev".to_string(),
-        other => other.to_string(),
-    };
-    let mut cmd = Command::new(cargo);
-    cmd.arg("build")
-        .arg("--manifest-path")
-        .arg(manifest)
-        .arg("--profile")
-        .arg(profile)
-        .arg("--target-dir")
-        .arg(target_dir);
-    for b in binaries {
-        cmd.arg("--bin").arg(b);
-    }
-    Some(cmd)
+/// The executable the services run from: this one (`claploc service
+/// NAME`), so the stack is always the launcher's own build and a first
+/// `cargo run -p claploc -- demo` builds once. `_names` are the services
+/// to start (all are in this executable).
+pub fn locate_services(_names: &[&str]) -> Result<PathBuf, String> {
+    std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))
 }
 
 #[cfg(test)]
@@ -284,8 +214,10 @@ mod tests {
     }
 
     #[test]
-    fn cargo_build_only_from_a_target_directory() {
-        let dir = tempfile::tempdir().unwrap();
-        assert!(cargo_build_command(dir.path(), &["claploc-fusion".into()]).is_none());
+    fn the_services_run_from_this_executable() {
+        assert_eq!(
+            locate_services(&["fusion"]).unwrap(),
+            std::env::current_exe().unwrap()
+        );
     }
 }

@@ -69,8 +69,14 @@ fn parse_pose(s: &str) -> Result<Pose, String> {
     }
 }
 
-fn main() -> ExitCode {
-    service::main("claploc-fusion", run)
+/// The process: parses its arguments, runs until SIGINT/SIGTERM.
+pub fn main() -> ExitCode {
+    main_from(std::env::args_os())
+}
+
+/// [`main`] with the command line given (its first item is the program's name).
+pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
+    service::main_from("claploc-fusion", command_line, run)
 }
 
 fn run(args: Args) -> Result<(), String> {

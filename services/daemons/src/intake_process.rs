@@ -39,8 +39,14 @@ struct Args {
     stdin: bool,
 }
 
-fn main() -> ExitCode {
-    service::main("claploc-intake", run)
+/// The process: parses its arguments, runs until SIGINT/SIGTERM.
+pub fn main() -> ExitCode {
+    main_from(std::env::args_os())
+}
+
+/// [`main`] with the command line given (its first item is the program's name).
+pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
+    service::main_from("claploc-intake", command_line, run)
 }
 
 /// Datagrams read from the UDP socket per tick at most (a flood beyond it

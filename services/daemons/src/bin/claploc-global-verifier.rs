@@ -1,0 +1,5 @@
+//! The `claploc-global-verifier` process (see [`claploc_services::global_verifier_process`]).
+
+fn main() -> std::process::ExitCode {
+    claploc_services::global_verifier_process::main()
+}

@@ -1,0 +1,5 @@
+//! The `claploc-inekf` process (see [`claploc_services::inekf_process`]).
+
+fn main() -> std::process::ExitCode {
+    claploc_services::inekf_process::main()
+}
