@@ -1,6 +1,8 @@
 //! The camera: what is in view, misses, noise, the cap, and false detections.
 
-use crate::options::{SimOptions, VisionNoise};
+use crate::options::{CameraProjection, ROBOT_RADIUS, ROBOT_SPEED, SimOptions, VisionNoise};
+use crate::simulator::gauss;
+use crate::so3::{self, Mat3, Vec3};
 use claploc_geometry::{Pose, wrap_angle};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -20,6 +22,8 @@ pub(crate) enum Source {
     Neighbour,
     /// A persistent false feature.
     Bystander,
+    /// The feet of another robot (a false X or T that walks).
+    Robot,
     /// A random false detection appended after the cap (the outlier ratio).
     Outlier,
 }
@@ -67,6 +71,32 @@ fn closest_first(a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
         .then((a.obs.label as u8).cmp(&(b.obs.label as u8)))
 }
 
+/// Another robot on the field, walking back and forth between `a` and `b`
+/// at [`ROBOT_SPEED`]; its feet are the feature `feature`.
+#[derive(Debug, Clone, Copy)]
+struct Robot {
+    a: [f64; 2],
+    b: [f64; 2],
+    /// Where along its beat it is at t = 0, m.
+    phase: f64,
+    feature: usize,
+}
+
+impl Robot {
+    fn position(&self, t: f64) -> [f64; 2] {
+        let len = (self.b[0] - self.a[0]).hypot(self.b[1] - self.a[1]);
+        if len < 1e-9 {
+            return self.a;
+        }
+        let s = (self.phase + ROBOT_SPEED * t).rem_euclid(2.0 * len);
+        let u = if s < len { s } else { 2.0 * len - s } / len;
+        [
+            self.a[0] + u * (self.b[0] - self.a[0]),
+            self.a[1] + u * (self.b[1] - self.a[1]),
+        ]
+    }
+}
+
 /// The camera model. Visibility is decided on the true position (range and
 /// bearing within the field of view around the head's pan angle); noise is
 /// added afterwards, so a noisy observation near the edge may lie just outside.
@@ -88,11 +118,34 @@ pub(crate) struct Camera {
     /// Most false detections one frame gets.
     max_outliers: u64,
     stats: DetectionStats,
+    robots: Vec<Robot>,
+    robot_false_detection: f64,
+    /// Body-frame robot positions of the current frame (range, bearing).
+    robot_view: Vec<(f64, f64, usize)>,
+    range_scale: f64,
+    bearing: (f64, f64),
+    bearing_offset: f64,
+    /// Ground projection through the body's 3-D attitude and height
+    /// (sway or the ground-plane model on).
+    projected: bool,
+    projection: CameraProjection,
+    nominal_height: f64,
+    /// Correlated noise: share of range (1 sigma), time constant, state per feature.
+    corr_sigma: f64,
+    corr_tau: f64,
+    corr: Vec<[f64; 2]>,
+    corr_rng: ChaCha8Rng,
+    last_frame: f64,
 }
 
 impl Camera {
     /// The camera for the options; `rng` places the bystanders.
-    pub fn new(opts: &SimOptions, d: &FieldDimensions, rng: &mut ChaCha8Rng) -> Self {
+    pub fn new(
+        opts: &SimOptions,
+        d: &FieldDimensions,
+        rng: &mut ChaCha8Rng,
+        mut corr_rng: ChaCha8Rng,
+    ) -> Self {
         let map = d.landmark_map();
         let mut features: Vec<Feature> = map
             .landmarks
@@ -121,7 +174,63 @@ impl Camera {
                 source: Source::Bystander,
             });
         }
+        // other robots: a beat between two random points of the field
+        let (fx, fy) = (d.length / 2.0, d.width / 2.0);
+        let mut robots = Vec::with_capacity(opts.other_robots);
+        for _ in 0..opts.other_robots {
+            let mut point = || [rng.gen_range(-fx..=fx), rng.gen_range(-fy..=fy)];
+            let (a, b) = (point(), point());
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let phase = rng.gen_range(0.0..=2.0 * len.max(1e-9));
+            let label = if rng.gen_bool(0.5) {
+                Label::X
+            } else {
+                Label::T
+            };
+            robots.push(Robot {
+                a,
+                b,
+                phase,
+                feature: features.len(),
+            });
+            features.push(Feature {
+                label,
+                pos: a,
+                source: Source::Robot,
+            });
+        }
+        let corr_sigma = opts.correlated_noise;
+        let corr = features
+            .iter()
+            .map(|_| {
+                if corr_sigma > 0.0 {
+                    // from the stationary distribution
+                    [
+                        corr_sigma * gauss(&mut corr_rng),
+                        corr_sigma * gauss(&mut corr_rng),
+                    ]
+                } else {
+                    [0.0; 2]
+                }
+            })
+            .collect();
         Self {
+            robot_view: Vec::with_capacity(robots.len()),
+            robots,
+            robot_false_detection: opts.robot_false_detection,
+            range_scale: opts.range_scale_error,
+            bearing: opts.bearing_offset.sin_cos(),
+            bearing_offset: opts.bearing_offset,
+            projected: opts.sway_roll > 0.0
+                || opts.sway_pitch > 0.0
+                || opts.camera_projection == CameraProjection::Ground,
+            projection: opts.camera_projection,
+            nominal_height: opts.body_height,
+            corr_sigma,
+            corr_tau: opts.correlated_noise_tau,
+            corr,
+            corr_rng,
+            last_frame: 0.0,
             candidates: Vec::with_capacity(features.len().max(opts.max_frame_detections())),
             features,
             half_fov: opts.fov / 2.0,
@@ -160,10 +269,12 @@ impl Camera {
     /// lying (nothing seen). `noise_rng` draws misses and noise of real
     /// features, `outlier_rng` the false detections (separate streams, so
     /// that changing the outlier ratio keeps the real detections).
+    #[allow(clippy::too_many_arguments)]
     pub fn frame(
         &mut self,
         t: f64,
         pose: &Pose,
+        body: (&Mat3, &Vec3),
         upright: bool,
         noise_rng: &mut ChaCha8Rng,
         outlier_rng: &mut ChaCha8Rng,
@@ -171,29 +282,52 @@ impl Camera {
     ) {
         out.clear();
         self.stats.frames += 1;
+        self.step_correlated(t);
+        for r in &self.robots {
+            self.features[r.feature].pos = r.position(t);
+        }
         if !upright || self.looking_down(t) {
             self.stats.blind_frames += 1;
             return;
         }
         let pan = self.pan(t);
+        self.robot_view.clear();
+        for r in &self.robots {
+            let o = pose.inverse_transform_point(self.features[r.feature].pos);
+            self.robot_view
+                .push((o[0].hypot(o[1]), o[1].atan2(o[0]), r.feature));
+        }
         self.candidates.clear();
-        for f in &self.features {
+        for (i, f) in self.features.iter().enumerate() {
             let b = pose.inverse_transform_point(f.pos);
             let range = b[0].hypot(b[1]);
             if range > self.max_range || range <= 0.0 {
                 continue;
             }
-            if wrap_angle(b[1].atan2(b[0]) - pan).abs() > self.half_fov {
+            let bearing = b[1].atan2(b[0]);
+            if wrap_angle(bearing - pan).abs() > self.half_fov {
                 continue;
             }
-            if self.miss_prob > 0.0 && noise_rng.gen_bool(self.miss_prob) {
+            if occluded(&self.robot_view, i, range, bearing) {
                 continue;
             }
+            if f.source == Source::Robot {
+                if !noise_rng.gen_bool(self.robot_false_detection) {
+                    continue;
+                }
+            } else if self.miss_prob > 0.0 && noise_rng.gen_bool(self.miss_prob) {
+                continue;
+            }
+            let Some(m) = self.measure(f.pos, b, body) else {
+                continue;
+            };
             let (nx, ny) = self.position_noise(range, noise_rng);
+            let c = self.corr[i];
+            let (cx, cy) = (c[0] * range, c[1] * range);
             let obs = Observation {
                 label: f.label,
-                x: b[0] + nx,
-                y: b[1] + ny,
+                x: m[0] + nx + cx,
+                y: m[1] + ny + cy,
                 confidence: None,
             };
             self.candidates.push(Candidate {
@@ -252,6 +386,56 @@ impl Camera {
         self.stats.written += out.len() as u64;
     }
 
+    /// Advances every feature's correlated noise to `t`:
+    /// `n <- a n + sigma sqrt(1 - a^2) xi`, `a = exp(-dt / tau)` (stationary,
+    /// autocorrelation `exp(-lag / tau)`).
+    fn step_correlated(&mut self, t: f64) {
+        let dt = t - self.last_frame;
+        self.last_frame = t;
+        if self.corr_sigma <= 0.0 || dt <= 0.0 {
+            return;
+        }
+        let a = (-dt / self.corr_tau).exp();
+        let q = self.corr_sigma * (1.0 - a * a).sqrt();
+        for n in &mut self.corr {
+            for x in n.iter_mut() {
+                *x = a * *x + q * gauss(&mut self.corr_rng);
+            }
+        }
+    }
+
+    /// Where the detector puts a feature at world `pos` (true body-frame
+    /// planar point `b`): through the body's tilt and height when those are
+    /// modelled, then the range scale and bearing offset. `None`: the
+    /// ground-plane ray does not reach the ground.
+    fn measure(&self, pos: [f64; 2], b: [f64; 2], (r, p): (&Mat3, &Vec3)) -> Option<[f64; 2]> {
+        let mut m = b;
+        if self.projected {
+            // the point in the (tilted) body frame, put on the ground with
+            // the nominal level attitude
+            let q = so3::mul_t_vec(r, &[pos[0] - p[0], pos[1] - p[1], -p[2]]);
+            m = match self.projection {
+                CameraProjection::Stereo => [q[0], q[1]],
+                CameraProjection::Ground => {
+                    if q[2] > -1e-3 {
+                        return None;
+                    }
+                    let k = self.nominal_height / -q[2];
+                    [k * q[0], k * q[1]]
+                }
+            };
+        }
+        if self.bearing_offset != 0.0 {
+            let (sn, cs) = self.bearing;
+            m = [cs * m[0] - sn * m[1], sn * m[0] + cs * m[1]];
+        }
+        if self.range_scale != 0.0 {
+            let k = 1.0 + self.range_scale;
+            m = [k * m[0], k * m[1]];
+        }
+        Some(m)
+    }
+
     fn position_noise(&self, range: f64, rng: &mut ChaCha8Rng) -> (f64, f64) {
         let amp = match self.noise {
             VisionNoise::None => return (0.0, 0.0),
@@ -263,4 +447,16 @@ impl Camera {
         }
         (rng.gen_range(-amp..=amp), rng.gen_range(-amp..=amp))
     }
+}
+
+/// True when a robot of `view` (range, bearing, its feature) other than
+/// feature `i` itself stands in front of the point at `range`, `bearing`:
+/// nearer, and within the angle its [`ROBOT_RADIUS`] covers.
+fn occluded(view: &[(f64, f64, usize)], i: usize, range: f64, bearing: f64) -> bool {
+    view.iter().any(|&(r, b, feature)| {
+        feature != i
+            && r < range
+            && r > ROBOT_RADIUS
+            && wrap_angle(bearing - b).abs() < (ROBOT_RADIUS / r).asin()
+    })
 }

@@ -84,7 +84,8 @@ mod timeline;
 
 pub use camera::DetectionStats;
 pub use options::{
-    IMU_HZ, KidnapTarget, OdometryNoise, SimError, SimOptions, TrajectoryKind, VisionNoise,
+    CameraProjection, GyroScale, IMU_HZ, KidnapTarget, OdometryNoise, REALISTIC_GYRO_BIAS_WALK,
+    ROBOT_RADIUS, ROBOT_SPEED, SimError, SimOptions, TrajectoryKind, VisionNoise,
 };
 pub use simulator::{GRAVITY, ODOMETRY_SCALE_SPREAD, Simulator, TrueState};
 

@@ -7,6 +7,9 @@ use std::fmt;
 /// The IMU and kinematics rate, Hz. Fixed: the motion is defined on this grid.
 pub const IMU_HZ: u32 = 500;
 
+/// The `--realistic` gyro bias random walk: 0.3 deg/s/sqrt(h) in rad/s/sqrt(s).
+pub const REALISTIC_GYRO_BIAS_WALK: f64 = 0.3 * std::f64::consts::PI / 180.0 / 60.0;
+
 /// The route the robot walks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TrajectoryKind {
@@ -90,6 +93,47 @@ pub enum OdometryNoise {
     /// to the odometry every 10 ms, no scale error or drift.
     Paper,
 }
+
+/// Gyro scale factor error: `gyro = (1 + s_i) w_i + ...` on each axis `i`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GyroScale {
+    /// Each axis draws its own from the seed: magnitude uniform within
+    /// +-50 % of `|this|`, sign random (as the odometry scale error). 0: none.
+    Typical(f64),
+    /// These three (x, y, z), exactly.
+    PerAxis([f64; 3]),
+}
+
+impl GyroScale {
+    /// True when no axis has a scale error.
+    pub fn is_none(&self) -> bool {
+        match *self {
+            GyroScale::Typical(s) => s == 0.0,
+            GyroScale::PerAxis(v) => v == [0.0; 3],
+        }
+    }
+}
+
+/// How the detector turns a camera measurement into a point on the ground
+/// (what the torso's roll, pitch and height do to it; docs/simulator-effects.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CameraProjection {
+    /// Stereo depth: the measured 3-D point in the camera frame is rotated
+    /// with the nominal (level) attitude and its height dropped. A tilt
+    /// `beta` moves a point by about `h * beta`; the height does not enter.
+    Stereo,
+    /// Monocular ground plane: the pixel's ray, rotated with the nominal
+    /// (level) attitude, is intersected with the ground at the nominal
+    /// camera height. A tilt moves a point at range `r` by about
+    /// `r^2 / h * beta`, a height error `dh` by `r * dh / h`.
+    Ground,
+}
+
+/// Radius of another robot as an obstacle to the view, m (an adult-size
+/// humanoid's torso is about 0.5 m wide; engineering estimate).
+pub const ROBOT_RADIUS: f64 = 0.25;
+/// Walking speed of the other robots, m/s (engineering estimate).
+pub const ROBOT_SPEED: f64 = 0.2;
 
 /// A scenario's parameters. [`SimOptions::default`] is the paper-like box:
 /// 3 laps at 0.3 m/s on the adult-size field, 40 Hz camera with a 110 degree
@@ -226,6 +270,64 @@ pub struct SimOptions {
     pub truth_hz: u32,
     /// Write the true pose at t = 0 into the header. Default true.
     pub initial_pose: bool,
+
+    // ---- proprioception effects (docs/simulator-effects.md); all off by default ----
+    /// Random stance-foot slip, m, 1 sigma per horizontal axis per stance: each
+    /// stance foot slides by a random world-frame vector during its stance
+    /// (the truth and the IMU do not move; the kinematics report the sliding
+    /// foot in contact). Default 0.
+    pub slip_random: f64,
+    /// Systematic backward slide of a stance foot as a share of the body's
+    /// travel while the foot is on the ground: leg odometry over-reads the
+    /// distance walked by this share. Default 0.
+    pub slip_backward: f64,
+    /// Leg kinematics scale error `e`: every reported foot position is
+    /// `(1 + e)` times the true one (link lengths, joint offsets). Default 0.
+    pub kinematics_scale_error: f64,
+    /// Gyro scale factor error. Default none.
+    pub gyro_scale_error: GyroScale,
+    /// Gyro bias random walk, rad/s/sqrt(s) (0.3 deg/s/sqrt(h) is
+    /// 8.73e-5). Default 0.
+    pub gyro_bias_walk: f64,
+    /// Multiplier of the bias random walk's rate after impacts (foot strikes,
+    /// falls) and while the IMU warms up (>= 1). Default 1.
+    pub gyro_bias_walk_boost: f64,
+    /// How long after each impact the boost lasts, s. Default 0.1.
+    pub gyro_bias_walk_boost_time: f64,
+    /// The IMU warms up for this long from the start, s, with the boosted
+    /// bias walk. Default 0.
+    pub imu_warmup: f64,
+    // ---- camera effects ----
+    /// Fixed frame latency, s: a frame is stamped this long after its
+    /// exposure (its detections are those of the exposure time). Default 0.
+    pub frame_latency: f64,
+    /// Frame latency jitter, s: uniform extra delay in [0, this] per frame
+    /// (shorter than the frame period, so frames stay in order). Default 0.
+    pub frame_latency_jitter: f64,
+    /// Range scale error `k` of the detections: points are `(1 + k)` times
+    /// as far as they are. Default 0.
+    pub range_scale_error: f64,
+    /// Camera yaw calibration error, rad: detections rotated by this about
+    /// the camera (positive: to the left). Default 0.
+    pub bearing_offset: f64,
+    /// Correlated detection noise, 1 sigma per axis as a share of the range:
+    /// a first-order Gauss-Markov process per feature. Default 0.
+    pub correlated_noise: f64,
+    /// Time constant of the correlated noise, s. Default 0.3.
+    pub correlated_noise_tau: f64,
+    /// Torso roll sway amplitude while walking, rad (toward the stance
+    /// foot, one cycle per two steps). Default 0.
+    pub sway_roll: f64,
+    /// Torso pitch sway amplitude while walking, rad (one cycle per step). Default 0.
+    pub sway_pitch: f64,
+    /// How detections are put on the ground. Default [`CameraProjection::Stereo`].
+    pub camera_projection: CameraProjection,
+    /// Other robots walking on the field: they hide the features behind
+    /// them and their feet give false X and T detections. Default 0.
+    pub other_robots: usize,
+    /// Probability that a visible other robot's feet give a false detection
+    /// in a frame. Default 0.3.
+    pub robot_false_detection: f64,
 }
 
 impl Default for SimOptions {
@@ -279,6 +381,25 @@ impl Default for SimOptions {
             odometry_hz: 100,
             truth_hz: 100,
             initial_pose: true,
+            slip_random: 0.0,
+            slip_backward: 0.0,
+            kinematics_scale_error: 0.0,
+            gyro_scale_error: GyroScale::Typical(0.0),
+            gyro_bias_walk: 0.0,
+            gyro_bias_walk_boost: 1.0,
+            gyro_bias_walk_boost_time: 0.1,
+            imu_warmup: 0.0,
+            frame_latency: 0.0,
+            frame_latency_jitter: 0.0,
+            range_scale_error: 0.0,
+            bearing_offset: 0.0,
+            correlated_noise: 0.0,
+            correlated_noise_tau: 0.3,
+            sway_roll: 0.0,
+            sway_pitch: 0.0,
+            camera_projection: CameraProjection::Stereo,
+            other_robots: 0,
+            robot_false_detection: 0.3,
         }
     }
 }
@@ -328,7 +449,70 @@ impl SimOptions {
         self.odom_yaw_drift = 0.0;
         self.odom_step_noise_xy = 0.0;
         self.odom_step_noise_theta = 0.0;
+        self.slip_random = 0.0;
+        self.slip_backward = 0.0;
+        self.kinematics_scale_error = 0.0;
+        self.gyro_scale_error = GyroScale::Typical(0.0);
+        self.gyro_bias_walk = 0.0;
+        self.range_scale_error = 0.0;
+        self.bearing_offset = 0.0;
+        self.correlated_noise = 0.0;
+        self.other_robots = 0;
         self
+    }
+
+    /// The proprioception effects of a real humanoid on artificial turf, at
+    /// the magnitudes of docs/simulator-effects.md: foot slip, leg scale
+    /// error, gyro scale error and bias walk (boosted after impacts and
+    /// while warming up). The abstract odometry scale error and yaw drift
+    /// are set to 0: the physical effects replace them.
+    pub fn realistic_odometry(mut self) -> Self {
+        self.slip_random = 0.01;
+        self.slip_backward = 0.03;
+        self.kinematics_scale_error = 0.02;
+        self.gyro_scale_error = GyroScale::Typical(0.01);
+        self.gyro_bias_walk = REALISTIC_GYRO_BIAS_WALK;
+        self.gyro_bias_walk_boost = 5.0;
+        self.gyro_bias_walk_boost_time = 0.1;
+        self.imu_warmup = 60.0;
+        self.odom_scale_error = 0.0;
+        self.odom_yaw_drift = 0.0;
+        self
+    }
+
+    /// The camera effects of a real stereo camera and detector on a humanoid,
+    /// at the magnitudes of docs/simulator-effects.md: latency, range scale,
+    /// yaw offset, correlated noise, body sway, three other robots, and the
+    /// paper's measured range-dependent error bands as the white noise.
+    pub fn realistic_camera(mut self) -> Self {
+        self.frame_latency = 0.04;
+        self.frame_latency_jitter = 0.01;
+        self.range_scale_error = 0.03;
+        self.bearing_offset = 1f64.to_radians();
+        self.correlated_noise = 0.02;
+        self.correlated_noise_tau = 0.3;
+        self.sway_roll = 2f64.to_radians();
+        self.sway_pitch = 1f64.to_radians();
+        self.camera_projection = CameraProjection::Stereo;
+        self.other_robots = 3;
+        self.robot_false_detection = 0.3;
+        self.noise = VisionNoise::PaperReal;
+        self
+    }
+
+    /// Both [`SimOptions::realistic_odometry`] and [`SimOptions::realistic_camera`].
+    pub fn realistic(self) -> Self {
+        self.realistic_odometry().realistic_camera()
+    }
+
+    /// True when any proprioception effect changes what the legs or the
+    /// gyro report (slip, leg scale, gyro scale, bias walk).
+    pub fn walking_errors(&self) -> bool {
+        self.slip_random > 0.0
+            || self.slip_backward != 0.0
+            || self.kinematics_scale_error != 0.0
+            || !self.gyro_scale_error.is_none()
+            || self.gyro_bias_walk > 0.0
     }
 
     /// The field's dimensions.
@@ -474,6 +658,68 @@ impl SimOptions {
             within(name, x, 0.0, 10.0)?;
         }
         within("odom_scale_error", self.odom_scale_error, -0.5, 0.5)?;
+        within("slip_random", self.slip_random, 0.0, 0.2)?;
+        within("slip_backward", self.slip_backward, -0.5, 0.5)?;
+        within(
+            "kinematics_scale_error",
+            self.kinematics_scale_error,
+            -0.5,
+            0.5,
+        )?;
+        match self.gyro_scale_error {
+            GyroScale::Typical(s) => within("gyro_scale_error", s, -0.5, 0.5)?,
+            GyroScale::PerAxis(v) => {
+                for s in v {
+                    within("gyro_scale_error", s, -0.5, 0.5)?;
+                }
+            }
+        }
+        within("gyro_bias_walk", self.gyro_bias_walk, 0.0, 0.1)?;
+        within(
+            "gyro_bias_walk_boost",
+            self.gyro_bias_walk_boost,
+            1.0,
+            100.0,
+        )?;
+        within(
+            "gyro_bias_walk_boost_time",
+            self.gyro_bias_walk_boost_time,
+            0.0,
+            60.0,
+        )?;
+        within("imu_warmup", self.imu_warmup, 0.0, 1e6)?;
+        within("frame_latency", self.frame_latency, 0.0, 1.0)?;
+        within("frame_latency_jitter", self.frame_latency_jitter, 0.0, 1.0)?;
+        if self.frame_latency_jitter > 0.0 && self.frame_latency_jitter >= 1.0 / self.vision_hz {
+            return Err(SimError::new(
+                "frame_latency_jitter",
+                format!(
+                    "{} s is not shorter than the frame period ({} s): frames would arrive out of order",
+                    self.frame_latency_jitter,
+                    1.0 / self.vision_hz
+                ),
+            ));
+        }
+        within("range_scale_error", self.range_scale_error, -0.5, 0.5)?;
+        within("bearing_offset", self.bearing_offset, -0.5, 0.5)?;
+        within("correlated_noise", self.correlated_noise, 0.0, 0.5)?;
+        within(
+            "correlated_noise_tau",
+            self.correlated_noise_tau,
+            0.001,
+            1e4,
+        )?;
+        within("sway_roll", self.sway_roll, 0.0, 0.3)?;
+        within("sway_pitch", self.sway_pitch, 0.0, 0.3)?;
+        if self.other_robots > 20 {
+            return Err(SimError::new("other_robots", "at most 20"));
+        }
+        within(
+            "robot_false_detection",
+            self.robot_false_detection,
+            0.0,
+            1.0,
+        )?;
         for (name, hz) in [
             ("odometry_hz", self.odometry_hz),
             ("truth_hz", self.truth_hz),
@@ -560,6 +806,67 @@ impl SimOptions {
                 "; odometry scale error {} +-50 % random sign, yaw drift {} rad/s",
                 self.odom_scale_error, self.odom_yaw_drift
             )),
+        }
+        let mut effects: Vec<String> = Vec::new();
+        if self.slip_random > 0.0 || self.slip_backward != 0.0 {
+            effects.push(format!(
+                "foot slip {} m random, {} backward",
+                self.slip_random, self.slip_backward
+            ));
+        }
+        if self.kinematics_scale_error != 0.0 {
+            effects.push(format!("leg scale error {}", self.kinematics_scale_error));
+        }
+        match self.gyro_scale_error {
+            GyroScale::Typical(0.0) => {}
+            GyroScale::Typical(x) => effects.push(format!("gyro scale error {x} drawn per axis")),
+            GyroScale::PerAxis(v) => effects.push(format!("gyro scale error {v:?}")),
+        }
+        if self.gyro_bias_walk > 0.0 {
+            effects.push(format!(
+                "gyro bias walk {} rad/s/sqrt(s), x{} for {} s after impacts and {} s warm-up",
+                self.gyro_bias_walk,
+                self.gyro_bias_walk_boost,
+                self.gyro_bias_walk_boost_time,
+                self.imu_warmup
+            ));
+        }
+        if self.frame_latency > 0.0 || self.frame_latency_jitter > 0.0 {
+            effects.push(format!(
+                "frame latency {} s + [0, {}] s",
+                self.frame_latency, self.frame_latency_jitter
+            ));
+        }
+        if self.range_scale_error != 0.0 {
+            effects.push(format!("range scale error {}", self.range_scale_error));
+        }
+        if self.bearing_offset != 0.0 {
+            effects.push(format!("bearing offset {} rad", self.bearing_offset));
+        }
+        if self.correlated_noise > 0.0 {
+            effects.push(format!(
+                "correlated noise {} of range, tau {} s",
+                self.correlated_noise, self.correlated_noise_tau
+            ));
+        }
+        if self.sway_roll > 0.0 || self.sway_pitch > 0.0 {
+            effects.push(format!(
+                "sway roll {} pitch {} rad",
+                self.sway_roll, self.sway_pitch
+            ));
+        }
+        if self.camera_projection == CameraProjection::Ground {
+            effects.push("ground-plane projection".into());
+        }
+        if self.other_robots > 0 {
+            effects.push(format!(
+                "{} other robots (false detection {})",
+                self.other_robots, self.robot_false_detection
+            ));
+        }
+        if !effects.is_empty() {
+            s.push_str("; effects: ");
+            s.push_str(&effects.join(", "));
         }
         if !self.raw_imu {
             s.push_str("; no raw imu");

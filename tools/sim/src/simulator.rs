@@ -2,7 +2,7 @@
 
 use crate::camera::{Camera, DetectionStats};
 use crate::gait::Gait;
-use crate::options::{IMU_HZ, OdometryNoise, SimError, SimOptions};
+use crate::options::{GyroScale, IMU_HZ, OdometryNoise, SimError, SimOptions};
 use crate::so3::{self, Vec3};
 use crate::timeline::{MotionSample, Timeline};
 use claploc_geometry::Pose;
@@ -10,6 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rt_config::FieldDimensions;
 use scenario::{FootRecord, Header, Observation, Record};
+use std::collections::VecDeque;
 
 /// Gravity, m/s^2, world frame (z up).
 pub const GRAVITY: Vec3 = [0.0, 0.0, -9.81];
@@ -44,6 +45,11 @@ mod stream {
     pub const OUTLIERS: u64 = 5;
     pub const WORLD: u64 = 6;
     pub const ODOMETRY_SCALE: u64 = 7;
+    pub const SLIP: u64 = 8;
+    pub const GYRO_WALK: u64 = 9;
+    pub const GYRO_SCALE: u64 = 10;
+    pub const CORRELATED: u64 = 11;
+    pub const LATENCY: u64 = 12;
 }
 
 fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
@@ -52,7 +58,7 @@ fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
     r
 }
 
-fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     // Box-Muller; 1 - u keeps the logarithm finite
     let u1: f64 = 1.0 - rng.r#gen::<f64>();
     let u2: f64 = rng.r#gen::<f64>();
@@ -116,7 +122,23 @@ pub struct Simulator {
     truth_every: u64,
     initial: Pose,
     feet: Vec<FootRecord>,
-    observations: Vec<Observation>,
+    /// This run's gyro scale errors (x, y, z).
+    gyro_scale: Vec3,
+    /// The gyro bias random walk's current value, rad/s.
+    gyro_walk: Vec3,
+    walk_rng: ChaCha8Rng,
+    /// The bias walk runs boosted until then (an impact), s.
+    boost_until: f64,
+    /// Any proprioception effect on (the odometry then carries their errors).
+    walking_errors: bool,
+    /// The walking effects' odometry error since the last odometry record:
+    /// x, y in the frame of that record's true pose, and heading.
+    odom_err: [f64; 3],
+    latency_rng: ChaCha8Rng,
+    /// Frames exposed but not yet arrived: (stamp, detections), in order.
+    pending: VecDeque<(f64, Vec<Observation>)>,
+    /// Detection buffers not in flight.
+    spare: Vec<Vec<Observation>>,
 }
 
 impl Simulator {
@@ -140,8 +162,13 @@ impl Simulator {
         let gyro_bias = bias(opts.gyro_bias);
         let accel_bias = bias(opts.accel_bias);
         let mut world_rng = rng(opts.seed, stream::WORLD);
-        let camera = Camera::new(&opts, &field, &mut world_rng);
-        let gait = Gait::new(&plan, &opts);
+        let camera = Camera::new(
+            &opts,
+            &field,
+            &mut world_rng,
+            rng(opts.seed, stream::CORRELATED),
+        );
+        let gait = Gait::new(&plan, &opts, rng(opts.seed, stream::SLIP));
         let state = TrueState {
             t: 0.0,
             r: plan.r,
@@ -153,7 +180,29 @@ impl Simulator {
             opts.odom_scale_error,
             &mut rng(opts.seed, stream::ODOMETRY_SCALE),
         );
+        let gyro_scale = match opts.gyro_scale_error {
+            GyroScale::PerAxis(v) => v,
+            GyroScale::Typical(typical) => {
+                let mut r = rng(opts.seed, stream::GYRO_SCALE);
+                [0; 3].map(|_| draw_scale_error(typical, &mut r))
+            }
+        };
+        // frames in flight at once: the latency's worth plus rounding slack
+        let in_flight =
+            ((opts.frame_latency + opts.frame_latency_jitter) * opts.vision_hz).ceil() as usize + 2;
+        let frame_size = opts.max_frame_detections();
         Ok(Self {
+            gyro_scale,
+            gyro_walk: [0.0; 3],
+            walk_rng: rng(opts.seed, stream::GYRO_WALK),
+            boost_until: f64::NEG_INFINITY,
+            walking_errors: opts.walking_errors(),
+            odom_err: [0.0; 3],
+            latency_rng: rng(opts.seed, stream::LATENCY),
+            pending: VecDeque::with_capacity(in_flight),
+            spare: (0..in_flight)
+                .map(|_| Vec::with_capacity(frame_size))
+                .collect(),
             odom_scale_error,
             field,
             gait,
@@ -178,7 +227,6 @@ impl Simulator {
             truth_every: u64::from(IMU_HZ / opts.truth_hz),
             initial,
             feet: Vec::with_capacity(2),
-            observations: Vec::with_capacity(opts.max_frame_detections()),
             timeline,
             opts,
         })
@@ -232,6 +280,18 @@ impl Simulator {
         }
     }
 
+    /// This run's gyro scale errors per axis: the gyro reports `1 + s_i`
+    /// times the rate about axis `i` ([`SimOptions::gyro_scale_error`]).
+    pub fn gyro_scale_error(&self) -> Vec3 {
+        self.gyro_scale
+    }
+
+    /// The gyro bias random walk's current value, rad/s per axis (on top of
+    /// the constant bias of [`SimOptions::gyro_bias`]).
+    pub fn gyro_bias_walk(&self) -> Vec3 {
+        self.gyro_walk
+    }
+
     /// Detection counts so far.
     pub fn detection_stats(&self) -> DetectionStats {
         self.camera.stats()
@@ -261,6 +321,8 @@ impl Simulator {
     fn step(&mut self, out: &mut impl FnMut(&Record)) {
         let k = self.tick;
         let t = self.tick_time(k);
+        // frames that arrived since the last tick (before this tick's imu)
+        self.emit_arrived(t, false, out);
         let t_next = self.tick_time(k + 1);
         let dt = self.dt;
         let next = self.timeline.eval(t_next);
@@ -296,6 +358,9 @@ impl Simulator {
             let mut accel = [0.0; 3];
             for i in 0..3 {
                 gyro[i] = w[i] + self.gyro_bias[i];
+                if self.walking_errors {
+                    gyro[i] += self.gyro_scale[i] * w[i] + self.gyro_walk[i];
+                }
                 accel[i] = f_body[i] + self.accel_bias[i];
                 if gn > 0.0 {
                     gyro[i] += gn * gauss(&mut self.imu_rng);
@@ -307,9 +372,18 @@ impl Simulator {
             out(&Record::Imu { t, gyro, accel });
         }
 
-        self.gait
+        let gait = self
+            .gait
             .step(t, &self.plan, &self.timeline, &s.r, &s.p, &mut self.feet);
         if self.opts.raw_imu {
+            let e = self.opts.kinematics_scale_error;
+            if e != 0.0 {
+                for f in &mut self.feet {
+                    for x in &mut f.pos {
+                        *x *= 1.0 + e;
+                    }
+                }
+            }
             let sigma = self.opts.kinematics_noise;
             if sigma > 0.0 {
                 for f in &mut self.feet {
@@ -334,25 +408,34 @@ impl Simulator {
             self.odometry(t, &truth, out);
         }
 
+        if self.walking_errors {
+            self.walking_error_tick(t, &s, &p_felt, &w, &gait, &next);
+        }
+
         if self.frame_tick(self.next_frame) == k {
             self.next_frame += 1;
+            let mut buf = self
+                .spare
+                .pop()
+                .unwrap_or_else(|| Vec::with_capacity(self.opts.max_frame_detections()));
             self.camera.frame(
                 t,
                 &truth,
+                (&s.r, &s.p),
                 self.plan.upright,
                 &mut self.camera_rng,
                 &mut self.outlier_rng,
-                &mut self.observations,
+                &mut buf,
             );
-            let rec = Record::Landmarks {
-                t,
-                observations: std::mem::take(&mut self.observations),
-            };
-            out(&rec);
-            if let Record::Landmarks { observations, .. } = rec {
-                self.observations = observations;
+            // exposed now, stamped on arrival
+            let mut stamp = t + self.opts.frame_latency;
+            let jitter = self.opts.frame_latency_jitter;
+            if jitter > 0.0 {
+                stamp += self.latency_rng.gen_range(0.0..=jitter);
             }
+            self.pending.push_back((stamp, buf));
         }
+        self.emit_arrived(t, true, out);
 
         if k % self.truth_every == 0 {
             out(&Record::Truth { t, pose: truth });
@@ -376,6 +459,79 @@ impl Simulator {
         };
         self.plan = next;
         self.tick += 1;
+    }
+
+    /// Emits the frames stamped before `t` (`at_t`: at or before `t`), in order.
+    fn emit_arrived(&mut self, t: f64, at_t: bool, out: &mut impl FnMut(&Record)) {
+        while let Some(&(stamp, _)) = self.pending.front() {
+            if stamp > t || (!at_t && stamp == t) {
+                break;
+            }
+            let Some((stamp, observations)) = self.pending.pop_front() else {
+                break;
+            };
+            let rec = Record::Landmarks {
+                t: stamp,
+                observations,
+            };
+            out(&rec);
+            if let Record::Landmarks {
+                mut observations, ..
+            } = rec
+            {
+                observations.clear();
+                self.spare.push(observations);
+            }
+        }
+    }
+
+    /// One tick of the proprioception effects: the bias walk steps (boosted
+    /// after impacts and while warming up), and the odometry takes the
+    /// walking errors of the tick `[t, t + dt]` (docs/simulator-effects.md):
+    /// the legs read the body's travel minus the mean slide of the feet in
+    /// contact, times `1 + e`; the heading takes the gyro's yaw error
+    /// `s_z w_z + b_walk_z`.
+    fn walking_error_tick(
+        &mut self,
+        t: f64,
+        s: &TrueState,
+        p_felt: &Vec3,
+        w: &Vec3,
+        gait: &crate::gait::GaitTick,
+        next: &MotionSample,
+    ) {
+        let o = &self.opts;
+        if gait.landed {
+            self.boost_until = self.boost_until.max(t + o.gyro_bias_walk_boost_time);
+        }
+        if self.plan.upright && !next.upright {
+            // the fall: from tipping over until the boost time after the ground hit
+            self.boost_until = t + crate::timeline::FALL_TIME + o.gyro_bias_walk_boost_time;
+        }
+        let dt = self.dt;
+        // the odometry error of this tick, with the bias and scale the gyro had
+        let mut e = [0.0; 2];
+        if gait.contacts > 0 {
+            let n = f64::from(gait.contacts);
+            let k = o.kinematics_scale_error;
+            for i in 0..2 {
+                let slide = gait.slide[i] / n;
+                let travel = p_felt[i] - s.p[i];
+                e[i] = -slide + k * (travel - slide);
+            }
+        }
+        let (sn, cs) = self.odom_last_truth.theta.sin_cos();
+        self.odom_err[0] += cs * e[0] + sn * e[1];
+        self.odom_err[1] += -sn * e[0] + cs * e[1];
+        self.odom_err[2] += (self.gyro_scale[2] * w[2] + self.gyro_walk[2]) * dt;
+        if o.gyro_bias_walk > 0.0 {
+            let boosted = t < self.boost_until || t < o.imu_warmup;
+            let rate = o.gyro_bias_walk * if boosted { o.gyro_bias_walk_boost } else { 1.0 };
+            let sigma = rate * dt.sqrt();
+            for b in &mut self.gyro_walk {
+                *b += sigma * gauss(&mut self.walk_rng);
+            }
+        }
     }
 
     /// The tick of camera frame `n`: frames are put on the 500 Hz grid.
@@ -405,10 +561,21 @@ impl Simulator {
                     0.0
                 }
             };
+            let mut d = Pose {
+                theta: claploc_geometry::wrap_angle(d.theta),
+                ..d
+            };
+            if self.walking_errors {
+                // what the legs and the gyro got wrong since the last record
+                d.x += self.odom_err[0];
+                d.y += self.odom_err[1];
+                d.theta += self.odom_err[2];
+                self.odom_err = [0.0; 3];
+            }
             let inc = Pose {
                 x: d.x * scale + uniform(nxy),
                 y: d.y * scale + uniform(nxy),
-                theta: claploc_geometry::wrap_angle(d.theta) + drift * dt + uniform(nth),
+                theta: d.theta + drift * dt + uniform(nth),
             };
             self.odom_pose = self.odom_pose.compose(&inc);
             self.odom_pose.theta = claploc_geometry::wrap_angle(self.odom_pose.theta);

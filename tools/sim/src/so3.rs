@@ -14,6 +14,12 @@ pub fn rot_z(a: f64) -> Mat3 {
     [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
 }
 
+/// Rotation about x by `a` rad (positive lifts the y axis up: rolls to the right).
+pub fn rot_x(a: f64) -> Mat3 {
+    let (s, c) = a.sin_cos();
+    [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+}
+
 /// Rotation about y by `a` rad (positive tips the x axis down).
 pub fn rot_y(a: f64) -> Mat3 {
     let (s, c) = a.sin_cos();

@@ -13,7 +13,7 @@ use std::f64::consts::{PI, TAU};
 /// Tilt of a fallen robot, rad (beyond 60 degrees: a fall detector sees it).
 pub(crate) const FALL_TILT: f64 = 80.0 * PI / 180.0;
 /// Time from upright to lying, s.
-const FALL_TIME: f64 = 1.0;
+pub(crate) const FALL_TIME: f64 = 1.0;
 /// Time from lying to upright, s.
 const GET_UP_TIME: f64 = 2.5;
 /// Standing still before the route starts and around a kidnap, s.
@@ -331,6 +331,8 @@ pub(crate) struct Timeline {
     route_end: f64,
     body_height: f64,
     bob: f64,
+    sway_roll: f64,
+    sway_pitch: f64,
     step_period: f64,
     ramp: f64,
 }
@@ -412,6 +414,8 @@ impl Timeline {
             route_end,
             body_height: opts.body_height,
             bob: opts.bob_amplitude,
+            sway_roll: opts.sway_roll,
+            sway_pitch: opts.sway_pitch,
             step_period: opts.step_period,
             ramp: opts.accel_time,
         })
@@ -471,10 +475,22 @@ impl Timeline {
                 let z = h - self.bob * (sd / v) * sin * sin;
                 let zd = -self.bob * ((sdd / v) * sin * sin + (sd / v) * w * (2.0 * w * tau).sin());
                 let (hs, hc) = pt.heading.sin_cos();
+                let mut r = so3::rot_z(pt.heading);
+                if self.sway_roll > 0.0 || self.sway_pitch > 0.0 {
+                    // torso sway about the body origin, in step with the
+                    // gait (step n, from n * period, swings foot n % 2: the
+                    // torso rolls over the other, stance, foot), faded with
+                    // the speed as the bob: R = Rz(heading) Ry(pitch) Rx(roll)
+                    let u = PI * t / self.step_period;
+                    let fade = sd / v;
+                    let roll = self.sway_roll * fade * u.sin();
+                    let pitch = self.sway_pitch * fade * (2.0 * u).sin();
+                    r = so3::mul(&r, &so3::mul(&so3::rot_y(pitch), &so3::rot_x(roll)));
+                }
                 MotionSample {
                     p: [pt.pos[0], pt.pos[1], z],
                     v: [sd * hc, sd * hs, zd],
-                    r: so3::rot_z(pt.heading),
+                    r,
                     ground: Pose {
                         x: pt.pos[0],
                         y: pt.pos[1],

@@ -1,10 +1,14 @@
 //! `claploc sim`: write a simulated scenario file (and optionally its picture).
 
+use crate::progress;
 use claploc_sim::{
-    KidnapTarget, OdometryNoise, SimError, SimOptions, Simulator, TrajectoryKind, VisionNoise,
+    CameraProjection, GyroScale, KidnapTarget, OdometryNoise, SimError, SimOptions, Simulator,
+    TrajectoryKind, VisionNoise,
 };
+use indicatif::ProgressDrawTarget;
 use std::io::BufWriter;
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 fn defaults() -> SimOptions {
     SimOptions::default()
@@ -65,6 +69,35 @@ pub enum OdomNoiseArg {
     Paper,
 }
 
+/// How detections are put on the ground.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, clap::ValueEnum)]
+pub enum ProjectionArg {
+    /// Stereo depth: the 3-D point rotated with the nominal level attitude,
+    /// its height dropped (a tilt b moves a point by about h*b).
+    Stereo,
+    /// Monocular: the pixel's ray intersected with the ground at the nominal
+    /// height (a tilt moves a point at range r by about r^2/h*b, a height
+    /// error dh by r*dh/h).
+    Ground,
+}
+
+/// A gyro scale error: one typical magnitude (each axis draws its own) or three values.
+fn parse_gyro_scale(s: &str) -> Result<GyroScale, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let num = |x: &str| {
+        x.parse::<f64>()
+            .map_err(|_| format!("{x:?} is not a number (expected S or SX,SY,SZ)"))
+    };
+    match parts.as_slice() {
+        [one] => Ok(GyroScale::Typical(num(one)?)),
+        [x, y, z] => Ok(GyroScale::PerAxis([num(x)?, num(y)?, num(z)?])),
+        _ => Err(format!(
+            "expected one value or three comma-separated ones, got {} values",
+            parts.len()
+        )),
+    }
+}
+
 /// Where a kidnapped robot is put down.
 #[derive(Clone, Copy, PartialEq, Eq, Debug, clap::ValueEnum)]
 pub enum KidnapArg {
@@ -78,8 +111,8 @@ pub enum KidnapArg {
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Scenario file to write (JSON Lines, format v1).
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, short = 'o', visible_alias = "out")]
+    output: PathBuf,
     /// Also draw the true trajectory and its detections into this SVG file.
     #[arg(long)]
     svg: Option<PathBuf>,
@@ -160,9 +193,10 @@ pub struct Args {
     /// Length of each look-down period, s.
     #[arg(long, default_value_t = defaults().look_down_duration)]
     look_down_duration: f64,
-    /// Landmark position noise model.
-    #[arg(long, value_enum, default_value = "uniform")]
-    noise: NoiseArg,
+    /// Landmark position noise model [default: uniform; with --realistic or
+    /// --realistic-camera: paper-real].
+    #[arg(long, value_enum)]
+    noise: Option<NoiseArg>,
     /// Half width of the uniform noise, m.
     #[arg(long, default_value_t = default_noise_amp())]
     noise_amp: f64,
@@ -203,12 +237,14 @@ pub struct Args {
     odom_noise: OdomNoiseArg,
     /// Odometry scale error, typical magnitude: each run draws its own from the
     /// seed, magnitude within +-50 % of this, random sign (0.03: 1.5-4.5 % over
-    /// or under; the header says which); 0: none.
-    #[arg(long, default_value_t = defaults().odom_scale_error, allow_negative_numbers = true)]
-    odom_scale_error: f64,
-    /// Odometry yaw drift, rad/s.
-    #[arg(long, default_value_t = defaults().odom_yaw_drift, allow_negative_numbers = true)]
-    odom_yaw_drift: f64,
+    /// or under; the header says which); 0: none [default: 0.03; with
+    /// --realistic or --realistic-odometry: 0, the physical effects replace it].
+    #[arg(long, allow_negative_numbers = true)]
+    odom_scale_error: Option<f64>,
+    /// Odometry yaw drift, rad/s [default: 0.002; with --realistic or
+    /// --realistic-odometry: 0, the gyro effects replace it].
+    #[arg(long, allow_negative_numbers = true)]
+    odom_yaw_drift: Option<f64>,
     /// Uniform +-noise added to each odometry increment's x and y, m.
     #[arg(long, default_value_t = defaults().odom_step_noise_xy)]
     odom_step_noise_xy: f64,
@@ -241,6 +277,135 @@ pub struct Args {
     /// Leave the initial pose out of the header (the localizer must bootstrap).
     #[arg(long)]
     no_initial_pose: bool,
+
+    // ---- the effects of a real robot (docs/simulator-effects.md) ----
+    /// Every effect below at its published or estimated magnitude
+    /// (docs/simulator-effects.md); options given explicitly override it.
+    #[arg(
+        long,
+        help_heading = "Real-robot effects",
+        conflicts_with = "noiseless"
+    )]
+    realistic: bool,
+    /// Only the proprioception effects of --realistic (slip, leg scale, gyro).
+    #[arg(
+        long,
+        help_heading = "Real-robot effects",
+        conflicts_with = "noiseless"
+    )]
+    realistic_odometry: bool,
+    /// Only the camera effects of --realistic (latency, range scale, yaw
+    /// offset, correlated noise, sway, other robots, paper-real noise).
+    #[arg(
+        long,
+        help_heading = "Real-robot effects",
+        conflicts_with = "noiseless"
+    )]
+    realistic_camera: bool,
+    /// Random stance-foot slip on turf, m, 1 sigma per horizontal axis per
+    /// stance: d(t) = d_land + rho (1 - cos(pi u)) / 2, u the share of the
+    /// stance, rho ~ N(0, s^2) per axis. The foot slides in the world; the
+    /// truth and the IMU are unchanged, the kinematics report the sliding foot
+    /// in contact [default: 0; --realistic: 0.01, about 1 cm per step,
+    /// engineering estimate].
+    #[arg(long, help_heading = "Real-robot effects")]
+    slip_random: Option<f64>,
+    /// Systematic backward slide of each stance foot as a share f of the
+    /// body's travel while it is on the ground: v_foot = -f v_body, so leg
+    /// odometry reads (1 + f) times the distance [default: 0; --realistic:
+    /// 0.03, engineering estimate].
+    #[arg(
+        long,
+        help_heading = "Real-robot effects",
+        allow_negative_numbers = true
+    )]
+    slip_backward: Option<f64>,
+    /// Leg kinematics scale error e: reported foot positions are (1 + e) times
+    /// the true ones (link lengths, joint offsets) [default: 0; --realistic:
+    /// 0.02, engineering estimate].
+    #[arg(
+        long,
+        help_heading = "Real-robot effects",
+        allow_negative_numbers = true
+    )]
+    kinematics_scale_error: Option<f64>,
+    /// Gyro scale factor error: gyro_i = (1 + s_i) w_i + ...; one value S (each
+    /// axis draws its own from the seed: magnitude within +-50 % of S, random
+    /// sign) or SX,SY,SZ exactly [default: 0; --realistic: 0.01, the order of
+    /// a MEMS gyro's sensitivity tolerance].
+    #[arg(long, help_heading = "Real-robot effects", value_parser = parse_gyro_scale, allow_negative_numbers = true)]
+    gyro_scale_error: Option<GyroScale>,
+    /// Gyro bias random walk, deg/s/sqrt(h): b <- b + q sqrt(dt) xi per axis
+    /// and tick [default: 0; --realistic: 0.3, engineering estimate].
+    #[arg(long, help_heading = "Real-robot effects")]
+    gyro_bias_walk: Option<f64>,
+    /// Multiplier of the bias walk's q after impacts (foot strikes, falls) and
+    /// while the IMU warms up [default: 1; --realistic: 5].
+    #[arg(long, help_heading = "Real-robot effects")]
+    gyro_bias_walk_boost: Option<f64>,
+    /// How long the boost lasts after each impact, s (a fall: from tipping
+    /// over to this long after the ground hit) [default: 0.1].
+    #[arg(long, help_heading = "Real-robot effects")]
+    gyro_bias_walk_boost_time: Option<f64>,
+    /// The IMU warms up for this long from the start, s, with the boosted bias
+    /// walk [default: 0; --realistic: 60].
+    #[arg(long, help_heading = "Real-robot effects")]
+    imu_warmup: Option<f64>,
+    /// Fixed camera frame latency, s: a frame's detections are those of its
+    /// exposure, its stamp this much later [default: 0; --realistic: 0.04].
+    #[arg(long, help_heading = "Real-robot effects")]
+    frame_latency: Option<f64>,
+    /// Frame latency jitter, s: uniform extra delay in [0, J] per frame,
+    /// shorter than the frame period [default: 0; --realistic: 0.01].
+    #[arg(long, help_heading = "Real-robot effects")]
+    frame_latency_jitter: Option<f64>,
+    /// Range scale error k: detections (1 + k) times as far [default: 0;
+    /// --realistic: 0.03, within the ZED 2i's stated depth accuracy].
+    #[arg(
+        long,
+        help_heading = "Real-robot effects",
+        allow_negative_numbers = true
+    )]
+    range_scale_error: Option<f64>,
+    /// Camera yaw calibration error, degrees: detections rotated by this
+    /// about the camera, positive to the left [default: 0; --realistic: 1].
+    #[arg(
+        long,
+        help_heading = "Real-robot effects",
+        allow_negative_numbers = true
+    )]
+    bearing_offset_deg: Option<f64>,
+    /// Correlated detection noise, 1 sigma per axis as a share of the range: a
+    /// Gauss-Markov process per feature, n <- a n + s sqrt(1 - a^2) xi with
+    /// a = exp(-dt / tau) [default: 0; --realistic: 0.02].
+    #[arg(long, help_heading = "Real-robot effects")]
+    correlated_noise: Option<f64>,
+    /// Time constant tau of the correlated noise, s [default: 0.3].
+    #[arg(long, help_heading = "Real-robot effects")]
+    correlated_noise_tau: Option<f64>,
+    /// Torso roll sway while walking, degrees (toward the stance foot, one
+    /// cycle per two steps; in the truth's attitude, the IMU and the camera)
+    /// [default: 0; --realistic: 2].
+    #[arg(long, help_heading = "Real-robot effects")]
+    sway_roll_deg: Option<f64>,
+    /// Torso pitch sway while walking, degrees (one cycle per step)
+    /// [default: 0; --realistic: 1].
+    #[arg(long, help_heading = "Real-robot effects")]
+    sway_pitch_deg: Option<f64>,
+    /// How detections are put on the ground (what sway and bob do to them).
+    /// [default: stereo].
+    #[arg(long, help_heading = "Real-robot effects", value_enum)]
+    camera_projection: Option<ProjectionArg>,
+    /// Other robots walking on the field (0.25 m radius, 0.2 m/s beats between
+    /// random points): they hide what is behind them, their feet give false X
+    /// or T detections [default: 0; --realistic: 3, the other players of a
+    /// 2 vs 2 adult-size game].
+    #[arg(long, help_heading = "Real-robot effects")]
+    other_robots: Option<usize>,
+    /// Probability that a visible robot's feet give a false detection in a
+    /// frame [default: 0.3, engineering estimate].
+    #[arg(long, help_heading = "Real-robot effects")]
+    robot_false_detection: Option<f64>,
 }
 
 impl Args {
@@ -281,12 +446,8 @@ impl Args {
             head_pan_period: self.head_pan_period,
             look_down_every: self.look_down_every,
             look_down_duration: self.look_down_duration,
-            noise: match self.noise {
-                NoiseArg::None => VisionNoise::None,
-                NoiseArg::Uniform => VisionNoise::Uniform {
-                    amp: self.noise_amp,
-                },
-                NoiseArg::PaperReal => VisionNoise::PaperReal,
+            noise: VisionNoise::Uniform {
+                amp: self.noise_amp,
             },
             outlier_ratio: self.outlier_ratio,
             neighbour_field: self.neighbour_field,
@@ -301,8 +462,6 @@ impl Args {
                 OdomNoiseArg::Drift => OdometryNoise::Drift,
                 OdomNoiseArg::Paper => OdometryNoise::Paper,
             },
-            odom_scale_error: self.odom_scale_error,
-            odom_yaw_drift: self.odom_yaw_drift,
             odom_step_noise_xy: self.odom_step_noise_xy,
             odom_step_noise_theta: self.odom_step_noise_theta,
             odometry_hz: self.odometry_hz,
@@ -313,6 +472,7 @@ impl Args {
             initial_pose: !self.no_initial_pose,
             ..defaults()
         };
+        let opts = self.effects(opts);
         if self.noiseless {
             let keep_outliers = (opts.outlier_ratio, opts.neighbour_field, opts.bystanders);
             let mut o = opts.noiseless();
@@ -325,10 +485,81 @@ impl Args {
     }
 }
 
+impl Args {
+    /// The realistic presets asked for, then every option given explicitly.
+    fn effects(&self, mut o: SimOptions) -> SimOptions {
+        if self.realistic || self.realistic_odometry {
+            o = o.realistic_odometry();
+        }
+        if self.realistic || self.realistic_camera {
+            o = o.realistic_camera();
+        }
+        fn set<T: Copy>(dst: &mut T, v: Option<T>) {
+            if let Some(v) = v {
+                *dst = v;
+            }
+        }
+        if let Some(n) = self.noise {
+            o.noise = match n {
+                NoiseArg::None => VisionNoise::None,
+                NoiseArg::Uniform => VisionNoise::Uniform {
+                    amp: self.noise_amp,
+                },
+                NoiseArg::PaperReal => VisionNoise::PaperReal,
+            };
+        }
+        set(&mut o.odom_scale_error, self.odom_scale_error);
+        set(&mut o.odom_yaw_drift, self.odom_yaw_drift);
+        set(&mut o.slip_random, self.slip_random);
+        set(&mut o.slip_backward, self.slip_backward);
+        set(&mut o.kinematics_scale_error, self.kinematics_scale_error);
+        set(&mut o.gyro_scale_error, self.gyro_scale_error);
+        set(
+            &mut o.gyro_bias_walk,
+            self.gyro_bias_walk.map(deg_per_s_sqrt_h),
+        );
+        set(&mut o.gyro_bias_walk_boost, self.gyro_bias_walk_boost);
+        set(
+            &mut o.gyro_bias_walk_boost_time,
+            self.gyro_bias_walk_boost_time,
+        );
+        set(&mut o.imu_warmup, self.imu_warmup);
+        set(&mut o.frame_latency, self.frame_latency);
+        set(&mut o.frame_latency_jitter, self.frame_latency_jitter);
+        set(&mut o.range_scale_error, self.range_scale_error);
+        set(
+            &mut o.bearing_offset,
+            self.bearing_offset_deg.map(f64::to_radians),
+        );
+        set(&mut o.correlated_noise, self.correlated_noise);
+        set(&mut o.correlated_noise_tau, self.correlated_noise_tau);
+        set(&mut o.sway_roll, self.sway_roll_deg.map(f64::to_radians));
+        set(&mut o.sway_pitch, self.sway_pitch_deg.map(f64::to_radians));
+        if let Some(p) = self.camera_projection {
+            o.camera_projection = match p {
+                ProjectionArg::Stereo => CameraProjection::Stereo,
+                ProjectionArg::Ground => CameraProjection::Ground,
+            };
+        }
+        set(&mut o.other_robots, self.other_robots);
+        set(&mut o.robot_false_detection, self.robot_false_detection);
+        o
+    }
+}
+
+/// deg/s/sqrt(h) in rad/s/sqrt(s).
+fn deg_per_s_sqrt_h(x: f64) -> f64 {
+    x.to_radians() / 60.0
+}
+
 /// The command-line flag of a [`SimOptions`] field, for error messages.
 fn flag(option: &str) -> String {
     match option {
         "fov" => "--fov-deg".into(),
+        "bearing_offset" => "--bearing-offset-deg (in rad)".into(),
+        "sway_roll" => "--sway-roll-deg (in rad)".into(),
+        "sway_pitch" => "--sway-pitch-deg (in rad)".into(),
+        "gyro_bias_walk" => "--gyro-bias-walk (in rad/s/sqrt(s))".into(),
         "head_pan_amplitude" => "--head-pan-deg".into(),
         "kidnap_target" => "--kidnap-to".into(),
         other => format!("--{}", other.replace('_', "-")),
@@ -349,18 +580,18 @@ pub fn run(a: Args) -> Result<(), String> {
     }
     let sim = Simulator::new(opts).map_err(option_error)?;
     let duration = sim.duration();
-    let file = std::fs::File::create(&a.out)
-        .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
-    claploc_sim::write_scenario(sim, BufWriter::with_capacity(1 << 20, file))
-        .map_err(|e| format!("cannot write {}: {e}", a.out.display()))?;
-    println!("wrote {} ({duration} s)", a.out.display());
+    let out = &a.output;
+    let file =
+        std::fs::File::create(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    write_with_progress(sim, BufWriter::with_capacity(1 << 20, file))
+        .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    println!("wrote {} ({duration} s)", out.display());
     if let Some(svg_path) = &a.svg {
         // read back through the strict reader: the picture shows what the file says
-        let s = scenario::Scenario::load(&a.out).map_err(|e| e.to_string())?;
+        let s = scenario::Scenario::load(out).map_err(|e| e.to_string())?;
         let title = format!(
             "{}: truth and detections (every {}th frame)",
-            a.out
-                .file_name()
+            out.file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default(),
             a.svg_frame_every
@@ -371,6 +602,42 @@ pub fn run(a: Args) -> Result<(), String> {
         println!("drew {}", svg_path.display());
     }
     Ok(())
+}
+
+/// After this long a run shows its progress bar (on a terminal).
+const PROGRESS_AFTER: Duration = Duration::from_secs(2);
+
+/// [`claploc_sim::write_scenario`] in slices of simulated time, with a
+/// progress bar that appears once the run has taken [`PROGRESS_AFTER`].
+fn write_with_progress<W: std::io::Write>(mut sim: Simulator, out: W) -> std::io::Result<W> {
+    let mut w = scenario::ScenarioWriter::new(out, &sim.header())?;
+    let pb = progress::bar("sim");
+    let on_terminal = !pb.is_hidden();
+    pb.set_draw_target(ProgressDrawTarget::hidden());
+    let start = Instant::now();
+    let mut shown = false;
+    let duration = sim.duration();
+    let mut result = Ok(());
+    let mut t = 0.0;
+    while !sim.finished() {
+        t += 1.0;
+        sim.advance_to(t, &mut |r| {
+            if result.is_ok() {
+                result = w.write(r);
+            }
+        });
+        if result.is_err() {
+            break;
+        }
+        if on_terminal && !shown && start.elapsed() >= PROGRESS_AFTER {
+            pb.set_draw_target(ProgressDrawTarget::stderr());
+            shown = true;
+        }
+        pb.set_position((1000.0 * (t / duration).min(1.0)) as u64);
+    }
+    pb.finish_and_clear();
+    result?;
+    w.finish()
 }
 
 #[cfg(test)]
