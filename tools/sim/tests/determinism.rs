@@ -21,18 +21,44 @@ fn busy() -> SimOptions {
     }
 }
 
+/// The busy scenario with every real-robot effect on.
+fn realistic() -> SimOptions {
+    SimOptions {
+        outlier_ratio: 0.2,
+        ..busy().realistic()
+    }
+}
+
 #[test]
 fn same_seed_gives_a_byte_identical_file() {
-    let opts = busy();
-    let a = bytes(&opts);
-    assert_eq!(a, bytes(&opts));
-    let other = bytes(&SimOptions { seed: 2, ..opts });
-    assert_ne!(a, other);
+    for opts in [busy(), realistic()] {
+        let a = bytes(&opts);
+        assert_eq!(a, bytes(&opts));
+        let other = bytes(&SimOptions { seed: 2, ..opts });
+        assert_ne!(a, other);
+    }
+}
+
+#[test]
+fn the_effects_change_the_file_and_only_the_records_they_model() {
+    let plain = claploc_sim::generate(&busy()).unwrap();
+    let camera = claploc_sim::generate(&busy().realistic_camera()).unwrap();
+    let odometry = claploc_sim::generate(&busy().realistic_odometry()).unwrap();
+    // camera effects: no change to the legs; odometry effects: none to the camera
+    assert_eq!(camera.kinematics.len(), plain.kinematics.len());
+    assert!(camera.landmarks != plain.landmarks);
+    assert!(odometry.landmarks == plain.landmarks && odometry.truth == plain.truth);
+    assert!(odometry.imu != plain.imu && odometry.kinematics != plain.kinematics);
+    assert!(odometry.odometry != plain.odometry);
 }
 
 #[test]
 fn stepping_in_real_time_gives_the_file_records() {
-    let opts = busy();
+    stepping_matches_the_file(busy());
+    stepping_matches_the_file(realistic());
+}
+
+fn stepping_matches_the_file(opts: SimOptions) {
     let file = Scenario::from_reader(&bytes(&opts)[..], "mem").unwrap();
     let mut sim = Simulator::new(opts).unwrap();
     let mut records: Vec<Record> = Vec::new();

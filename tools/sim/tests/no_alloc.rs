@@ -8,7 +8,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn stepping_does_not_allocate() {
-    let opts = SimOptions {
+    let busy = SimOptions {
         trajectory: TrajectoryKind::Kidnap,
         duration: Some(60.0),
         outlier_ratio: 1.2,
@@ -18,6 +18,13 @@ fn stepping_does_not_allocate() {
         fall_heading_change: 0.3,
         ..SimOptions::default()
     };
+    // and with every real-robot effect on (latency queue, slip, robots, ...)
+    for opts in [busy.clone(), busy.realistic()] {
+        stepping_allocates_nothing(opts);
+    }
+}
+
+fn stepping_allocates_nothing(opts: SimOptions) {
     let mut sim = Simulator::new(opts).unwrap();
     let mut records = 0u64;
     let mut count = |_: &scenario::Record| records += 1;

@@ -92,6 +92,24 @@ fn noiseless_imu_integrates_onto_the_truth() {
 }
 
 #[test]
+fn a_swaying_torso_integrates_onto_the_truth_too() {
+    for kind in [TrajectoryKind::C, TrajectoryKind::Tour] {
+        let opts = SimOptions {
+            sway_roll: 3f64.to_radians(),
+            sway_pitch: 2f64.to_radians(),
+            ..noiseless(kind)
+        };
+        let s = claploc_sim::generate(&opts).unwrap();
+        let (pos, yaw, _, _) = integrate(&s, opts.body_height);
+        assert!(pos < 1e-6, "{kind:?}: position error {pos} m");
+        assert!(yaw < 1e-8, "{kind:?}: heading error {yaw} rad");
+        // the gyro sees the sway: roll rate while walking
+        let roll_rate = s.imu.iter().map(|i| i.gyro[0].abs()).fold(0.0, f64::max);
+        assert!(roll_rate > 0.1, "{kind:?}: no roll rate ({roll_rate})");
+    }
+}
+
+#[test]
 fn a_fall_without_slip_integrates_too_and_tilts_beyond_60_degrees() {
     let opts = SimOptions {
         fall_at: Some(15.0),
