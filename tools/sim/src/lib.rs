@@ -31,7 +31,8 @@
 //!
 //! Leg kinematics (500 Hz, the IMU's timestamps): two feet alternate stance
 //! with double support; a stance foot is fixed at a world point `d` and
-//! reported as `R_k^T (d - p_k)`, exactly. A swing foot has `contact: false`.
+//! reported as `R_k^T (d - p_k)`, exactly (unless it slips, below). A swing
+//! foot has `contact: false`.
 //!
 //! Unfelt motion (a kidnap, a slip while lying after a fall) is a world
 //! transform applied between two ticks while the robot is at rest: IMU,
@@ -48,6 +49,23 @@
 //! detections of [`SimOptions::outlier_ratio`] are appended after it, as in
 //! the paper's robustness test: the ratio times the frame's kept detections
 //! of our field (stochastically rounded, so the long-run mean is exact).
+//!
+//! # Real-robot effects
+//!
+//! Off by default, each its own option (docs/simulator-effects.md has the
+//! models, their equations and where the `--realistic` magnitudes come
+//! from): stance-foot slip ([`SimOptions::slip_random`],
+//! [`SimOptions::slip_backward`]: the foot slides in the world, the truth and
+//! the IMU do not move), leg scale ([`SimOptions::kinematics_scale_error`]),
+//! gyro scale ([`SimOptions::gyro_scale_error`]) and bias random walk
+//! boosted after impacts and while warming up ([`SimOptions::gyro_bias_walk`]);
+//! the odometry records carry the same walking errors. Camera: frame latency
+//! ([`SimOptions::frame_latency`]: detections of the exposure, stamped on
+//! arrival), range scale and yaw offset, per-feature Gauss-Markov noise,
+//! torso sway in the attitude with the detector's level ground projection
+//! ([`SimOptions::camera_projection`]), and other robots that hide features
+//! and give false X and T detections ([`SimOptions::other_robots`]).
+//! [`SimOptions::realistic`] turns them all on.
 //!
 //! # Use
 //!

@@ -243,13 +243,25 @@ impl Simulator {
             field_name: self.opts.field.clone(),
             field: self.field,
             initial_pose: self.opts.initial_pose.then_some(self.initial),
-            description: match self.opts.odom_noise {
-                OdometryNoise::Drift if self.opts.odom_scale_error != 0.0 => format!(
-                    "{} (this run's scale error {:+.5})",
-                    self.opts.describe(),
-                    self.odom_scale_error
-                ),
-                _ => self.opts.describe(),
+            description: {
+                let mut d = match self.opts.odom_noise {
+                    OdometryNoise::Drift if self.opts.odom_scale_error != 0.0 => format!(
+                        "{} (this run's scale error {:+.5})",
+                        self.opts.describe(),
+                        self.odom_scale_error
+                    ),
+                    _ => self.opts.describe(),
+                };
+                if let GyroScale::Typical(x) = self.opts.gyro_scale_error {
+                    if x != 0.0 {
+                        let g = self.gyro_scale;
+                        d.push_str(&format!(
+                            " (this run's gyro scale errors {:+.5} {:+.5} {:+.5})",
+                            g[0], g[1], g[2]
+                        ));
+                    }
+                }
+                d
             },
             ignore_types: Vec::new(),
         }
