@@ -8,6 +8,7 @@
 //! them.
 
 use crate::error::Validator;
+use crate::valid::Section;
 use serde::{Deserialize, Serialize};
 
 /// `[inekf]`: noise model, initial uncertainty and guards of the InEKF.
@@ -69,8 +70,8 @@ impl Default for InekfConfig {
     }
 }
 
-impl InekfConfig {
-    pub(crate) fn validate(&self, v: &mut Validator) {
+impl Section for InekfConfig {
+    fn validate(&self, v: &mut Validator) {
         v.non_negative("inekf.gyro_noise", self.gyro_noise);
         v.non_negative("inekf.accel_noise", self.accel_noise);
         v.non_negative("inekf.gyro_bias_walk", self.gyro_bias_walk);
@@ -98,5 +99,80 @@ impl InekfConfig {
         );
         v.count_in_range("inekf.max_feet", self.max_feet, 1, shared_types::MAX_FEET);
         v.in_range("inekf.fall_tilt", self.fall_tilt, 0.0, std::f64::consts::PI);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Valid;
+
+    fn key_of(cfg: InekfConfig) -> String {
+        Valid::new(cfg).unwrap_err().key
+    }
+
+    #[test]
+    fn the_defaults_are_valid() {
+        assert!(Valid::new(InekfConfig::default()).is_ok());
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let d = InekfConfig::default;
+        let cases = [
+            (InekfConfig { max_feet: 0, ..d() }, "inekf.max_feet"),
+            (
+                InekfConfig {
+                    max_feet: shared_types::MAX_FEET + 1,
+                    ..d()
+                },
+                "inekf.max_feet",
+            ),
+            (
+                InekfConfig {
+                    kinematics_std: 0.0,
+                    ..d()
+                },
+                "inekf.kinematics_std",
+            ),
+            (
+                InekfConfig {
+                    gyro_noise: -1e-3,
+                    ..d()
+                },
+                "inekf.gyro_noise",
+            ),
+            (
+                InekfConfig {
+                    accel_noise: f64::NAN,
+                    ..d()
+                },
+                "inekf.accel_noise",
+            ),
+            (
+                InekfConfig {
+                    max_dt_s: 1.5,
+                    ..d()
+                },
+                "inekf.max_dt_s",
+            ),
+            (
+                InekfConfig {
+                    fall_tilt: 4.0,
+                    ..d()
+                },
+                "inekf.fall_tilt",
+            ),
+            (
+                InekfConfig {
+                    initial_accel_bias_std: f64::INFINITY,
+                    ..d()
+                },
+                "inekf.initial_accel_bias_std",
+            ),
+        ];
+        for (cfg, key) in cases {
+            assert_eq!(key_of(cfg), key);
+        }
     }
 }

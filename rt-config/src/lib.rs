@@ -16,6 +16,7 @@ mod inekf;
 mod intake;
 mod localize;
 mod runtime;
+mod valid;
 mod vision;
 
 use serde::{Deserialize, Serialize};
@@ -30,6 +31,7 @@ pub use inekf::InekfConfig;
 pub use intake::{CameraMount, Cidr, IntakeConfig, KeepOrder};
 pub use localize::{LocalizeConfig, StartPrior};
 pub use runtime::{MAX_PREFIX_LEN, RuntimeConfig, ServiceSettings};
+pub use valid::{Section, Valid};
 pub use vision::VisionConfig;
 
 /// The whole configuration.

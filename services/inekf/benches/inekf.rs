@@ -6,11 +6,14 @@
 use claploc_inekf::{FootMeasurement, ImuHold, Inekf, run_scenario};
 use claploc_sim::{SimOptions, TrajectoryKind};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
-use rt_config::InekfConfig;
+use rt_config::{InekfConfig, Valid};
 use std::time::Duration;
 
 fn step_two_feet(c: &mut Criterion) {
-    let mut f = Inekf::new(&InekfConfig::default(), ImuHold::Previous).unwrap();
+    let mut f = Inekf::new(
+        &Valid::new(InekfConfig::default()).unwrap(),
+        ImuHold::Previous,
+    );
     let feet = |k: u64| {
         let s = (k as f64 * 0.01).sin();
         [

@@ -178,7 +178,8 @@ impl Service {
 
 fn run(args: Args) -> Result<(), String> {
     let config = args.service.load()?;
-    let filter = Inekf::new(&config.inekf, ImuHold::Previous).map_err(|e| e.to_string())?;
+    let inekf = rt_config::Valid::new(config.inekf.clone()).map_err(|e| e.to_string())?;
+    let filter = Inekf::new(&inekf, ImuHold::Previous);
     let rt = Runtime::new(NAME, &config.runtime)
         .map_err(|e| e.to_string())?
         .with_period(PERIOD);

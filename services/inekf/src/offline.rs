@@ -4,7 +4,7 @@
 use crate::filter::{FootMeasurement, ImuHold, Inekf};
 use crate::reject::RejectCounters;
 use claploc_geometry::Pose;
-use rt_config::{ConfigError, InekfConfig};
+use rt_config::{ConfigError, InekfConfig, Valid};
 use scenario::{Scenario, TimedPose};
 
 /// What a run over a scenario did.
@@ -35,7 +35,7 @@ pub fn run_scenario(
     initial: Option<&Pose>,
     mut on_imu: impl FnMut(f64, &Inekf),
 ) -> Result<RunSummary, ConfigError> {
-    let mut filter = Inekf::new(cfg, hold)?;
+    let mut filter = Inekf::new(&Valid::new(cfg.clone())?, hold);
     if let Some(pose) = initial {
         filter.reset(pose);
     }

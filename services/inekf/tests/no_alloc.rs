@@ -4,7 +4,7 @@
 
 use claploc_alloc_count::{CountingAllocator, allocations_in};
 use claploc_inekf::{FootMeasurement, ImuHold, Inekf};
-use rt_config::InekfConfig;
+use rt_config::{InekfConfig, Valid};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -51,7 +51,10 @@ fn step(f: &mut Inekf, k: usize) -> f64 {
 
 #[test]
 fn steps_do_not_allocate() {
-    let mut f = Inekf::new(&InekfConfig::default(), ImuHold::Previous).unwrap();
+    let mut f = Inekf::new(
+        &Valid::new(InekfConfig::default()).unwrap(),
+        ImuHold::Previous,
+    );
     let mut sink = 0.0;
     for k in 0..500 {
         sink += step(&mut f, k);

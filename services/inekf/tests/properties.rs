@@ -6,7 +6,7 @@
 use claploc_inekf::{FootMeasurement, ImuHold, Inekf};
 use nalgebra::{DMatrix, Matrix3};
 use proptest::prelude::*;
-use rt_config::InekfConfig;
+use rt_config::{InekfConfig, Valid};
 
 /// `(id, contact, pos, cov)` of one foot.
 type FootSpec = (u8, bool, [f64; 3], Option<[f64; 3]>);
@@ -83,7 +83,7 @@ proptest! {
     #[test]
     fn invariants_hold_after_any_sequence(ops in proptest::collection::vec(op(), 1..120)) {
         let cfg = InekfConfig::default();
-        let mut f = Inekf::new(&cfg, ImuHold::Previous).unwrap();
+        let mut f = Inekf::new(&Valid::new(cfg).unwrap(), ImuHold::Previous);
         let mut t = 0.0;
         f.imu(t, [0.0; 3], [0.0, 0.0, 9.81]).unwrap();
         for op in ops {

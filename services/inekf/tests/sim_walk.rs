@@ -8,7 +8,7 @@
 use claploc_inekf::{FootMeasurement, ImuHold, Inekf};
 use claploc_sim::{SimOptions, Simulator, TrajectoryKind, TrueState};
 use nalgebra::{Matrix3, Vector3};
-use rt_config::InekfConfig;
+use rt_config::{InekfConfig, Valid};
 use scenario::Record;
 
 const DURATION: f64 = 60.0;
@@ -52,7 +52,10 @@ fn wrap(a: f64) -> f64 {
 /// exact zero-order-hold model (claploc-sim's docs).
 fn run(opts: SimOptions) -> Errors {
     let mut sim = Simulator::new(opts).unwrap();
-    let mut f = Inekf::new(&InekfConfig::default(), ImuHold::Previous).unwrap();
+    let mut f = Inekf::new(
+        &Valid::new(InekfConfig::default()).unwrap(),
+        ImuHold::Previous,
+    );
     let s0 = sim.true_state();
     f.reset_state(&mat(&s0.r), &Vector3::from(s0.v), &Vector3::from(s0.p))
         .unwrap();

@@ -1,0 +1,45 @@
+//! The filter's noise model and guards, taken from a validated `[inekf]`
+//! section (its bounds are rt-config's, checked once there).
+
+use rt_config::{InekfConfig, Valid};
+
+/// Variances and guards as the steps use them.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NoiseModel {
+    pub(super) gyro_var: f64,
+    pub(super) accel_var: f64,
+    pub(super) gyro_bias_var: f64,
+    pub(super) accel_bias_var: f64,
+    pub(super) contact_var: f64,
+    pub(super) kinematics_var: f64,
+    /// Orientation, velocity, position, gyro bias, accelerometer bias.
+    pub(super) initial_var: [f64; 5],
+    pub(super) max_dt: f64,
+    pub(super) max_feet: usize,
+    pub(super) cos_fall_tilt: f64,
+}
+
+impl NoiseModel {
+    /// The standard deviations of `cfg` squared.
+    pub(super) fn new(cfg: &Valid<InekfConfig>) -> Self {
+        let sq = |x: f64| x * x;
+        Self {
+            gyro_var: sq(cfg.gyro_noise),
+            accel_var: sq(cfg.accel_noise),
+            gyro_bias_var: sq(cfg.gyro_bias_walk),
+            accel_bias_var: sq(cfg.accel_bias_walk),
+            contact_var: sq(cfg.contact_noise),
+            kinematics_var: sq(cfg.kinematics_std),
+            initial_var: [
+                sq(cfg.initial_orientation_std),
+                sq(cfg.initial_velocity_std),
+                sq(cfg.initial_position_std),
+                sq(cfg.initial_gyro_bias_std),
+                sq(cfg.initial_accel_bias_std),
+            ],
+            max_dt: cfg.max_dt_s,
+            max_feet: cfg.max_feet,
+            cos_fall_tilt: cfg.fall_tilt.cos(),
+        }
+    }
+}
