@@ -1,8 +1,10 @@
-//! Planar geometry shared by every algorithm: poses in SE(2), angle wrapping,
-//! the weighted circular mean and the combined pose metric of the clustering.
+//! Geometry shared by every algorithm: poses in SE(2), angle wrapping,
+//! the weighted circular mean and the combined pose metric of the clustering,
+//! and the rotations of SO(3) ([`so3`]).
 #![warn(missing_docs)]
 
 mod history;
+pub mod so3;
 
 pub use history::PoseHistory;
 

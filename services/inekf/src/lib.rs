@@ -21,7 +21,8 @@
 pub mod filter;
 pub mod offline;
 mod reject;
-pub mod so3;
+/// SO(3), shared with the simulator: [`claploc_geometry::so3`].
+pub use claploc_geometry::so3;
 
 pub use filter::{
     CAPACITY, DIM, FootMeasurement, GRAVITY, ImuHold, ImuStep, Inekf, KinematicsStep,

@@ -1,10 +1,15 @@
-//! SO(3) exponential and its integrals (the Gamma functions of the paper).
+//! SO(3): the exponential and its integrals (the Gamma functions of the
+//! InEKF paper), the logarithm, and the few rotation helpers the simulator's
+//! motion model and the filter share. [`array`] is the same maths on plain
+//! row-major `[[f64; 3]; 3]` arrays.
 //!
 //! `Gamma_m(phi) = sum_n [phi]x^n / (n + m)!`: `Gamma_0` is the exponential
 //! (Rodrigues' formula), `Gamma_1` its left Jacobian (the integral of the
 //! rotation over the step), `Gamma_2` the double integral. Closed forms cancel
 //! catastrophically for small angles, so below [`SERIES_BELOW`] rad the
 //! coefficients come from their Taylor series.
+
+pub mod array;
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -82,6 +87,72 @@ pub fn renormalize(r: &Matrix3<f64>) -> Matrix3<f64> {
     r * (Matrix3::identity() * 3.0 - r.transpose() * r) * 0.5
 }
 
+/// `Gamma_2(phi)`, the double integral of the rotation: a constant body rate
+/// `phi / dt` and specific force `f` held over `dt` move the position by
+/// `R Gamma_2(phi) f dt^2` (plus `v dt + g dt^2 / 2`).
+pub fn gamma2(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let (_, _, c, e) = coefficients(phi.norm());
+    let k = skew(phi);
+    Matrix3::identity() * 0.5 + k * c + k * k * e
+}
+
+/// `Gamma_1(phi)^-1`, the inverse of the left Jacobian: `I - K / 2 + h K^2`
+/// with `K = [phi]x`, `t = |phi| < 2 pi` and `h = (1 - (t/2) cot(t/2)) / t^2`.
+pub fn gamma1_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let t2 = phi.norm_squared();
+    let t = t2.sqrt();
+    let h = if t < SERIES_BELOW {
+        let (t4, t6, t8) = (t2 * t2, t2 * t2 * t2, t2 * t2 * t2 * t2);
+        // (x/2) cot(x/2) = sum_n (-1)^n B_2n x^2n / (2n)!
+        1.0 / 12.0 + t2 / 720.0 + t4 / 30_240.0 + t6 / 1_209_600.0 + t8 / 47_900_160.0
+    } else {
+        let half = 0.5 * t;
+        (1.0 - half * half.cos() / half.sin()) / t2
+    };
+    let k = skew(phi);
+    Matrix3::identity() - k * 0.5 + k * k * h
+}
+
+/// The logarithm, inverse of [`exp`] for rotations by less than pi.
+pub fn log(r: &Matrix3<f64>) -> Vector3<f64> {
+    let c = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    let v = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    );
+    let s = v.norm() / 2.0;
+    let th = s.atan2(c);
+    let f = if th < 1e-4 {
+        0.5 + th * th / 12.0
+    } else {
+        th / (2.0 * s)
+    };
+    v * f
+}
+
+/// Rotation about z by `a` rad.
+pub fn rot_z(a: f64) -> Matrix3<f64> {
+    let (s, c) = a.sin_cos();
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// Rotation about y by `a` rad (positive tips the x axis down).
+pub fn rot_y(a: f64) -> Matrix3<f64> {
+    let (s, c) = a.sin_cos();
+    Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
+}
+
+/// Yaw (z-y-x Euler angle): heading of the body x axis on the ground plane.
+pub fn yaw(r: &Matrix3<f64>) -> f64 {
+    r[(1, 0)].atan2(r[(0, 0)])
+}
+
+/// Tilt: angle between the body z axis and the world z axis, rad.
+pub fn tilt(r: &Matrix3<f64>) -> f64 {
+    r[(2, 2)].clamp(-1.0, 1.0).acos()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,5 +201,45 @@ mod tests {
         let r = exp(&Vector3::new(0.3, 0.2, 0.1)) * (1.0 + 1e-9);
         let n = renormalize(&r);
         assert!((n.transpose() * n - Matrix3::identity()).amax() < 1e-16 * 10.0);
+    }
+
+    #[test]
+    fn gamma2_and_the_inverse_left_jacobian_on_both_sides_of_the_switch() {
+        for theta in [
+            0.0, 1e-9, 1e-4, 0.02, 0.099_999, 0.1, 0.100_001, 0.7, 2.0, 3.1, 5.0,
+        ] {
+            let phi = Vector3::new(0.3, -0.5, 0.8).normalize() * theta;
+            let err = (gamma2(&phi) - series(&phi, 2)).amax();
+            assert!(err < 1e-13, "Gamma_2 at {theta}: error {err}");
+            assert_eq!(gamma2(&phi), gammas(&phi).2);
+            let product = series(&phi, 1) * gamma1_inverse(&phi);
+            let err = (product - Matrix3::identity()).amax();
+            assert!(err < 1e-12, "Gamma_1^-1 at {theta}: error {err}");
+        }
+    }
+
+    #[test]
+    fn log_inverts_exp() {
+        for w in [
+            [0.0, 0.0, 0.0],
+            [1e-9, -2e-9, 3e-9],
+            [1e-5, 0.0, -2e-5],
+            [0.3, -0.2, 0.1],
+            [0.0, 0.0, 2.5],
+            [-1.0, 1.2, 0.4],
+        ] {
+            let w = Vector3::from(w);
+            let err = (log(&exp(&w)) - w).amax();
+            assert!(err < 1e-12, "{w:?}: error {err}");
+        }
+    }
+
+    #[test]
+    fn exp_matches_the_axis_rotations() {
+        assert!((exp(&Vector3::new(0.0, 0.0, 0.7)) - rot_z(0.7)).amax() < 1e-15);
+        assert!((exp(&Vector3::new(0.0, -0.4, 0.0)) - rot_y(-0.4)).amax() < 1e-15);
+        let r = rot_z(1.0) * rot_y(0.5);
+        assert!((yaw(&r) - 1.0).abs() < 1e-15);
+        assert!((tilt(&r) - 0.5).abs() < 1e-12);
     }
 }
