@@ -27,6 +27,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 pub mod names;
+pub mod reject;
 
 /// Capacity of [`LandmarkFrame::landmarks`].
 pub const MAX_LANDMARKS: usize = 32;

@@ -48,7 +48,7 @@ fn health_is_published_on_its_own_timer() {
         };
         let rt = Runtime::new("fusion", &config).unwrap();
         let health = rt.subscriber(&topics::HEALTH).unwrap();
-        rt.reject(2);
+        rt.reject(2usize);
         let mut reports = Vec::new();
         rt.run(&[&health], None, |_| {
             health.drain(|h| reports.push(*h)).unwrap();

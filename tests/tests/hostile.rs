@@ -14,7 +14,7 @@
 use claploc_integration_tests::{TestPrefix, workspace_binary};
 use claploc_runtime::{Runtime, topics};
 use intake::FrameValidator;
-use intake::reason;
+use intake::Reason;
 use intake::udp::{DatagramDecoder, admit, encode_binary};
 use rt_config::{Config, IntakeConfig};
 use shared_types::{Health, Landmark, LandmarkFrame};
@@ -51,182 +51,182 @@ fn observations(n: usize) -> String {
 }
 
 /// Datagrams the decoder must reject, with the code each is counted under.
-fn hostile_datagrams() -> Vec<(&'static str, Vec<u8>, usize)> {
+fn hostile_datagrams() -> Vec<(&'static str, Vec<u8>, Reason)> {
     let j = |s: &str| s.as_bytes().to_vec();
     vec![
-        ("empty", vec![], reason::UDP_MALFORMED),
+        ("empty", vec![], Reason::UdpMalformed),
         (
             "garbage",
             vec![0xff, 0xfe, 0x00, 0x12],
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
-        ("plain text", j("hello robot"), reason::UDP_MALFORMED),
+        ("plain text", j("hello robot"), Reason::UdpMalformed),
         (
             "truncated JSON",
             j(r#"{"camera_t":1,"observations":["#),
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
-        ("JSON array", j("[1,2,3]"), reason::UDP_MALFORMED),
-        ("JSON string", j(r#""landmarks""#), reason::UDP_MALFORMED),
+        ("JSON array", j("[1,2,3]"), Reason::UdpMalformed),
+        ("JSON string", j(r#""landmarks""#), Reason::UdpMalformed),
         (
             "NaN literal",
             j(r#"{"camera_t":NaN,"observations":[]}"#),
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
         (
             "huge number",
             j(r#"{"camera_t":1e400,"observations":[]}"#),
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
         (
             "missing camera_t",
             j(r#"{"observations":[]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "missing observations",
             j(r#"{"camera_t":1}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "camera_t a string",
             j(r#"{"camera_t":"now","observations":[]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "camera_t negative",
             j(r#"{"camera_t":-0.1,"observations":[]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "camera_t too large",
             j(r#"{"camera_t":1e12,"observations":[]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "wrong type",
             j(r#"{"type":"odometry","camera_t":1,"observations":[]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "observations an object",
             j(r#"{"camera_t":1,"observations":{"label":"L"}}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "observation a number",
             j(r#"{"camera_t":1,"observations":[7]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "label missing",
             j(r#"{"camera_t":1,"observations":[{"x":1,"y":1}]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "label a number",
             j(r#"{"camera_t":1,"observations":[{"label":0,"x":1,"y":1}]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "x missing",
             j(r#"{"camera_t":1,"observations":[{"label":"L","y":1}]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "y a bool",
             j(r#"{"camera_t":1,"observations":[{"label":"L","x":1,"y":true}]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "confidence 2",
             j(r#"{"camera_t":1,"observations":[{"label":"L","x":1,"y":1,"confidence":2}]}"#),
-            reason::CONFIDENCE_OUT_OF_RANGE,
+            Reason::ConfidenceOutOfRange,
         ),
         (
             "confidence negative",
             j(r#"{"camera_t":1,"observations":[{"label":"L","x":1,"y":1,"confidence":-1}]}"#),
-            reason::CONFIDENCE_OUT_OF_RANGE,
+            Reason::ConfidenceOutOfRange,
         ),
         (
             "point behind the camera",
             j(r#"{"camera_t":1,"observations":[{"label":"G","p":[0,0,-2]}]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "point of 2 numbers",
             j(r#"{"camera_t":1,"observations":[{"label":"G","p":[0,2]}]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "head yaw out of range",
             j(r#"{"camera_t":1,"head_yaw":7,"observations":[]}"#),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "33 observations",
             observations(33).into_bytes(),
-            reason::COUNT_OVER_CAPACITY,
+            Reason::CountOverCapacity,
         ),
         (
             "binary: header only, cut",
             binary(|b| b.truncate(12)),
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
         (
             "binary: version 9",
             binary(|b| b[4] = 9),
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
         (
             "binary: reserved set",
             binary(|b| b[5] = 0x80),
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
         (
             "binary: count says 3",
             binary(|b| b[6] = 3),
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
         (
             "binary: trailing byte",
             binary(|b| b.push(0)),
-            reason::UDP_MALFORMED,
+            Reason::UdpMalformed,
         ),
         (
             "binary: count 1000",
             binary(|b| b[6..8].copy_from_slice(&1000u16.to_le_bytes())),
-            reason::COUNT_OVER_CAPACITY,
+            Reason::CountOverCapacity,
         ),
         (
             "binary: camera_t NaN",
             binary(|b| b[8..16].copy_from_slice(&f64::NAN.to_le_bytes())),
-            reason::NON_FINITE,
+            Reason::NonFinite,
         ),
         (
             "binary: camera_t negative",
             binary(|b| b[8..16].copy_from_slice(&(-5.0f64).to_le_bytes())),
-            reason::BAD_RECORD,
+            Reason::BadRecord,
         ),
         (
             "binary: confidence NaN",
             binary(|b| b[17..21].copy_from_slice(&f32::NAN.to_le_bytes())),
-            reason::NON_FINITE,
+            Reason::NonFinite,
         ),
         (
             "binary: confidence 7",
             binary(|b| b[38..42].copy_from_slice(&7.0f32.to_le_bytes())),
-            reason::CONFIDENCE_OUT_OF_RANGE,
+            Reason::ConfidenceOutOfRange,
         ),
         (
             "binary: x infinite",
             binary(|b| b[21..29].copy_from_slice(&f64::INFINITY.to_le_bytes())),
-            reason::NON_FINITE,
+            Reason::NonFinite,
         ),
         (
             "binary: y NaN",
             binary(|b| b[50..58].copy_from_slice(&f64::NAN.to_le_bytes())),
-            reason::NON_FINITE,
+            Reason::NonFinite,
         ),
     ]
 }
@@ -239,12 +239,9 @@ fn hostile_datagrams_are_rejected_with_their_reason() {
         match decoder.decode(bytes) {
             Ok(d) => panic!("{name}: accepted as {d:?}"),
             Err(e) => assert_eq!(
-                e.code,
-                *code,
-                "{name}: counted as {} ({}), expected {}",
-                reason::NAMES[e.code],
-                e.detail,
-                reason::NAMES[*code]
+                e.reason, *code,
+                "{name}: counted as {} ({}), expected {code}",
+                e.reason, e.detail,
             ),
         }
     }
@@ -261,7 +258,7 @@ fn datagrams_with_unknown_labels_lose_only_those_detections() {
         ("binary label 200", binary(|b| b[16] = 200)),
     ] {
         let d = decoder.decode(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!(d.dropped[reason::UNKNOWN_LABEL], 1, "{name}");
+        assert_eq!(d.dropped[Reason::UnknownLabel.code()], 1, "{name}");
         assert_eq!(d.frame.count, 1, "{name}");
     }
 }
@@ -273,15 +270,15 @@ fn senders_outside_the_allow_list_and_oversize_datagrams_are_dropped() {
         ..IntakeConfig::default()
     };
     let allow = c.allow_list();
-    let cases: &[(&str, usize, Result<(), usize>)] = &[
+    let cases: &[(&str, usize, Result<(), Reason>)] = &[
         ("192.168.10.20", 100, Ok(())),
         ("10.0.0.7", 100, Ok(())),
-        ("192.168.11.20", 100, Err(reason::UDP_NOT_ALLOWED)),
-        ("10.0.0.8", 100, Err(reason::UDP_NOT_ALLOWED)),
-        ("127.0.0.1", 100, Err(reason::UDP_NOT_ALLOWED)),
+        ("192.168.11.20", 100, Err(Reason::UdpNotAllowed)),
+        ("10.0.0.8", 100, Err(Reason::UdpNotAllowed)),
+        ("127.0.0.1", 100, Err(Reason::UdpNotAllowed)),
         ("::ffff:10.0.0.7", 100, Ok(())),
-        ("fe80::1", 100, Err(reason::UDP_NOT_ALLOWED)),
-        ("10.0.0.7", 8193, Err(reason::UDP_OVERSIZE)),
+        ("fe80::1", 100, Err(Reason::UdpNotAllowed)),
+        ("10.0.0.7", 8193, Err(Reason::UdpOversize)),
     ];
     for (ip, len, want) in cases {
         let ip: IpAddr = ip.parse().unwrap();
@@ -311,7 +308,7 @@ fn good() -> [Landmark; 2] {
 /// Frames a buggy vision process could publish into `claploc/detections`,
 /// each after an accepted frame at stamp 1 s, host time 1 s, arriving at
 /// host time 1.02 s.
-fn hostile_frames() -> Vec<(&'static str, LandmarkFrame, usize)> {
+fn hostile_frames() -> Vec<(&'static str, LandmarkFrame, Reason)> {
     let t = 1_020 * MS;
     let edit = |f: &dyn Fn(&mut LandmarkFrame)| {
         let mut x = frame(t, &good());
@@ -322,57 +319,57 @@ fn hostile_frames() -> Vec<(&'static str, LandmarkFrame, usize)> {
         (
             "count 1000",
             edit(&|f| f.count = 1000),
-            reason::COUNT_OVER_CAPACITY,
+            Reason::CountOverCapacity,
         ),
         (
             "count u32::MAX",
             edit(&|f| f.count = u32::MAX),
-            reason::COUNT_OVER_CAPACITY,
+            Reason::CountOverCapacity,
         ),
         (
             "count 33",
             edit(&|f| f.count = 33),
-            reason::COUNT_OVER_CAPACITY,
+            Reason::CountOverCapacity,
         ),
         (
             "x NaN",
             edit(&|f| f.landmarks[0].x = f64::NAN),
-            reason::NON_FINITE,
+            Reason::NonFinite,
         ),
         (
             "y -inf",
             edit(&|f| f.landmarks[1].y = f64::NEG_INFINITY),
-            reason::NON_FINITE,
+            Reason::NonFinite,
         ),
         (
             "confidence NaN",
             edit(&|f| f.landmarks[0].confidence = f32::NAN),
-            reason::NON_FINITE,
+            Reason::NonFinite,
         ),
         (
             "confidence 3",
             edit(&|f| f.landmarks[1].confidence = 3.0),
-            reason::CONFIDENCE_OUT_OF_RANGE,
+            Reason::ConfidenceOutOfRange,
         ),
         (
             "confidence negative",
             edit(&|f| f.landmarks[1].confidence = -0.5),
-            reason::CONFIDENCE_OUT_OF_RANGE,
+            Reason::ConfidenceOutOfRange,
         ),
         (
             "stamp backwards",
             frame(900 * MS, &good()),
-            reason::TIMESTAMP_BACKWARDS,
+            Reason::TimestampBackwards,
         ),
         (
             "stamp repeated",
             frame(1_000 * MS, &good()),
-            reason::TIMESTAMP_DUPLICATE,
+            Reason::TimestampDuplicate,
         ),
         (
             "stamp 10 s ahead",
             frame(11_000 * MS, &good()),
-            reason::TIMESTAMP_FUTURE,
+            Reason::TimestampFuture,
         ),
     ]
 }
@@ -410,8 +407,8 @@ fn hostile_frames_in_shared_memory_are_rejected_with_their_reason() {
             &mut out,
         )
         .unwrap();
-    assert_eq!(a.dropped[reason::UNKNOWN_LABEL], 1);
-    assert_eq!(a.dropped[reason::BEYOND_RANGE], 1);
+    assert_eq!(a.dropped[Reason::UnknownLabel.code()], 1);
+    assert_eq!(a.dropped[Reason::BeyondRange.code()], 1);
     assert_eq!(out.count, 1);
 }
 
@@ -650,14 +647,14 @@ fn a_running_intake_counts_hostile_datagrams_and_frames_and_keeps_publishing() {
         send(&encode_binary(1.05, &[lm(3, 0.9, 4.0, 0.5)]));
 
         let mut want = [0u64; shared_types::MAX_REJECT_REASONS];
-        want[reason::UDP_MALFORMED] = 2;
-        want[reason::UDP_OVERSIZE] = 1;
-        want[reason::BAD_RECORD] = 1;
-        want[reason::NON_FINITE] = 2;
-        want[reason::TIMESTAMP_BACKWARDS] = 2;
-        want[reason::TIMESTAMP_FUTURE] = 1;
-        want[reason::COUNT_OVER_CAPACITY] = 2;
-        want[reason::UDP_NOT_ALLOWED] = 1;
+        want[Reason::UdpMalformed.code()] = 2;
+        want[Reason::UdpOversize.code()] = 1;
+        want[Reason::BadRecord.code()] = 1;
+        want[Reason::NonFinite.code()] = 2;
+        want[Reason::TimestampBackwards.code()] = 2;
+        want[Reason::TimestampFuture.code()] = 1;
+        want[Reason::CountOverCapacity.code()] = 2;
+        want[Reason::UdpNotAllowed.code()] = 1;
         let h = newest(&|h| h.rejected == want);
         assert_eq!(h.rejected, want);
 

@@ -431,7 +431,7 @@ fn frame(stamp_ns: u64, landmarks: &[Landmark]) -> LandmarkFrame {
 #[test]
 fn corrupt_frames_and_samples_from_a_foreign_publisher_are_rejected_and_counted() {
     use claploc_inekf::RejectReason;
-    use intake::reason;
+    use intake::Reason;
     let _serial = serial();
     let prefix = TestPrefix::new("hostile");
     {
@@ -524,9 +524,9 @@ fn corrupt_frames_and_samples_from_a_foreign_publisher_are_rejected_and_counted(
             let r = &h.rejected;
             match h.service_name() {
                 "intake" => {
-                    r[reason::COUNT_OVER_CAPACITY] >= 1
-                        && r[reason::NON_FINITE] >= 1
-                        && r[reason::TIMESTAMP_BACKWARDS] >= 1
+                    r[Reason::CountOverCapacity.code()] >= 1
+                        && r[Reason::NonFinite.code()] >= 1
+                        && r[Reason::TimestampBackwards.code()] >= 1
                 }
                 "inekf" => {
                     r[RejectReason::ImuNonFinite.code()] >= 1
@@ -537,9 +537,9 @@ fn corrupt_frames_and_samples_from_a_foreign_publisher_are_rejected_and_counted(
         });
         let intake_rejected = reports["intake"].rejected;
         assert_eq!(
-            intake_rejected[reason::COUNT_OVER_CAPACITY]
-                + intake_rejected[reason::NON_FINITE]
-                + intake_rejected[reason::TIMESTAMP_BACKWARDS],
+            intake_rejected[Reason::CountOverCapacity.code()]
+                + intake_rejected[Reason::NonFinite.code()]
+                + intake_rejected[Reason::TimestampBackwards.code()],
             3,
             "{intake_rejected:?}"
         );
@@ -693,7 +693,7 @@ fn intake_plays_json_lines_from_stdin_and_counts_the_bad_ones() {
         assert_eq!(frames[1].landmarks()[0].confidence, 0.7);
         assert_eq!(frames[2].count, 0);
         wait_for_health(&health, &mut services, &["intake"], |h| {
-            h.rejected[intake::reason::BAD_RECORD] == 2
+            h.rejected[intake::Reason::BadRecord.code()] == 2
         });
         let gone = services.exited();
         assert!(gone.is_empty(), "{gone:?}");
@@ -786,7 +786,7 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
         pose_sub.drain(|p| poses.push(*p)).unwrap();
         // the backlog of a stall is a burst of kinematics and IMU samples:
         // the kinematics must wait for their IMU samples, none dropped
-        // (inekf's reason code after the filter's own: the held queue was full)
+        // (inekf's HeldQueueFull: the held queue was full)
         let inekf = wait_for_health(&health, &mut services, &["inekf"], |h| h.cycles > 0);
         let gone = services.exited();
         assert!(gone.is_empty(), "services exited during the run: {gone:?}");
@@ -841,10 +841,9 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
         );
     }
     // the backlog of a stall is a burst of kinematics and IMU samples: the
-    // kinematics wait for their IMU samples, none is dropped (inekf's
-    // reason code after the filter's own: the held queue was full), and no
-    // IMU sample is lost (a gap)
-    let held_dropped = claploc_inekf::RejectReason::COUNT;
+    // kinematics wait for their IMU samples, none is dropped (the held
+    // queue was full), and no IMU sample is lost (a gap)
+    let held_dropped = claploc_inekf::RejectReason::HeldQueueFull.code();
     let gaps = claploc_inekf::RejectReason::ImuGap.code();
     assert_eq!(
         (inekf_rejected[held_dropped], inekf_rejected[gaps]),

@@ -14,8 +14,8 @@
 //! held (up to [`HELD_KINEMATICS`]) and applied right after it; one that
 //! arrives after it is applied at once (the next odometry shows it).
 //!
-//! `Health::rejected` codes: the filter's [`RejectReason`] codes (0-12),
-//! then [`HELD_QUEUE_FULL`] and [`SOURCE_RESTARTED`]. Exits 0 on
+//! `Health::rejected` codes: the [`RejectReason`] codes (the filter's, then
+//! the service's `HeldQueueFull` and `SourceRestarted`). Exits 0 on
 //! SIGINT/SIGTERM, 2 with a one-line message when it cannot start.
 
 use clap::Parser;
@@ -36,14 +36,6 @@ const PERIOD: Duration = Duration::from_millis(2);
 /// drained before the first IMU sample of the backlog is stepped; a queue of
 /// 16 dropped the stall's contact corrections (642 after a 0.4 s stall).
 const HELD_KINEMATICS: usize = topics::KINEMATICS.qos.subscriber_buffer;
-/// Reason code: a held kinematics message was dropped (the queue was full:
-/// no IMU sample of its time arrived).
-const HELD_QUEUE_FULL: usize = RejectReason::COUNT;
-/// Reason code: this many IMU samples in a row were older than the filter's
-/// time, so the source restarted its clock; the filter keeps its state and
-/// re-anchors the integration on the new time base (see
-/// [`RESYNC_AFTER_SAMPLES`]).
-const SOURCE_RESTARTED: usize = RejectReason::COUNT + 1;
 /// IMU samples in a row going backwards before the source counts as
 /// restarted (0.1 s at 500 Hz; a single stray old sample is only rejected).
 const RESYNC_AFTER_SAMPLES: u32 = 50;
@@ -81,13 +73,13 @@ struct Service {
 impl Service {
     fn count(rt: &Runtime, r: Result<impl Sized, RejectReason>) {
         if let Err(r) = r {
-            rt.reject(r.code());
+            rt.reject(r);
         }
     }
 
     fn kinematics(&mut self, rt: &Runtime, msg: &shared_types::LegKinematics) {
         if msg.count as usize > MAX_FEET {
-            rt.reject(RejectReason::TooManyFeet.code());
+            rt.reject(RejectReason::TooManyFeet);
             return;
         }
         let mut k = HeldKinematics {
@@ -99,7 +91,7 @@ impl Service {
             match FootMeasurement::from_message(src) {
                 Ok(f) => *dst = f,
                 Err(r) => {
-                    rt.reject(r.code());
+                    rt.reject(r);
                     return;
                 }
             }
@@ -111,7 +103,7 @@ impl Service {
         if self.n_held == HELD_KINEMATICS {
             self.held.copy_within(1.., 0);
             self.n_held -= 1;
-            rt.reject(HELD_QUEUE_FULL);
+            rt.reject(RejectReason::HeldQueueFull);
         }
         self.held[self.n_held] = k;
         self.n_held += 1;
@@ -140,9 +132,9 @@ impl Service {
             Ok(_) => {}
             // not integrated, but the integration restarts at this sample:
             // the state is still valid at the sample's time
-            Err(RejectReason::ImuGap) => rt.reject(RejectReason::ImuGap.code()),
+            Err(RejectReason::ImuGap) => rt.reject(RejectReason::ImuGap),
             Err(RejectReason::ImuOutOfOrder) => {
-                rt.reject(RejectReason::ImuOutOfOrder.code());
+                rt.reject(RejectReason::ImuOutOfOrder);
                 self.backwards_in_row += 1;
                 if self.backwards_in_row < RESYNC_AFTER_SAMPLES {
                     return false;
@@ -153,13 +145,13 @@ impl Service {
                     *self.filter.position(),
                 );
                 Self::count(rt, self.filter.reset_state(&r, &v, &p));
-                rt.reject(SOURCE_RESTARTED);
+                rt.reject(RejectReason::SourceRestarted);
                 self.n_held = 0;
                 self.reinitialised = true;
                 Self::count(rt, self.filter.imu(t, s.gyro, s.accel));
             }
             Err(r) => {
-                rt.reject(r.code());
+                rt.reject(r);
                 return false;
             }
         }

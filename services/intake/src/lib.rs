@@ -7,7 +7,7 @@
 //! cap keeps the closest (or the most confident) detections, and the
 //! published frame lists them closest first. A [`RateLimiter`] then thins
 //! floods above `intake.max_rate_hz` (the newest frame wins). Each rejection
-//! is counted under a [`reason`] code, the index into the intake's
+//! is counted under a [`Reason`] code, the index into the intake's
 //! `Health::rejected`.
 //!
 //! Inputs ("adapters"):
@@ -36,73 +36,54 @@ pub use log::RejectLog;
 pub use rate::{Offer, RateLimiter};
 pub use validate::{Accepted, FrameValidator};
 
-/// Reason codes of the intake's rejections (the `Health::rejected` indices).
-///
-/// Codes 0-5 reject a whole frame, 6 a frame superseded by a newer one,
-/// 7-10 drop single detections from an accepted frame, 11 is the resync of
-/// a restarted source (its frame is accepted), 12 a record an adapter
-/// could not read.
-pub mod reason {
-    /// The frame's `count` exceeds the message capacity (`MAX_LANDMARKS`).
-    pub const COUNT_OVER_CAPACITY: usize = 0;
-    /// A detection with a non-finite position or confidence.
-    pub const NON_FINITE: usize = 1;
-    /// A detection with a confidence outside [0, 1].
-    pub const CONFIDENCE_OUT_OF_RANGE: usize = 2;
-    /// The frame's stamp is older than the previous accepted frame's.
-    pub const TIMESTAMP_BACKWARDS: usize = 3;
-    /// The frame's stamp equals the previous accepted frame's (a resend).
-    pub const TIMESTAMP_DUPLICATE: usize = 4;
-    /// The frame's stamp advanced more than the host clock did since the
-    /// previous accepted frame, plus `intake.max_future_s`.
-    pub const TIMESTAMP_FUTURE: usize = 5;
-    /// A frame replaced by a newer one before it could be published within
-    /// `intake.max_rate_hz` (a flood: the newest wins).
-    pub const RATE_LIMITED: usize = 6;
-    /// A detection with a label code that is not a [`shared_types::Label`].
-    pub const UNKNOWN_LABEL: usize = 7;
-    /// A detection beyond `vision.max_range`.
-    pub const BEYOND_RANGE: usize = 8;
-    /// A detection below `intake.confidence_threshold`.
-    pub const LOW_CONFIDENCE: usize = 9;
-    /// A detection beyond the `clap.max_landmarks` cap (or, from an
-    /// adapter, beyond the message capacity).
-    pub const CAPPED: usize = 10;
-    /// `intake.resync_after` frames in a row were rejected for their
-    /// stamps: the source restarted, its frame is the new time base.
-    pub const SOURCE_RESTARTED: usize = 11;
-    /// An adapter's record the scenario reader refused (bad JSON, a missing
-    /// key, a wrong type, a non-finite number, time going backwards, ...),
-    /// or a UDP datagram with a missing key, a wrong type or an
-    /// out-of-range value.
-    pub const BAD_RECORD: usize = 12;
-    /// A UDP datagram from a sender outside `intake.udp_allow`.
-    pub const UDP_NOT_ALLOWED: usize = 13;
-    /// A UDP datagram longer than `intake.udp_max_datagram`.
-    pub const UDP_OVERSIZE: usize = 14;
-    /// A UDP datagram that is neither JSON nor the binary form (bad magic,
-    /// version or length), or JSON that is not an object.
-    pub const UDP_MALFORMED: usize = 15;
-    /// Number of codes.
-    pub const COUNT: usize = 16;
-    /// The codes' names, by code.
-    pub const NAMES: [&str; COUNT] = [
-        "count_over_capacity",
-        "non_finite",
-        "confidence_out_of_range",
-        "timestamp_backwards",
-        "timestamp_duplicate",
-        "timestamp_future",
-        "rate_limited",
-        "unknown_label",
-        "beyond_range",
-        "low_confidence",
-        "capped",
-        "source_restarted",
-        "bad_record",
-        "udp_not_allowed",
-        "udp_oversize",
-        "udp_malformed",
-    ];
-    const _: () = assert!(COUNT <= shared_types::MAX_REJECT_REASONS);
+shared_types::reject_reasons! {
+    /// Reasons of the intake's rejections: their codes are the `Health::rejected`
+    /// indices, their names the variants' in snake_case.
+    ///
+    /// Codes 0-5 reject a whole frame, 6 a frame superseded by a newer one,
+    /// 7-10 drop single detections from an accepted frame, 11 is the resync of
+    /// a restarted source (its frame is accepted), 12 a record an adapter
+    /// could not read.
+    pub enum Reason {
+        /// The frame's `count` exceeds the message capacity (`MAX_LANDMARKS`).
+        CountOverCapacity,
+        /// A detection with a non-finite position or confidence.
+        NonFinite,
+        /// A detection with a confidence outside [0, 1].
+        ConfidenceOutOfRange,
+        /// The frame's stamp is older than the previous accepted frame's.
+        TimestampBackwards,
+        /// The frame's stamp equals the previous accepted frame's (a resend).
+        TimestampDuplicate,
+        /// The frame's stamp advanced more than the host clock did since the
+        /// previous accepted frame, plus `intake.max_future_s`.
+        TimestampFuture,
+        /// A frame replaced by a newer one before it could be published within
+        /// `intake.max_rate_hz` (a flood: the newest wins).
+        RateLimited,
+        /// A detection with a label code that is not a [`shared_types::Label`].
+        UnknownLabel,
+        /// A detection beyond `vision.max_range`.
+        BeyondRange,
+        /// A detection below `intake.confidence_threshold`.
+        LowConfidence,
+        /// A detection beyond the `clap.max_landmarks` cap (or, from an
+        /// adapter, beyond the message capacity).
+        Capped,
+        /// `intake.resync_after` frames in a row were rejected for their
+        /// stamps: the source restarted, its frame is the new time base.
+        SourceRestarted,
+        /// An adapter's record the scenario reader refused (bad JSON, a missing
+        /// key, a wrong type, a non-finite number, time going backwards, ...),
+        /// or a UDP datagram with a missing key, a wrong type or an
+        /// out-of-range value.
+        BadRecord,
+        /// A UDP datagram from a sender outside `intake.udp_allow`.
+        UdpNotAllowed,
+        /// A UDP datagram longer than `intake.udp_max_datagram`.
+        UdpOversize,
+        /// A UDP datagram that is neither JSON nor the binary form (bad magic,
+        /// version or length), or JSON that is not an object.
+        UdpMalformed,
+    }
 }

@@ -1,6 +1,6 @@
 //! [`RejectLog`]: rejections logged at a limited rate.
 
-use crate::reason;
+use crate::Reason;
 
 /// Decides when a rejection is worth a log line: the first of each reason at
 /// once, then at most one line per reason per interval, with the count since
@@ -8,8 +8,8 @@ use crate::reason;
 #[derive(Debug, Clone)]
 pub struct RejectLog {
     interval_ns: u64,
-    last_line_ns: [Option<u64>; reason::COUNT],
-    unlogged: [u64; reason::COUNT],
+    last_line_ns: [Option<u64>; Reason::COUNT],
+    unlogged: [u64; Reason::COUNT],
 }
 
 impl RejectLog {
@@ -17,15 +17,15 @@ impl RejectLog {
     pub fn new(interval_ns: u64) -> Self {
         Self {
             interval_ns,
-            last_line_ns: [None; reason::COUNT],
-            unlogged: [0; reason::COUNT],
+            last_line_ns: [None; Reason::COUNT],
+            unlogged: [0; Reason::COUNT],
         }
     }
 
-    /// `n` rejections under `code` at `now_ns`; `Some(count)` when a line
+    /// `n` rejections for `reason` at `now_ns`; `Some(count)` when a line
     /// should be written now, `count` the rejections it reports.
-    pub fn note(&mut self, code: usize, n: u64, now_ns: u64) -> Option<u64> {
-        let i = code.min(reason::COUNT - 1);
+    pub fn note(&mut self, reason: Reason, n: u64, now_ns: u64) -> Option<u64> {
+        let i = reason.code();
         self.unlogged[i] += n;
         let due = self.last_line_ns[i].is_none_or(|t| now_ns.saturating_sub(t) >= self.interval_ns);
         if !due || self.unlogged[i] == 0 {
@@ -44,19 +44,14 @@ mod tests {
     fn first_at_once_then_one_line_per_interval_with_the_count() {
         let s = 1_000_000_000;
         let mut log = RejectLog::new(s);
-        assert_eq!(log.note(reason::NON_FINITE, 1, 10 * s), Some(1));
-        assert_eq!(log.note(reason::NON_FINITE, 1, 10 * s + 1), None);
-        assert_eq!(log.note(reason::NON_FINITE, 3, 10 * s + 2), None);
+        assert_eq!(log.note(Reason::NonFinite, 1, 10 * s), Some(1));
+        assert_eq!(log.note(Reason::NonFinite, 1, 10 * s + 1), None);
+        assert_eq!(log.note(Reason::NonFinite, 3, 10 * s + 2), None);
         assert_eq!(
-            log.note(reason::CAPPED, 2, 10 * s + 3),
+            log.note(Reason::Capped, 2, 10 * s + 3),
             Some(2),
             "per reason"
         );
-        assert_eq!(log.note(reason::NON_FINITE, 1, 11 * s), Some(5));
-        assert_eq!(
-            log.note(10_000, 1, 11 * s),
-            Some(1),
-            "out-of-range codes clamp"
-        );
+        assert_eq!(log.note(Reason::NonFinite, 1, 11 * s), Some(5));
     }
 }

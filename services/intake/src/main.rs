@@ -16,7 +16,7 @@ use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Publisher, Runtime, Wake, monotonic_ns, topics};
 use intake::adapter::{Adapter, AdapterEvent};
 use intake::udp::{Datagram, UdpInput};
-use intake::{FrameValidator, Offer, RateLimiter, RejectLog, reason};
+use intake::{FrameValidator, Offer, RateLimiter, Reason, RejectLog};
 use shared_types::LandmarkFrame;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -60,15 +60,12 @@ struct Intake {
 }
 
 impl Intake {
-    fn reject(&mut self, rt: &Runtime, code: usize, n: u64, now: u64, detail: &str) {
+    fn reject(&mut self, rt: &Runtime, reason: Reason, n: u64, now: u64, detail: &str) {
         for _ in 0..n {
-            rt.reject(code);
+            rt.reject(reason);
         }
-        if let Some(count) = self.log.note(code, n, now) {
-            tracing::warn!(
-                "{NAME}: rejected {count} x {}{detail}",
-                reason::NAMES[code.min(reason::COUNT - 1)]
-            );
+        if let Some(count) = self.log.note(reason, n, now) {
+            tracing::warn!("{NAME}: rejected {count} x {reason}{detail}");
         }
     }
 
@@ -88,8 +85,8 @@ impl Intake {
         match validator.validate(frame, now, &mut self.out) {
             Err(code) => self.reject(rt, code, 1, now, ""),
             Ok(accepted) => {
-                for (code, n) in accepted.counts() {
-                    self.reject(rt, code, n as u64, now, "");
+                for (reason, n) in accepted.counts() {
+                    self.reject(rt, reason, n as u64, now, "");
                 }
                 match self.limiter.offer(&self.out, now) {
                     Offer::Publish => {
@@ -97,7 +94,7 @@ impl Intake {
                         self.publish(publisher, &out);
                     }
                     Offer::Held => {}
-                    Offer::Replaced => self.reject(rt, reason::RATE_LIMITED, 1, now, ""),
+                    Offer::Replaced => self.reject(rt, Reason::RateLimited, 1, now, ""),
                 }
             }
         }
@@ -173,12 +170,12 @@ fn run(args: Args) -> Result<(), String> {
                     match ev {
                         AdapterEvent::Frame { frame, overflow } => {
                             if overflow > 0 {
-                                state.reject(&rt, reason::CAPPED, overflow as u64, now, "");
+                                state.reject(&rt, Reason::Capped, overflow as u64, now, "");
                             }
                             state.frame(&rt, &landmarks, &frame, now, false);
                         }
                         AdapterEvent::BadRecord(m) => {
-                            state.reject(&rt, reason::BAD_RECORD, 1, now, &format!(": {m}"))
+                            state.reject(&rt, Reason::BadRecord, 1, now, &format!(": {m}"))
                         }
                         AdapterEvent::Ended(None) => {
                             tracing::info!("{NAME}: adapter {} reached its end", a.name())
@@ -192,8 +189,10 @@ fn run(args: Args) -> Result<(), String> {
             if let Some(u) = udp.as_mut() {
                 let polled = u.poll(UDP_PER_TICK, |d| match d {
                     Datagram::Frame(mut d) => {
-                        for (code, n) in d.dropped.iter().enumerate().filter(|(_, n)| **n > 0) {
-                            state.reject(&rt, code, *n as u64, now, " (udp)");
+                        for (reason, n) in Reason::ALL.into_iter().zip(d.dropped) {
+                            if n > 0 {
+                                state.reject(&rt, reason, n as u64, now, " (udp)");
+                            }
                         }
                         // the chain starts at the datagram's arrival
                         d.frame.header.origin_ns = now;
@@ -201,7 +200,7 @@ fn run(args: Args) -> Result<(), String> {
                     }
                     Datagram::Rejected { error, from } => state.reject(
                         &rt,
-                        error.code,
+                        error.reason,
                         1,
                         now,
                         &format!(" (udp from {from}: {})", error.detail),

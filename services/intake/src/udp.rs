@@ -3,7 +3,7 @@
 //!
 //! [`DatagramDecoder::decode`] and [`admit`] are pure: the socket wrapper
 //! [`UdpInput`] only moves bytes. A datagram that fails a check is rejected
-//! whole with a [`reason`] code and a one-line detail; the frames that pass
+//! whole with a [`Reason`] code and a one-line detail; the frames that pass
 //! still go through the [`crate::FrameValidator`] (timestamps, range,
 //! confidence threshold, the cap), like every other input.
 //!
@@ -46,7 +46,7 @@
 //!
 //! The length must be exactly `16 + 21 n` bytes.
 
-use crate::reason;
+use crate::Reason;
 use rt_config::{CameraMount, Cidr, IntakeConfig};
 use scenario::json_kind;
 use serde_json::{Map, Value};
@@ -65,20 +65,20 @@ pub const BINARY_LANDMARK_LEN: usize = 21;
 /// Largest accepted `camera_t`, s (u64 nanoseconds hold ~584 years).
 pub const MAX_CAMERA_T: f64 = 1.0e10;
 
-/// A rejected datagram: the [`reason`] code it is counted under and what
-/// was wrong.
+/// A rejected datagram: the [`Reason`] it is counted under and what was
+/// wrong.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DecodeError {
-    /// [`reason`] code.
-    pub code: usize,
+    /// The reason it is counted under.
+    pub reason: Reason,
     /// One line: what is wrong and where.
     pub detail: String,
 }
 
 impl DecodeError {
-    fn new(code: usize, detail: impl Into<String>) -> Self {
+    fn new(reason: Reason, detail: impl Into<String>) -> Self {
         Self {
-            code,
+            reason,
             detail: detail.into(),
         }
     }
@@ -86,29 +86,29 @@ impl DecodeError {
 
 impl std::fmt::Display for DecodeError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}: {}", reason::NAMES[self.code], self.detail)
+        write!(f, "{}: {}", self.reason, self.detail)
     }
 }
 
 /// A decoded datagram: the frame (header `stamp_ns` from `camera_t`, the
-/// rest zero) and the detections dropped on the way, by [`reason`] code.
+/// rest zero) and the detections dropped on the way, by [`Reason`] code.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Decoded {
     /// The frame.
     pub frame: LandmarkFrame,
     /// Detections dropped (only `unknown_label` here), by code.
-    pub dropped: [u32; reason::COUNT],
+    pub dropped: [u32; Reason::COUNT],
 }
 
 /// Checks a datagram's sender and size before it is decoded:
-/// `Err(`[`reason::UDP_NOT_ALLOWED`]`)` for a sender outside `allow`,
-/// `Err(`[`reason::UDP_OVERSIZE`]`)` for more than `max_len` bytes.
-pub fn admit(allow: &[Cidr], src: IpAddr, len: usize, max_len: usize) -> Result<(), usize> {
+/// `Err(`[`Reason::UdpNotAllowed`]`)` for a sender outside `allow`,
+/// `Err(`[`Reason::UdpOversize`]`)` for more than `max_len` bytes.
+pub fn admit(allow: &[Cidr], src: IpAddr, len: usize, max_len: usize) -> Result<(), Reason> {
     if !allow.iter().any(|c| c.contains(src)) {
-        return Err(reason::UDP_NOT_ALLOWED);
+        return Err(Reason::UdpNotAllowed);
     }
     if len > max_len {
-        return Err(reason::UDP_OVERSIZE);
+        return Err(Reason::UdpOversize);
     }
     Ok(())
 }
@@ -187,11 +187,11 @@ pub struct DatagramDecoder {
 type Obj = Map<String, Value>;
 
 fn malformed(detail: impl Into<String>) -> DecodeError {
-    DecodeError::new(reason::UDP_MALFORMED, detail)
+    DecodeError::new(Reason::UdpMalformed, detail)
 }
 
 fn bad(detail: impl Into<String>) -> DecodeError {
-    DecodeError::new(reason::BAD_RECORD, detail)
+    DecodeError::new(Reason::BadRecord, detail)
 }
 
 fn number(o: &Obj, key: &str, at: &str) -> Result<Option<f64>, DecodeError> {
@@ -200,7 +200,7 @@ fn number(o: &Obj, key: &str, at: &str) -> Result<Option<f64>, DecodeError> {
         Some(Value::Number(n)) => match n.as_f64() {
             Some(x) if x.is_finite() => Ok(Some(x)),
             _ => Err(DecodeError::new(
-                reason::NON_FINITE,
+                Reason::NonFinite,
                 format!("{at}`{key}`: not a finite number"),
             )),
         },
@@ -225,10 +225,7 @@ fn angle(o: &Obj, key: &str) -> Result<f64, DecodeError> {
 
 fn camera_t(t: f64) -> Result<u64, DecodeError> {
     if !t.is_finite() {
-        return Err(DecodeError::new(
-            reason::NON_FINITE,
-            "`camera_t` not finite",
-        ));
+        return Err(DecodeError::new(Reason::NonFinite, "`camera_t` not finite"));
     }
     if !(0.0..=MAX_CAMERA_T).contains(&t) {
         return Err(bad(format!(
@@ -241,7 +238,7 @@ fn camera_t(t: f64) -> Result<u64, DecodeError> {
 fn confidence_ok(c: f64, at: &str) -> Result<(), DecodeError> {
     if !(0.0..=1.0).contains(&c) {
         return Err(DecodeError::new(
-            reason::CONFIDENCE_OUT_OF_RANGE,
+            Reason::ConfidenceOutOfRange,
             format!("{at}`confidence` = {c} outside [0, 1]"),
         ));
     }
@@ -299,13 +296,13 @@ impl DatagramDecoder {
         };
         if list.len() > MAX_LANDMARKS {
             return Err(DecodeError::new(
-                reason::COUNT_OVER_CAPACITY,
+                Reason::CountOverCapacity,
                 format!("{} observations, at most {MAX_LANDMARKS}", list.len()),
             ));
         }
         let mut out = Decoded {
             frame: LandmarkFrame::default(),
-            dropped: [0; reason::COUNT],
+            dropped: [0; Reason::COUNT],
         };
         out.frame.header.stamp_ns = stamp_ns;
         for (i, v) in list.iter().enumerate() {
@@ -337,7 +334,7 @@ impl DatagramDecoder {
                 None => (required(ob, "x", &at)?, required(ob, "y", &at)?),
             };
             let Some(label) = label else {
-                out.dropped[reason::UNKNOWN_LABEL] += 1;
+                out.dropped[Reason::UnknownLabel.code()] += 1;
                 continue;
             };
             out.frame.push(Landmark {
@@ -365,7 +362,7 @@ impl DatagramDecoder {
         for (k, v) in a.iter().enumerate() {
             out[k] = match v {
                 Value::Number(n) => n.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
-                    DecodeError::new(reason::NON_FINITE, format!("{at}`p[{k}]` not finite"))
+                    DecodeError::new(Reason::NonFinite, format!("{at}`p[{k}]` not finite"))
                 })?,
                 v => {
                     return Err(bad(format!(
@@ -416,7 +413,7 @@ pub fn decode_binary(bytes: &[u8]) -> Result<Decoded, DecodeError> {
     let n = u16::from_le_bytes([bytes[6], bytes[7]]) as usize;
     if n > MAX_LANDMARKS {
         return Err(DecodeError::new(
-            reason::COUNT_OVER_CAPACITY,
+            Reason::CountOverCapacity,
             format!("count {n}, at most {MAX_LANDMARKS}"),
         ));
     }
@@ -429,7 +426,7 @@ pub fn decode_binary(bytes: &[u8]) -> Result<Decoded, DecodeError> {
     }
     let mut out = Decoded {
         frame: LandmarkFrame::default(),
-        dropped: [0; reason::COUNT],
+        dropped: [0; Reason::COUNT],
     };
     out.frame.header.stamp_ns = camera_t(f64_at(bytes, 8))?;
     for i in 0..n {
@@ -440,13 +437,13 @@ pub fn decode_binary(bytes: &[u8]) -> Result<Decoded, DecodeError> {
         let (x, y) = (f64_at(bytes, o + 5), f64_at(bytes, o + 13));
         if !(confidence.is_finite() && x.is_finite() && y.is_finite()) {
             return Err(DecodeError::new(
-                reason::NON_FINITE,
+                Reason::NonFinite,
                 format!("landmark {i}: non-finite confidence or position"),
             ));
         }
         confidence_ok(confidence as f64, &format!("landmark {i}: "))?;
         if Label::from_code(label).is_none() {
-            out.dropped[reason::UNKNOWN_LABEL] += 1;
+            out.dropped[Reason::UnknownLabel.code()] += 1;
             continue;
         }
         out.frame.push(Landmark {
@@ -548,7 +545,7 @@ impl UdpInput {
             let got = match admit(&self.allow, from.ip(), len, self.max_len) {
                 Err(code) => Err(DecodeError::new(
                     code,
-                    if code == reason::UDP_OVERSIZE {
+                    if code == Reason::UdpOversize {
                         format!("more than {} bytes", self.max_len)
                     } else {
                         "sender not in intake.udp_allow".to_string()
@@ -584,10 +581,10 @@ mod tests {
         }
     }
 
-    fn code_of(bytes: &[u8]) -> usize {
+    fn code_of(bytes: &[u8]) -> Reason {
         match decoder().decode(bytes) {
             Ok(d) => panic!("{:?} accepted: {d:?}", String::from_utf8_lossy(bytes)),
-            Err(e) => e.code,
+            Err(e) => e.reason,
         }
     }
 
@@ -601,128 +598,128 @@ mod tests {
             d.frame.landmarks(),
             &[lm(1, 0.5, 2.5, -1.0), lm(3, 1.0, 1.0, 0.0)]
         );
-        assert_eq!(d.dropped, [0; reason::COUNT]);
+        assert_eq!(d.dropped, [0; Reason::COUNT]);
     }
 
     #[test]
     fn json_rejections_carry_their_reason() {
-        let cases: &[(&str, usize, &str)] = &[
-            ("not json", reason::UDP_MALFORMED, "not JSON"),
-            ("[1,2]", reason::UDP_MALFORMED, "an array"),
+        let cases: &[(&str, Reason, &str)] = &[
+            ("not json", Reason::UdpMalformed, "not JSON"),
+            ("[1,2]", Reason::UdpMalformed, "an array"),
             (
                 "{\"camera_t\":1.0,\"observations\":[]",
-                reason::UDP_MALFORMED,
+                Reason::UdpMalformed,
                 "not JSON",
             ),
             (
                 r#"{"camera_t":1e999,"observations":[]}"#,
-                reason::UDP_MALFORMED,
+                Reason::UdpMalformed,
                 "not JSON",
             ),
             (
                 r#"{"observations":[]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "missing key `camera_t`",
             ),
             (
                 r#"{"camera_t":1.0}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "missing key `observations`",
             ),
             (
                 r#"{"camera_t":"1.0","observations":[]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "expected a number, got a string",
             ),
             (
                 r#"{"camera_t":1.0,"observations":{}}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "expected an array",
             ),
             (
                 r#"{"camera_t":-1.0,"observations":[]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "outside [0",
             ),
             (
                 r#"{"camera_t":2e10,"observations":[]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "outside [0",
             ),
             (
                 r#"{"type":"imu","camera_t":1.0,"observations":[]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "`type`",
             ),
             (
                 r#"{"camera_t":1.0,"t":true,"observations":[]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "`t`",
             ),
             (
                 r#"{"camera_t":1.0,"head_yaw":4.0,"observations":[]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "head_yaw",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[3]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "observations[0]: expected an object",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"x":1,"y":1}]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "missing key `label`",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":2,"x":1,"y":1}]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "`label`: expected a string",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":"L","y":1}]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "missing key `x`",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":"L","x":null,"y":1}]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "got null",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":"L","x":1,"y":1,"confidence":1.5}]}"#,
-                reason::CONFIDENCE_OUT_OF_RANGE,
+                Reason::ConfidenceOutOfRange,
                 "confidence",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":"L","x":1,"y":1,"confidence":-0.1}]}"#,
-                reason::CONFIDENCE_OUT_OF_RANGE,
+                Reason::ConfidenceOutOfRange,
                 "confidence",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":"L","p":[1,2]}]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "expected 3 numbers",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":"L","p":[1,2,-3]}]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "in front",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":"L","p":[1,"2",3]}]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "p[1]",
             ),
             (
                 r#"{"camera_t":1.0,"observations":[{"label":"L","p":[0,0,3],"x":1}]}"#,
-                reason::BAD_RECORD,
+                Reason::BadRecord,
                 "not both",
             ),
         ];
         for (text, code, needle) in cases {
             let e = decoder().decode(text.as_bytes()).unwrap_err();
-            assert_eq!(e.code, *code, "{text}: {e}");
+            assert_eq!(e.reason, *code, "{text}: {e}");
             assert!(e.detail.contains(needle), "{text}: {e:?} lacks {needle:?}");
         }
     }
@@ -739,7 +736,7 @@ mod tests {
             r#"{{"camera_t":1,"observations":[{}]}}"#,
             vec![one; MAX_LANDMARKS + 1].join(",")
         );
-        assert_eq!(code_of(over.as_bytes()), reason::COUNT_OVER_CAPACITY);
+        assert_eq!(code_of(over.as_bytes()), Reason::CountOverCapacity);
     }
 
     #[test]
@@ -747,11 +744,11 @@ mod tests {
         let d = decoder()
             .decode(br#"{"camera_t":1,"observations":[{"label":"Q","x":1,"y":1},{"label":"X","x":2,"y":0}]}"#)
             .unwrap();
-        assert_eq!(d.dropped[reason::UNKNOWN_LABEL], 1);
+        assert_eq!(d.dropped[Reason::UnknownLabel.code()], 1);
         assert_eq!(d.frame.landmarks(), &[lm(2, 1.0, 2.0, 0.0)]);
         let b = encode_binary(1.0, &[lm(9, 1.0, 1.0, 1.0), lm(0, 0.5, 1.0, 1.0)]);
         let d = decode_binary(&b).unwrap();
-        assert_eq!(d.dropped[reason::UNKNOWN_LABEL], 1);
+        assert_eq!(d.dropped[Reason::UnknownLabel.code()], 1);
         assert_eq!(d.frame.landmarks(), &[lm(0, 0.5, 1.0, 1.0)]);
     }
 
@@ -774,45 +771,45 @@ mod tests {
             f(&mut b);
             b
         };
-        let cases: Vec<(Vec<u8>, usize)> = vec![
-            (good[..10].to_vec(), reason::UDP_MALFORMED),
-            (edit(&|b| b[4] = 2), reason::UDP_MALFORMED),
-            (edit(&|b| b[5] = 1), reason::UDP_MALFORMED),
-            (edit(&|b| b.push(0)), reason::UDP_MALFORMED),
-            (edit(&|b| b.truncate(b.len() - 1)), reason::UDP_MALFORMED),
-            (edit(&|b| b[6] = 2), reason::UDP_MALFORMED),
-            (edit(&|b| b[6] = 33), reason::COUNT_OVER_CAPACITY),
+        let cases: Vec<(Vec<u8>, Reason)> = vec![
+            (good[..10].to_vec(), Reason::UdpMalformed),
+            (edit(&|b| b[4] = 2), Reason::UdpMalformed),
+            (edit(&|b| b[5] = 1), Reason::UdpMalformed),
+            (edit(&|b| b.push(0)), Reason::UdpMalformed),
+            (edit(&|b| b.truncate(b.len() - 1)), Reason::UdpMalformed),
+            (edit(&|b| b[6] = 2), Reason::UdpMalformed),
+            (edit(&|b| b[6] = 33), Reason::CountOverCapacity),
             (
                 edit(&|b| b[8..16].copy_from_slice(&f64::NAN.to_le_bytes())),
-                reason::NON_FINITE,
+                Reason::NonFinite,
             ),
             (
                 edit(&|b| b[8..16].copy_from_slice(&(-1.0f64).to_le_bytes())),
-                reason::BAD_RECORD,
+                Reason::BadRecord,
             ),
             (
                 edit(&|b| b[17..21].copy_from_slice(&f32::INFINITY.to_le_bytes())),
-                reason::NON_FINITE,
+                Reason::NonFinite,
             ),
             (
                 edit(&|b| b[17..21].copy_from_slice(&2.0f32.to_le_bytes())),
-                reason::CONFIDENCE_OUT_OF_RANGE,
+                Reason::ConfidenceOutOfRange,
             ),
             (
                 edit(&|b| b[21..29].copy_from_slice(&f64::NAN.to_le_bytes())),
-                reason::NON_FINITE,
+                Reason::NonFinite,
             ),
             (
                 edit(&|b| b[29..37].copy_from_slice(&f64::NEG_INFINITY.to_le_bytes())),
-                reason::NON_FINITE,
+                Reason::NonFinite,
             ),
         ];
         assert!(decode_binary(&good).is_ok());
         for (i, (b, code)) in cases.iter().enumerate() {
-            assert_eq!(decode_binary(b).unwrap_err().code, *code, "case {i}");
+            assert_eq!(decode_binary(b).unwrap_err().reason, *code, "case {i}");
         }
         // the magic chooses the binary decoder; a near-miss is JSON (malformed)
-        assert_eq!(code_of(b"CLPX\x01\x00\x00\x00"), reason::UDP_MALFORMED);
+        assert_eq!(code_of(b"CLPX\x01\x00\x00\x00"), Reason::UdpMalformed);
     }
 
     #[test]
@@ -823,10 +820,10 @@ mod tests {
         assert_eq!(admit(&allow, "::1".parse().unwrap(), 100, 8192), Ok(()));
         assert_eq!(
             admit(&allow, "10.1.2.3".parse().unwrap(), 100, 8192),
-            Err(reason::UDP_NOT_ALLOWED)
+            Err(Reason::UdpNotAllowed)
         );
-        assert_eq!(admit(&allow, lo, 8193, 8192), Err(reason::UDP_OVERSIZE));
-        assert_eq!(admit(&[], lo, 1, 8192), Err(reason::UDP_NOT_ALLOWED));
+        assert_eq!(admit(&allow, lo, 8193, 8192), Err(Reason::UdpOversize));
+        assert_eq!(admit(&[], lo, 1, 8192), Err(Reason::UdpNotAllowed));
     }
 
     #[test]
@@ -901,10 +898,10 @@ mod tests {
         assert_eq!(got.len(), 3, "{got:?}");
         assert!(matches!(&got[0], Datagram::Frame(d) if d.frame.header.stamp_ns == 1_000_000_000));
         assert!(
-            matches!(&got[1], Datagram::Rejected { error, .. } if error.code == reason::UDP_OVERSIZE)
+            matches!(&got[1], Datagram::Rejected { error, .. } if error.reason == Reason::UdpOversize)
         );
         assert!(
-            matches!(&got[2], Datagram::Rejected { error, .. } if error.code == reason::UDP_MALFORMED)
+            matches!(&got[2], Datagram::Rejected { error, .. } if error.reason == Reason::UdpMalformed)
         );
         assert_eq!(
             input.poll(16, |_| {}).unwrap(),

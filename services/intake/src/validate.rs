@@ -1,25 +1,24 @@
 //! [`FrameValidator`]: the checks every landmark frame passes.
 
-use crate::reason;
+use crate::Reason;
 use rt_config::{Config, KeepOrder};
 use shared_types::{Label, Landmark, LandmarkFrame, MAX_LANDMARKS};
 
 /// What an accepted frame lost on the way: detections dropped, by reason
-/// code (only the detection codes and [`reason::SOURCE_RESTARTED`] are used).
+/// code (only the detection codes and [`Reason::SourceRestarted`] are used).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Accepted {
-    /// Counts by [`reason`] code.
-    pub dropped: [u32; reason::COUNT],
+    /// Counts by [`Reason`] code.
+    pub dropped: [u32; Reason::COUNT],
 }
 
 impl Accepted {
-    /// `(code, count)` of every non-zero count.
-    pub fn counts(&self) -> impl Iterator<Item = (usize, u32)> + '_ {
-        self.dropped
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| **n > 0)
-            .map(|(i, n)| (i, *n))
+    /// `(reason, count)` of every non-zero count.
+    pub fn counts(&self) -> impl Iterator<Item = (Reason, u32)> + '_ {
+        Reason::ALL
+            .into_iter()
+            .zip(self.dropped)
+            .filter(|(_, n)| *n > 0)
     }
 }
 
@@ -65,7 +64,7 @@ impl FrameValidator {
 
     /// Checks `frame`, received at host time `now_ns` (`CLOCK_MONOTONIC`).
     ///
-    /// `Err(code)`: the whole frame is rejected ([`reason`] 0-5), `out` is
+    /// `Err(code)`: the whole frame is rejected ([`Reason`] 0-5), `out` is
     /// untouched and the time base stays. `Ok`: `out` holds the frame to
     /// publish (header copied, the kept detections closest first, padding
     /// zero) and what was dropped from it.
@@ -79,16 +78,16 @@ impl FrameValidator {
         frame: &LandmarkFrame,
         now_ns: u64,
         out: &mut LandmarkFrame,
-    ) -> Result<Accepted, usize> {
+    ) -> Result<Accepted, Reason> {
         if frame.count as usize > MAX_LANDMARKS {
-            return Err(reason::COUNT_OVER_CAPACITY);
+            return Err(Reason::CountOverCapacity);
         }
         for l in frame.landmarks() {
             if !(l.x.is_finite() && l.y.is_finite() && l.confidence.is_finite()) {
-                return Err(reason::NON_FINITE);
+                return Err(Reason::NonFinite);
             }
             if !(0.0..=1.0).contains(&l.confidence) {
-                return Err(reason::CONFIDENCE_OUT_OF_RANGE);
+                return Err(Reason::ConfidenceOutOfRange);
             }
         }
         let mut accepted = Accepted::default();
@@ -97,16 +96,16 @@ impl FrameValidator {
         let mut n = 0;
         for (index, l) in frame.landmarks().iter().enumerate() {
             if Label::from_code(l.label).is_none() {
-                accepted.dropped[reason::UNKNOWN_LABEL] += 1;
+                accepted.dropped[Reason::UnknownLabel.code()] += 1;
                 continue;
             }
             let range = l.x.hypot(l.y);
             if range > self.max_range {
-                accepted.dropped[reason::BEYOND_RANGE] += 1;
+                accepted.dropped[Reason::BeyondRange.code()] += 1;
                 continue;
             }
             if (l.confidence as f64) < self.confidence_threshold {
-                accepted.dropped[reason::LOW_CONFIDENCE] += 1;
+                accepted.dropped[Reason::LowConfidence.code()] += 1;
                 continue;
             }
             self.scratch[n] = Candidate {
@@ -135,7 +134,7 @@ impl FrameValidator {
             }),
         }
         let keep = n.min(self.max_landmarks);
-        accepted.dropped[reason::CAPPED] += (n - keep) as u32;
+        accepted.dropped[Reason::Capped.code()] += (n - keep) as u32;
         let kept = &mut self.scratch[..keep];
         if self.keep == KeepOrder::MostConfident {
             kept.sort_unstable_by(closest);
@@ -155,18 +154,18 @@ impl FrameValidator {
         stamp: u64,
         now_ns: u64,
         accepted: &mut Accepted,
-    ) -> Result<(), usize> {
+    ) -> Result<(), Reason> {
         let verdict = match self.last {
             None => Ok(()),
             Some((last_stamp, last_host)) => {
                 let host_advance = now_ns.saturating_sub(last_host);
                 if stamp < last_stamp {
-                    Err(reason::TIMESTAMP_BACKWARDS)
+                    Err(Reason::TimestampBackwards)
                 } else if stamp == last_stamp {
                     // a resend, not a sign of a restarted source
-                    return Err(reason::TIMESTAMP_DUPLICATE);
+                    return Err(Reason::TimestampDuplicate);
                 } else if stamp - last_stamp > host_advance.saturating_add(self.max_future_ns) {
-                    Err(reason::TIMESTAMP_FUTURE)
+                    Err(Reason::TimestampFuture)
                 } else {
                     Ok(())
                 }
@@ -183,7 +182,7 @@ impl FrameValidator {
                 }
                 // the source restarted: this frame is the new time base
                 self.time_rejects_in_row = 0;
-                accepted.dropped[reason::SOURCE_RESTARTED] += 1;
+                accepted.dropped[Reason::SourceRestarted.code()] += 1;
             }
         }
         self.last = Some((stamp, now_ns));
@@ -247,10 +246,7 @@ mod tests {
         let mut out = LandmarkFrame::default();
         let mut f = frame(MS, &two());
         f.count = 1000;
-        assert_eq!(
-            v.validate(&f, MS, &mut out),
-            Err(reason::COUNT_OVER_CAPACITY)
-        );
+        assert_eq!(v.validate(&f, MS, &mut out), Err(Reason::CountOverCapacity));
         assert_eq!(out, LandmarkFrame::default(), "out untouched");
         f.count = MAX_LANDMARKS as u32;
         assert!(
@@ -271,7 +267,7 @@ mod tests {
             let f = frame(MS, &[two()[0], bad]);
             assert_eq!(
                 v.validate(&f, MS, &mut out),
-                Err(reason::NON_FINITE),
+                Err(Reason::NonFinite),
                 "{bad:?}"
             );
         }
@@ -285,7 +281,7 @@ mod tests {
             let f = frame(MS, &[lm(0, 1.0, 1.0, c)]);
             assert_eq!(
                 v.validate(&f, MS, &mut out),
-                Err(reason::CONFIDENCE_OUT_OF_RANGE)
+                Err(Reason::ConfidenceOutOfRange)
             );
         }
     }
@@ -305,16 +301,16 @@ mod tests {
             ],
         );
         let a = v.validate(&f, MS, &mut out).unwrap();
-        assert_eq!(a.dropped[reason::UNKNOWN_LABEL], 2);
-        assert_eq!(a.dropped[reason::BEYOND_RANGE], 1);
-        assert_eq!(a.dropped[reason::LOW_CONFIDENCE], 1);
+        assert_eq!(a.dropped[Reason::UnknownLabel.code()], 2);
+        assert_eq!(a.dropped[Reason::BeyondRange.code()], 1);
+        assert_eq!(a.dropped[Reason::LowConfidence.code()], 1);
         assert_eq!(out.landmarks(), &[lm(3, 3.0, 0.0, 0.3)]);
         assert_eq!(
             a.counts().collect::<Vec<_>>(),
             vec![
-                (reason::UNKNOWN_LABEL, 2),
-                (reason::BEYOND_RANGE, 1),
-                (reason::LOW_CONFIDENCE, 1)
+                (Reason::UnknownLabel, 2),
+                (Reason::BeyondRange, 1),
+                (Reason::LowConfidence, 1)
             ]
         );
     }
@@ -327,7 +323,7 @@ mod tests {
         let mut out = LandmarkFrame::default();
         let mut v = validator(|c| c.clap.max_landmarks = 3);
         let a = v.validate(&frame(MS, &many), MS, &mut out).unwrap();
-        assert_eq!(a.dropped[reason::CAPPED], 7);
+        assert_eq!(a.dropped[Reason::Capped.code()], 7);
         let xs: Vec<f64> = out.landmarks().iter().map(|l| l.x).collect();
         assert_eq!(xs, vec![1.0, 2.0, 3.0]);
 
@@ -352,11 +348,11 @@ mod tests {
             .unwrap();
         assert_eq!(
             v.validate(&frame(99 * MS, &two()), 1_010 * MS, &mut out),
-            Err(reason::TIMESTAMP_BACKWARDS)
+            Err(Reason::TimestampBackwards)
         );
         assert_eq!(
             v.validate(&frame(100 * MS, &two()), 1_010 * MS, &mut out),
-            Err(reason::TIMESTAMP_DUPLICATE)
+            Err(Reason::TimestampDuplicate)
         );
         assert!(
             v.validate(&frame(125 * MS, &two()), 1_025 * MS, &mut out)
@@ -373,7 +369,7 @@ mod tests {
         // 25 ms of host time, 100 ms of stamp: 75 ms ahead > 50 ms
         assert_eq!(
             v.validate(&frame(200 * MS, &two()), 1_025 * MS, &mut out),
-            Err(reason::TIMESTAMP_FUTURE)
+            Err(Reason::TimestampFuture)
         );
         // 40 ms ahead: within the tolerance (a late previous frame)
         assert!(
@@ -397,13 +393,13 @@ mod tests {
         for k in 0..3 {
             assert_eq!(
                 v.validate(&frame(k * 25 * MS, &two()), (1_025 + k * 25) * MS, &mut out),
-                Err(reason::TIMESTAMP_BACKWARDS)
+                Err(Reason::TimestampBackwards)
             );
         }
         let a = v
             .validate(&frame(75 * MS, &two()), 1_100 * MS, &mut out)
             .unwrap();
-        assert_eq!(a.dropped[reason::SOURCE_RESTARTED], 1);
+        assert_eq!(a.dropped[Reason::SourceRestarted.code()], 1);
         assert!(
             v.validate(&frame(100 * MS, &two()), 1_125 * MS, &mut out)
                 .is_ok()

@@ -3,7 +3,7 @@
 //! bytes into the UDP decoders and the scenario reader give a value or an
 //! error, never a panic, and what is accepted is sane.
 
-use intake::reason;
+use intake::Reason;
 use intake::udp::{DatagramDecoder, MAGIC, decode_binary, encode_binary};
 use proptest::prelude::*;
 use rt_config::IntakeConfig;
@@ -79,7 +79,7 @@ proptest! {
         b.extend_from_slice(&bytes);
         match decode_binary(&b) {
             Ok(d) => sane(&d),
-            Err(e) => prop_assert!(e.code < reason::COUNT),
+            Err(e) => prop_assert!(!e.detail.is_empty(), "{}", e),
         }
     }
 
@@ -87,7 +87,7 @@ proptest! {
     fn jsonish_text_decodes_or_fails_with_a_reason(text in jsonish()) {
         match decoder().decode_json(text.as_bytes()) {
             Ok(d) => sane(&d),
-            Err(e) => prop_assert!(e.code < reason::COUNT && !e.detail.is_empty()),
+            Err(e) => prop_assert!(!e.detail.is_empty(), "{}", e),
         }
     }
 
@@ -103,12 +103,12 @@ proptest! {
                 prop_assert!(conf_ok);
                 let known: Vec<Landmark> = ls.iter().copied().filter(|l| l.label < 4).collect();
                 prop_assert_eq!(d.frame.landmarks(), &known[..]);
-                prop_assert_eq!(d.dropped[reason::UNKNOWN_LABEL] as usize, ls.len() - known.len());
+                prop_assert_eq!(d.dropped[Reason::UnknownLabel.code()] as usize, ls.len() - known.len());
                 prop_assert_eq!(d.frame.header.stamp_ns, (t * 1e9).round() as u64);
             }
             Err(e) => {
                 prop_assert!(!conf_ok);
-                prop_assert_eq!(e.code, reason::CONFIDENCE_OUT_OF_RANGE);
+                prop_assert_eq!(e.reason, Reason::ConfidenceOutOfRange);
             }
         }
     }

@@ -61,11 +61,12 @@ impl HealthCounters {
         self.deadline_misses.set(self.deadline_misses.get() + n);
     }
 
-    /// Counts one rejected input under `reason` (a code the service
-    /// documents, `0..MAX_REJECT_REASONS`; larger codes count under the last).
-    pub fn reject(&self, reason: usize) {
+    /// Counts one rejected input under `reason`: a reason of the service's
+    /// [`shared_types::reject_reasons!`] enum, or a raw code
+    /// (`0..MAX_REJECT_REASONS`; larger codes count under the last).
+    pub fn reject(&self, reason: impl Into<usize>) {
         let mut r = self.rejected.get();
-        r[reason.min(MAX_REJECT_REASONS - 1)] += 1;
+        r[reason.into().min(MAX_REJECT_REASONS - 1)] += 1;
         self.rejected.set(r);
     }
 
@@ -178,10 +179,10 @@ mod tests {
     #[test]
     fn rejections_by_reason_with_out_of_range_codes_clamped() {
         let h = HealthCounters::new(0);
-        h.reject(0);
-        h.reject(3);
-        h.reject(3);
-        h.reject(10_000);
+        h.reject(0usize);
+        h.reject(3usize);
+        h.reject(3usize);
+        h.reject(10_000usize);
         let r = h.rejected();
         assert_eq!((r[0], r[3], r[MAX_REJECT_REASONS - 1]), (1, 2, 1));
     }

@@ -38,8 +38,13 @@
 //! use std::ops::ControlFlow;
 //! use std::time::Duration;
 //!
-//! /// Reason codes of this service's `Health::rejected`.
-//! const REJECT_NON_FINITE: usize = 0;
+//! shared_types::reject_reasons! {
+//!     /// This service's `Health::rejected` reasons (codes and names derived).
+//!     enum Reject {
+//!         /// A sample with a non-finite rate.
+//!         NonFinite,
+//!     }
+//! }
 //!
 //! fn main() -> Result<(), Box<dyn std::error::Error>> {
 //!     let config = rt_config::Config::load_or_default(None)?;
@@ -54,7 +59,7 @@
 //!         if let Wake::Input(0) = wake {
 //!             let drained = imu.drain(|sample| {
 //!                 if !sample.gyro.iter().all(|g| g.is_finite()) {
-//!                     rt.reject(REJECT_NON_FINITE);
+//!                     rt.reject(Reject::NonFinite);
 //!                     return;
 //!                 }
 //!                 // out = filter.step(sample) ... (the algorithm crate)

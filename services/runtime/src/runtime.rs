@@ -129,8 +129,9 @@ impl Runtime {
         Subscriber::new(&self.node, topic)
     }
 
-    /// Counts a rejected input under the service's reason code.
-    pub fn reject(&self, reason: usize) {
+    /// Counts a rejected input under one of the service's reasons (see
+    /// [`crate::HealthCounters::reject`]).
+    pub fn reject(&self, reason: impl Into<usize>) {
         self.health.reject(reason);
     }
 
