@@ -135,6 +135,8 @@ pub(crate) struct Camera {
     corr_tau: f64,
     corr: Vec<[f64; 2]>,
     corr_rng: ChaCha8Rng,
+    /// The robots' own draws: their feet's detection, white and correlated noise.
+    robot_rng: ChaCha8Rng,
     last_frame: f64,
 }
 
@@ -145,6 +147,7 @@ impl Camera {
         d: &FieldDimensions,
         rng: &mut ChaCha8Rng,
         mut corr_rng: ChaCha8Rng,
+        mut robot_rng: ChaCha8Rng,
     ) -> Self {
         let map = d.landmark_map();
         let mut features: Vec<Feature> = map
@@ -202,13 +205,15 @@ impl Camera {
         let corr_sigma = opts.correlated_noise;
         let corr = features
             .iter()
-            .map(|_| {
+            .map(|f| {
+                let rng = if f.source == Source::Robot {
+                    &mut robot_rng
+                } else {
+                    &mut corr_rng
+                };
                 if corr_sigma > 0.0 {
                     // from the stationary distribution
-                    [
-                        corr_sigma * gauss(&mut corr_rng),
-                        corr_sigma * gauss(&mut corr_rng),
-                    ]
+                    [corr_sigma * gauss(rng), corr_sigma * gauss(rng)]
                 } else {
                     [0.0; 2]
                 }
@@ -230,6 +235,7 @@ impl Camera {
             corr_tau: opts.correlated_noise_tau,
             corr,
             corr_rng,
+            robot_rng,
             last_frame: 0.0,
             candidates: Vec::with_capacity(features.len().max(opts.max_frame_detections())),
             features,
@@ -308,20 +314,26 @@ impl Camera {
             if wrap_angle(bearing - pan).abs() > self.half_fov {
                 continue;
             }
-            if occluded(&self.robot_view, i, range, bearing) {
-                continue;
-            }
-            if f.source == Source::Robot {
-                if !noise_rng.gen_bool(self.robot_false_detection) {
+            // the robots' feet draw from their own stream, and a hidden
+            // feature still draws its miss and noise: the robots change no
+            // draw of what stays in view
+            let (nx, ny) = if f.source == Source::Robot {
+                if !self.robot_rng.gen_bool(self.robot_false_detection) {
                     continue;
                 }
-            } else if self.miss_prob > 0.0 && noise_rng.gen_bool(self.miss_prob) {
+                position_noise(self.noise, &self.vision, range, &mut self.robot_rng)
+            } else {
+                if self.miss_prob > 0.0 && noise_rng.gen_bool(self.miss_prob) {
+                    continue;
+                }
+                position_noise(self.noise, &self.vision, range, noise_rng)
+            };
+            if occluded(&self.robot_view, i, range, bearing) {
                 continue;
             }
             let Some(m) = self.measure(f.pos, b, body) else {
                 continue;
             };
-            let (nx, ny) = self.position_noise(range, noise_rng);
             let c = self.corr[i];
             let (cx, cy) = (c[0] * range, c[1] * range);
             let obs = Observation {
@@ -397,9 +409,14 @@ impl Camera {
         }
         let a = (-dt / self.corr_tau).exp();
         let q = self.corr_sigma * (1.0 - a * a).sqrt();
-        for n in &mut self.corr {
+        for (n, f) in self.corr.iter_mut().zip(&self.features) {
+            let rng = if f.source == Source::Robot {
+                &mut self.robot_rng
+            } else {
+                &mut self.corr_rng
+            };
             for x in n.iter_mut() {
-                *x = a * *x + q * gauss(&mut self.corr_rng);
+                *x = a * *x + q * gauss(rng);
             }
         }
     }
@@ -435,18 +452,24 @@ impl Camera {
         }
         Some(m)
     }
+}
 
-    fn position_noise(&self, range: f64, rng: &mut ChaCha8Rng) -> (f64, f64) {
-        let amp = match self.noise {
-            VisionNoise::None => return (0.0, 0.0),
-            VisionNoise::Uniform { amp } => amp,
-            VisionNoise::PaperReal => self.vision.error_share(range) * range,
-        };
-        if amp <= 0.0 {
-            return (0.0, 0.0);
-        }
-        (rng.gen_range(-amp..=amp), rng.gen_range(-amp..=amp))
+/// A white detection error for `range` under `noise`: uniform +-amp per axis.
+fn position_noise(
+    noise: VisionNoise,
+    vision: &VisionConfig,
+    range: f64,
+    rng: &mut ChaCha8Rng,
+) -> (f64, f64) {
+    let amp = match noise {
+        VisionNoise::None => return (0.0, 0.0),
+        VisionNoise::Uniform { amp } => amp,
+        VisionNoise::PaperReal => vision.error_share(range) * range,
+    };
+    if amp <= 0.0 {
+        return (0.0, 0.0);
     }
+    (rng.gen_range(-amp..=amp), rng.gen_range(-amp..=amp))
 }
 
 /// True when a robot of `view` (range, bearing, its feature) other than

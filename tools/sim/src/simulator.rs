@@ -50,6 +50,7 @@ mod stream {
     pub const GYRO_SCALE: u64 = 10;
     pub const CORRELATED: u64 = 11;
     pub const LATENCY: u64 = 12;
+    pub const ROBOTS: u64 = 13;
 }
 
 fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
@@ -167,6 +168,7 @@ impl Simulator {
             &field,
             &mut world_rng,
             rng(opts.seed, stream::CORRELATED),
+            rng(opts.seed, stream::ROBOTS),
         );
         let gait = Gait::new(&plan, &opts, rng(opts.seed, stream::SLIP));
         let state = TrueState {

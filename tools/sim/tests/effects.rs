@@ -618,3 +618,48 @@ fn bad_effect_options_name_the_option() {
         "slip_random"
     );
 }
+
+#[test]
+fn other_robots_change_no_random_draw_of_what_stays_in_view() {
+    // noise, misses and correlated noise on: every detection of the frame
+    // without robots is either hidden or the same to the bit
+    let base = SimOptions {
+        duration: Some(120.0),
+        trajectory: TrajectoryKind::Tour,
+        max_landmarks: 100,
+        correlated_noise: 0.02,
+        ..SimOptions::default()
+    };
+    let clean = run(&base);
+    let s = run(&SimOptions {
+        other_robots: 4,
+        robot_false_detection: 0.5,
+        ..base
+    });
+    let (mut same, mut hidden, mut extra) = (0, 0, 0);
+    for (a, b) in s.landmarks.iter().zip(&clean.landmarks) {
+        for o in &b.observations {
+            if a.observations.contains(o) {
+                same += 1;
+            } else {
+                hidden += 1;
+            }
+        }
+        let new: Vec<&Observation> = a
+            .observations
+            .iter()
+            .filter(|o| !b.observations.contains(o))
+            .collect();
+        assert!(new.len() <= 4, "t {}: {} new detections", a.t, new.len());
+        assert!(
+            new.iter()
+                .all(|o| matches!(o.label, shared_types::Label::X | shared_types::Label::T))
+        );
+        extra += new.len();
+    }
+    assert!(same > 10 * hidden, "same {same}, hidden {hidden}");
+    assert!(
+        hidden > 0 && extra > 50,
+        "hidden {hidden}, robots' feet {extra}"
+    );
+}

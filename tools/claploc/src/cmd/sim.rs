@@ -332,7 +332,7 @@ pub struct Args {
     /// Gyro scale factor error: gyro_i = (1 + s_i) w_i + ...; one value S (each
     /// axis draws its own from the seed: magnitude within +-50 % of S, random
     /// sign) or SX,SY,SZ exactly [default: 0; --realistic: 0.01, the order of
-    /// a MEMS gyro's sensitivity tolerance].
+    /// a MEMS gyro's sensitivity tolerance (e.g. BMI088); engineering estimate].
     #[arg(long, help_heading = "Real-robot effects", value_parser = parse_gyro_scale, allow_negative_numbers = true)]
     gyro_scale_error: Option<GyroScale>,
     /// Gyro bias random walk, deg/s/sqrt(h): b <- b + q sqrt(dt) xi per axis
@@ -340,27 +340,31 @@ pub struct Args {
     #[arg(long, help_heading = "Real-robot effects")]
     gyro_bias_walk: Option<f64>,
     /// Multiplier of the bias walk's q after impacts (foot strikes, falls) and
-    /// while the IMU warms up [default: 1; --realistic: 5].
+    /// while the IMU warms up [default: 1; --realistic: 5, engineering estimate].
     #[arg(long, help_heading = "Real-robot effects")]
     gyro_bias_walk_boost: Option<f64>,
     /// How long the boost lasts after each impact, s (a fall: from tipping
-    /// over to this long after the ground hit) [default: 0.1].
+    /// over to this long after the ground hit) [default: 0.1, engineering
+    /// estimate: an impact's transient].
     #[arg(long, help_heading = "Real-robot effects")]
     gyro_bias_walk_boost_time: Option<f64>,
     /// The IMU warms up for this long from the start, s, with the boosted bias
-    /// walk [default: 0; --realistic: 60].
+    /// walk [default: 0; --realistic: 60, engineering estimate].
     #[arg(long, help_heading = "Real-robot effects")]
     imu_warmup: Option<f64>,
     /// Fixed camera frame latency, s: a frame's detections are those of its
-    /// exposure, its stamp this much later [default: 0; --realistic: 0.04].
+    /// exposure, its stamp this much later [default: 0; --realistic: 0.04,
+    /// engineering estimate for stereo depth plus a YOLO detector].
     #[arg(long, help_heading = "Real-robot effects")]
     frame_latency: Option<f64>,
     /// Frame latency jitter, s: uniform extra delay in [0, J] per frame,
-    /// shorter than the frame period [default: 0; --realistic: 0.01].
+    /// shorter than the frame period [default: 0; --realistic: 0.01,
+    /// engineering estimate].
     #[arg(long, help_heading = "Real-robot effects")]
     frame_latency_jitter: Option<f64>,
     /// Range scale error k: detections (1 + k) times as far [default: 0;
-    /// --realistic: 0.03, within the ZED 2i's stated depth accuracy].
+    /// --realistic: 0.03, about the depth accuracy StereoLabs states for the
+    /// ZED 2i (not re-checked: engineering estimate)].
     #[arg(
         long,
         help_heading = "Real-robot effects",
@@ -368,7 +372,8 @@ pub struct Args {
     )]
     range_scale_error: Option<f64>,
     /// Camera yaw calibration error, degrees: detections rotated by this
-    /// about the camera, positive to the left [default: 0; --realistic: 1].
+    /// about the camera, positive to the left [default: 0; --realistic: 1,
+    /// engineering estimate].
     #[arg(
         long,
         help_heading = "Real-robot effects",
@@ -377,29 +382,29 @@ pub struct Args {
     bearing_offset_deg: Option<f64>,
     /// Correlated detection noise, 1 sigma per axis as a share of the range: a
     /// Gauss-Markov process per feature, n <- a n + s sqrt(1 - a^2) xi with
-    /// a = exp(-dt / tau) [default: 0; --realistic: 0.02].
+    /// a = exp(-dt / tau) [default: 0; --realistic: 0.02, engineering estimate].
     #[arg(long, help_heading = "Real-robot effects")]
     correlated_noise: Option<f64>,
-    /// Time constant tau of the correlated noise, s [default: 0.3].
+    /// Time constant tau of the correlated noise, s [default: 0.3, engineering estimate].
     #[arg(long, help_heading = "Real-robot effects")]
     correlated_noise_tau: Option<f64>,
     /// Torso roll sway while walking, degrees (toward the stance foot, one
     /// cycle per two steps; in the truth's attitude, the IMU and the camera)
-    /// [default: 0; --realistic: 2].
+    /// [default: 0; --realistic: 2, engineering estimate].
     #[arg(long, help_heading = "Real-robot effects")]
     sway_roll_deg: Option<f64>,
     /// Torso pitch sway while walking, degrees (one cycle per step)
-    /// [default: 0; --realistic: 1].
+    /// [default: 0; --realistic: 1, engineering estimate].
     #[arg(long, help_heading = "Real-robot effects")]
     sway_pitch_deg: Option<f64>,
-    /// How detections are put on the ground (what sway and bob do to them).
-    /// [default: stereo].
+    /// How detections are put on the ground (what sway and bob do to them)
+    /// [default: stereo, as the paper's ZED 2i depth].
     #[arg(long, help_heading = "Real-robot effects", value_enum)]
     camera_projection: Option<ProjectionArg>,
     /// Other robots walking on the field (0.25 m radius, 0.2 m/s beats between
     /// random points): they hide what is behind them, their feet give false X
-    /// or T detections [default: 0; --realistic: 3, the other players of a
-    /// 2 vs 2 adult-size game].
+    /// or T detections [default: 0; --realistic: 3, engineering choice: the
+    /// other players of a small-sided game].
     #[arg(long, help_heading = "Real-robot effects")]
     other_robots: Option<usize>,
     /// Probability that a visible robot's feet give a false detection in a
