@@ -257,11 +257,13 @@ fn gyro_bias_walks_at_its_rate_and_faster_after_impacts_and_while_warming_up() {
     let inc = walk_increments(&base);
     let r = rms(inc.iter().map(|x| x.1)) / (q * 0.002f64.sqrt());
     assert!((r - 1.0).abs() < 0.03, "{r}");
-    // boosted 5x for 0.1 s after each foot strike and for the first 10 s
+    // boosted 5x for 0.1 s after each foot strike, for the first 10 s, and
+    // through a fall (1 s of falling) until 0.1 s after the ground hit
     let opts = SimOptions {
         gyro_bias_walk_boost: 5.0,
         gyro_bias_walk_boost_time: 0.1,
         imu_warmup: 10.0,
+        fall_at: Some(30.0),
         ..base
     };
     let s = run(&opts);
@@ -275,11 +277,20 @@ fn gyro_bias_walks_at_its_rate_and_faster_after_impacts_and_while_warming_up() {
         }
     }
     assert!(landings.len() > 50, "{} landings", landings.len());
+    // the fall: the first tick with no foot on the ground (limp)
+    let fall = s
+        .kinematics
+        .iter()
+        .find(|k| k.feet.iter().all(|f| !f.contact))
+        .map(|k| k.t)
+        .unwrap();
+    let falling = |t: f64| t >= fall && t < fall + 1.05;
     let inc = walk_increments(&opts);
     let after_strike = |t: f64| {
         landings
             .iter()
             .any(|&l| t >= l - 1e-9 && t < l + 0.1 - 1e-9)
+            || (t > fall - 0.01 && t < fall + 1.2)
     };
     let sd = q * 0.002f64.sqrt();
     let warm = rms(inc.iter().filter(|x| x.0 < 10.0).map(|x| x.1)) / sd;
@@ -294,6 +305,8 @@ fn gyro_bias_walks_at_its_rate_and_faster_after_impacts_and_while_warming_up() {
         .map(|x| x.1))
         / sd;
     assert!((warm / 5.0 - 1.0).abs() < 0.05, "warm-up {warm}");
+    let fallen = rms(inc.iter().filter(|x| falling(x.0)).map(|x| x.1)) / sd;
+    assert!((fallen / 5.0 - 1.0).abs() < 0.12, "falling {fallen}");
     assert!(
         (strikes / 5.0 - 1.0).abs() < 0.08,
         "after strikes {strikes}"
