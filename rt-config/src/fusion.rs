@@ -49,12 +49,36 @@ pub struct FusionConfig {
     pub reset_heading_std: f64,
     /// Heading std added to every particle when a fall is seen or reported, rad. Default 0.6.
     pub fall_heading_std: f64,
+    /// Sensor resetting (Lenser and Veloso 2000): a local estimate "does not
+    /// fit" when its likelihood, averaged over the weighted particles, is
+    /// below this value (the Gaussian part, 1 at the estimate itself;
+    /// 0.011 = the whole set beyond about 3 of the likelihood's stds). A
+    /// wrong odometry (a slipping foot, a wandering gyro bias) carries a
+    /// tight set away from the truth, and the robust likelihood then takes
+    /// every correct estimate for an outlier. Default 0.011.
+    pub sensor_reset_fit: f64,
+    /// Estimates in a row that do not fit, each offset from the set's mean
+    /// like the one before (within `sensor_reset_consistency` of the
+    /// likelihood's stds), before a share of the particles is redrawn from
+    /// the estimate (0: never). Default 2.
+    pub sensor_reset_after: u32,
+    /// Share of the particles redrawn from the estimate's likelihood (the
+    /// lowest-weighted ones). Default 0.5.
+    pub sensor_reset_share: f64,
+    /// How alike the offsets of the estimates in a row must be, in the
+    /// likelihood's stds (a wrong pile flickers; an odometry error drifts
+    /// slowly). Default 3.
+    pub sensor_reset_consistency: f64,
     /// Output smoothing: a correction by a local estimate is shown
     /// gradually, decaying with this time constant, s (0: at once; resets
     /// always at once). Default 0.05.
     pub smoothing_s: f64,
-    /// Corrections larger than this (m, or rad in heading) are shown at once. Default 0.2.
+    /// Position corrections larger than this are shown at once, m. Default
+    /// 0.5 (a smoothed 0.5 m correction moves the output at most 20 mm per
+    /// 2 ms sample).
     pub smoothing_max_m: f64,
+    /// Heading corrections larger than this are shown at once, rad. Default 0.2.
+    pub smoothing_max_rad: f64,
 }
 
 impl Default for FusionConfig {
@@ -78,8 +102,13 @@ impl Default for FusionConfig {
             reset_pos_std: 0.15,
             reset_heading_std: 0.05,
             fall_heading_std: 0.6,
+            sensor_reset_fit: 0.011,
+            sensor_reset_after: 2,
+            sensor_reset_share: 0.5,
+            sensor_reset_consistency: 3.0,
             smoothing_s: 0.05,
-            smoothing_max_m: 0.2,
+            smoothing_max_m: 0.5,
+            smoothing_max_rad: 0.2,
         }
     }
 }
@@ -97,6 +126,7 @@ impl FusionConfig {
             ("fusion.fall_heading_std", self.fall_heading_std),
             ("fusion.smoothing_s", self.smoothing_s),
             ("fusion.smoothing_max_m", self.smoothing_max_m),
+            ("fusion.smoothing_max_rad", self.smoothing_max_rad),
         ] {
             v.non_negative(k, x);
         }
@@ -113,5 +143,16 @@ impl FusionConfig {
         v.in_range("fusion.outlier_weight", self.outlier_weight, 0.0, 0.99);
         v.in_range("fusion.resample_share", self.resample_share, 0.0, 1.0);
         v.in_range("fusion.roughening", self.roughening, 0.0, 2.0);
+        v.in_range("fusion.sensor_reset_fit", self.sensor_reset_fit, 0.0, 1.0);
+        v.in_range(
+            "fusion.sensor_reset_share",
+            self.sensor_reset_share,
+            0.0,
+            1.0,
+        );
+        v.positive(
+            "fusion.sensor_reset_consistency",
+            self.sensor_reset_consistency,
+        );
     }
 }

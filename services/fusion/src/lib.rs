@@ -13,6 +13,11 @@
 //!   when the effective sample size drops below `resample_share`.
 //!   Each resampled copy is jittered by `roughening` times the likelihood's
 //!   std (roughening), so the set does not collapse while the robot stands.
+//!   Sensor resetting (Lenser and Veloso 2000): when consecutive estimates,
+//!   offset alike from the set, lie where the set has next to no weight
+//!   (a slipping foot or a wandering gyro bias carried a tight set away; the
+//!   robust likelihood would take every correct estimate for an outlier), a
+//!   share of the lowest-weighted particles is redrawn from the estimate.
 //! * [`ParticleFilter::reset`]: the particles are redrawn around a pose (the
 //!   merge stage's global centroid, a referee placement).
 //! * [`ParticleFilter::widen_heading`]: after a fall, the heading spread is
@@ -82,6 +87,11 @@ pub struct ParticleFilter {
     pending_dt: f64,
     /// Weighted mean and covariance of the particles at the last flush.
     cached: Estimate,
+    /// Sensor resetting: estimates in a row that did not fit, the offset
+    /// (estimate - mean, field frame) of the last of them, resets so far.
+    misfits: u32,
+    misfit_offset: [f64; 3],
+    sensor_resets: u64,
 }
 
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
@@ -108,7 +118,15 @@ impl ParticleFilter {
                 pose: Pose::IDENTITY,
                 cov: [0.0; 9],
             },
+            misfits: 0,
+            misfit_offset: [0.0; 3],
+            sensor_resets: 0,
         }
+    }
+
+    /// Sensor resets so far ([`Self::update`]).
+    pub fn sensor_resets(&self) -> u64 {
+        self.sensor_resets
     }
 
     /// True once the particles were set (by [`Self::reset`]).
@@ -151,6 +169,7 @@ impl ParticleFilter {
             p.w = w;
         }
         self.initialized = true;
+        self.misfits = 0;
         self.clear_pending();
         self.cached = self.particle_estimate();
     }
@@ -248,14 +267,20 @@ impl ParticleFilter {
         let vx = var(m.cov[0], c.meas_pos_floor);
         let vy = var(m.cov[4], c.meas_pos_floor);
         let vh = var(m.cov[8], c.meas_heading_floor);
-        // mixture: (1 - e) N + e * (the Gaussian's peak density times a small factor)
-        let e = c.outlier_weight;
-        let mut total = 0.0;
-        for p in &mut self.particles {
+        let likelihood = |p: &Particle| {
             let dx = p.x - m.pose.x;
             let dy = p.y - m.pose.y;
             let dh = angle_diff(p.theta, m.pose.theta);
-            let l = (-0.5 * (dx * dx / vx + dy * dy / vy + dh * dh / vh)).exp();
+            (-0.5 * (dx * dx / vx + dy * dy / vy + dh * dh / vh)).exp()
+        };
+        if self.sensor_reset_due(m, [vx, vy, vh], likelihood) {
+            self.sensor_reset(m, [vx.sqrt(), vy.sqrt(), vh.sqrt()]);
+        }
+        // mixture: (1 - e) N + e * (the Gaussian's peak density times a small factor)
+        let e = self.cfg.outlier_weight;
+        let mut total = 0.0;
+        for p in &mut self.particles {
+            let l = likelihood(p);
             p.w *= (1.0 - e) * l + e;
             total += p.w;
         }
@@ -278,6 +303,76 @@ impl ParticleFilter {
         }
         self.cached = self.particle_estimate();
         true
+    }
+
+    /// Whether this estimate completes a run of consistent misfits (see
+    /// `fusion.sensor_reset_*`): the particles' weighted likelihood under it
+    /// is below `sensor_reset_fit`, and so it was for the estimates before,
+    /// each offset from the set's mean like the previous one.
+    fn sensor_reset_due(
+        &mut self,
+        m: &Measurement,
+        var: [f64; 3],
+        likelihood: impl Fn(&Particle) -> f64,
+    ) -> bool {
+        let c = &self.cfg;
+        if c.sensor_reset_after == 0 {
+            return false;
+        }
+        let total: f64 = self.particles.iter().map(|p| p.w).sum();
+        let fit = self
+            .particles
+            .iter()
+            .map(|p| p.w * likelihood(p))
+            .sum::<f64>()
+            / total.max(f64::MIN_POSITIVE);
+        if fit >= c.sensor_reset_fit {
+            self.misfits = 0;
+            return false;
+        }
+        let mean = self.cached.pose;
+        let offset = [
+            m.pose.x - mean.x,
+            m.pose.y - mean.y,
+            angle_diff(m.pose.theta, mean.theta),
+        ];
+        let k = c.sensor_reset_consistency;
+        let alike = (0..3).all(|i| (offset[i] - self.misfit_offset[i]).powi(2) <= k * k * var[i]);
+        self.misfits = if self.misfits > 0 && alike {
+            self.misfits + 1
+        } else {
+            1
+        };
+        self.misfit_offset = offset;
+        if self.misfits >= c.sensor_reset_after {
+            self.misfits = 0;
+            return true;
+        }
+        false
+    }
+
+    /// Redraws the `sensor_reset_share` lowest-weighted particles from the
+    /// estimate's likelihood (stds `std`), with the mean weight.
+    fn sensor_reset(&mut self, m: &Measurement, std: [f64; 3]) {
+        let n = self.particles.len();
+        let k = ((self.cfg.sensor_reset_share * n as f64).round() as usize).min(n);
+        if k == 0 {
+            return;
+        }
+        // the k lowest weights to the front (no allocation: in place)
+        self.particles
+            .select_nth_unstable_by(k - 1, |a, b| a.w.total_cmp(&b.w));
+        let w = self.particles.iter().map(|p| p.w).sum::<f64>() / n as f64;
+        for i in 0..k {
+            let p = Particle {
+                x: m.pose.x + std[0] * normal(&mut self.rng),
+                y: m.pose.y + std[1] * normal(&mut self.rng),
+                theta: claploc_geometry::wrap_angle(m.pose.theta + std[2] * normal(&mut self.rng)),
+                w,
+            };
+            self.particles[i] = p;
+        }
+        self.sensor_resets += 1;
     }
 
     /// Low-variance (systematic) resampling, then roughening: each copy is
@@ -350,6 +445,62 @@ mod tests {
 
     fn filter() -> ParticleFilter {
         ParticleFilter::new(&FusionConfig::default())
+    }
+
+    /// 40 Hz estimates at `pose` while standing (odometry held), `n` of them.
+    fn estimates_at(f: &mut ParticleFilter, t: &mut f64, pose: impl Fn(usize) -> Pose, n: usize) {
+        for i in 0..n {
+            for _ in 0..12 {
+                *t += 0.002;
+                f.predict(*t, &Pose::IDENTITY);
+            }
+            f.update(&Measurement {
+                pose: pose(i),
+                cov: [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0004],
+                support: 20,
+            });
+        }
+    }
+
+    #[test]
+    fn a_tight_set_off_the_truth_is_reset_by_consistent_estimates() {
+        // an odometry error carried a tight set 0.5 m and 0.2 rad away
+        let truth = Pose::new(1.0, 1.0, 0.3);
+        let mut cfg = FusionConfig::default();
+        cfg.sensor_reset_after = 0;
+        let mut without = ParticleFilter::new(&cfg);
+        let mut with = filter();
+        let mut t = 0.0;
+        for f in [&mut without, &mut with] {
+            f.reset(&Pose::new(1.4, 0.7, 0.1), Some((0.02, 0.005)));
+            f.predict(0.0, &Pose::IDENTITY);
+            estimates_at(f, &mut t, |_| truth, 10);
+        }
+        // the robust likelihood alone takes every correct estimate for an outlier
+        assert!(without.estimate().pose.distance(&truth) > 0.4);
+        assert_eq!(without.sensor_resets(), 0);
+        // sensor resetting brings it back within a quarter second
+        let e = with.estimate().pose;
+        assert!(
+            e.distance(&truth) < 0.05 && e.heading_error(&truth) < 0.03,
+            "{e:?}"
+        );
+        assert!(with.sensor_resets() >= 1);
+    }
+
+    #[test]
+    fn flickering_wrong_estimates_do_not_reset_the_set() {
+        // estimates that jump between two wrong poses (a wrong pile seen on
+        // and off) are not alike from one to the next: no sensor reset
+        let truth = Pose::new(1.0, 1.0, 0.3);
+        let mut f = filter();
+        f.reset(&truth, Some((0.02, 0.005)));
+        f.predict(0.0, &Pose::IDENTITY);
+        let mut t = 0.0;
+        let wrong = [Pose::new(2.0, 1.0, 0.3), Pose::new(1.0, 0.0, 0.9)];
+        estimates_at(&mut f, &mut t, |i| wrong[i % 2], 20);
+        assert_eq!(f.sensor_resets(), 0);
+        assert!(f.estimate().pose.distance(&truth) < 0.05);
     }
 
     #[test]

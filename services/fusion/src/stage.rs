@@ -56,6 +56,7 @@ pub struct FusionStage {
     offset: [f64; 3],
     smoothing_s: f64,
     smoothing_max: f64,
+    smoothing_max_rad: f64,
     last_t: Option<f64>,
 }
 
@@ -89,6 +90,7 @@ impl FusionStage {
             offset: [0.0; 3],
             smoothing_s: config.fusion.smoothing_s,
             smoothing_max: config.fusion.smoothing_max_m,
+            smoothing_max_rad: config.fusion.smoothing_max_rad,
             last_t: None,
         };
         if let Some(p) = initial {
@@ -220,7 +222,8 @@ impl FusionStage {
                 self.offset[1] + b.y - a.y,
                 self.offset[2] + claploc_geometry::angle_diff(b.theta, a.theta),
             ];
-            let small = o[0].hypot(o[1]) <= self.smoothing_max && o[2].abs() <= self.smoothing_max;
+            let small =
+                o[0].hypot(o[1]) <= self.smoothing_max && o[2].abs() <= self.smoothing_max_rad;
             self.offset = if self.smoothing_s > 0.0 && small {
                 o
             } else {
