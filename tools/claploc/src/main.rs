@@ -1,6 +1,7 @@
 //! `claploc`: the command line of the claploc localizer.
 
 mod cmd;
+mod error;
 mod methods;
 mod progress;
 mod supervise;
@@ -10,8 +11,12 @@ use std::process::ExitCode;
 
 /// CLAP localization for humanoid soccer robots: simulate, localize offline,
 /// evaluate, and run the real-time services.
+///
+/// Exit codes: 0 success; 1 a verdict failed (soak) or the run failed; 2 bad
+/// usage or bad input (arguments, config or input files, nothing running
+/// under the prefix a command attaches to).
 #[derive(Parser)]
-#[command(name = "claploc", version, about, long_about = None)]
+#[command(name = "claploc", version, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -46,23 +51,23 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Localize(a) => cmd::localize::run(a),
-        Command::Eval(a) => cmd::eval::run(a),
-        Command::Experiment(a) => cmd::experiment::run(a),
-        Command::Inekf(a) => cmd::inekf::run(a),
+    let result: Result<(), error::CliError> = match cli.command {
+        Command::Localize(a) => cmd::localize::run(a).map_err(Into::into),
+        Command::Eval(a) => cmd::eval::run(a).map_err(Into::into),
+        Command::Experiment(a) => cmd::experiment::run(a).map_err(Into::into),
+        Command::Inekf(a) => cmd::inekf::run(a).map_err(Into::into),
         Command::Probe(a) => cmd::probe::run(a),
         Command::Trace(a) => cmd::trace::run(a),
         Command::Soak(a) => cmd::soak::run(a),
         Command::Run(a) => cmd::run::run(a),
-        Command::Demo(a) => cmd::demo::run(*a),
-        Command::Sim(a) => cmd::sim::run(*a),
+        Command::Demo(a) => cmd::demo::run(*a).map_err(Into::into),
+        Command::Sim(a) => cmd::sim::run(*a).map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("claploc: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(e.exit_code())
         }
     }
 }

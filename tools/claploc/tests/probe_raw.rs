@@ -61,19 +61,29 @@ fn raw_probe_reports_both_latencies_and_cleans_up() {
 
 #[test]
 fn probe_without_a_stack_says_what_exists() {
-    // the pipeline probe under a prefix where nothing runs: no pose in 0.5 s
+    // the pipeline probe under a prefix where nothing runs: refused at once
+    // (bad input, exit code 2), with and without --inject
     let prefix = format!("claploc_probe_nostack_{}_", std::process::id());
-    let out = Command::new(env!("CARGO_BIN_EXE_claploc"))
-        .args(["probe", "--duration", "0.5", "--prefix", &prefix])
-        .output()
-        .expect("run claploc");
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("no fused pose"), "{stderr}");
-    assert!(
-        stderr.contains("--inject") && stderr.contains("--raw"),
-        "{stderr}"
-    );
+    for inject in [false, true] {
+        let mut args = vec!["probe", "--duration", "5", "--prefix", &prefix];
+        if inject {
+            args.push("--inject");
+        }
+        let out = Command::new(env!("CARGO_BIN_EXE_claploc"))
+            .args(&args)
+            .output()
+            .expect("run claploc");
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains(&format!("nothing runs under prefix {prefix:?}")),
+            "{stderr}"
+        );
+        assert!(
+            stderr.contains("claploc run") && stderr.contains("--raw"),
+            "{stderr}"
+        );
+    }
 }
 
 #[test]
@@ -82,6 +92,6 @@ fn bad_rate_is_refused_before_anything_starts() {
         .args(["probe", "--raw", "--rate", "0"])
         .output()
         .expect("run claploc");
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--rate"));
 }

@@ -15,6 +15,8 @@
 pub(crate) mod hops;
 pub(crate) mod pipeline;
 
+use crate::cmd::attach;
+use crate::error::CliError;
 use claploc_runtime::admin;
 use claploc_runtime::probe::{LatencyStats, RawProbe, RawProbeReport, run_echo};
 use std::process::{Child, Command, Stdio};
@@ -59,24 +61,26 @@ pub struct Args {
 }
 
 /// Runs the command.
-pub fn run(a: Args) -> Result<(), String> {
+pub fn run(a: Args) -> Result<(), CliError> {
     if a.raw_echo {
         let prefix = a
             .prefix
             .ok_or("--raw-echo needs the --prefix of the probe")?;
-        return run_echo(&prefix).map(|_| ()).map_err(|e| e.to_string());
+        return run_echo(&prefix)
+            .map(|_| ())
+            .map_err(|e| CliError::failed(e.to_string()));
     }
     if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 86_400.0) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--duration must be within (0, 86400] s (got {})",
             a.duration
-        ));
+        )));
     }
     if !(a.rate.is_finite() && (1.0..=10_000.0).contains(&a.rate)) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--rate must be within [1, 10000] Hz (got {})",
             a.rate
-        ));
+        )));
     }
     if !a.raw {
         return probe_pipeline(&a);
@@ -99,11 +103,11 @@ pub fn run(a: Args) -> Result<(), String> {
             .ok()
     });
     let cpu_latency_us = cpu_latency.as_ref().map(|r| r.latency_us);
-    let report = measure_raw(&prefix, a.duration, a.rate)?;
+    let report = measure_raw(&prefix, a.duration, a.rate).map_err(CliError::Failed)?;
     drop(cpu_latency);
     if own_prefix {
         // Both processes are gone: nothing of the run may stay behind.
-        admin::teardown_prefix(&prefix).map_err(|e| e.to_string())?;
+        admin::teardown_prefix(&prefix).map_err(|e| CliError::failed(e.to_string()))?;
     }
     if a.json {
         println!("{}", to_json(&report, &a, &prefix, cpu_latency_us));
@@ -113,12 +117,15 @@ pub fn run(a: Args) -> Result<(), String> {
     Ok(())
 }
 
-fn probe_pipeline(a: &Args) -> Result<(), String> {
+/// What the probe can do without a stack, in its "nothing runs" errors.
+const WITHOUT_A_STACK: &str = "`claploc probe --raw` measures the transport alone";
+
+fn probe_pipeline(a: &Args) -> Result<(), CliError> {
     if !(a.frame_hz.is_finite() && (1.0..=200.0).contains(&a.frame_hz)) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--frame-hz must be within [1, 200] Hz (got {})",
             a.frame_hz
-        ));
+        )));
     }
     let config =
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
@@ -126,6 +133,7 @@ fn probe_pipeline(a: &Args) -> Result<(), String> {
         .prefix
         .clone()
         .unwrap_or_else(|| config.runtime.prefix.clone());
+    attach::require_running("claploc probe", &prefix, WITHOUT_A_STACK)?;
     claploc_runtime::shutdown::install().map_err(|e| e.to_string())?;
     let o = pipeline::Options {
         duration: a.duration,
@@ -135,7 +143,7 @@ fn probe_pipeline(a: &Args) -> Result<(), String> {
         config: &config,
         live: pipeline::live_wanted(a.json),
     };
-    let report = pipeline::measure(&o)?;
+    let report = pipeline::measure(&o).map_err(CliError::Failed)?;
     if a.json {
         let v = pipeline::to_json(&report, &o, machine());
         println!(
@@ -146,15 +154,16 @@ fn probe_pipeline(a: &Args) -> Result<(), String> {
         print!("{}", pipeline::table(&report, &o, machine()));
     }
     if report.hops.poses == 0 && !report.interrupted {
-        return Err(format!(
-            "no fused pose was read under prefix {prefix:?} in {:.1} s: is the stack running (`claploc run --prefix {prefix}`){}? (`claploc probe --raw` measures the transport alone)",
+        // the stack runs (checked at the start) but produced nothing
+        return Err(CliError::Usage(format!(
+            "no fused pose was read under prefix {prefix:?} in {:.1} s: is the whole stack running (`claploc run --prefix {prefix}`){}? ({WITHOUT_A_STACK})",
             report.elapsed_s,
             if a.inject {
                 ""
             } else {
                 " and a robot publishing (or pass --inject)"
             }
-        ));
+        )));
     }
     Ok(())
 }

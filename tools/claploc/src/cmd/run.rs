@@ -14,6 +14,7 @@
 //! down: other processes of the robot may use it; only dead nodes are
 //! cleaned up.
 
+use crate::error::CliError;
 use crate::supervise::{ChildSpec, Event, Stopped, Supervisor, service_binary};
 use rt_config::{Config, RuntimeConfig};
 use std::path::{Path, PathBuf};
@@ -40,8 +41,9 @@ pub struct Args {
     services: Option<Vec<String>>,
 }
 
-/// Runs the command.
-pub fn run(a: Args) -> Result<(), String> {
+/// Runs the command: exit code 2 for a config or arguments that cannot run
+/// (the systemd unit does not restart on it), 1 when the supervision failed.
+pub fn run(a: Args) -> Result<(), CliError> {
     let config = Config::load(&a.config).map_err(|e| e.to_string())?;
     let prefix = match a.prefix {
         Some(p) => check_prefix(&config, p)?,
@@ -56,7 +58,8 @@ pub fn run(a: Args) -> Result<(), String> {
         .iter()
         .map(|n| ChildSpec::service(n, &bin_dir, &config_path, &prefix))
         .collect();
-    let mut sup = Supervisor::start(specs, &prefix, &config.runtime).map_err(|e| e.to_string())?;
+    let mut sup = Supervisor::start(specs, &prefix, &config.runtime)
+        .map_err(|e| CliError::failed(e.to_string()))?;
     for (name, pid) in sup.children() {
         eprintln!("claploc run: started {name} (pid {})", pid.unwrap_or(0));
     }
@@ -84,9 +87,9 @@ pub fn run(a: Args) -> Result<(), String> {
     };
     let stopped = sup.stop(STOP_TIMEOUT);
     print_stopped(&stopped);
-    result?;
+    result.map_err(CliError::Failed)?;
     if stopped.iter().any(|s| !s.clean) {
-        return Err("not every service stopped cleanly".to_string());
+        return Err(CliError::failed("not every service stopped cleanly"));
     }
     Ok(())
 }

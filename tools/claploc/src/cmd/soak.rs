@@ -10,11 +10,13 @@
 //! `--max-rss-growth-mb`, an end-to-end p99 over `--max-p99-us`, or a
 //! stage's p99 over `--max-hop-ratio` times the raw hop's.
 
+use crate::cmd::attach;
 use crate::cmd::probe::hops::{Hop, HopStats};
 use crate::cmd::probe::pipeline::{Ports, Report};
 use crate::cmd::probe::us;
 use crate::cmd::run::{POLL_PERIOD, STOP_TIMEOUT, check_prefix, locate_services, print_stopped};
 use crate::cmd::trace::Replayer;
+use crate::error::CliError;
 use crate::supervise::{ChildSpec, Supervisor};
 use claploc_runtime::{Runtime, admin, shutdown, topics};
 use claploc_trace::Trace;
@@ -158,40 +160,44 @@ fn hop_lines(h: &HopStats, interval: bool) -> String {
     out
 }
 
-/// Runs the command.
-pub fn run(a: Args) -> Result<(), String> {
+/// Runs the command: exit code 1 when the verdict fails (or the run does),
+/// 2 for bad arguments or input, or nothing under the prefix with --attach.
+pub fn run(a: Args) -> Result<(), CliError> {
     if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 7.0 * 86_400.0) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--duration must be within (0, 604800] s (got {})",
             a.duration
-        ));
+        )));
     }
     if !(a.speed.is_finite() && a.speed > 0.0 && a.speed <= 100.0) {
-        return Err(format!("--speed must be within (0, 100] (got {})", a.speed));
+        return Err(CliError::Usage(format!(
+            "--speed must be within (0, 100] (got {})",
+            a.speed
+        )));
     }
     if !(a.warm_up_s.is_finite() && a.warm_up_s >= 0.0) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--warm-up-s must be a non-negative number (got {})",
             a.warm_up_s
-        ));
+        )));
     }
     if !(a.settle_s.is_finite() && a.settle_s >= 0.0) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--settle-s must be a non-negative number (got {})",
             a.settle_s
-        ));
+        )));
     }
     if !(a.max_hop_ratio.is_finite() && a.max_hop_ratio > 0.0) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--max-hop-ratio must be a positive number (got {})",
             a.max_hop_ratio
-        ));
+        )));
     }
     if !(a.report_every.is_finite() && a.report_every >= 0.5) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--report-every must be at least 0.5 s (got {})",
             a.report_every
-        ));
+        )));
     }
     let mut config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
     // The intake's flood limit is in frames per second of wall-clock time: a
@@ -222,6 +228,13 @@ pub fn run(a: Args) -> Result<(), String> {
             claploc_runtime::monotonic_ns() % 1_000_000_000
         ),
     };
+    if a.attach {
+        attach::require_running(
+            "claploc soak --attach",
+            &prefix,
+            "without --attach the soak starts services of its own",
+        )?;
+    }
     shutdown::install().map_err(|e| e.to_string())?;
     let temp_dir = std::env::temp_dir().join(format!("claploc-soak-{}", std::process::id()));
     let mut sup = None;
@@ -248,9 +261,13 @@ pub fn run(a: Args) -> Result<(), String> {
             .iter()
             .map(|n| ChildSpec::service(n, &bin_dir, &config_path, &prefix))
             .collect();
-        sup = Some(Supervisor::start(specs, &prefix, &config.runtime).map_err(|e| e.to_string())?);
+        sup = Some(
+            Supervisor::start(specs, &prefix, &config.runtime)
+                .map_err(|e| CliError::failed(e.to_string()))?,
+        );
     }
-    let result = soak(&a, trace, &prefix, &mut sup);
+    // the verdict and every failure of the run itself: exit code 1
+    let result = soak(&a, trace, &prefix, &mut sup).map_err(CliError::Failed);
     if let Some(s) = &mut sup {
         let stopped = s.stop(STOP_TIMEOUT);
         print_stopped(&stopped);

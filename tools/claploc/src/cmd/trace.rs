@@ -1,6 +1,8 @@
 //! `claploc trace record|replay|info|export|import`: byte-exact recordings
 //! of the pipeline's shared-memory traffic (format in `claploc_trace`).
 
+use crate::cmd::attach;
+use crate::error::CliError;
 use claploc_runtime::{
     Input, Message, Publisher, Runtime, RuntimeError, Subscriber, Wake, shutdown, topics,
 };
@@ -92,7 +94,7 @@ struct ReplayArgs {
 }
 
 /// Runs the command.
-pub fn run(a: Args) -> Result<(), String> {
+pub fn run(a: Args) -> Result<(), CliError> {
     match a.cmd {
         Cmd::Record(r) => record(r),
         Cmd::Replay(r) => replay(r),
@@ -222,11 +224,11 @@ fn tap(rt: &Runtime, name: &str) -> Result<Box<dyn Tap>, RuntimeError> {
     })
 }
 
-fn record(a: RecordArgs) -> Result<(), String> {
+fn record(a: RecordArgs) -> Result<(), CliError> {
     if let Some(d) = a.duration
         && !(d.is_finite() && d > 0.0 && d <= 86_400.0)
     {
-        return Err(format!("--duration must be within (0, 86400] s (got {d})"));
+        return Err(format!("--duration must be within (0, 86400] s (got {d})").into());
     }
     let names: Vec<&'static str> = match &a.services {
         Some(list) => list
@@ -240,6 +242,7 @@ fn record(a: RecordArgs) -> Result<(), String> {
             .collect(),
     };
     let prefix = prefix_or_default(a.prefix);
+    attach::require_running("claploc trace record", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-record", &prefix).map_err(|e| e.to_string())?;
     let taps: Vec<Box<dyn Tap>> = names
@@ -293,11 +296,11 @@ fn record(a: RecordArgs) -> Result<(), String> {
             ControlFlow::Continue(())
         }
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| CliError::failed(e.to_string()))?;
     if let Some(e) = failure {
-        return Err(e);
+        return Err(CliError::Failed(e));
     }
-    drain_all(&mut buf, &mut counts)?;
+    drain_all(&mut buf, &mut counts).map_err(CliError::Failed)?;
     w.write_all(&buf).map_err(io)?;
     w.flush().map_err(io)?;
     for (i, t) in taps.iter().enumerate() {
@@ -307,6 +310,13 @@ fn record(a: RecordArgs) -> Result<(), String> {
             counts[i],
             t.drops()
         );
+    }
+    if counts.iter().all(|&n| n == 0) && shutdown::requested().is_none() {
+        return Err(CliError::Usage(format!(
+            "claploc trace record: nothing was published under prefix {prefix:?} in {:.1} s ({} holds no message): the stack runs but nothing feeds it (a robot, `claploc trace replay --prefix {prefix}` or `claploc probe --inject --prefix {prefix}`)",
+            start.elapsed().as_secs_f64(),
+            a.out.display()
+        )));
     }
     Ok(())
 }
@@ -350,23 +360,24 @@ fn stamp_of(entry: &ServiceEntry, bytes: &[u8]) -> Option<u64> {
     })
 }
 
-fn replay(a: ReplayArgs) -> Result<(), String> {
+fn replay(a: ReplayArgs) -> Result<(), CliError> {
     let speed = match a.speed.as_str() {
         "max" => None,
         s => match s.parse::<f64>() {
             Ok(x) if x.is_finite() && x > 0.0 && x <= 1000.0 => Some(x),
             _ => {
-                return Err(format!(
+                return Err(CliError::Usage(format!(
                     "--speed must be a factor in (0, 1000] or `max` (got {s:?})"
-                ));
+                )));
             }
         },
     };
     if a.loops == 0 {
-        return Err("--loop must be at least 1".to_string());
+        return Err("--loop must be at least 1".into());
     }
     let trace = Trace::load(&a.file)?;
     let prefix = prefix_or_default(a.prefix);
+    attach::require_running("claploc trace replay", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-replay", &prefix).map_err(|e| e.to_string())?;
     let replayer = Replayer::new(&rt, trace, &a.file.display().to_string(), !a.no_set_pose)?;
@@ -404,7 +415,9 @@ fn replay(a: ReplayArgs) -> Result<(), String> {
         }
     );
     if failed > 0 {
-        return Err(format!("{failed} messages could not be published"));
+        return Err(CliError::failed(format!(
+            "{failed} messages could not be published"
+        )));
     }
     Ok(())
 }
