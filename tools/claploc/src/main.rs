@@ -60,7 +60,7 @@ fn main() -> ExitCode {
         Command::Trace(a) => cmd::trace::run(a),
         Command::Soak(a) => cmd::soak::run(a),
         Command::Run(a) => cmd::run::run(a),
-        Command::Demo(a) => cmd::demo::run(*a).map_err(Into::into),
+        Command::Demo(a) => cmd::demo::run(*a),
         Command::Sim(a) => cmd::sim::run(*a).map_err(Into::into),
     };
     match result {

@@ -4,7 +4,10 @@
 //! `--scenario`) and the truth, for `--duration` seconds.
 //!
 //! Every run gets a fresh iceoryx2 prefix (two demos never collide), torn
-//! down at the end. Fusion learns the initial pose from a `SET_POSE`
+//! down at the end, or the `--prefix` given (refused when something already
+//! runs there). Once the services are up, the demo prints how to attach the
+//! bundled tools (`claploc probe --prefix P`, `claploc trace record --prefix
+//! P ...`). Fusion learns the initial pose from a `SET_POSE`
 //! `ResetRequest` sent before the first sample. One line per second shows
 //! the pose, its error against the truth, the pose and landmark rates, the
 //! latency from the sample that started a pose's chain (its `origin_ns`) to
@@ -28,7 +31,9 @@ mod source;
 mod stats;
 mod summary;
 
+use crate::cmd::attach;
 use crate::cmd::run::{check_prefix, locate_services};
+use crate::error::CliError;
 use claploc_runtime::{admin, shutdown};
 use rt_config::{Config, RuntimeConfig};
 use std::path::PathBuf;
@@ -61,31 +66,45 @@ pub struct Args {
     /// Simulator seed (without --scenario).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// iceoryx2 prefix to use instead of a fresh one (for tests that watch
-    /// the run; it is then not torn down, only its dead nodes cleaned up).
-    #[arg(long, hide = true)]
+    /// iceoryx2 prefix of the run's services (default: a fresh one, torn
+    /// down at the end). The bundled tools attach to the run with it
+    /// (`claploc probe --prefix P`); refused when something already runs
+    /// there. A given prefix is not torn down, only its dead nodes cleaned
+    /// up (other processes may still watch it).
+    #[arg(long)]
     prefix: Option<String>,
 }
 
-/// Runs the command.
-pub fn run(a: Args) -> Result<(), String> {
+/// Runs the command: exit code 2 for bad arguments or input (or a busy
+/// `--prefix`), 1 when the run failed.
+pub fn run(a: Args) -> Result<(), CliError> {
     if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 86_400.0) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--duration must be within (0, 86400] s (got {})",
             a.duration
-        ));
+        )));
     }
     if !(a.speed.is_finite() && (0.1..=10.0).contains(&a.speed)) {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--speed must be within [0.1, 10] (got {})",
             a.speed
-        ));
+        )));
     }
     let config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
     let source = source::robot_source(&a, &config)?;
     let own_prefix = a.prefix.is_none();
     let prefix = match &a.prefix {
-        Some(p) => check_prefix(&config, p.clone())?,
+        Some(p) => {
+            let p = check_prefix(&config, p.clone())?;
+            let alive = attach::live_nodes(&p)?;
+            if !alive.is_empty() {
+                return Err(CliError::Usage(format!(
+                    "--prefix {p}: something already runs there (live nodes: {}); stop it, or attach to it instead (`claploc probe --prefix {p}`)",
+                    alive.join(", ")
+                )));
+            }
+            p
+        }
         None => fresh_prefix(),
     };
     let names: Vec<&'static str> = RuntimeConfig::SERVICE_NAMES
@@ -108,7 +127,8 @@ pub fn run(a: Args) -> Result<(), String> {
         }
     };
     shutdown::install().map_err(|e| e.to_string())?;
-    let result = session::demo(&a, &config, source, &prefix, &names, &bin_dir, &config_path);
+    let result = session::demo(&a, &config, source, &prefix, &names, &bin_dir, &config_path)
+        .map_err(CliError::Failed);
     if a.config.is_none() {
         let _ = std::fs::remove_dir_all(&temp_dir);
     }

@@ -75,6 +75,7 @@ pub(super) fn demo(
         if !wait_until_up(&mut sup, names, &mut listening)? {
             return Ok(None);
         }
+        print!("{}", attach_help(prefix));
         if let Some(p) = source.initial_pose {
             let mut r = ResetRequest {
                 kind: reset_kind::SET_POSE,
@@ -159,6 +160,16 @@ pub(super) fn demo(
         return Err("not every service stopped cleanly".to_string());
     }
     Ok(())
+}
+
+/// How to attach the bundled tools to the run under `prefix`.
+pub(super) fn attach_help(prefix: &str) -> String {
+    format!(
+        "attach the bundled tools to this run with --prefix {prefix}:\n  \
+         claploc probe --prefix {prefix} --duration 10      # latency of every hop\n  \
+         claploc trace record --prefix {prefix} --out run.cltrace --duration 10\n  \
+         claploc trace info run.cltrace\n"
+    )
 }
 
 /// Waits until every service's node is alive and the inputs the demo
