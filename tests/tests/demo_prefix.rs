@@ -23,7 +23,7 @@ fn demo_runs_under_its_prefix_and_the_bundled_tools_attach_to_it() {
     let dir = std::env::temp_dir().join(format!("claploc-demo-prefix-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut demo = claploc()
-        .args(["demo", "--prefix", &p, "--duration", "12", "--svg"])
+        .args(["demo", "--prefix", &p, "--duration", "12", "--output"])
         .arg(dir.join("demo.svg"))
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -64,7 +64,7 @@ fn demo_runs_under_its_prefix_and_the_bundled_tools_attach_to_it() {
     );
     let record_hint = next("claploc trace record");
     assert!(
-        record_hint.contains(&format!("--prefix {p}")),
+        record_hint.contains(&format!("--prefix {p} --output ")),
         "{record_hint}"
     );
 
@@ -89,7 +89,7 @@ fn demo_runs_under_its_prefix_and_the_bundled_tools_attach_to_it() {
 
     // a second demo on the busy prefix is refused, the first keeps running
     let second = claploc()
-        .args(["demo", "--prefix", &p, "--duration", "1", "--svg"])
+        .args(["demo", "--prefix", &p, "--duration", "1", "-o"])
         .arg(dir.join("second.svg"))
         .output()
         .expect("run a second demo");

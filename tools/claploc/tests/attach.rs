@@ -46,8 +46,9 @@ fn attaching_commands_refuse_a_prefix_where_nothing_runs() {
     ok(&claploc(&[
         "trace",
         "import",
+        "--scenario",
         &p("s.jsonl"),
-        "--out",
+        "-o",
         &p("s.cltrace"),
     ]));
     let prefix = format!("claploc_attach_none_{}_", std::process::id());
@@ -59,7 +60,7 @@ fn attaching_commands_refuse_a_prefix_where_nothing_runs() {
             vec![
                 "trace",
                 "record",
-                "--out",
+                "--output",
                 &recorded,
                 "--duration",
                 "30",
@@ -69,7 +70,7 @@ fn attaching_commands_refuse_a_prefix_where_nothing_runs() {
         ),
         (
             "claploc trace replay",
-            vec!["trace", "replay", &trace, "--prefix", &prefix],
+            vec!["trace", "replay", "--trace", &trace, "--prefix", &prefix],
         ),
         (
             "claploc soak --attach",

@@ -30,13 +30,20 @@ fn soak_reports_every_part_and_gates_on_its_verdict() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let out = claploc(&["trace", "import", &p("s.jsonl"), "--out", &p("s.cltrace")]);
+    let out = claploc(&[
+        "trace",
+        "import",
+        "--scenario",
+        &p("s.jsonl"),
+        "--output",
+        &p("s.cltrace"),
+    ]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let out = claploc(&["trace", "info", &p("s.cltrace")]);
+    let out = claploc(&["trace", "info", "--trace", &p("s.cltrace")]);
     let info = String::from_utf8_lossy(&out.stdout);
     assert!(
         info.contains("claploc/imu") && info.contains("500.0"),
@@ -45,8 +52,9 @@ fn soak_reports_every_part_and_gates_on_its_verdict() {
     let out = claploc(&[
         "trace",
         "export",
+        "--trace",
         &p("s.cltrace"),
-        "--scenario",
+        "--output",
         &p("back.jsonl"),
     ]);
     assert!(

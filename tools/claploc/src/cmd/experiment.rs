@@ -40,7 +40,13 @@ enum Which {
 #[derive(clap::Args, Debug, Clone)]
 struct Common {
     /// Directory to write the results into (created when missing).
-    #[arg(long, default_value = "docs/results")]
+    #[arg(
+        long = "output",
+        short = 'o',
+        visible_alias = "out",
+        value_name = "DIR",
+        default_value = "docs/results"
+    )]
     out: PathBuf,
     /// Config file (TOML) of the methods; built-in defaults (= config/default.toml) when omitted.
     #[arg(long)]

@@ -23,7 +23,7 @@ pub struct Args {
     scenario: PathBuf,
     /// States CSV to write:
     /// t,qw,qx,qy,qz,vx,vy,vz,px,py,pz,bgx,bgy,bgz,bax,bay,baz.
-    #[arg(long)]
+    #[arg(long, short = 'o', visible_alias = "out", value_name = "FILE")]
     output: PathBuf,
     /// Which IMU sample integrates each interval.
     #[arg(long, value_enum, default_value = "previous")]

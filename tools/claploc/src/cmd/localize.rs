@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long)]
     scenario: PathBuf,
     /// Poses CSV to write.
-    #[arg(long)]
+    #[arg(long, short = 'o', visible_alias = "out", value_name = "FILE")]
     output: PathBuf,
     /// Localization method.
     #[arg(long, value_enum, default_value = "odometry")]

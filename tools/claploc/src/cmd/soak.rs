@@ -448,6 +448,7 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
     let start = Instant::now();
     let end = start + end_after_setup;
     let mut next_report = start + Duration::from_secs_f64(a.report_every);
+    let pb = crate::progress::bar("soak");
     let period = setup.stamp_period_ns;
     let placing = setup.start_pose.is_some();
     let mut stop_err: Option<String> = None;
@@ -483,18 +484,21 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         if let Some(s) = sup.as_mut() {
             let _ = s.poll(Instant::now(), &mut events);
             for e in events.drain(..) {
-                println!("  ! {e}");
+                pb.suspend(|| println!("  ! {e}"));
                 event_log.push(e.to_string());
             }
         }
         let now = Instant::now();
+        let elapsed = now.duration_since(start).as_secs_f64();
+        pb.set_position((elapsed / a.duration * 1000.0).min(1000.0) as u64);
         if now >= next_report {
             next_report += Duration::from_secs_f64(a.report_every);
-            println!(
-                "[{:>6.0} s] loop {loops}, poses {pose_count}, interval latency:\n{}",
-                now.duration_since(start).as_secs_f64(),
-                hop_lines(&report.hops, true)
-            );
+            pb.suspend(|| {
+                println!(
+                    "[{elapsed:>6.0} s] loop {loops}, poses {pose_count}, interval latency:\n{}",
+                    hop_lines(&report.hops, true)
+                )
+            });
             report.hops.next_interval();
         }
         if shutdown::requested().is_some() || now >= end || replay.is_finished() {
@@ -502,6 +506,7 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
         }
         std::thread::sleep(Duration::from_millis(2));
     }
+    pb.finish_and_clear();
     stop.store(true, Ordering::Relaxed);
     let (messages, failed, loops, slips) = match replay.join() {
         Ok(Ok(r)) => r,

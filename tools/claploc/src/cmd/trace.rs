@@ -33,14 +33,21 @@ enum Cmd {
     /// Services, counts, rates, duration and gaps of a trace.
     Info {
         /// Trace file.
+        #[arg(long = "trace")]
         file: PathBuf,
     },
     /// A trace's sensor messages (and odometry, truth) as a scenario file.
     Export {
         /// Trace file.
+        #[arg(long = "trace")]
         file: PathBuf,
         /// Scenario file to write (JSON Lines).
-        #[arg(long)]
+        #[arg(
+            long = "output",
+            short = 'o',
+            visible_alias = "scenario",
+            value_name = "FILE"
+        )]
         scenario: PathBuf,
         /// Field preset of the scenario header when the trace has none (a
         /// recorded trace); default: the built-in config's.
@@ -50,9 +57,15 @@ enum Cmd {
     /// A scenario file as a trace.
     Import {
         /// Scenario file.
+        #[arg(long)]
         scenario: PathBuf,
         /// Trace file to write.
-        #[arg(long)]
+        #[arg(
+            long = "output",
+            short = 'o',
+            visible_alias = "out",
+            value_name = "FILE"
+        )]
         out: PathBuf,
     },
 }
@@ -60,7 +73,12 @@ enum Cmd {
 #[derive(clap::Args)]
 struct RecordArgs {
     /// Trace file to write.
-    #[arg(long)]
+    #[arg(
+        long = "output",
+        short = 'o',
+        visible_alias = "out",
+        value_name = "FILE"
+    )]
     out: PathBuf,
     /// Services, comma separated, short (`imu`) or full (`claploc/imu`)
     /// names; default: every service but the large hypotheses.
@@ -69,14 +87,19 @@ struct RecordArgs {
     /// Recording time, s (default: until SIGINT/SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// iceoryx2 prefix of the stack (default: the built-in config's).
+    /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
     #[arg(long)]
     prefix: Option<String>,
+    /// Config (TOML) of the stack: its `runtime.prefix`; built-in defaults
+    /// when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
 struct ReplayArgs {
     /// Trace file.
+    #[arg(long = "trace")]
     file: PathBuf,
     /// Speed: a factor (2 = twice as fast) or `max` (no waiting).
     #[arg(long, default_value = "1")]
@@ -88,9 +111,13 @@ struct ReplayArgs {
     /// reset) at the start of each loop.
     #[arg(long)]
     no_set_pose: bool,
-    /// iceoryx2 prefix of the stack (default: the built-in config's).
+    /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
     #[arg(long)]
     prefix: Option<String>,
+    /// Config (TOML) of the stack: its `runtime.prefix`; built-in defaults
+    /// when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 /// Runs the command.
@@ -133,9 +160,16 @@ pub fn run(a: Args) -> Result<(), CliError> {
             scenario: path,
             out,
         } => {
+            let pb = crate::progress::bar("trace import: reading the scenario");
             let s = scenario::Scenario::load(&path).map_err(|e| e.to_string())?;
+            pb.set_position(600);
+            pb.set_message("trace import: converting");
             let (trace, loss) = claploc_trace::from_scenario(&s)?;
+            drop(s);
+            pb.set_position(750);
+            pb.set_message("trace import: writing the trace");
             trace.save(&out)?;
+            pb.finish_and_clear();
             println!("{}: {} records", out.display(), trace.records.len());
             if !loss.is_exact() {
                 println!(
@@ -151,8 +185,17 @@ pub fn run(a: Args) -> Result<(), CliError> {
     }
 }
 
-fn prefix_or_default(p: Option<String>) -> String {
-    p.unwrap_or_else(|| rt_config::Config::default().runtime.prefix)
+/// The prefix of the stack a command attaches to: `--prefix` (checked by
+/// the config's rules) or the config's `runtime.prefix`.
+fn stack_prefix(
+    prefix: Option<String>,
+    config: Option<&std::path::Path>,
+) -> Result<String, String> {
+    let config = rt_config::Config::load_or_default(config).map_err(|e| e.to_string())?;
+    match prefix {
+        Some(p) => crate::cmd::run::check_prefix(&config, p),
+        None => Ok(config.runtime.prefix),
+    }
 }
 
 /// `imu` or `claploc/imu` -> the topic's full name.
@@ -241,7 +284,7 @@ fn record(a: RecordArgs) -> Result<(), CliError> {
             .filter(|n| *n != names::HYPOTHESES)
             .collect(),
     };
-    let prefix = prefix_or_default(a.prefix);
+    let prefix = stack_prefix(a.prefix, a.config.as_deref())?;
     attach::require_running("claploc trace record", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-record", &prefix).map_err(|e| e.to_string())?;
@@ -376,7 +419,7 @@ fn replay(a: ReplayArgs) -> Result<(), CliError> {
         return Err("--loop must be at least 1".into());
     }
     let trace = Trace::load(&a.file)?;
-    let prefix = prefix_or_default(a.prefix);
+    let prefix = stack_prefix(a.prefix, a.config.as_deref())?;
     attach::require_running("claploc trace replay", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-replay", &prefix).map_err(|e| e.to_string())?;

@@ -58,7 +58,13 @@ pub struct Args {
     #[arg(long)]
     config: Option<PathBuf>,
     /// SVG plot of the run to write.
-    #[arg(long, default_value = "demo.svg")]
+    #[arg(
+        long = "output",
+        short = 'o',
+        visible_alias = "svg",
+        value_name = "FILE",
+        default_value = "demo.svg"
+    )]
     svg: PathBuf,
     /// Scenario seconds per wall-clock second.
     #[arg(long, default_value_t = 1.0)]
