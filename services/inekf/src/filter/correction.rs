@@ -1,6 +1,5 @@
 //! Correction: the kinematics step, the stacked right-invariant update.
 
-use super::cholesky::{cholesky, dot, forward_solve};
 use super::state::all_finite;
 use super::{
     BIAS_A, BIAS_G, CAPACITY, DIM, FootMeasurement, Inekf, KinematicsStep, PHI, POS, VEL,
@@ -8,7 +7,7 @@ use super::{
 };
 use crate::reject::RejectReason;
 use crate::so3::{gamma1, renormalize};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3};
 
 const MEAS: usize = 3 * CAPACITY;
 
@@ -187,19 +186,31 @@ impl Inekf {
                 }
             }
         }
-        // S is symmetric in exact arithmetic; use its lower triangle.
-        let Some(l) = cholesky(&s_mat) else {
+        // S is symmetric in exact arithmetic; nalgebra's factor reads its
+        // lower triangle (on the stack: fixed size). It fails on a zero,
+        // negative or NaN pivot; an infinite one fails here too.
+        let factor = Cholesky::new(SMatrix::<f64, N, N>::from_fn(|i, j| s_mat[i][j]));
+        let Some(l) = factor
+            .map(Cholesky::unpack_dirty)
+            .filter(|l| (0..N).all(|j| l[(j, j)].is_finite()))
+        else {
             return self.reject(RejectReason::SingularInnovation);
+        };
+        // `L^-1 b` by forward substitution (the pivots are non-zero).
+        let forward_solve = |b: &[f64; N]| -> [f64; N] {
+            let mut y = SVector::<f64, N>::from(*b);
+            l.solve_lower_triangular_mut(&mut y);
+            y.into()
         };
         // w = L^-1 z; M = P H^T L^-T (row i solves L m_i = pht_i), stored
         // transposed (`gain_t[c][i] = M[i, c]`, zero on inactive rows) so that
         // the update below runs down contiguous columns.
-        let w = forward_solve(&l, &z);
+        let w = forward_solve(&z);
         let mut gain_t = [[0.0; DIM]; N];
         let mut delta = [0.0; DIM];
         for &i in rows {
-            let m_i = forward_solve(&l, &pht[i]);
-            delta[i] = dot(&m_i, &w);
+            let m_i = forward_solve(&pht[i]);
+            delta[i] = m_i.iter().zip(&w).map(|(x, y)| x * y).sum();
             for (g, x) in gain_t.iter_mut().zip(m_i) {
                 g[i] = x;
             }

@@ -34,10 +34,9 @@
 //!
 //! `state` holds the storage and the readout, `config` the noise model
 //! taken from a validated `[inekf]` section, `propagation` the IMU step,
-//! `correction` the kinematics step, `cholesky` the small dense factor the
-//! correction solves with.
+//! `correction` the kinematics step (its small dense Cholesky factor and
+//! forward substitution are nalgebra's, on the stack).
 
-mod cholesky;
 mod config;
 mod correction;
 mod propagation;
