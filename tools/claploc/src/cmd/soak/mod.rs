@@ -9,20 +9,27 @@
 //! Exits non-zero on a drop, a restart, memory growth over
 //! `--max-rss-growth-mb`, an end-to-end p99 over `--max-p99-us`, or a
 //! stage's p99 over `--max-hop-ratio` times the raw hop's.
+//!
+//! `replay` is the replay thread, `report` the accounting of health,
+//! determinism and latency lines.
+
+mod replay;
+mod report;
+
+use replay::{ReplayJob, spawn_replay};
+use report::{Determinism, HealthSpan, hop_lines};
 
 use crate::cmd::attach;
-use crate::cmd::probe::hops::{Hop, HopStats};
+use crate::cmd::probe::hops::Hop;
 use crate::cmd::probe::pipeline::{Ports, Report};
 use crate::cmd::probe::us;
 use crate::cmd::run::{POLL_PERIOD, STOP_TIMEOUT, check_prefix, locate_services, print_stopped};
-use crate::cmd::trace::Replayer;
 use crate::error::CliError;
 use crate::supervise::{ChildSpec, Supervisor};
 use claploc_runtime::{Runtime, admin, shutdown, topics};
 use claploc_trace::Trace;
 use rt_config::{Config, RuntimeConfig};
-use shared_types::{FusedPose, Health, pose_status};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -72,92 +79,6 @@ pub struct Args {
     /// Seconds between interval reports.
     #[arg(long, default_value_t = 60.0)]
     report_every: f64,
-}
-
-/// Health of one service: the first report after warm-up and the latest.
-#[derive(Clone, Copy)]
-struct HealthSpan {
-    first: Health,
-    last: Health,
-}
-
-/// Poses of loop 0 by relative stamp, and the largest deviation of later loops.
-#[derive(Default)]
-struct Determinism {
-    first_stamp: Option<u64>,
-    /// The loop whose start placement (`SET_POSE`) was sent last: poses
-    /// stamped in an earlier loop that arrive after it were computed across
-    /// the placement (in flight when it came) and are not compared.
-    placed: u64,
-    loop0: HashMap<u64, (f64, f64, f64)>,
-    compared: u64,
-    max_pos: f64,
-    max_heading: f64,
-    /// Loop and time into the loop (s) of the largest position difference.
-    max_pos_at: (u64, f64),
-    /// Time into a loop (ns) after which it counts as settled.
-    settle_ns: u64,
-    /// The largest differences of settled poses (m, rad).
-    settled_pos: f64,
-    settled_heading: f64,
-}
-
-impl Determinism {
-    fn pose(&mut self, p: &FusedPose, period_ns: u64) {
-        // an unlocalized pose is a placeholder: comparing those says nothing
-        if p.status & pose_status::LOCALIZED == 0 {
-            return;
-        }
-        let s = p.header.stamp_ns;
-        let first = *self.first_stamp.get_or_insert(s);
-        if period_ns == 0 || s < first {
-            return;
-        }
-        let k = (s - first) / period_ns;
-        if k < self.placed {
-            return;
-        }
-        let rel = s - k * period_ns;
-        let v = (p.pose.x, p.pose.y, p.pose.theta);
-        if k == 0 {
-            // the newest pose of one stamp wins (estimates repeat the stamp)
-            self.loop0.insert(rel, v);
-        } else if let Some(a) = self.loop0.get(&rel) {
-            self.compared += 1;
-            let d = (a.0 - v.0).hypot(a.1 - v.1);
-            if d > self.max_pos {
-                self.max_pos = d;
-                self.max_pos_at = (k + 1, (rel - first) as f64 * 1e-9);
-            }
-            let dh = claploc_geometry::angle_diff(a.2, v.2).abs();
-            self.max_heading = self.max_heading.max(dh);
-            if rel - first >= self.settle_ns {
-                self.settled_pos = self.settled_pos.max(d);
-                self.settled_heading = self.settled_heading.max(dh);
-            }
-        }
-    }
-}
-
-fn hop_lines(h: &HopStats, interval: bool) -> String {
-    let mut out = String::new();
-    for hop in Hop::ALL {
-        let s = if interval {
-            h.interval(hop)
-        } else {
-            h.total(hop)
-        };
-        out += &format!(
-            "  {:<20} n {:>8}  p50 {:>9.1}  p99 {:>9.1}  p99.9 {:>9.1}  max {:>9.1} us\n",
-            hop.label(),
-            s.count,
-            us(s.p50_ns),
-            us(s.p99_ns),
-            us(s.p999_ns),
-            us(s.max_ns)
-        );
-    }
-    out
 }
 
 /// Runs the command: exit code 1 when the verdict fails (or the run does),
@@ -278,95 +199,6 @@ pub fn run(a: Args) -> Result<(), CliError> {
         let _ = admin::teardown_prefix(&prefix);
     }
     result
-}
-
-/// What the replay thread reports once its publishers are up.
-struct ReplaySetup {
-    stamp_period_ns: u64,
-    start_pose: Option<(&'static str, shared_types::Pose2d)>,
-}
-
-/// What the replay thread did: messages sent, failed, loops started, and
-/// the schedule slips (total shift, times) when it fell behind.
-type ReplayResult = Result<(u64, u64, u64, (Duration, u64)), String>;
-
-/// The replay side of a soak, on its own thread with its own node (ports
-/// are not `Send`): it only publishes, like a sensor driver, so the
-/// latencies it starts are not delayed by the soak's reading and reporting.
-/// Everything the replay thread gets.
-struct ReplayJob {
-    trace: Trace,
-    /// The trace's name in errors.
-    name: String,
-    prefix: String,
-    speed: f64,
-    /// When to stop at the latest.
-    end: Instant,
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    /// The loop being played.
-    current_loop: std::sync::Arc<std::sync::atomic::AtomicU64>,
-    setup: std::sync::mpsc::Sender<Result<ReplaySetup, String>>,
-}
-
-fn spawn_replay(job: ReplayJob) -> std::thread::JoinHandle<ReplayResult> {
-    let ReplayJob {
-        trace,
-        name,
-        prefix,
-        speed,
-        end,
-        stop,
-        current_loop,
-        setup,
-    } = job;
-    use std::sync::atomic::Ordering;
-    std::thread::spawn(move || {
-        let made = Runtime::with_prefix("soak-replay", &prefix)
-            .map_err(|e| e.to_string())
-            .and_then(|rt| Replayer::new(&rt, trace, &name, true).map(|r| (rt, r)));
-        let (_rt, replayer) = match made {
-            Ok(x) => x,
-            Err(e) => {
-                let _ = setup.send(Err(e.clone()));
-                return Err(e);
-            }
-        };
-        // the services are up once they read the replayed inputs
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while replayer.readers() == 0 {
-            if stop.load(Ordering::Relaxed) || shutdown::requested().is_some() {
-                let e = "interrupted before the services were up".to_string();
-                let _ = setup.send(Err(e.clone()));
-                return Err(e);
-            }
-            if Instant::now() >= deadline {
-                let e = format!(
-                    "no service read the replayed inputs under prefix {prefix:?} within 20 s"
-                );
-                let _ = setup.send(Err(e.clone()));
-                return Err(e);
-            }
-            std::thread::sleep(POLL_PERIOD);
-        }
-        let _ = setup.send(Ok(ReplaySetup {
-            stamp_period_ns: replayer.stamp_period_ns,
-            start_pose: replayer.start_pose(),
-        }));
-        let start = Instant::now();
-        let (mut sent, mut failed, mut k) = (0u64, 0u64, 0u64);
-        loop {
-            current_loop.store(k, Ordering::Relaxed);
-            let (s, f, stopped) = replayer.play(k, Some(speed), start, &mut || {
-                !stop.load(Ordering::Relaxed) && Instant::now() < end
-            });
-            sent += s;
-            failed += f;
-            if stopped || Instant::now() >= end || stop.load(Ordering::Relaxed) {
-                return Ok((sent, failed, k + 1, replayer.slips()));
-            }
-            k += 1;
-        }
-    })
 }
 
 fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> Result<(), String> {

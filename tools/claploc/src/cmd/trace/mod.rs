@@ -1,0 +1,242 @@
+//! `claploc trace record|replay|info|export|import`: byte-exact recordings
+//! of the pipeline's shared-memory traffic (format in `claploc_trace`).
+
+//!
+//! `record` taps the live services, `replay` plays a trace into them
+//! ([`Replayer`], also the soak's player); `info`, `export` and `import`
+//! (here) work on files only.
+
+mod record;
+mod replay;
+
+pub(crate) use replay::Replayer;
+
+use crate::error::CliError;
+use claploc_trace::Trace;
+use std::path::PathBuf;
+
+/// Arguments of `claploc trace`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(clap::Subcommand)]
+enum Cmd {
+    /// Record every message of the chosen services into a trace file.
+    Record(RecordArgs),
+    /// Publish a trace's sensor messages (imu, kinematics, detections)
+    /// into the live services with the recorded timing.
+    Replay(ReplayArgs),
+    /// Services, counts, rates, duration and gaps of a trace.
+    Info {
+        /// Trace file.
+        #[arg(long = "trace")]
+        file: PathBuf,
+    },
+    /// A trace's sensor messages (and odometry, truth) as a scenario file.
+    Export {
+        /// Trace file.
+        #[arg(long = "trace")]
+        file: PathBuf,
+        /// Scenario file to write (JSON Lines).
+        #[arg(
+            long = "output",
+            short = 'o',
+            visible_alias = "scenario",
+            value_name = "FILE"
+        )]
+        scenario: PathBuf,
+        /// Field preset of the scenario header when the trace has none (a
+        /// recorded trace); default: the built-in config's.
+        #[arg(long)]
+        field: Option<String>,
+    },
+    /// A scenario file as a trace.
+    Import {
+        /// Scenario file.
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Trace file to write.
+        #[arg(
+            long = "output",
+            short = 'o',
+            visible_alias = "out",
+            value_name = "FILE"
+        )]
+        out: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+struct RecordArgs {
+    /// Trace file to write.
+    #[arg(
+        long = "output",
+        short = 'o',
+        visible_alias = "out",
+        value_name = "FILE"
+    )]
+    out: PathBuf,
+    /// Services, comma separated, short (`imu`) or full (`claploc/imu`)
+    /// names; default: every service but the large hypotheses.
+    #[arg(long, value_delimiter = ',')]
+    services: Option<Vec<String>>,
+    /// Recording time, s (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Config (TOML) of the stack: its `runtime.prefix`; built-in defaults
+    /// when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct ReplayArgs {
+    /// Trace file.
+    #[arg(long = "trace")]
+    file: PathBuf,
+    /// Speed: a factor (2 = twice as fast) or `max` (no waiting).
+    #[arg(long, default_value = "1")]
+    speed: String,
+    /// Times to play the trace (stamps continue across loops).
+    #[arg(long = "loop", default_value_t = 1)]
+    loops: u64,
+    /// Do not place the robot at the trace's start pose (a `SET_POSE`
+    /// reset) at the start of each loop.
+    #[arg(long)]
+    no_set_pose: bool,
+    /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Config (TOML) of the stack: its `runtime.prefix`; built-in defaults
+    /// when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<(), CliError> {
+    match a.cmd {
+        Cmd::Record(r) => record::record(r),
+        Cmd::Replay(r) => replay::replay(r),
+        Cmd::Info { file } => {
+            print!("{}", info_text(&Trace::load(&file)?, &file));
+            Ok(())
+        }
+        Cmd::Export {
+            file,
+            scenario: out,
+            field,
+        } => {
+            let trace = Trace::load(&file)?;
+            let field = field.unwrap_or_else(|| rt_config::Config::default().field.preset);
+            let fallback = scenario::Header::for_preset(
+                &field,
+                None,
+                &format!("exported from {}", file.display()),
+            )
+            .ok_or_else(|| format!("--field {field}: not a field preset"))?;
+            let s = claploc_trace::to_scenario(&trace, Some(fallback))?;
+            s.save(&out)
+                .map_err(|e| format!("{}: {e}", out.display()))?;
+            println!(
+                "{}: {} imu, {} kinematics, {} frames, {} odometry, {} truth records",
+                out.display(),
+                s.imu.len(),
+                s.kinematics.len(),
+                s.landmarks.len(),
+                s.odometry.len(),
+                s.truth.len()
+            );
+            Ok(())
+        }
+        Cmd::Import {
+            scenario: path,
+            out,
+        } => {
+            let pb = crate::progress::bar("trace import: reading the scenario");
+            let s = scenario::Scenario::load(&path).map_err(|e| e.to_string())?;
+            pb.set_position(600);
+            pb.set_message("trace import: converting");
+            let (trace, loss) = claploc_trace::from_scenario(&s)?;
+            drop(s);
+            pb.set_position(750);
+            pb.set_message("trace import: writing the trace");
+            trace.save(&out)?;
+            pb.finish_and_clear();
+            println!("{}: {} records", out.display(), trace.records.len());
+            if !loss.is_exact() {
+                println!(
+                    "not exact: {} times rounded to the ns, {} confidences changed (f32, or an explicit 1.0), {} observations and {} feet over capacity dropped",
+                    loss.rounded_times,
+                    loss.changed_confidences,
+                    loss.dropped_observations,
+                    loss.dropped_feet
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The prefix of the stack a command attaches to: `--prefix` (checked by
+/// the config's rules) or the config's `runtime.prefix`.
+pub(super) fn stack_prefix(
+    prefix: Option<String>,
+    config: Option<&std::path::Path>,
+) -> Result<String, String> {
+    let config = rt_config::Config::load_or_default(config).map_err(|e| e.to_string())?;
+    match prefix {
+        Some(p) => crate::cmd::run::check_prefix(&config, p),
+        None => Ok(config.runtime.prefix),
+    }
+}
+
+fn info_text(t: &Trace, path: &std::path::Path) -> String {
+    let info = t.info();
+    let first = info.iter().filter_map(|i| i.span_ns.map(|s| s.0)).min();
+    let last = info.iter().filter_map(|i| i.span_ns.map(|s| s.1)).max();
+    let duration = match (first, last) {
+        (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+        _ => 0.0,
+    };
+    let mut out = format!(
+        "{}: format v{}, {} records, {:.3} s{}\n\n{:<26} {:<30} {:>7} {:>9} {:>9} {:>12} {:>6} {:>5}\n",
+        path.display(),
+        claploc_trace::VERSION,
+        t.records.len(),
+        duration,
+        if t.metadata.is_empty() {
+            ""
+        } else {
+            ", scenario header in the metadata"
+        },
+        "service",
+        "type",
+        "size",
+        "count",
+        "rate Hz",
+        "max gap ms",
+        "gaps",
+        "back"
+    );
+    for i in &info {
+        out += &format!(
+            "{:<26} {:<30} {:>7} {:>9} {:>9.1} {:>12.1} {:>6} {:>5}\n",
+            i.entry.name,
+            i.entry.type_name,
+            i.entry.size,
+            i.count,
+            i.rate_hz,
+            i.max_gap_ns as f64 * 1e-6,
+            i.gaps,
+            i.backwards
+        );
+    }
+    out
+}
