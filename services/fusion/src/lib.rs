@@ -466,9 +466,10 @@ mod tests {
     fn a_tight_set_off_the_truth_is_reset_by_consistent_estimates() {
         // an odometry error carried a tight set 0.5 m and 0.2 rad away
         let truth = Pose::new(1.0, 1.0, 0.3);
-        let mut cfg = FusionConfig::default();
-        cfg.sensor_reset_after = 0;
-        let mut without = ParticleFilter::new(&cfg);
+        let mut without = ParticleFilter::new(&FusionConfig {
+            sensor_reset_after: 0,
+            ..FusionConfig::default()
+        });
         let mut with = filter();
         let mut t = 0.0;
         for f in [&mut without, &mut with] {

@@ -1,315 +1,16 @@
-//! `claploc trace record|replay|info|export|import`: byte-exact recordings
-//! of the pipeline's shared-memory traffic (format in `claploc_trace`).
+//! `claploc trace replay` and the [`Replayer`]: a trace's sensor messages
+//! published into the live services with the recorded timing.
 
-use claploc_runtime::{
-    Input, Message, Publisher, Runtime, RuntimeError, Subscriber, Wake, shutdown, topics,
-};
-use claploc_trace::{Payload, ServiceEntry, Trace, append_record, decode, restamp};
+use super::{ReplayArgs, stack_prefix};
+use crate::cmd::attach;
+use crate::error::CliError;
+use claploc_runtime::{Message, Publisher, Runtime, RuntimeError, Subscriber, shutdown, topics};
+use claploc_trace::{Payload, ServiceEntry, Trace, decode, restamp};
 use shared_types::{
     FusedPose, ImuSample, LandmarkFrame, LegKinematics, Pose2d, ResetRequest, Stamped, TruthPose,
     names, pose_status, reset_kind,
 };
-use std::io::Write;
-use std::ops::ControlFlow;
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
-
-/// Arguments of `claploc trace`.
-#[derive(clap::Args)]
-pub struct Args {
-    #[command(subcommand)]
-    cmd: Cmd,
-}
-
-#[derive(clap::Subcommand)]
-enum Cmd {
-    /// Record every message of the chosen services into a trace file.
-    Record(RecordArgs),
-    /// Publish a trace's sensor messages (imu, kinematics, detections)
-    /// into the live services with the recorded timing.
-    Replay(ReplayArgs),
-    /// Services, counts, rates, duration and gaps of a trace.
-    Info {
-        /// Trace file.
-        file: PathBuf,
-    },
-    /// A trace's sensor messages (and odometry, truth) as a scenario file.
-    Export {
-        /// Trace file.
-        file: PathBuf,
-        /// Scenario file to write (JSON Lines).
-        #[arg(long)]
-        scenario: PathBuf,
-        /// Field preset of the scenario header when the trace has none (a
-        /// recorded trace); default: the built-in config's.
-        #[arg(long)]
-        field: Option<String>,
-    },
-    /// A scenario file as a trace.
-    Import {
-        /// Scenario file.
-        scenario: PathBuf,
-        /// Trace file to write.
-        #[arg(long)]
-        out: PathBuf,
-    },
-}
-
-#[derive(clap::Args)]
-struct RecordArgs {
-    /// Trace file to write.
-    #[arg(long)]
-    out: PathBuf,
-    /// Services, comma separated, short (`imu`) or full (`claploc/imu`)
-    /// names; default: every service but the large hypotheses.
-    #[arg(long, value_delimiter = ',')]
-    services: Option<Vec<String>>,
-    /// Recording time, s (default: until SIGINT/SIGTERM).
-    #[arg(long)]
-    duration: Option<f64>,
-    /// iceoryx2 prefix of the stack (default: the built-in config's).
-    #[arg(long)]
-    prefix: Option<String>,
-}
-
-#[derive(clap::Args)]
-struct ReplayArgs {
-    /// Trace file.
-    file: PathBuf,
-    /// Speed: a factor (2 = twice as fast) or `max` (no waiting).
-    #[arg(long, default_value = "1")]
-    speed: String,
-    /// Times to play the trace (stamps continue across loops).
-    #[arg(long = "loop", default_value_t = 1)]
-    loops: u64,
-    /// Do not place the robot at the trace's start pose (a `SET_POSE`
-    /// reset) at the start of each loop.
-    #[arg(long)]
-    no_set_pose: bool,
-    /// iceoryx2 prefix of the stack (default: the built-in config's).
-    #[arg(long)]
-    prefix: Option<String>,
-}
-
-/// Runs the command.
-pub fn run(a: Args) -> Result<(), String> {
-    match a.cmd {
-        Cmd::Record(r) => record(r),
-        Cmd::Replay(r) => replay(r),
-        Cmd::Info { file } => {
-            print!("{}", info_text(&Trace::load(&file)?, &file));
-            Ok(())
-        }
-        Cmd::Export {
-            file,
-            scenario: out,
-            field,
-        } => {
-            let trace = Trace::load(&file)?;
-            let field = field.unwrap_or_else(|| rt_config::Config::default().field.preset);
-            let fallback = scenario::Header::for_preset(
-                &field,
-                None,
-                &format!("exported from {}", file.display()),
-            )
-            .ok_or_else(|| format!("--field {field}: not a field preset"))?;
-            let s = claploc_trace::to_scenario(&trace, Some(fallback))?;
-            s.save(&out)
-                .map_err(|e| format!("{}: {e}", out.display()))?;
-            println!(
-                "{}: {} imu, {} kinematics, {} frames, {} odometry, {} truth records",
-                out.display(),
-                s.imu.len(),
-                s.kinematics.len(),
-                s.landmarks.len(),
-                s.odometry.len(),
-                s.truth.len()
-            );
-            Ok(())
-        }
-        Cmd::Import {
-            scenario: path,
-            out,
-        } => {
-            let s = scenario::Scenario::load(&path).map_err(|e| e.to_string())?;
-            let (trace, loss) = claploc_trace::from_scenario(&s)?;
-            trace.save(&out)?;
-            println!("{}: {} records", out.display(), trace.records.len());
-            if !loss.is_exact() {
-                println!(
-                    "not exact: {} times rounded to the ns, {} confidences changed (f32, or an explicit 1.0), {} observations and {} feet over capacity dropped",
-                    loss.rounded_times,
-                    loss.changed_confidences,
-                    loss.dropped_observations,
-                    loss.dropped_feet
-                );
-            }
-            Ok(())
-        }
-    }
-}
-
-fn prefix_or_default(p: Option<String>) -> String {
-    p.unwrap_or_else(|| rt_config::Config::default().runtime.prefix)
-}
-
-/// `imu` or `claploc/imu` -> the topic's full name.
-fn full_name(n: &str) -> Result<&'static str, String> {
-    let all = topics::all();
-    all.iter()
-        .find(|t| t.name == n || t.name.strip_prefix("claploc/") == Some(n))
-        .map(|t| t.name)
-        .ok_or_else(|| {
-            format!(
-                "unknown service {n:?}; known: {}",
-                all.iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
-            )
-        })
-}
-
-/// One recorded service.
-trait Tap {
-    fn entry(&self) -> ServiceEntry;
-    fn input(&self) -> &dyn Input;
-    /// Appends every new message to `out`; the count.
-    fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError>;
-    fn drops(&self) -> u64;
-}
-
-struct Sub<T: Message>(Subscriber<T>);
-
-impl<T: Message + Payload> Tap for Sub<T> {
-    fn entry(&self) -> ServiceEntry {
-        ServiceEntry::of::<T>(self.0.topic().name)
-    }
-    fn input(&self) -> &dyn Input {
-        &self.0
-    }
-    fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError> {
-        self.0.drain(|m| {
-            let h = Stamped::header(m);
-            // the message's own time: publication (or, unpublished, measurement)
-            let ts = if h.publish_ns != 0 {
-                h.publish_ns
-            } else {
-                h.stamp_ns
-            };
-            append_record(out, index, ts, &claploc_trace::encode(m));
-        })
-    }
-    fn drops(&self) -> u64 {
-        self.0.drops()
-    }
-}
-
-fn tap(rt: &Runtime, name: &str) -> Result<Box<dyn Tap>, RuntimeError> {
-    fn b<T: Message + Payload>(s: Subscriber<T>) -> Box<dyn Tap> {
-        Box::new(Sub(s))
-    }
-    Ok(match name {
-        names::IMU => b(rt.subscriber(&topics::IMU)?),
-        names::KINEMATICS => b(rt.subscriber(&topics::KINEMATICS)?),
-        names::DETECTIONS => b(rt.subscriber(&topics::DETECTIONS)?),
-        names::LANDMARKS => b(rt.subscriber(&topics::LANDMARKS)?),
-        names::ODOMETRY => b(rt.subscriber(&topics::ODOMETRY)?),
-        names::HYPOTHESES => b(rt.subscriber(&topics::HYPOTHESES)?),
-        names::LOCAL_ESTIMATE => b(rt.subscriber(&topics::LOCAL_ESTIMATE)?),
-        names::GLOBAL_ESTIMATE => b(rt.subscriber(&topics::GLOBAL_ESTIMATE)?),
-        names::POSE => b(rt.subscriber(&topics::POSE)?),
-        names::RESET => b(rt.subscriber(&topics::RESET)?),
-        names::HEALTH => b(rt.subscriber(&topics::HEALTH)?),
-        _ => b(rt.subscriber(&topics::TRUTH)?),
-    })
-}
-
-fn record(a: RecordArgs) -> Result<(), String> {
-    if let Some(d) = a.duration
-        && !(d.is_finite() && d > 0.0 && d <= 86_400.0)
-    {
-        return Err(format!("--duration must be within (0, 86400] s (got {d})"));
-    }
-    let names: Vec<&'static str> = match &a.services {
-        Some(list) => list
-            .iter()
-            .map(|n| full_name(n.trim()))
-            .collect::<Result<_, _>>()?,
-        None => topics::all()
-            .iter()
-            .map(|t| t.name)
-            .filter(|n| *n != names::HYPOTHESES)
-            .collect(),
-    };
-    let prefix = prefix_or_default(a.prefix);
-    shutdown::install().map_err(|e| e.to_string())?;
-    let rt = Runtime::with_prefix("trace-record", &prefix).map_err(|e| e.to_string())?;
-    let taps: Vec<Box<dyn Tap>> = names
-        .iter()
-        .map(|n| tap(&rt, n))
-        .collect::<Result<_, _>>()
-        .map_err(|e| e.to_string())?;
-    let header = Trace::new(String::new(), taps.iter().map(|t| t.entry()).collect());
-    let file = std::fs::File::create(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
-    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-    let io = |e: std::io::Error| format!("{}: {e}", a.out.display());
-    w.write_all(&header.header_bytes()).map_err(io)?;
-    let mut buf = Vec::with_capacity(1 << 16);
-    let mut counts = vec![0u64; taps.len()];
-    let start = Instant::now();
-    eprintln!(
-        "claploc trace record: {} services under prefix {prefix:?} -> {}",
-        taps.len(),
-        a.out.display()
-    );
-    // Woken by every recorded service's notification, as the services
-    // are (a poll loop falls behind the 16-sample buffers under load); the
-    // 50 ms tick ends the recording on time when nothing arrives.
-    let inputs: Vec<&dyn Input> = taps.iter().map(|t| t.input()).collect();
-    let mut failure: Option<String> = None;
-    let drain_all = |buf: &mut Vec<u8>, counts: &mut [u64]| -> Result<(), String> {
-        for (i, t) in taps.iter().enumerate() {
-            counts[i] += t.drain(i as u16, buf).map_err(|e| e.to_string())? as u64;
-        }
-        Ok(())
-    };
-    rt.run(&inputs, Some(Duration::from_millis(50)), |wake| {
-        let res = match wake {
-            Wake::Input(i) => taps[i]
-                .drain(i as u16, &mut buf)
-                .map(|n| counts[i] += n as u64)
-                .map_err(|e| e.to_string()),
-            Wake::Tick { .. } => Ok(()),
-        }
-        .and_then(|()| w.write_all(&buf).map_err(io));
-        buf.clear();
-        if let Err(e) = res {
-            failure = Some(e);
-            return ControlFlow::Break(());
-        }
-        if a.duration
-            .is_some_and(|d| start.elapsed().as_secs_f64() >= d)
-        {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    })
-    .map_err(|e| e.to_string())?;
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    drain_all(&mut buf, &mut counts)?;
-    w.write_all(&buf).map_err(io)?;
-    w.flush().map_err(io)?;
-    for (i, t) in taps.iter().enumerate() {
-        println!(
-            "{:<26} {:>9} messages, {} lost (sequence gaps)",
-            names[i],
-            counts[i],
-            t.drops()
-        );
-    }
-    Ok(())
-}
 
 /// One replayed sensor service.
 enum Out {
@@ -350,23 +51,24 @@ fn stamp_of(entry: &ServiceEntry, bytes: &[u8]) -> Option<u64> {
     })
 }
 
-fn replay(a: ReplayArgs) -> Result<(), String> {
+pub(super) fn replay(a: ReplayArgs) -> Result<(), CliError> {
     let speed = match a.speed.as_str() {
         "max" => None,
         s => match s.parse::<f64>() {
             Ok(x) if x.is_finite() && x > 0.0 && x <= 1000.0 => Some(x),
             _ => {
-                return Err(format!(
+                return Err(CliError::Usage(format!(
                     "--speed must be a factor in (0, 1000] or `max` (got {s:?})"
-                ));
+                )));
             }
         },
     };
     if a.loops == 0 {
-        return Err("--loop must be at least 1".to_string());
+        return Err("--loop must be at least 1".into());
     }
     let trace = Trace::load(&a.file)?;
-    let prefix = prefix_or_default(a.prefix);
+    let prefix = stack_prefix(a.prefix, a.config.as_deref())?;
+    attach::require_running("claploc trace replay", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-replay", &prefix).map_err(|e| e.to_string())?;
     let replayer = Replayer::new(&rt, trace, &a.file.display().to_string(), !a.no_set_pose)?;
@@ -404,7 +106,9 @@ fn replay(a: ReplayArgs) -> Result<(), String> {
         }
     );
     if failed > 0 {
-        return Err(format!("{failed} messages could not be published"));
+        return Err(CliError::failed(format!(
+            "{failed} messages could not be published"
+        )));
     }
     Ok(())
 }
@@ -673,50 +377,6 @@ fn start_pose(trace: &Trace, first_stamp: u64) -> Option<(&'static str, Pose2d, 
     .map(|(p, s)| ("truth", p, s))
 }
 
-fn info_text(t: &Trace, path: &std::path::Path) -> String {
-    let info = t.info();
-    let first = info.iter().filter_map(|i| i.span_ns.map(|s| s.0)).min();
-    let last = info.iter().filter_map(|i| i.span_ns.map(|s| s.1)).max();
-    let duration = match (first, last) {
-        (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
-        _ => 0.0,
-    };
-    let mut out = format!(
-        "{}: format v{}, {} records, {:.3} s{}\n\n{:<26} {:<30} {:>7} {:>9} {:>9} {:>12} {:>6} {:>5}\n",
-        path.display(),
-        claploc_trace::VERSION,
-        t.records.len(),
-        duration,
-        if t.metadata.is_empty() {
-            ""
-        } else {
-            ", scenario header in the metadata"
-        },
-        "service",
-        "type",
-        "size",
-        "count",
-        "rate Hz",
-        "max gap ms",
-        "gaps",
-        "back"
-    );
-    for i in &info {
-        out += &format!(
-            "{:<26} {:<30} {:>7} {:>9} {:>9.1} {:>12.1} {:>6} {:>5}\n",
-            i.entry.name,
-            i.entry.type_name,
-            i.entry.size,
-            i.count,
-            i.rate_hz,
-            i.max_gap_ns as f64 * 1e-6,
-            i.gaps,
-            i.backwards
-        );
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -735,17 +395,6 @@ mod tests {
         assert!(
             check_layout::<LandmarkFrame>(&ServiceEntry::of::<ImuSample>(names::DETECTIONS))
                 .is_err()
-        );
-    }
-
-    #[test]
-    fn service_names_short_and_full() {
-        assert_eq!(full_name("imu").unwrap(), names::IMU);
-        assert_eq!(full_name("claploc/pose").unwrap(), names::POSE);
-        assert!(
-            full_name("camera")
-                .unwrap_err()
-                .contains("known: claploc/imu")
         );
     }
 
