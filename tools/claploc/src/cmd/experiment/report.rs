@@ -233,10 +233,15 @@ pub fn extras_table(outcomes: &[Outcome]) -> String {
     .map(|c| c.to_string())
     .collect();
     let mut s = header_row("scenario", &cols);
-    for o in outcomes
-        .iter()
-        .filter(|o| matches!(o.spec.kind, Kind::NeighbourField | Kind::KidnapSameHalf))
-    {
+    for o in outcomes.iter().filter(|o| {
+        matches!(
+            o.spec.kind,
+            Kind::NeighbourField
+                | Kind::KidnapSameHalf
+                | Kind::RealOdometry
+                | Kind::KidnapRealOdometry
+        )
+    }) {
         for r in &o.runs {
             let x = &r.metrics;
             let recovery = if x.kidnaps == 0 {
@@ -384,23 +389,69 @@ pub fn checks(outcomes: &[Outcome]) -> Vec<Check> {
             pass: not_better.is_empty(),
         });
     }
+    // real odometry: the accuracy targets, and no baseline diverges less
     for o in outcomes
         .iter()
-        .filter(|o| o.spec.kind == Kind::KidnapSameHalf)
+        .filter(|o| o.spec.kind == Kind::RealOdometry)
     {
         let Some(c) = o.metrics(Method::Clap) else {
             continue;
         };
         v.push(Check {
             target: format!(
-                "CLAP on {}: back under 0.5 m / 0.15 rad within 3 s",
+                "CLAP on {}: divergence < 1 %, position MAE <= 0.05 m, heading MAE <= 1 deg",
+                o.spec.title()
+            ),
+            measured: format!(
+                "{} %, {} m, {} deg",
+                num(c.divergence_pct, 2),
+                num(c.pos_mae_m, 3),
+                num(c.heading_mae_deg, 2)
+            ),
+            pass: c.divergence_pct < 1.0 && c.pos_mae_m <= 0.05 && c.heading_mae_deg <= 1.0,
+        });
+        let cd = divergence(o, Method::Clap);
+        let worse: Vec<String> = BASELINES
+            .iter()
+            .filter(|&&b| cd.partial_cmp(&divergence(o, b)).is_none_or(|o| o.is_gt()))
+            .map(|b| format!("{} {} %", b.name(), num(divergence(o, *b), 2)))
+            .collect();
+        v.push(Check {
+            target: format!(
+                "{}: CLAP's divergence no worse than any baseline's",
+                o.spec.title()
+            ),
+            measured: if worse.is_empty() {
+                format!("CLAP {} %: yes", num(cd, 2))
+            } else {
+                format!("CLAP {} %, worse than: {}", num(cd, 2), worse.join(", "))
+            },
+            pass: worse.is_empty(),
+        });
+    }
+    for o in outcomes
+        .iter()
+        .filter(|o| matches!(o.spec.kind, Kind::KidnapSameHalf | Kind::KidnapRealOdometry))
+    {
+        let Some(c) = o.metrics(Method::Clap) else {
+            continue;
+        };
+        // with real odometry the target is the real-odometry issue's 2 s
+        let limit = if o.spec.kind == Kind::KidnapRealOdometry {
+            2.0
+        } else {
+            3.0
+        };
+        v.push(Check {
+            target: format!(
+                "CLAP on {}: back under 0.5 m / 0.15 rad within {limit} s",
                 o.spec.title()
             ),
             measured: match c.recovery_s {
                 Some(r) if c.recovered => format!("{} s", num(r, 2)),
                 _ => "never recovered".to_string(),
             },
-            pass: c.recovered && c.recovery_s.is_some_and(|r| r <= 3.0),
+            pass: c.recovered && c.recovery_s.is_some_and(|r| r <= limit),
         });
     }
     v
@@ -446,7 +497,10 @@ pub mod figures {
         match spec.kind {
             Kind::Sweep => CHARTED.iter().map(|&m| vec![m]).collect(),
             Kind::PaperSim => vec![vec![Method::Clap, Method::Odometry]],
-            Kind::NeighbourField | Kind::KidnapSameHalf => vec![vec![Method::Clap]],
+            Kind::NeighbourField
+            | Kind::KidnapSameHalf
+            | Kind::RealOdometry
+            | Kind::KidnapRealOdometry => vec![vec![Method::Clap]],
         }
     }
 }
@@ -582,7 +636,8 @@ pub fn json(ctx: &Context, outcomes: &[Outcome]) -> serde_json::Value {
                 "noise": o.spec.noise.name(),
                 "outlier_ratio": o.spec.outlier_ratio,
                 "neighbour_field": o.spec.kind == Kind::NeighbourField,
-                "kidnap_same_half": o.spec.kind == Kind::KidnapSameHalf,
+                "kidnap_same_half": matches!(o.spec.kind, Kind::KidnapSameHalf | Kind::KidnapRealOdometry),
+                "real_odometry": matches!(o.spec.kind, Kind::RealOdometry | Kind::KidnapRealOdometry),
                 "duration_s": o.spec.duration,
                 "seed": o.spec.seed,
                 "minutes_scored": o.minutes,

@@ -266,8 +266,9 @@ mod tests {
             serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap())
                 .unwrap();
         let scenarios = json["scenarios"].as_array().unwrap();
-        // 3 trajectories x 2 ratios, the paper's simulation, 3 neighbour fields, 2 kidnaps
-        assert_eq!(scenarios.len(), 12);
+        // 3 trajectories x 2 ratios, the paper's simulation, 3 neighbour
+        // fields, 2 kidnaps; real odometry: 4 trajectories x 2 ratios, a kidnap
+        assert_eq!(scenarios.len(), 21);
         for s in scenarios {
             for m in ["odometry", "amcl", "ilm", "ilm-ransac", "clap"] {
                 let mae = s["methods"][m]["pos_mae_m"].as_f64();

@@ -1,7 +1,7 @@
 //! The simulated scenarios of the experiments: what each one is and the
 //! simulator options that make it.
 
-use claploc_sim::{KidnapTarget, SimOptions, TrajectoryKind, VisionNoise};
+use claploc_sim::{KidnapTarget, OdometryNoise, SimOptions, TrajectoryKind, VisionNoise};
 
 /// The outlier ratios of the paper's robustness tests (false detections per
 /// real detection of a frame), 0 to 120 %.
@@ -56,6 +56,12 @@ pub enum Kind {
     NeighbourField,
     /// Box laps, then a kidnap within the same half.
     KidnapSameHalf,
+    /// A sweep point with a real humanoid's proprioception errors (foot
+    /// slip, leg scale, gyro scale and bias walk:
+    /// `SimOptions::realistic_odometry`, docs/simulator-effects.md).
+    RealOdometry,
+    /// The same-half kidnap with those errors.
+    KidnapRealOdometry,
 }
 
 /// One simulated scenario.
@@ -92,6 +98,8 @@ impl Spec {
             Kind::PaperSim => format!("{t}-{}-{r}", self.noise.name()),
             Kind::NeighbourField => format!("{t}-neighbour-field-{r}"),
             Kind::KidnapSameHalf => format!("kidnap-same-half-{r}"),
+            Kind::RealOdometry => format!("{t}-real-odometry-{r}"),
+            Kind::KidnapRealOdometry => format!("kidnap-real-odometry-{r}"),
         }
     }
 
@@ -106,13 +114,21 @@ impl Spec {
                 format!("{t}, neighbouring field in view, {r} % false")
             }
             Kind::KidnapSameHalf => format!("kidnap within the same half, {r} % false"),
+            Kind::RealOdometry => format!("{t}, real odometry, paper-real noise, {r} % false"),
+            Kind::KidnapRealOdometry => {
+                format!("kidnap within the same half, real odometry, {r} % false")
+            }
         }
     }
 
     /// The simulator options: odometry records only (no raw IMU, the InEKF
-    /// is measured elsewhere), the initial pose in the header.
+    /// is measured elsewhere; the real-odometry kinds' errors enter the
+    /// records as they would the legs and the gyro), the initial pose in
+    /// the header. The paper's simulation adds the paper's odometry noise
+    /// (uniform +-0.02 m and +-0.02 rad every 10 ms).
     pub fn sim_options(&self) -> SimOptions {
-        SimOptions {
+        let kidnap = matches!(self.kind, Kind::KidnapSameHalf | Kind::KidnapRealOdometry);
+        let o = SimOptions {
             seed: self.seed,
             trajectory: self.trajectory,
             duration: Some(self.duration),
@@ -123,10 +139,18 @@ impl Spec {
             outlier_ratio: self.outlier_ratio,
             neighbour_field: self.kind == Kind::NeighbourField,
             kidnap_target: KidnapTarget::SameHalf,
-            kidnap_at: (self.kind == Kind::KidnapSameHalf)
-                .then_some(self.duration / 2.0 + KIDNAP_AFTER_HALF_S),
+            kidnap_at: kidnap.then_some(self.duration / 2.0 + KIDNAP_AFTER_HALF_S),
             raw_imu: false,
+            odom_noise: if self.kind == Kind::PaperSim {
+                OdometryNoise::Paper
+            } else {
+                OdometryNoise::Drift
+            },
             ..SimOptions::default()
+        };
+        match self.kind {
+            Kind::RealOdometry | Kind::KidnapRealOdometry => o.realistic_odometry(),
+            _ => o,
         }
     }
 }
@@ -171,6 +195,18 @@ pub fn robustness(duration: f64, ratios: &[f64], seed: u64) -> Vec<Spec> {
             r == max,
         ));
     }
+    for t in PAPER_TRAJECTORIES.into_iter().chain([TrajectoryKind::Tour]) {
+        for r in [0.0, max] {
+            v.push(spec(Kind::RealOdometry, t, Noise::PaperReal, r, false));
+        }
+    }
+    v.push(spec(
+        Kind::KidnapRealOdometry,
+        TrajectoryKind::Kidnap,
+        Noise::PaperReal,
+        max,
+        false,
+    ));
     v.dedup_by(|a, b| a.id() == b.id());
     v
 }
@@ -182,13 +218,24 @@ mod tests {
     #[test]
     fn the_suite_has_the_paper_sweep_and_the_extras() {
         let s = robustness(300.0, &PAPER_RATIOS, 1);
-        assert_eq!(s.len(), 3 * 7 + 1 + 3 + 2);
+        assert_eq!(s.len(), 3 * 7 + 1 + 3 + 2 + 4 * 2 + 1);
         let ids: std::collections::BTreeSet<String> = s.iter().map(Spec::id).collect();
         assert_eq!(ids.len(), s.len(), "ids are unique");
         assert!(ids.contains("zigzag-paper-real-120"));
         assert!(ids.contains("box-uniform-0"));
         assert!(ids.contains("x-neighbour-field-120"));
         assert!(ids.contains("kidnap-same-half-0"));
+        assert!(ids.contains("tour-real-odometry-120"));
+        assert!(ids.contains("kidnap-real-odometry-120"));
+        for sp in s.iter() {
+            let o = sp.sim_options();
+            let real = matches!(sp.kind, Kind::RealOdometry | Kind::KidnapRealOdometry);
+            assert_eq!(o.walking_errors(), real, "{}", sp.id());
+            assert_eq!(
+                o.odom_noise == OdometryNoise::Paper,
+                sp.kind == Kind::PaperSim
+            );
+        }
         // plots only at the highest ratio of the sweep
         for sp in s.iter().filter(|s| s.kind == Kind::Sweep) {
             assert_eq!(sp.plot, percent(sp.outlier_ratio) == 120, "{}", sp.id());
