@@ -1,11 +1,10 @@
 //! `claploc run`: starts the enabled services of a config, each as its own
 //! OS process, and supervises them until SIGINT/SIGTERM.
 //!
-//! The services find their binaries next to this executable
-//! (`claploc-intake`, `claploc-inekf`, `claploc-clap-local`,
-//! `claploc-global-verifier`, `claploc-fusion`), get `--config FILE
-//! --prefix P`, and apply their own pinning, priority and `mlockall` from
-//! the config. A child that exits or dies is reported, the prefix's dead
+//! Every service runs from this executable (`claploc service NAME --config
+//! FILE --prefix P`, NAME one of `intake`, `inekf`, `clap-local`,
+//! `global-verifier`, `fusion`) and applies its own pinning, priority and
+//! `mlockall` from the config. A child that exits or dies is reported, the prefix's dead
 //! nodes are cleaned up, and it is restarted after the back-off of
 //! `[runtime] restart_backoff_*`. On SIGINT/SIGTERM the children are stopped
 //! sensor side first (intake, inekf, clap-local, global-verifier, fusion:
