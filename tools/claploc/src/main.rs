@@ -56,13 +56,19 @@ fn main() -> ExitCode {
     if let (Some(_), Some(first)) = (argv.next(), argv.next())
         && first == "service"
     {
+        let usage = format!(
+            "usage: claploc service NAME [--config FILE] [--prefix P] (NAME one of {:?}; \
+             the launcher runs each service this way; `claploc service NAME --help` for its options)",
+            rt_config::RuntimeConfig::SERVICE_NAMES
+        );
         let Some(name) = argv.next() else {
-            eprintln!(
-                "claploc service: which service? one of {:?}",
-                rt_config::RuntimeConfig::SERVICE_NAMES
-            );
+            eprintln!("claploc service: which service? {usage}");
             return ExitCode::from(2);
         };
+        if name == "--help" || name == "-h" {
+            println!("{usage}");
+            return ExitCode::SUCCESS;
+        }
         let program = format!("claploc-{}", name.to_string_lossy());
         let command_line = std::iter::once(program.into()).chain(argv);
         return claploc_services::run_named(&name.to_string_lossy(), command_line).unwrap_or_else(

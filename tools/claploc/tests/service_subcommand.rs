@@ -33,6 +33,9 @@ fn an_unknown_service_is_bad_usage() {
     assert!(err.contains("no service \"navigation\""), "{err}");
     let out = claploc(&["service"]);
     assert_eq!(out.status.code(), Some(2));
+    let out = claploc(&["service", "--help"]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("usage: claploc service NAME"));
 }
 
 #[test]
