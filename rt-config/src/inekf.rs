@@ -19,13 +19,31 @@ pub struct InekfConfig {
     pub gyro_noise: f64,
     /// Accelerometer white noise density, m/s^2/sqrt(Hz), per body axis. Default 0.002.
     pub accel_noise: f64,
-    /// Gyroscope bias random walk, rad/s^2/sqrt(Hz) (rad/s per sqrt(s)). Default 0.00001.
+    /// Gyroscope bias random walk, rad/s^2/sqrt(Hz) (rad/s per sqrt(s)).
+    /// Default 0.0001 (0.34 deg/s/sqrt(h)): a MEMS gyro on a walking robot,
+    /// whose bias wanders with impacts and temperature far faster than a data
+    /// sheet's in-run instability at rest (an engineering estimate, the one of
+    /// docs/simulator-effects.md).
     pub gyro_bias_walk: f64,
     /// Accelerometer bias random walk, m/s^3/sqrt(Hz) (m/s^2 per sqrt(s)). Default 0.0001.
     pub accel_bias_walk: f64,
-    /// Random walk of a contact point in the world frame (foot slip),
-    /// m/s/sqrt(Hz), per axis. Default 0.002.
+    /// Random walk of a contact point in the world frame while the foot
+    /// holds, m/s/sqrt(Hz), per axis. Default 0.002.
     pub contact_noise: f64,
+    /// Random walk of a contact point in the world frame once the foot is
+    /// detected slipping (for the rest of its stance), m/s/sqrt(Hz), per
+    /// axis: a slide of standard deviation `s` over a stance of `T` seconds
+    /// is `s / sqrt(T)`. Default 0.05 (a slide of 4 cm, 1 sigma, over a 0.6 s stance: a
+    /// detected slip is one of the larger ones).
+    pub slip_contact_noise: f64,
+    /// Slip detector threshold: a foot in contact is slipping when its
+    /// averaged innovation, normalised by its covariance, exceeds this
+    /// chi-square value (3 degrees of freedom). Default 16.27 (p = 0.001 of a
+    /// foot that holds).
+    pub slip_gate: f64,
+    /// Time constant of the slip detector's exponential average of a foot's
+    /// innovation, s. Default 0.05.
+    pub slip_window_s: f64,
     /// Standard deviation of a kinematic foot position, m, per body axis, used
     /// when a foot measurement carries no covariance of its own. Default 0.005.
     pub kinematics_std: f64,
@@ -54,9 +72,12 @@ impl Default for InekfConfig {
         Self {
             gyro_noise: 0.0002,
             accel_noise: 0.002,
-            gyro_bias_walk: 0.00001,
+            gyro_bias_walk: 0.0001,
             accel_bias_walk: 0.0001,
             contact_noise: 0.002,
+            slip_contact_noise: 0.05,
+            slip_gate: 16.27,
+            slip_window_s: 0.05,
             kinematics_std: 0.005,
             initial_orientation_std: 0.01,
             initial_velocity_std: 0.01,
@@ -77,6 +98,17 @@ impl Section for InekfConfig {
         v.non_negative("inekf.gyro_bias_walk", self.gyro_bias_walk);
         v.non_negative("inekf.accel_bias_walk", self.accel_bias_walk);
         v.non_negative("inekf.contact_noise", self.contact_noise);
+        v.non_negative("inekf.slip_contact_noise", self.slip_contact_noise);
+        v.check(
+            self.slip_contact_noise >= self.contact_noise,
+            "inekf.slip_contact_noise",
+            &format!(
+                "must be at least inekf.contact_noise ({}, got {}): a slipping foot is not held tighter than one that holds",
+                self.contact_noise, self.slip_contact_noise
+            ),
+        );
+        v.positive("inekf.slip_gate", self.slip_gate);
+        v.positive("inekf.slip_window_s", self.slip_window_s);
         // A zero measurement noise makes the innovation covariance singular
         // as soon as the state is certain.
         v.positive("inekf.kinematics_std", self.kinematics_std);
@@ -155,6 +187,27 @@ mod tests {
                     ..d()
                 },
                 "inekf.max_dt_s",
+            ),
+            (
+                InekfConfig {
+                    slip_contact_noise: 0.001,
+                    ..d()
+                },
+                "inekf.slip_contact_noise",
+            ),
+            (
+                InekfConfig {
+                    slip_gate: 0.0,
+                    ..d()
+                },
+                "inekf.slip_gate",
+            ),
+            (
+                InekfConfig {
+                    slip_window_s: f64::NAN,
+                    ..d()
+                },
+                "inekf.slip_window_s",
             ),
             (
                 InekfConfig {

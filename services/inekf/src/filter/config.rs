@@ -11,6 +11,10 @@ pub(super) struct NoiseModel {
     pub(super) gyro_bias_var: f64,
     pub(super) accel_bias_var: f64,
     pub(super) contact_var: f64,
+    /// Contact random walk variance density of a slipping foot.
+    pub(super) slip_var: f64,
+    pub(super) slip_gate: f64,
+    pub(super) slip_window: f64,
     pub(super) kinematics_var: f64,
     /// Orientation, velocity, position, gyro bias, accelerometer bias.
     pub(super) initial_var: [f64; 5],
@@ -29,6 +33,9 @@ impl NoiseModel {
             gyro_bias_var: sq(cfg.gyro_bias_walk),
             accel_bias_var: sq(cfg.accel_bias_walk),
             contact_var: sq(cfg.contact_noise),
+            slip_var: sq(cfg.slip_contact_noise),
+            slip_gate: cfg.slip_gate,
+            slip_window: cfg.slip_window_s,
             kinematics_var: sq(cfg.kinematics_std),
             initial_var: [
                 sq(cfg.initial_orientation_std),

@@ -1,7 +1,7 @@
 //! Correction: the kinematics step, the stacked right-invariant update.
 
 use super::cholesky::{cholesky, dot, forward_solve};
-use super::state::all_finite;
+use super::state::{all_finite, block, set_block};
 use super::{
     BIAS_A, BIAS_G, CAPACITY, DIM, FootMeasurement, Inekf, KinematicsStep, PHI, POS, VEL,
     foot_block,
@@ -45,9 +45,37 @@ impl Inekf {
             }
         }
         let mut step = KinematicsStep::default();
+        // The slip detector's averaging weight for this message's interval.
+        let a = match self.last_kinematics {
+            Some(last) => ((t - last) / self.noise.slip_window).min(1.0),
+            None => 1.0,
+        };
+        // A rejected message changes nothing: keep what the detector touches.
+        let saved = (self.slip_mean, self.slip_statistic, self.slipping);
+        let saved_blocks: [Matrix3<f64>; CAPACITY] =
+            std::array::from_fn(|k| block(&self.cov, foot_block(k), foot_block(k)));
+        for k in 0..m {
+            if self.detect_slip(meas_slot[k], &meas_pos[k], &meas_var[k], a) {
+                step.slipped += 1;
+            }
+        }
         if m > 0 {
             // `correct` counts its own rejections.
-            self.correct(&meas_slot[..m], &meas_pos[..m], &meas_var[..m])?;
+            // A slipping foot leaves the yaw and the vertical gyro bias to
+            // the gyro (`slip` module docs).
+            let consider_yaw = meas_slot[..m].iter().any(|&s| self.slipping[s]);
+            if let Err(r) = self.correct(
+                &meas_slot[..m],
+                &meas_pos[..m],
+                &meas_var[..m],
+                consider_yaw,
+            ) {
+                (self.slip_mean, self.slip_statistic, self.slipping) = saved;
+                for (k, b) in saved_blocks.iter().enumerate() {
+                    set_block(&mut self.cov, foot_block(k), foot_block(k), b);
+                }
+                return Err(r);
+            }
             step.corrected = m as u8;
         }
         for f in feet.iter().filter(|f| !f.contact) {
@@ -121,6 +149,7 @@ impl Inekf {
         slots: &[usize],
         pos: &[Vector3<f64>],
         var: &[Vector3<f64>],
+        consider_yaw: bool,
     ) -> Result<(), RejectReason> {
         // Callers pass distinct occupied slots, at most CAPACITY of them. One
         // monomorphised update per measurement size: fixed-length inner loops.
@@ -128,10 +157,10 @@ impl Inekf {
         const _: () = assert!(CAPACITY == 4, "correct() dispatches 1 to 4 feet");
         match m {
             0 => Ok(()),
-            1 => self.correct_n::<3>(slots, pos, var),
-            2 => self.correct_n::<6>(slots, pos, var),
-            3 => self.correct_n::<9>(slots, pos, var),
-            _ => self.correct_n::<MEAS>(slots, pos, var),
+            1 => self.correct_n::<3>(slots, pos, var, consider_yaw),
+            2 => self.correct_n::<6>(slots, pos, var, consider_yaw),
+            3 => self.correct_n::<9>(slots, pos, var, consider_yaw),
+            _ => self.correct_n::<MEAS>(slots, pos, var, consider_yaw),
         }
     }
 
@@ -141,6 +170,7 @@ impl Inekf {
         slots: &[usize],
         pos: &[Vector3<f64>],
         var: &[Vector3<f64>],
+        consider_yaw: bool,
     ) -> Result<(), RejectReason> {
         let m = N / 3;
         let active = self.active();
@@ -220,6 +250,42 @@ impl Inekf {
                     mm += gain_t[c][i] * m_j[c];
                 }
                 col[i] = p_col[i] - mm;
+            }
+        }
+        if consider_yaw {
+            // Schmidt (consider) update along U = [e_phi_z, e_bg(u)], u = R^T
+            // e_z: the gain's rows along U are zero, so the covariance is
+            // the Joseph form of that gain, P - M M^T + U (U^T M)(U^T M)^T U^T.
+            let u = Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]);
+            let (yz, bg) = (3 * PHI + 2, 3 * BIAS_G);
+            let mut um = [[0.0; N]; 2];
+            for c in 0..N {
+                um[0][c] = gain_t[c][yz];
+                um[1][c] = (0..3).map(|k| u[k] * gain_t[c][bg + k]).sum();
+            }
+            let c00: f64 = um[0].iter().map(|x| x * x).sum();
+            let c11: f64 = um[1].iter().map(|x| x * x).sum();
+            let c01: f64 = um[0].iter().zip(&um[1]).map(|(x, y)| x * y).sum();
+            // Entries of U: (index, weight on u1, weight on u2).
+            let ents = [
+                (yz, 1.0, 0.0),
+                (bg, 0.0, u[0]),
+                (bg + 1, 0.0, u[1]),
+                (bg + 2, 0.0, u[2]),
+            ];
+            for (n, &(i, a0, a1)) in ents.iter().enumerate() {
+                for &(j, b0, b1) in &ents[n..] {
+                    let v = a0 * (c00 * b0 + c01 * b1) + a1 * (c01 * b0 + c11 * b1);
+                    out[j * DIM + i] += v;
+                    if i != j {
+                        out[i * DIM + j] += v;
+                    }
+                }
+            }
+            delta[yz] = 0.0;
+            let along = (0..3).map(|k| u[k] * delta[bg + k]).sum::<f64>();
+            for k in 0..3 {
+                delta[bg + k] -= u[k] * along;
             }
         }
         let part = |b: usize| Vector3::new(delta[3 * b], delta[3 * b + 1], delta[3 * b + 2]);

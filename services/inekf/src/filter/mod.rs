@@ -41,6 +41,7 @@ mod cholesky;
 mod config;
 mod correction;
 mod propagation;
+mod slip;
 mod state;
 #[cfg(test)]
 mod tests;
@@ -151,6 +152,8 @@ pub struct KinematicsStep {
     pub removed: u8,
     /// Touchdowns skipped because `inekf.max_feet` feet were in contact.
     pub skipped: u8,
+    /// Feet in contact newly detected slipping (see `slip`).
+    pub slipped: u8,
 }
 
 /// The filter's estimate as the odometry message carries it.

@@ -291,6 +291,7 @@ impl Inekf {
             match b {
                 PHI | POS => 0.0,
                 VEL => self.noise.accel_var,
+                _ if self.slipping[b - 3] => self.noise.slip_var,
                 _ => self.noise.contact_var,
             }
         };

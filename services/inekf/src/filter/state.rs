@@ -28,6 +28,11 @@ pub struct Inekf {
     pub(super) slot_foot: [Option<u8>; CAPACITY],
     pub(super) gyro_bias: Vector3<f64>,
     pub(super) accel_bias: Vector3<f64>,
+    /// Slip detector per slot (`slip`): averaged innovation, its statistic,
+    /// and whether the foot was found slipping in this stance.
+    pub(super) slip_mean: [Vector3<f64>; CAPACITY],
+    pub(super) slip_statistic: [f64; CAPACITY],
+    pub(super) slipping: [bool; CAPACITY],
     /// Boxed with `scratch` so that committing a step swaps two pointers,
     /// not two 5.8 kB matrices.
     pub(super) cov: Box<Covariance>,
@@ -104,6 +109,9 @@ impl Inekf {
             slot_foot: [None; CAPACITY],
             gyro_bias: Vector3::zeros(),
             accel_bias: Vector3::zeros(),
+            slip_mean: [Vector3::zeros(); CAPACITY],
+            slip_statistic: [0.0; CAPACITY],
+            slipping: [false; CAPACITY],
             cov: Box::new(Covariance::zeros()),
             time: 0.0,
             anchor: None,
@@ -125,6 +133,9 @@ impl Inekf {
         self.position = Vector3::new(pose.x, pose.y, 0.0);
         self.contacts = [Vector3::zeros(); CAPACITY];
         self.slot_foot = [None; CAPACITY];
+        for slot in 0..CAPACITY {
+            self.clear_slip(slot);
+        }
         self.gyro_bias = Vector3::zeros();
         self.accel_bias = Vector3::zeros();
         self.cov.fill(0.0);
@@ -224,6 +235,7 @@ impl Inekf {
         let r = self.rotation;
         self.contacts[slot] = self.position + r * pos;
         self.slot_foot[slot] = Some(id);
+        self.clear_slip(slot);
         let fb = foot_block(slot);
         let active = self.active();
         for &b in active.as_slice() {
@@ -246,6 +258,7 @@ impl Inekf {
         self.cov.fixed_columns_mut::<3>(3 * fb).fill(0.0);
         self.slot_foot[slot] = None;
         self.contacts[slot] = Vector3::zeros();
+        self.clear_slip(slot);
     }
 
     pub(super) fn debug_check(&self) {

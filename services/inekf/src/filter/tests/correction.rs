@@ -143,8 +143,10 @@ fn corrections_drive_the_innovation_to_zero() {
 /// `delta = K z`, for every number of feet the state can hold.
 #[test]
 fn correction_matches_the_dense_kalman_update_for_every_foot_count() {
+    // The feet jump: with the slip detector off they are holding feet.
     let cfg = InekfConfig {
         max_feet: CAPACITY,
+        slip_gate: 1e300,
         ..InekfConfig::default()
     };
     for m in 1..=CAPACITY {

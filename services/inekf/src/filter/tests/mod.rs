@@ -10,6 +10,7 @@ use rt_config::{InekfConfig, Valid};
 
 mod correction;
 mod propagation;
+mod slip;
 mod state;
 
 fn filter() -> Inekf {
