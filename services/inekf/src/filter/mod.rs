@@ -26,16 +26,18 @@
 //!   previous sample (zero-order hold of the previous sample by default, as the
 //!   reference implementation does).
 //! * [`Inekf::kinematics`]: for every foot of the message, in the reference
-//!   implementation's order: feet in contact that are in the state correct it
-//!   (one stacked right-invariant update), then lifted feet are removed, then
-//!   new contacts are added at `p + R * pos`.
+//!   implementation's order: feet in contact that are in the state first pass
+//!   the slip detector (`slip`), then correct it (one stacked right-invariant
+//!   update; a consider update that leaves the yaw and the vertical gyro bias
+//!   alone while one of them slips), then lifted feet are removed, then new
+//!   contacts are added at `p + R * pos`.
 //!
 //! # Files
 //!
 //! `state` holds the storage and the readout, `config` the noise model
 //! taken from a validated `[inekf]` section, `propagation` the IMU step,
-//! `correction` the kinematics step, `cholesky` the small dense factor the
-//! correction solves with.
+//! `correction` the kinematics step, `slip` the slip detector on the foot
+//! measurement, `cholesky` the small dense factor the correction solves with.
 
 mod cholesky;
 mod config;
