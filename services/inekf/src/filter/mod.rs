@@ -26,20 +26,24 @@
 //!   previous sample (zero-order hold of the previous sample by default, as the
 //!   reference implementation does).
 //! * [`Inekf::kinematics`]: for every foot of the message, in the reference
-//!   implementation's order: feet in contact that are in the state correct it
-//!   (one stacked right-invariant update), then lifted feet are removed, then
-//!   new contacts are added at `p + R * pos`.
+//!   implementation's order: feet in contact that are in the state first pass
+//!   the slip detector (`slip`), then correct it (one stacked right-invariant
+//!   update; a consider update that leaves the yaw and the vertical gyro bias
+//!   alone while one of them slips), then lifted feet are removed, then new
+//!   contacts are added at `p + R * pos`.
 //!
 //! # Files
 //!
 //! `state` holds the storage and the readout, `config` the noise model
 //! taken from a validated `[inekf]` section, `propagation` the IMU step,
 //! `correction` the kinematics step (its small dense Cholesky factor and
-//! forward substitution are nalgebra's, on the stack).
+//! forward substitution are nalgebra's, on the stack), `slip` the slip
+//! detector on the foot measurement.
 
 mod config;
 mod correction;
 mod propagation;
+mod slip;
 mod state;
 #[cfg(test)]
 mod tests;
@@ -150,6 +154,8 @@ pub struct KinematicsStep {
     pub removed: u8,
     /// Touchdowns skipped because `inekf.max_feet` feet were in contact.
     pub skipped: u8,
+    /// Feet in contact newly detected slipping (see `slip`).
+    pub slipped: u8,
 }
 
 /// The filter's estimate as the odometry message carries it.
