@@ -182,6 +182,12 @@ impl<R: RejectCode> Counters<R> {
         self.counts[reason.code()] += 1;
     }
 
+    /// Counts `n` rejections.
+    #[inline]
+    pub fn add(&mut self, reason: R, n: u64) {
+        self.counts[reason.code()] += n;
+    }
+
     /// Rejections for `reason`.
     pub fn get(&self, reason: R) -> u64 {
         self.counts[reason.code()]
@@ -190,6 +196,21 @@ impl<R: RejectCode> Counters<R> {
     /// All rejections.
     pub fn total(&self) -> u64 {
         self.counts.iter().sum()
+    }
+
+    /// The counts by code, one per reason (as a node hands them to
+    /// `Health::take_counts`).
+    pub fn counts(&self) -> &[u64] {
+        &self.counts[..R::ALL.len()]
+    }
+
+    /// The sum of two sets of counts, reason by reason.
+    pub fn plus(&self, other: &Self) -> Self {
+        let mut counts = self.counts;
+        for (c, o) in counts.iter_mut().zip(other.counts) {
+            *c += o;
+        }
+        Self::from_health_array(counts)
     }
 
     /// The counts as `Health::rejected` (by code, the unused tail zero).
@@ -305,6 +326,10 @@ mod tests {
         c.count(Why::UdpNotAllowed);
         c.count(Why::NonFinite);
         assert_eq!((c.get(Why::UdpNotAllowed), c.total()), (2, 3));
+        assert_eq!(c.counts(), [1, 2, 0]);
+        let mut d = Counters::<Why>::default();
+        d.add(Why::X, 5);
+        assert_eq!(c.plus(&d).counts(), [1, 2, 5]);
         let mut raw = c.health_array();
         raw[9] = 4;
         let c = Counters::<Why>::from_health_array(raw);

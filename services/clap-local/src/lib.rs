@@ -57,32 +57,42 @@ use claploc_geometry::{Pose, PoseMean, PoseMetric};
 use rt_config::{ClapConfig, Config, ConfigError, MapLandmark, VisionConfig};
 use shared_types::{Label, MAX_LANDMARKS};
 
-/// Reason codes of [`ClapLocal::counters`] (also the `Health.rejected` indices).
-pub mod reason {
-    /// An observation with a non-finite coordinate.
-    pub const NON_FINITE: usize = 0;
-    /// An observation beyond `vision.max_range`.
-    pub const BEYOND_RANGE: usize = 1;
-    /// An observation with an unknown label code.
-    pub const UNKNOWN_LABEL: usize = 2;
-    /// Observations dropped by the `clap.max_landmarks` cap (closest kept).
-    pub const LANDMARKS_CAPPED: usize = 3;
-    /// Hypotheses dropped because the frame's capacity was full.
-    pub const HYPOTHESES_TRUNCATED: usize = 4;
-    /// Frames with fewer than two usable observations.
-    pub const TOO_FEW_LANDMARKS: usize = 5;
-    /// Number of reason codes.
-    pub const COUNT: usize = 6;
-    /// Names of the reasons, by code.
-    pub const NAMES: [&str; COUNT] = [
-        "non_finite",
-        "beyond_range",
-        "unknown_label",
-        "landmarks_capped",
-        "hypotheses_truncated",
-        "too_few_landmarks",
-    ];
+shared_types::reject_reasons! {
+    /// Why an observation, a frame or a sample was not used. Its code is its
+    /// index in [`RejectCounters`] and in `Health::rejected` of the
+    /// clap-local service; its name is the variant's in snake_case. Codes
+    /// 0-5 are counted by [`ClapLocal`], the rest by the
+    /// [`LocalNode`](node::LocalNode) (and the process).
+    pub enum RejectReason {
+        /// An observation with a non-finite coordinate.
+        NonFinite,
+        /// An observation beyond `vision.max_range`.
+        BeyondRange,
+        /// An observation with an unknown label code.
+        UnknownLabel,
+        /// Observations dropped by the `clap.max_landmarks` cap (closest kept).
+        LandmarksCapped,
+        /// Hypotheses dropped because the frame's capacity was full.
+        HypothesesTruncated,
+        /// Frames with fewer than two usable observations.
+        TooFewLandmarks,
+        /// A frame whose `count` exceeds the message capacity.
+        FrameCountOverCapacity,
+        /// A frame not newer than the previous frame used (after
+        /// [`node::RESYNC_AFTER_FRAMES`] such frames in a row the source counts
+        /// as restarted and its frames are used again).
+        FrameOutOfOrder,
+        /// A frame replaced by a newer one waiting with it (counted by the
+        /// process, which reads the newest only).
+        Superseded,
+        /// An odometry or fused-pose sample with non-finite values or older
+        /// than the previous one (not used).
+        StreamSampleInvalid,
+    }
 }
+
+/// Rejections counted by [`RejectReason`].
+pub type RejectCounters = shared_types::reject::Counters<RejectReason>;
 
 /// The mask bit of observation `i` (none beyond the mask's 32 bits:
 /// `MAX_LANDMARKS` is 32, so every observation has one).
@@ -177,7 +187,7 @@ pub struct ClapLocal {
     near: Vec<u32>,
     assoc: [Option<u16>; MAX_LANDMARKS],
     truncated: bool,
-    counters: [u64; reason::COUNT],
+    counters: RejectCounters,
 }
 
 impl ClapLocal {
@@ -221,7 +231,7 @@ impl ClapLocal {
             vision: vision.clone(),
             assoc: [None; MAX_LANDMARKS],
             truncated: false,
-            counters: [0; reason::COUNT],
+            counters: RejectCounters::default(),
         }
     }
 
@@ -235,8 +245,8 @@ impl ClapLocal {
         self.metric
     }
 
-    /// Counters by [`reason`] code since construction.
-    pub fn counters(&self) -> &[u64; reason::COUNT] {
+    /// Rejections by [`RejectReason`] since construction (codes 0-5 only).
+    pub fn counters(&self) -> &RejectCounters {
         &self.counters
     }
 
@@ -310,16 +320,16 @@ impl ClapLocal {
         let cap = self.obs.capacity();
         for o in observations {
             if !(o.x.is_finite() && o.y.is_finite()) {
-                self.counters[reason::NON_FINITE] += 1;
+                self.counters.count(RejectReason::NonFinite);
                 continue;
             }
             let Some(label) = Label::from_code(o.label) else {
-                self.counters[reason::UNKNOWN_LABEL] += 1;
+                self.counters.count(RejectReason::UnknownLabel);
                 continue;
             };
             let range = o.x.hypot(o.y);
             if range > self.vision.max_range {
-                self.counters[reason::BEYOND_RANGE] += 1;
+                self.counters.count(RejectReason::BeyondRange);
                 continue;
             }
             let ob = Observation {
@@ -334,7 +344,7 @@ impl ClapLocal {
             if self.obs.len() < cap {
                 self.obs.insert(pos, ob);
             } else {
-                self.counters[reason::LANDMARKS_CAPPED] += 1;
+                self.counters.count(RejectReason::LandmarksCapped);
                 if pos < cap {
                     self.obs.pop();
                     self.obs.insert(pos, ob);
@@ -342,7 +352,7 @@ impl ClapLocal {
             }
         }
         if self.obs.len() < 2 {
-            self.counters[reason::TOO_FEW_LANDMARKS] += 1;
+            self.counters.count(RejectReason::TooFewLandmarks);
         }
     }
 
@@ -414,7 +424,7 @@ impl ClapLocal {
                         }
                         if self.hyps.len() == self.hyps.capacity() {
                             self.truncated = true;
-                            self.counters[reason::HYPOTHESES_TRUNCATED] += 1;
+                            self.counters.count(RejectReason::HypothesesTruncated);
                             continue;
                         }
                         self.hyps.push(PairHypothesis {

@@ -11,11 +11,10 @@
 //! frame's `stamp_ns` and `origin_ns`. While fusion says `NOT_LOCALIZED`
 //! there is no prior: hypotheses only.
 //!
-//! Rejections are counted by code ([`LocalNode::counters`]): the
-//! [`reason`] codes (0-5) of [`ClapLocal`], then [`FRAME_COUNT_OVER_CAPACITY`],
-//! [`FRAME_OUT_OF_ORDER`], [`SUPERSEDED`], [`STREAM_SAMPLE_INVALID`].
+//! Rejections are counted by [`RejectReason`] ([`LocalNode::counters`]):
+//! codes 0-5 by [`ClapLocal`], the frame and stream reasons by the node.
 
-use crate::{ClapLocal, RawObservation, reason};
+use crate::{ClapLocal, RawObservation, RejectCounters, RejectReason};
 use claploc_geometry::{Pose, PoseHistory};
 use rt_config::{Config, ConfigError};
 use shared_types::stamp::StampGate;
@@ -27,22 +26,8 @@ use shared_types::{
 /// Samples kept of the odometry and fused-pose streams (1 s at 500 Hz):
 /// the longest a frame may arrive after its exposure and still find them.
 const HISTORY: usize = 512;
-/// Reason code: a frame whose `count` exceeds the message capacity.
-pub const FRAME_COUNT_OVER_CAPACITY: usize = reason::COUNT;
-/// Reason code: a frame not newer than the previous frame used (after
-/// [`RESYNC_AFTER_FRAMES`] such frames in a row the source counts as
-/// restarted and its frames are used again).
-pub const FRAME_OUT_OF_ORDER: usize = reason::COUNT + 1;
 /// Frames in a row going back in time before their source counts as restarted.
 pub const RESYNC_AFTER_FRAMES: u32 = 10;
-/// Reason code: a frame replaced by a newer one waiting with it (counted by
-/// the process, which reads the newest only).
-pub const SUPERSEDED: usize = reason::COUNT + 2;
-/// Reason code: an odometry or fused-pose sample with non-finite values or
-/// older than the previous one (not used).
-pub const STREAM_SAMPLE_INVALID: usize = reason::COUNT + 3;
-/// Number of codes.
-pub const COUNT: usize = reason::COUNT + 4;
 
 fn seconds(stamp_ns: u64) -> f64 {
     stamp_ns as f64 * 1e-9
@@ -51,7 +36,8 @@ fn seconds(stamp_ns: u64) -> f64 {
 /// The local process's state and policy; see the module doc.
 pub struct LocalNode {
     local: ClapLocal,
-    counters: [u64; COUNT],
+    /// The node's own rejections (the frame and stream reasons).
+    counters: RejectCounters,
     odometry: PoseHistory,
     fused: PoseHistory,
     localized: bool,
@@ -69,7 +55,7 @@ impl LocalNode {
     pub fn new(config: &Config) -> Result<Self, ConfigError> {
         Ok(Self {
             local: ClapLocal::new(config)?,
-            counters: [0; COUNT],
+            counters: RejectCounters::default(),
             odometry: PoseHistory::new(HISTORY),
             fused: PoseHistory::new(HISTORY),
             localized: false,
@@ -95,14 +81,15 @@ impl LocalNode {
         &self.hypotheses
     }
 
-    /// Rejections by code since construction (see the module doc).
-    pub fn counters(&self) -> &[u64; COUNT] {
-        &self.counters
+    /// Rejections by reason since construction: [`ClapLocal`]'s and the
+    /// node's (see the module doc).
+    pub fn counters(&self) -> RejectCounters {
+        self.local.counters().plus(&self.counters)
     }
 
-    /// Counts `n` rejections under `code`.
-    pub fn count(&mut self, code: usize, n: u64) {
-        self.counters[code] += n;
+    /// Counts `n` rejections for `reason`.
+    pub fn count(&mut self, reason: RejectReason, n: u64) {
+        self.counters.add(reason, n);
     }
 
     /// One odometry sample.
@@ -115,7 +102,7 @@ impl LocalNode {
             .odometry
             .push(seconds(o.header.stamp_ns), Pose::from(o.planar))
         {
-            self.count(STREAM_SAMPLE_INVALID, 1);
+            self.count(RejectReason::StreamSampleInvalid, 1);
         }
     }
 
@@ -132,19 +119,19 @@ impl LocalNode {
                 .fused
                 .push(seconds(p.header.stamp_ns), Pose::from(p.pose))
         {
-            self.count(STREAM_SAMPLE_INVALID, 1);
+            self.count(RejectReason::StreamSampleInvalid, 1);
         }
     }
 
     /// Runs the local path on `frame`; `false` when it was rejected.
     pub fn frame(&mut self, frame: &LandmarkFrame) -> bool {
         if frame.count as usize > MAX_LANDMARKS {
-            self.count(FRAME_COUNT_OVER_CAPACITY, 1);
+            self.count(RejectReason::FrameCountOverCapacity, 1);
             return false;
         }
         let stamp = frame.header.stamp_ns;
         if !self.frames.check(stamp).accepted() {
-            self.count(FRAME_OUT_OF_ORDER, 1);
+            self.count(RejectReason::FrameOutOfOrder, 1);
             return false;
         }
         let t = seconds(stamp);
@@ -161,7 +148,6 @@ impl LocalNode {
             None
         };
         let estimate = prior.and_then(|p| self.local.cluster(&p));
-        self.counters[..reason::COUNT].copy_from_slice(self.local.counters());
 
         let header = shared_types::Header {
             stamp_ns: stamp,

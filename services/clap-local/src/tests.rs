@@ -184,10 +184,10 @@ fn bad_observations_are_counted_never_used() {
     ];
     assert!(clap.step(bad, &prior).is_none());
     let c = clap.counters();
-    assert_eq!(c[reason::NON_FINITE], 2);
-    assert_eq!(c[reason::UNKNOWN_LABEL], 1);
-    assert_eq!(c[reason::BEYOND_RANGE], 1);
-    assert_eq!(c[reason::TOO_FEW_LANDMARKS], 1);
+    assert_eq!(c.get(RejectReason::NonFinite), 2);
+    assert_eq!(c.get(RejectReason::UnknownLabel), 1);
+    assert_eq!(c.get(RejectReason::BeyondRange), 1);
+    assert_eq!(c.get(RejectReason::TooFewLandmarks), 1);
     // empty frame, one landmark: no estimate, no panic
     assert!(clap.step([], &prior).is_none());
     assert!(
@@ -233,7 +233,7 @@ fn cap_keeps_the_closest() {
     clap.set_observations(obs);
     let r: Vec<f64> = clap.observations().iter().map(|o| o.range).collect();
     assert_eq!(r, vec![1.0, 2.0, 3.0]);
-    assert_eq!(clap.counters()[reason::LANDMARKS_CAPPED], 2);
+    assert_eq!(clap.counters().get(RejectReason::LandmarksCapped), 2);
 }
 
 #[test]
@@ -246,7 +246,7 @@ fn hypothesis_capacity_is_counted_not_exceeded() {
     clap.generate();
     assert_eq!(clap.hypotheses().len(), 100);
     assert!(clap.truncated());
-    assert!(clap.counters()[reason::HYPOTHESES_TRUNCATED] > 0);
+    assert!(clap.counters().get(RejectReason::HypothesesTruncated) > 0);
 }
 
 fn visible(pose: &Pose, map: &[MapLandmark], fov: f64, range: f64) -> Vec<MapLandmark> {
@@ -585,4 +585,23 @@ fn hypotheses_off_the_carpet_are_not_generated() {
         .filter(|h| h.pose.x.abs() <= ax && h.pose.y.abs() <= ay)
         .count();
     assert_eq!(clap.hypotheses().len(), on_carpet);
+}
+
+#[test]
+fn reason_codes_and_names_are_the_published_ones() {
+    // an interface (health reports, docs/inputs.md): may grow at the end,
+    // never change
+    let names = [
+        "non_finite",
+        "beyond_range",
+        "unknown_label",
+        "landmarks_capped",
+        "hypotheses_truncated",
+        "too_few_landmarks",
+        "frame_count_over_capacity",
+        "frame_out_of_order",
+        "superseded",
+        "stream_sample_invalid",
+    ];
+    assert_eq!(RejectReason::ALL.map(RejectReason::name), names);
 }

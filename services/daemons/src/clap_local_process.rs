@@ -14,12 +14,11 @@
 //! late finds the poses of its own time. While fusion says
 //! `NOT_LOCALIZED` there is no prior: hypotheses only.
 //!
-//! `Health::rejected` codes: [`clap_local::reason`] (0-5), then
-//! the node's codes ([`clap_local::node`]). Exits 0 on SIGINT/SIGTERM, 2 with a one-line
+//! `Health::rejected` codes: [`clap_local::RejectReason`]. Exits 0 on SIGINT/SIGTERM, 2 with a one-line
 //! message when it cannot start.
 
 use clap::Parser;
-use clap_local::{LocalNode, node};
+use clap_local::{LocalNode, RejectReason};
 use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, Wake, topics};
 use shared_types::LandmarkFrame;
@@ -52,7 +51,7 @@ pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> 
 fn run(args: Args) -> Result<(), String> {
     let config = args.service.load()?;
     let mut service = LocalNode::new(&config).map_err(|e| e.to_string())?;
-    let mut seen = [0u64; node::COUNT];
+    let mut seen = [0u64; RejectReason::COUNT];
     let rt = Runtime::new(NAME, &config.runtime)
         .map_err(|e| e.to_string())?
         .with_period(PERIOD);
@@ -92,7 +91,7 @@ fn run(args: Args) -> Result<(), String> {
                     Err(e) => report(e),
                 }
                 if waiting > 1 {
-                    service.count(node::SUPERSEDED, waiting - 1);
+                    service.count(RejectReason::Superseded, waiting - 1);
                 }
                 if waiting > 0 && service.frame(&newest) {
                     // the estimate first: fusion waits for it, the verifier
@@ -108,7 +107,8 @@ fn run(args: Args) -> Result<(), String> {
                     }
                 }
             }
-            rt.health().take_counts(0, service.counters(), &mut seen);
+            rt.health()
+                .take_counts(0, service.counters().counts(), &mut seen);
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;

@@ -26,7 +26,7 @@
 //! The initial pose: a `SET_POSE` reset request (how a referee placement
 //! arrives on the robot), or `--initial-pose x,y,theta`.
 //!
-//! `Health::rejected` codes: [`fusion::node::reject`]. Exits 0 on SIGINT/SIGTERM, 2
+//! `Health::rejected` codes: [`fusion::node::RejectReason`]. Exits 0 on SIGINT/SIGTERM, 2
 //! with a one-line message when it cannot start.
 
 use clap::Parser;
@@ -34,7 +34,7 @@ use claploc_geometry::Pose;
 use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, Wake, topics};
 use fusion::FusionNode;
-use fusion::node::reject;
+use fusion::node::RejectReason;
 use shared_types::FusedPose;
 use std::ops::ControlFlow;
 use std::process::ExitCode;
@@ -96,7 +96,7 @@ fn run(args: Args) -> Result<(), String> {
     let resets = rt.subscriber(&topics::RESET).map_err(|e| e.to_string())?;
     let poses = rt.publisher(&topics::POSE).map_err(|e| e.to_string())?;
     let mut service = FusionNode::new(&config, args.initial_pose);
-    let mut seen = [0u64; reject::COUNT];
+    let mut seen = [0u64; RejectReason::COUNT];
     let mut publish_errors = ThinnedLog::new(NAME, "publish");
     let mut publish = |out: &FusedPose| {
         if let Err(e) = poses.publish(out) {
@@ -144,7 +144,8 @@ fn run(args: Args) -> Result<(), String> {
             if let Err(e) = drained {
                 read_errors.error(&e);
             }
-            rt.health().take_counts(0, service.counters(), &mut seen);
+            rt.health()
+                .take_counts(0, service.counters().counts(), &mut seen);
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;

@@ -21,7 +21,7 @@
 //! Publishes `GlobalEstimate` (valid 0 with too few hypotheses) stamped with
 //! the odometry time the pool was carried to, with the prior's support.
 //!
-//! `Health::rejected` codes: [`global_verifier::node::reject`]. The
+//! `Health::rejected` codes: [`global_verifier::node::RejectReason`]. The
 //! process wakes on each frame and on a timer at `verifier.rate_hz` (to
 //! read the streams); the node decides whether a run is due. Exits 0 on SIGINT/SIGTERM, 2
 //! with a one-line message when it cannot start.
@@ -30,7 +30,7 @@ use clap::Parser;
 use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, topics};
 use global_verifier::VerifierNode;
-use global_verifier::node::reject;
+use global_verifier::node::RejectReason;
 use std::ops::ControlFlow;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -58,7 +58,7 @@ pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> 
 fn run(args: Args) -> Result<(), String> {
     let config = args.service.load()?;
     let mut service = VerifierNode::new(&config).map_err(|e| e.to_string())?;
-    let mut seen = [0u64; reject::COUNT];
+    let mut seen = [0u64; RejectReason::COUNT];
     let period = Duration::try_from_secs_f64(1.0 / config.verifier.rate_hz).map_err(|e| {
         format!(
             "verifier.rate_hz = {:?} gives no usable period: {e}",
@@ -109,7 +109,8 @@ fn run(args: Args) -> Result<(), String> {
             {
                 report(e);
             }
-            rt.health().take_counts(0, service.counters(), &mut seen);
+            rt.health()
+                .take_counts(0, service.counters().counts(), &mut seen);
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;

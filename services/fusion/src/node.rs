@@ -22,7 +22,7 @@
 //! `REINITIALISED` (a restarted InEKF: a new odometry frame) is re-anchored:
 //! the stage sees a continuous odometry.
 //!
-//! Rejections are counted by [`reject`] code ([`FusionNode::counters`]).
+//! Rejections are counted by [`RejectReason`] ([`FusionNode::counters`]).
 
 use crate::{FusionStage, GlobalResult, Measurement, StageOutput};
 use claploc_geometry::{Pose, PoseHistory};
@@ -42,43 +42,48 @@ const RESYNC_AFTER_SAMPLES: u32 = 50;
 /// Estimates in a row going back in time before their source counts as restarted.
 const RESYNC_AFTER_ESTIMATES: u32 = 10;
 
-/// Reason codes of the fusion's `Health::rejected`.
-pub mod reject {
-    /// An odometry sample with a non-finite pose.
-    pub const ODOMETRY_NON_FINITE: usize = 0;
-    /// An odometry sample not newer than the previous one (after
-    /// `RESYNC_AFTER_SAMPLES` in a row, or at once with `REINITIALISED`, the
-    /// source counts as restarted and its samples are used again).
-    pub const ODOMETRY_OUT_OF_ORDER: usize = 1;
-    /// An odometry sample without the `VALID` status bit.
-    pub const ODOMETRY_NOT_VALID: usize = 2;
-    /// A local estimate with a non-finite pose or covariance.
-    pub const LOCAL_NON_FINITE: usize = 3;
-    /// A local estimate not newer than the previous one (resynced after
-    /// `RESYNC_AFTER_ESTIMATES` in a row).
-    pub const LOCAL_OUT_OF_ORDER: usize = 4;
-    /// A local estimate stamped more than `localize.odometry_only_after_s`
-    /// after the newest odometry sample.
-    pub const LOCAL_FROM_FUTURE: usize = 5;
-    /// A global estimate with non-finite centroids or a `chosen` not 0 or 1.
-    pub const GLOBAL_INVALID: usize = 6;
-    /// A global estimate older than the previous one (resynced after
-    /// `RESYNC_AFTER_ESTIMATES` in a row).
-    pub const GLOBAL_OUT_OF_ORDER: usize = 7;
-    /// A reset request of an unknown kind.
-    pub const RESET_UNKNOWN_KIND: usize = 8;
-    /// A `SET_POSE` request with a non-finite pose or a negative or
-    /// non-finite spread.
-    pub const RESET_INVALID_POSE: usize = 9;
-    /// The odometry restarted its frame (counted; the stage was re-anchored).
-    pub const ODOMETRY_REINITIALISED: usize = 10;
-    /// An estimate waiting for the odometry of its time was dropped: more
-    /// than [`super::PENDING`] of one kind were waiting (the odometry
-    /// stalled); the newest are kept.
-    pub const PENDING_DROPPED: usize = 11;
-    /// Number of codes.
-    pub const COUNT: usize = 12;
+shared_types::reject_reasons! {
+    /// Why the fusion did not use an input. Its code is its index in
+    /// [`RejectCounters`] and in `Health::rejected` of the fusion service;
+    /// its name is the variant's in snake_case.
+    pub enum RejectReason {
+        /// An odometry sample with a non-finite pose.
+        OdometryNonFinite,
+        /// An odometry sample not newer than the previous one (after
+        /// `RESYNC_AFTER_SAMPLES` in a row, or at once with `REINITIALISED`, the
+        /// source counts as restarted and its samples are used again).
+        OdometryOutOfOrder,
+        /// An odometry sample without the `VALID` status bit.
+        OdometryNotValid,
+        /// A local estimate with a non-finite pose or covariance.
+        LocalNonFinite,
+        /// A local estimate not newer than the previous one (resynced after
+        /// `RESYNC_AFTER_ESTIMATES` in a row).
+        LocalOutOfOrder,
+        /// A local estimate stamped more than `localize.odometry_only_after_s`
+        /// after the newest odometry sample.
+        LocalFromFuture,
+        /// A global estimate with non-finite centroids or a `chosen` not 0 or 1.
+        GlobalInvalid,
+        /// A global estimate older than the previous one (resynced after
+        /// `RESYNC_AFTER_ESTIMATES` in a row).
+        GlobalOutOfOrder,
+        /// A reset request of an unknown kind.
+        ResetUnknownKind,
+        /// A `SET_POSE` request with a non-finite pose or a negative or
+        /// non-finite spread.
+        ResetInvalidPose,
+        /// The odometry restarted its frame (counted; the stage was re-anchored).
+        OdometryReinitialised,
+        /// An estimate waiting for the odometry of its time was dropped: more
+        /// than [`PENDING`] of one kind were waiting (the odometry
+        /// stalled); the newest are kept.
+        PendingDropped,
+    }
 }
+
+/// Rejections counted by [`RejectReason`].
+pub type RejectCounters = shared_types::reject::Counters<RejectReason>;
 
 /// Estimates of each kind that may wait for the odometry of their time.
 const PENDING: usize = 8;
@@ -151,7 +156,7 @@ pub struct FusionNode {
     pending_globals: Pending<GlobalEstimate>,
     published_resets: u32,
     out: FusedPose,
-    counters: [u64; reject::COUNT],
+    counters: RejectCounters,
 }
 
 impl FusionNode {
@@ -170,7 +175,7 @@ impl FusionNode {
             pending_globals: Pending::new(),
             published_resets: 0,
             out: FusedPose::default(),
-            counters: [0; reject::COUNT],
+            counters: RejectCounters::default(),
         }
     }
 
@@ -184,24 +189,24 @@ impl FusionNode {
         self.stage.output()
     }
 
-    /// Rejections by [`reject`] code since construction.
-    pub fn counters(&self) -> &[u64; reject::COUNT] {
+    /// Rejections by [`RejectReason`] since construction.
+    pub fn counters(&self) -> &RejectCounters {
         &self.counters
     }
 
-    fn count(&mut self, code: usize) {
-        self.counters[code] += 1;
+    fn count(&mut self, reason: RejectReason) {
+        self.counters.count(reason);
     }
 
     /// One odometry sample; `true` when [`Self::out`] should be published.
     pub fn odometry(&mut self, o: &Odometry) -> bool {
         let raw = Pose::from(o.planar);
         if !raw.is_finite() {
-            self.count(reject::ODOMETRY_NON_FINITE);
+            self.count(RejectReason::OdometryNonFinite);
             return false;
         }
         if o.status & odometry_status::VALID == 0 {
-            self.count(reject::ODOMETRY_NOT_VALID);
+            self.count(RejectReason::OdometryNotValid);
             return false;
         }
         let reinitialised = o.status & odometry_status::REINITIALISED != 0;
@@ -211,7 +216,7 @@ impl FusionNode {
         }
         let verdict = self.odometry_gate.check(o.header.stamp_ns);
         if !verdict.accepted() {
-            self.count(reject::ODOMETRY_OUT_OF_ORDER);
+            self.count(RejectReason::OdometryOutOfOrder);
             return false;
         }
         let last_continuous = self.history.newest().map(|(_, p)| p);
@@ -231,7 +236,7 @@ impl FusionNode {
             // continue where the old frame ended (the motion during the
             // source's restart is not known; the landmarks correct it)
             self.frame_offset = last.compose(&raw.inverse());
-            self.count(reject::ODOMETRY_REINITIALISED);
+            self.count(RejectReason::OdometryReinitialised);
             // a fresh filter's first seconds (velocity and biases converging)
             // turn its yaw: the heading spread is widened for the local
             // estimates to pull it back
@@ -295,23 +300,23 @@ impl FusionNode {
         }
         let pose = Pose::from(e.pose);
         if !pose.is_finite() || !e.cov.iter().all(|c| c.is_finite()) {
-            self.count(reject::LOCAL_NON_FINITE);
+            self.count(RejectReason::LocalNonFinite);
             return false;
         }
         let t = seconds(e.header.stamp_ns);
         if let Some((now, _)) = self.history.newest()
             && t > now + self.odometry_only_after
         {
-            self.count(reject::LOCAL_FROM_FUTURE);
+            self.count(RejectReason::LocalFromFuture);
             return false;
         }
         if !self.local_gate.check(e.header.stamp_ns).accepted() {
-            self.count(reject::LOCAL_OUT_OF_ORDER);
+            self.count(RejectReason::LocalOutOfOrder);
             return false;
         }
         if self.ahead_of_odometry(t) {
             if !self.pending_locals.push(*e) {
-                self.count(reject::PENDING_DROPPED);
+                self.count(RejectReason::PendingDropped);
             }
             return false;
         }
@@ -336,16 +341,16 @@ impl FusionNode {
         }
         let centroids = [Pose::from(g.centroids[0]), Pose::from(g.centroids[1])];
         if !centroids.iter().all(Pose::is_finite) || g.chosen > 1 {
-            self.count(reject::GLOBAL_INVALID);
+            self.count(RejectReason::GlobalInvalid);
             return false;
         }
         if !self.global_gate.check(g.header.stamp_ns).accepted() {
-            self.count(reject::GLOBAL_OUT_OF_ORDER);
+            self.count(RejectReason::GlobalOutOfOrder);
             return false;
         }
         if self.ahead_of_odometry(seconds(g.header.stamp_ns)) {
             if !self.pending_globals.push(*g) {
-                self.count(reject::PENDING_DROPPED);
+                self.count(RejectReason::PendingDropped);
             }
             return false;
         }
@@ -372,7 +377,7 @@ impl FusionNode {
             reset_kind::SET_POSE => {
                 let pose = Pose::from(r.pose);
                 if !pose.is_finite() || !r.spread.iter().all(|s| s.is_finite() && *s >= 0.0) {
-                    self.count(reject::RESET_INVALID_POSE);
+                    self.count(RejectReason::ResetInvalidPose);
                     return false;
                 }
                 let spread =
@@ -383,7 +388,7 @@ impl FusionNode {
             reset_kind::GLOBAL => self.stage.reinitialize(StartPrior::None),
             reset_kind::FALLEN => self.stage.fall_reported(),
             _ => {
-                self.count(reject::RESET_UNKNOWN_KIND);
+                self.count(RejectReason::ResetUnknownKind);
                 return false;
             }
         }
@@ -471,11 +476,7 @@ mod tests {
 
     /// Plays odometry samples `0..=last` with the estimate delivered after
     /// odometry sample `deliver_after`; returns the final pose.
-    fn play(
-        deliver_after: u64,
-        last: u64,
-        estimate: &LocalEstimate,
-    ) -> (Pose, [u64; reject::COUNT]) {
+    fn play(deliver_after: u64, last: u64, estimate: &LocalEstimate) -> (Pose, RejectCounters) {
         let mut s = FusionNode::new(&rt_config::Config::default(), Some(Pose::IDENTITY));
         let mut published = 0;
         let mut publish = |_: &FusedPose| published += 1;
@@ -489,6 +490,28 @@ mod tests {
             }
         }
         (s.stage.output().pose, s.counters)
+    }
+
+    #[test]
+    fn reason_codes_and_names_are_the_published_ones() {
+        // an interface (health reports, docs/inputs.md): may grow at the
+        // end, never change
+        let names = [
+            "odometry_non_finite",
+            "odometry_out_of_order",
+            "odometry_not_valid",
+            "local_non_finite",
+            "local_out_of_order",
+            "local_from_future",
+            "global_invalid",
+            "global_out_of_order",
+            "reset_unknown_kind",
+            "reset_invalid_pose",
+            "odometry_reinitialised",
+            "pending_dropped",
+        ];
+        assert_eq!(RejectReason::ALL.map(RejectReason::name), names);
+        assert_eq!(RejectReason::PendingDropped.code(), 11);
     }
 
     #[test]
@@ -510,7 +533,7 @@ mod tests {
             early.distance(&in_order) < 1e-9 && early.heading_error(&in_order) < 1e-9,
             "{early:?} vs {in_order:?}"
         );
-        assert_eq!(health[reject::PENDING_DROPPED], 0);
+        assert_eq!(health.get(RejectReason::PendingDropped), 0);
     }
 
     #[test]
@@ -521,7 +544,7 @@ mod tests {
             assert!(!s.local(&estimate_at(i * 10_000_000)));
         }
         assert_eq!(s.pending_locals.len, PENDING);
-        assert_eq!(s.counters[reject::PENDING_DROPPED], 2);
+        assert_eq!(s.counters.get(RejectReason::PendingDropped), 2);
         // the oldest went: the first waiting one is the third estimate
         assert_eq!(s.pending_locals.items[0].header.stamp_ns, 30_000_000);
         let mut place = ResetRequest {

@@ -23,7 +23,7 @@
 //!
 //! A `GlobalEstimate` (valid 0 with too few hypotheses) is stamped with the
 //! odometry time the pool was carried to and carries the prior's support.
-//! Rejections are counted by [`reject`] code ([`VerifierNode::counters`]).
+//! Rejections are counted by [`RejectReason`] ([`VerifierNode::counters`]).
 
 use crate::{KMeansVerifier, Prior};
 use claploc_geometry::Pose;
@@ -37,25 +37,30 @@ use shared_types::{
 /// Frames in a row going back in time before their source counts as restarted.
 const RESYNC_AFTER_FRAMES: u32 = 10;
 
-/// Reason codes of the verifier's `Health::rejected`.
-pub mod reject {
-    /// A `Hypotheses` message whose `count` exceeds the capacity (rejected whole).
-    pub const COUNT_OVER_CAPACITY: usize = 0;
-    /// A `Hypotheses` message with a non-finite odometry pose (rejected whole).
-    pub const NON_FINITE_ODOMETRY: usize = 1;
-    /// A hypothesis with a non-finite pose or a weight that is not positive
-    /// (skipped; the rest of its frame is pooled).
-    pub const BAD_HYPOTHESIS: usize = 2;
-    /// A `Hypotheses` message not newer than the previous one (rejected;
-    /// after `RESYNC_AFTER_FRAMES` in a row the source counts as restarted).
-    pub const OUT_OF_ORDER: usize = 3;
-    /// An odometry or fused-pose sample with non-finite values (ignored).
-    pub const BAD_STREAM_SAMPLE: usize = 4;
-    /// The pool was cleared because the odometry restarted its frame.
-    pub const ODOMETRY_REINITIALISED: usize = 5;
-    /// Number of codes.
-    pub const COUNT: usize = 6;
+shared_types::reject_reasons! {
+    /// Why the verifier did not use an input. Its code is its index in
+    /// [`RejectCounters`] and in `Health::rejected` of the global-verifier
+    /// service; its name is the variant's in snake_case.
+    pub enum RejectReason {
+        /// A `Hypotheses` message whose `count` exceeds the capacity (rejected whole).
+        CountOverCapacity,
+        /// A `Hypotheses` message with a non-finite odometry pose (rejected whole).
+        NonFiniteOdometry,
+        /// A hypothesis with a non-finite pose or a weight that is not positive
+        /// (skipped; the rest of its frame is pooled).
+        BadHypothesis,
+        /// A `Hypotheses` message not newer than the previous one (rejected;
+        /// after `RESYNC_AFTER_FRAMES` in a row the source counts as restarted).
+        OutOfOrder,
+        /// An odometry or fused-pose sample with non-finite values (ignored).
+        BadStreamSample,
+        /// The pool was cleared because the odometry restarted its frame.
+        OdometryReinitialised,
+    }
 }
+
+/// Rejections counted by [`RejectReason`].
+pub type RejectCounters = shared_types::reject::Counters<RejectReason>;
 
 /// The verifier process's state and policy; see the module doc.
 pub struct VerifierNode {
@@ -83,7 +88,7 @@ pub struct VerifierNode {
     /// A frame was pooled since the last run.
     pooled_frame: bool,
     out: GlobalEstimate,
-    counters: [u64; reject::COUNT],
+    counters: RejectCounters,
 }
 
 impl VerifierNode {
@@ -104,7 +109,7 @@ impl VerifierNode {
             next_due_ns: None,
             pooled_frame: false,
             out: GlobalEstimate::default(),
-            counters: [0; reject::COUNT],
+            counters: RejectCounters::default(),
         })
     }
 
@@ -113,13 +118,13 @@ impl VerifierNode {
         &self.out
     }
 
-    /// Rejections by [`reject`] code since construction.
-    pub fn counters(&self) -> &[u64; reject::COUNT] {
+    /// Rejections by [`RejectReason`] since construction.
+    pub fn counters(&self) -> &RejectCounters {
         &self.counters
     }
 
-    fn count(&mut self, code: usize) {
-        self.counters[code] += 1;
+    fn count(&mut self, reason: RejectReason) {
+        self.counters.count(reason);
     }
 
     /// Whether a run is due now: the schedule's time has come in the
@@ -139,13 +144,13 @@ impl VerifierNode {
     pub fn odometry_sample(&mut self, o: &Odometry) {
         let p = Pose::from(o.planar);
         if !p.is_finite() {
-            self.count(reject::BAD_STREAM_SAMPLE);
+            self.count(RejectReason::BadStreamSample);
             return;
         }
         if o.status & odometry_status::REINITIALISED != 0 && self.verifier.pooled() > 0 {
             // the pooled frames' odometry poses are in the old frame
             self.verifier.clear();
-            self.count(reject::ODOMETRY_REINITIALISED);
+            self.count(RejectReason::OdometryReinitialised);
         }
         if o.status & odometry_status::REINITIALISED != 0 {
             self.remembered = None;
@@ -156,7 +161,7 @@ impl VerifierNode {
     /// One fused pose.
     pub fn pose_sample(&mut self, f: &FusedPose) {
         if !Pose::from(f.pose).is_finite() {
-            self.count(reject::BAD_STREAM_SAMPLE);
+            self.count(RejectReason::BadStreamSample);
             return;
         }
         let fallen = f.status & pose_status::FALLEN != 0;
@@ -241,16 +246,16 @@ impl VerifierNode {
     /// Pools one frame; `true` when it was used.
     pub fn frame(&mut self, h: &Hypotheses) -> bool {
         if h.count as usize > MAX_HYPOTHESES {
-            self.count(reject::COUNT_OVER_CAPACITY);
+            self.count(RejectReason::CountOverCapacity);
             return false;
         }
         let odometry = Pose::from(h.odometry_at_frame);
         if !odometry.is_finite() {
-            self.count(reject::NON_FINITE_ODOMETRY);
+            self.count(RejectReason::NonFiniteOdometry);
             return false;
         }
         if !self.frames.check(h.header.stamp_ns).accepted() {
-            self.count(reject::OUT_OF_ORDER);
+            self.count(RejectReason::OutOfOrder);
             return false;
         }
         self.origin_ns = h.header.origin_ns;
@@ -258,7 +263,7 @@ impl VerifierNode {
             Pose::from(p.pose).is_finite() && p.weight.is_finite() && p.weight > 0.0
         };
         for _ in h.poses().iter().filter(|p| !good(p)) {
-            self.count(reject::BAD_HYPOTHESIS);
+            self.count(RejectReason::BadHypothesis);
         }
         self.verifier.push_frame(
             &odometry,

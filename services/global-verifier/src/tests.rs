@@ -190,3 +190,19 @@ fn non_finite_hypotheses_are_not_pooled() {
     ver.push_frame(&Pose::IDENTITY, bad);
     assert_eq!(ver.pooled(), 0);
 }
+
+#[test]
+fn reason_codes_and_names_are_the_published_ones() {
+    // an interface (health reports, docs/inputs.md): may grow at the end,
+    // never change
+    use crate::node::RejectReason;
+    let names = [
+        "count_over_capacity",
+        "non_finite_odometry",
+        "bad_hypothesis",
+        "out_of_order",
+        "bad_stream_sample",
+        "odometry_reinitialised",
+    ];
+    assert_eq!(RejectReason::ALL.map(RejectReason::name), names);
+}

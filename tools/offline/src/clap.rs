@@ -59,9 +59,10 @@ impl ClapLocalizer {
         })
     }
 
-    /// Counters of the local path by reason code ([`clap_local::reason`]).
-    pub fn local_counters(&self) -> &[u64] {
-        &self.local.counters()[..clap_local::reason::COUNT]
+    /// Rejections of the local path's step by reason (the codes
+    /// [`ClapLocal`](clap_local::ClapLocal) counts).
+    pub fn local_counters(&self) -> &clap_local::RejectCounters {
+        self.local.local().counters()
     }
 
     /// Landmark frames the intake's screening rejected whole.
