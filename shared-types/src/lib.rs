@@ -27,6 +27,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 pub mod names;
+pub mod queue;
 pub mod reject;
 pub mod stamp;
 

@@ -22,6 +22,7 @@ use clap::Parser;
 use claploc_inekf::{FootMeasurement, ImuHold, Inekf, RejectReason};
 use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, Wake, topics};
+use shared_types::queue::BoundedQueue;
 use shared_types::{MAX_FEET, Odometry, odometry_status};
 use std::ops::ControlFlow;
 use std::process::ExitCode;
@@ -68,8 +69,9 @@ struct HeldKinematics {
 /// Everything the loop's callback changes.
 struct Service {
     filter: Inekf,
-    held: Box<[HeldKinematics; HELD_KINEMATICS]>,
-    n_held: usize,
+    /// Kinematics newer than the filter, in arrival order (the oldest
+    /// dropped when full).
+    held: Box<BoundedQueue<HeldKinematics, HELD_KINEMATICS>>,
     have_imu: bool,
     backwards_in_row: u32,
     reinitialised: bool,
@@ -106,29 +108,19 @@ impl Service {
             Self::count(rt, self.filter.kinematics(k.t, &k.feet[..k.n]));
             return;
         }
-        if self.n_held == HELD_KINEMATICS {
-            self.held.copy_within(1.., 0);
-            self.n_held -= 1;
+        if !self.held.push(k) {
             rt.reject(RejectReason::HeldQueueFull);
         }
-        self.held[self.n_held] = k;
-        self.n_held += 1;
     }
 
     /// Applies the held kinematics up to the filter's time, in arrival order.
     fn apply_held(&mut self, rt: &Runtime) {
         let now = self.filter.time();
-        let mut kept = 0;
-        for i in 0..self.n_held {
-            let k = self.held[i];
-            if k.t <= now {
-                Self::count(rt, self.filter.kinematics(k.t, &k.feet[..k.n]));
-            } else {
-                self.held[kept] = k;
-                kept += 1;
-            }
-        }
-        self.n_held = kept;
+        let filter = &mut self.filter;
+        self.held.take_where(
+            |k| k.t <= now,
+            |k| Self::count(rt, filter.kinematics(k.t, &k.feet[..k.n])),
+        );
     }
 
     /// One IMU sample; `true` when odometry should be published.
@@ -152,7 +144,7 @@ impl Service {
                 );
                 Self::count(rt, self.filter.reset_state(&r, &v, &p));
                 rt.reject(RejectReason::SourceRestarted);
-                self.n_held = 0;
+                self.held.clear();
                 self.reinitialised = true;
                 Self::count(rt, self.filter.imu(t, s.gyro, s.accel));
             }
@@ -188,8 +180,7 @@ fn run(args: Args) -> Result<(), String> {
     let odometry = rt.publisher(&topics::ODOMETRY).map_err(|e| e.to_string())?;
     let mut service = Service {
         filter,
-        held: Box::new([HeldKinematics::default(); HELD_KINEMATICS]),
-        n_held: 0,
+        held: Box::default(),
         have_imu: false,
         backwards_in_row: 0,
         // a new process starts a new odometry frame: say so on the first message

@@ -27,6 +27,7 @@
 use crate::{FusionStage, GlobalResult, Measurement, StageOutput};
 use claploc_geometry::{Pose, PoseHistory};
 use rt_config::StartPrior;
+use shared_types::queue::BoundedQueue;
 use shared_types::stamp::{StampGate, StampVerdict};
 use shared_types::{
     FusedPose, GlobalEstimate, LocalEstimate, Odometry, Pose2d, ResetRequest, odometry_status,
@@ -93,47 +94,9 @@ const PENDING: usize = 8;
 /// does not exist yet), and taking it as it is would count the motion between
 /// the newest odometry and its time twice: once in the estimate, again when
 /// that odometry arrives (after a stall the odometry backlog can be behind
-/// the frames). It waits until the odometry reaches its time.
-struct Pending<T> {
-    items: [T; PENDING],
-    len: usize,
-}
-
-impl<T: Copy + Default> Pending<T> {
-    fn new() -> Self {
-        Self {
-            items: [T::default(); PENDING],
-            len: 0,
-        }
-    }
-
-    /// Queues `item`; `false` when the oldest waiting one had to go.
-    fn push(&mut self, item: T) -> bool {
-        let kept = self.len < PENDING;
-        if !kept {
-            self.items.copy_within(1.., 0);
-            self.len -= 1;
-        }
-        self.items[self.len] = item;
-        self.len += 1;
-        kept
-    }
-
-    /// Removes and returns the oldest item whose stamp `ready` accepts.
-    fn pop_ready(&mut self, ready: impl Fn(&T) -> bool) -> Option<T> {
-        if self.len == 0 || !ready(&self.items[0]) {
-            return None;
-        }
-        let first = self.items[0];
-        self.items.copy_within(1..self.len, 0);
-        self.len -= 1;
-        Some(first)
-    }
-
-    fn clear(&mut self) {
-        self.len = 0;
-    }
-}
+/// the frames). It waits until the odometry reaches its time; when more
+/// than [`PENDING`] wait, the oldest goes.
+type Pending<T> = BoundedQueue<T, PENDING>;
 
 fn seconds(stamp_ns: u64) -> f64 {
     stamp_ns as f64 * 1e-9
@@ -277,7 +240,7 @@ impl FusionNode {
         };
         while let Some(e) = self
             .pending_locals
-            .pop_ready(|e| seconds(e.header.stamp_ns) <= now)
+            .pop_front_if(|e| seconds(e.header.stamp_ns) <= now)
         {
             if self.apply_local(&e) {
                 publish(&self.out);
@@ -285,7 +248,7 @@ impl FusionNode {
         }
         while let Some(g) = self
             .pending_globals
-            .pop_ready(|g| seconds(g.header.stamp_ns) <= now)
+            .pop_front_if(|g| seconds(g.header.stamp_ns) <= now)
         {
             if self.apply_global(&g) {
                 publish(&self.out);
@@ -543,16 +506,16 @@ mod tests {
         for i in 1..=(PENDING as u64 + 2) {
             assert!(!s.local(&estimate_at(i * 10_000_000)));
         }
-        assert_eq!(s.pending_locals.len, PENDING);
+        assert_eq!(s.pending_locals.len(), PENDING);
         assert_eq!(s.counters.get(RejectReason::PendingDropped), 2);
         // the oldest went: the first waiting one is the third estimate
-        assert_eq!(s.pending_locals.items[0].header.stamp_ns, 30_000_000);
+        assert_eq!(s.pending_locals.as_slice()[0].header.stamp_ns, 30_000_000);
         let mut place = ResetRequest {
             kind: reset_kind::SET_POSE,
             ..ResetRequest::default()
         };
         place.header.stamp_ns = 1;
         assert!(s.reset(&place));
-        assert_eq!(s.pending_locals.len, 0);
+        assert_eq!(s.pending_locals.len(), 0);
     }
 }
