@@ -45,11 +45,10 @@
 //! Everything is preallocated in [`ClapLocal::new`]; a step allocates nothing.
 #![warn(missing_docs)]
 
-mod fit;
 mod index;
 pub mod node;
 
-pub use fit::{FitInformation, RigidFit};
+pub use claploc_geometry::{FitInformation, RigidFit};
 pub use index::{MapPair, PairIndex};
 pub use node::LocalNode;
 

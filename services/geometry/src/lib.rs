@@ -1,12 +1,14 @@
 //! Geometry shared by every algorithm: poses in SE(2), angle wrapping,
 //! the weighted circular mean and the combined pose metric of the clustering,
-//! and the rotations of SO(3) ([`so3`]).
+//! the weighted 2-D rigid fit ([`RigidFit`]) and the rotations of SO(3) ([`so3`]).
 #![warn(missing_docs)]
 
 mod history;
+mod rigid;
 pub mod so3;
 
 pub use history::PoseHistory;
+pub use rigid::{FitInformation, RigidFit};
 
 use core::f64::consts::{PI, TAU};
 pub use shared_types::Pose2d;

@@ -42,9 +42,8 @@
 
 use crate::map_index::MapIndex;
 use crate::observations::ObservationBuffer;
-use crate::rigid::{RigidPair, solve_rigid};
 use crate::{BaselineError, InputCounters};
-use claploc_geometry::{Pose, angle_diff};
+use claploc_geometry::{Pose, RigidFit, angle_diff};
 use claploc_offline::{Localizer, PoseOutput};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -77,7 +76,6 @@ pub struct Ilm {
     vision: VisionConfig,
     map: MapIndex,
     observations: ObservationBuffer,
-    pairs: Vec<RigidPair>,
     /// RANSAC: candidate map indices per observation, `map.len()` slots each.
     candidates: Vec<u16>,
     candidate_counts: Vec<usize>,
@@ -122,7 +120,6 @@ impl Ilm {
             start_prior: config.localize.start_prior,
             vision: config.vision.clone(),
             observations: ObservationBuffer::new(k),
-            pairs: Vec::with_capacity(k),
             candidates: vec![0; k * slots],
             candidate_counts: vec![0; k],
             with_candidates: Vec::with_capacity(k),
@@ -168,8 +165,9 @@ impl Ilm {
         let gate2 = gate * gate;
         let mut pose = start;
         let mut converged = false;
+        let mut pairs = 0;
         for _ in 0..self.cfg.max_iterations {
-            self.pairs.clear();
+            let mut fit = RigidFit::new();
             for (j, o) in self.observations.items().iter().enumerate() {
                 if use_mask && !self.best_inliers[j] {
                     continue;
@@ -178,14 +176,11 @@ impl Ilm {
                 if let Some((m, d2)) = self.map.nearest(o.label, q)
                     && d2 <= gate2
                 {
-                    self.pairs.push(RigidPair {
-                        body: o.body,
-                        field: self.map.point(m),
-                        weight: 1.0 / (o.sigma * o.sigma),
-                    });
+                    fit.add(o.body, self.map.point(m), 1.0 / (o.sigma * o.sigma));
                 }
             }
-            let Some(next) = solve_rigid(&self.pairs, pose.theta) else {
+            pairs = fit.count() as usize;
+            let Some(next) = fit.solve_or_keep_heading(pose.theta) else {
                 break;
             };
             let moved = next.distance(&pose);
@@ -198,7 +193,7 @@ impl Ilm {
         }
         Match {
             pose,
-            pairs: self.pairs.len(),
+            pairs,
             converged,
         }
     }
@@ -258,19 +253,10 @@ impl Ilm {
             if (d_obs - d_map).abs() > 2.0 * threshold {
                 continue;
             }
-            let pair = [
-                RigidPair {
-                    body: oa.body,
-                    field: pa,
-                    weight: 1.0,
-                },
-                RigidPair {
-                    body: ob.body,
-                    field: pb,
-                    weight: 1.0,
-                },
-            ];
-            let Some(hypothesis) = solve_rigid(&pair, predicted.theta) else {
+            let mut pair = RigidFit::new();
+            pair.add(oa.body, pa, 1.0);
+            pair.add(ob.body, pb, 1.0);
+            let Some(hypothesis) = pair.solve_or_keep_heading(predicted.theta) else {
                 continue;
             };
             if self.localized

@@ -20,11 +20,9 @@ mod amcl;
 mod ilm;
 mod map_index;
 mod observations;
-mod rigid;
 
 pub use amcl::Amcl;
 pub use ilm::{Ilm, IlmVariant};
-pub use rigid::{RigidPair, solve_rigid};
 
 use rt_config::ConfigError;
 use std::fmt;

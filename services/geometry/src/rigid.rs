@@ -1,7 +1,9 @@
 //! Weighted 2-D rigid fit of body-frame observations onto map landmarks
-//! (closed-form Procrustes) and its information matrix.
+//! (closed-form Procrustes / Kabsch; Arun, Huang, Blostein 1987 and
+//! Umeyama 1991 restricted to the plane) and its information matrix.
+//! Accumulated one correspondence at a time: no storage, no allocation.
 
-use claploc_geometry::Pose;
+use crate::Pose;
 
 /// Accumulates weighted point correspondences (body -> field).
 #[derive(Debug, Clone, Copy, Default)]
@@ -16,6 +18,8 @@ pub struct RigidFit {
     bymy: f64,
     bxmy: f64,
     bymx: f64,
+    /// Weighted sum of the body points' squared norms (their spread).
+    bb: f64,
     n: u32,
 }
 
@@ -37,6 +41,7 @@ impl RigidFit {
         self.bymy += w * b[1] * m[1];
         self.bxmy += w * b[0] * m[1];
         self.bymx += w * b[1] * m[0];
+        self.bb += w * (b[0] * b[0] + b[1] * b[1]);
         self.n += 1;
     }
 
@@ -63,10 +68,36 @@ impl RigidFit {
         if c.hypot(s) < 1e-12 * w.max(1.0) {
             return None;
         }
-        let theta = s.atan2(c);
+        Self::pose(s.atan2(c), [cbx, cby], [cmx, cmy])
+    }
+
+    /// The pose minimising the weighted squared residuals, its heading
+    /// `heading_hint` when the set does not observe it (one correspondence,
+    /// or body points that coincide): then only the translation is solved.
+    /// `None` when the total weight is not positive and finite.
+    pub fn solve_or_keep_heading(&self, heading_hint: f64) -> Option<Pose> {
+        let w = self.w;
+        if !(w > 0.0 && w.is_finite()) {
+            return None;
+        }
+        let (cbx, cby, cmx, cmy) = (self.bx / w, self.by / w, self.mx / w, self.my / w);
+        let c = self.bxmx + self.bymy - w * (cbx * cmx + cby * cmy);
+        let s = self.bxmy - self.bymx - w * (cbx * cmy - cby * cmx);
+        let spread = self.bb - w * (cbx * cbx + cby * cby);
+        let theta = if spread > 1e-12 * w && (c != 0.0 || s != 0.0) {
+            s.atan2(c)
+        } else {
+            heading_hint
+        };
+        Self::pose(theta, [cbx, cby], [cmx, cmy])
+    }
+
+    /// The pose of heading `theta` taking the body centroid `cb` onto the
+    /// field centroid `cm`; `None` when not finite.
+    fn pose(theta: f64, cb: [f64; 2], cm: [f64; 2]) -> Option<Pose> {
         let (sn, cs) = theta.sin_cos();
-        let tx = cmx - (cs * cbx - sn * cby);
-        let ty = cmy - (sn * cbx + cs * cby);
+        let tx = cm[0] - (cs * cb[0] - sn * cb[1]);
+        let ty = cm[1] - (sn * cb[0] + cs * cb[1]);
         let p = Pose::new(tx, ty, theta);
         p.is_finite().then_some(p)
     }
@@ -151,5 +182,32 @@ mod tests {
         assert!(fit.solve().is_none());
         fit.add([1.0, 1.0], [2.0, 2.0], 1.0);
         assert!(fit.solve().is_none());
+    }
+
+    #[test]
+    fn a_hint_keeps_the_heading_the_set_does_not_observe() {
+        let truth = Pose::new(-2.0, 1.5, 2.5);
+        let mut fit = RigidFit::new();
+        for (i, b) in [[1.0, 0.5], [3.0, -1.0], [2.0, 2.0], [0.5, -0.3]]
+            .iter()
+            .enumerate()
+        {
+            fit.add(*b, truth.transform_point(*b), 1.0 + i as f64);
+        }
+        let p = fit.solve_or_keep_heading(0.0).unwrap();
+        assert!(p.distance(&truth) < 1e-12 && p.heading_error(&truth) < 1e-12);
+
+        let mut one = RigidFit::new();
+        one.add([1.0, 0.0], [3.0, 3.0], 1.0);
+        assert_eq!(one.solve(), None);
+        let hint = core::f64::consts::FRAC_PI_2;
+        let p = one.solve_or_keep_heading(hint).unwrap();
+        assert!((p.theta - hint).abs() < 1e-12);
+        let q = p.transform_point([1.0, 0.0]);
+        assert!((q[0] - 3.0).abs() < 1e-12 && (q[1] - 3.0).abs() < 1e-12);
+        assert_eq!(RigidFit::new().solve_or_keep_heading(0.0), None);
+        let mut zero = RigidFit::new();
+        zero.add([1.0, 0.0], [3.0, 3.0], 0.0);
+        assert_eq!(zero.solve_or_keep_heading(0.0), None);
     }
 }
