@@ -48,6 +48,7 @@
 mod index;
 pub mod node;
 
+use claploc_geometry::screen::{DetectionDrop, screen_detection};
 pub use claploc_geometry::{FitInformation, RigidFit};
 pub use index::{MapPair, PairIndex};
 pub use node::LocalNode;
@@ -318,19 +319,17 @@ impl ClapLocal {
         self.obs.clear();
         let cap = self.obs.capacity();
         for o in observations {
-            if !(o.x.is_finite() && o.y.is_finite()) {
-                self.counters.count(RejectReason::NonFinite);
-                continue;
-            }
-            let Some(label) = Label::from_code(o.label) else {
-                self.counters.count(RejectReason::UnknownLabel);
-                continue;
+            let (label, range) = match screen_detection(o.label, o.x, o.y, self.vision.max_range) {
+                Ok(usable) => usable,
+                Err(drop) => {
+                    self.counters.count(match drop {
+                        DetectionDrop::NonFinite => RejectReason::NonFinite,
+                        DetectionDrop::UnknownLabel => RejectReason::UnknownLabel,
+                        DetectionDrop::BeyondRange => RejectReason::BeyondRange,
+                    });
+                    continue;
+                }
             };
-            let range = o.x.hypot(o.y);
-            if range > self.vision.max_range {
-                self.counters.count(RejectReason::BeyondRange);
-                continue;
-            }
             let ob = Observation {
                 label,
                 x: o.x,

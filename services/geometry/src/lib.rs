@@ -1,10 +1,12 @@
 //! Geometry shared by every algorithm: poses in SE(2), angle wrapping,
 //! the weighted circular mean and the combined pose metric of the clustering,
-//! the weighted 2-D rigid fit ([`RigidFit`]) and the rotations of SO(3) ([`so3`]).
+//! the weighted 2-D rigid fit ([`RigidFit`]), the per-detection screening
+//! rules of a landmark frame ([`screen`]) and the rotations of SO(3) ([`so3`]).
 #![warn(missing_docs)]
 
 mod history;
 mod rigid;
+pub mod screen;
 pub mod so3;
 
 pub use history::PoseHistory;

@@ -1,8 +1,9 @@
 //! [`FrameValidator`]: the checks every landmark frame passes.
 
 use crate::Reason;
+use claploc_geometry::screen::{DetectionDrop, screen_detection};
 use rt_config::{Config, KeepOrder};
-use shared_types::{Label, Landmark, LandmarkFrame, MAX_LANDMARKS};
+use shared_types::{Landmark, LandmarkFrame, MAX_LANDMARKS};
 
 /// What an accepted frame lost on the way: detections dropped, by reason
 /// code (only the detection codes and [`Reason::SourceRestarted`] are used).
@@ -95,15 +96,19 @@ impl FrameValidator {
 
         let mut n = 0;
         for (index, l) in frame.landmarks().iter().enumerate() {
-            if Label::from_code(l.label).is_none() {
-                accepted.dropped[Reason::UnknownLabel.code()] += 1;
-                continue;
-            }
-            let range = l.x.hypot(l.y);
-            if range > self.max_range {
-                accepted.dropped[Reason::BeyondRange.code()] += 1;
-                continue;
-            }
+            let range = match screen_detection(l.label, l.x, l.y, self.max_range) {
+                Ok((_, range)) => range,
+                Err(drop) => {
+                    let reason = match drop {
+                        // rejected with the whole frame above
+                        DetectionDrop::NonFinite => Reason::NonFinite,
+                        DetectionDrop::UnknownLabel => Reason::UnknownLabel,
+                        DetectionDrop::BeyondRange => Reason::BeyondRange,
+                    };
+                    accepted.dropped[reason.code()] += 1;
+                    continue;
+                }
+            };
             if (l.confidence as f64) < self.confidence_threshold {
                 accepted.dropped[Reason::LowConfidence.code()] += 1;
                 continue;

@@ -1,6 +1,7 @@
 //! Screening of one camera frame: the usable observations, closest first.
 
 use crate::InputCounters;
+use claploc_geometry::screen::screen_detection;
 use rt_config::VisionConfig;
 use scenario::Observation;
 use shared_types::Label;
@@ -41,8 +42,9 @@ impl ObservationBuffer {
         &self.items
     }
 
-    /// Screens a frame: rejects non-finite values and ranges beyond
-    /// `vision.max_range`, keeps the `capacity` closest.
+    /// Screens a frame ([`screen_detection`]: non-finite values and ranges
+    /// beyond `vision.max_range` rejected), keeps the `capacity` closest in
+    /// arrival order (the farthest replaced: the RANSAC draws by index).
     pub fn load(
         &mut self,
         observations: &[Observation],
@@ -51,11 +53,10 @@ impl ObservationBuffer {
     ) {
         self.items.clear();
         for o in observations {
-            let range = o.x.hypot(o.y);
-            if !o.x.is_finite() || !o.y.is_finite() || range > vision.max_range {
+            let Ok((_, range)) = screen_detection(o.label as u8, o.x, o.y, vision.max_range) else {
                 counters.rejected_observations += 1;
                 continue;
-            }
+            };
             let item = Observed {
                 label: o.label,
                 body: [o.x, o.y],
