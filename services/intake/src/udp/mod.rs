@@ -1,0 +1,153 @@
+//! The UDP adapter: one datagram per camera frame, JSON or a compact
+//! binary form, from an allow-listed sender.
+//!
+//! [`DatagramDecoder::decode`] and [`admit`] are pure: the socket wrapper
+//! [`UdpInput`] only moves bytes. A datagram that fails a check is rejected
+//! whole with a [`Reason`] code and a one-line detail; the frames that pass
+//! still go through the [`crate::FrameValidator`] (timestamps, range,
+//! confidence threshold, the cap), like every other input.
+//!
+//! # JSON form
+//!
+//! The fields of a scenario `landmarks` record plus the camera timestamp:
+//!
+//! ```json
+//! {"type":"landmarks","camera_t":12.345,"head_yaw":0.1,"head_pitch":0.35,
+//!  "observations":[{"label":"L","x":2.1,"y":0.8,"confidence":0.9},
+//!                  {"label":"G","p":[0.4,0.9,4.2],"confidence":0.7}]}
+//! ```
+//!
+//! * `camera_t` (required): the frame's camera timestamp, s (>= 0); it
+//!   becomes the frame's `stamp_ns`.
+//! * `observations` (required): at most `MAX_LANDMARKS` detections; each
+//!   with `label` (`"L"`, `"T"`, `"X"`, `"G"`; another name drops the
+//!   detection, counted as `unknown_label`), optional `confidence` in
+//!   [0, 1] (default 1), and either `x`, `y` (body ground plane, m) or `p`:
+//!   `[x, y, z]`, the detector's 3-D point in the camera's optical frame
+//!   (x right, y down, z forward, m; z > 0), projected with `[intake.camera]`
+//!   and the frame's head angles.
+//! * `type` (optional, `"landmarks"`), `t` (optional, the sender's time, s;
+//!   informational), `head_yaw`, `head_pitch` (optional, rad, in [-pi, pi];
+//!   default 0). Other keys are ignored.
+//!
+//! # Binary form (little endian)
+//!
+//! | offset      | size | field                                   |
+//! |-------------|------|-----------------------------------------|
+//! | 0           | 4    | magic `b"CLPD"`                         |
+//! | 4           | 1    | version, 1                              |
+//! | 5           | 1    | reserved, 0                             |
+//! | 6           | 2    | count `n` (u16), at most `MAX_LANDMARKS`|
+//! | 8           | 8    | `camera_t` (f64, s)                     |
+//! | 16 + 21 i   | 1    | label code (u8: 0 L, 1 T, 2 X, 3 G)     |
+//! | 17 + 21 i   | 4    | confidence (f32)                        |
+//! | 21 + 21 i   | 8    | x (f64, m, body ground plane)           |
+//! | 29 + 21 i   | 8    | y (f64, m)                              |
+//!
+//! The length must be exactly `16 + 21 n` bytes.
+
+mod binary;
+mod camera;
+mod json;
+mod socket;
+#[cfg(test)]
+mod tests;
+
+pub use binary::{decode_binary, encode_binary};
+pub use camera::CameraProjection;
+pub use json::DatagramDecoder;
+pub use socket::{Datagram, UdpInput};
+
+use crate::Reason;
+use rt_config::Cidr;
+use shared_types::LandmarkFrame;
+use std::net::IpAddr;
+
+/// Magic of the binary form.
+pub const MAGIC: [u8; 4] = *b"CLPD";
+/// Version of the binary form.
+pub const VERSION: u8 = 1;
+/// Bytes before the first landmark of the binary form.
+pub const BINARY_HEADER_LEN: usize = 16;
+/// Bytes per landmark of the binary form.
+pub const BINARY_LANDMARK_LEN: usize = 21;
+/// Largest accepted `camera_t`, s (u64 nanoseconds hold ~584 years).
+pub const MAX_CAMERA_T: f64 = 1.0e10;
+
+/// A rejected datagram: the [`Reason`] it is counted under and what was
+/// wrong.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DecodeError {
+    /// The reason it is counted under.
+    pub reason: Reason,
+    /// One line: what is wrong and where.
+    pub detail: String,
+}
+
+impl DecodeError {
+    fn new(reason: Reason, detail: impl Into<String>) -> Self {
+        Self {
+            reason,
+            detail: detail.into(),
+        }
+    }
+}
+
+impl std::fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.reason, self.detail)
+    }
+}
+
+/// A decoded datagram: the frame (header `stamp_ns` from `camera_t`, the
+/// rest zero) and the detections dropped on the way, by [`Reason`] code.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decoded {
+    /// The frame.
+    pub frame: LandmarkFrame,
+    /// Detections dropped (only `unknown_label` here), by code.
+    pub dropped: [u32; Reason::COUNT],
+}
+
+/// Checks a datagram's sender and size before it is decoded:
+/// `Err(`[`Reason::UdpNotAllowed`]`)` for a sender outside `allow`,
+/// `Err(`[`Reason::UdpOversize`]`)` for more than `max_len` bytes.
+pub fn admit(allow: &[Cidr], src: IpAddr, len: usize, max_len: usize) -> Result<(), Reason> {
+    if !allow.iter().any(|c| c.contains(src)) {
+        return Err(Reason::UdpNotAllowed);
+    }
+    if len > max_len {
+        return Err(Reason::UdpOversize);
+    }
+    Ok(())
+}
+
+fn malformed(detail: impl Into<String>) -> DecodeError {
+    DecodeError::new(Reason::UdpMalformed, detail)
+}
+
+fn bad(detail: impl Into<String>) -> DecodeError {
+    DecodeError::new(Reason::BadRecord, detail)
+}
+
+fn camera_t(t: f64) -> Result<u64, DecodeError> {
+    if !t.is_finite() {
+        return Err(DecodeError::new(Reason::NonFinite, "`camera_t` not finite"));
+    }
+    if !(0.0..=MAX_CAMERA_T).contains(&t) {
+        return Err(bad(format!(
+            "`camera_t` = {t} outside [0, {MAX_CAMERA_T:e}] s"
+        )));
+    }
+    Ok((t * 1e9).round() as u64)
+}
+
+fn confidence_ok(c: f64, at: &str) -> Result<(), DecodeError> {
+    if !(0.0..=1.0).contains(&c) {
+        return Err(DecodeError::new(
+            Reason::ConfidenceOutOfRange,
+            format!("{at}`confidence` = {c} outside [0, 1]"),
+        ));
+    }
+    Ok(())
+}

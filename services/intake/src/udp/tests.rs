@@ -1,0 +1,360 @@
+//! Tests of the UDP adapter.
+
+use super::*;
+use crate::Reason;
+use rt_config::IntakeConfig;
+use shared_types::{Landmark, MAX_LANDMARKS};
+use std::f64::consts::FRAC_PI_2;
+use std::net::UdpSocket;
+
+fn decoder() -> DatagramDecoder {
+    DatagramDecoder::new(&IntakeConfig::default())
+}
+
+fn lm(label: u8, confidence: f32, x: f64, y: f64) -> Landmark {
+    Landmark {
+        label,
+        _pad: [0; 3],
+        confidence,
+        x,
+        y,
+    }
+}
+
+fn code_of(bytes: &[u8]) -> Reason {
+    match decoder().decode(bytes) {
+        Ok(d) => panic!("{:?} accepted: {d:?}", String::from_utf8_lossy(bytes)),
+        Err(e) => e.reason,
+    }
+}
+
+#[test]
+fn a_json_frame_decodes() {
+    let d = decoder()
+        .decode(br#"{"type":"landmarks","t":1.0,"camera_t":1.25,"observations":[{"label":"T","x":2.5,"y":-1.0,"confidence":0.5},{"label":"G","x":1.0,"y":0.0}],"extra":[1]}"#)
+        .unwrap();
+    assert_eq!(d.frame.header.stamp_ns, 1_250_000_000);
+    assert_eq!(
+        d.frame.landmarks(),
+        &[lm(1, 0.5, 2.5, -1.0), lm(3, 1.0, 1.0, 0.0)]
+    );
+    assert_eq!(d.dropped, [0; Reason::COUNT]);
+}
+
+#[test]
+fn json_rejections_carry_their_reason() {
+    let cases: &[(&str, Reason, &str)] = &[
+        ("not json", Reason::UdpMalformed, "not JSON"),
+        ("[1,2]", Reason::UdpMalformed, "an array"),
+        (
+            "{\"camera_t\":1.0,\"observations\":[]",
+            Reason::UdpMalformed,
+            "not JSON",
+        ),
+        (
+            r#"{"camera_t":1e999,"observations":[]}"#,
+            Reason::UdpMalformed,
+            "not JSON",
+        ),
+        (
+            r#"{"observations":[]}"#,
+            Reason::BadRecord,
+            "missing key `camera_t`",
+        ),
+        (
+            r#"{"camera_t":1.0}"#,
+            Reason::BadRecord,
+            "missing key `observations`",
+        ),
+        (
+            r#"{"camera_t":"1.0","observations":[]}"#,
+            Reason::BadRecord,
+            "expected a number, got a string",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":{}}"#,
+            Reason::BadRecord,
+            "expected an array",
+        ),
+        (
+            r#"{"camera_t":-1.0,"observations":[]}"#,
+            Reason::BadRecord,
+            "outside [0",
+        ),
+        (
+            r#"{"camera_t":2e10,"observations":[]}"#,
+            Reason::BadRecord,
+            "outside [0",
+        ),
+        (
+            r#"{"type":"imu","camera_t":1.0,"observations":[]}"#,
+            Reason::BadRecord,
+            "`type`",
+        ),
+        (
+            r#"{"camera_t":1.0,"t":true,"observations":[]}"#,
+            Reason::BadRecord,
+            "`t`",
+        ),
+        (
+            r#"{"camera_t":1.0,"head_yaw":4.0,"observations":[]}"#,
+            Reason::BadRecord,
+            "head_yaw",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[3]}"#,
+            Reason::BadRecord,
+            "observations[0]: expected an object",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"x":1,"y":1}]}"#,
+            Reason::BadRecord,
+            "missing key `label`",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":2,"x":1,"y":1}]}"#,
+            Reason::BadRecord,
+            "`label`: expected a string",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":"L","y":1}]}"#,
+            Reason::BadRecord,
+            "missing key `x`",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":"L","x":null,"y":1}]}"#,
+            Reason::BadRecord,
+            "got null",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":"L","x":1,"y":1,"confidence":1.5}]}"#,
+            Reason::ConfidenceOutOfRange,
+            "confidence",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":"L","x":1,"y":1,"confidence":-0.1}]}"#,
+            Reason::ConfidenceOutOfRange,
+            "confidence",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":"L","p":[1,2]}]}"#,
+            Reason::BadRecord,
+            "expected 3 numbers",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":"L","p":[1,2,-3]}]}"#,
+            Reason::BadRecord,
+            "in front",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":"L","p":[1,"2",3]}]}"#,
+            Reason::BadRecord,
+            "p[1]",
+        ),
+        (
+            r#"{"camera_t":1.0,"observations":[{"label":"L","p":[0,0,3],"x":1}]}"#,
+            Reason::BadRecord,
+            "not both",
+        ),
+    ];
+    for (text, code, needle) in cases {
+        let e = decoder().decode(text.as_bytes()).unwrap_err();
+        assert_eq!(e.reason, *code, "{text}: {e}");
+        assert!(e.detail.contains(needle), "{text}: {e:?} lacks {needle:?}");
+    }
+}
+
+#[test]
+fn too_many_observations_reject_the_datagram() {
+    let one = r#"{"label":"L","x":1,"y":1}"#;
+    let ok = format!(
+        r#"{{"camera_t":1,"observations":[{}]}}"#,
+        vec![one; MAX_LANDMARKS].join(",")
+    );
+    assert_eq!(decoder().decode(ok.as_bytes()).unwrap().frame.count, 32);
+    let over = format!(
+        r#"{{"camera_t":1,"observations":[{}]}}"#,
+        vec![one; MAX_LANDMARKS + 1].join(",")
+    );
+    assert_eq!(code_of(over.as_bytes()), Reason::CountOverCapacity);
+}
+
+#[test]
+fn unknown_labels_are_dropped_and_counted() {
+    let d = decoder()
+        .decode(br#"{"camera_t":1,"observations":[{"label":"Q","x":1,"y":1},{"label":"X","x":2,"y":0}]}"#)
+        .unwrap();
+    assert_eq!(d.dropped[Reason::UnknownLabel.code()], 1);
+    assert_eq!(d.frame.landmarks(), &[lm(2, 1.0, 2.0, 0.0)]);
+    let b = encode_binary(1.0, &[lm(9, 1.0, 1.0, 1.0), lm(0, 0.5, 1.0, 1.0)]);
+    let d = decode_binary(&b).unwrap();
+    assert_eq!(d.dropped[Reason::UnknownLabel.code()], 1);
+    assert_eq!(d.frame.landmarks(), &[lm(0, 0.5, 1.0, 1.0)]);
+}
+
+#[test]
+fn the_binary_form_round_trips() {
+    let ls = [lm(0, 0.25, 1.5, -2.0), lm(3, 1.0, 4.0, 0.5)];
+    let b = encode_binary(3.5, &ls);
+    assert_eq!(b.len(), BINARY_HEADER_LEN + 2 * BINARY_LANDMARK_LEN);
+    assert_eq!(&b[..8], &[b'C', b'L', b'P', b'D', 1, 0, 2, 0]);
+    let d = decoder().decode(&b).unwrap();
+    assert_eq!(d.frame.header.stamp_ns, 3_500_000_000);
+    assert_eq!(d.frame.landmarks(), &ls);
+}
+
+#[test]
+fn binary_rejections_carry_their_reason() {
+    let good = encode_binary(1.0, &[lm(0, 0.5, 1.0, 1.0)]);
+    let edit = |f: &dyn Fn(&mut Vec<u8>)| {
+        let mut b = good.clone();
+        f(&mut b);
+        b
+    };
+    let cases: Vec<(Vec<u8>, Reason)> = vec![
+        (good[..10].to_vec(), Reason::UdpMalformed),
+        (edit(&|b| b[4] = 2), Reason::UdpMalformed),
+        (edit(&|b| b[5] = 1), Reason::UdpMalformed),
+        (edit(&|b| b.push(0)), Reason::UdpMalformed),
+        (edit(&|b| b.truncate(b.len() - 1)), Reason::UdpMalformed),
+        (edit(&|b| b[6] = 2), Reason::UdpMalformed),
+        (edit(&|b| b[6] = 33), Reason::CountOverCapacity),
+        (
+            edit(&|b| b[8..16].copy_from_slice(&f64::NAN.to_le_bytes())),
+            Reason::NonFinite,
+        ),
+        (
+            edit(&|b| b[8..16].copy_from_slice(&(-1.0f64).to_le_bytes())),
+            Reason::BadRecord,
+        ),
+        (
+            edit(&|b| b[17..21].copy_from_slice(&f32::INFINITY.to_le_bytes())),
+            Reason::NonFinite,
+        ),
+        (
+            edit(&|b| b[17..21].copy_from_slice(&2.0f32.to_le_bytes())),
+            Reason::ConfidenceOutOfRange,
+        ),
+        (
+            edit(&|b| b[21..29].copy_from_slice(&f64::NAN.to_le_bytes())),
+            Reason::NonFinite,
+        ),
+        (
+            edit(&|b| b[29..37].copy_from_slice(&f64::NEG_INFINITY.to_le_bytes())),
+            Reason::NonFinite,
+        ),
+    ];
+    assert!(decode_binary(&good).is_ok());
+    for (i, (b, code)) in cases.iter().enumerate() {
+        assert_eq!(decode_binary(b).unwrap_err().reason, *code, "case {i}");
+    }
+    // the magic chooses the binary decoder; a near-miss is JSON (malformed)
+    assert_eq!(code_of(b"CLPX\x01\x00\x00\x00"), Reason::UdpMalformed);
+}
+
+#[test]
+fn senders_and_sizes_are_admitted_by_the_config() {
+    let allow = IntakeConfig::default().allow_list();
+    let lo: IpAddr = "127.0.0.1".parse().unwrap();
+    assert_eq!(admit(&allow, lo, 100, 8192), Ok(()));
+    assert_eq!(admit(&allow, "::1".parse().unwrap(), 100, 8192), Ok(()));
+    assert_eq!(
+        admit(&allow, "10.1.2.3".parse().unwrap(), 100, 8192),
+        Err(Reason::UdpNotAllowed)
+    );
+    assert_eq!(admit(&allow, lo, 8193, 8192), Err(Reason::UdpOversize));
+    assert_eq!(admit(&[], lo, 1, 8192), Err(Reason::UdpNotAllowed));
+}
+
+#[test]
+fn camera_points_project_with_the_mount_and_head() {
+    // level camera 1 m up: a point 4 m ahead on the ground is 1 m below
+    // the optical axis (y down)
+    let mut c = IntakeConfig::default();
+    c.camera.translation = [0.1, 0.0, 1.0];
+    let p = CameraProjection::new(&c.camera);
+    let b = p.to_body([0.0, 1.0, 4.0], 0.0, 0.0);
+    assert!(
+        (b[0] - 4.1).abs() < 1e-12 && b[1].abs() < 1e-12 && b[2].abs() < 1e-12,
+        "{b:?}"
+    );
+    // a point to the right (x optical) is at negative body y
+    let b = p.to_body([2.0, 1.0, 4.0], 0.0, 0.0);
+    assert!((b[1] + 2.0).abs() < 1e-12, "{b:?}");
+    // the head turned left by 90 degrees: ahead becomes left
+    let b = p.to_body([0.0, 1.0, 4.0], FRAC_PI_2, 0.0);
+    assert!(b[0].abs() < 1e-12 && (b[1] - 4.1).abs() < 1e-12, "{b:?}");
+    // the mount pitched down 45 degrees at 1 m: the optical axis meets
+    // the ground 1 m ahead
+    c.camera.translation = [0.0, 0.0, 1.0];
+    c.camera.pitch = std::f64::consts::FRAC_PI_4;
+    let p = CameraProjection::new(&c.camera);
+    let b = p.to_body([0.0, 0.0, 2f64.sqrt()], 0.0, 0.0);
+    assert!((b[0] - 1.0).abs() < 1e-12 && b[2].abs() < 1e-12, "{b:?}");
+    // the same with the mount level and the head pitched down
+    c.camera.pitch = 0.0;
+    let p = CameraProjection::new(&c.camera);
+    let b = p.to_body([0.0, 0.0, 2f64.sqrt()], 0.0, std::f64::consts::FRAC_PI_4);
+    assert!(b[0] > 0.0 && b[2] < 1.0, "{b:?}");
+}
+
+#[test]
+fn json_camera_points_become_ground_positions() {
+    let mut c = IntakeConfig::default();
+    c.camera.translation = [0.0, 0.0, 1.0];
+    let d = DatagramDecoder::new(&c)
+        .decode(br#"{"camera_t":2,"head_yaw":0.0,"observations":[{"label":"L","p":[-0.5,1.0,3.0],"confidence":0.8}]}"#)
+        .unwrap();
+    let l = d.frame.landmarks()[0];
+    assert!(
+        (l.x - 3.0).abs() < 1e-12 && (l.y - 0.5).abs() < 1e-12,
+        "{l:?}"
+    );
+    assert_eq!(l.confidence, 0.8);
+}
+
+#[test]
+fn a_real_socket_admits_decodes_and_rejects() {
+    let c = IntakeConfig {
+        udp_bind: Some("127.0.0.1:0".into()),
+        udp_max_datagram: 64,
+        ..IntakeConfig::default()
+    };
+    let mut input = UdpInput::bind(&c).unwrap().unwrap();
+    let to = input.local_addr().unwrap();
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    tx.send_to(br#"{"camera_t":1,"observations":[]}"#, to)
+        .unwrap();
+    tx.send_to(&[b' '; 65], to).unwrap();
+    tx.send_to(b"{", to).unwrap();
+    let mut got = Vec::new();
+    for _ in 0..200 {
+        input.poll(16, |d| got.push(d)).unwrap();
+        if got.len() == 3 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert_eq!(got.len(), 3, "{got:?}");
+    assert!(matches!(&got[0], Datagram::Frame(d) if d.frame.header.stamp_ns == 1_000_000_000));
+    assert!(
+        matches!(&got[1], Datagram::Rejected { error, .. } if error.reason == Reason::UdpOversize)
+    );
+    assert!(
+        matches!(&got[2], Datagram::Rejected { error, .. } if error.reason == Reason::UdpMalformed)
+    );
+    assert_eq!(
+        input.poll(16, |_| {}).unwrap(),
+        0,
+        "nothing left, no blocking"
+    );
+}
+
+#[test]
+fn a_bad_bind_address_is_a_clear_error() {
+    let mut c = IntakeConfig::default();
+    assert!(UdpInput::bind(&c).unwrap().is_none());
+    c.udp_bind = Some("nowhere".into());
+    let e = UdpInput::bind(&c).err().unwrap();
+    assert!(e.contains("intake.udp_bind"), "{e}");
+}
