@@ -1,0 +1,214 @@
+//! Estimates: odometry, hypotheses, the local and global estimates, the
+//! fused pose, reset requests, the ground truth.
+
+use crate::{Header, MAX_HYPOTHESES, Pose2d};
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
+
+/// Status bits of [`Odometry::status`].
+pub mod odometry_status {
+    /// The filter is running from a valid state.
+    pub const VALID: u32 = 1 << 0;
+    /// The tilt exceeds the configured fall angle (the robot is down).
+    pub const FALLEN: u32 = 1 << 1;
+    /// The filter re-initialised since the previous message.
+    pub const REINITIALISED: u32 = 1 << 2;
+}
+
+/// Odometry from the InEKF (or another odometry source).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("claploc::OdometryV1")]
+pub struct Odometry {
+    /// Header; `stamp_ns` is the time of the IMU sample this state is at.
+    pub header: Header,
+    /// Orientation of the body in the odometry frame, unit quaternion (w, x, y, z).
+    pub orientation: [f64; 4],
+    /// Velocity of the body in the odometry frame, m/s.
+    pub velocity: [f64; 3],
+    /// Position of the body in the odometry frame, m.
+    pub position: [f64; 3],
+    /// Planar pose (x, y, yaw) in the odometry frame; only increments are meaningful.
+    pub planar: Pose2d,
+    /// Covariance of `planar`, row-major 3x3, (m, m, rad).
+    pub planar_cov: [f64; 9],
+    /// [`odometry_status`] bits.
+    pub status: u32,
+    /// Padding, zero.
+    pub _pad: u32,
+}
+
+/// One pose hypothesis of a pair of observations (paper eq. 1).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("claploc::HypothesisV1")]
+pub struct Hypothesis {
+    /// Pose in the field frame.
+    pub pose: Pose2d,
+    /// Weight (inverse geometric variance, 1/m^2 scale), > 0.
+    pub weight: f64,
+}
+
+/// All hypotheses of one landmark frame, for the global verifier.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("claploc::HypothesesV1")]
+pub struct Hypotheses {
+    /// Header; `stamp_ns` is the landmark frame's measurement time.
+    pub header: Header,
+    /// `seq` of the landmark frame they came from.
+    pub frame_seq: u64,
+    /// Odometry-frame pose of the robot at the frame's time (lets the
+    /// verifier carry old hypotheses to "now").
+    pub odometry_at_frame: Pose2d,
+    /// Number of valid entries (read them through [`Hypotheses::poses`]).
+    pub count: u32,
+    /// 1 when the per-frame capacity was hit and hypotheses were dropped.
+    pub truncated: u32,
+    /// Hypotheses, the first `count` valid.
+    pub poses: [Hypothesis; MAX_HYPOTHESES],
+}
+
+impl Hypotheses {
+    /// The valid hypotheses; `count` clamped to the capacity.
+    pub fn poses(&self) -> &[Hypothesis] {
+        &self.poses[..(self.count as usize).min(MAX_HYPOTHESES)]
+    }
+
+    /// An empty message.
+    pub fn empty() -> Self {
+        Self {
+            header: Header::default(),
+            frame_seq: 0,
+            odometry_at_frame: Pose2d::default(),
+            count: 0,
+            truncated: 0,
+            poses: [Hypothesis::default(); MAX_HYPOTHESES],
+        }
+    }
+}
+
+/// The naive local cluster of one frame (paper Alg. 1 line 13).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("claploc::LocalEstimateV1")]
+pub struct LocalEstimate {
+    /// Header; `stamp_ns` is the landmark frame's measurement time.
+    pub header: Header,
+    /// `seq` of the landmark frame.
+    pub frame_seq: u64,
+    /// Estimated pose in the field frame (valid when `valid == 1`).
+    pub pose: Pose2d,
+    /// Covariance of `pose`, row-major 3x3 (m, m, rad).
+    pub cov: [f64; 9],
+    /// The prior the cluster was centred on, field frame.
+    pub prior: Pose2d,
+    /// Hypotheses inside the final cluster window.
+    pub support: u32,
+    /// Hypotheses of the frame.
+    pub total: u32,
+    /// 1 when `pose` is an estimate, 0 for "no estimate" (no support).
+    pub valid: u8,
+    /// Padding, zero.
+    pub _pad: [u8; 7],
+}
+
+/// The global K-means verifier's answer.
+///
+/// V2 (same 104 bytes): `prior_support` in the last 4 bytes of V1's
+/// padding (a V1 reader would take it for padding, a V2 reader would read a
+/// V1 publisher's zero padding as no support: hence the new name).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("claploc::GlobalEstimateV2")]
+pub struct GlobalEstimate {
+    /// Header; `stamp_ns` is the time the pooled hypotheses were carried to.
+    pub header: Header,
+    /// Both centroids (K = 2, the field's two-fold symmetry), field frame.
+    pub centroids: [Pose2d; 2],
+    /// Hypotheses within `delta_t` of each centroid after trimming.
+    pub support: [u32; 2],
+    /// Index of the centroid nearest the prior (0 or 1).
+    pub chosen: u32,
+    /// Hypotheses pooled.
+    pub pooled: u32,
+    /// 1 when the centroids are an answer, 0 when too few hypotheses.
+    pub valid: u8,
+    /// Padding, zero.
+    pub _pad: [u8; 3],
+    /// Pooled hypotheses within `delta_t` of the prior the verifier was
+    /// given (the fused pose): the merge policy compares it with the chosen
+    /// centroid's support.
+    pub prior_support: u32,
+}
+
+/// Status bits of [`FusedPose::status`].
+pub mod pose_status {
+    /// The pose is localized in the field frame.
+    pub const LOCALIZED: u32 = 1 << 0;
+    /// No landmark update recently: carried by odometry alone.
+    pub const ODOMETRY_ONLY: u32 = 1 << 1;
+    /// The particles were reset since the previous pose.
+    pub const RESET: u32 = 1 << 2;
+    /// Not yet localized (bootstrapping without an initial pose).
+    pub const NOT_LOCALIZED: u32 = 1 << 3;
+    /// The robot is down (fall seen or reported); heading is uncertain.
+    pub const FALLEN: u32 = 1 << 4;
+}
+
+/// The fused pose for planners and controllers.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("claploc::FusedPoseV1")]
+pub struct FusedPose {
+    /// Header; `stamp_ns` is the odometry sample time the pose is at.
+    pub header: Header,
+    /// Pose in the field frame.
+    pub pose: Pose2d,
+    /// Covariance of `pose`, row-major 3x3 (m, m, rad).
+    pub cov: [f64; 9],
+    /// [`pose_status`] bits.
+    pub status: u32,
+    /// Resets since start.
+    pub resets: u32,
+}
+
+/// Kinds of [`ResetRequest::kind`].
+pub mod reset_kind {
+    /// Set the pose to `pose` (referee placement, penalty return).
+    pub const SET_POSE: u32 = 1;
+    /// Re-initialise with the own-half prior.
+    pub const OWN_HALF: u32 = 2;
+    /// Re-initialise globally (no prior at all).
+    pub const GLOBAL: u32 = 3;
+    /// The robot fell: widen the heading spread, ask the verifier now.
+    pub const FALLEN: u32 = 4;
+}
+
+/// A request from outside (behaviour, referee handler) to reset the filter.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("claploc::ResetRequestV1")]
+pub struct ResetRequest {
+    /// Header; `stamp_ns` is the time the request applies to.
+    pub header: Header,
+    /// One of [`reset_kind`].
+    pub kind: u32,
+    /// Padding, zero.
+    pub _pad: u32,
+    /// Pose for `SET_POSE`, field frame.
+    pub pose: Pose2d,
+    /// Standard deviation around `pose` (m, m, rad); zeros for the configured default.
+    pub spread: [f64; 3],
+}
+
+/// Ground-truth pose (simulator only; the localizer never reads it).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("claploc::TruthPoseV1")]
+pub struct TruthPose {
+    /// Header; `stamp_ns` is the time the pose was true.
+    pub header: Header,
+    /// True pose in the field frame.
+    pub pose: Pose2d,
+}

@@ -1,0 +1,69 @@
+//! The health report every service publishes.
+
+use crate::{Header, MAX_REJECT_REASONS, SERVICE_NAME_LEN};
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
+
+/// Health of one service, published at 1 Hz.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("claploc::HealthV1")]
+pub struct Health {
+    /// Header; `stamp_ns` is the monotonic time of the report.
+    pub header: Header,
+    /// Service name, ASCII, NUL padded.
+    pub service: [u8; SERVICE_NAME_LEN],
+    /// Cycles (steps) since start.
+    pub cycles: u64,
+    /// Cycles that overran the service's period.
+    pub deadline_misses: u64,
+    /// Longest cycle since start, ns.
+    pub worst_cycle_ns: u64,
+    /// Longest cycle in the last report interval, ns.
+    pub recent_worst_cycle_ns: u64,
+    /// The service's nominal period, ns (0: event driven without a period).
+    pub period_ns: u64,
+    /// Inputs lost, detected by gaps in their sequence numbers.
+    pub drops: u64,
+    /// Inputs rejected, by reason; the service documents its reason codes.
+    pub rejected: [u64; MAX_REJECT_REASONS],
+    /// Resident set size of the process, bytes.
+    pub rss_bytes: u64,
+}
+
+impl Default for Health {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            service: [0; SERVICE_NAME_LEN],
+            cycles: 0,
+            deadline_misses: 0,
+            worst_cycle_ns: 0,
+            recent_worst_cycle_ns: 0,
+            period_ns: 0,
+            drops: 0,
+            rejected: [0; MAX_REJECT_REASONS],
+            rss_bytes: 0,
+        }
+    }
+}
+
+impl Health {
+    /// Sets the service name (truncated to the capacity).
+    pub fn set_service(&mut self, name: &str) {
+        self.service = [0; SERVICE_NAME_LEN];
+        for (dst, src) in self.service.iter_mut().zip(name.bytes()) {
+            *dst = src;
+        }
+    }
+
+    /// The service name up to the first NUL, or `"?"` when not ASCII.
+    pub fn service_name(&self) -> &str {
+        let end = self
+            .service
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(SERVICE_NAME_LEN);
+        core::str::from_utf8(&self.service[..end]).unwrap_or("?")
+    }
+}
