@@ -16,9 +16,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AmclConfig {
-    /// Number of particles. Default 500 (the same count as `[fusion]`, so
-    /// both particle filters get the same budget; ROS amcl adapts between
-    /// 100 and 5000).
+    /// Number of particles. Default 500 (ROS amcl adapts between 100 and
+    /// 5000; `[fusion]` needs fewer: see `FusionConfig::particles`).
     pub particles: usize,
     /// RNG seed (ChaCha8). Default 1.
     pub seed: u64,

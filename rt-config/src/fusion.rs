@@ -8,8 +8,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FusionConfig {
-    /// Number of particles. Default 100: the smallest count within 5 % of
-    /// 10,000 particles on the simulated suite (`claploc experiment particles`).
+    /// Number of particles. Default 100 (`claploc experiment particles`
+    /// measures the suite's error against the count; docs/results.md).
     pub particles: usize,
     /// RNG seed (ChaCha8). Default 1.
     pub seed: u64,

@@ -55,6 +55,6 @@ assert_layout!(
 
 // The same sizes as literals, one per message. A failing line here means the
 // layout changed: change the size => bump the version in the type name
-// (`claploc::<Name>V<n>`, the rule at the top of this file and in
-// docs/design.md: message layouts are public), note what changed in the
+// (`claploc::<Name>V<n>`, the rule at the top of lib.rs and in
+// docs/architecture.md: message layouts are public), note what changed in the
 // type's doc, and update the mirrors (tools/python) and this number.

@@ -1,7 +1,7 @@
 //! The messages of the claploc pipeline.
 //!
 //! Every message is a fixed-size `#[repr(C)]` struct that iceoryx2 sends
-//! zero-copy between processes (see `docs/design.md` in the README). Layout
+//! zero-copy between processes (see `docs/architecture.md`). Layout
 //! rules, kept by compile-time assertions at the bottom of this file:
 //!
 //! * only integers and `f64`/`f32` fields, explicit padding fields, no `bool`

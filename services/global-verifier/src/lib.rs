@@ -17,8 +17,7 @@
 //!   nearest centroid, trim the farthest `verifier.trim_share` of each
 //!   cluster, *then* recompute each centroid as the weighted mean (circular in
 //!   heading) of what remains. (Trimming after recomputing lets the outliers
-//!   of a round pull that round's centroid; the measured difference is in the
-//!   README.)
+//!   of a round pull that round's centroid.)
 //! * **Answer**: both centroids, each with its support (pooled hypotheses
 //!   within `clap.delta_t`), and the one nearest the prior. On a
 //!   point-symmetric field the two supports tie exactly; only the prior

@@ -6,8 +6,8 @@
 //! checks it). Buffer sizes follow the rates and the longest time a reader
 //! may be off the CPU without losing a sample: the 500 Hz streams get 1024
 //! (2 s at 500 Hz; 0.2 s when a trace is replayed at 10x: a one-hour
-//! soak at 10x on the 2-core development VM lost 0.15 % of the IMU samples
-//! with 64, in the VM's stalls of up to 250 ms; and with 256, a live stall
+//! soak at 10x lost 0.15 % of the IMU samples with 64, in host stalls of up
+//! to 250 ms; and with 256, a live stall
 //! of 1 s during a turn overflowed the InEKF's buffer when the robot's
 //! backlog arrived at once: the lost samples' rotation, 17 deg, was gone),
 //! the frame-rate streams 80 (2 s at 40 Hz like the 500 Hz streams, 0.2 s
