@@ -270,8 +270,9 @@ pub struct Args {
     /// uses; the built-in defaults when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Exact data: no sensor noise, bias, drift, misses or false detections
-    /// (overrides the noise options above).
+    /// Exact data: no sensor noise, bias, drift or misses (overrides the
+    /// noise options above); false detections asked for with
+    /// `--outlier-ratio`, `--neighbour-field` or `--bystanders` stay.
     #[arg(long)]
     noiseless: bool,
     /// Leave the initial pose out of the header (the localizer must bootstrap).
