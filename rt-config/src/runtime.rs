@@ -43,6 +43,14 @@ pub struct RuntimeConfig {
     /// Absent (default): no request, the kernel's own idle policy.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cpu_dma_latency_us: Option<u32>,
+    /// Lockstep replay mode: every service wakes on every input it reads
+    /// (no periodic timers), takes the newest stamp it read as the time
+    /// (not the host clock), and publishes a `Progress` report on
+    /// `claploc/progress` after every step, so `claploc trace replay
+    /// --lockstep` can send each input only when the previous one has gone
+    /// through the whole pipeline. For testing and reproducing runs, never
+    /// on a robot. Default false.
+    pub lockstep: bool,
     /// `[runtime.intake]`: the vision-landmark intake.
     pub intake: ServiceSettings,
     /// `[runtime.inekf]`: the 500 Hz invariant EKF.
@@ -66,6 +74,7 @@ impl Default for RuntimeConfig {
             restart_backoff_max_s: 5.0,
             restart_backoff_reset_s: 10.0,
             cpu_dma_latency_us: None,
+            lockstep: false,
             intake: ServiceSettings::default(),
             inekf: ServiceSettings::default(),
             clap_local: ServiceSettings::default(),

@@ -48,22 +48,81 @@ impl Default for Health {
     }
 }
 
+/// `name` as a NUL-padded service-name field (truncated to the capacity).
+fn name_field(name: &str) -> [u8; SERVICE_NAME_LEN] {
+    let mut field = [0; SERVICE_NAME_LEN];
+    for (dst, src) in field.iter_mut().zip(name.bytes()) {
+        *dst = src;
+    }
+    field
+}
+
+/// A service-name field up to the first NUL, or `"?"` when not UTF-8.
+fn field_name(field: &[u8; SERVICE_NAME_LEN]) -> &str {
+    let end = field
+        .iter()
+        .position(|&b| b == 0)
+        .unwrap_or(SERVICE_NAME_LEN);
+    core::str::from_utf8(&field[..end]).unwrap_or("?")
+}
+
 impl Health {
     /// Sets the service name (truncated to the capacity).
     pub fn set_service(&mut self, name: &str) {
-        self.service = [0; SERVICE_NAME_LEN];
-        for (dst, src) in self.service.iter_mut().zip(name.bytes()) {
-            *dst = src;
-        }
+        self.service = name_field(name);
     }
 
     /// The service name up to the first NUL, or `"?"` when not ASCII.
     pub fn service_name(&self) -> &str {
-        let end = self
-            .service
-            .iter()
-            .position(|&b| b == 0)
-            .unwrap_or(SERVICE_NAME_LEN);
-        core::str::from_utf8(&self.service[..end]).unwrap_or("?")
+        field_name(&self.service)
+    }
+}
+
+/// Capacity of [`Progress`]'s count arrays (>= [`names::COUNTED`](crate::names::COUNTED)).
+pub const MAX_COUNTED: usize = 16;
+
+/// What one service has read and published so far, reported after every
+/// step in a lockstep replay (`runtime.lockstep`): the replayer sends the
+/// next input once every service has read everything published to it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("claploc::ProgressV1")]
+pub struct Progress {
+    /// Header; `stamp_ns` is the monotonic time of the report.
+    pub header: Header,
+    /// Service name, ASCII, NUL padded.
+    pub service: [u8; SERVICE_NAME_LEN],
+    /// Bit `i` set: the service reads [`names::COUNTED`](crate::names::COUNTED)`[i]`.
+    pub reads: u32,
+    /// Bit `i` set: the service publishes `COUNTED[i]`.
+    pub writes: u32,
+    /// Messages read from `COUNTED[i]` since the service started.
+    pub received: [u64; MAX_COUNTED],
+    /// Messages published on `COUNTED[i]` since the service started.
+    pub published: [u64; MAX_COUNTED],
+}
+
+impl Default for Progress {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            service: [0; SERVICE_NAME_LEN],
+            reads: 0,
+            writes: 0,
+            received: [0; MAX_COUNTED],
+            published: [0; MAX_COUNTED],
+        }
+    }
+}
+
+impl Progress {
+    /// Sets the service name (truncated to the capacity).
+    pub fn set_service(&mut self, name: &str) {
+        self.service = name_field(name);
+    }
+
+    /// The service name up to the first NUL, or `"?"` when not ASCII.
+    pub fn service_name(&self) -> &str {
+        field_name(&self.service)
     }
 }

@@ -53,6 +53,9 @@ assert_layout!(
     8
 );
 
+assert_layout!(Progress, 32 + SERVICE_NAME_LEN + 8 + 16 * MAX_COUNTED, 8);
+const _: () = assert!(names::COUNTED.len() <= MAX_COUNTED);
+
 // The same sizes as literals, one per message. A failing line here means the
 // layout changed: change the size => bump the version in the type name
 // (`claploc::<Name>V<n>`, the rule at the top of lib.rs and in

@@ -109,6 +109,7 @@ impl_stamped!(
     FusedPose,
     ResetRequest,
     Health,
+    Progress,
     TruthPose,
 );
 
@@ -201,6 +202,7 @@ mod tests {
             layout_of::<FusedPose>().type_name,
             layout_of::<ResetRequest>().type_name,
             layout_of::<Health>().type_name,
+            layout_of::<Progress>().type_name,
         ];
         for (i, a) in names.iter().enumerate() {
             assert!(a.starts_with("claploc::"), "{a}");
@@ -243,6 +245,7 @@ mod tests {
             (layout_of::<ResetRequest>(), "claploc::ResetRequestV1", 88),
             (layout_of::<Health>(), "claploc::HealthV1", 240),
             (layout_of::<TruthPose>(), "claploc::TruthPoseV1", 56),
+            (layout_of::<Progress>(), "claploc::ProgressV1", 320),
         ];
         for (layout, name, size) in pinned {
             assert_eq!(

@@ -29,5 +29,29 @@ pub const HEALTH: &str = "claploc/health";
 /// Ground truth (simulator only; never read by the localizer).
 pub const TRUTH: &str = "claploc/truth";
 
+/// Progress reports of the services in a lockstep replay
+/// (`runtime.lockstep`).
+pub const PROGRESS: &str = "claploc/progress";
+
+/// The services a [`Progress`](crate::Progress) report counts, in the order
+/// of its arrays: the pipeline's own topics, inputs to outputs.
+pub const COUNTED: [&str; 10] = [
+    IMU,
+    KINEMATICS,
+    DETECTIONS,
+    LANDMARKS,
+    ODOMETRY,
+    HYPOTHESES,
+    LOCAL_ESTIMATE,
+    GLOBAL_ESTIMATE,
+    POSE,
+    RESET,
+];
+
+/// The position of service `name` in [`COUNTED`].
+pub fn counted_index(name: &str) -> Option<usize> {
+    COUNTED.iter().position(|n| *n == name)
+}
+
 /// Suffix of the event service paired with each data service.
 pub const NOTIFY_SUFFIX: &str = "/notify";

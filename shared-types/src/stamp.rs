@@ -1,5 +1,29 @@
-//! [`StampGate`]: one input's guard against measurement times going
+//! Message time: [`seconds`] and [`stamp_ns`], the one conversion between a
+//! header's nanosecond stamps and the seconds the algorithms compute with;
+//! and [`StampGate`], one input's guard against measurement times going
 //! backwards, with a resync for a source that restarted its clock.
+
+/// A stamp in seconds: the correctly rounded quotient, so a time with at
+/// most nine decimals (as scenario files write them) comes back as the
+/// `f64` it was read as, and a live process and the offline run compute
+/// with the same times.
+pub fn seconds(stamp_ns: u64) -> f64 {
+    stamp_ns as f64 / 1e9
+}
+
+/// Seconds as a stamp, ns: rounded to the nearest nanosecond; a negative or
+/// NaN time gives 0.
+pub fn stamp_ns(t: f64) -> u64 {
+    // `f64::round` without std: halves away from zero (the fraction of a
+    // non-negative value below 2^52 is exact)
+    let x = t.max(0.0) * 1e9;
+    let whole = x as u64;
+    if x - whole as f64 >= 0.5 {
+        whole + 1
+    } else {
+        whole
+    }
+}
 
 /// What [`StampGate::check`] decided about a message's `stamp_ns`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,6 +111,19 @@ impl StampGate {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn times_with_nine_decimals_survive_a_stamp() {
+        for t in [0.0, 0.002, 0.018, 0.1, 1.234_567_891, 59.998, 3600.002] {
+            assert_eq!(seconds(stamp_ns(t)), t, "{t}");
+        }
+        // the product with 1e-9 is not correctly rounded: 18 ms is not 0.018
+        assert_ne!(18_000_000_f64 * 1e-9, 0.018);
+        assert_eq!(stamp_ns(-1.0), 0);
+        assert_eq!(stamp_ns(f64::NAN), 0);
+        assert_eq!(stamp_ns(0.000_000_000_4), 0);
+        assert_eq!(stamp_ns(0.000_000_000_6), 1);
+    }
 
     #[test]
     fn increasing_stamps_pass_and_old_ones_are_rejected() {

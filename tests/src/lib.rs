@@ -202,3 +202,98 @@ pub fn workspace_binary(name: &str) -> PathBuf {
         .expect("test binary lives in target/<profile>/deps");
     profile_dir.join(name)
 }
+
+/// Service processes, killed (SIGKILL) on drop unless stopped before.
+pub struct Services {
+    children: Vec<(String, Child)>,
+}
+
+impl Services {
+    /// Starts `claploc-<name> --prefix P` for each of `names`.
+    pub fn start(names: &[&str], prefix: &str) -> Self {
+        let mut services = Self {
+            children: Vec::new(),
+        };
+        for name in names {
+            services.spawn(name, prefix, &[], Stdio::null());
+        }
+        services
+    }
+
+    /// Starts `claploc-<name> --prefix P <extra>` with the given stdin.
+    pub fn spawn(&mut self, name: &str, prefix: &str, extra: &[&str], stdin: Stdio) -> &mut Child {
+        let bin = workspace_binary(&format!("claploc-{name}"));
+        assert!(
+            bin.exists(),
+            "{} is missing: build the workspace's binaries first (`cargo test --workspace` does)",
+            bin.display()
+        );
+        let child = Command::new(&bin)
+            .args(["--prefix", prefix])
+            .args(extra)
+            .stdin(stdin)
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", bin.display()));
+        self.children.push((name.to_string(), child));
+        &mut self.children.last_mut().expect("just pushed").1
+    }
+
+    /// The pid of service `name`.
+    pub fn pid(&self, name: &str) -> i32 {
+        let (_, c) = self
+            .children
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no service {name}"));
+        c.id() as i32
+    }
+
+    /// Sends `signal` to service `name`.
+    pub fn signal(&self, name: &str, signal: i32) {
+        // SAFETY: kill(2) on our own child's pid.
+        assert_eq!(unsafe { libc::kill(self.pid(name), signal) }, 0);
+    }
+
+    /// Names of the services that exited already.
+    pub fn exited(&mut self) -> Vec<String> {
+        self.children
+            .iter_mut()
+            .filter_map(|(n, c)| c.try_wait().ok().flatten().map(|s| format!("{n}: {s}")))
+            .collect()
+    }
+
+    /// SIGTERM to all, then their exit statuses.
+    pub fn stop(mut self) -> Vec<(String, ExitStatus)> {
+        for (_, c) in &self.children {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+        }
+        let deadline = Instant::now() + ANSWER_TIMEOUT;
+        let mut out = Vec::new();
+        for (name, mut c) in std::mem::take(&mut self.children) {
+            let status = loop {
+                if let Some(s) = c.try_wait().expect("try_wait") {
+                    break s;
+                }
+                if Instant::now() > deadline {
+                    let _ = c.kill();
+                    panic!("{name} did not exit after SIGTERM");
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            };
+            out.push((name, status));
+        }
+        out
+    }
+}
+
+impl Drop for Services {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}

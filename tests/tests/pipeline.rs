@@ -10,7 +10,7 @@
 //! The tests run one at a time (they play scenarios in real time on a
 //! shared machine); each tears its prefix down and checks nothing is left.
 
-use claploc_integration_tests::{Peer, TestPrefix, field, workspace_binary};
+use claploc_integration_tests::{Peer, Services, TestPrefix, field};
 use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream};
 use claploc_runtime::{Publisher, Runtime, Subscriber, topics};
 use claploc_sim::{SimOptions, VisionNoise};
@@ -21,7 +21,7 @@ use shared_types::{
     Pose2d, ResetRequest, pose_status, reset_kind,
 };
 use std::collections::HashMap;
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{ExitStatus, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -37,98 +37,6 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 
 fn ns(t: f64) -> u64 {
     (t * 1e9).round() as u64
-}
-
-/// Service processes, killed (SIGKILL) on drop unless stopped before.
-struct Services {
-    children: Vec<(String, Child)>,
-}
-
-impl Services {
-    fn start(names: &[&str], prefix: &str) -> Self {
-        let mut services = Self {
-            children: Vec::new(),
-        };
-        for name in names {
-            services.spawn(name, prefix, &[], Stdio::null());
-        }
-        services
-    }
-
-    /// Starts `claploc-<name> --prefix P <extra>` with the given stdin.
-    fn spawn(&mut self, name: &str, prefix: &str, extra: &[&str], stdin: Stdio) -> &mut Child {
-        let bin = workspace_binary(&format!("claploc-{name}"));
-        assert!(
-            bin.exists(),
-            "{} is missing: build the workspace's binaries first (`cargo test --workspace` does)",
-            bin.display()
-        );
-        let child = Command::new(&bin)
-            .args(["--prefix", prefix])
-            .args(extra)
-            .stdin(stdin)
-            .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {}: {e}", bin.display()));
-        self.children.push((name.to_string(), child));
-        &mut self.children.last_mut().expect("just pushed").1
-    }
-
-    fn pid(&self, name: &str) -> i32 {
-        let (_, c) = self
-            .children
-            .iter()
-            .find(|(n, _)| n == name)
-            .unwrap_or_else(|| panic!("no service {name}"));
-        c.id() as i32
-    }
-
-    fn signal(&self, name: &str, signal: i32) {
-        // SAFETY: kill(2) on our own child's pid.
-        assert_eq!(unsafe { libc::kill(self.pid(name), signal) }, 0);
-    }
-
-    /// Names of the services that exited already.
-    fn exited(&mut self) -> Vec<String> {
-        self.children
-            .iter_mut()
-            .filter_map(|(n, c)| c.try_wait().ok().flatten().map(|s| format!("{n}: {s}")))
-            .collect()
-    }
-
-    /// SIGTERM to all, then their exit statuses.
-    fn stop(mut self) -> Vec<(String, ExitStatus)> {
-        for (_, c) in &self.children {
-            // SAFETY: kill(2) on our own child's pid.
-            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
-        }
-        let deadline = Instant::now() + WAIT;
-        let mut out = Vec::new();
-        for (name, mut c) in std::mem::take(&mut self.children) {
-            let status = loop {
-                if let Some(s) = c.try_wait().expect("try_wait") {
-                    break s;
-                }
-                if Instant::now() > deadline {
-                    let _ = c.kill();
-                    panic!("{name} did not exit after SIGTERM");
-                }
-                std::thread::sleep(Duration::from_millis(5));
-            };
-            out.push((name, status));
-        }
-        out
-    }
-}
-
-impl Drop for Services {
-    fn drop(&mut self) {
-        for (_, c) in &mut self.children {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
 }
 
 fn assert_clean_exit(statuses: &[(String, ExitStatus)]) {
@@ -652,9 +560,7 @@ fn intake_plays_json_lines_from_stdin_and_counts_the_bad_ones() {
         let rt = Runtime::with_prefix("bench", prefix.as_str()).unwrap();
         let landmarks = rt.subscriber(&topics::LANDMARKS).unwrap();
         let health = rt.subscriber(&topics::HEALTH).unwrap();
-        let mut services = Services {
-            children: Vec::new(),
-        };
+        let mut services = Services::start(&[], prefix.as_str());
         let mut stdin = services
             .spawn("intake", prefix.as_str(), &["--stdin"], Stdio::piped())
             .stdin

@@ -17,7 +17,7 @@
 use crate::{ClapLocal, RawObservation, RejectCounters, RejectReason};
 use claploc_geometry::{Pose, PoseHistory};
 use rt_config::{Config, ConfigError};
-use shared_types::stamp::StampGate;
+use shared_types::stamp::{StampGate, seconds};
 use shared_types::{
     FusedPose, Hypotheses, Hypothesis, LandmarkFrame, LocalEstimate, MAX_LANDMARKS, Odometry,
     Pose2d, odometry_status, pose_status,
@@ -28,10 +28,6 @@ use shared_types::{
 const HISTORY: usize = 512;
 /// Frames in a row going back in time before their source counts as restarted.
 pub const RESYNC_AFTER_FRAMES: u32 = 10;
-
-fn seconds(stamp_ns: u64) -> f64 {
-    stamp_ns as f64 * 1e-9
-}
 
 /// The local process's state and policy; see the module doc.
 pub struct LocalNode {

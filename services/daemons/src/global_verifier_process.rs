@@ -3,8 +3,9 @@
 //! node does (the schedule and its triggers, the prior):
 //!
 //! Pools the `Hypotheses` of `claploc/hypotheses` in
-//! [`global_verifier::KMeansVerifier`] and runs it at `verifier.rate_hz` on
-//! a timerfd tick, and on every new frame of hypotheses while the fused pose
+//! [`global_verifier::KMeansVerifier`] and runs it every `1 / verifier.rate_hz`
+//! of odometry time (at the first fused pose of a new stamp, after the
+//! odometry of that stamp), and on every new frame of hypotheses while the fused pose
 //! says `FALLEN` (the pool is cleared when `FALLEN` rises: its hypotheses
 //! were carried with a heading that is lost), and while the local path has
 //! lost its support (`verifier.lost_after_frames` frames in a row of
@@ -91,21 +92,25 @@ fn run(args: Args) -> Result<(), String> {
         .run(&[&hypotheses], Some(period), |_wake| {
             // frames come at camera rate: reading the 500 Hz streams on each
             // keeps up with their buffers
+            // odometry before poses: the pose of a stamp finds the
+            // odometry of its stamp read (the node verifies at that pose)
             let o = odometry.drain(|m| service.odometry_sample(m));
-            let p = poses.drain(|m| service.pose_sample(m));
             let r = resets.drain(|m| service.reset_request(m));
             let l = locals.drain(|m| service.local_estimate(m));
-            for e in [o.err(), p.err(), r.err(), l.err()].into_iter().flatten() {
-                report(e);
-            }
-            if let Err(e) = hypotheses.drain(|h| {
+            let h = hypotheses.drain(|h| {
                 service.frame(h);
-            }) {
-                report(e);
-            }
-            if service.due()
-                && service.verify()
-                && let Err(e) = estimates.publish(service.out())
+            });
+            let mut published = Ok(());
+            let p = poses.drain(|m| {
+                if service.pose_sample(m)
+                    && let Err(e) = estimates.publish(service.out())
+                {
+                    published = Err(e);
+                }
+            });
+            for e in [o.err(), r.err(), l.err(), h.err(), p.err(), published.err()]
+                .into_iter()
+                .flatten()
             {
                 report(e);
             }

@@ -23,6 +23,7 @@ use claploc_inekf::{FootMeasurement, ImuHold, Inekf, RejectReason};
 use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
 use claploc_runtime::{Runtime, Wake, topics};
 use shared_types::queue::BoundedQueue;
+use shared_types::stamp::seconds;
 use shared_types::{MAX_FEET, Odometry, odometry_status};
 use std::ops::ControlFlow;
 use std::process::ExitCode;
@@ -91,7 +92,7 @@ impl Service {
             return;
         }
         let mut k = HeldKinematics {
-            t: msg.header.stamp_ns as f64 * 1e-9,
+            t: seconds(msg.header.stamp_ns),
             n: msg.feet().len(),
             ..HeldKinematics::default()
         };
@@ -125,7 +126,7 @@ impl Service {
 
     /// One IMU sample; `true` when odometry should be published.
     fn imu(&mut self, rt: &Runtime, s: &shared_types::ImuSample) -> bool {
-        let t = s.header.stamp_ns as f64 * 1e-9;
+        let t = seconds(s.header.stamp_ns);
         match self.filter.imu(t, s.gyro, s.accel) {
             Ok(_) => {}
             // not integrated, but the integration restarts at this sample:

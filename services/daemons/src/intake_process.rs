@@ -166,7 +166,10 @@ fn run(args: Args) -> Result<(), String> {
         .run(&[&detections], Some(tick), |wake| {
             let now = monotonic_ns();
             if let Wake::Input(_) = wake {
-                let drained = detections.drain(|f| state.frame(&rt, &landmarks, f, now, false));
+                // the service's time: the host clock, or the frame's own
+                // stamp in a lockstep replay (as the offline run has it)
+                let drained =
+                    detections.drain(|f| state.frame(&rt, &landmarks, f, rt.now_ns(), false));
                 if let Err(e) = drained {
                     tracing::error!("{NAME}: {e}");
                 }
@@ -216,7 +219,7 @@ fn run(args: Args) -> Result<(), String> {
                     state.log_error(now, &e);
                 }
             }
-            if let Some(frame) = state.limiter.take_due(now) {
+            if let Some(frame) = state.limiter.take_due(rt.now_ns()) {
                 state.publish(&landmarks, &frame);
             }
             ControlFlow::Continue(())

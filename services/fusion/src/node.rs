@@ -28,7 +28,7 @@ use crate::{FusionStage, GlobalResult, Measurement, StageOutput};
 use claploc_geometry::{Pose, PoseHistory};
 use rt_config::StartPrior;
 use shared_types::queue::BoundedQueue;
-use shared_types::stamp::{StampGate, StampVerdict};
+use shared_types::stamp::{StampGate, StampVerdict, seconds};
 use shared_types::{
     FusedPose, GlobalEstimate, LocalEstimate, Odometry, Pose2d, ResetRequest, odometry_status,
     pose_status, reset_kind,
@@ -97,10 +97,6 @@ const PENDING: usize = 8;
 /// the frames). It waits until the odometry reaches its time; when more
 /// than [`PENDING`] wait, the oldest goes.
 type Pending<T> = BoundedQueue<T, PENDING>;
-
-fn seconds(stamp_ns: u64) -> f64 {
-    stamp_ns as f64 * 1e-9
-}
 
 /// The fusion process's state and policy; see the module doc.
 pub struct FusionNode {

@@ -3,7 +3,12 @@
 //! and the offline run (`claploc localize`) run the same code.
 //!
 //! It pools the frames' `Hypotheses` in a [`KMeansVerifier`]. It verifies
-//! ([`VerifierNode::verify`]) when [`VerifierNode::due`] says so: every
+//! ([`VerifierNode::verify`]) at the first fused pose of each new odometry
+//! stamp ([`VerifierNode::pose_sample`]), when [`VerifierNode::due`] says
+//! so. That pose comes after the odometry sample of its stamp and after
+//! everything the pipeline made of the inputs before it, whatever order
+//! the topics' messages were read in; so a lockstep replay and the offline
+//! run verify on the same state. Due: every
 //! `1 / verifier.rate_hz` of odometry time (the schedule runs on the
 //! stamps of the odometry it reads, not on a wall clock, so a replay
 //! verifies at the same points), and on every new pooled frame while the
@@ -87,6 +92,8 @@ pub struct VerifierNode {
     next_due_ns: Option<u64>,
     /// A frame was pooled since the last run.
     pooled_frame: bool,
+    /// Stamp of the newest fused pose read.
+    pose_stamp: Option<u64>,
     out: GlobalEstimate,
     counters: RejectCounters,
 }
@@ -108,6 +115,7 @@ impl VerifierNode {
             period_ns: (1e9 / config.verifier.rate_hz).round() as u64,
             next_due_ns: None,
             pooled_frame: false,
+            pose_stamp: None,
             out: GlobalEstimate::default(),
             counters: RejectCounters::default(),
         })
@@ -158,11 +166,19 @@ impl VerifierNode {
         self.odometry = Some((o.header.stamp_ns, p));
     }
 
-    /// One fused pose.
-    pub fn pose_sample(&mut self, f: &FusedPose) {
+    /// One fused pose; at the first of a new stamp, runs the verifier
+    /// when it is due. `true` when it ran ([`VerifierNode::out`] holds the
+    /// answer to publish).
+    pub fn pose_sample(&mut self, f: &FusedPose) -> bool {
         if !Pose::from(f.pose).is_finite() {
             self.count(RejectReason::BadStreamSample);
-            return;
+            return false;
+        }
+        // a stamp that differs (not only a later one: a restarted odometry
+        // source starts its stamps over)
+        let new_stamp = self.pose_stamp != Some(f.header.stamp_ns);
+        if new_stamp {
+            self.pose_stamp = Some(f.header.stamp_ns);
         }
         let fallen = f.status & pose_status::FALLEN != 0;
         if fallen && !self.fallen {
@@ -175,6 +191,7 @@ impl VerifierNode {
         {
             self.remembered = Some((Pose::from(f.pose), odometry));
         }
+        new_stamp && self.due() && self.verify()
     }
 
     /// A local estimate of clap-local (published before its frame's

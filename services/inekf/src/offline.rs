@@ -7,6 +7,12 @@ use claploc_geometry::Pose;
 use rt_config::{ConfigError, InekfConfig, Valid};
 use scenario::{Scenario, TimedPose};
 
+/// A record's time as its message's stamp gives it back (the same `f64`
+/// for a time with at most nine decimals).
+fn message_time(t: f64) -> f64 {
+    shared_types::stamp::seconds(shared_types::stamp::stamp_ns(t))
+}
+
 /// What a run over a scenario did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RunSummary {
@@ -52,18 +58,19 @@ pub fn run_scenario(
                 for (dst, src) in feet.iter_mut().zip(&k.feet) {
                     *dst = FootMeasurement::from_record(src);
                 }
-                let _ = filter.kinematics(k.t, &feet[..k.feet.len()]);
+                let _ = filter.kinematics(message_time(k.t), &feet[..k.feet.len()]);
             } else {
                 let all: Vec<FootMeasurement> =
                     k.feet.iter().map(FootMeasurement::from_record).collect();
-                let _ = filter.kinematics(k.t, &all);
+                let _ = filter.kinematics(message_time(k.t), &all);
             }
             *next += 1;
         }
     };
     for imu in &s.imu {
-        // Rejections are counted by the filter; the run goes on.
-        let _ = filter.imu(imu.t, imu.gyro, imu.accel);
+        // Rejections are counted by the filter; the run goes on. The time
+        // as the record's message carries it (ns), as the process reads it.
+        let _ = filter.imu(message_time(imu.t), imu.gyro, imu.accel);
         feed_kinematics(&mut filter, imu.t, &mut next_kin);
         on_imu(imu.t, &filter);
     }

@@ -194,7 +194,7 @@ fn stream_records(input: impl BufRead, name: &str, tx: &SyncSender<AdapterEvent>
 /// the message capacity: the closest are kept, the number left out returned.
 pub fn frame_from_observations(t: f64, observations: &[Observation]) -> (LandmarkFrame, u32) {
     let mut frame = LandmarkFrame::default();
-    frame.header.stamp_ns = (t * 1e9).round() as u64;
+    frame.header.stamp_ns = shared_types::stamp::stamp_ns(t);
     let to_landmark = |o: &Observation| Landmark {
         label: o.label as u8,
         _pad: [0; 3],

@@ -17,6 +17,7 @@ use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use std::rc::Rc;
 
 /// Publishers a subscriber tracks sequence numbers for at once (more than any
 /// topic's `max_publishers` except the reports, where the oldest entry is
@@ -81,7 +82,8 @@ pub struct Publisher<T: Message> {
     service: PubSubFactory<ipc::Service, T, ()>,
     port: IoxPublisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
-    next_seq: Cell<u64>,
+    /// Shared with the runtime's lockstep progress report.
+    next_seq: Rc<Cell<u64>>,
 }
 
 impl<T: Message> Publisher<T> {
@@ -102,7 +104,7 @@ impl<T: Message> Publisher<T> {
             service,
             port,
             notifier,
-            next_seq: Cell::new(0),
+            next_seq: Rc::new(Cell::new(0)),
         })
     }
 
@@ -153,6 +155,11 @@ impl<T: Message> Publisher<T> {
         self.next_seq.get()
     }
 
+    /// The published count, shared (the runtime's progress report reads it).
+    pub(crate) fn published_counter(&self) -> Rc<Cell<u64>> {
+        Rc::clone(&self.next_seq)
+    }
+
     /// Subscribers connected to the service now (any process).
     pub fn subscriber_count(&self) -> usize {
         self.service.dynamic_config().number_of_subscribers()
@@ -177,11 +184,17 @@ pub struct Subscriber<T: Message> {
     topic: Topic<T>,
     service: PubSubFactory<ipc::Service, T, ()>,
     port: IoxSubscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    /// Shared with the runtime, which wakes on it in lockstep mode.
+    listener: Rc<Listener<ipc::Service>>,
     tracked: Cell<[Option<Tracked>; TRACKED_PUBLISHERS]>,
     uses: Cell<u64>,
-    received: Cell<u64>,
+    /// Shared with the runtime's lockstep progress report.
+    received: Rc<Cell<u64>>,
     drops: Cell<u64>,
+    /// Lockstep mode: the newest stamp read by any of the runtime's
+    /// subscribers (the runtime's clock), advanced before each sample is
+    /// handed out.
+    clock: Option<Rc<Cell<u64>>>,
 }
 
 impl<T: Message> Subscriber<T> {
@@ -202,11 +215,12 @@ impl<T: Message> Subscriber<T> {
             topic: *topic,
             service,
             port,
-            listener,
+            listener: Rc::new(listener),
             tracked: Cell::new([None; TRACKED_PUBLISHERS]),
             uses: Cell::new(0),
-            received: Cell::new(0),
+            received: Rc::new(Cell::new(0)),
             drops: Cell::new(0),
+            clock: None,
         })
     }
 
@@ -225,10 +239,15 @@ impl<T: Message> Subscriber<T> {
                 sample.header().publisher_id(),
                 sample.payload().header().seq,
             );
+            if let Some(clock) = &self.clock {
+                clock.set(clock.get().max(sample.payload().header().stamp_ns));
+            }
+            // counted before the sample is handled: a report the handler
+            // triggers already includes it
+            self.received.set(self.received.get() + 1);
             f(sample.payload());
             n += 1;
         }
-        self.received.set(self.received.get() + n as u64);
         Ok(n)
     }
 
@@ -281,6 +300,21 @@ impl<T: Message> Subscriber<T> {
     /// process's publisher counts until its node is cleaned up).
     pub fn publisher_count(&self) -> usize {
         self.service.dynamic_config().number_of_publishers()
+    }
+
+    /// The received count, shared (the runtime's progress report reads it).
+    pub(crate) fn received_counter(&self) -> Rc<Cell<u64>> {
+        Rc::clone(&self.received)
+    }
+
+    /// The listener, shared (the runtime wakes on it in lockstep mode).
+    pub(crate) fn listener_rc(&self) -> Rc<Listener<ipc::Service>> {
+        Rc::clone(&self.listener)
+    }
+
+    /// Lockstep mode: advance `clock` to the stamp of every sample read.
+    pub(crate) fn set_clock(&mut self, clock: Rc<Cell<u64>>) {
+        self.clock = Some(clock);
     }
 
     /// Samples received since creation.

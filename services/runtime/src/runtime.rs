@@ -9,12 +9,14 @@ use crate::process::{ProcessSetup, apply_process_settings};
 use crate::shutdown::{self, ShutdownEvent};
 use crate::timer::Timer;
 use crate::topics::{self, Message, Topic};
-use core::cell::Cell;
+use core::cell::{Cell, RefCell};
 use core::ops::ControlFlow;
+use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use rt_config::RuntimeConfig;
-use shared_types::Health;
+use shared_types::{Health, Progress, names};
+use std::rc::Rc;
 use std::time::Duration;
 
 /// Why the event loop woke the service.
@@ -54,6 +56,7 @@ pub struct Runtime {
     health_errors: Cell<u64>,
     rss: RssReader,
     setup: ProcessSetup,
+    lockstep: Option<Lockstep>,
     // Dropped last: the ports above belong to it.
     node: Node<ipc::Service>,
 }
@@ -73,7 +76,11 @@ impl Runtime {
             tracing::warn!("{name}: {w}");
         }
         let health_period = Duration::from_secs_f64(1.0 / config.health_hz.clamp(0.01, 100.0));
-        Self::create(name, &config.prefix, health_period, setup)
+        let mut rt = Self::create(name, &config.prefix, health_period, setup)?;
+        if config.lockstep {
+            rt.lockstep = Some(Lockstep::new(&rt.node, name)?);
+        }
+        Ok(rt)
     }
 
     /// A runtime for a tool or test process: the given prefix, no process
@@ -107,6 +114,7 @@ impl Runtime {
             health_errors: Cell::new(0),
             rss: RssReader::new(),
             setup,
+            lockstep: None,
             node,
         })
     }
@@ -121,12 +129,49 @@ impl Runtime {
 
     /// A publisher on `topic`.
     pub fn publisher<T: Message>(&self, topic: &Topic<T>) -> Result<Publisher<T>, RuntimeError> {
-        Publisher::new(&self.node, topic)
+        let p = Publisher::new(&self.node, topic)?;
+        if let (Some(l), Some(index)) = (&self.lockstep, names::counted_index(topic.name)) {
+            l.ports.borrow_mut().push(Counted {
+                index,
+                read: false,
+                count: p.published_counter(),
+                listener: None,
+            });
+        }
+        Ok(p)
     }
 
     /// A subscriber on `topic`.
     pub fn subscriber<T: Message>(&self, topic: &Topic<T>) -> Result<Subscriber<T>, RuntimeError> {
-        Subscriber::new(&self.node, topic)
+        let mut s = Subscriber::new(&self.node, topic)?;
+        if let Some(l) = &self.lockstep {
+            s.set_clock(Rc::clone(&l.clock));
+            if let Some(index) = names::counted_index(topic.name) {
+                l.ports.borrow_mut().push(Counted {
+                    index,
+                    read: true,
+                    count: s.received_counter(),
+                    listener: Some(s.listener_rc()),
+                });
+            }
+        }
+        Ok(s)
+    }
+
+    /// Whether the stack runs in lockstep (`runtime.lockstep`).
+    pub fn lockstep(&self) -> bool {
+        self.lockstep.is_some()
+    }
+
+    /// The service's time, ns: the host's monotonic clock, or in lockstep
+    /// mode the newest stamp any of its subscribers has read (a lockstep
+    /// replay runs on the recording's time, whatever its pace). Read it
+    /// inside a drain callback to get the time of the sample at hand.
+    pub fn now_ns(&self) -> u64 {
+        match &self.lockstep {
+            Some(l) => l.clock.get(),
+            None => monotonic_ns(),
+        }
     }
 
     /// Counts a rejected input under one of the service's reasons (see
@@ -210,7 +255,12 @@ impl Runtime {
         let health_guard = waitset
             .attach_notification(&health_timer)
             .map_err(|e| ws_err("attach health timer", format!("{e:?}")))?;
-        let timer = tick.map(Timer::periodic).transpose()?;
+        // lockstep: no timer (nothing may happen on the host's time), but
+        // a wake on every counted input the step does not wait on itself
+        let timer = match &self.lockstep {
+            Some(_) => None,
+            None => tick.map(Timer::periodic).transpose()?,
+        };
         let timer_guard = match &timer {
             Some(t) => Some(
                 waitset
@@ -226,6 +276,22 @@ impl Runtime {
                     .attach_notification(input.listener())
                     .map_err(|e| ws_err(&format!("attach input {i}"), format!("{e:?}")))?,
             );
+        }
+        let extra: Vec<Rc<Listener<ipc::Service>>> = match &self.lockstep {
+            Some(l) => l.extra_listeners(inputs),
+            None => Vec::new(),
+        };
+        let mut extra_guards = Vec::with_capacity(extra.len());
+        for (i, listener) in extra.iter().enumerate() {
+            extra_guards.push(
+                waitset
+                    .attach_notification(listener.as_ref())
+                    .map_err(|e| ws_err(&format!("attach lockstep input {i}"), format!("{e:?}")))?,
+            );
+        }
+        if let Some(l) = &self.lockstep {
+            // the replayer learns the service is up (and what it reads)
+            l.report(&self.name, true);
         }
         if !self.explicit_period {
             // A periodic loop's deadline is its tick unless set otherwise;
@@ -250,6 +316,9 @@ impl Runtime {
                 let flow = step(w);
                 let dt = monotonic_ns().saturating_sub(t0);
                 self.health.cycle(dt);
+                if let Some(l) = &self.lockstep {
+                    l.report(&self.name, false);
+                }
                 flow.is_break()
             };
             let result = waitset.wait_and_process_once(|id| {
@@ -259,6 +328,9 @@ impl Runtime {
                 if id.has_event_from(&health_guard) {
                     health_timer.take_ticks();
                     self.publish_health(inputs);
+                    if let Some(l) = &self.lockstep {
+                        l.report(&self.name, true);
+                    }
                     return CallbackProgression::Continue;
                 }
                 if let (Some(g), Some(t)) = (&timer_guard, &timer)
@@ -284,6 +356,17 @@ impl Runtime {
                             stopped = true;
                             return CallbackProgression::Stop;
                         }
+                        return CallbackProgression::Continue;
+                    }
+                }
+                for (listener, g) in extra.iter().zip(&extra_guards) {
+                    if id.has_event_from(g) {
+                        // as a tick: the step reads its other inputs then
+                        let _ = listener.try_wait(|_| {});
+                        if cycle(Wake::Tick { missed: 0 }) {
+                            stopped = true;
+                            return CallbackProgression::Stop;
+                        }
                         break;
                     }
                 }
@@ -298,5 +381,88 @@ impl Runtime {
                 Err(e) => return Err(ws_err("wait", format!("{e:?}"))),
             }
         }
+    }
+}
+
+/// One counted port of a lockstep runtime.
+struct Counted {
+    /// Position in [`names::COUNTED`].
+    index: usize,
+    /// A subscriber (else a publisher).
+    read: bool,
+    count: Rc<Cell<u64>>,
+    /// A subscriber's listener.
+    listener: Option<Rc<Listener<ipc::Service>>>,
+}
+
+/// A runtime in lockstep mode (`runtime.lockstep`): its counted ports, its
+/// clock (the newest stamp read) and its progress reports.
+struct Lockstep {
+    publisher: Publisher<Progress>,
+    ports: RefCell<Vec<Counted>>,
+    clock: Rc<Cell<u64>>,
+    last: Cell<Progress>,
+}
+
+impl Lockstep {
+    fn new(node: &Node<ipc::Service>, name: &str) -> Result<Self, RuntimeError> {
+        let mut last = Progress::default();
+        last.set_service(name);
+        Ok(Self {
+            publisher: Publisher::new(node, &topics::PROGRESS)?,
+            ports: RefCell::new(Vec::new()),
+            clock: Rc::new(Cell::new(0)),
+            last: Cell::new(last),
+        })
+    }
+
+    /// The counted subscribers' listeners that `inputs` do not hold.
+    fn extra_listeners(&self, inputs: &[&dyn Input]) -> Vec<Rc<Listener<ipc::Service>>> {
+        let mut out: Vec<Rc<Listener<ipc::Service>>> = Vec::new();
+        for l in self
+            .ports
+            .borrow()
+            .iter()
+            .filter_map(|p| p.listener.as_ref())
+        {
+            let held = inputs
+                .iter()
+                .any(|i| core::ptr::eq(i.listener(), l.as_ref()))
+                || out.iter().any(|o| Rc::ptr_eq(o, l));
+            if !held {
+                out.push(Rc::clone(l));
+            }
+        }
+        out
+    }
+
+    /// Publishes the counts when they changed since the last report (or
+    /// always with `force`). Best effort: a lost report is repeated with
+    /// the next one.
+    fn report(&self, name: &str, force: bool) {
+        let mut p = Progress::default();
+        p.set_service(name);
+        for port in self.ports.borrow().iter() {
+            let bit = 1u32 << port.index;
+            if port.read {
+                p.reads |= bit;
+                p.received[port.index] += port.count.get();
+            } else {
+                p.writes |= bit;
+                p.published[port.index] += port.count.get();
+            }
+        }
+        let last = self.last.get();
+        if !force
+            && (p.reads, p.writes, p.received, p.published)
+                == (last.reads, last.writes, last.received, last.published)
+        {
+            return;
+        }
+        p.header.stamp_ns = monotonic_ns();
+        if let Err(e) = self.publisher.publish(&p) {
+            tracing::warn!("{name}: progress report not published: {e}");
+        }
+        self.last.set(p);
     }
 }

@@ -22,7 +22,7 @@ use core::marker::PhantomData;
 use iceoryx2::prelude::ZeroCopySend;
 use shared_types::{
     FusedPose, GlobalEstimate, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics,
-    LocalEstimate, Odometry, ResetRequest, Stamped, TruthPose, names,
+    LocalEstimate, Odometry, Progress, ResetRequest, Stamped, TruthPose, names,
 };
 
 /// A message that can travel through the runtime: a `#[repr(C)]`
@@ -171,11 +171,14 @@ pub const RESET: Topic<ResetRequest> =
     Topic::new(names::RESET, "claploc/reset/notify", Qos::REPORTS);
 /// Health of every service, 1 Hz each.
 pub const HEALTH: Topic<Health> = Topic::new(names::HEALTH, "claploc/health/notify", Qos::REPORTS);
+/// Progress of every service in a lockstep replay (`runtime.lockstep`).
+pub const PROGRESS: Topic<Progress> =
+    Topic::new(names::PROGRESS, "claploc/progress/notify", Qos::REPORTS);
 /// Ground truth (simulator only), 500 Hz.
 pub const TRUTH: Topic<TruthPose> = Topic::new(names::TRUTH, "claploc/truth/notify", Qos::STREAM);
 
 /// Every service of the pipeline, for tools that open them all.
-pub fn all() -> [TopicInfo; 12] {
+pub fn all() -> [TopicInfo; 13] {
     [
         IMU.info(),
         KINEMATICS.info(),
@@ -188,6 +191,7 @@ pub fn all() -> [TopicInfo; 12] {
         POSE.info(),
         RESET.info(),
         HEALTH.info(),
+        PROGRESS.info(),
         TRUTH.info(),
     ]
 }

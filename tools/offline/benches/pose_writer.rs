@@ -17,6 +17,7 @@ fn rows() -> Vec<Row> {
                     global_support: i % 300,
                     resets: i / 2000,
                 },
+                fused: None,
             }
         })
         .collect()

@@ -1,46 +1,61 @@
 //! The CLAP method of the offline run: the live pipeline's nodes, composed in
 //! one process on scenario time, fed the same messages the processes
-//! exchange over shared memory, in the order the pipeline makes them:
+//! exchange over shared memory, each node reading them in the order its
+//! process does:
 //!
 //! * each landmark frame is built and screened as the intake does it
 //!   ([`intake::adapter::frame_from_observations`], [`FrameValidator`]:
 //!   confidence threshold, range, the `clap.max_landmarks` cap and its
-//!   `keep` rule), then goes to the local node ([`LocalNode`], the
-//!   clap-local process); its `LocalEstimate` goes to the verifier node and
-//!   the fusion node, then its `Hypotheses` to the verifier node;
+//!   `keep` rule; then the [`RateLimiter`], all on the frame's stamp), then
+//!   goes to the local node ([`LocalNode`], the clap-local process); its
+//!   `LocalEstimate` goes to the verifier node and the fusion node, its
+//!   `Hypotheses` to the verifier node, and the fused pose fusion gives for
+//!   it to the local and verifier nodes;
 //! * each odometry sample (an `Odometry` message, `FALLEN` while the source
-//!   sees the robot down) goes to the fusion node ([`FusionNode`], the
-//!   fusion process), then to the local and verifier nodes; every fused pose
-//!   the fusion node gives goes to the local and verifier nodes, as the
-//!   processes read `claploc/pose`;
+//!   sees the robot down, `REINITIALISED` on the first, as the InEKF process
+//!   starts its frame) goes to the fusion node ([`FusionNode`], the fusion
+//!   process), which gives its fused pose and those of the estimates that
+//!   waited for it; then the sample goes to the local and verifier nodes,
+//!   then those poses, in that order;
 //! * the verifier node ([`VerifierNode`], the global-verifier process)
-//!   runs when it says it is due (its schedule on the odometry stamps, and
-//!   its frame triggers), and its `GlobalEstimate` goes to the fusion node.
+//!   runs, when it is due, at the first of those poses (the first of a new
+//!   stamp); its `GlobalEstimate` goes to the fusion node once fusion has
+//!   given its poses for the sample, and the pose fusion gives for it to
+//!   the local and verifier nodes.
 //!
 //! What differs from the live processes is only when a message arrives,
 //! never what is done with it: here every message is handled before the
-//! next input, as a lockstep replay would deliver it.
+//! next input. A lockstep replay (`runtime.lockstep`, `claploc trace replay
+//! --lockstep`) delivers them the same way, and gives the same poses, bit
+//! for bit (tests/tests/lockstep.rs).
 
 use crate::{Localizer, PoseOutput};
 use clap_local::LocalNode;
 use claploc_geometry::Pose;
 use fusion::FusionNode;
 use global_verifier::VerifierNode;
-use intake::FrameValidator;
 use intake::adapter::frame_from_observations;
+use intake::{FrameValidator, Offer, RateLimiter};
 use rt_config::{Config, ConfigError};
 use scenario::Observation;
+use shared_types::stamp::stamp_ns;
 use shared_types::{FusedPose, LandmarkFrame, Odometry, Pose2d, odometry_status};
 
 /// CLAP: the intake's screening, the local, verifier and fusion nodes.
 pub struct ClapLocalizer {
     intake: FrameValidator,
+    limiter: RateLimiter,
     local: LocalNode,
     verifier: VerifierNode,
     fusion: FusionNode,
     /// The screened frame (reused: no allocation per frame).
     screened: LandmarkFrame,
     fallen: bool,
+    /// No odometry sample yet (the first says `REINITIALISED`).
+    first_odometry: bool,
+    /// Fused poses not yet given to the local and verifier nodes, in the
+    /// order fusion gave them (reused: no allocation per sample).
+    poses: Vec<FusedPose>,
     /// Frames the intake's screening rejected whole.
     frames_rejected: u64,
 }
@@ -50,11 +65,14 @@ impl ClapLocalizer {
     pub fn new(config: &Config, initial: Option<Pose>) -> Result<Self, ConfigError> {
         Ok(Self {
             intake: FrameValidator::new(config),
+            limiter: RateLimiter::new(config.intake.max_rate_hz, config.intake.max_burst),
             local: LocalNode::new(config)?,
             verifier: VerifierNode::new(config)?,
             fusion: FusionNode::new(config, initial),
             screened: LandmarkFrame::default(),
             fallen: false,
+            first_odometry: true,
+            poses: Vec::with_capacity(8),
             frames_rejected: 0,
         })
     }
@@ -70,28 +88,41 @@ impl ClapLocalizer {
         self.frames_rejected
     }
 
-    /// A fused pose, to the nodes that read `claploc/pose`.
-    fn pose_to_readers(local: &mut LocalNode, verifier: &mut VerifierNode, p: &FusedPose) {
-        local.pose_sample(p);
-        verifier.pose_sample(p);
-    }
-
-    /// Applies the estimates the fusion node holds for the odometry.
-    fn fusion_pending(&mut self) {
-        let (local, verifier) = (&mut self.local, &mut self.verifier);
-        self.fusion
-            .apply_pending(&mut |p| Self::pose_to_readers(local, verifier, p));
-    }
-
-    /// Runs the verifier when it is due; its answer goes to fusion.
-    fn verify_if_due(&mut self) {
-        if self.verifier.due() && self.verifier.verify() {
-            let g = *self.verifier.out();
-            if self.fusion.global(&g) {
-                let p = *self.fusion.out();
-                Self::pose_to_readers(&mut self.local, &mut self.verifier, &p);
+    /// Gives the queued fused poses to the nodes that read `claploc/pose`,
+    /// oldest first; a verifier run they trigger goes to fusion after them,
+    /// and the pose fusion gives for it follows them.
+    fn poses_to_readers(&mut self) {
+        let mut global = None;
+        for p in self.poses.drain(..) {
+            self.local.pose_sample(&p);
+            if self.verifier.pose_sample(&p) {
+                global = Some(*self.verifier.out());
             }
         }
+        if let Some(g) = global
+            && self.fusion.global(&g)
+        {
+            let p = *self.fusion.out();
+            self.local.pose_sample(&p);
+            // the same stamp: never a second run
+            self.verifier.pose_sample(&p);
+        }
+    }
+
+    /// One frame the intake publishes.
+    fn published_frame(&mut self, frame: &LandmarkFrame) {
+        if !self.local.frame(frame) {
+            return;
+        }
+        // the estimate, then the hypotheses (the process's order); the
+        // verifier only keeps them until its next run
+        let estimate = *self.local.estimate();
+        self.verifier.local_estimate(&estimate);
+        self.verifier.frame(self.local.hypotheses());
+        if self.fusion.local(&estimate) {
+            self.poses.push(*self.fusion.out());
+        }
+        self.poses_to_readers();
     }
 }
 
@@ -105,15 +136,18 @@ impl Localizer for ClapLocalizer {
         if self.fallen {
             o.status |= odometry_status::FALLEN;
         }
+        if std::mem::take(&mut self.first_odometry) {
+            o.status |= odometry_status::REINITIALISED;
+        }
         o.header.stamp_ns = stamp_ns(t);
         if self.fusion.odometry(&o) {
-            let p = *self.fusion.out();
-            Self::pose_to_readers(&mut self.local, &mut self.verifier, &p);
+            self.poses.push(*self.fusion.out());
         }
-        self.fusion_pending();
+        let poses = &mut self.poses;
+        self.fusion.apply_pending(&mut |p| poses.push(*p));
         self.local.odometry_sample(&o);
         self.verifier.odometry_sample(&o);
-        self.verify_if_due();
+        self.poses_to_readers();
     }
 
     /// The live processes see only the odometry source's own samples: the
@@ -123,31 +157,31 @@ impl Localizer for ClapLocalizer {
     fn landmarks(&mut self, t: f64, observations: &[Observation]) {
         let (frame, _left_out) = frame_from_observations(t, observations);
         // the host time of a replay is the frame's own time
+        let now = frame.header.stamp_ns;
         if self
             .intake
-            .validate(&frame, frame.header.stamp_ns, &mut self.screened)
+            .validate(&frame, now, &mut self.screened)
             .is_err()
         {
             self.frames_rejected += 1;
             return;
         }
-        if !self.local.frame(&self.screened) {
-            return;
+        if self.limiter.offer(&self.screened, now) == Offer::Publish {
+            let screened = self.screened;
+            self.published_frame(&screened);
         }
-        // the estimate first (fusion waits for it), then the hypotheses
-        let estimate = *self.local.estimate();
-        self.verifier.local_estimate(&estimate);
-        if self.fusion.local(&estimate) {
-            let p = *self.fusion.out();
-            Self::pose_to_readers(&mut self.local, &mut self.verifier, &p);
+        if let Some(held) = self.limiter.take_due(now) {
+            self.published_frame(&held);
         }
-        self.verifier.frame(self.local.hypotheses());
-        self.verify_if_due();
     }
 
     fn fall(&mut self, _t: f64, fallen: bool) {
         // takes effect with the odometry sample that follows
         self.fallen = fallen;
+    }
+
+    fn fused(&self) -> Option<FusedPose> {
+        Some(*self.fusion.out())
     }
 
     fn output(&self) -> PoseOutput {
@@ -160,10 +194,4 @@ impl Localizer for ClapLocalizer {
             resets: o.resets,
         }
     }
-}
-
-/// Scenario time (s) as a message stamp (ns), as the intake stamps a
-/// scenario record.
-fn stamp_ns(t: f64) -> u64 {
-    (t * 1e9).round() as u64
 }

@@ -10,13 +10,15 @@ mod clap;
 mod fixed;
 mod odometry;
 mod runner;
+mod writer;
 
 pub use clap::ClapLocalizer;
 pub use odometry::{
     DeadReckoning, OdometryChoice, OdometrySample, OdometrySource, RunError, choose_source,
     odometry_stream, run_scenario_with,
 };
-pub use runner::{PoseOutput, PoseWriter, Row, Runner, run, run_rows, status_name};
+pub use runner::{PoseOutput, Row, Runner, run, run_rows, status_name};
+pub use writer::{FusedWriter, PoseWriter};
 
 use claploc_geometry::Pose;
 use scenario::Observation;
@@ -42,4 +44,9 @@ pub trait Localizer {
     fn fall(&mut self, _t: f64, _fallen: bool) {}
     /// The current output (at the last odometry time).
     fn output(&self) -> PoseOutput;
+    /// The newest fused-pose message, for a method that makes them as the
+    /// live fusion process does (CLAP). The default: none.
+    fn fused(&self) -> Option<shared_types::FusedPose> {
+        None
+    }
 }

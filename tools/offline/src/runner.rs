@@ -2,11 +2,11 @@
 
 use crate::Localizer;
 use crate::OdometrySample;
-use crate::fixed::{push_fixed, push_u64};
 use claploc_geometry::{Pose, angle_diff};
 use scenario::{LandmarkRecord, PoseRow};
-use shared_types::pose_status;
-use std::io::{self, Write};
+use shared_types::stamp::stamp_ns;
+use shared_types::{FusedPose, pose_status};
+use std::io;
 
 /// What a localizer outputs at an odometry sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -30,6 +30,9 @@ pub struct Row {
     pub t: f64,
     /// The localizer's output.
     pub out: PoseOutput,
+    /// At an odometry sample, the fused-pose message of a method that
+    /// makes one ([`Localizer::fused`](crate::Localizer::fused)).
+    pub fused: Option<FusedPose>,
 }
 
 impl Row {
@@ -170,8 +173,15 @@ impl<'a> Runner<'a> {
     ) -> io::Result<()> {
         self.fill_gap(localizer, od.t, on_row)?;
         let landmarks = self.landmarks;
-        // frames strictly before this sample: odometry interpolated to the frame time
-        while let Some(f) = landmarks.get(self.next_frame).filter(|f| f.t < od.t) {
+        // frames strictly before this sample: odometry interpolated to the
+        // frame time. Before and at are decided on the nanosecond stamps the
+        // messages carry (a frame 0.3 ns before a sample is at its time), as
+        // a lockstep replay of the same records orders them.
+        let sample_ns = stamp_ns(od.t);
+        while let Some(f) = landmarks
+            .get(self.next_frame)
+            .filter(|f| stamp_ns(f.t) < sample_ns)
+        {
             if let Some(prev) = &self.prev {
                 localizer.odometry_at_frame(f.t, &interpolate(prev, od, f.t.max(prev.t)));
             }
@@ -185,7 +195,10 @@ impl<'a> Runner<'a> {
             self.was_fallen = od.fallen;
         }
         localizer.odometry(od.t, &od.pose);
-        while let Some(f) = landmarks.get(self.next_frame).filter(|f| f.t == od.t) {
+        while let Some(f) = landmarks
+            .get(self.next_frame)
+            .filter(|f| stamp_ns(f.t) == sample_ns)
+        {
             localizer.landmarks(f.t, &f.observations);
             self.next_frame += 1;
         }
@@ -194,6 +207,7 @@ impl<'a> Runner<'a> {
         on_row(&Row {
             t: od.t,
             out: localizer.output(),
+            fused: localizer.fused(),
         })
     }
 
@@ -235,7 +249,11 @@ impl<'a> Runner<'a> {
                     .pose
                     .compose(&Pose::new(u * step.x, u * step.y, u * step.theta));
             }
-            on_row(&Row { t, out })?;
+            on_row(&Row {
+                t,
+                out,
+                fused: None,
+            })?;
         }
     }
 
@@ -251,58 +269,10 @@ impl<'a> Runner<'a> {
     }
 }
 
-/// Writes the poses CSV: `t,x,y,theta,status,local_support,global_support,reset`.
-pub struct PoseWriter<W: Write> {
-    out: W,
-    last_resets: u32,
-    line: Vec<u8>,
-}
-
-impl<W: Write> PoseWriter<W> {
-    /// Starts the file with its header line.
-    pub fn new(mut out: W) -> io::Result<Self> {
-        out.write_all(b"t,x,y,theta,status,local_support,global_support,reset\n")?;
-        Ok(Self {
-            out,
-            last_resets: 0,
-            line: Vec::with_capacity(128),
-        })
-    }
-
-    /// Writes one row; `reset` is 1 on the row where the reset count grew.
-    pub fn write(&mut self, row: &Row) -> io::Result<()> {
-        let o = &row.out;
-        let reset = (o.resets > self.last_resets) as u8;
-        self.last_resets = o.resets;
-        // the bytes of "{:.4},{:.6},{:.6},{:.6},{},{},{},{}\n" (fixed.rs)
-        let l = &mut self.line;
-        l.clear();
-        push_fixed(l, row.t, 4);
-        for v in [o.pose.x, o.pose.y, o.pose.theta] {
-            l.push(b',');
-            push_fixed(l, v, 6);
-        }
-        l.push(b',');
-        l.extend_from_slice(status_name(o.status).as_bytes());
-        for n in [o.local_support, o.global_support, u32::from(reset)] {
-            l.push(b',');
-            push_u64(l, u64::from(n));
-        }
-        l.push(b'\n');
-        self.out.write_all(l)
-    }
-
-    /// Flushes and returns the writer.
-    pub fn finish(mut self) -> io::Result<W> {
-        self.out.flush()?;
-        Ok(self.out)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::DeadReckoning;
+    use crate::{DeadReckoning, PoseWriter};
     use scenario::Observation;
 
     #[test]
@@ -372,6 +342,7 @@ mod tests {
                     global_support: u32::MAX - i,
                     resets,
                 },
+                fused: None,
             };
             w.write(&row).unwrap();
             let o = &row.out;

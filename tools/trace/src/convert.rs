@@ -41,7 +41,7 @@ impl ImportLoss {
 }
 
 fn stamp(t: f64, loss: &mut ImportLoss) -> u64 {
-    let ns = (t.max(0.0) * 1e9).round() as u64;
+    let ns = shared_types::stamp::stamp_ns(t);
     if time_of(ns) != t {
         loss.rounded_times += 1;
     }
@@ -51,7 +51,7 @@ fn stamp(t: f64, loss: &mut ImportLoss) -> u64 {
 /// Stamp ns as scenario seconds (correctly rounded division: a time with
 /// at most 9 decimals reads back as the value it was parsed as).
 fn time_of(ns: u64) -> f64 {
-    ns as f64 / 1e9
+    shared_types::stamp::seconds(ns)
 }
 
 fn pose2d(p: &Pose) -> Pose2d {

@@ -2,7 +2,7 @@
 
 pub use crate::methods::Method;
 use crate::progress;
-use claploc_offline::{OdometryChoice, PoseWriter, RunError};
+use claploc_offline::{FusedWriter, OdometryChoice, PoseWriter, RunError};
 use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -36,6 +36,12 @@ pub struct Args {
     /// Config file (TOML); built-in defaults when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Also write the fused-pose message of every odometry sample at full
+    /// precision (`--method clap`): the file `claploc trace replay
+    /// --lockstep --fused` writes from the live services, for comparing
+    /// the two byte for byte.
+    #[arg(long, value_name = "FILE")]
+    fused: Option<PathBuf>,
     /// Print the wall time of each phase (read, run, flush) to stderr.
     #[arg(long)]
     timings: bool,
@@ -61,10 +67,24 @@ pub fn run(a: Args) -> Result<(), String> {
     }
     // the field comes from the scenario's header (methods::config_for)
     let mut localizer = crate::methods::build(a.method, &config, &s.header)?;
-    let file =
-        std::fs::File::create(&a.output).map_err(|e| format!("{}: {e}", a.output.display()))?;
-    let mut w =
-        PoseWriter::new(BufWriter::with_capacity(1 << 20, file)).map_err(|e| e.to_string())?;
+    if a.fused.is_some() && localizer.fused().is_none() {
+        return Err(format!(
+            "--fused: the {} method makes no fused-pose messages (only clap does)",
+            a.method.name()
+        ));
+    }
+    let create = |path: &PathBuf| {
+        std::fs::File::create(path)
+            .map(|f| BufWriter::with_capacity(1 << 20, f))
+            .map_err(|e| format!("{}: {e}", path.display()))
+    };
+    let mut w = PoseWriter::new(create(&a.output)?).map_err(|e| e.to_string())?;
+    let mut fused = match &a.fused {
+        Some(path) => {
+            Some(FusedWriter::new(create(path)?).map_err(|e| format!("{}: {e}", path.display()))?)
+        }
+        None => None,
+    };
     let pb = progress::bar("localize");
     claploc_offline::run_scenario_with(
         &s,
@@ -72,7 +92,12 @@ pub fn run(a: Args) -> Result<(), String> {
         &config.inekf,
         config.localize.output_hz,
         localizer.as_mut(),
-        |row| w.write(row),
+        |row| {
+            if let (Some(f), Some(m)) = (fused.as_mut(), row.fused.as_ref()) {
+                f.write(m)?;
+            }
+            w.write(row)
+        },
         |f| pb.set_position((f * 1000.0) as u64),
     )
     .map_err(|e| match e {
@@ -83,6 +108,9 @@ pub fn run(a: Args) -> Result<(), String> {
     let ran = start.elapsed();
     w.finish()
         .map_err(|e| format!("{}: {e}", a.output.display()))?;
+    if let (Some(f), Some(path)) = (fused, &a.fused) {
+        f.finish().map_err(|e| format!("{}: {e}", path.display()))?;
+    }
     if a.timings {
         let total = start.elapsed();
         eprintln!(

@@ -6,6 +6,7 @@
 //! ([`Replayer`], also the soak's player); `info`, `export` and `import`
 //! (here) work on files only.
 
+mod lockstep;
 mod record;
 mod replay;
 
@@ -110,6 +111,16 @@ struct ReplayArgs {
     /// reset) at the start of each loop.
     #[arg(long)]
     no_set_pose: bool,
+    /// Lockstep: send each input only when the services (running with
+    /// `runtime.lockstep = true`) have passed the previous one through the
+    /// whole pipeline; as fast as they go, `--speed` does not apply. The
+    /// services then see their inputs as `claploc localize` does.
+    #[arg(long)]
+    lockstep: bool,
+    /// With `--lockstep`: write the fused pose after each IMU sample at
+    /// full precision to FILE (the format of `claploc localize --fused`).
+    #[arg(long, value_name = "FILE", requires = "lockstep")]
+    fused: Option<PathBuf>,
     /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
     #[arg(long)]
     prefix: Option<String>,

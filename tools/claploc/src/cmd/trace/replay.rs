@@ -85,6 +85,19 @@ pub(super) fn replay(a: ReplayArgs) -> Result<(), CliError> {
         None => {}
     }
     let start = Instant::now();
+    if a.lockstep {
+        if a.loops != 1 {
+            return Err(CliError::Usage(
+                "--lockstep plays the trace once (--loop 1)".into(),
+            ));
+        }
+        let sent = super::lockstep::play(&rt, &replayer, a.fused.as_deref())?;
+        println!(
+            "replayed {sent} messages in lockstep in {:.1} s",
+            start.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
     let mut sent = 0u64;
     let mut failed = 0u64;
     for k in 0..a.loops {
@@ -255,6 +268,65 @@ impl Replayer {
             .min(placement)
     }
 
+    /// Sends loop `k`'s start placement (`SET_POSE`) when there is one;
+    /// the reset topic's index in [`names::COUNTED`] when it was sent.
+    pub(crate) fn place(&self, k: u64) -> Result<Option<usize>, String> {
+        let Some((_, pose, stamp, publisher)) = &self.placement else {
+            return Ok(None);
+        };
+        let mut r = ResetRequest {
+            kind: reset_kind::SET_POSE,
+            pose: *pose,
+            ..ResetRequest::default()
+        };
+        r.header.stamp_ns = *stamp;
+        restamp(&mut r.header, k, self.stamp_period_ns);
+        r.header.origin_ns = claploc_runtime::monotonic_ns();
+        // a command to the services, not a replayed record: not in `sent`
+        publisher
+            .publish(&r)
+            .map_err(|e| format!("loop {k}: SET_POSE not published: {e}"))?;
+        Ok(names::counted_index(names::RESET))
+    }
+
+    /// The records in the order of a lockstep replay: by stamp, and at one
+    /// stamp kinematics, then IMU, then landmark frames (the offline run's
+    /// order); `(stamp, kind, record index)`.
+    pub(crate) fn lockstep_plan(&self) -> Vec<(u64, u8, usize)> {
+        let mut plan: Vec<(u64, u8, usize)> = self
+            .plan
+            .iter()
+            .map(|&i| {
+                let r = &self.trace.records[i];
+                let entry = &self.trace.services[r.service as usize];
+                let kind = match &self.outs[r.service as usize] {
+                    Some(Out::Kinematics(_)) => 0,
+                    Some(Out::Imu(_)) => 1,
+                    _ => 2,
+                };
+                (stamp_of(entry, &r.payload).unwrap_or(0), kind, i)
+            })
+            .collect();
+        plan.sort();
+        plan
+    }
+
+    /// Sends record `i` (loop 0's stamps); its topic's index in
+    /// [`names::COUNTED`].
+    pub(crate) fn send_record(&self, i: usize) -> Result<usize, String> {
+        let r = &self.trace.records[i];
+        let entry = &self.trace.services[r.service as usize];
+        let p = self.stamp_period_ns;
+        let (res, name) = match &self.outs[r.service as usize] {
+            Some(Out::Imu(o)) => (send(o, entry, &r.payload, 0, p), names::IMU),
+            Some(Out::Kinematics(o)) => (send(o, entry, &r.payload, 0, p), names::KINEMATICS),
+            Some(Out::Detections(o)) => (send(o, entry, &r.payload, 0, p), names::DETECTIONS),
+            None => return Err(format!("record {i} is not a replayed service's")),
+        };
+        res?;
+        Ok(names::counted_index(name).unwrap_or(0))
+    }
+
     /// Plays loop `k` (`speed` None: as fast as possible), timed from
     /// `start` (loop `k` begins `k` loop periods after it). `between` runs
     /// before every wait and may stop the replay by returning false.
@@ -267,23 +339,9 @@ impl Replayer {
         between: &mut dyn FnMut() -> bool,
     ) -> (u64, u64, bool) {
         let (mut sent, mut failed) = (0u64, 0u64);
-        if let Some((_, pose, stamp, publisher)) = &self.placement {
-            let mut r = ResetRequest {
-                kind: reset_kind::SET_POSE,
-                pose: *pose,
-                ..ResetRequest::default()
-            };
-            r.header.stamp_ns = *stamp;
-            restamp(&mut r.header, k, self.stamp_period_ns);
-            r.header.origin_ns = claploc_runtime::monotonic_ns();
-            // a command to the services, not a replayed record: not in `sent`
-            match publisher.publish(&r) {
-                Ok(_) => {}
-                Err(e) => {
-                    eprintln!("claploc trace replay: loop {k}: SET_POSE not published: {e}");
-                    failed += 1;
-                }
-            }
+        if let Err(e) = self.place(k) {
+            eprintln!("claploc trace replay: {e}");
+            failed += 1;
         }
         for &i in &self.plan {
             if shutdown::requested().is_some() {
