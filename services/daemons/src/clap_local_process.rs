@@ -19,7 +19,7 @@
 
 use clap::Parser;
 use clap_local::{LocalNode, RejectReason};
-use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
+use claploc_runtime::service::{self, ServiceArgs, ServiceError, ThinnedLog};
 use claploc_runtime::{Runtime, Wake, topics};
 use shared_types::LandmarkFrame;
 use std::ops::ControlFlow;
@@ -48,70 +48,58 @@ pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> 
     service::main_from("claploc-clap-local", command_line, run)
 }
 
-fn run(args: Args) -> Result<(), String> {
+fn run(args: Args) -> Result<(), ServiceError> {
     let config = args.service.load()?;
-    let mut service = LocalNode::new(&config).map_err(|e| e.to_string())?;
+    let mut service = LocalNode::new(&config)?;
     let mut seen = [0u64; RejectReason::COUNT];
-    let rt = Runtime::new(NAME, &config.runtime)
-        .map_err(|e| e.to_string())?
-        .with_period(PERIOD);
-    let landmarks = rt
-        .subscriber(&topics::LANDMARKS)
-        .map_err(|e| e.to_string())?;
-    let odometry = rt
-        .subscriber(&topics::ODOMETRY)
-        .map_err(|e| e.to_string())?;
-    let poses = rt.subscriber(&topics::POSE).map_err(|e| e.to_string())?;
-    let estimates = rt
-        .publisher(&topics::LOCAL_ESTIMATE)
-        .map_err(|e| e.to_string())?;
-    let hypotheses = rt
-        .publisher(&topics::HYPOTHESES)
-        .map_err(|e| e.to_string())?;
+    let rt = Runtime::new(NAME, &config.runtime)?.with_period(PERIOD);
+    let landmarks = rt.subscriber(&topics::LANDMARKS)?;
+    let odometry = rt.subscriber(&topics::ODOMETRY)?;
+    let poses = rt.subscriber(&topics::POSE)?;
+    let estimates = rt.publisher(&topics::LOCAL_ESTIMATE)?;
+    let hypotheses = rt.publisher(&topics::HYPOTHESES)?;
     let mut newest = LandmarkFrame::default();
     let mut errors = ThinnedLog::new(NAME, "port");
     let mut report = |e: claploc_runtime::RuntimeError| {
         errors.error(&e);
     };
 
-    let exit = rt
-        .run(&[&landmarks], Some(PERIOD), |wake| {
-            let o = odometry.drain(|m| service.odometry_sample(m));
-            let p = poses.drain(|m| service.pose_sample(m));
-            for e in [o.err(), p.err()].into_iter().flatten() {
-                report(e);
+    let exit = rt.run(&[&landmarks], Some(PERIOD), |wake| {
+        let o = odometry.drain(|m| service.odometry_sample(m));
+        let p = poses.drain(|m| service.pose_sample(m));
+        for e in [o.err(), p.err()].into_iter().flatten() {
+            report(e);
+        }
+        if let Wake::Input(_) = wake {
+            let mut waiting = 0;
+            match landmarks.drain(|f| {
+                newest = *f;
+                waiting += 1;
+            }) {
+                Ok(_) => {}
+                Err(e) => report(e),
             }
-            if let Wake::Input(_) = wake {
-                let mut waiting = 0;
-                match landmarks.drain(|f| {
-                    newest = *f;
-                    waiting += 1;
-                }) {
-                    Ok(_) => {}
-                    Err(e) => report(e),
-                }
-                if waiting > 1 {
-                    service.count(RejectReason::Superseded, waiting - 1);
-                }
-                if waiting > 0 && service.frame(&newest) {
-                    // the estimate first: fusion waits for it, the verifier
-                    // runs at its own low rate
-                    for r in [
-                        estimates.publish(service.estimate()).err(),
-                        hypotheses.publish(service.hypotheses()).err(),
-                    ]
-                    .into_iter()
-                    .flatten()
-                    {
-                        report(r);
-                    }
+            if waiting > 1 {
+                service.count(RejectReason::Superseded, waiting - 1);
+            }
+            if waiting > 0 && service.frame(&newest) {
+                // the estimate first: fusion waits for it, the verifier
+                // runs at its own low rate
+                for r in [
+                    estimates.publish(service.estimate()).err(),
+                    hypotheses.publish(service.hypotheses()).err(),
+                ]
+                .into_iter()
+                .flatten()
+                {
+                    report(r);
                 }
             }
-            rt.health()
-                .take_counts(0, service.counters().counts(), &mut seen);
-            ControlFlow::Continue(())
-        })
-        .map_err(|e| e.to_string())?;
+        }
+        rt.health()
+            .take_counts(0, service.counters().counts(), &mut seen);
+        ControlFlow::Continue(())
+    })?;
     tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
 }

@@ -31,7 +31,7 @@
 
 use clap::Parser;
 use claploc_geometry::Pose;
-use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
+use claploc_runtime::service::{self, ServiceArgs, ServiceError, ThinnedLog};
 use claploc_runtime::{Runtime, Wake, topics};
 use fusion::FusionNode;
 use fusion::node::RejectReason;
@@ -79,22 +79,14 @@ pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> 
     service::main_from("claploc-fusion", command_line, run)
 }
 
-fn run(args: Args) -> Result<(), String> {
+fn run(args: Args) -> Result<(), ServiceError> {
     let config = args.service.load()?;
-    let rt = Runtime::new(NAME, &config.runtime)
-        .map_err(|e| e.to_string())?
-        .with_period(PERIOD);
-    let odometry = rt
-        .subscriber(&topics::ODOMETRY)
-        .map_err(|e| e.to_string())?;
-    let locals = rt
-        .subscriber(&topics::LOCAL_ESTIMATE)
-        .map_err(|e| e.to_string())?;
-    let globals = rt
-        .subscriber(&topics::GLOBAL_ESTIMATE)
-        .map_err(|e| e.to_string())?;
-    let resets = rt.subscriber(&topics::RESET).map_err(|e| e.to_string())?;
-    let poses = rt.publisher(&topics::POSE).map_err(|e| e.to_string())?;
+    let rt = Runtime::new(NAME, &config.runtime)?.with_period(PERIOD);
+    let odometry = rt.subscriber(&topics::ODOMETRY)?;
+    let locals = rt.subscriber(&topics::LOCAL_ESTIMATE)?;
+    let globals = rt.subscriber(&topics::GLOBAL_ESTIMATE)?;
+    let resets = rt.subscriber(&topics::RESET)?;
+    let poses = rt.publisher(&topics::POSE)?;
     let mut service = FusionNode::new(&config, args.initial_pose);
     let mut seen = [0u64; RejectReason::COUNT];
     let mut publish_errors = ThinnedLog::new(NAME, "publish");
@@ -105,50 +97,48 @@ fn run(args: Args) -> Result<(), String> {
     };
     let mut read_errors = ThinnedLog::new(NAME, "read");
 
-    let exit = rt
-        .run(&[&odometry, &locals, &globals, &resets], None, |wake| {
-            let Wake::Input(i) = wake else {
-                return ControlFlow::Continue(());
-            };
-            // resets first, on every wake: a placement sent before a sample
-            // applies before it however the wake-ups were ordered (and a
-            // request whose notification came before our listener was
-            // attached does not wait for the next one)
-            if let Err(e) = resets.drain(|m| {
-                if service.reset(m) {
+    let exit = rt.run(&[&odometry, &locals, &globals, &resets], None, |wake| {
+        let Wake::Input(i) = wake else {
+            return ControlFlow::Continue(());
+        };
+        // resets first, on every wake: a placement sent before a sample
+        // applies before it however the wake-ups were ordered (and a
+        // request whose notification came before our listener was
+        // attached does not wait for the next one)
+        if let Err(e) = resets.drain(|m| {
+            if service.reset(m) {
+                publish(service.out());
+            }
+        }) {
+            read_errors.error(&e);
+        }
+        let drained = match i {
+            0 => odometry
+                .drain(|m| {
+                    if service.odometry(m) {
+                        publish(service.out());
+                    }
+                })
+                .inspect(|_| service.apply_pending(&mut publish)),
+            1 => locals.drain(|m| {
+                if service.local(m) {
                     publish(service.out());
                 }
-            }) {
-                read_errors.error(&e);
-            }
-            let drained = match i {
-                0 => odometry
-                    .drain(|m| {
-                        if service.odometry(m) {
-                            publish(service.out());
-                        }
-                    })
-                    .inspect(|_| service.apply_pending(&mut publish)),
-                1 => locals.drain(|m| {
-                    if service.local(m) {
-                        publish(service.out());
-                    }
-                }),
-                2 => globals.drain(|m| {
-                    if service.global(m) {
-                        publish(service.out());
-                    }
-                }),
-                _ => Ok(0),
-            };
-            if let Err(e) = drained {
-                read_errors.error(&e);
-            }
-            rt.health()
-                .take_counts(0, service.counters().counts(), &mut seen);
-            ControlFlow::Continue(())
-        })
-        .map_err(|e| e.to_string())?;
+            }),
+            2 => globals.drain(|m| {
+                if service.global(m) {
+                    publish(service.out());
+                }
+            }),
+            _ => Ok(0),
+        };
+        if let Err(e) = drained {
+            read_errors.error(&e);
+        }
+        rt.health()
+            .take_counts(0, service.counters().counts(), &mut seen);
+        ControlFlow::Continue(())
+    })?;
     tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
 }

@@ -28,7 +28,7 @@
 //! with a one-line message when it cannot start.
 
 use clap::Parser;
-use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
+use claploc_runtime::service::{self, ServiceArgs, ServiceError, ThinnedLog};
 use claploc_runtime::{Runtime, topics};
 use global_verifier::VerifierNode;
 use global_verifier::node::RejectReason;
@@ -56,69 +56,57 @@ pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> 
     service::main_from("claploc-global-verifier", command_line, run)
 }
 
-fn run(args: Args) -> Result<(), String> {
+fn run(args: Args) -> Result<(), ServiceError> {
     let config = args.service.load()?;
-    let mut service = VerifierNode::new(&config).map_err(|e| e.to_string())?;
+    let mut service = VerifierNode::new(&config)?;
     let mut seen = [0u64; RejectReason::COUNT];
     let period = Duration::try_from_secs_f64(1.0 / config.verifier.rate_hz).map_err(|e| {
-        format!(
+        ServiceError::Config(format!(
             "verifier.rate_hz = {:?} gives no usable period: {e}",
             config.verifier.rate_hz
-        )
+        ))
     })?;
-    let rt = Runtime::new(NAME, &config.runtime)
-        .map_err(|e| e.to_string())?
-        .with_period(period);
-    let hypotheses = rt
-        .subscriber(&topics::HYPOTHESES)
-        .map_err(|e| e.to_string())?;
-    let odometry = rt
-        .subscriber(&topics::ODOMETRY)
-        .map_err(|e| e.to_string())?;
-    let poses = rt.subscriber(&topics::POSE).map_err(|e| e.to_string())?;
-    let locals = rt
-        .subscriber(&topics::LOCAL_ESTIMATE)
-        .map_err(|e| e.to_string())?;
-    let resets = rt.subscriber(&topics::RESET).map_err(|e| e.to_string())?;
-    let estimates = rt
-        .publisher(&topics::GLOBAL_ESTIMATE)
-        .map_err(|e| e.to_string())?;
+    let rt = Runtime::new(NAME, &config.runtime)?.with_period(period);
+    let hypotheses = rt.subscriber(&topics::HYPOTHESES)?;
+    let odometry = rt.subscriber(&topics::ODOMETRY)?;
+    let poses = rt.subscriber(&topics::POSE)?;
+    let locals = rt.subscriber(&topics::LOCAL_ESTIMATE)?;
+    let resets = rt.subscriber(&topics::RESET)?;
+    let estimates = rt.publisher(&topics::GLOBAL_ESTIMATE)?;
     let mut errors = ThinnedLog::new(NAME, "port");
     let mut report = |e: claploc_runtime::RuntimeError| {
         errors.error(&e);
     };
 
-    let exit = rt
-        .run(&[&hypotheses], Some(period), |_wake| {
-            // frames come at camera rate: reading the 500 Hz streams on each
-            // keeps up with their buffers
-            // odometry before poses: the pose of a stamp finds the
-            // odometry of its stamp read (the node verifies at that pose)
-            let o = odometry.drain(|m| service.odometry_sample(m));
-            let r = resets.drain(|m| service.reset_request(m));
-            let l = locals.drain(|m| service.local_estimate(m));
-            let h = hypotheses.drain(|h| {
-                service.frame(h);
-            });
-            let mut published = Ok(());
-            let p = poses.drain(|m| {
-                if service.pose_sample(m)
-                    && let Err(e) = estimates.publish(service.out())
-                {
-                    published = Err(e);
-                }
-            });
-            for e in [o.err(), r.err(), l.err(), h.err(), p.err(), published.err()]
-                .into_iter()
-                .flatten()
+    let exit = rt.run(&[&hypotheses], Some(period), |_wake| {
+        // frames come at camera rate: reading the 500 Hz streams on each
+        // keeps up with their buffers
+        // odometry before poses: the pose of a stamp finds the
+        // odometry of its stamp read (the node verifies at that pose)
+        let o = odometry.drain(|m| service.odometry_sample(m));
+        let r = resets.drain(|m| service.reset_request(m));
+        let l = locals.drain(|m| service.local_estimate(m));
+        let h = hypotheses.drain(|h| {
+            service.frame(h);
+        });
+        let mut published = Ok(());
+        let p = poses.drain(|m| {
+            if service.pose_sample(m)
+                && let Err(e) = estimates.publish(service.out())
             {
-                report(e);
+                published = Err(e);
             }
-            rt.health()
-                .take_counts(0, service.counters().counts(), &mut seen);
-            ControlFlow::Continue(())
-        })
-        .map_err(|e| e.to_string())?;
+        });
+        for e in [o.err(), r.err(), l.err(), h.err(), p.err(), published.err()]
+            .into_iter()
+            .flatten()
+        {
+            report(e);
+        }
+        rt.health()
+            .take_counts(0, service.counters().counts(), &mut seen);
+        ControlFlow::Continue(())
+    })?;
     tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
 }

@@ -20,7 +20,7 @@
 
 use clap::Parser;
 use claploc_inekf::{FootMeasurement, ImuHold, Inekf, RejectReason};
-use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
+use claploc_runtime::service::{self, ServiceArgs, ServiceError, ThinnedLog};
 use claploc_runtime::{Runtime, Wake, topics};
 use shared_types::queue::BoundedQueue;
 use shared_types::stamp::seconds;
@@ -167,18 +167,14 @@ impl Service {
     }
 }
 
-fn run(args: Args) -> Result<(), String> {
+fn run(args: Args) -> Result<(), ServiceError> {
     let config = args.service.load()?;
-    let inekf = rt_config::Valid::new(config.inekf.clone()).map_err(|e| e.to_string())?;
+    let inekf = rt_config::Valid::new(config.inekf.clone())?;
     let filter = Inekf::new(&inekf, ImuHold::Previous);
-    let rt = Runtime::new(NAME, &config.runtime)
-        .map_err(|e| e.to_string())?
-        .with_period(PERIOD);
-    let imu = rt.subscriber(&topics::IMU).map_err(|e| e.to_string())?;
-    let kinematics = rt
-        .subscriber(&topics::KINEMATICS)
-        .map_err(|e| e.to_string())?;
-    let odometry = rt.publisher(&topics::ODOMETRY).map_err(|e| e.to_string())?;
+    let rt = Runtime::new(NAME, &config.runtime)?.with_period(PERIOD);
+    let imu = rt.subscriber(&topics::IMU)?;
+    let kinematics = rt.subscriber(&topics::KINEMATICS)?;
+    let odometry = rt.publisher(&topics::ODOMETRY)?;
     let mut service = Service {
         filter,
         held: Box::default(),
@@ -191,33 +187,31 @@ fn run(args: Args) -> Result<(), String> {
     let mut publish_errors = ThinnedLog::new(NAME, "publish");
     let mut read_errors = ThinnedLog::new(NAME, "read");
 
-    let exit = rt
-        .run(&[&imu, &kinematics], None, |wake| {
-            if let Wake::Input(_) = wake {
-                // kinematics first, and again before every IMU sample: a
-                // message of the same instant as an IMU sample is published
-                // before it and must be held before that sample is stepped.
-                // A backlog (after a stall) is still arriving while it is
-                // drained; kinematics read only once up front would come in
-                // after the IMU samples of their time and correct a later state.
-                let mut k = kinematics.drain(|m| service.kinematics(&rt, m)).map(|_| ());
-                let i = imu.drain(|s| {
-                    if let Err(e) = kinematics.drain(|m| service.kinematics(&rt, m)) {
-                        k = Err(e);
-                    }
-                    if service.imu(&rt, s)
-                        && let Err(e) = odometry.publish(&service.out)
-                    {
-                        publish_errors.error(&e);
-                    }
-                });
-                for e in [k.err(), i.err()].into_iter().flatten() {
-                    read_errors.error(&e);
+    let exit = rt.run(&[&imu, &kinematics], None, |wake| {
+        if let Wake::Input(_) = wake {
+            // kinematics first, and again before every IMU sample: a
+            // message of the same instant as an IMU sample is published
+            // before it and must be held before that sample is stepped.
+            // A backlog (after a stall) is still arriving while it is
+            // drained; kinematics read only once up front would come in
+            // after the IMU samples of their time and correct a later state.
+            let mut k = kinematics.drain(|m| service.kinematics(&rt, m)).map(|_| ());
+            let i = imu.drain(|s| {
+                if let Err(e) = kinematics.drain(|m| service.kinematics(&rt, m)) {
+                    k = Err(e);
                 }
+                if service.imu(&rt, s)
+                    && let Err(e) = odometry.publish(&service.out)
+                {
+                    publish_errors.error(&e);
+                }
+            });
+            for e in [k.err(), i.err()].into_iter().flatten() {
+                read_errors.error(&e);
             }
-            ControlFlow::Continue(())
-        })
-        .map_err(|e| e.to_string())?;
+        }
+        ControlFlow::Continue(())
+    })?;
     tracing::info!(
         "{NAME}: leaving ({exit:?}); rejected: {}",
         service.filter.counters()

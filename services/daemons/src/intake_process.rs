@@ -12,7 +12,7 @@
 //! 2 with a one-line message when it cannot start.
 
 use clap::Parser;
-use claploc_runtime::service::{self, ServiceArgs, ThinnedLog};
+use claploc_runtime::service::{self, ServiceArgs, ServiceError, ThinnedLog};
 use claploc_runtime::{Publisher, Runtime, Wake, monotonic_ns, topics};
 use intake::adapter::{Adapter, AdapterEvent};
 use intake::udp::{Datagram, UdpInput};
@@ -121,18 +121,18 @@ impl Intake {
     }
 }
 
-fn run(args: Args) -> Result<(), String> {
+fn run(args: Args) -> Result<(), ServiceError> {
     let config = args.service.load()?;
     let mut adapters: Vec<Adapter> = Vec::new();
     if let Some(path) = &args.scenario {
-        adapters.push(Adapter::scenario_file(path)?);
+        adapters.push(Adapter::scenario_file(path).map_err(ServiceError::Input)?);
     }
     if args.stdin {
         adapters.push(Adapter::stdin());
     }
 
     let tick = Duration::from_secs_f64(1.0 / config.intake.max_rate_hz);
-    let mut udp = UdpInput::bind(&config.intake)?;
+    let mut udp = UdpInput::bind(&config.intake).map_err(ServiceError::Input)?;
     if let Some(addr) = udp.as_ref().and_then(|u| u.local_addr()) {
         tracing::info!("{NAME}: UDP adapter on {addr}");
     }
@@ -140,15 +140,9 @@ fn run(args: Args) -> Result<(), String> {
         Some(_) => tick.min(Duration::from_secs_f64(config.intake.udp_poll_ms * 1e-3)),
         None => tick,
     };
-    let rt = Runtime::new(NAME, &config.runtime)
-        .map_err(|e| e.to_string())?
-        .with_period(tick);
-    let detections = rt
-        .subscriber(&topics::DETECTIONS)
-        .map_err(|e| e.to_string())?;
-    let landmarks = rt
-        .publisher(&topics::LANDMARKS)
-        .map_err(|e| e.to_string())?;
+    let rt = Runtime::new(NAME, &config.runtime)?.with_period(tick);
+    let detections = rt.subscriber(&topics::DETECTIONS)?;
+    let landmarks = rt.publisher(&topics::LANDMARKS)?;
     let mut state = Intake {
         validator: FrameValidator::new(&config),
         udp_validator: FrameValidator::new(&config),
@@ -162,69 +156,66 @@ fn run(args: Args) -> Result<(), String> {
     // Shared-memory frames wake the loop; adapters and held frames are
     // served on the tick (at the maximum rate, so a held frame waits at
     // most one interval).
-    let exit = rt
-        .run(&[&detections], Some(tick), |wake| {
-            let now = monotonic_ns();
-            if let Wake::Input(_) = wake {
-                // the service's time: the host clock, or the frame's own
-                // stamp in a lockstep replay (as the offline run has it)
-                let drained =
-                    detections.drain(|f| state.frame(&rt, &landmarks, f, rt.now_ns(), false));
-                if let Err(e) = drained {
-                    tracing::error!("{NAME}: {e}");
-                }
+    let exit = rt.run(&[&detections], Some(tick), |wake| {
+        let now = monotonic_ns();
+        if let Wake::Input(_) = wake {
+            // the service's time: the host clock, or the frame's own
+            // stamp in a lockstep replay (as the offline run has it)
+            let drained = detections.drain(|f| state.frame(&rt, &landmarks, f, rt.now_ns(), false));
+            if let Err(e) = drained {
+                tracing::error!("{NAME}: {e}");
             }
-            for a in adapters.iter_mut() {
-                while let Some(ev) = a.try_next() {
-                    match ev {
-                        AdapterEvent::Frame { frame, overflow } => {
-                            if overflow > 0 {
-                                state.reject(&rt, Reason::Capped, overflow as u64, now, "");
-                            }
-                            state.frame(&rt, &landmarks, &frame, now, false);
+        }
+        for a in adapters.iter_mut() {
+            while let Some(ev) = a.try_next() {
+                match ev {
+                    AdapterEvent::Frame { frame, overflow } => {
+                        if overflow > 0 {
+                            state.reject(&rt, Reason::Capped, overflow as u64, now, "");
                         }
-                        AdapterEvent::BadRecord(m) => {
-                            state.reject(&rt, Reason::BadRecord, 1, now, &format!(": {m}"))
-                        }
-                        AdapterEvent::Ended(None) => {
-                            tracing::info!("{NAME}: adapter {} reached its end", a.name())
-                        }
-                        AdapterEvent::Ended(Some(m)) => {
-                            tracing::warn!("{NAME}: adapter {} stopped: {m}", a.name())
-                        }
+                        state.frame(&rt, &landmarks, &frame, now, false);
+                    }
+                    AdapterEvent::BadRecord(m) => {
+                        state.reject(&rt, Reason::BadRecord, 1, now, &format!(": {m}"))
+                    }
+                    AdapterEvent::Ended(None) => {
+                        tracing::info!("{NAME}: adapter {} reached its end", a.name())
+                    }
+                    AdapterEvent::Ended(Some(m)) => {
+                        tracing::warn!("{NAME}: adapter {} stopped: {m}", a.name())
                     }
                 }
             }
-            if let Some(u) = udp.as_mut() {
-                let polled = u.poll(UDP_PER_TICK, |d| match d {
-                    Datagram::Frame(mut d) => {
-                        for (reason, n) in Reason::ALL.into_iter().zip(d.dropped) {
-                            if n > 0 {
-                                state.reject(&rt, reason, n as u64, now, " (udp)");
-                            }
+        }
+        if let Some(u) = udp.as_mut() {
+            let polled = u.poll(UDP_PER_TICK, |d| match d {
+                Datagram::Frame(mut d) => {
+                    for (reason, n) in Reason::ALL.into_iter().zip(d.dropped) {
+                        if n > 0 {
+                            state.reject(&rt, reason, n as u64, now, " (udp)");
                         }
-                        // the chain starts at the datagram's arrival
-                        d.frame.header.origin_ns = now;
-                        state.frame(&rt, &landmarks, &d.frame, now, true);
                     }
-                    Datagram::Rejected { error, from } => state.reject(
-                        &rt,
-                        error.reason,
-                        1,
-                        now,
-                        &format!(" (udp from {from}: {})", error.detail),
-                    ),
-                });
-                if let Err(e) = polled {
-                    state.log_error(now, &e);
+                    // the chain starts at the datagram's arrival
+                    d.frame.header.origin_ns = now;
+                    state.frame(&rt, &landmarks, &d.frame, now, true);
                 }
+                Datagram::Rejected { error, from } => state.reject(
+                    &rt,
+                    error.reason,
+                    1,
+                    now,
+                    &format!(" (udp from {from}: {})", error.detail),
+                ),
+            });
+            if let Err(e) = polled {
+                state.log_error(now, &e);
             }
-            if let Some(frame) = state.limiter.take_due(rt.now_ns()) {
-                state.publish(&landmarks, &frame);
-            }
-            ControlFlow::Continue(())
-        })
-        .map_err(|e| e.to_string())?;
+        }
+        if let Some(frame) = state.limiter.take_due(rt.now_ns()) {
+            state.publish(&landmarks, &frame);
+        }
+        ControlFlow::Continue(())
+    })?;
     tracing::info!("{NAME}: leaving ({exit:?})");
     Ok(())
 }

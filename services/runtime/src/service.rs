@@ -22,9 +22,50 @@
 //! }
 //! ```
 
-use rt_config::Config;
+use crate::error::RuntimeError;
+use rt_config::{Config, ConfigError};
+use std::fmt;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// Why a service could not start (or its event loop failed): what
+/// [`main`] prints as one line before exiting with status 2.
+#[derive(Debug)]
+pub enum ServiceError {
+    /// The config file did not load or validate (the message names the
+    /// file, the key and the problem).
+    Config(String),
+    /// A config value the service's algorithm refuses.
+    Invalid(ConfigError),
+    /// The node, a port or the event loop failed.
+    Runtime(RuntimeError),
+    /// An input the service was told to open (a scenario file, a socket).
+    Input(String),
+}
+
+impl fmt::Display for ServiceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ServiceError::Config(m) | ServiceError::Input(m) => f.write_str(m),
+            ServiceError::Invalid(e) => write!(f, "{e}"),
+            ServiceError::Runtime(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ServiceError {}
+
+impl From<RuntimeError> for ServiceError {
+    fn from(e: RuntimeError) -> Self {
+        ServiceError::Runtime(e)
+    }
+}
+
+impl From<ConfigError> for ServiceError {
+    fn from(e: ConfigError) -> Self {
+        ServiceError::Invalid(e)
+    }
+}
 
 /// The options every service takes.
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -40,14 +81,14 @@ pub struct ServiceArgs {
 impl ServiceArgs {
     /// The config of `--config` (or the defaults) with `--prefix` applied
     /// and validated; the error names the file, the key and the problem.
-    pub fn load(&self) -> Result<Config, String> {
-        let mut config =
-            Config::load_or_default(self.config.as_deref()).map_err(|e| e.to_string())?;
+    pub fn load(&self) -> Result<Config, ServiceError> {
+        let mut config = Config::load_or_default(self.config.as_deref())
+            .map_err(|e| ServiceError::Config(e.to_string()))?;
         if let Some(p) = &self.prefix {
             config.runtime.prefix = p.clone();
             config
                 .validate()
-                .map_err(|e| format!("--prefix {p:?}: {e}"))?;
+                .map_err(|e| ServiceError::Config(format!("--prefix {p:?}: {e}")))?;
         }
         Ok(config)
     }
@@ -73,7 +114,10 @@ pub fn init_logging() {
 /// not start or failed. An error after SIGINT/SIGTERM arrived is the stop
 /// it asked for (iceoryx2 reports a service open interrupted by the signal
 /// as an error): exit 0, said at info level.
-pub fn main<A: clap::Parser>(binary: &str, run: impl FnOnce(A) -> Result<(), String>) -> ExitCode {
+pub fn main<A: clap::Parser>(
+    binary: &str,
+    run: impl FnOnce(A) -> Result<(), ServiceError>,
+) -> ExitCode {
     main_from(binary, std::env::args_os(), run)
 }
 
@@ -82,7 +126,7 @@ pub fn main<A: clap::Parser>(binary: &str, run: impl FnOnce(A) -> Result<(), Str
 pub fn main_from<A: clap::Parser>(
     binary: &str,
     command_line: impl IntoIterator<Item = std::ffi::OsString>,
-    run: impl FnOnce(A) -> Result<(), String>,
+    run: impl FnOnce(A) -> Result<(), ServiceError>,
 ) -> ExitCode {
     let args = A::parse_from(command_line);
     init_logging();
@@ -93,7 +137,7 @@ pub fn main_from<A: clap::Parser>(
     exit_status(binary, result, crate::shutdown::requested())
 }
 
-fn exit_status(binary: &str, result: Result<(), String>, stop: Option<i32>) -> ExitCode {
+fn exit_status(binary: &str, result: Result<(), ServiceError>, stop: Option<i32>) -> ExitCode {
     match (result, stop) {
         (Ok(()), _) => ExitCode::SUCCESS,
         (Err(e), Some(signal)) => {
@@ -177,7 +221,7 @@ mod tests {
             config: None,
             prefix: Some("no spaces allowed".to_string()),
         };
-        let e = bad.load().unwrap_err();
+        let e = bad.load().unwrap_err().to_string();
         assert!(
             e.contains("--prefix") && e.contains("runtime.prefix"),
             "{e}"
@@ -186,7 +230,12 @@ mod tests {
 
     #[test]
     fn an_error_after_a_stop_request_is_the_stop() {
-        let e = || Err("cannot open service: Interrupt".to_string());
+        let e = || {
+            Err(ServiceError::Runtime(RuntimeError::Service {
+                service: "claploc/imu".into(),
+                reason: "Interrupt".into(),
+            }))
+        };
         assert_eq!(exit_status("t", e(), Some(15)), ExitCode::SUCCESS);
         assert_eq!(exit_status("t", e(), None), ExitCode::from(2));
         assert_eq!(exit_status("t", Ok(()), None), ExitCode::SUCCESS);
@@ -198,7 +247,7 @@ mod tests {
             config: Some(PathBuf::from("/nonexistent/claploc.toml")),
             prefix: None,
         };
-        let e = args.load().unwrap_err();
+        let e = args.load().unwrap_err().to_string();
         assert!(e.contains("/nonexistent/claploc.toml"), "{e}");
     }
 }
