@@ -3,7 +3,7 @@
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 use shared_types::{
     FusedPose, GlobalEstimate, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics,
-    LocalEstimate, Odometry, ResetRequest, Stamped, TruthPose,
+    LocalEstimate, Odometry, Progress, ResetRequest, Stamped, TruthPose,
 };
 
 mod sealed {
@@ -39,6 +39,7 @@ payload!(
     FusedPose,
     ResetRequest,
     Health,
+    Progress,
     TruthPose,
 );
 

@@ -76,7 +76,14 @@ fn tap(rt: &Runtime, name: &str) -> Result<Box<dyn Tap>, RuntimeError> {
         names::POSE => b(rt.subscriber(&topics::POSE)?),
         names::RESET => b(rt.subscriber(&topics::RESET)?),
         names::HEALTH => b(rt.subscriber(&topics::HEALTH)?),
-        _ => b(rt.subscriber(&topics::TRUTH)?),
+        names::PROGRESS => b(rt.subscriber(&topics::PROGRESS)?),
+        names::TRUTH => b(rt.subscriber(&topics::TRUTH)?),
+        other => {
+            return Err(RuntimeError::InvalidName {
+                kind: "service",
+                name: other.to_string(),
+            });
+        }
     })
 }
 
