@@ -3,8 +3,8 @@
 //!
 //! [`parse_hot`] deserializes a line straight into a [`Record`] with serde:
 //! no `serde_json::Value` tree, no key strings, no message strings. It answers
-//! only when the strict path in `reader.rs` would accept the line and build
-//! the very same record. On anything else (bad JSON, a missing key, a wrong
+//! only when the strict path (`reader.rs`, `strict.rs`) would accept the line
+//! and build the very same record. On anything else (bad JSON, a missing key, a wrong
 //! type, a value out of range, a duplicate key, a record type other than the
 //! five above) it answers `None` and the reader parses the line again on the
 //! strict path, which owns every error message: the fast path can make a
@@ -125,7 +125,7 @@ fn finite3(v: [f64; 3]) -> Option<[f64; 3]> {
 }
 
 impl HotLine {
-    /// The strict path's checks (reader.rs `parse_imu` .. `parse_truth`,
+    /// The strict path's checks (strict.rs `parse_imu` .. `parse_truth`,
     /// `time`, `vec3`, `number`), as an answer: the record or `None`.
     fn into_record(self) -> Option<Record> {
         let t = finite(self.t?)?;

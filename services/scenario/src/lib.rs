@@ -12,10 +12,12 @@ mod fast;
 mod load;
 mod poses;
 mod reader;
+mod strict;
 mod writer;
 
 pub use poses::{PoseRow, PosesError, read_poses, read_poses_str};
-pub use reader::{ScenarioError, ScenarioReader, json_kind};
+pub use reader::{ScenarioError, ScenarioReader};
+pub use strict::json_kind;
 pub use writer::ScenarioWriter;
 
 use claploc_geometry::Pose;
