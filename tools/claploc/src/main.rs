@@ -4,7 +4,6 @@ mod cmd;
 mod error;
 mod methods;
 mod progress;
-mod supervise;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -14,16 +14,12 @@
 //! cleaned up.
 
 use crate::error::CliError;
-use crate::supervise::{ChildSpec, Event, Stopped, Supervisor};
+use claploc_launcher::{
+    ChildSpec, Event, POLL_PERIOD, STOP_TIMEOUT, Stopped, Supervisor, locate_services,
+};
 use rt_config::{Config, RuntimeConfig};
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
-
-/// Time each child gets to exit after SIGTERM before it is killed.
-pub const STOP_TIMEOUT: Duration = Duration::from_secs(3);
-/// How often the supervisor looks at its children: bounds the delay
-/// between a death and its cleanup and restart.
-pub const POLL_PERIOD: Duration = Duration::from_millis(10);
+use std::time::Instant;
 
 /// Arguments of `claploc run`.
 #[derive(clap::Args)]
@@ -148,14 +144,6 @@ pub fn select_services(
     Ok(names)
 }
 
-/// The executable the services run from: this one (`claploc service
-/// NAME`), so the stack is always the launcher's own build and a first
-/// `cargo run -p claploc -- demo` builds once. `_names` are the services
-/// to start (all are in this executable).
-pub fn locate_services(_names: &[&str]) -> Result<PathBuf, String> {
-    std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,14 +200,6 @@ mod tests {
         assert_eq!(
             check_prefix(&Config::default(), "r3_".into()).unwrap(),
             "r3_"
-        );
-    }
-
-    #[test]
-    fn the_services_run_from_this_executable() {
-        assert_eq!(
-            locate_services(&["fusion"]).unwrap(),
-            std::env::current_exe().unwrap()
         );
     }
 }

@@ -32,8 +32,9 @@ mod stats;
 mod summary;
 
 use crate::cmd::attach;
-use crate::cmd::run::{check_prefix, locate_services};
+use crate::cmd::run::check_prefix;
 use crate::error::CliError;
+use claploc_launcher::locate_services;
 use claploc_runtime::{admin, shutdown};
 use rt_config::{Config, RuntimeConfig};
 use std::path::PathBuf;

@@ -1,7 +1,7 @@
 //! The replay side of a soak: its own thread and node.
 
-use crate::cmd::run::POLL_PERIOD;
 use crate::cmd::trace::Replayer;
+use claploc_launcher::POLL_PERIOD;
 use claploc_runtime::{Runtime, shutdown};
 use claploc_trace::Trace;
 use std::time::{Duration, Instant};
