@@ -40,6 +40,7 @@
 
 use crate::map_index::MapIndex;
 use crate::observations::ObservationBuffer;
+use crate::odometry::OdometryIncrements;
 use crate::{BaselineError, InputCounters};
 use claploc_geometry::Pose;
 use claploc_offline::{Localizer, PoseOutput};
@@ -104,7 +105,7 @@ pub struct Amcl {
     rng: ChaCha8Rng,
     w_slow: f64,
     w_fast: f64,
-    last_odometry: Option<Pose>,
+    odometry: OdometryIncrements,
     /// Odometry increment since the last filter update (body frame).
     pending: Pose,
     stats: CloudStats,
@@ -162,7 +163,7 @@ impl Amcl {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             w_slow: 0.0,
             w_fast: 0.0,
-            last_odometry: None,
+            odometry: OdometryIncrements::default(),
             pending: Pose::IDENTITY,
             stats: CloudStats::default(),
             last_used: None,
@@ -356,14 +357,9 @@ impl Amcl {
 
 impl Localizer for Amcl {
     fn odometry(&mut self, _t: f64, odometry: &Pose) {
-        if !odometry.is_finite() {
-            self.counters.rejected_odometry += 1;
-            return;
+        if let Some(increment) = self.odometry.next(odometry, &mut self.counters) {
+            self.pending = self.pending.compose(&increment);
         }
-        if let Some(prev) = self.last_odometry {
-            self.pending = self.pending.compose(&prev.between(odometry));
-        }
-        self.last_odometry = Some(*odometry);
     }
 
     fn landmarks(&mut self, _t: f64, observations: &[Observation]) {

@@ -42,6 +42,7 @@
 
 use crate::map_index::MapIndex;
 use crate::observations::ObservationBuffer;
+use crate::odometry::OdometryIncrements;
 use crate::{BaselineError, InputCounters};
 use claploc_geometry::{Pose, RigidFit, angle_diff};
 use claploc_offline::{Localizer, PoseOutput};
@@ -86,7 +87,7 @@ pub struct Ilm {
     best_inliers: Vec<bool>,
     rng: ChaCha8Rng,
     pose: Pose,
-    last_odometry: Option<Pose>,
+    odometry: OdometryIncrements,
     localized: bool,
     /// Pairs of the last accepted match; `None` when the last frame was not used.
     last_pairs: Option<usize>,
@@ -127,7 +128,7 @@ impl Ilm {
             best_inliers: vec![false; k],
             rng: ChaCha8Rng::seed_from_u64(config.ilm.seed),
             pose: initial.unwrap_or(Pose::new(-map.dimensions.length / 4.0, 0.0, 0.0)),
-            last_odometry: None,
+            odometry: OdometryIncrements::default(),
             localized: initial.is_some(),
             last_pairs: None,
             accepted_frames: 0,
@@ -328,14 +329,9 @@ impl Ilm {
 
 impl Localizer for Ilm {
     fn odometry(&mut self, _t: f64, odometry: &Pose) {
-        if !odometry.is_finite() {
-            self.counters.rejected_odometry += 1;
-            return;
+        if let Some(increment) = self.odometry.next(odometry, &mut self.counters) {
+            self.pose = self.pose.compose(&increment);
         }
-        if let Some(prev) = self.last_odometry {
-            self.pose = self.pose.compose(&prev.between(odometry));
-        }
-        self.last_odometry = Some(*odometry);
     }
 
     fn landmarks(&mut self, _t: f64, observations: &[Observation]) {

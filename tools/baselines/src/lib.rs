@@ -20,6 +20,7 @@ mod amcl;
 mod ilm;
 mod map_index;
 mod observations;
+mod odometry;
 
 pub use amcl::Amcl;
 pub use ilm::{Ilm, IlmVariant};
