@@ -10,6 +10,7 @@
 mod canonical;
 mod fast;
 mod load;
+pub mod messages;
 mod poses;
 mod reader;
 mod strict;

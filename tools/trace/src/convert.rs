@@ -13,10 +13,13 @@
 
 use crate::{Payload, ServiceEntry, Trace, TraceRecord, decode, encode};
 use claploc_geometry::Pose;
+use scenario::messages::{
+    imu_message, kinematics_message, landmark_frame, pose2d, stamp_ns, truth_message,
+};
 use scenario::{FootRecord, Observation, Record, Scenario, ScenarioWriter};
 use shared_types::{
-    Foot, ImuSample, Label, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, MAX_LANDMARKS,
-    Odometry, Pose2d, TruthPose, names, odometry_status,
+    ImuSample, Label, LandmarkFrame, LegKinematics, MAX_FEET, MAX_LANDMARKS, Odometry, Pose2d,
+    TruthPose, names, odometry_status,
 };
 
 /// What a scenario lost on its way into a trace (all zero: exact).
@@ -40,26 +43,18 @@ impl ImportLoss {
     }
 }
 
-fn stamp(t: f64, loss: &mut ImportLoss) -> u64 {
-    let ns = (t.max(0.0) * 1e9).round() as u64;
-    if time_of(ns) != t {
+/// Counts a record time that is not on the ns grid (its stamp, as
+/// [`stamp_ns`] makes it, reads back as another time).
+fn check_time(t: f64, loss: &mut ImportLoss) {
+    if time_of(stamp_ns(t)) != t {
         loss.rounded_times += 1;
     }
-    ns
 }
 
 /// Stamp ns as scenario seconds (correctly rounded division: a time with
 /// at most 9 decimals reads back as the value it was parsed as).
 fn time_of(ns: u64) -> f64 {
     ns as f64 / 1e9
-}
-
-fn pose2d(p: &Pose) -> Pose2d {
-    Pose2d {
-        x: p.x,
-        y: p.y,
-        theta: p.theta,
-    }
 }
 
 fn pose_of(p: &Pose2d) -> Pose {
@@ -99,76 +94,41 @@ pub fn from_scenario(s: &Scenario) -> Result<(Trace, ImportLoss), String> {
     );
     let mut loss = ImportLoss::default();
     for r in s.records() {
+        check_time(r.t(), &mut loss);
         match &r {
             Record::Imu {
                 t: time,
                 gyro,
                 accel,
-            } => {
-                let mut m = ImuSample::default();
-                m.header.stamp_ns = stamp(*time, &mut loss);
-                m.gyro = *gyro;
-                m.accel = *accel;
-                push(&mut t, 0, &m);
-            }
+            } => push(&mut t, 0, &imu_message(*time, *gyro, *accel)),
             Record::Kinematics { t: time, feet } => {
-                let mut m = LegKinematics::default();
-                m.header.stamp_ns = stamp(*time, &mut loss);
                 loss.dropped_feet += feet.len().saturating_sub(MAX_FEET);
-                for (slot, f) in m.feet.iter_mut().zip(feet.iter()) {
-                    *slot = Foot {
-                        id: f.id,
-                        contact: u8::from(f.contact),
-                        has_cov: u8::from(f.cov.is_some()),
-                        _pad: [0; 5],
-                        pos: f.pos,
-                        cov: f.cov.unwrap_or([0.0; 3]),
-                    };
-                }
-                m.count = feet.len().min(MAX_FEET) as u32;
-                push(&mut t, 1, &m);
+                push(&mut t, 1, &kinematics_message(*time, feet));
             }
             Record::Landmarks {
                 t: time,
                 observations,
             } => {
-                let mut m = LandmarkFrame::default();
-                m.header.stamp_ns = stamp(*time, &mut loss);
                 loss.dropped_observations += observations.len().saturating_sub(MAX_LANDMARKS);
-                for o in observations.iter().take(MAX_LANDMARKS) {
-                    let confidence = match o.confidence {
-                        None => 1.0,
-                        Some(c) => {
-                            let f = c as f32;
-                            if f64::from(f) != c || f == 1.0 {
-                                loss.changed_confidences += 1;
-                            }
-                            f
-                        }
-                    };
-                    m.push(Landmark {
-                        label: o.label as u8,
-                        _pad: [0; 3],
-                        confidence,
-                        x: o.x,
-                        y: o.y,
-                    });
-                }
-                push(&mut t, 2, &m);
+                loss.changed_confidences += observations
+                    .iter()
+                    .take(MAX_LANDMARKS)
+                    .filter_map(|o| o.confidence)
+                    .filter(|&c| {
+                        let f = c as f32;
+                        f64::from(f) != c || f == 1.0
+                    })
+                    .count();
+                push(&mut t, 2, &landmark_frame(*time, observations));
             }
             Record::Odometry { t: time, pose } => {
                 let mut m = Odometry::default();
-                m.header.stamp_ns = stamp(*time, &mut loss);
+                m.header.stamp_ns = stamp_ns(*time);
                 m.planar = pose2d(pose);
                 m.status = odometry_status::VALID;
                 push(&mut t, 3, &m);
             }
-            Record::Truth { t: time, pose } => {
-                let mut m = TruthPose::default();
-                m.header.stamp_ns = stamp(*time, &mut loss);
-                m.pose = pose2d(pose);
-                push(&mut t, 4, &m);
-            }
+            Record::Truth { t: time, pose } => push(&mut t, 4, &truth_message(*time, pose)),
         }
     }
     Ok((t, loss))
