@@ -1,5 +1,6 @@
 //! What the launcher starts: one process per service, from the launcher's own executable.
 
+use rt_config::{Config, RuntimeConfig};
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
@@ -32,6 +33,37 @@ impl ChildSpec {
             ],
         }
     }
+
+    /// [`ChildSpec::service`] of each of `names`, in that order.
+    pub fn services(names: &[&str], exe: &Path, config: &Path, prefix: &str) -> Vec<Self> {
+        names
+            .iter()
+            .map(|n| Self::service(n, exe, config, prefix))
+            .collect()
+    }
+}
+
+/// The services of `runtime` that are enabled, in launch order
+/// ([`RuntimeConfig::SERVICE_NAMES`]: sensor side first).
+pub fn enabled_services(runtime: &RuntimeConfig) -> Vec<&'static str> {
+    RuntimeConfig::SERVICE_NAMES
+        .into_iter()
+        .filter(|n| runtime.service(n).is_some_and(|s| s.enabled))
+        .collect()
+}
+
+/// The config file the services are started with: `given`, made absolute
+/// (the services may run from another directory), or else `config` written
+/// to `dir/config.toml` (`dir` created; the caller removes it).
+pub fn config_file(given: Option<&Path>, config: &Config, dir: &Path) -> Result<PathBuf, String> {
+    if let Some(p) = given {
+        return std::fs::canonicalize(p).map_err(|e| format!("{}: {e}", p.display()));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let path = dir.join("config.toml");
+    let text = toml::to_string(config).map_err(|e| format!("config: {e}"))?;
+    std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
 }
 
 /// The executable the services run from: this one (`claploc service

@@ -1,13 +1,15 @@
 //! Scenario records as the messages a robot publishes (IMU, kinematics,
-//! landmark detections) and the simulator's truth: the one mapping of the
-//! file's records onto the message types, stamped with the record's time
-//! (`origin_ns` is left 0 for the publisher to set). The demo's feed and
+//! landmark detections) and the simulator's truth, and a header's initial
+//! pose as a `SET_POSE` reset: the one mapping of the file's contents onto
+//! the message types, stamped with the record's time (`origin_ns` is left 0
+//! for the publisher to set). The demo's feed, the probe's injection and
 //! the trace import use it.
 
 use crate::{FootRecord, Observation};
 use claploc_geometry::Pose;
 use shared_types::{
-    Foot, ImuSample, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, Pose2d, TruthPose,
+    Foot, ImuSample, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, Pose2d, ResetRequest,
+    TruthPose, reset_kind,
 };
 
 /// Scenario time, s, as a header stamp, ns (times before 0 clamp to 0).
@@ -76,6 +78,15 @@ pub fn truth_message(t: f64, pose: &Pose) -> TruthPose {
     m
 }
 
+/// A `SET_POSE` reset to `pose` (a header's initial pose), stamp 0.
+pub fn set_pose_request(pose: &Pose) -> ResetRequest {
+    ResetRequest {
+        kind: reset_kind::SET_POSE,
+        pose: pose2d(pose),
+        ..ResetRequest::default()
+    }
+}
+
 /// A pose as the messages' planar pose.
 pub fn pose2d(p: &Pose) -> Pose2d {
     Pose2d {
@@ -139,5 +150,10 @@ mod tests {
         assert_eq!(t.header.stamp_ns, 500_000_000);
         assert_eq!((t.pose.x, t.pose.y, t.pose.theta), (1.0, 2.0, 0.3));
         assert_eq!(stamp_ns(-1.0), 0);
+
+        let r = set_pose_request(&Pose::new(-3.0, 1.0, 0.5));
+        assert_eq!(r.kind, reset_kind::SET_POSE);
+        assert_eq!((r.pose.x, r.pose.y, r.pose.theta), (-3.0, 1.0, 0.5));
+        assert_eq!(r.header.stamp_ns, 0);
     }
 }

@@ -225,6 +225,20 @@ pub(crate) fn us(ns: u64) -> f64 {
     ns as f64 / 1000.0
 }
 
+/// The count and the p50, p90, p99, p99.9 and max of `s` in us, as the
+/// columns of a latency table row (each with its leading space).
+pub(crate) fn stats_cells(s: &LatencyStats) -> String {
+    format!(
+        " {:>7} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1}",
+        s.count,
+        us(s.p50_ns),
+        us(s.p90_ns),
+        us(s.p99_ns),
+        us(s.p999_ns),
+        us(s.max_ns)
+    )
+}
+
 /// Percentiles as JSON with stable keys (us).
 pub(crate) fn stats_json(s: &LatencyStats) -> serde_json::Value {
     serde_json::json!({
@@ -275,17 +289,7 @@ fn to_json(r: &RawProbeReport, a: &Args, prefix: &str, cpu_latency_us: Option<u3
 
 fn table(r: &RawProbeReport, a: &Args, prefix: &str, cpu_latency_us: Option<u32>) -> String {
     let (cpus, model) = machine();
-    let row = |name: &str, s: &LatencyStats| {
-        format!(
-            "{name:<11} {:>7} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1}\n",
-            s.count,
-            us(s.p50_ns),
-            us(s.p90_ns),
-            us(s.p99_ns),
-            us(s.p999_ns),
-            us(s.max_ns)
-        )
-    };
+    let row = |name: &str, s: &LatencyStats| format!("{name:<11}{}\n", stats_cells(s));
     let mut out = format!(
         "raw iceoryx2 transport: 2 processes, {} Hz for {} s, publish+notify -> WaitSet wake-up\n\
          machine: {cpus} CPUs, {model}; prefix {prefix}; CPU wake-up latency request: {}\n\n\

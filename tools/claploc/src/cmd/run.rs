@@ -15,7 +15,8 @@
 
 use crate::error::CliError;
 use claploc_launcher::{
-    ChildSpec, Event, POLL_PERIOD, STOP_TIMEOUT, Stopped, Supervisor, locate_services,
+    ChildSpec, Event, POLL_PERIOD, STOP_TIMEOUT, Stopped, Supervisor, enabled_services,
+    locate_services,
 };
 use rt_config::{Config, RuntimeConfig};
 use std::path::PathBuf;
@@ -48,10 +49,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let bin_dir = locate_services(&names)?;
     let config_path =
         std::fs::canonicalize(&a.config).map_err(|e| format!("{}: {e}", a.config.display()))?;
-    let specs = names
-        .iter()
-        .map(|n| ChildSpec::service(n, &bin_dir, &config_path, &prefix))
-        .collect();
+    let specs = ChildSpec::services(&names, &bin_dir, &config_path, &prefix);
     let mut sup = Supervisor::start(specs, &prefix, &config.runtime)
         .map_err(|e| CliError::failed(e.to_string()))?;
     for (name, pid) in sup.children() {
@@ -119,10 +117,7 @@ pub fn select_services(
     requested: Option<&[String]>,
 ) -> Result<Vec<&'static str>, String> {
     let names: Vec<&'static str> = match requested {
-        None => RuntimeConfig::SERVICE_NAMES
-            .into_iter()
-            .filter(|n| runtime.service(n).is_some_and(|s| s.enabled))
-            .collect(),
+        None => enabled_services(runtime),
         Some(list) => {
             for r in list {
                 if !RuntimeConfig::SERVICE_NAMES.contains(&r.as_str()) {

@@ -34,9 +34,9 @@ mod summary;
 use crate::cmd::attach;
 use crate::cmd::run::check_prefix;
 use crate::error::CliError;
-use claploc_launcher::locate_services;
+use claploc_launcher::{config_file, enabled_services, locate_services};
 use claploc_runtime::{admin, shutdown};
-use rt_config::{Config, RuntimeConfig};
+use rt_config::Config;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -114,25 +114,12 @@ pub fn run(a: Args) -> Result<(), CliError> {
         }
         None => fresh_prefix(),
     };
-    let names: Vec<&'static str> = RuntimeConfig::SERVICE_NAMES
-        .into_iter()
-        .filter(|n| config.runtime.service(n).is_some_and(|s| s.enabled))
-        .collect();
+    let names = enabled_services(&config.runtime);
     let bin_dir = locate_services(&names)?;
     // The services read the config from a file: the given one, or the
     // defaults written to a file of this run.
     let temp_dir = std::env::temp_dir().join(format!("claploc-demo-{}", std::process::id()));
-    let config_path = match &a.config {
-        Some(p) => std::fs::canonicalize(p).map_err(|e| format!("{}: {e}", p.display()))?,
-        None => {
-            std::fs::create_dir_all(&temp_dir)
-                .map_err(|e| format!("{}: {e}", temp_dir.display()))?;
-            let path = temp_dir.join("config.toml");
-            let text = toml::to_string(&config).map_err(|e| format!("config: {e}"))?;
-            std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
-            path
-        }
-    };
+    let config_path = config_file(a.config.as_deref(), &config, &temp_dir)?;
     shutdown::install().map_err(|e| e.to_string())?;
     let result = session::demo(&a, &config, source, &prefix, &names, &bin_dir, &config_path)
         .map_err(CliError::Failed);

@@ -12,7 +12,8 @@ use claploc_runtime::{Runtime, admin, shutdown, topics};
 use iceoryx2::service::port_factory::PortFactory as _;
 use rt_config::Config;
 use scenario::TimedPose;
-use shared_types::{FusedPose, Pose2d, ResetRequest, reset_kind};
+use scenario::messages::set_pose_request;
+use shared_types::FusedPose;
 use std::time::Instant;
 
 #[allow(clippy::too_many_arguments)]
@@ -43,10 +44,7 @@ pub(super) fn demo(
         health,
     };
 
-    let specs = names
-        .iter()
-        .map(|n| ChildSpec::service(n, bin_dir, config_path, prefix))
-        .collect();
+    let specs = ChildSpec::services(names, bin_dir, config_path, prefix);
     let mut sup = Supervisor::start(specs, prefix, &config.runtime).map_err(|e| e.to_string())?;
     println!(
         "claploc demo: {} for {:.0} s at speed {}, prefix {prefix}",
@@ -77,16 +75,7 @@ pub(super) fn demo(
         }
         print!("{}", attach_help(prefix));
         if let Some(p) = source.initial_pose {
-            let mut r = ResetRequest {
-                kind: reset_kind::SET_POSE,
-                pose: Pose2d {
-                    x: p.x,
-                    y: p.y,
-                    theta: p.theta,
-                },
-                ..ResetRequest::default()
-            };
-            r.header.stamp_ns = 0;
+            let r = set_pose_request(&p);
             // fusion answers a reset with a pose at once; until it has (its
             // reset reader may not be connected yet: the verifier also listens
             // on the reset topic), send it again, before any sensor sample

@@ -4,12 +4,13 @@
 //! real time, as `claploc demo` does).
 
 use super::hops::{Hop, HopStats, Seen};
-use super::{stats_json, us};
+use super::{stats_cells, stats_json, us};
 use crate::cmd::demo::feed::{Feed, Published};
 use claploc_runtime::{Runtime, Subscriber, shutdown, topics};
 use claploc_sim::{SimOptions, Simulator};
 use rt_config::Config;
-use shared_types::{Health, Pose2d, ResetRequest, reset_kind};
+use scenario::messages::set_pose_request;
+use shared_types::{Health, ResetRequest};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
@@ -180,15 +181,7 @@ fn make_robot(rt: &Runtime, o: &Options) -> Result<(Robot, Option<ResetRequest>)
         ..SimOptions::default()
     };
     let sim = Simulator::new(opts).map_err(|e| format!("--inject: {e}"))?;
-    let reset = sim.header().initial_pose.map(|p| ResetRequest {
-        kind: reset_kind::SET_POSE,
-        pose: Pose2d {
-            x: p.x,
-            y: p.y,
-            theta: p.theta,
-        },
-        ..ResetRequest::default()
-    });
+    let reset = sim.header().initial_pose.as_ref().map(set_pose_request);
     let feed = Feed::new(rt).map_err(|e| e.to_string())?;
     Ok((Robot { sim, feed }, reset))
 }
@@ -376,16 +369,7 @@ pub fn table(r: &Report, o: &Options, machine: (usize, String)) -> String {
     );
     for hop in Hop::ALL {
         let s = r.hops.total(hop);
-        out += &format!(
-            "{:<20} {:>7} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1}\n",
-            hop.label(),
-            s.count,
-            us(s.p50_ns),
-            us(s.p90_ns),
-            us(s.p99_ns),
-            us(s.p999_ns),
-            us(s.max_ns)
-        );
+        out += &format!("{:<20}{}\n", hop.label(), stats_cells(&s));
     }
     out += &format!(
         "\n{:<16} {:>8} {:>8} {:>12} {:>9} {:>7} {:>9}\n",

@@ -25,10 +25,13 @@ use crate::cmd::probe::pipeline::{Ports, Report};
 use crate::cmd::probe::us;
 use crate::cmd::run::{check_prefix, print_stopped};
 use crate::error::CliError;
-use claploc_launcher::{ChildSpec, POLL_PERIOD, STOP_TIMEOUT, Supervisor, locate_services};
+use claploc_launcher::{
+    ChildSpec, POLL_PERIOD, STOP_TIMEOUT, Supervisor, config_file, enabled_services,
+    locate_services,
+};
 use claploc_runtime::{Runtime, admin, shutdown, topics};
 use claploc_trace::Trace;
-use rt_config::{Config, RuntimeConfig};
+use rt_config::Config;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -160,28 +163,12 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let temp_dir = std::env::temp_dir().join(format!("claploc-soak-{}", std::process::id()));
     let mut sup = None;
     if !a.attach {
-        let names: Vec<&'static str> = RuntimeConfig::SERVICE_NAMES
-            .into_iter()
-            .filter(|n| config.runtime.service(n).is_some_and(|s| s.enabled))
-            .collect();
+        let names = enabled_services(&config.runtime);
         let bin_dir = locate_services(&names)?;
-        let config_path = match &a.config {
-            Some(p) if a.speed <= 1.0 => {
-                std::fs::canonicalize(p).map_err(|e| format!("{}: {e}", p.display()))?
-            }
-            _ => {
-                std::fs::create_dir_all(&temp_dir)
-                    .map_err(|e| format!("{}: {e}", temp_dir.display()))?;
-                let path = temp_dir.join("config.toml");
-                let text = toml::to_string(&config).map_err(|e| format!("config: {e}"))?;
-                std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
-                path
-            }
-        };
-        let specs = names
-            .iter()
-            .map(|n| ChildSpec::service(n, &bin_dir, &config_path, &prefix))
-            .collect();
+        // a faster replay changes the config: the services read it from a file of this run
+        let given = a.config.as_deref().filter(|_| a.speed <= 1.0);
+        let config_path = config_file(given, &config, &temp_dir)?;
+        let specs = ChildSpec::services(&names, &bin_dir, &config_path, &prefix);
         sup = Some(
             Supervisor::start(specs, &prefix, &config.runtime)
                 .map_err(|e| CliError::failed(e.to_string()))?,
