@@ -87,10 +87,11 @@ impl FieldDimensions {
         }
     }
 
-    /// Checks that the dimensions describe a field whose lines do not cross.
-    pub fn validate(&self, v: &mut Validator, key: &str) {
+    /// Every dimension with its key (in the config and in a scenario
+    /// header), in the order of the struct; `border` last.
+    pub fn named(&self) -> [(&'static str, f64); 10] {
         let d = self;
-        for (name, value) in [
+        [
             ("length", d.length),
             ("width", d.width),
             ("goal_area_length", d.goal_area_length),
@@ -100,10 +101,20 @@ impl FieldDimensions {
             ("penalty_mark_distance", d.penalty_mark_distance),
             ("centre_circle_diameter", d.centre_circle_diameter),
             ("goal_width", d.goal_width),
-        ] {
-            v.positive(&format!("{key}.{name}"), value);
+            ("border", d.border),
+        ]
+    }
+
+    /// Checks that the dimensions describe a field whose lines do not cross.
+    pub fn validate(&self, v: &mut Validator, key: &str) {
+        let d = self;
+        for (name, value) in d.named() {
+            if name == "border" {
+                v.non_negative(&format!("{key}.{name}"), value);
+            } else {
+                v.positive(&format!("{key}.{name}"), value);
+            }
         }
-        v.non_negative(&format!("{key}.border"), d.border);
         if !v.ok() {
             return;
         }

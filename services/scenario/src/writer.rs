@@ -47,21 +47,8 @@ impl<W: Write> ScenarioWriter<W> {
         if rt_config::FieldDimensions::preset(&header.field_name) == Some(header.field) {
             json_string(s, &header.field_name);
         } else {
-            let d = &header.field;
-            let _ = write!(s, "{{\"length\":");
-            num(s, d.length);
-            for (k, v) in [
-                ("width", d.width),
-                ("goal_area_length", d.goal_area_length),
-                ("goal_area_width", d.goal_area_width),
-                ("penalty_area_length", d.penalty_area_length),
-                ("penalty_area_width", d.penalty_area_width),
-                ("penalty_mark_distance", d.penalty_mark_distance),
-                ("centre_circle_diameter", d.centre_circle_diameter),
-                ("goal_width", d.goal_width),
-                ("border", d.border),
-            ] {
-                let _ = write!(s, ",\"{k}\":");
+            for (i, (k, v)) in header.field.named().into_iter().enumerate() {
+                let _ = write!(s, "{}\"{k}\":", if i == 0 { '{' } else { ',' });
                 num(s, v);
             }
             s.push('}');
@@ -298,6 +285,16 @@ mod tests {
             .unwrap()
             .finish()
             .unwrap();
+        assert_eq!(
+            String::from_utf8(buf.clone()).unwrap(),
+            concat!(
+                r#"{"type":"header","format":"claploc-scenario","version":1,"field":{"length":12.0,"#,
+                r#""width":9.0,"goal_area_length":1.0,"goal_area_width":4.0,"penalty_area_length":3.0,"#,
+                r#""penalty_area_width":6.0,"penalty_mark_distance":2.1,"centre_circle_diameter":3.0,"#,
+                r#""goal_width":2.6,"border":1.0},"ignore_types":["ball"]}"#,
+                "\n"
+            )
+        );
         let back = Scenario::from_reader(&buf[..], "mem").unwrap();
         assert_eq!(back.header.field, d);
         assert_eq!(back.header.ignore_types, vec!["ball".to_string()]);
