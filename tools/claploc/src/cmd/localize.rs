@@ -122,14 +122,8 @@ fn cap_note(s: &scenario::Scenario, cap: usize) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::Parser;
+    use crate::cmd::parse_args;
     use claploc_sim::{SimOptions, TrajectoryKind, generate};
-
-    #[derive(Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: Args,
-    }
 
     #[test]
     fn frames_beyond_the_methods_cap_are_noted() {
@@ -155,7 +149,7 @@ mod tests {
     fn localize(args: &[&str]) -> Result<(), String> {
         let mut v = vec!["localize"];
         v.extend_from_slice(args);
-        run(Cli::try_parse_from(v).map_err(|e| e.to_string())?.args)
+        run(parse_args(&v).map_err(|e| e.to_string())?)
     }
 
     #[test]

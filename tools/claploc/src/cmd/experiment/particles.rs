@@ -400,19 +400,13 @@ mod tests {
 #[cfg(test)]
 mod run_tests {
     use super::*;
-    use clap::Parser;
-
-    #[derive(Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: Args,
-    }
+    use crate::cmd::parse_args;
 
     #[test]
     fn a_tiny_sweep_writes_its_table_and_choice() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().to_str().unwrap();
-        let a = Cli::try_parse_from([
+        let a = parse_args::<Args>(&[
             "particles",
             "--out",
             out,
@@ -423,8 +417,7 @@ mod run_tests {
             "--counts",
             "200,20",
         ])
-        .unwrap()
-        .args;
+        .unwrap();
         run(a).unwrap();
         let md = std::fs::read_to_string(dir.path().join("particles.md")).unwrap();
         assert!(

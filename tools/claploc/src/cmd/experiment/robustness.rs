@@ -218,20 +218,14 @@ pub fn write_outputs(out: &Path, ctx: &Context, outcomes: &[Outcome]) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::Parser;
-
-    #[derive(Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: Args,
-    }
+    use crate::cmd::parse_args;
 
     #[test]
     fn a_tiny_run_writes_the_report_the_figures_and_parsable_json() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("results");
         let out_s = out.to_str().unwrap();
-        let a = Cli::try_parse_from([
+        let a = parse_args::<Args>(&[
             "robustness",
             "--out",
             out_s,
@@ -243,8 +237,7 @@ mod tests {
             "--jobs",
             "2",
         ])
-        .unwrap()
-        .args;
+        .unwrap();
         run(a).unwrap();
         let md = std::fs::read_to_string(out.join("report.md")).unwrap();
         assert!(md.contains("## Accuracy without false detections (Table I layout)"));

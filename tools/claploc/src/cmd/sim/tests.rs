@@ -1,17 +1,11 @@
 use super::*;
-use clap::Parser;
+use crate::cmd::parse_args;
 use claploc_sim::{KidnapTarget, TrajectoryKind};
-
-#[derive(Parser)]
-struct Cli {
-    #[command(flatten)]
-    args: Args,
-}
 
 fn parse(args: &[&str]) -> Args {
     let mut v = vec!["sim"];
     v.extend_from_slice(args);
-    Cli::try_parse_from(v).unwrap().args
+    parse_args(&v).unwrap()
 }
 
 #[test]
@@ -134,10 +128,10 @@ fn realistic_turns_the_effects_on_and_explicit_flags_override_it() {
         SimOptions::default()
     );
     let mut v = vec!["sim", "-o", "x.jsonl", "--realistic", "--noiseless"];
-    assert!(Cli::try_parse_from(&v).is_err());
+    assert!(parse_args::<Args>(&v).is_err());
     v.truncate(3);
     v.extend(["--gyro-scale-error", "0.01,0.02"]);
-    let e = Cli::try_parse_from(&v).err().unwrap().to_string();
+    let e = parse_args::<Args>(&v).err().unwrap().to_string();
     assert!(e.contains("three comma-separated"), "{e}");
 }
 
