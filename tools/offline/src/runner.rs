@@ -318,20 +318,7 @@ mod tests {
                 }
             })
             .collect();
-        let mut dr = DeadReckoning::new(Some(Pose::new(-3.0, -2.0, 0.0)));
-        let mut rows = Vec::new();
-        run(
-            &mut dr,
-            &odo,
-            &[],
-            100.0,
-            |r| {
-                rows.push(*r);
-                Ok(())
-            },
-            |_| {},
-        )
-        .unwrap();
+        let rows = dead_reckoning_rows(&odo, 100.0);
         assert_eq!(rows.len(), 101);
         let last = rows.last().unwrap().out.pose;
         assert!(
@@ -456,11 +443,16 @@ mod tests {
                 }
             })
             .collect();
+        dead_reckoning_rows(&odo, output_hz)
+    }
+
+    /// The rows of dead reckoning from (-3, -2, 0) over `odo`, no frames.
+    fn dead_reckoning_rows(odo: &[OdometrySample], output_hz: f64) -> Vec<Row> {
         let mut dr = DeadReckoning::new(Some(Pose::new(-3.0, -2.0, 0.0)));
         let mut rows = Vec::new();
         run(
             &mut dr,
-            &odo,
+            odo,
             &[],
             output_hz,
             |r| {

@@ -4,21 +4,15 @@
 //! with ours make consistent wrong piles, and without the foreign gates
 //! (`clap.area_margin_m`, `clap.foreign_gate`) the verifier resets to one.
 
-use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream, run_rows};
+mod common;
+
 use claploc_sim::{SimOptions, TrajectoryKind, VisionNoise, generate};
+use common::clap_over_records;
 use rt_config::Config;
 use scenario::Scenario;
 
 fn divergence(s: &Scenario, config: &Config) -> f64 {
-    let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
-    let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let rows = run_rows(
-        &mut clap,
-        &odometry,
-        &s.landmarks,
-        config.localize.output_hz,
-    )
-    .unwrap();
+    let (_, rows) = clap_over_records(s, config, &s.landmarks);
     claploc_eval::evaluate(&s.truth, &rows).divergence_pct
 }
 

@@ -2,8 +2,11 @@
 //! the detections' confidence reaches `intake.confidence_threshold` (it was
 //! dropped offline once, so the threshold did nothing in `localize`).
 
-use claploc_offline::{ClapLocalizer, Localizer, OdometryChoice, odometry_stream, run_rows};
+mod common;
+
+use claploc_offline::Localizer;
 use claploc_sim::{SimOptions, TrajectoryKind, generate};
+use common::clap_over_records;
 use rt_config::Config;
 use scenario::Scenario;
 
@@ -15,9 +18,7 @@ fn final_support(s: &Scenario, config: &Config, confidence: f64) -> u32 {
             o.confidence = Some(confidence);
         }
     }
-    let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
-    let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let rows = run_rows(&mut clap, &odometry, &landmarks, config.localize.output_hz).unwrap();
+    let (clap, rows) = clap_over_records(s, config, &landmarks);
     assert!(!rows.is_empty());
     clap.output().local_support
 }

@@ -6,21 +6,15 @@
 //! appearing, the schedule decides: seeds 2 and 4 of these 60 s walks
 //! recover equally fast either way, 0.60 and 0.73 s.)
 
-use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream, run_rows};
+mod common;
+
 use claploc_sim::{KidnapTarget, SimOptions, TrajectoryKind, VisionNoise, generate};
+use common::clap_over_records;
 use rt_config::Config;
 use scenario::Scenario;
 
 fn recovery(s: &Scenario, config: &Config) -> Option<f64> {
-    let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
-    let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let rows = run_rows(
-        &mut clap,
-        &odometry,
-        &s.landmarks,
-        config.localize.output_hz,
-    )
-    .unwrap();
+    let (_, rows) = clap_over_records(s, config, &s.landmarks);
     let m = claploc_eval::evaluate(&s.truth, &rows);
     assert_eq!(m.kidnaps, 1);
     m.recovery_s
