@@ -3,6 +3,7 @@
 mod cmd;
 mod error;
 mod methods;
+mod pace;
 mod progress;
 
 use clap::{Parser, Subcommand};

@@ -5,6 +5,7 @@ use super::observe::{Observed, Outputs};
 use super::source::RobotSource;
 use super::summary::Summary;
 use super::{Args, TICK, stats};
+use crate::pace::sleep_to_next_tick;
 use claploc_geometry::Pose;
 use claploc_launcher::{POLL_PERIOD, Supervisor};
 use claploc_runtime::shutdown;
@@ -95,14 +96,7 @@ pub(super) fn run_live(
         if t >= end_s || source.robot.finished() {
             break;
         }
-        next_tick += TICK;
-        let now = Instant::now();
-        if next_tick > now {
-            std::thread::sleep(next_tick - now);
-        } else if now - next_tick > Duration::from_millis(100) {
-            // far behind (the machine was busy): do not try to catch up tick by tick
-            next_tick = now;
-        }
+        sleep_to_next_tick(&mut next_tick, TICK);
     }
     // the last poses of the last samples
     std::thread::sleep(Duration::from_millis(50));

@@ -6,6 +6,7 @@
 use super::hops::{Hop, HopStats, Seen};
 use super::{stats_cells, stats_json, us};
 use crate::cmd::demo::feed::{Feed, Published};
+use crate::pace::sleep_to_next_tick;
 use claploc_runtime::{Runtime, Subscriber, shutdown, topics};
 use claploc_sim::{SimOptions, Simulator};
 use rt_config::Config;
@@ -267,13 +268,7 @@ pub fn measure(o: &Options) -> Result<Report, String> {
             }
             report.hops.next_interval();
         }
-        next_tick += TICK;
-        let now = Instant::now();
-        if next_tick > now {
-            std::thread::sleep(next_tick - now);
-        } else if now - next_tick > Duration::from_millis(100) {
-            next_tick = now;
-        }
+        sleep_to_next_tick(&mut next_tick, TICK);
     }
     // the chains of the last inputs
     std::thread::sleep(Duration::from_millis(50));
