@@ -363,7 +363,6 @@ impl Localizer for Amcl {
     }
 
     fn landmarks(&mut self, _t: f64, observations: &[Observation]) {
-        self.counters.frames += 1;
         self.observations
             .load(observations, &self.vision, &mut self.counters);
         let used = self.observations.items().len();

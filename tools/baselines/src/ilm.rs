@@ -335,7 +335,6 @@ impl Localizer for Ilm {
     }
 
     fn landmarks(&mut self, _t: f64, observations: &[Observation]) {
-        self.counters.frames += 1;
         self.observations
             .load(observations, &self.vision, &mut self.counters);
         self.last_pairs = None;

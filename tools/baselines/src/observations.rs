@@ -44,13 +44,15 @@ impl ObservationBuffer {
 
     /// Screens a frame ([`screen_detection`]: non-finite values and ranges
     /// beyond `vision.max_range` rejected), keeps the `capacity` closest in
-    /// arrival order (the farthest replaced: the RANSAC draws by index).
+    /// arrival order (the farthest replaced: the RANSAC draws by index);
+    /// counts the frame in `counters.frames`.
     pub fn load(
         &mut self,
         observations: &[Observation],
         vision: &VisionConfig,
         counters: &mut InputCounters,
     ) {
+        counters.frames += 1;
         self.items.clear();
         for o in observations {
             let Ok((_, range)) = screen_detection(o.label as u8, o.x, o.y, vision.max_range) else {

@@ -2,8 +2,8 @@
 //! and a scenario header into a ready [`Localizer`], shared by
 //! `claploc localize` and `claploc experiment`.
 
-use claploc_offline::{ClapLocalizer, DeadReckoning, Localizer};
-use rt_config::{Config, FieldConfig};
+use claploc_offline::{ClapLocalizer, DeadReckoning, Localizer, config_for};
+use rt_config::Config;
 use scenario::Header;
 
 /// Localization methods.
@@ -43,15 +43,6 @@ impl Method {
     }
 }
 
-/// The config a run on a scenario uses: `config` with the field taken from
-/// the scenario's header (the recording's field is the truth about where it
-/// was made).
-pub fn config_for(config: &Config, header: &Header) -> Config {
-    let mut c = config.clone();
-    c.field = FieldConfig::from_dimensions(&header.field);
-    c
-}
-
 /// A localizer of `method` for a scenario with `header`, configured by
 /// `config` (its field replaced by the header's, see [`config_for`]),
 /// started from the header's initial pose when there is one.
@@ -88,6 +79,7 @@ pub fn build(
 mod tests {
     use super::*;
     use clap::ValueEnum;
+    use rt_config::FieldConfig;
 
     #[test]
     fn names_are_the_command_line_names() {

@@ -19,7 +19,17 @@ pub use odometry::{
 pub use runner::{PoseOutput, PoseWriter, Row, Runner, run, run_rows, status_name};
 
 use claploc_geometry::Pose;
-use scenario::Observation;
+use rt_config::{Config, FieldConfig};
+use scenario::{Header, Observation};
+
+/// The config a run on a scenario uses: `config` with the field taken from
+/// the scenario's header (the recording's field is the truth about where it
+/// was made).
+pub fn config_for(config: &Config, header: &Header) -> Config {
+    let mut c = config.clone();
+    c.field = FieldConfig::from_dimensions(&header.field);
+    c
+}
 
 /// A localization method as the offline runner drives it.
 ///

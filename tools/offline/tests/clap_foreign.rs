@@ -31,10 +31,7 @@ fn a_neighbouring_field_in_view_is_not_taken_for_ours() {
         ..SimOptions::default()
     })
     .unwrap();
-    let config = Config {
-        field: rt_config::FieldConfig::from_dimensions(&s.header.field),
-        ..Config::default()
-    };
+    let config = claploc_offline::config_for(&Default::default(), &s.header);
     assert_eq!(divergence(&s, &config), 0.0, "with the foreign gates");
     // the scenario does exercise them: without, a wrong pile wins a reset
     let mut ungated = config.clone();

@@ -34,10 +34,7 @@ fn a_kidnap_is_corrected_once_the_pool_has_turned_over() {
             ..SimOptions::default()
         })
         .unwrap();
-        let config = Config {
-            field: rt_config::FieldConfig::from_dimensions(&s.header.field),
-            ..Config::default()
-        };
+        let config = claploc_offline::config_for(&Default::default(), &s.header);
         let fast = recovery(&s, &config).expect("recovered");
         // the 20-frame pool (0.5 s) holds the old pile for about 0.35 s
         assert!(fast < 0.7, "seed {seed}: recovered after {fast:.2} s");

@@ -6,10 +6,7 @@ use claploc_sim::{SimOptions, TrajectoryKind, VisionNoise, generate};
 use scenario::{PoseRow, Scenario};
 
 fn localize(s: &Scenario, choice: OdometryChoice) -> (Vec<u8>, Vec<PoseRow>) {
-    let config = rt_config::Config {
-        field: rt_config::FieldConfig::from_dimensions(&s.header.field),
-        ..Default::default()
-    };
+    let config = claploc_offline::config_for(&Default::default(), &s.header);
     let (_, odometry) = odometry_stream(s, choice, &config.inekf).unwrap();
     let mut clap = ClapLocalizer::new(&config, s.header.initial_pose).unwrap();
     let mut w = PoseWriter::new(Vec::new()).unwrap();

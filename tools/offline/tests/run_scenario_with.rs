@@ -11,10 +11,7 @@ use scenario::Scenario;
 use std::io;
 
 fn config(s: &Scenario) -> rt_config::Config {
-    rt_config::Config {
-        field: rt_config::FieldConfig::from_dimensions(&s.header.field),
-        ..Default::default()
-    }
+    claploc_offline::config_for(&Default::default(), &s.header)
 }
 
 /// A run's poses CSV bytes and progress calls.

@@ -59,7 +59,7 @@ pub fn run(a: Args) -> Result<(), String> {
     if let Some(note) = cap_note(&s, config.clap.max_landmarks) {
         eprintln!("{note}");
     }
-    // the field comes from the scenario's header (methods::config_for)
+    // the field comes from the scenario's header (claploc_offline::config_for)
     let mut localizer = crate::methods::build(a.method, &config, &s.header)?;
     let file =
         std::fs::File::create(&a.output).map_err(|e| format!("{}: {e}", a.output.display()))?;

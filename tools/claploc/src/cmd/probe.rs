@@ -225,6 +225,14 @@ pub(crate) fn us(ns: u64) -> f64 {
     ns as f64 / 1000.0
 }
 
+/// The column names of [`stats_cells`], aligned with them.
+pub(crate) fn stats_header_cells() -> String {
+    format!(
+        " {:>7} {:>8} {:>8} {:>8} {:>8} {:>8}",
+        "count", "p50", "p90", "p99", "p99.9", "max"
+    )
+}
+
 /// The count and the p50, p90, p99, p99.9 and max of `s` in us, as the
 /// columns of a latency table row (each with its leading space).
 pub(crate) fn stats_cells(s: &LatencyStats) -> String {
@@ -293,17 +301,12 @@ fn table(r: &RawProbeReport, a: &Args, prefix: &str, cpu_latency_us: Option<u32>
     let mut out = format!(
         "raw iceoryx2 transport: 2 processes, {} Hz for {} s, publish+notify -> WaitSet wake-up\n\
          machine: {cpus} CPUs, {model}; prefix {prefix}; CPU wake-up latency request: {}\n\n\
-         {:<11} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8}   (us)\n",
+         {:<11}{}   (us)\n",
         r.rate_hz,
         a.duration,
         cpu_latency_us.map_or("none".to_string(), |us| format!("{us} us")),
         "",
-        "count",
-        "p50",
-        "p90",
-        "p99",
-        "p99.9",
-        "max"
+        stats_header_cells(),
     );
     out += &row("one hop", &r.one_hop);
     out += &row("round trip", &r.round_trip);

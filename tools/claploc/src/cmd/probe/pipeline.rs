@@ -4,7 +4,7 @@
 //! real time, as `claploc demo` does).
 
 use super::hops::{Hop, HopStats, Seen};
-use super::{stats_cells, stats_json, us};
+use super::{stats_cells, stats_header_cells, stats_json, us};
 use crate::cmd::demo::feed::{Feed, Published};
 use crate::pace::sleep_to_next_tick;
 use claploc_runtime::{Runtime, Subscriber, shutdown, topics};
@@ -340,7 +340,7 @@ pub fn to_json(r: &Report, o: &Options, machine: (usize, String)) -> serde_json:
 /// The summary table.
 pub fn table(r: &Report, o: &Options, machine: (usize, String)) -> String {
     let mut out = format!(
-        "claploc pipeline probe: prefix {}, {:.1} s{}{}\nmachine: {} CPUs, {}\n\n{:<20} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8}   (us)\n",
+        "claploc pipeline probe: prefix {}, {:.1} s{}{}\nmachine: {} CPUs, {}\n\n{:<20}{}   (us)\n",
         o.prefix,
         r.elapsed_s,
         if o.inject {
@@ -355,12 +355,7 @@ pub fn table(r: &Report, o: &Options, machine: (usize, String)) -> String {
         machine.0,
         machine.1,
         "hop",
-        "count",
-        "p50",
-        "p90",
-        "p99",
-        "p99.9",
-        "max"
+        stats_header_cells(),
     );
     for hop in Hop::ALL {
         let s = r.hops.total(hop);
