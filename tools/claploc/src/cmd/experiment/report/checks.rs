@@ -4,6 +4,7 @@ use super::super::suite::{Kind, Noise, PAPER_TRAJECTORIES, percent};
 use super::tables::{accuracy_rows, divergence, num, ratios, row_name, sweep};
 use super::{BASELINES, Outcome};
 use crate::methods::Method;
+use std::cmp::Ordering;
 
 /// One target of the issue, checked.
 #[derive(Debug, Clone, PartialEq)]
@@ -107,11 +108,7 @@ pub fn checks(outcomes: &[Outcome]) -> Vec<Check> {
     }
     for o in &at_max {
         let c = divergence(o, Method::Clap);
-        let not_better: Vec<String> = BASELINES
-            .iter()
-            .filter(|&&b| c.partial_cmp(&divergence(o, b)).is_none_or(|o| o.is_ge()))
-            .map(|b| format!("{} {} %", b.name(), num(divergence(o, *b), 2)))
-            .collect();
+        let not_better = baselines_by_divergence(o, |c| c.is_none_or(|c| c.is_ge()));
         v.push(Check {
             target: format!(
                 "{}: CLAP's divergence better than each baseline's",
@@ -151,11 +148,7 @@ pub fn checks(outcomes: &[Outcome]) -> Vec<Check> {
             pass: c.divergence_pct < 1.0 && c.pos_mae_m <= 0.05 && c.heading_mae_deg <= 1.0,
         });
         let cd = divergence(o, Method::Clap);
-        let worse: Vec<String> = BASELINES
-            .iter()
-            .filter(|&&b| cd.partial_cmp(&divergence(o, b)).is_none_or(|o| o.is_gt()))
-            .map(|b| format!("{} {} %", b.name(), num(divergence(o, *b), 2)))
-            .collect();
+        let worse = baselines_by_divergence(o, |c| c.is_none_or(|c| c.is_gt()));
         v.push(Check {
             target: format!(
                 "{}: CLAP's divergence no worse than any baseline's",
@@ -195,4 +188,16 @@ pub fn checks(outcomes: &[Outcome]) -> Vec<Check> {
         });
     }
     v
+}
+
+/// The baselines, each with its divergence ("amcl 1.20 %"), for which
+/// `keep` holds of CLAP's divergence compared with theirs (`None`: one of
+/// them is not a number).
+fn baselines_by_divergence(o: &Outcome, keep: impl Fn(Option<Ordering>) -> bool) -> Vec<String> {
+    let c = divergence(o, Method::Clap);
+    BASELINES
+        .iter()
+        .filter(|&&b| keep(c.partial_cmp(&divergence(o, b))))
+        .map(|b| format!("{} {} %", b.name(), num(divergence(o, *b), 2)))
+        .collect()
 }
