@@ -26,9 +26,11 @@ pub use supervisor::Supervisor;
 use std::time::Duration;
 
 /// The exit code with which a service reports that it cannot start (bad
-/// config, a service it cannot open): restarting it would fail the same way,
-/// so the supervisor gives up instead of retrying.
-pub const STARTUP_ERROR_EXIT_CODE: i32 = 2;
+/// config, a service it cannot open; the runtime's
+/// [`STARTUP_ERROR_EXIT_CODE`](claploc_runtime::service::STARTUP_ERROR_EXIT_CODE)):
+/// restarting it would fail the same way, so the supervisor gives up
+/// instead of retrying.
+pub const STARTUP_ERROR_EXIT_CODE: i32 = claploc_runtime::service::STARTUP_ERROR_EXIT_CODE as i32;
 
 /// Time each child gets to exit after SIGTERM before it is killed.
 pub const STOP_TIMEOUT: Duration = Duration::from_secs(3);

@@ -93,6 +93,11 @@ pub fn main_from<A: clap::Parser>(
     exit_status(binary, result, crate::shutdown::requested())
 }
 
+/// The exit status of a service that cannot start or fails (a bad config,
+/// a service it cannot open): restarting it would fail the same way, so the
+/// launcher does not, nor does the systemd unit (`RestartPreventExitStatus`).
+pub const STARTUP_ERROR_EXIT_CODE: u8 = 2;
+
 fn exit_status(binary: &str, result: Result<(), String>, stop: Option<i32>) -> ExitCode {
     match (result, stop) {
         (Ok(()), _) => ExitCode::SUCCESS,
@@ -102,7 +107,7 @@ fn exit_status(binary: &str, result: Result<(), String>, stop: Option<i32>) -> E
         }
         (Err(e), None) => {
             tracing::error!("{binary}: {e}");
-            ExitCode::from(2)
+            ExitCode::from(STARTUP_ERROR_EXIT_CODE)
         }
     }
 }
