@@ -7,15 +7,11 @@
 
 use crate::{FootRecord, Observation};
 use claploc_geometry::Pose;
+use shared_types::stamp::stamp_ns;
 use shared_types::{
     Foot, ImuSample, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, Pose2d, ResetRequest,
     TruthPose, reset_kind,
 };
-
-/// Scenario time, s, as a header stamp, ns (times before 0 clamp to 0).
-pub fn stamp_ns(t: f64) -> u64 {
-    (t.max(0.0) * 1e9).round() as u64
-}
 
 /// An IMU record as a message.
 pub fn imu_message(t: f64, gyro: [f64; 3], accel: [f64; 3]) -> ImuSample {
@@ -149,7 +145,6 @@ mod tests {
         let t = truth_message(0.5, &Pose::new(1.0, 2.0, 0.3));
         assert_eq!(t.header.stamp_ns, 500_000_000);
         assert_eq!((t.pose.x, t.pose.y, t.pose.theta), (1.0, 2.0, 0.3));
-        assert_eq!(stamp_ns(-1.0), 0);
 
         let r = set_pose_request(&Pose::new(-3.0, 1.0, 0.5));
         assert_eq!(r.kind, reset_kind::SET_POSE);

@@ -13,10 +13,9 @@
 
 use crate::{Payload, ServiceEntry, Trace, TraceRecord, decode, encode};
 use claploc_geometry::Pose;
-use scenario::messages::{
-    imu_message, kinematics_message, landmark_frame, pose2d, stamp_ns, truth_message,
-};
+use scenario::messages::{imu_message, kinematics_message, landmark_frame, pose2d, truth_message};
 use scenario::{FootRecord, Observation, Record, Scenario, ScenarioWriter};
+use shared_types::stamp::stamp_ns;
 use shared_types::{
     ImuSample, Label, LandmarkFrame, LegKinematics, MAX_FEET, MAX_LANDMARKS, Odometry, Pose2d,
     TruthPose, names, odometry_status,
@@ -54,7 +53,7 @@ fn check_time(t: f64, loss: &mut ImportLoss) {
 /// Stamp ns as scenario seconds (correctly rounded division: a time with
 /// at most 9 decimals reads back as the value it was parsed as).
 fn time_of(ns: u64) -> f64 {
-    ns as f64 / 1e9
+    shared_types::stamp::seconds(ns)
 }
 
 fn pose_of(p: &Pose2d) -> Pose {
