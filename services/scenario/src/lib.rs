@@ -10,12 +10,15 @@
 mod canonical;
 mod fast;
 mod load;
+pub mod messages;
 mod poses;
 mod reader;
+mod strict;
 mod writer;
 
 pub use poses::{PoseRow, PosesError, read_poses, read_poses_str};
-pub use reader::{ScenarioError, ScenarioReader, json_kind};
+pub use reader::{ScenarioError, ScenarioReader};
+pub use strict::json_kind;
 pub use writer::ScenarioWriter;
 
 use claploc_geometry::Pose;

@@ -3,8 +3,8 @@
 mod cmd;
 mod error;
 mod methods;
+mod pace;
 mod progress;
-mod supervise;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -65,7 +65,7 @@ pub fn run(a: Args) -> Result<(), String> {
     if let Some(note) = cap_note(&s, config.clap.max_landmarks) {
         eprintln!("{note}");
     }
-    // the field comes from the scenario's header (methods::config_for)
+    // the field comes from the scenario's header (claploc_offline::config_for)
     let mut localizer = crate::methods::build(a.method, &config, &s.header)?;
     if a.fused.is_some() && localizer.fused().is_none() {
         return Err(format!(
@@ -150,14 +150,8 @@ fn cap_note(s: &scenario::Scenario, cap: usize) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::Parser;
+    use crate::cmd::parse_args;
     use claploc_sim::{SimOptions, TrajectoryKind, generate};
-
-    #[derive(Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: Args,
-    }
 
     #[test]
     fn frames_beyond_the_methods_cap_are_noted() {
@@ -183,7 +177,7 @@ mod tests {
     fn localize(args: &[&str]) -> Result<(), String> {
         let mut v = vec!["localize"];
         v.extend_from_slice(args);
-        run(Cli::try_parse_from(v).map_err(|e| e.to_string())?.args)
+        run(parse_args(&v).map_err(|e| e.to_string())?)
     }
 
     #[test]

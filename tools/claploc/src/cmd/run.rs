@@ -14,16 +14,13 @@
 //! cleaned up.
 
 use crate::error::CliError;
-use crate::supervise::{ChildSpec, Event, Stopped, Supervisor};
+use claploc_launcher::{
+    ChildSpec, Event, POLL_PERIOD, STOP_TIMEOUT, Stopped, Supervisor, enabled_services,
+    locate_services,
+};
 use rt_config::{Config, RuntimeConfig};
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
-
-/// Time each child gets to exit after SIGTERM before it is killed.
-pub const STOP_TIMEOUT: Duration = Duration::from_secs(3);
-/// How often the supervisor looks at its children: bounds the delay
-/// between a death and its cleanup and restart.
-pub const POLL_PERIOD: Duration = Duration::from_millis(10);
+use std::time::Instant;
 
 /// Arguments of `claploc run`.
 #[derive(clap::Args)]
@@ -52,10 +49,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let bin_dir = locate_services(&names)?;
     let config_path =
         std::fs::canonicalize(&a.config).map_err(|e| format!("{}: {e}", a.config.display()))?;
-    let specs = names
-        .iter()
-        .map(|n| ChildSpec::service(n, &bin_dir, &config_path, &prefix))
-        .collect();
+    let specs = ChildSpec::services(&names, &bin_dir, &config_path, &prefix);
     let mut sup = Supervisor::start(specs, &prefix, &config.runtime)
         .map_err(|e| CliError::failed(e.to_string()))?;
     for (name, pid) in sup.children() {
@@ -123,10 +117,7 @@ pub fn select_services(
     requested: Option<&[String]>,
 ) -> Result<Vec<&'static str>, String> {
     let names: Vec<&'static str> = match requested {
-        None => RuntimeConfig::SERVICE_NAMES
-            .into_iter()
-            .filter(|n| runtime.service(n).is_some_and(|s| s.enabled))
-            .collect(),
+        None => enabled_services(runtime),
         Some(list) => {
             for r in list {
                 if !RuntimeConfig::SERVICE_NAMES.contains(&r.as_str()) {
@@ -146,14 +137,6 @@ pub fn select_services(
         return Err("no service to start (all disabled in [runtime], or --services empty)".into());
     }
     Ok(names)
-}
-
-/// The executable the services run from: this one (`claploc service
-/// NAME`), so the stack is always the launcher's own build and a first
-/// `cargo run -p claploc -- demo` builds once. `_names` are the services
-/// to start (all are in this executable).
-pub fn locate_services(_names: &[&str]) -> Result<PathBuf, String> {
-    std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))
 }
 
 #[cfg(test)]
@@ -212,14 +195,6 @@ mod tests {
         assert_eq!(
             check_prefix(&Config::default(), "r3_".into()).unwrap(),
             "r3_"
-        );
-    }
-
-    #[test]
-    fn the_services_run_from_this_executable() {
-        assert_eq!(
-            locate_services(&["fusion"]).unwrap(),
-            std::env::current_exe().unwrap()
         );
     }
 }

@@ -4,12 +4,14 @@
 //! real time, as `claploc demo` does).
 
 use super::hops::{Hop, HopStats, Seen};
-use super::{stats_json, us};
+use super::{stats_cells, stats_header_cells, stats_json, us};
 use crate::cmd::demo::feed::{Feed, Published};
+use crate::pace::sleep_to_next_tick;
 use claploc_runtime::{Runtime, Subscriber, shutdown, topics};
 use claploc_sim::{SimOptions, Simulator};
 use rt_config::Config;
-use shared_types::{Health, Pose2d, ResetRequest, reset_kind};
+use scenario::messages::set_pose_request;
+use shared_types::{Health, ResetRequest};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
@@ -180,15 +182,7 @@ fn make_robot(rt: &Runtime, o: &Options) -> Result<(Robot, Option<ResetRequest>)
         ..SimOptions::default()
     };
     let sim = Simulator::new(opts).map_err(|e| format!("--inject: {e}"))?;
-    let reset = sim.header().initial_pose.map(|p| ResetRequest {
-        kind: reset_kind::SET_POSE,
-        pose: Pose2d {
-            x: p.x,
-            y: p.y,
-            theta: p.theta,
-        },
-        ..ResetRequest::default()
-    });
+    let reset = sim.header().initial_pose.as_ref().map(set_pose_request);
     let feed = Feed::new(rt).map_err(|e| e.to_string())?;
     Ok((Robot { sim, feed }, reset))
 }
@@ -274,13 +268,7 @@ pub fn measure(o: &Options) -> Result<Report, String> {
             }
             report.hops.next_interval();
         }
-        next_tick += TICK;
-        let now = Instant::now();
-        if next_tick > now {
-            std::thread::sleep(next_tick - now);
-        } else if now - next_tick > Duration::from_millis(100) {
-            next_tick = now;
-        }
+        sleep_to_next_tick(&mut next_tick, TICK);
     }
     // the chains of the last inputs
     std::thread::sleep(Duration::from_millis(50));
@@ -352,7 +340,7 @@ pub fn to_json(r: &Report, o: &Options, machine: (usize, String)) -> serde_json:
 /// The summary table.
 pub fn table(r: &Report, o: &Options, machine: (usize, String)) -> String {
     let mut out = format!(
-        "claploc pipeline probe: prefix {}, {:.1} s{}{}\nmachine: {} CPUs, {}\n\n{:<20} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8}   (us)\n",
+        "claploc pipeline probe: prefix {}, {:.1} s{}{}\nmachine: {} CPUs, {}\n\n{:<20}{}   (us)\n",
         o.prefix,
         r.elapsed_s,
         if o.inject {
@@ -367,25 +355,11 @@ pub fn table(r: &Report, o: &Options, machine: (usize, String)) -> String {
         machine.0,
         machine.1,
         "hop",
-        "count",
-        "p50",
-        "p90",
-        "p99",
-        "p99.9",
-        "max"
+        stats_header_cells(),
     );
     for hop in Hop::ALL {
         let s = r.hops.total(hop);
-        out += &format!(
-            "{:<20} {:>7} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1}\n",
-            hop.label(),
-            s.count,
-            us(s.p50_ns),
-            us(s.p90_ns),
-            us(s.p99_ns),
-            us(s.p999_ns),
-            us(s.max_ns)
-        );
+        out += &format!("{:<20}{}\n", hop.label(), stats_cells(&s));
     }
     out += &format!(
         "\n{:<16} {:>8} {:>8} {:>12} {:>9} {:>7} {:>9}\n",
