@@ -15,6 +15,11 @@ use std::path::{Path, PathBuf};
 /// file `config/sim-uniform.toml`, compiled in.
 const SIM_UNIFORM_TOML: &str = include_str!("../../../../config/sim-uniform.toml");
 const SIM_UNIFORM_PATH: &str = "config/sim-uniform.toml";
+/// The paper's whole simulation (its vision and its odometry error model):
+/// `config/sim-paper.toml`, compiled in; the paper's scenarios take its
+/// motion noise.
+const SIM_PAPER_TOML: &str = include_str!("../../../../config/sim-paper.toml");
+const SIM_PAPER_PATH: &str = "config/sim-paper.toml";
 
 /// Arguments of `claploc experiment`.
 #[derive(clap::Args)]
@@ -63,11 +68,14 @@ struct Common {
     jobs: Option<usize>,
 }
 
-/// The configs of the methods: for the paper-real scenarios, and for the
-/// uniform-noise ones (the same with the vision error model of sim-uniform).
+/// The configs of the methods: for the paper-real scenarios, for the
+/// uniform-noise ones (the same with the vision error model of
+/// sim-uniform), and for the paper's own simulation (the uniform one with
+/// the motion noise of the paper's odometry errors, from sim-paper).
 struct Configs {
     paper_real: Config,
     uniform: Config,
+    paper_sim: Config,
 }
 
 impl Common {
@@ -84,9 +92,16 @@ impl Common {
         let mut uniform = base.clone();
         uniform.vision = vision;
         uniform.validate().map_err(|e| e.to_string())?;
+        let paper = Config::from_toml_str(SIM_PAPER_TOML, Some(Path::new(SIM_PAPER_PATH)))
+            .map_err(|e| e.to_string())?;
+        let mut paper_sim = uniform.clone();
+        paper_sim.fusion.noise_trans_per_sqrt_s = paper.fusion.noise_trans_per_sqrt_s;
+        paper_sim.fusion.noise_rot_per_sqrt_s = paper.fusion.noise_rot_per_sqrt_s;
+        paper_sim.validate().map_err(|e| e.to_string())?;
         Ok(Configs {
             paper_real: base,
             uniform,
+            paper_sim,
         })
     }
 

@@ -3,7 +3,7 @@
 
 use super::report::{self, Context, Outcome, figures};
 use super::runner::{self, TRACK_PERIOD_S};
-use super::suite::{self, Noise, PAPER_RATIOS, PAPER_TRAJECTORIES};
+use super::suite::{self, Kind, Noise, PAPER_RATIOS, PAPER_TRAJECTORIES};
 use super::{Common, command_line, sweep_ratios, write_file};
 use crate::methods::Method;
 use crate::progress;
@@ -66,6 +66,7 @@ pub fn run(a: Args) -> Result<(), String> {
         }
         let odometry = runner::record_odometry(&s).map_err(|e| format!("{id}: {e}"))?;
         let config = match spec.noise {
+            _ if spec.kind == Kind::PaperSim => &configs.paper_sim,
             Noise::PaperReal => &configs.paper_real,
             Noise::Uniform => &configs.uniform,
         };
@@ -145,7 +146,11 @@ pub(super) fn raise_landmark_cap(configs: &mut super::Configs, specs: &[suite::S
         .map(|s| s.sim_options().max_frame_detections())
         .max()
         .unwrap_or(0);
-    for c in [&mut configs.paper_real, &mut configs.uniform] {
+    for c in [
+        &mut configs.paper_real,
+        &mut configs.uniform,
+        &mut configs.paper_sim,
+    ] {
         c.clap.max_landmarks = c.clap.max_landmarks.max(frame);
     }
     configs.paper_real.clap.max_landmarks
