@@ -154,6 +154,9 @@ pub mod pose_status {
     pub const NOT_LOCALIZED: u32 = 1 << 3;
     /// The robot is down (fall seen or reported); heading is uncertain.
     pub const FALLEN: u32 = 1 << 4;
+    /// A reset to several candidate poses is not decided yet: `pose` is the
+    /// likeliest candidate (carried with the odometry), not a confirmed pose.
+    pub const CANDIDATES: u32 = 1 << 5;
 }
 
 /// The fused pose for planners and controllers.
@@ -175,7 +178,8 @@ pub struct FusedPose {
 
 /// Kinds of [`ResetRequest::kind`].
 pub mod reset_kind {
-    /// Set the pose to `pose` (referee placement, penalty return).
+    /// Set the pose to one of `poses` (referee placement: one pose; penalty
+    /// return: the two sideline poses beside the penalty mark).
     pub const SET_POSE: u32 = 1;
     /// Re-initialise with the own-half prior.
     pub const OWN_HALF: u32 = 2;
@@ -183,23 +187,80 @@ pub mod reset_kind {
     pub const GLOBAL: u32 = 3;
     /// The robot fell: widen the heading spread, ask the verifier now.
     pub const FALLEN: u32 = 4;
+
+    /// The kind's name (`set_pose`, `own_half`, `global`, `fallen`), `None`
+    /// for an unknown kind.
+    pub fn name(kind: u32) -> Option<&'static str> {
+        match kind {
+            SET_POSE => Some("set_pose"),
+            OWN_HALF => Some("own_half"),
+            GLOBAL => Some("global"),
+            FALLEN => Some("fallen"),
+            _ => None,
+        }
+    }
 }
 
-/// A request from outside (behaviour, referee handler) to reset the filter.
+/// Candidate poses one [`ResetRequest`] can carry.
+pub const MAX_RESET_POSES: usize = 4;
+
+/// A request from outside (behaviour, referee handler, GameController
+/// listener, `claploc reset`) to reset the filter.
+///
+/// V2 (160 bytes; V1 was 88): `count` (in V1's padding) and up to
+/// [`MAX_RESET_POSES`] candidate `poses` instead of one `pose`, so that a
+/// penalty return can name both sidelines.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("claploc::ResetRequestV1")]
+#[type_name("claploc::ResetRequestV2")]
 pub struct ResetRequest {
     /// Header; `stamp_ns` is the time the request applies to.
     pub header: Header,
     /// One of [`reset_kind`].
     pub kind: u32,
-    /// Padding, zero.
-    pub _pad: u32,
-    /// Pose for `SET_POSE`, field frame.
-    pub pose: Pose2d,
-    /// Standard deviation around `pose` (m, m, rad); zeros for the configured default.
+    /// Valid entries of `poses` for `SET_POSE` (1 to [`MAX_RESET_POSES`];
+    /// read them through [`ResetRequest::poses`]); 0 for the other kinds.
+    pub count: u32,
+    /// Candidate poses for `SET_POSE`, field frame, the first `count` valid:
+    /// the robot is at one of them.
+    pub poses: [Pose2d; MAX_RESET_POSES],
+    /// Standard deviation around each pose (m, m, rad); zeros for the
+    /// configured default.
     pub spread: [f64; 3],
+}
+
+impl ResetRequest {
+    /// A request of `kind` without poses (`OWN_HALF`, `GLOBAL`, `FALLEN`).
+    pub fn of_kind(kind: u32) -> Self {
+        Self {
+            kind,
+            ..Self::default()
+        }
+    }
+
+    /// A `SET_POSE` request to one pose; `spread` zeros for the configured one.
+    pub fn set_pose(pose: Pose2d, spread: [f64; 3]) -> Self {
+        Self::candidates(&[pose], spread)
+    }
+
+    /// A `SET_POSE` request to the candidate poses (the first
+    /// [`MAX_RESET_POSES`] of them).
+    pub fn candidates(poses: &[Pose2d], spread: [f64; 3]) -> Self {
+        let mut r = Self {
+            kind: reset_kind::SET_POSE,
+            spread,
+            ..Self::default()
+        };
+        let n = poses.len().min(MAX_RESET_POSES);
+        r.poses[..n].copy_from_slice(&poses[..n]);
+        r.count = n as u32;
+        r
+    }
+
+    /// The valid candidate poses; `count` clamped to the capacity.
+    pub fn poses(&self) -> &[Pose2d] {
+        &self.poses[..(self.count as usize).min(MAX_RESET_POSES)]
+    }
 }
 
 /// Ground-truth pose (simulator only; the localizer never reads it).

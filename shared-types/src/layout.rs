@@ -45,7 +45,7 @@ assert_layout!(Hypotheses, 32 + 8 + 24 + 8 + 32 * MAX_HYPOTHESES, 8);
 assert_layout!(LocalEstimate, 32 + 8 + 24 + 72 + 24 + 8 + 8, 8);
 assert_layout!(GlobalEstimate, 32 + 48 + 8 + 8 + 8, 8);
 assert_layout!(FusedPose, 32 + 24 + 72 + 8, 8);
-assert_layout!(ResetRequest, 32 + 8 + 24 + 24, 8);
+assert_layout!(ResetRequest, 32 + 8 + 24 * MAX_RESET_POSES + 24, 8);
 assert_layout!(TruthPose, 56, 8);
 assert_layout!(
     Health,

@@ -138,7 +138,7 @@ const _: () = assert!(core::mem::size_of::<Hypotheses>() == 131_144);
 const _: () = assert!(core::mem::size_of::<LocalEstimate>() == 176);
 const _: () = assert!(core::mem::size_of::<GlobalEstimate>() == 104);
 const _: () = assert!(core::mem::size_of::<FusedPose>() == 136);
-const _: () = assert!(core::mem::size_of::<ResetRequest>() == 88);
+const _: () = assert!(core::mem::size_of::<ResetRequest>() == 160);
 const _: () = assert!(core::mem::size_of::<TruthPose>() == 56);
 const _: () = assert!(core::mem::size_of::<Health>() == 240);
 // Layout changes that keep the size (a field in former padding) break
@@ -154,6 +154,9 @@ const _: () = assert!(core::mem::offset_of!(Landmark, x) == 8);
 const _: () = assert!(core::mem::offset_of!(Landmark, y) == 16);
 const _: () = assert!(core::mem::offset_of!(Foot, pos) == 8);
 const _: () = assert!(core::mem::offset_of!(Hypotheses, poses) == 72);
+const _: () = assert!(core::mem::offset_of!(ResetRequest, count) == 36);
+const _: () = assert!(core::mem::offset_of!(ResetRequest, poses) == 40);
+const _: () = assert!(core::mem::offset_of!(ResetRequest, spread) == 136);
 
 #[cfg(test)]
 mod tests {
@@ -176,6 +179,10 @@ mod tests {
         let mut h = Hypotheses::empty();
         h.count = u32::MAX;
         assert_eq!(h.poses().len(), MAX_HYPOTHESES);
+        let mut r = ResetRequest::candidates(&[Pose2d::default(); 6], [0.0; 3]);
+        assert_eq!(r.count as usize, MAX_RESET_POSES);
+        r.count = u32::MAX;
+        assert_eq!(r.poses().len(), MAX_RESET_POSES);
     }
 
     #[test]
@@ -240,7 +247,7 @@ mod tests {
                 104,
             ),
             (layout_of::<FusedPose>(), "claploc::FusedPoseV1", 136),
-            (layout_of::<ResetRequest>(), "claploc::ResetRequestV1", 88),
+            (layout_of::<ResetRequest>(), "claploc::ResetRequestV2", 160),
             (layout_of::<Health>(), "claploc::HealthV1", 240),
             (layout_of::<TruthPose>(), "claploc::TruthPoseV1", 56),
         ];
@@ -259,10 +266,30 @@ mod tests {
         use std::format;
         let py = include_str!("../../tools/python/claploc_messages.py");
         let l = layout_of::<LandmarkFrame>();
+        let r = layout_of::<ResetRequest>();
         for needle in [
             format!("return \"{}\"", l.type_name),
             format!("ctypes.sizeof(LandmarkFrame) == {}", l.size),
             format!("MAX_LANDMARKS = {MAX_LANDMARKS}\n"),
+            format!("return \"{}\"", r.type_name),
+            format!("ctypes.sizeof(ResetRequest) == {}", r.size),
+            format!("MAX_RESET_POSES = {MAX_RESET_POSES}\n"),
+            format!(
+                "ResetRequest.count.offset == {}",
+                core::mem::offset_of!(ResetRequest, count)
+            ),
+            format!(
+                "ResetRequest.poses.offset == {}",
+                core::mem::offset_of!(ResetRequest, poses)
+            ),
+            format!(
+                "ResetRequest.spread.offset == {}",
+                core::mem::offset_of!(ResetRequest, spread)
+            ),
+            format!("SET_POSE = {}\n", reset_kind::SET_POSE),
+            format!("OWN_HALF = {}\n", reset_kind::OWN_HALF),
+            format!("GLOBAL = {}\n", reset_kind::GLOBAL),
+            format!("FALLEN = {}\n", reset_kind::FALLEN),
         ] {
             assert!(
                 py.contains(&needle),

@@ -18,7 +18,7 @@ use rt_config::Config;
 use scenario::{PoseRow, Record, Scenario};
 use shared_types::{
     Foot, FusedPose, Health, ImuSample, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, Odometry,
-    Pose2d, ResetRequest, pose_status, reset_kind,
+    Pose2d, ResetRequest, pose_status,
 };
 use std::collections::HashMap;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -325,11 +325,7 @@ fn simulated_walk(duration_s: f64) -> Scenario {
 /// The referee places the robot (`SET_POSE` at stamp 0) and gives fusion
 /// time to take it.
 fn place(reset: &Publisher<ResetRequest>, pose: &claploc_geometry::Pose) {
-    let mut place = ResetRequest {
-        kind: reset_kind::SET_POSE,
-        pose: Pose2d::from(*pose),
-        ..ResetRequest::default()
-    };
+    let mut place = ResetRequest::set_pose(Pose2d::from(*pose), [0.0; 3]);
     place.header.stamp_ns = 0;
     reset.publish(&place).unwrap();
     std::thread::sleep(Duration::from_millis(100));

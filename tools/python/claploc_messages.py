@@ -1,10 +1,12 @@
 """ctypes mirrors of claploc's shared-memory messages and the service QoS.
 
 Mirrors shared-types/src/lib.rs (`Header`, `Landmark`, `LandmarkFrame`,
-type name "claploc::LandmarkFrameV2", 808 bytes) and
-services/runtime/src/topics.rs (`Qos::FRAMES`): iceoryx2 compares only the
-size, alignment and type name when a service is opened, so the sizes are
-asserted here and the QoS below must stay equal to the Rust side's.
+type name "claploc::LandmarkFrameV2", 808 bytes; `Pose2d`, `ResetRequest`,
+type name "claploc::ResetRequestV2", 160 bytes) and
+services/runtime/src/topics.rs (`Qos::FRAMES`, `Qos::REPORTS`): iceoryx2
+compares only the size, alignment and type name when a service is opened, so
+the sizes are asserted here and the QoS below must stay equal to the Rust
+side's.
 """
 
 import ctypes
@@ -13,6 +15,7 @@ import time
 import iceoryx2 as iox
 
 MAX_LANDMARKS = 32
+MAX_RESET_POSES = 4
 
 # Labels (shared_types::Label).
 LABELS = {"L": 0, "T": 1, "X": 2, "G": 3}
@@ -20,7 +23,14 @@ LABELS = {"L": 0, "T": 1, "X": 2, "G": 3}
 # Services (shared_types::names) and their paired event services.
 DETECTIONS = "claploc/detections"
 LANDMARKS = "claploc/landmarks"
+RESET = "claploc/reset"
 NOTIFY_SUFFIX = "/notify"
+
+# Kinds of ResetRequest.kind (shared_types::reset_kind).
+SET_POSE = 1
+OWN_HALF = 2
+GLOBAL = 3
+FALLEN = 4
 
 # services/runtime/src/topics.rs, Qos::FRAMES
 SUBSCRIBER_BUFFER = 80
@@ -28,6 +38,11 @@ MAX_PUBLISHERS = 2
 MAX_SUBSCRIBERS = 8
 # Qos::max_event_ports(): max(publishers + subscribers, 16)
 MAX_EVENT_PORTS = max(MAX_PUBLISHERS + MAX_SUBSCRIBERS, 16)
+# services/runtime/src/topics.rs, Qos::REPORTS (claploc/reset, claploc/health)
+REPORTS_SUBSCRIBER_BUFFER = 16
+REPORTS_MAX_PUBLISHERS = 16
+REPORTS_MAX_SUBSCRIBERS = 8
+REPORTS_MAX_EVENT_PORTS = max(REPORTS_MAX_PUBLISHERS + REPORTS_MAX_SUBSCRIBERS, 16)
 
 
 class Header(ctypes.Structure):
@@ -69,7 +84,40 @@ class LandmarkFrame(ctypes.Structure):
         return "claploc::LandmarkFrameV2"
 
 
+class Pose2d(ctypes.Structure):
+    """shared_types::Pose2d: x, y (m), theta (rad), 24 bytes."""
+
+    _fields_ = [
+        ("x", ctypes.c_double),
+        ("y", ctypes.c_double),
+        ("theta", ctypes.c_double),
+    ]
+
+
+class ResetRequest(ctypes.Structure):
+    """shared_types::ResetRequest: 160 bytes, alignment 8. For SET_POSE,
+    `count` (1 to MAX_RESET_POSES) candidate `poses`; `spread` zeros for the
+    configured one."""
+
+    _fields_ = [
+        ("header", Header),
+        ("kind", ctypes.c_uint32),
+        ("count", ctypes.c_uint32),
+        ("poses", Pose2d * MAX_RESET_POSES),
+        ("spread", ctypes.c_double * 3),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return "claploc::ResetRequestV2"
+
+
 assert ctypes.sizeof(Header) == 32
+assert ctypes.sizeof(Pose2d) == 24
+assert ctypes.sizeof(ResetRequest) == 160 and ctypes.alignment(ResetRequest) == 8
+assert ResetRequest.count.offset == 36 and ResetRequest.poses.offset == 40
+assert ResetRequest.spread.offset == 136
 assert ctypes.sizeof(Landmark) == 24 and Landmark.x.offset == 8
 assert ctypes.sizeof(LandmarkFrame) == 808 and ctypes.alignment(LandmarkFrame) == 8
 assert LandmarkFrame.count.offset == 32 and LandmarkFrame.landmarks.offset == 40

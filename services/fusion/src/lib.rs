@@ -19,7 +19,14 @@
 //!   robust likelihood would take every correct estimate for an outlier), a
 //!   share of the lowest-weighted particles is redrawn from the estimate.
 //! * [`ParticleFilter::reset`]: the particles are redrawn around a pose (the
-//!   merge stage's global centroid, a referee placement).
+//!   merge stage's global centroid, a referee placement);
+//!   [`ParticleFilter::reset_to_candidates`] spreads them evenly over up to
+//!   [`MAX_MODES`] candidate poses (a penalty return to either sideline),
+//!   each particle tagged with its candidate (its mode). While several modes
+//!   live, the estimate is that of the heaviest mode alone (the mean of two
+//!   sidelines would be the middle of the field); once one mode holds
+//!   [`MODE_DECIDED_SHARE`] of the weight, the others are dropped
+//!   ([`ParticleFilter::modes`] is 1 again).
 //! * [`ParticleFilter::widen_heading`]: after a fall, the heading spread is
 //!   widened so the next estimates can pull the heading back.
 //! * [`ParticleFilter::estimate`]: weighted mean (circular in heading) and
@@ -48,7 +55,16 @@ struct Particle {
     y: f64,
     theta: f64,
     w: f64,
+    /// The candidate of the last multi-pose reset it was drawn around (0
+    /// when there is one mode).
+    mode: u8,
 }
+
+/// Candidate poses (modes) one reset can spread the particles over.
+pub const MAX_MODES: usize = shared_types::MAX_RESET_POSES;
+
+/// The weight share of the heaviest mode at which the others are dropped.
+pub const MODE_DECIDED_SHARE: f64 = 0.99;
 
 /// A pose estimate with its covariance.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,6 +108,10 @@ pub struct ParticleFilter {
     misfits: u32,
     misfit_offset: [f64; 3],
     sensor_resets: u64,
+    /// Modes alive (candidates of the last reset not yet dropped), and the
+    /// heaviest at the last change.
+    modes: usize,
+    mode: u8,
 }
 
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
@@ -121,7 +141,14 @@ impl ParticleFilter {
             misfits: 0,
             misfit_offset: [0.0; 3],
             sensor_resets: 0,
+            modes: 1,
+            mode: 0,
         }
+    }
+
+    /// Modes alive: 1, or the candidates of a multi-pose reset not decided yet.
+    pub fn modes(&self) -> usize {
+        self.modes
     }
 
     /// Sensor resets so far ([`Self::update`]).
@@ -160,14 +187,31 @@ impl ParticleFilter {
     /// Redraws every particle around `pose` with the given stds (m, rad);
     /// `None` uses the configured reset spread.
     pub fn reset(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {
+        self.reset_to_candidates(core::slice::from_ref(pose), spread);
+    }
+
+    /// Redraws the particles evenly over the candidate poses (the first
+    /// [`MAX_MODES`]; particle `k` around candidate `k mod n`), each with
+    /// the given stds (m, rad), `None` for the configured reset spread; one
+    /// candidate is [`Self::reset`]. An empty list changes nothing.
+    pub fn reset_to_candidates(&mut self, poses: &[Pose], spread: Option<(f64, f64)>) {
+        let n = poses.len().min(MAX_MODES).min(self.particles.len());
+        if n == 0 {
+            return;
+        }
         let (sp, sh) = spread.unwrap_or((self.cfg.reset_pos_std, self.cfg.reset_heading_std));
         let w = 1.0 / self.particles.len() as f64;
-        for p in &mut self.particles {
+        for (k, p) in self.particles.iter_mut().enumerate() {
+            let mode = k % n;
+            let pose = &poses[mode];
             p.x = pose.x + sp * normal(&mut self.rng);
             p.y = pose.y + sp * normal(&mut self.rng);
             p.theta = claploc_geometry::wrap_angle(pose.theta + sh * normal(&mut self.rng));
             p.w = w;
+            p.mode = mode as u8;
         }
+        self.modes = n;
+        self.mode = 0;
         self.initialized = true;
         self.misfits = 0;
         self.clear_pending();
@@ -301,8 +345,56 @@ impl ParticleFilter {
             let k = self.cfg.roughening;
             self.resample([k * vx.sqrt(), k * vy.sqrt(), k * vh.sqrt()]);
         }
+        self.settle_modes();
         self.cached = self.particle_estimate();
         true
+    }
+
+    /// Weight of each mode (the first [`Self::modes`] entries).
+    fn mode_weights(&self) -> [f64; MAX_MODES] {
+        let mut w = [0.0; MAX_MODES];
+        for p in &self.particles {
+            w[(p.mode as usize).min(MAX_MODES - 1)] += p.w;
+        }
+        w
+    }
+
+    /// The heaviest mode (the lowest index among equals).
+    fn heaviest_mode(&self) -> u8 {
+        let w = self.mode_weights();
+        let mut best = 0;
+        for (k, wk) in w.iter().enumerate().take(self.modes) {
+            if *wk > w[best] {
+                best = k;
+            }
+        }
+        best as u8
+    }
+
+    /// With several modes: once the heaviest holds [`MODE_DECIDED_SHARE`] of
+    /// the weight, the particles of the others are replaced by copies of its
+    /// own (a resampling of its particles alone); one mode remains.
+    fn settle_modes(&mut self) {
+        if self.modes < 2 {
+            return;
+        }
+        let w = self.mode_weights();
+        let total: f64 = w.iter().sum();
+        let best = self.heaviest_mode();
+        if !(total > 0.0 && w[best as usize] >= MODE_DECIDED_SHARE * total) {
+            self.mode = best;
+            return;
+        }
+        let kept = w[best as usize];
+        for p in &mut self.particles {
+            p.w = if p.mode == best { p.w / kept } else { 0.0 };
+        }
+        self.resample([0.0; 3]);
+        for p in &mut self.particles {
+            p.mode = 0;
+        }
+        self.modes = 1;
+        self.mode = 0;
     }
 
     /// Whether this estimate completes a run of consistent misfits (see
@@ -369,6 +461,8 @@ impl ParticleFilter {
                 y: m.pose.y + std[1] * normal(&mut self.rng),
                 theta: claploc_geometry::wrap_angle(m.pose.theta + std[2] * normal(&mut self.rng)),
                 w,
+                // the estimate was made around the heaviest mode's pose
+                mode: self.mode,
             };
             self.particles[i] = p;
         }
@@ -396,6 +490,7 @@ impl ParticleFilter {
                 y: p.y + jitter[1] * normal(&mut self.rng),
                 theta: claploc_geometry::wrap_angle(p.theta + jitter[2] * normal(&mut self.rng)),
                 w: step,
+                mode: p.mode,
             };
             u += step;
         }
@@ -412,10 +507,17 @@ impl ParticleFilter {
         }
     }
 
-    /// Weighted mean (circular in heading) and covariance of the particles.
+    /// Weighted mean (circular in heading) and covariance of the particles
+    /// (of the heaviest mode's alone while several live).
     fn particle_estimate(&self) -> Estimate {
+        let mode = if self.modes > 1 {
+            self.heaviest_mode()
+        } else {
+            0
+        };
+        let of_mode = |p: &&Particle| self.modes < 2 || p.mode == mode;
         let (mut sw, mut sx, mut sy, mut sc, mut ss) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for p in &self.particles {
+        for p in self.particles.iter().filter(of_mode) {
             sw += p.w;
             sx += p.w * p.x;
             sy += p.w * p.y;
@@ -426,7 +528,7 @@ impl ParticleFilter {
         let sw = if sw > 0.0 { sw } else { 1.0 };
         let mean = Pose::new(sx / sw, sy / sw, ss.atan2(sc));
         let mut cov = [0.0; 9];
-        for p in &self.particles {
+        for p in self.particles.iter().filter(of_mode) {
             let d = [p.x - mean.x, p.y - mean.y, angle_diff(p.theta, mean.theta)];
             for r in 0..3 {
                 for k in 0..3 {
@@ -594,6 +696,62 @@ mod tests {
         let before = f.estimate().cov[8];
         f.widen_heading();
         assert!(f.estimate().cov[8] > 10.0 * before);
+    }
+
+    /// The penalty return of a kid-size field: the sidelines beside the own
+    /// penalty mark, facing the field.
+    fn sidelines() -> [Pose; 2] {
+        let h = core::f64::consts::FRAC_PI_2;
+        [Pose::new(-3.0, 3.0, -h), Pose::new(-3.0, -3.0, h)]
+    }
+
+    #[test]
+    fn a_reset_to_candidates_reports_one_of_them_until_estimates_decide() {
+        let mut f = filter();
+        let c = sidelines();
+        f.reset_to_candidates(&c, Some((0.05, 0.02)));
+        assert_eq!(f.modes(), 2);
+        // half the particles around each; the estimate is one candidate,
+        // not the middle of the field between them
+        let w = f.mode_weights();
+        assert!((w[0] - 0.5).abs() < 1e-9 && (w[1] - 0.5).abs() < 1e-9);
+        let e = f.estimate().pose;
+        assert!(e.distance(&c[0]) < 0.05, "{e:?}");
+        assert!(f.estimate().cov[4] < 0.01, "{:?}", f.estimate().cov);
+        // the robot is at the second: its estimates decide for it
+        f.predict(0.0, &Pose::IDENTITY);
+        let mut t = 0.0;
+        estimates_at(&mut f, &mut t, |_| c[1], 3);
+        assert_eq!(f.modes(), 1);
+        let e = f.estimate().pose;
+        assert!(
+            e.distance(&c[1]) < 0.05 && e.heading_error(&c[1]) < 0.05,
+            "{e:?}"
+        );
+        // every particle is there now: a fresh single reset is not needed
+        assert!(f.particles.iter().all(|p| p.mode == 0));
+        assert!(
+            f.particles
+                .iter()
+                .all(|p| Pose::new(p.x, p.y, p.theta).distance(&c[1]) < 0.5)
+        );
+    }
+
+    #[test]
+    fn one_candidate_is_a_plain_reset_and_none_changes_nothing() {
+        let mut a = filter();
+        let mut b = filter();
+        let p = Pose::new(1.0, -1.0, 0.5);
+        a.reset(&p, None);
+        b.reset_to_candidates(&[p], None);
+        assert_eq!(a.estimate(), b.estimate());
+        assert_eq!(b.modes(), 1);
+        b.reset_to_candidates(&[], None);
+        assert_eq!(a.estimate(), b.estimate());
+        // more than MAX_MODES: the first MAX_MODES
+        let many = [Pose::new(0.0, 0.0, 0.0); MAX_MODES + 2];
+        b.reset_to_candidates(&many, None);
+        assert_eq!(b.modes(), MAX_MODES);
     }
 
     #[test]

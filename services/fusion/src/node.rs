@@ -13,8 +13,10 @@
 //!   its time: [`FusionNode::apply_pending`]);
 //! * each valid `GlobalEstimate` goes to the merge policy (bootstrap, reset,
 //!   recovery after a fall), its centroids carried the same way;
-//! * each `ResetRequest` sets the pose (`SET_POSE`), re-initialises
-//!   (`OWN_HALF`, `GLOBAL`) or reports a fall (`FALLEN`).
+//! * each `ResetRequest` sets the pose (`SET_POSE` with one pose) or
+//!   spreads the particles over its candidates (`SET_POSE` with up to
+//!   `MAX_RESET_POSES`), re-initialises (`OWN_HALF`, `GLOBAL`) or reports a
+//!   fall (`FALLEN`).
 //!
 //! A local or global estimate and a reset also give a pose at once (with the
 //! newest odometry stamp and the input's origin). `pose_status::RESET` is
@@ -30,8 +32,8 @@ use rt_config::StartPrior;
 use shared_types::queue::BoundedQueue;
 use shared_types::stamp::{StampGate, StampVerdict};
 use shared_types::{
-    FusedPose, GlobalEstimate, LocalEstimate, Odometry, Pose2d, ResetRequest, odometry_status,
-    pose_status, reset_kind,
+    FusedPose, GlobalEstimate, LocalEstimate, MAX_RESET_POSES, Odometry, Pose2d, ResetRequest,
+    odometry_status, pose_status, reset_kind,
 };
 
 /// Odometry samples kept to carry estimates to "now" (1 s at 500 Hz).
@@ -80,6 +82,9 @@ shared_types::reject_reasons! {
         /// than [`PENDING`] of one kind were waiting (the odometry
         /// stalled); the newest are kept.
         PendingDropped,
+        /// A `SET_POSE` request whose `count` is 0 or more than
+        /// `MAX_RESET_POSES`.
+        ResetBadCount,
     }
 }
 
@@ -338,14 +343,24 @@ impl FusionNode {
     pub fn reset(&mut self, r: &ResetRequest) -> bool {
         match r.kind {
             reset_kind::SET_POSE => {
-                let pose = Pose::from(r.pose);
-                if !pose.is_finite() || !r.spread.iter().all(|s| s.is_finite() && *s >= 0.0) {
+                if r.count == 0 || r.count as usize > MAX_RESET_POSES {
+                    self.count(RejectReason::ResetBadCount);
+                    return false;
+                }
+                let mut poses = [Pose::IDENTITY; MAX_RESET_POSES];
+                for (p, q) in poses.iter_mut().zip(r.poses()) {
+                    *p = Pose::from(*q);
+                }
+                let poses = &poses[..r.poses().len()];
+                if !poses.iter().all(Pose::is_finite)
+                    || !r.spread.iter().all(|s| s.is_finite() && *s >= 0.0)
+                {
                     self.count(RejectReason::ResetInvalidPose);
                     return false;
                 }
                 let spread =
                     (r.spread != [0.0; 3]).then(|| (r.spread[0].max(r.spread[1]), r.spread[2]));
-                self.stage.set_pose(&pose, spread);
+                self.stage.set_candidates(poses, spread);
             }
             reset_kind::OWN_HALF => self.stage.reinitialize(StartPrior::OwnHalf),
             reset_kind::GLOBAL => self.stage.reinitialize(StartPrior::None),
@@ -472,9 +487,11 @@ mod tests {
             "reset_invalid_pose",
             "odometry_reinitialised",
             "pending_dropped",
+            "reset_bad_count",
         ];
         assert_eq!(RejectReason::ALL.map(RejectReason::name), names);
         assert_eq!(RejectReason::PendingDropped.code(), 11);
+        assert_eq!(RejectReason::ResetBadCount.code(), 12);
     }
 
     #[test]
@@ -500,6 +517,54 @@ mod tests {
     }
 
     #[test]
+    fn hostile_resets_are_rejected_and_counted_and_change_nothing() {
+        let mut s = FusionNode::new(&rt_config::Config::default(), Some(Pose::IDENTITY));
+        assert!(s.odometry(&odometry_at(0)));
+        let before = *s.out();
+        let good = Pose2d {
+            x: 1.0,
+            y: 1.0,
+            theta: 0.0,
+        };
+        let nan = Pose2d {
+            x: f64::NAN,
+            ..good
+        };
+        let mut none = ResetRequest::set_pose(good, [0.0; 3]);
+        none.count = 0;
+        let mut over = ResetRequest::candidates(&[good; 4], [0.0; 3]);
+        over.count = 5;
+        let bad_candidate = ResetRequest::candidates(&[good, nan], [0.0; 3]);
+        let bad_spread = ResetRequest::set_pose(good, [-1.0, 0.0, 0.0]);
+        let unknown = ResetRequest::of_kind(99);
+        for r in [none, over, bad_candidate, bad_spread, unknown] {
+            assert!(!s.reset(&r), "{r:?}");
+        }
+        assert_eq!(s.counters.get(RejectReason::ResetBadCount), 2);
+        assert_eq!(s.counters.get(RejectReason::ResetInvalidPose), 2);
+        assert_eq!(s.counters.get(RejectReason::ResetUnknownKind), 1);
+        assert!(s.odometry(&odometry_at(1)));
+        assert_eq!(s.out().resets, before.resets);
+        assert!(s.out().pose.x.abs() < 0.1);
+        // two candidates: taken, undecided
+        let two = ResetRequest::candidates(
+            &[
+                good,
+                Pose2d {
+                    x: 1.0,
+                    y: -1.0,
+                    theta: 0.0,
+                },
+            ],
+            [0.0; 3],
+        );
+        assert!(s.reset(&two));
+        assert!(s.out().status & pose_status::CANDIDATES != 0);
+        assert!(s.out().status & pose_status::RESET != 0);
+        assert_eq!(s.out().resets, before.resets + 1);
+    }
+
+    #[test]
     fn waiting_estimates_are_bounded_and_dropped_by_a_reset() {
         let mut s = FusionNode::new(&rt_config::Config::default(), Some(Pose::IDENTITY));
         assert!(s.odometry(&odometry_at(0)));
@@ -510,10 +575,7 @@ mod tests {
         assert_eq!(s.counters.get(RejectReason::PendingDropped), 2);
         // the oldest went: the first waiting one is the third estimate
         assert_eq!(s.pending_locals.as_slice()[0].header.stamp_ns, 30_000_000);
-        let mut place = ResetRequest {
-            kind: reset_kind::SET_POSE,
-            ..ResetRequest::default()
-        };
+        let mut place = ResetRequest::set_pose(Pose2d::default(), [0.0; 3]);
         place.header.stamp_ns = 1;
         assert!(s.reset(&place));
         assert_eq!(s.pending_locals.len(), 0);

@@ -1,15 +1,40 @@
 //! The merge stage (paper Fig. 2, "Merge Estimates"): the pose track (the
 //! particle filter, or Alg. 1's direct replacement), bootstrapping without
 //! an initial pose, the reset policy against the global verifier, resets
-//! from outside, and fall handling. The fusion process and the offline
-//! runner both drive this one struct.
+//! from outside (to one pose or to several candidates), and fall handling.
+//! The fusion process and the offline runner both drive this one struct.
+//!
+//! A reset to several candidate poses ([`FusionStage::set_candidates`], a
+//! penalty return to either sideline) is undecided until the particles of
+//! one candidate hold the weight (local estimates around the likeliest
+//! candidate confirm it) or a supported verifier centroid lies within
+//! [`CANDIDATE_GATE_M`] of a candidate (carried with the odometry): the
+//! pose is set to that centroid at once, without the merge policy's
+//! confirmation. Until then the prior is the candidates (the verifier picks
+//! the centroid nearest any of them: the mirror image of the true pose lies
+//! in the other half, far from all of them) and the output carries
+//! `pose_status::CANDIDATES`.
 
 use crate::merge::{Decision, MergePolicy};
 use crate::{Measurement, ParticleFilter};
 use claploc_geometry::{Pose, PoseMetric};
-use global_verifier::{GlobalResult, Prior};
+use global_verifier::{GlobalResult, Prior, nearest_to_candidates};
 use rt_config::{Config, MergeConfig, StartPrior};
-use shared_types::pose_status;
+use shared_types::{MAX_RESET_POSES, pose_status};
+
+/// How far (in the clustering metric, m; the heading counts
+/// `clap.heading_scale` m per rad) a verifier centroid may be from a
+/// candidate of a multi-pose reset to decide it.
+pub const CANDIDATE_GATE_M: f64 = 1.0;
+
+/// The candidates of a multi-pose reset, as given, and the odometry pose
+/// when they were given (they are carried from it).
+#[derive(Debug, Clone, Copy)]
+struct Candidates {
+    poses: [Pose; MAX_RESET_POSES],
+    count: usize,
+    odometry: Pose,
+}
 
 /// How the pose is kept between and across local estimates.
 enum Track {
@@ -40,7 +65,9 @@ pub struct StageOutput {
 pub struct FusionStage {
     track: Track,
     policy: MergePolicy,
+    metric: PoseMetric,
     merge: MergeConfig,
+    candidates: Option<Candidates>,
     start_prior: StartPrior,
     odometry_only_after: f64,
     last_odometry: Option<Pose>,
@@ -68,15 +95,15 @@ impl FusionStage {
         } else {
             Track::Direct(None)
         };
+        let metric = PoseMetric {
+            heading_scale: config.clap.heading_scale,
+        };
         let mut stage = Self {
             track,
-            policy: MergePolicy::new(
-                &config.merge,
-                PoseMetric {
-                    heading_scale: config.clap.heading_scale,
-                },
-            ),
+            policy: MergePolicy::new(&config.merge, metric),
+            metric,
             merge: config.merge.clone(),
+            candidates: None,
             start_prior: config.localize.start_prior,
             odometry_only_after: config.localize.odometry_only_after_s,
             last_odometry: None,
@@ -112,8 +139,35 @@ impl FusionStage {
         self.recovering
     }
 
+    /// Whether a reset to several candidates is not decided yet.
+    pub fn undecided(&self) -> bool {
+        match &self.track {
+            Track::Filter(f) => self.candidates.is_some() && f.modes() > 1,
+            Track::Direct(_) => self.candidates.is_some(),
+        }
+    }
+
+    /// The undecided candidates carried to the last odometry sample.
+    fn carried_candidates(&self) -> Option<([Pose; MAX_RESET_POSES], usize)> {
+        if !self.undecided() {
+            return None;
+        }
+        let c = self.candidates.as_ref()?;
+        let d = c
+            .odometry
+            .between(&self.last_odometry.unwrap_or(Pose::IDENTITY));
+        let mut out = [Pose::IDENTITY; MAX_RESET_POSES];
+        for (o, p) in out.iter_mut().zip(&c.poses[..c.count]) {
+            *o = p.compose(&d);
+        }
+        Some((out, c.count))
+    }
+
     /// The prior the verifier should choose its centroid with.
     pub fn prior(&self) -> Prior {
+        if let Some((poses, n)) = self.carried_candidates() {
+            return Prior::Candidates(poses, n);
+        }
         match (self.pose(), self.start_prior) {
             (Some(p), _) if self.recovering => Prior::Position(p),
             (Some(p), _) => Prior::Pose(p),
@@ -122,15 +176,19 @@ impl FusionStage {
         }
     }
 
+    fn reset_direct(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {
+        if let Track::Direct(p) = &mut self.track {
+            let (sp, sh) = spread.unwrap_or((0.15, 0.05));
+            *p = Some((
+                *pose,
+                [sp * sp, 0.0, 0.0, 0.0, sp * sp, 0.0, 0.0, 0.0, sh * sh],
+            ));
+        }
+    }
+
     fn reset_to(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {
         match &mut self.track {
-            Track::Direct(p) => {
-                let (sp, sh) = spread.unwrap_or((0.15, 0.05));
-                *p = Some((
-                    *pose,
-                    [sp * sp, 0.0, 0.0, 0.0, sp * sp, 0.0, 0.0, 0.0, sh * sh],
-                ));
-            }
+            Track::Direct(_) => self.reset_direct(pose, spread),
             Track::Filter(f) => f.reset(pose, spread),
         }
         self.policy.clear();
@@ -233,6 +291,10 @@ impl FusionStage {
         if used {
             self.local_support = m.support;
             self.last_local_t = t;
+            if let Track::Direct(_) = self.track {
+                // the estimate was found around the likeliest candidate
+                self.candidates = None;
+            }
         }
     }
 
@@ -241,6 +303,24 @@ impl FusionStage {
     /// pose at the answer's time. Bootstraps, recovers after a fall, or
     /// applies the merge policy; returns the decision taken.
     pub fn global(&mut self, g: &GlobalResult, prior_support: u32, odometry: &Pose) -> Decision {
+        if let Some((poses, n)) = self.carried_candidates() {
+            // the centroid nearest a candidate decides, once supported
+            let (k, d2) = nearest_to_candidates(&g.centroids, &poses[..n], &self.metric);
+            self.global_support = g.support[k];
+            if g.support[k] >= self.merge.min_support
+                && d2 <= CANDIDATE_GATE_M * CANDIDATE_GATE_M
+                && !self.fallen
+            {
+                let p = g.centroids[k];
+                self.reset_to(&p, None);
+                self.candidates = None;
+                self.recovering = false;
+                self.resets += 1;
+                return Decision::Reset(p);
+            }
+            return Decision::WeakGlobal;
+        }
+        self.candidates = None;
         self.global_support = g.chosen_support();
         let supported = g.chosen_support() >= self.merge.min_support;
         let Some(p) = self.pose() else {
@@ -274,10 +354,41 @@ impl FusionStage {
     /// `spread` (m, rad) or the configured reset spread. A placement starts over, the particles' random stream included
     /// ([`ParticleFilter::reseed`]).
     pub fn set_pose(&mut self, pose: &Pose, spread: Option<(f64, f64)>) {
-        if let Track::Filter(f) = &mut self.track {
-            f.reseed();
+        self.set_candidates(core::slice::from_ref(pose), spread);
+    }
+
+    /// Sets the pose to one of several candidates (a penalty return: the
+    /// sideline on either side; the first [`MAX_RESET_POSES`]): the
+    /// particles are spread evenly over them, each with `spread` (m, rad)
+    /// or the configured reset spread, and the stage is undecided until the
+    /// local estimates or the verifier pick one (module doc). One candidate
+    /// is [`Self::set_pose`]; an empty list changes nothing.
+    pub fn set_candidates(&mut self, poses: &[Pose], spread: Option<(f64, f64)>) {
+        let n = poses.len().min(MAX_RESET_POSES);
+        if n == 0 {
+            return;
         }
-        self.reset_to(pose, spread);
+        match &mut self.track {
+            Track::Filter(f) => {
+                f.reseed();
+                f.reset_to_candidates(&poses[..n], spread);
+            }
+            Track::Direct(_) => {}
+        }
+        if let Track::Direct(_) = self.track {
+            self.reset_direct(&poses[0], spread);
+        }
+        self.policy.clear();
+        self.offset = [0.0; 3];
+        self.candidates = (n > 1).then(|| {
+            let mut c = Candidates {
+                poses: [Pose::IDENTITY; MAX_RESET_POSES],
+                count: n,
+                odometry: self.last_odometry.unwrap_or(Pose::IDENTITY),
+            };
+            c.poses[..n].copy_from_slice(&poses[..n]);
+            c
+        });
         self.recovering = false;
         self.resets += 1;
     }
@@ -289,6 +400,7 @@ impl FusionStage {
             Track::Direct(p) => *p = None,
             Track::Filter(f) => f.uninitialize(),
         }
+        self.candidates = None;
         self.start_prior = start_prior;
         self.recovering = false;
         self.policy.clear();
@@ -315,6 +427,9 @@ impl FusionStage {
         }
         if self.recovering || self.fallen {
             status |= pose_status::FALLEN;
+        }
+        if self.undecided() {
+            status |= pose_status::CANDIDATES;
         }
         StageOutput {
             pose,
@@ -512,6 +627,78 @@ mod tests {
         s.reinitialize(StartPrior::OwnHalf);
         assert!(s.pose().is_none());
         assert_eq!(s.prior(), Prior::OwnHalf);
+    }
+
+    fn sidelines() -> [Pose; 2] {
+        let h = core::f64::consts::FRAC_PI_2;
+        [Pose::new(-3.0, 3.0, -h), Pose::new(-3.0, -3.0, h)]
+    }
+
+    #[test]
+    fn candidates_are_decided_by_the_centroid_near_one_never_by_the_mirror() {
+        let cfg = Config::default();
+        let mut s = FusionStage::new(&cfg, Some(Pose::new(2.0, 0.0, 0.0)));
+        let odo0 = Pose::new(5.0, 5.0, 1.0);
+        s.odometry(0.0, &odo0, false);
+        let c = sidelines();
+        s.set_candidates(&c, None);
+        assert!(s.undecided());
+        let o = s.output();
+        assert!(o.status & pose_status::CANDIDATES != 0 && o.status & pose_status::LOCALIZED != 0);
+        assert_eq!(o.resets, 1);
+        // the robot walks 0.5 m into the field from the second candidate
+        let step = Pose::new(0.5, 0.0, 0.0);
+        let odo = odo0.compose(&step);
+        s.odometry(1.0, &odo, false);
+        let truth = c[1].compose(&step);
+        let Prior::Candidates(p, 2) = s.prior() else {
+            panic!("{:?}", s.prior())
+        };
+        assert!(p[1].distance(&truth) < 1e-9);
+        // the verifier's centroids: the truth and its mirror image; with
+        // the likeliest candidate (the first) as a pose prior the mirror
+        // would be nearer
+        let g = GlobalResult {
+            centroids: [truth.mirrored(), truth],
+            support: [200, 200],
+            chosen: 0,
+            pooled: 500,
+        };
+        let metric = PoseMetric {
+            heading_scale: cfg.clap.heading_scale,
+        };
+        assert!(metric.distance_sq(&truth.mirrored(), &c[0]) < metric.distance_sq(&truth, &c[0]));
+        // too little support: undecided
+        let weak = GlobalResult {
+            support: [200, 3],
+            ..g
+        };
+        assert_eq!(s.global(&weak, 0, &odo), Decision::WeakGlobal);
+        assert!(s.undecided());
+        assert_eq!(s.global(&g, 0, &odo), Decision::Reset(truth));
+        assert!(!s.undecided());
+        assert!(s.pose().unwrap().distance(&truth) < 0.3);
+        let o = s.output();
+        assert!(o.status & pose_status::CANDIDATES == 0);
+        assert_eq!(o.resets, 2);
+        assert!(matches!(s.prior(), Prior::Pose(_)));
+    }
+
+    #[test]
+    fn candidates_far_from_every_centroid_stay_undecided() {
+        let cfg = Config::default();
+        let mut s = FusionStage::new(&cfg, None);
+        s.odometry(0.0, &Pose::IDENTITY, false);
+        s.set_candidates(&sidelines(), None);
+        let elsewhere = Pose::new(2.0, 0.5, 0.3);
+        assert_eq!(
+            s.global(&global_at(elsewhere, 300), 0, &Pose::IDENTITY),
+            Decision::WeakGlobal
+        );
+        assert!(s.undecided());
+        // a placement ends it
+        s.set_pose(&elsewhere, None);
+        assert!(!s.undecided());
     }
 
     #[test]

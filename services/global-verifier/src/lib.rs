@@ -48,6 +48,41 @@ pub enum Prior {
     Position(Pose),
     /// Nothing: centroid 0 is reported, the choice is arbitrary.
     None,
+    /// The robot is at one of these poses (a reset to several candidates,
+    /// as a penalty return to either sideline; the first `.1` valid, at
+    /// least one): the centroid nearest any of them.
+    Candidates([Pose; shared_types::MAX_RESET_POSES], usize),
+}
+
+impl Prior {
+    /// The candidates' prior of `poses` (at most
+    /// [`shared_types::MAX_RESET_POSES`] are kept; none gives [`Prior::None`]).
+    pub fn candidates(poses: &[Pose]) -> Prior {
+        let n = poses.len().min(shared_types::MAX_RESET_POSES);
+        if n == 0 {
+            return Prior::None;
+        }
+        let mut c = [Pose::IDENTITY; shared_types::MAX_RESET_POSES];
+        c[..n].copy_from_slice(&poses[..n]);
+        Prior::Candidates(c, n)
+    }
+}
+
+/// Of the two centroids, the one nearest any of `candidates` under
+/// `metric`, and its squared distance to that candidate.
+pub fn nearest_to_candidates(
+    centroids: &[Pose; 2],
+    candidates: &[Pose],
+    metric: &PoseMetric,
+) -> (usize, f64) {
+    let near = |c: &Pose| {
+        candidates
+            .iter()
+            .map(|p| metric.distance_sq(c, p))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (d0, d1) = (near(&centroids[0]), near(&centroids[1]));
+    if d1 < d0 { (1, d1) } else { (0, d0) }
 }
 
 /// The verifier's answer.
@@ -275,6 +310,9 @@ impl KMeansVerifier {
             }
             Prior::Position(p) => (c[1].distance(&p) < c[0].distance(&p)) as usize,
             Prior::None => 0,
+            Prior::Candidates(poses, n) => {
+                nearest_to_candidates(&c, &poses[..n.min(poses.len())], &self.metric).0
+            }
         };
         Some(GlobalResult {
             centroids: c,

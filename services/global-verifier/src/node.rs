@@ -21,6 +21,12 @@
 //! carried with the odometry, as the prior, and verifies every new frame
 //! until fusion is localized again.
 //!
+//! A `SET_POSE` reset to several candidate poses (a penalty return: the
+//! sideline on either side) makes the candidates, carried with the
+//! odometry, the prior (the centroid nearest any of them), and every new
+//! frame is verified, until fusion reports a pose after that reset without
+//! `pose_status::CANDIDATES` (it decided).
+//!
 //! A `GlobalEstimate` (valid 0 with too few hypotheses) is stamped with the
 //! odometry time the pool was carried to and carries the prior's support.
 //! Rejections are counted by [`RejectReason`] ([`VerifierNode::counters`]).
@@ -30,9 +36,22 @@ use claploc_geometry::Pose;
 use rt_config::{Config, ConfigError, StartPrior};
 use shared_types::stamp::StampGate;
 use shared_types::{
-    FusedPose, GlobalEstimate, Hypotheses, LocalEstimate, MAX_HYPOTHESES, Odometry, Pose2d,
-    ResetRequest, odometry_status, pose_status, reset_kind,
+    FusedPose, GlobalEstimate, Hypotheses, LocalEstimate, MAX_HYPOTHESES, MAX_RESET_POSES,
+    Odometry, Pose2d, ResetRequest, odometry_status, pose_status, reset_kind,
 };
+
+/// The candidate poses of a multi-pose reset while fusion has not decided.
+#[derive(Debug, Clone, Copy)]
+struct Candidates {
+    poses: [Pose; MAX_RESET_POSES],
+    count: usize,
+    /// The odometry pose when the reset came (the candidates are carried
+    /// from it).
+    odometry: Pose,
+    /// `FusedPose::resets` seen before the reset: a later pose without
+    /// `CANDIDATES` is fusion's decision.
+    resets_before: u32,
+}
 
 /// Frames in a row going back in time before their source counts as restarted.
 const RESYNC_AFTER_FRAMES: u32 = 10;
@@ -87,6 +106,7 @@ pub struct VerifierNode {
     next_due_ns: Option<u64>,
     /// A frame was pooled since the last run.
     pooled_frame: bool,
+    candidates: Option<Candidates>,
     out: GlobalEstimate,
     counters: RejectCounters,
 }
@@ -108,6 +128,7 @@ impl VerifierNode {
             period_ns: (1e9 / config.verifier.rate_hz).round() as u64,
             next_due_ns: None,
             pooled_frame: false,
+            candidates: None,
             out: GlobalEstimate::default(),
             counters: RejectCounters::default(),
         })
@@ -137,7 +158,12 @@ impl VerifierNode {
             (Some(_), None) => true,
             (None, _) => false,
         };
-        scheduled || (self.pooled_frame && (self.fallen || self.fusion_came_back() || self.lost()))
+        scheduled
+            || (self.pooled_frame
+                && (self.fallen
+                    || self.fusion_came_back()
+                    || self.lost()
+                    || self.candidates.is_some()))
     }
 
     /// One odometry sample.
@@ -170,6 +196,13 @@ impl VerifierNode {
         }
         self.fallen = fallen;
         self.fused = Some(*f);
+        if let Some(c) = self.candidates
+            && f.resets > c.resets_before
+            && f.status & pose_status::CANDIDATES == 0
+        {
+            // fusion decided (a local estimate or a verifier answer)
+            self.candidates = None;
+        }
         if f.status & pose_status::NOT_LOCALIZED == 0
             && let Some((_, odometry)) = self.odometry
         {
@@ -197,15 +230,33 @@ impl VerifierNode {
         match r.kind {
             // the robot was placed (picked up and put down): the pooled
             // hypotheses, carried by odometry, are from where it was
-            reset_kind::SET_POSE => self.verifier.clear(),
+            reset_kind::SET_POSE => {
+                self.verifier.clear();
+                self.candidates = None;
+                let poses = r.poses();
+                if poses.len() > 1 && poses.iter().all(|p| Pose::from(*p).is_finite()) {
+                    let mut c = Candidates {
+                        poses: [Pose::IDENTITY; MAX_RESET_POSES],
+                        count: poses.len(),
+                        odometry: self.odometry.map_or(Pose::IDENTITY, |(_, p)| p),
+                        resets_before: self.fused.map_or(0, |f| f.resets),
+                    };
+                    for (d, s) in c.poses.iter_mut().zip(poses) {
+                        *d = Pose::from(*s);
+                    }
+                    self.candidates = Some(c);
+                }
+            }
             // fusion forgets its pose on purpose: so does the verifier
             reset_kind::OWN_HALF => {
                 self.start_prior = StartPrior::OwnHalf;
                 self.remembered = None;
+                self.candidates = None;
             }
             reset_kind::GLOBAL => {
                 self.start_prior = StartPrior::None;
                 self.remembered = None;
+                self.candidates = None;
             }
             _ => {}
         }
@@ -227,6 +278,17 @@ impl VerifierNode {
             .fused
             .filter(|f| f.status & pose_status::NOT_LOCALIZED == 0)
             .map(|f| Pose::from(f.pose));
+        if let Some(c) = &self.candidates {
+            let d = match self.odometry {
+                Some((_, now)) => c.odometry.between(&now),
+                None => Pose::IDENTITY,
+            };
+            let mut carried = [Pose::IDENTITY; MAX_RESET_POSES];
+            for (d_, p) in carried.iter_mut().zip(&c.poses[..c.count]) {
+                *d_ = p.compose(&d);
+            }
+            return (localized, Prior::Candidates(carried, c.count));
+        }
         let prior = match localized {
             Some(p) if self.fallen => Prior::Position(p),
             Some(p) => Prior::Pose(p),
@@ -301,5 +363,80 @@ impl VerifierNode {
             self.out.prior_support = localized.map_or(0, |p| self.verifier.support_near(&p));
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn odometry(stamp_ns: u64, x: f64) -> Odometry {
+        let mut o = Odometry {
+            planar: Pose2d {
+                x,
+                y: 0.0,
+                theta: 0.0,
+            },
+            status: odometry_status::VALID,
+            ..Odometry::default()
+        };
+        o.header.stamp_ns = stamp_ns;
+        o
+    }
+
+    fn fused(pose: Pose, status: u32, resets: u32) -> FusedPose {
+        FusedPose {
+            pose: Pose2d::from(pose),
+            status,
+            resets,
+            ..FusedPose::default()
+        }
+    }
+
+    #[test]
+    fn candidates_are_the_prior_carried_with_the_odometry_until_fusion_decides() {
+        let mut n = VerifierNode::new(&Config::default()).unwrap();
+        let h = core::f64::consts::FRAC_PI_2;
+        let c = [Pose::new(-3.0, 3.0, -h), Pose::new(-3.0, -3.0, h)];
+        n.odometry_sample(&odometry(1, 0.0));
+        n.pose_sample(&fused(Pose::new(1.0, 1.0, 0.0), pose_status::LOCALIZED, 4));
+        let r = ResetRequest::candidates(&[Pose2d::from(c[0]), Pose2d::from(c[1])], [0.0; 3]);
+        n.reset_request(&r);
+        // the robot walks 0.4 m (odometry x): the candidates go with it
+        n.odometry_sample(&odometry(2, 0.4));
+        let Prior::Candidates(p, 2) = n.prior().1 else {
+            panic!("{:?}", n.prior().1)
+        };
+        assert!(p[1].distance(&c[1].compose(&Pose::new(0.4, 0.0, 0.0))) < 1e-9);
+        // fusion's answer to the reset, still undecided: the candidates stay
+        let undecided = pose_status::LOCALIZED | pose_status::CANDIDATES | pose_status::RESET;
+        n.pose_sample(&fused(c[0], undecided, 5));
+        assert!(matches!(n.prior().1, Prior::Candidates(_, 2)));
+        // a frame while undecided is verified at once
+        n.verify();
+        let mut frame = Hypotheses::empty();
+        frame.header.stamp_ns = 3;
+        assert!(n.frame(&frame));
+        assert!(n.due());
+        // fusion decided: the pose is the prior again
+        n.pose_sample(&fused(c[1], pose_status::LOCALIZED, 6));
+        assert!(matches!(n.prior().1, Prior::Pose(_)));
+    }
+
+    #[test]
+    fn one_pose_or_a_bad_candidate_sets_no_candidates() {
+        let mut n = VerifierNode::new(&Config::default()).unwrap();
+        n.reset_request(&ResetRequest::set_pose(Pose2d::default(), [0.0; 3]));
+        assert!(n.candidates.is_none());
+        let nan = Pose2d {
+            x: f64::NAN,
+            y: 0.0,
+            theta: 0.0,
+        };
+        n.reset_request(&ResetRequest::candidates(
+            &[Pose2d::default(), nan],
+            [0.0; 3],
+        ));
+        assert!(n.candidates.is_none());
     }
 }

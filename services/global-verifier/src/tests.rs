@@ -206,3 +206,18 @@ fn reason_codes_and_names_are_the_published_ones() {
     ];
     assert_eq!(RejectReason::ALL.map(RejectReason::name), names);
 }
+
+#[test]
+fn the_candidates_prior_picks_the_centroid_near_a_candidate() {
+    let metric = PoseMetric { heading_scale: 1.5 };
+    let h = core::f64::consts::FRAC_PI_2;
+    let c = [Pose::new(-3.0, 3.0, -h), Pose::new(-3.0, -3.0, h)];
+    let truth = Pose::new(-2.9, -2.8, h + 0.1);
+    for centroids in [[truth, truth.mirrored()], [truth.mirrored(), truth]] {
+        let (k, d2) = nearest_to_candidates(&centroids, &c, &metric);
+        assert_eq!(centroids[k], truth);
+        assert!(d2 < 0.1);
+    }
+    assert!(matches!(Prior::candidates(&[]), Prior::None));
+    assert!(matches!(Prior::candidates(&c), Prior::Candidates(_, 2)));
+}

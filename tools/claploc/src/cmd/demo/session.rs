@@ -12,7 +12,7 @@ use claploc_runtime::{Runtime, admin, shutdown, topics};
 use iceoryx2::service::port_factory::PortFactory as _;
 use rt_config::Config;
 use scenario::TimedPose;
-use shared_types::{FusedPose, Pose2d, ResetRequest, reset_kind};
+use shared_types::{FusedPose, Pose2d, ResetRequest};
 use std::time::Instant;
 
 #[allow(clippy::too_many_arguments)]
@@ -77,15 +77,12 @@ pub(super) fn demo(
         }
         print!("{}", attach_help(prefix));
         if let Some(p) = source.initial_pose {
-            let mut r = ResetRequest {
-                kind: reset_kind::SET_POSE,
-                pose: Pose2d {
-                    x: p.x,
-                    y: p.y,
-                    theta: p.theta,
-                },
-                ..ResetRequest::default()
+            let pose = Pose2d {
+                x: p.x,
+                y: p.y,
+                theta: p.theta,
             };
+            let mut r = ResetRequest::set_pose(pose, [0.0; 3]);
             r.header.stamp_ns = 0;
             // fusion answers a reset with a pose at once; until it has (its
             // reset reader may not be connected yet: the verifier also listens

@@ -9,7 +9,7 @@ use crate::cmd::demo::feed::{Feed, Published};
 use claploc_runtime::{Runtime, Subscriber, shutdown, topics};
 use claploc_sim::{SimOptions, Simulator};
 use rt_config::Config;
-use shared_types::{Health, Pose2d, ResetRequest, reset_kind};
+use shared_types::{Health, Pose2d, ResetRequest};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
@@ -180,14 +180,13 @@ fn make_robot(rt: &Runtime, o: &Options) -> Result<(Robot, Option<ResetRequest>)
         ..SimOptions::default()
     };
     let sim = Simulator::new(opts).map_err(|e| format!("--inject: {e}"))?;
-    let reset = sim.header().initial_pose.map(|p| ResetRequest {
-        kind: reset_kind::SET_POSE,
-        pose: Pose2d {
+    let reset = sim.header().initial_pose.map(|p| {
+        let pose = Pose2d {
             x: p.x,
             y: p.y,
             theta: p.theta,
-        },
-        ..ResetRequest::default()
+        };
+        ResetRequest::set_pose(pose, [0.0; 3])
     });
     let feed = Feed::new(rt).map_err(|e| e.to_string())?;
     Ok((Robot { sim, feed }, reset))

@@ -8,7 +8,7 @@ use claploc_runtime::{Message, Publisher, Runtime, RuntimeError, Subscriber, shu
 use claploc_trace::{Payload, ServiceEntry, Trace, decode, restamp};
 use shared_types::{
     FusedPose, ImuSample, LandmarkFrame, LegKinematics, Pose2d, ResetRequest, Stamped, TruthPose,
-    names, pose_status, reset_kind,
+    names, pose_status,
 };
 use std::time::{Duration, Instant};
 
@@ -268,11 +268,7 @@ impl Replayer {
     ) -> (u64, u64, bool) {
         let (mut sent, mut failed) = (0u64, 0u64);
         if let Some((_, pose, stamp, publisher)) = &self.placement {
-            let mut r = ResetRequest {
-                kind: reset_kind::SET_POSE,
-                pose: *pose,
-                ..ResetRequest::default()
-            };
+            let mut r = ResetRequest::set_pose(*pose, [0.0; 3]);
             r.header.stamp_ns = *stamp;
             restamp(&mut r.header, k, self.stamp_period_ns);
             r.header.origin_ns = claploc_runtime::monotonic_ns();
