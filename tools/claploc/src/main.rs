@@ -36,6 +36,9 @@ enum Command {
     /// Measure latencies: every hop of a running stack (`--inject`: with a
     /// simulated robot; `--raw`: the iceoryx2 transport between two processes).
     Probe(cmd::probe::Args),
+    /// Send one reset to running services (place the robot, candidate
+    /// poses, own half, global, fallen) and wait for the fused pose to show it.
+    Reset(cmd::reset::Args),
     /// Record, replay, inspect and convert traces of the shared-memory traffic.
     Trace(cmd::trace::Args),
     /// Loop a trace's replay into the services and report what degrades.
@@ -88,6 +91,7 @@ fn main() -> ExitCode {
         Command::Experiment(a) => cmd::experiment::run(a).map_err(Into::into),
         Command::Inekf(a) => cmd::inekf::run(a).map_err(Into::into),
         Command::Probe(a) => cmd::probe::run(a),
+        Command::Reset(a) => cmd::reset::run(a),
         Command::Trace(a) => cmd::trace::run(a),
         Command::Soak(a) => cmd::soak::run(a),
         Command::Run(a) => cmd::run::run(a),

@@ -54,7 +54,7 @@ fn attaching_commands_refuse_a_prefix_where_nothing_runs() {
     let prefix = format!("claploc_attach_none_{}_", std::process::id());
     let recorded = p("recorded.cltrace");
     let trace = p("s.cltrace");
-    let cases: [(&str, Vec<&str>); 4] = [
+    let cases: [(&str, Vec<&str>); 5] = [
         (
             "claploc trace record",
             vec![
@@ -88,6 +88,17 @@ fn attaching_commands_refuse_a_prefix_where_nothing_runs() {
         (
             "claploc probe",
             vec!["probe", "--duration", "30", "--prefix", &prefix],
+        ),
+        (
+            "claploc reset",
+            vec![
+                "reset",
+                "--own-half",
+                "--timeout",
+                "30",
+                "--prefix",
+                &prefix,
+            ],
         ),
     ];
     for (command, args) in &cases {

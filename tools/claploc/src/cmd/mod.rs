@@ -7,6 +7,7 @@ pub mod experiment;
 pub mod inekf;
 pub mod localize;
 pub mod probe;
+pub mod reset;
 pub mod run;
 pub mod sim;
 pub mod soak;
