@@ -12,6 +12,7 @@ mod clap;
 mod error;
 mod field;
 mod fusion;
+mod gamecontroller;
 mod inekf;
 mod intake;
 mod localize;
@@ -27,6 +28,7 @@ pub use baselines::{AmclConfig, IlmConfig};
 pub use error::{ConfigError, Validator};
 pub use field::{FieldConfig, FieldDimensions, LandmarkMap, MapLandmark};
 pub use fusion::FusionConfig;
+pub use gamecontroller::{GameControllerConfig, GameControllerProtocol};
 pub use inekf::InekfConfig;
 pub use intake::{CameraMount, Cidr, IntakeConfig, KeepOrder};
 pub use localize::{LocalizeConfig, StartPrior};
@@ -62,6 +64,8 @@ pub struct Config {
     pub intake: IntakeConfig,
     /// `[runtime]`: the real-time service processes (prefix, health, pinning).
     pub runtime: RuntimeConfig,
+    /// `[gamecontroller]`: the GameController listener.
+    pub gamecontroller: GameControllerConfig,
 }
 
 impl Config {
@@ -118,6 +122,7 @@ impl Config {
         self.ilm.validate(&mut v);
         self.intake.validate(&mut v);
         self.runtime.validate(&mut v);
+        self.gamecontroller.validate(&mut v);
         v.check(
             self.merge.delta_c <= 4.0 * self.clap.delta_t,
             "merge.delta_c",
