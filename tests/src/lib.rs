@@ -202,3 +202,142 @@ pub fn workspace_binary(name: &str) -> PathBuf {
         .expect("test binary lives in target/<profile>/deps");
     profile_dir.join(name)
 }
+
+/// Processes a test started, stopped with SIGTERM by [`Processes::stop`]
+/// (each must exit 0) or killed on drop.
+#[derive(Default)]
+pub struct Processes {
+    children: Vec<(String, Child)>,
+}
+
+impl Processes {
+    /// Starts the service binary `claploc-<service> --prefix P`.
+    pub fn service(&mut self, service: &str, prefix: &str) {
+        let bin = workspace_binary(&format!("claploc-{service}"));
+        assert!(
+            bin.exists(),
+            "{} is missing: build the workspace's binaries first (`cargo test --workspace` does)",
+            bin.display()
+        );
+        let mut cmd = Command::new(bin);
+        cmd.args(["--prefix", prefix]);
+        self.spawn(service, cmd);
+    }
+
+    /// Starts `cmd` (stdout to null, stderr inherited) as `name`.
+    pub fn spawn(&mut self, name: &str, mut cmd: Command) {
+        let child = cmd
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        self.children.push((name.to_string(), child));
+    }
+
+    /// SIGTERM to `name`, then its exit status must be 0.
+    pub fn stop_one(&mut self, name: &str) {
+        let i = self
+            .children
+            .iter()
+            .position(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no process {name}"));
+        let (name, child) = self.children.remove(i);
+        stop_child(&name, child);
+    }
+
+    /// SIGTERM to all, in start order; each must exit 0.
+    pub fn stop(mut self) {
+        for (name, child) in std::mem::take(&mut self.children) {
+            stop_child(&name, child);
+        }
+    }
+
+    /// The processes that exited already.
+    pub fn exited(&mut self) -> Vec<String> {
+        self.children
+            .iter_mut()
+            .filter_map(|(n, c)| c.try_wait().ok().flatten().map(|s| format!("{n}: {s}")))
+            .collect()
+    }
+}
+
+fn stop_child(name: &str, mut child: Child) {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let deadline = Instant::now() + ANSWER_TIMEOUT;
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("try_wait") {
+            break s;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("{name} did not exit after SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert_eq!(status.code(), Some(0), "{name} exited with {status}");
+}
+
+impl Drop for Processes {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// `claploc` of this build, without `$CARGO` (started by cargo it would
+/// build the services).
+pub fn claploc_command() -> Command {
+    let mut cmd = Command::new(workspace_binary("claploc"));
+    cmd.env_remove("CARGO");
+    cmd
+}
+
+/// Odometry of a robot standing still at 500 Hz under `prefix`, from a
+/// thread of its own until the returned guard is dropped.
+pub struct StandingOdometry {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl StandingOdometry {
+    /// Starts publishing.
+    pub fn start(prefix: &str) -> Self {
+        use std::sync::atomic::AtomicBool;
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let prefix = prefix.to_string();
+        let thread = std::thread::spawn(move || {
+            let rt = claploc_runtime::Runtime::with_prefix("robot", &prefix).unwrap();
+            let odometry = rt.publisher(&claploc_runtime::topics::ODOMETRY).unwrap();
+            let mut k = 1u64;
+            while !flag.load(Ordering::Relaxed) {
+                let mut o = shared_types::Odometry {
+                    status: shared_types::odometry_status::VALID,
+                    ..shared_types::Odometry::default()
+                };
+                o.orientation[0] = 1.0;
+                o.header.stamp_ns = k * 2_000_000;
+                odometry.publish(&o).unwrap();
+                k += 1;
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        });
+        Self {
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for StandingOdometry {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}

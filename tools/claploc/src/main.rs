@@ -36,6 +36,9 @@ enum Command {
     /// Measure latencies: every hop of a running stack (`--inject`: with a
     /// simulated robot; `--raw`: the iceoryx2 transport between two processes).
     Probe(cmd::probe::Args),
+    /// Listen to the GameController and send the resets the game asks for
+    /// (own half, penalty return, kickoff) to running services.
+    Gamecontroller(cmd::gamecontroller::Args),
     /// Send one reset to running services (place the robot, candidate
     /// poses, own half, global, fallen) and wait for the fused pose to show it.
     Reset(cmd::reset::Args),
@@ -92,6 +95,7 @@ fn main() -> ExitCode {
         Command::Inekf(a) => cmd::inekf::run(a).map_err(Into::into),
         Command::Probe(a) => cmd::probe::run(a),
         Command::Reset(a) => cmd::reset::run(a),
+        Command::Gamecontroller(a) => cmd::gamecontroller::run(a),
         Command::Trace(a) => cmd::trace::run(a),
         Command::Soak(a) => cmd::soak::run(a),
         Command::Run(a) => cmd::run::run(a),

@@ -4,6 +4,7 @@ pub mod attach;
 pub mod demo;
 pub mod eval;
 pub mod experiment;
+pub mod gamecontroller;
 pub mod inekf;
 pub mod localize;
 pub mod probe;

@@ -1,0 +1,257 @@
+//! A game scripted over real UDP: `claploc gamecontroller` (its own
+//! process) reads GameController packets built here byte by byte from the
+//! Humanoid League's `HlRoboCupGameControlData` (version 12), and the real
+//! fusion and global-verifier processes, fed with odometry by this test,
+//! take the resets it sends: INITIAL, READY, SET (the kickoff pose),
+//! PLAYING, a penalty and its return (both sidelines), half time and the
+//! second half's INITIAL. Hostile packets in between (short, long, wrong
+//! version, wrong team, a duplicate) produce no reset and are counted in
+//! the listener's health by reason.
+
+use claploc_integration_tests::{Processes, StandingOdometry, TestPrefix, claploc_command};
+use claploc_runtime::{Runtime, Subscriber, topics};
+use shared_types::{FusedPose, Health, ResetRequest, pose_status, reset_kind};
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+/// A bound against hanging, not a timing assertion.
+const WAIT: Duration = Duration::from_secs(20);
+const TEAM: u8 = 23;
+const OTHER: u8 = 7;
+const PLAYER: u8 = 3;
+
+const INITIAL: u8 = 0;
+const READY: u8 = 1;
+const SET: u8 = 2;
+const PLAYING: u8 = 3;
+const FINISHED: u8 = 4;
+/// HL_PHYSICAL_CONTACT (pushing).
+const PUSHING: u8 = 31;
+
+/// `HlRoboCupGameControlData` (RoboCupGameControlData.h of the Humanoid
+/// League's GameController), little endian, 688 bytes.
+fn packet(number: u8, state: u8, first_half: bool, penalty: u8, teams: [u8; 2]) -> Vec<u8> {
+    let mut b = Vec::with_capacity(688);
+    b.extend_from_slice(b"RGme"); // header[4]
+    b.extend_from_slice(&12u16.to_le_bytes()); // version
+    b.push(number); // packetNumber
+    b.push(4); // playersPerTeam
+    b.push(0); // gameType: GAME_KID_SIZE
+    b.push(state); // state
+    b.push(first_half as u8); // firstHalf
+    b.push(TEAM); // kickOffTeam
+    b.push(0); // secondaryState: STATE2_NORMAL
+    b.extend_from_slice(&[0; 4]); // secondaryStateInfo[4]
+    b.push(0); // dropInTeam
+    b.extend_from_slice(&u16::MAX.to_le_bytes()); // dropInTime
+    b.extend_from_slice(&600u16.to_le_bytes()); // secsRemaining
+    b.extend_from_slice(&0u16.to_le_bytes()); // secondaryTime
+    for team in teams {
+        // HlTeamInfo: teamNumber, fieldPlayerColour, score, penaltyShot
+        b.extend_from_slice(&[team, 0, 0, 0]);
+        b.extend_from_slice(&0u16.to_le_bytes()); // singleShots
+        b.push(0); // coachSequence
+        b.extend_from_slice(&[0; 253]); // coachMessage[SPL_COACH_MESSAGE_SIZE]
+        b.extend_from_slice(&[0; 6]); // coach: HlRobotInfo
+        for p in 1..=11u8 {
+            // HlRobotInfo: penalty, secsTillUnpenalised, numberOfWarnings,
+            // yellowCardCount, redCardCount, goalKeeper
+            let pen = if team == TEAM && p == PLAYER {
+                penalty
+            } else {
+                0
+            };
+            b.extend_from_slice(&[pen, 0, 0, 0, 0, 0]);
+        }
+    }
+    assert_eq!(b.len(), 688);
+    b
+}
+
+fn free_port() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// The next reset on the topic (a bound against hanging).
+fn next_reset(sub: &Subscriber<ResetRequest>, processes: &mut Processes) -> ResetRequest {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        let mut got = None;
+        sub.drain(|r| {
+            if got.is_none() {
+                got = Some(*r)
+            }
+        })
+        .unwrap();
+        if let Some(r) = got {
+            return r;
+        }
+        let gone = processes.exited();
+        assert!(gone.is_empty(), "exited: {gone:?}");
+        assert!(Instant::now() < deadline, "no reset came");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Fusion's answer to `r` (the pose carrying its origin).
+fn answer(poses: &Subscriber<FusedPose>, r: &ResetRequest) -> FusedPose {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        let mut got = None;
+        poses
+            .drain(|p| {
+                if p.header.origin_ns == r.header.origin_ns {
+                    got = Some(*p)
+                }
+            })
+            .unwrap();
+        if let Some(p) = got {
+            return p;
+        }
+        assert!(Instant::now() < deadline, "fusion did not answer {r:?}");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn a_scripted_game_drives_the_resets_of_the_running_services() {
+    let prefix = TestPrefix::new("gamecontroller");
+    let p = prefix.as_str().to_string();
+    let dir = std::env::temp_dir().join(format!("claploc-gc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = free_port();
+    let config = dir.join("match.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[field]\npreset = \"kid-size\"\n\n[gamecontroller]\nbind = \"127.0.0.1:{port}\"\n\
+             allow = [\"127.0.0.1/32\"]\nteam = {TEAM}\nplayer = {PLAYER}\n\
+             kickoff_pose = [-0.5, 0.0, 0.0]\n"
+        ),
+    )
+    .unwrap();
+    {
+        let mut processes = Processes::default();
+        processes.service("global-verifier", &p);
+        processes.service("fusion", &p);
+        let odometry = StandingOdometry::start(&p);
+        let rt = Runtime::with_prefix("gc-test", &p).unwrap();
+        let resets = rt.subscriber(&topics::RESET).unwrap();
+        let poses = rt.subscriber(&topics::POSE).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        let mut cmd = claploc_command();
+        cmd.args(["gamecontroller", "--prefix", &p, "--config"])
+            .arg(&config);
+        processes.spawn("gamecontroller", cmd);
+        // the listener is up once it reports its health
+        let deadline = Instant::now() + WAIT;
+        loop {
+            let mut up = false;
+            health
+                .drain(|h| up |= h.service_name() == "gamecontroller")
+                .unwrap();
+            if up {
+                break;
+            }
+            let gone = processes.exited();
+            assert!(gone.is_empty(), "exited: {gone:?}");
+            assert!(Instant::now() < deadline, "the listener did not start");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let gc = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let send = |b: &[u8]| {
+            gc.send_to(b, ("127.0.0.1", port)).unwrap();
+        };
+        let ours = [TEAM, OTHER];
+
+        // INITIAL: own half
+        send(&packet(0, INITIAL, true, 0, ours));
+        let r = next_reset(&resets, &mut processes);
+        assert_eq!(r.kind, reset_kind::OWN_HALF);
+        assert!(answer(&poses, &r).status & pose_status::NOT_LOCALIZED != 0);
+        send(&packet(1, INITIAL, true, 0, ours));
+        // hostile packets: none gives a reset
+        let good = packet(2, READY, true, 0, ours);
+        send(&good[..100]); // short
+        let mut long = good.clone();
+        long.push(0);
+        send(&long); // long
+        let mut version = good.clone();
+        version[4] = 11;
+        send(&version); // wrong version
+        send(&packet(2, SET, true, 0, [OTHER, OTHER + 1])); // wrong team
+        send(&packet(1, SET, true, 0, ours)); // duplicate packet number
+        // READY from INITIAL: nothing; SET: the kickoff pose
+        send(&good);
+        send(&packet(3, SET, true, 0, ours));
+        let r = next_reset(&resets, &mut processes);
+        assert_eq!((r.kind, r.count), (reset_kind::SET_POSE, 1));
+        assert_eq!((r.poses[0].x, r.poses[0].y), (-0.5, 0.0));
+        let a = answer(&poses, &r);
+        assert!(
+            a.status & pose_status::RESET != 0 && (a.pose.x + 0.5).abs() < 0.5,
+            "{a:?}"
+        );
+        // PLAYING, a penalty: nothing; its end: both sidelines
+        send(&packet(4, PLAYING, true, 0, ours));
+        send(&packet(5, PLAYING, true, PUSHING, ours));
+        send(&packet(6, PLAYING, true, PUSHING, ours));
+        send(&packet(7, PLAYING, true, 0, ours));
+        let r = next_reset(&resets, &mut processes);
+        assert_eq!((r.kind, r.count), (reset_kind::SET_POSE, 2));
+        // kid-size: the own penalty mark at x = -(4.5 - 1.5), sidelines at y = +-3
+        for (c, y) in r.poses().iter().zip([3.0, -3.0]) {
+            assert_eq!((c.x, c.y), (-3.0, y));
+            assert!((c.theta + y.signum() * std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        }
+        let a = answer(&poses, &r);
+        assert!(a.status & pose_status::CANDIDATES != 0, "{a:?}");
+        // one of the sidelines in the own half, never the mirrored one
+        assert!(
+            (a.pose.x + 3.0).abs() < 0.5 && (a.pose.y.abs() - 3.0).abs() < 0.5,
+            "{a:?}"
+        );
+        // half time, the teams change ends: the second half's INITIAL
+        send(&packet(8, FINISHED, true, 0, ours));
+        send(&packet(9, INITIAL, false, 0, [OTHER, TEAM]));
+        let r = next_reset(&resets, &mut processes);
+        assert_eq!(r.kind, reset_kind::OWN_HALF);
+        assert!(answer(&poses, &r).status & pose_status::NOT_LOCALIZED != 0);
+        send(&packet(10, READY, false, 0, [OTHER, TEAM]));
+
+        // the drops by reason in the listener's health; no other reset came
+        let want = [(1usize, 1u64), (2, 1), (4, 1), (5, 1), (8, 1)];
+        let deadline = Instant::now() + WAIT;
+        loop {
+            let mut h: Option<Health> = None;
+            health
+                .drain(|x| {
+                    if x.service_name() == "gamecontroller" {
+                        h = Some(*x)
+                    }
+                })
+                .unwrap();
+            if let Some(h) = h
+                && want.iter().all(|(code, n)| h.rejected[*code] == *n)
+            {
+                assert_eq!(h.rejected.iter().sum::<u64>(), 5, "{:?}", h.rejected);
+                break;
+            }
+            assert!(Instant::now() < deadline, "drops not reported: {h:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let mut extra = Vec::new();
+        resets.drain(|r| extra.push(*r)).unwrap();
+        assert!(extra.is_empty(), "{extra:?}");
+
+        drop(odometry);
+        drop((resets, poses, health, rt));
+        processes.stop();
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    prefix.finish();
+}
