@@ -5,15 +5,16 @@
 //! The fusion process and the offline runner both drive this one struct.
 //!
 //! A reset to several candidate poses ([`FusionStage::set_candidates`], a
-//! penalty return to either sideline) is undecided until the particles of
-//! one candidate hold the weight (local estimates around the likeliest
-//! candidate confirm it) or a supported verifier centroid lies within
-//! [`CANDIDATE_GATE_M`] of a candidate (carried with the odometry): the
-//! pose is set to that centroid at once, without the merge policy's
-//! confirmation. Until then the prior is the candidates (the verifier picks
-//! the centroid nearest any of them: the mirror image of the true pose lies
-//! in the other half, far from all of them) and the output carries
-//! `pose_status::CANDIDATES`.
+//! penalty return to either sideline) is undecided until a supported
+//! verifier centroid lies within [`CANDIDATE_GATE_M`] of a candidate
+//! (carried with the odometry): the pose is set to that centroid at once,
+//! without the merge policy's confirmation. Until then the prior is the
+//! candidates (the verifier picks the centroid nearest any of them: the
+//! mirror image of the true pose lies in the other half, far from all of
+//! them), the output carries `pose_status::CANDIDATES`, and the pose is the
+//! likeliest candidate's, tracked by the local estimates. These do not
+//! decide: they are made around the likeliest candidate, and a few
+//! scattered hypotheses near a wrong one would make it the only one left.
 
 use crate::merge::{Decision, MergePolicy};
 use crate::{Measurement, ParticleFilter};
@@ -28,12 +29,13 @@ use shared_types::{MAX_RESET_POSES, pose_status};
 pub const CANDIDATE_GATE_M: f64 = 1.0;
 
 /// The candidates of a multi-pose reset, as given, and the odometry pose
-/// when they were given (they are carried from it).
+/// when they were given (they are carried from it; before any odometry,
+/// from the first sample).
 #[derive(Debug, Clone, Copy)]
 struct Candidates {
     poses: [Pose; MAX_RESET_POSES],
     count: usize,
-    odometry: Pose,
+    odometry: Option<Pose>,
 }
 
 /// How the pose is kept between and across local estimates.
@@ -141,10 +143,7 @@ impl FusionStage {
 
     /// Whether a reset to several candidates is not decided yet.
     pub fn undecided(&self) -> bool {
-        match &self.track {
-            Track::Filter(f) => self.candidates.is_some() && f.modes() > 1,
-            Track::Direct(_) => self.candidates.is_some(),
-        }
+        self.candidates.is_some()
     }
 
     /// The undecided candidates carried to the last odometry sample.
@@ -153,9 +152,10 @@ impl FusionStage {
             return None;
         }
         let c = self.candidates.as_ref()?;
-        let d = c
-            .odometry
-            .between(&self.last_odometry.unwrap_or(Pose::IDENTITY));
+        let d = match (c.odometry, self.last_odometry) {
+            (Some(then), Some(now)) => then.between(&now),
+            _ => Pose::IDENTITY,
+        };
         let mut out = [Pose::IDENTITY; MAX_RESET_POSES];
         for (o, p) in out.iter_mut().zip(&c.poses[..c.count]) {
             *o = p.compose(&d);
@@ -205,6 +205,11 @@ impl FusionStage {
         self.fallen = fallen;
         self.now = t;
         let last = self.last_odometry.replace(*odometry);
+        if let Some(c) = &mut self.candidates
+            && c.odometry.is_none()
+        {
+            c.odometry = Some(*odometry);
+        }
         if fall_begins {
             self.begin_fall();
         }
@@ -291,10 +296,6 @@ impl FusionStage {
         if used {
             self.local_support = m.support;
             self.last_local_t = t;
-            if let Track::Direct(_) = self.track {
-                // the estimate was found around the likeliest candidate
-                self.candidates = None;
-            }
         }
     }
 
@@ -320,7 +321,6 @@ impl FusionStage {
             }
             return Decision::WeakGlobal;
         }
-        self.candidates = None;
         self.global_support = g.chosen_support();
         let supported = g.chosen_support() >= self.merge.min_support;
         let Some(p) = self.pose() else {
@@ -384,7 +384,7 @@ impl FusionStage {
             let mut c = Candidates {
                 poses: [Pose::IDENTITY; MAX_RESET_POSES],
                 count: n,
-                odometry: self.last_odometry.unwrap_or(Pose::IDENTITY),
+                odometry: self.last_odometry,
             };
             c.poses[..n].copy_from_slice(&poses[..n]);
             c

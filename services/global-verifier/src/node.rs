@@ -46,8 +46,8 @@ struct Candidates {
     poses: [Pose; MAX_RESET_POSES],
     count: usize,
     /// The odometry pose when the reset came (the candidates are carried
-    /// from it).
-    odometry: Pose,
+    /// from it; before any odometry, from the first sample).
+    odometry: Option<Pose>,
     /// `FusedPose::resets` seen before the reset: a later pose without
     /// `CANDIDATES` is fusion's decision.
     resets_before: u32,
@@ -182,6 +182,11 @@ impl VerifierNode {
             self.remembered = None;
         }
         self.odometry = Some((o.header.stamp_ns, p));
+        if let Some(c) = &mut self.candidates
+            && c.odometry.is_none()
+        {
+            c.odometry = Some(p);
+        }
     }
 
     /// One fused pose.
@@ -238,7 +243,7 @@ impl VerifierNode {
                     let mut c = Candidates {
                         poses: [Pose::IDENTITY; MAX_RESET_POSES],
                         count: poses.len(),
-                        odometry: self.odometry.map_or(Pose::IDENTITY, |(_, p)| p),
+                        odometry: self.odometry.map(|(_, p)| p),
                         resets_before: self.fused.map_or(0, |f| f.resets),
                     };
                     for (d, s) in c.poses.iter_mut().zip(poses) {
@@ -279,9 +284,9 @@ impl VerifierNode {
             .filter(|f| f.status & pose_status::NOT_LOCALIZED == 0)
             .map(|f| Pose::from(f.pose));
         if let Some(c) = &self.candidates {
-            let d = match self.odometry {
-                Some((_, now)) => c.odometry.between(&now),
-                None => Pose::IDENTITY,
+            let d = match (c.odometry, self.odometry) {
+                (Some(then), Some((_, now))) => then.between(&now),
+                _ => Pose::IDENTITY,
             };
             let mut carried = [Pose::IDENTITY; MAX_RESET_POSES];
             for (d_, p) in carried.iter_mut().zip(&c.poses[..c.count]) {

@@ -30,7 +30,7 @@ use intake::FrameValidator;
 use intake::adapter::frame_from_observations;
 use rt_config::{Config, ConfigError};
 use scenario::Observation;
-use shared_types::{FusedPose, LandmarkFrame, Odometry, Pose2d, odometry_status};
+use shared_types::{FusedPose, LandmarkFrame, Odometry, Pose2d, ResetRequest, odometry_status};
 
 /// CLAP: the intake's screening, the local, verifier and fusion nodes.
 pub struct ClapLocalizer {
@@ -68,6 +68,18 @@ impl ClapLocalizer {
     /// Landmark frames the intake's screening rejected whole.
     pub fn frames_rejected(&self) -> u64 {
         self.frames_rejected
+    }
+
+    /// A reset request, to the nodes that read `claploc/reset` (fusion
+    /// first, as its process answers at once); `true` when fusion took it.
+    pub fn reset(&mut self, r: &ResetRequest) -> bool {
+        let taken = self.fusion.reset(r);
+        self.verifier.reset_request(r);
+        if taken {
+            let p = *self.fusion.out();
+            Self::pose_to_readers(&mut self.local, &mut self.verifier, &p);
+        }
+        taken
     }
 
     /// A fused pose, to the nodes that read `claploc/pose`.
