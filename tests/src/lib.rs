@@ -213,6 +213,11 @@ pub struct Processes {
 impl Processes {
     /// Starts the service binary `claploc-<service> --prefix P`.
     pub fn service(&mut self, service: &str, prefix: &str) {
+        self.service_with(service, prefix, &[]);
+    }
+
+    /// Starts `claploc-<service> --prefix P <extra>`.
+    pub fn service_with(&mut self, service: &str, prefix: &str, extra: &[&str]) {
         let bin = workspace_binary(&format!("claploc-{service}"));
         assert!(
             bin.exists(),
@@ -220,7 +225,7 @@ impl Processes {
             bin.display()
         );
         let mut cmd = Command::new(bin);
-        cmd.args(["--prefix", prefix]);
+        cmd.args(["--prefix", prefix]).args(extra);
         self.spawn(service, cmd);
     }
 

@@ -1,12 +1,17 @@
-//! `claploc reset` against the real fusion and global-verifier processes
-//! under this test's own prefix, fed with odometry by this test process:
-//! each reset moves the fused pose (or re-initialises it) and the command
-//! exits 0; bad input exits 2 and sends nothing; without fusion the
-//! command times out with exit 1.
+//! Resets from outside against the real fusion and global-verifier
+//! processes under this test's own prefix, fed with odometry by this test
+//! process: `claploc reset` (each reset moves the fused pose or
+//! re-initialises it and the command exits 0; bad input exits 2 and sends
+//! nothing; without fusion the command times out with exit 1), and the
+//! same resets as UDP datagrams to the real intake (JSON and binary; bad
+//! ones rejected and counted, nothing else changes).
 
 use claploc_integration_tests::{Processes, StandingOdometry, TestPrefix, claploc_command};
 use claploc_runtime::{Runtime, Subscriber, topics};
-use shared_types::{FusedPose, pose_status};
+use intake::Reason;
+use intake::udp::encode_reset_binary;
+use shared_types::{FusedPose, Health, Pose2d, ResetRequest, pose_status};
+use std::net::UdpSocket;
 use std::process::Output;
 use std::time::{Duration, Instant};
 
@@ -130,6 +135,142 @@ fn claploc_reset_moves_the_running_pose_and_refuses_bad_input() {
         drop(odometry);
         drop(poses);
         drop(rt);
+        services.stop();
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    prefix.finish();
+}
+
+#[test]
+fn resets_over_udp_move_the_running_pose_and_bad_ones_are_counted() {
+    let prefix = TestPrefix::new("reset_udp");
+    let p = prefix.as_str().to_string();
+    let dir = std::env::temp_dir().join(format!("claploc-reset-udp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let config = dir.join("udp.toml");
+    std::fs::write(
+        &config,
+        format!("[intake]\nudp_bind = \"127.0.0.1:{port}\"\n"),
+    )
+    .unwrap();
+    {
+        let mut services = Processes::default();
+        services.service("global-verifier", &p);
+        services.service("fusion", &p);
+        services.service_with("intake", &p, &["--config", config.to_str().unwrap()]);
+        let odometry = StandingOdometry::start(&p);
+        let rt = Runtime::with_prefix("reset-udp-test", &p).unwrap();
+        let poses = rt.subscriber(&topics::POSE).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        // a pose (JSON), until the intake's socket is up and fusion has it
+        let json = br#"{"type":"reset","kind":"set_pose","poses":[[2.0,1.0,0.3]]}"#;
+        let deadline = Instant::now() + WAIT;
+        loop {
+            tx.send_to(json, ("127.0.0.1", port)).unwrap();
+            let now = newest_pose(&poses);
+            if (now.pose.x - 2.0).abs() < 0.2 && (now.pose.y - 1.0).abs() < 0.2 {
+                assert!(now.status & pose_status::LOCALIZED != 0, "{now:?}");
+                break;
+            }
+            let gone = services.exited();
+            assert!(gone.is_empty(), "exited: {gone:?}");
+            assert!(
+                Instant::now() < deadline,
+                "the UDP reset did not arrive: {now:?}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        // hostile resets: none changes the pose
+        let nan = ResetRequest::set_pose(
+            Pose2d {
+                x: f64::NAN,
+                y: 0.0,
+                theta: 0.0,
+            },
+            [0.0; 3],
+        );
+        let mut five =
+            encode_reset_binary(&ResetRequest::candidates(&[Pose2d::default(); 4], [0.0; 3]));
+        five[6] = 5;
+        five.extend_from_slice(&[0; 24]);
+        let bad: [&[u8]; 5] = [
+            &encode_reset_binary(&nan),
+            &five,
+            br#"{"type":"reset","kind":"set_pose"}"#,
+            br#"{"type":"reset","kind":"own_half","poses":[[0,0,0]]}"#,
+            b"CLPR\x01",
+        ];
+        for b in bad {
+            tx.send_to(b, ("127.0.0.1", port)).unwrap();
+        }
+        // counted by the intake: 1 non-finite, 1 over capacity, 2 bad, 1 malformed
+        let want = [
+            (Reason::NonFinite, 1),
+            (Reason::CountOverCapacity, 1),
+            (Reason::BadRecord, 2),
+            (Reason::UdpMalformed, 1),
+        ];
+        let deadline = Instant::now() + WAIT;
+        loop {
+            let mut h: Option<Health> = None;
+            health
+                .drain(|x| {
+                    if x.service_name() == "intake" {
+                        h = Some(*x)
+                    }
+                })
+                .unwrap();
+            if let Some(h) = h
+                && want.iter().all(|(r, n)| h.rejected[r.code()] == *n)
+            {
+                break;
+            }
+            assert!(Instant::now() < deadline, "rejections not reported: {h:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let now = newest_pose(&poses);
+        assert!(
+            (now.pose.x - 2.0).abs() < 0.2 && (now.pose.y - 1.0).abs() < 0.2,
+            "{now:?}"
+        );
+        // two candidates (binary): taken
+        let two = ResetRequest::candidates(
+            &[
+                Pose2d {
+                    x: -3.0,
+                    y: 3.0,
+                    theta: -std::f64::consts::FRAC_PI_2,
+                },
+                Pose2d {
+                    x: -3.0,
+                    y: -3.0,
+                    theta: std::f64::consts::FRAC_PI_2,
+                },
+            ],
+            [0.05, 0.05, 0.02],
+        );
+        tx.send_to(&encode_reset_binary(&two), ("127.0.0.1", port))
+            .unwrap();
+        let deadline = Instant::now() + WAIT;
+        loop {
+            let now = newest_pose(&poses);
+            if now.status & pose_status::CANDIDATES != 0 {
+                assert!((now.pose.x + 3.0).abs() < 0.2, "{now:?}");
+                break;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the binary reset was not taken: {now:?}"
+            );
+        }
+        drop(odometry);
+        drop((poses, health, rt));
         services.stop();
     }
     let _ = std::fs::remove_dir_all(&dir);

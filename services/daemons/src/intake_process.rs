@@ -6,6 +6,8 @@
 //! scenario format, and with `[intake] udp_bind` the datagrams of the UDP
 //! adapter), checks each with [`intake::FrameValidator`], paces them
 //! with [`intake::RateLimiter`] and publishes them on `claploc/landmarks`.
+//! A UDP datagram may also carry a reset (`intake::udp`, JSON or binary,
+//! the same allow-list): it is published on `claploc/reset` as it came.
 //! Rejections are counted in `Health` under the [`intake::reason`] codes and
 //! logged at most once per second per reason (through `tracing`, filtered
 //! by `CLAPLOC_LOG`). Exits 0 on SIGINT/SIGTERM,
@@ -149,6 +151,11 @@ fn run(args: Args) -> Result<(), String> {
     let landmarks = rt
         .publisher(&topics::LANDMARKS)
         .map_err(|e| e.to_string())?;
+    // resets over UDP go to fusion and the verifier as they came
+    let resets = match &udp {
+        Some(_) => Some(rt.publisher(&topics::RESET).map_err(|e| e.to_string())?),
+        None => None,
+    };
     let mut state = Intake {
         validator: FrameValidator::new(&config),
         udp_validator: FrameValidator::new(&config),
@@ -203,6 +210,15 @@ fn run(args: Args) -> Result<(), String> {
                         // the chain starts at the datagram's arrival
                         d.frame.header.origin_ns = now;
                         state.frame(&rt, &landmarks, &d.frame, now, true);
+                    }
+                    Datagram::Reset { mut request, from } => {
+                        request.header.origin_ns = now;
+                        if let Some(r) = &resets {
+                            match r.publish(&request) {
+                                Ok(_) => tracing::info!("{NAME}: reset from {from} published"),
+                                Err(e) => state.log_error(now, &format!("reset: {e}")),
+                            }
+                        }
                     }
                     Datagram::Rejected { error, from } => state.reject(
                         &rt,

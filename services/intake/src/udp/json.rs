@@ -1,9 +1,9 @@
 //! The JSON form (see the module doc of [`super`]) and the decoder of
 //! either form.
 
-use super::MAGIC;
 use super::{
-    CameraProjection, DecodeError, Decoded, bad, camera_t, confidence_ok, decode_binary, malformed,
+    CameraProjection, DecodeError, Decoded, MAGIC, Message, RESET_MAGIC, bad, camera_t,
+    confidence_ok, decode_binary, decode_reset_binary, decode_reset_json, malformed,
 };
 use crate::Reason;
 use rt_config::IntakeConfig;
@@ -18,6 +18,18 @@ pub struct DatagramDecoder {
 }
 
 type Obj = Map<String, Value>;
+
+fn json_object(bytes: &[u8]) -> Result<Obj, DecodeError> {
+    let value: Value =
+        serde_json::from_slice(bytes).map_err(|e| malformed(format!("not JSON: {e}")))?;
+    match value {
+        Value::Object(o) => Ok(o),
+        v => Err(malformed(format!(
+            "expected a JSON object, got {}",
+            json_kind(&v)
+        ))),
+    }
+}
 
 fn number(o: &Obj, key: &str, at: &str) -> Result<Option<f64>, DecodeError> {
     match o.get(key) {
@@ -56,8 +68,8 @@ impl DatagramDecoder {
         }
     }
 
-    /// Decodes one datagram: the binary form when it starts with [`MAGIC`],
-    /// JSON otherwise.
+    /// Decodes one frame datagram: the binary form when it starts with
+    /// [`MAGIC`], JSON otherwise.
     pub fn decode(&self, bytes: &[u8]) -> Result<Decoded, DecodeError> {
         if bytes.starts_with(&MAGIC) {
             decode_binary(bytes)
@@ -66,27 +78,41 @@ impl DatagramDecoder {
         }
     }
 
+    /// Decodes one datagram of any form: a frame, or a reset (the binary
+    /// form when it starts with [`RESET_MAGIC`], JSON with `"type":"reset"`).
+    pub fn decode_message(&self, bytes: &[u8]) -> Result<Message, DecodeError> {
+        if bytes.starts_with(&MAGIC) {
+            return decode_binary(bytes).map(Message::Frame);
+        }
+        if bytes.starts_with(&RESET_MAGIC) {
+            return decode_reset_binary(bytes).map(Message::Reset);
+        }
+        let o = json_object(bytes)?;
+        if matches!(o.get("type"), Some(Value::String(s)) if s == "reset") {
+            return decode_reset_json(&o).map(Message::Reset);
+        }
+        self.decode_json_object(&o).map(Message::Frame)
+    }
+
     /// Decodes the JSON form.
     pub fn decode_json(&self, bytes: &[u8]) -> Result<Decoded, DecodeError> {
-        let value: Value =
-            serde_json::from_slice(bytes).map_err(|e| malformed(format!("not JSON: {e}")))?;
-        let Value::Object(o) = value else {
-            return Err(malformed(format!(
-                "expected a JSON object, got {}",
-                json_kind(&value)
-            )));
-        };
+        self.decode_json_object(&json_object(bytes)?)
+    }
+
+    fn decode_json_object(&self, o: &Obj) -> Result<Decoded, DecodeError> {
         match o.get("type") {
             None => {}
             Some(Value::String(s)) if s == "landmarks" => {}
             Some(v) => {
-                return Err(bad(format!("`type`: expected \"landmarks\", got {v}")));
+                return Err(bad(format!(
+                    "`type`: expected \"landmarks\" or \"reset\", got {v}"
+                )));
             }
         }
-        number(&o, "t", "")?;
-        let stamp_ns = camera_t(required(&o, "camera_t", "")?)?;
-        let head_yaw = angle(&o, "head_yaw")?;
-        let head_pitch = angle(&o, "head_pitch")?;
+        number(o, "t", "")?;
+        let stamp_ns = camera_t(required(o, "camera_t", "")?)?;
+        let head_yaw = angle(o, "head_yaw")?;
+        let head_pitch = angle(o, "head_pitch")?;
         let list = match o.get("observations") {
             None => return Err(bad("missing key `observations`")),
             Some(Value::Array(a)) => a,

@@ -45,10 +45,41 @@
 //! | 29 + 21 i   | 8    | y (f64, m)                              |
 //!
 //! The length must be exactly `16 + 21 n` bytes.
+//!
+//! # Resets
+//!
+//! The same socket takes a `ResetRequest` for the stack (published on
+//! `claploc/reset`, as `claploc reset` does), from the same allow-listed
+//! senders. JSON:
+//!
+//! ```json
+//! {"type":"reset","kind":"set_pose","poses":[[-3.0,3.0,-1.5708],[-3.0,-3.0,1.5708]],
+//!  "spread":[0.2,0.2,0.15]}
+//! ```
+//!
+//! `kind` one of `set_pose` (with 1 to `MAX_RESET_POSES` `poses`, each
+//! `[x, y, theta]`, field frame, and an optional `spread`, standard
+//! deviations (m, m, rad), default zeros: the configured spread),
+//! `own_half`, `global`, `fallen` (neither `poses` nor `spread`). Binary,
+//! little endian:
+//!
+//! | offset      | size | field                                         |
+//! |-------------|------|-----------------------------------------------|
+//! | 0           | 4    | magic `b"CLPR"`                               |
+//! | 4           | 1    | version, 1                                    |
+//! | 5           | 1    | kind (u8: 1 set_pose, 2 own_half, 3 global, 4 fallen) |
+//! | 6           | 2    | count `n` (u16): 1 to 4 for set_pose, else 0  |
+//! | 8           | 24   | spread (3 f64)                                |
+//! | 32 + 24 i   | 24   | pose i: x, y, theta (3 f64)                   |
+//!
+//! The length must be exactly `32 + 24 n` bytes. A reset that fails a
+//! check (unknown kind, no pose, more than 4, a non-finite value, a
+//! negative spread) is rejected whole and counted like a bad frame.
 
 mod binary;
 mod camera;
 mod json;
+mod reset;
 mod socket;
 #[cfg(test)]
 mod tests;
@@ -56,6 +87,10 @@ mod tests;
 pub use binary::{decode_binary, encode_binary};
 pub use camera::CameraProjection;
 pub use json::DatagramDecoder;
+pub use reset::{
+    RESET_HEADER_LEN, RESET_MAGIC, RESET_POSE_LEN, RESET_VERSION, decode_reset_binary,
+    decode_reset_json, encode_reset_binary,
+};
 pub use socket::{Datagram, UdpInput};
 
 use crate::Reason;
@@ -107,6 +142,17 @@ pub struct Decoded {
     pub frame: LandmarkFrame,
     /// Detections dropped (only `unknown_label` here), by code.
     pub dropped: [u32; Reason::COUNT],
+}
+
+/// What a datagram carries.
+// The frame travels by value (no allocation per datagram).
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum Message {
+    /// A camera frame.
+    Frame(Decoded),
+    /// A reset for the stack.
+    Reset(shared_types::ResetRequest),
 }
 
 /// Checks a datagram's sender and size before it is decoded:

@@ -1,8 +1,9 @@
 //! The socket: receives datagrams and hands them to the checks.
 
-use super::{DatagramDecoder, DecodeError, Decoded, admit};
+use super::{DatagramDecoder, DecodeError, Decoded, Message, admit};
 use crate::Reason;
 use rt_config::{Cidr, IntakeConfig};
+use shared_types::ResetRequest;
 use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
 
@@ -14,6 +15,13 @@ use std::net::{SocketAddr, UdpSocket};
 pub enum Datagram {
     /// A decoded frame.
     Frame(Decoded),
+    /// A decoded reset for the stack; `from` its sender.
+    Reset {
+        /// The request (header zero: the publisher stamps it).
+        request: ResetRequest,
+        /// Sender.
+        from: SocketAddr,
+    },
     /// A rejected datagram; `from` its sender.
     Rejected {
         /// Why.
@@ -83,10 +91,11 @@ impl UdpInput {
                         "sender not in intake.udp_allow".to_string()
                     },
                 )),
-                Ok(()) => self.decoder.decode(&self.buf[..len]),
+                Ok(()) => self.decoder.decode_message(&self.buf[..len]),
             };
             f(match got {
-                Ok(d) => Datagram::Frame(d),
+                Ok(Message::Frame(d)) => Datagram::Frame(d),
+                Ok(Message::Reset(request)) => Datagram::Reset { request, from },
                 Err(error) => Datagram::Rejected { error, from },
             });
         }

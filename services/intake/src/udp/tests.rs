@@ -3,7 +3,7 @@
 use super::*;
 use crate::Reason;
 use rt_config::IntakeConfig;
-use shared_types::{Landmark, MAX_LANDMARKS};
+use shared_types::{Landmark, MAX_LANDMARKS, Pose2d, ResetRequest, reset_kind};
 use std::f64::consts::FRAC_PI_2;
 use std::net::UdpSocket;
 
@@ -357,4 +357,171 @@ fn a_bad_bind_address_is_a_clear_error() {
     c.udp_bind = Some("nowhere".into());
     let e = UdpInput::bind(&c).err().unwrap();
     assert!(e.contains("intake.udp_bind"), "{e}");
+}
+
+fn reset_of(bytes: &[u8]) -> Result<ResetRequest, DecodeError> {
+    match decoder().decode_message(bytes)? {
+        Message::Reset(r) => Ok(r),
+        Message::Frame(f) => panic!("a frame: {f:?}"),
+    }
+}
+
+#[test]
+fn resets_in_json_and_binary_decode_to_the_same_request() {
+    let h = FRAC_PI_2;
+    let want = ResetRequest::candidates(
+        &[
+            Pose2d {
+                x: -3.0,
+                y: 3.0,
+                theta: -h,
+            },
+            Pose2d {
+                x: -3.0,
+                y: -3.0,
+                theta: h,
+            },
+        ],
+        [0.2, 0.2, 0.15],
+    );
+    let json = format!(
+        r#"{{"type":"reset","kind":"set_pose","poses":[[-3.0,3.0,{}],[-3.0,-3.0,{}]],"spread":[0.2,0.2,0.15]}}"#,
+        -h, h
+    );
+    assert_eq!(reset_of(json.as_bytes()).unwrap(), want);
+    let bin = encode_reset_binary(&want);
+    assert_eq!(bin.len(), RESET_HEADER_LEN + 2 * RESET_POSE_LEN);
+    assert_eq!(reset_of(&bin).unwrap(), want);
+    for (text, kind) in [
+        (
+            r#"{"type":"reset","kind":"own_half"}"#,
+            reset_kind::OWN_HALF,
+        ),
+        (r#"{"type":"reset","kind":"global"}"#, reset_kind::GLOBAL),
+        (r#"{"type":"reset","kind":"fallen"}"#, reset_kind::FALLEN),
+    ] {
+        let r = reset_of(text.as_bytes()).unwrap();
+        assert_eq!(r, ResetRequest::of_kind(kind));
+        assert_eq!(reset_of(&encode_reset_binary(&r)).unwrap(), r);
+    }
+    // frames still decode through the same entry
+    assert!(matches!(
+        decoder().decode_message(br#"{"camera_t":1,"observations":[]}"#),
+        Ok(Message::Frame(_))
+    ));
+}
+
+#[test]
+fn hostile_resets_are_rejected_with_a_reason_and_a_detail() {
+    let code = |b: &[u8]| reset_of(b).unwrap_err().reason;
+    let one = ResetRequest::set_pose(Pose2d::default(), [0.0; 3]);
+    let bin = encode_reset_binary(&one);
+    // binary: short, long, version, pose count, NaN, negative spread, kind
+    assert_eq!(code(&bin[..20]), Reason::UdpMalformed);
+    let mut long = bin.clone();
+    long.push(0);
+    assert_eq!(code(&long), Reason::UdpMalformed);
+    let mut v = bin.clone();
+    v[4] = 2;
+    assert_eq!(code(&v), Reason::UdpMalformed);
+    let mut five = ResetRequest::candidates(&[Pose2d::default(); 4], [0.0; 3]);
+    let mut b5 = encode_reset_binary(&five);
+    b5[6] = 5;
+    b5.extend_from_slice(&[0; RESET_POSE_LEN]);
+    assert_eq!(code(&b5), Reason::CountOverCapacity);
+    five.poses[2].y = f64::NAN;
+    assert_eq!(code(&encode_reset_binary(&five)), Reason::NonFinite);
+    let mut neg = one;
+    neg.spread[2] = -0.1;
+    assert_eq!(code(&encode_reset_binary(&neg)), Reason::BadRecord);
+    let mut kind = bin.clone();
+    kind[5] = 9;
+    assert_eq!(code(&kind), Reason::BadRecord);
+    let mut none = bin.clone();
+    none[6] = 0;
+    assert_eq!(code(&none[..RESET_HEADER_LEN]), Reason::BadRecord);
+    // JSON
+    for (text, reason, says) in [
+        (
+            r#"{"type":"reset"}"#,
+            Reason::BadRecord,
+            "missing key `kind`",
+        ),
+        (
+            r#"{"type":"reset","kind":"jump"}"#,
+            Reason::BadRecord,
+            "\"jump\"",
+        ),
+        (
+            r#"{"type":"reset","kind":"set_pose"}"#,
+            Reason::BadRecord,
+            "without a pose",
+        ),
+        (
+            r#"{"type":"reset","kind":"set_pose","poses":[[1,2]]}"#,
+            Reason::BadRecord,
+            "poses[0]",
+        ),
+        (
+            r#"{"type":"reset","kind":"set_pose","poses":[[1,2,"x"]]}"#,
+            Reason::BadRecord,
+            "poses[0]`[2]",
+        ),
+        (
+            r#"{"type":"reset","kind":"set_pose","poses":[[0,0,0],[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}"#,
+            Reason::CountOverCapacity,
+            "at most 4",
+        ),
+        (
+            r#"{"type":"reset","kind":"set_pose","poses":[[0,0,0]],"spread":[0,-1,0]}"#,
+            Reason::BadRecord,
+            "negative",
+        ),
+        (
+            r#"{"type":"reset","kind":"own_half","poses":[[0,0,0]]}"#,
+            Reason::BadRecord,
+            "takes no poses",
+        ),
+        (
+            r#"{"type":"reset","kind":"set_pose","poses":[[1e999,0,0]]}"#,
+            Reason::UdpMalformed,
+            "not JSON",
+        ),
+        (r#"{"type":"teleport"}"#, Reason::BadRecord, "\"reset\""),
+    ] {
+        let e = reset_of(text.as_bytes()).unwrap_err();
+        assert_eq!(e.reason, reason, "{text}: {e}");
+        assert!(e.detail.contains(says), "{text}: {e}");
+    }
+}
+
+#[test]
+fn a_reset_through_the_socket_and_one_from_a_stranger() {
+    let c = IntakeConfig {
+        udp_bind: Some("127.0.0.1:0".into()),
+        ..IntakeConfig::default()
+    };
+    let mut input = UdpInput::bind(&c).unwrap().unwrap();
+    let to = input.local_addr().unwrap();
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    tx.send_to(br#"{"type":"reset","kind":"fallen"}"#, to)
+        .unwrap();
+    let mut got = Vec::new();
+    for _ in 0..200 {
+        input.poll(16, |d| got.push(d)).unwrap();
+        if !got.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(
+        matches!(&got[0], Datagram::Reset { request, .. } if request.kind == reset_kind::FALLEN),
+        "{got:?}"
+    );
+    // the same allow-list as the frames
+    let allow = [rt_config::Cidr::parse("10.0.0.0/8").unwrap()];
+    assert_eq!(
+        admit(&allow, "127.0.0.1".parse().unwrap(), 40, 8192),
+        Err(Reason::UdpNotAllowed)
+    );
 }
