@@ -7,8 +7,10 @@
 # Creates a virtual environment, installs requirements.txt (the exact
 # iceoryx2 version the Rust side pins), starts claploc-intake under a unique
 # prefix, starts read_landmarks.py on claploc/landmarks, publishes with
-# publish_detections.py and fails unless the frames came out. Skips (exit 0,
-# with a message) only when PyPI cannot be reached.
+# publish_detections.py and fails unless the frames came out; then starts
+# claploc-fusion under the same prefix and fails unless a reset sent with
+# send_reset.py moves its pose. Skips (exit 0, with a message) only when
+# PyPI cannot be reached.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 bin_dir="$(cd "${1:-target/debug}" && pwd)"
@@ -19,8 +21,13 @@ work="$(mktemp -d)"
 prefix="clpy$$_"
 intake_pid=""
 reader_pid=""
+fusion_pid=""
 cleanup() {
   [[ -n "$reader_pid" ]] && kill "$reader_pid" 2>/dev/null || true
+  if [[ -n "$fusion_pid" ]]; then
+    kill -TERM "$fusion_pid" 2>/dev/null || true
+    wait "$fusion_pid" 2>/dev/null || true
+  fi
   if [[ -n "$intake_pid" ]]; then
     kill -TERM "$intake_pid" 2>/dev/null || true
     wait "$intake_pid" 2>/dev/null || true
@@ -87,3 +94,34 @@ if [[ $intake_status -ne 0 ]]; then
   exit 1
 fi
 echo "ci_check: ok: Python frames came out of claploc-intake (prefix $prefix)"
+
+fusion="$bin_dir/claploc-fusion"
+[[ -x "$fusion" ]] || { echo "ci_check: $fusion missing (build the workspace first)" >&2; exit 1; }
+"$fusion" --prefix "$prefix" &
+fusion_pid=$!
+if ! PYTHONPATH="$here" "$py" "$here/send_reset.py" --prefix "$prefix" \
+    --pose=-3,-2,1.5 --spread 0.01,0.01,0.01 --timeout "${CLAPLOC_PY_TIMEOUT:-30}" >"$work/reset.out"; then
+  echo "ci_check: FAILED: no answer from claploc-fusion to a reset sent from Python" >&2
+  exit 1
+fi
+cat "$work/reset.out"
+# the answer: at the pose sent, flagged RESET
+if ! "$py" - "$work/reset.out" <<'PY'
+import re, sys
+t = open(sys.argv[1]).read()
+x, y, th = map(float, re.search(r"\(([-0-9.]+), ([-0-9.]+), ([-0-9.]+)\)", t).groups())
+sys.exit(0 if "RESET" in t and abs(x + 3) < 0.1 and abs(y + 2) < 0.1 and abs(th - 1.5) < 0.1 else 1)
+PY
+then
+  echo "ci_check: FAILED: the fused pose does not show the reset sent from Python" >&2
+  exit 1
+fi
+kill -TERM "$fusion_pid"
+fusion_status=0
+wait "$fusion_pid" || fusion_status=$?
+fusion_pid=""
+if [[ $fusion_status -ne 0 ]]; then
+  echo "ci_check: FAILED: claploc-fusion exited with $fusion_status" >&2
+  exit 1
+fi
+echo "ci_check: ok: a reset sent from Python moved claploc-fusion's pose (prefix $prefix)"
