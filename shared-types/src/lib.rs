@@ -286,10 +286,7 @@ mod tests {
                 "ResetRequest.spread.offset == {}",
                 core::mem::offset_of!(ResetRequest, spread)
             ),
-            format!(
-                "return \"{}\"",
-                layout_of::<FusedPose>().type_name
-            ),
+            format!("return \"{}\"", layout_of::<FusedPose>().type_name),
             format!(
                 "ctypes.sizeof(FusedPose) == {}",
                 layout_of::<FusedPose>().size
@@ -298,7 +295,10 @@ mod tests {
                 "FusedPose.status.offset == {}",
                 core::mem::offset_of!(FusedPose, status)
             ),
-            format!("CANDIDATES = 1 << {}\n", pose_status::CANDIDATES.trailing_zeros()),
+            format!(
+                "CANDIDATES = 1 << {}\n",
+                pose_status::CANDIDATES.trailing_zeros()
+            ),
             format!("SET_POSE = {}\n", reset_kind::SET_POSE),
             format!("OWN_HALF = {}\n", reset_kind::OWN_HALF),
             format!("GLOBAL = {}\n", reset_kind::GLOBAL),

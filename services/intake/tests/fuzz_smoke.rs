@@ -4,10 +4,12 @@
 //! error, never a panic, and what is accepted is sane.
 
 use intake::Reason;
-use intake::udp::{DatagramDecoder, MAGIC, decode_binary, encode_binary};
+use intake::udp::{
+    DatagramDecoder, MAGIC, Message, RESET_MAGIC, decode_binary, encode_binary, encode_reset_binary,
+};
 use proptest::prelude::*;
 use rt_config::IntakeConfig;
-use shared_types::{Landmark, MAX_LANDMARKS};
+use shared_types::{Landmark, MAX_LANDMARKS, MAX_RESET_POSES, Pose2d, ResetRequest, reset_kind};
 
 fn decoder() -> DatagramDecoder {
     DatagramDecoder::new(&IntakeConfig::default())
@@ -19,6 +21,54 @@ fn sane(d: &intake::udp::Decoded) {
         assert!(l.x.is_finite() && l.y.is_finite(), "{l:?}");
         assert!((0.0..=1.0).contains(&l.confidence), "{l:?}");
     }
+}
+
+fn sane_reset(r: &ResetRequest) {
+    assert!(reset_kind::name(r.kind).is_some(), "{r:?}");
+    assert!(r.count as usize <= MAX_RESET_POSES, "{r:?}");
+    assert_eq!(r.kind == reset_kind::SET_POSE, r.count > 0, "{r:?}");
+    for p in r.poses() {
+        assert!(
+            p.x.is_finite() && p.y.is_finite() && p.theta.is_finite(),
+            "{r:?}"
+        );
+    }
+    assert!(r.spread.iter().all(|s| s.is_finite() && *s >= 0.0), "{r:?}");
+}
+
+fn sane_message(m: &Message) {
+    match m {
+        Message::Frame(d) => sane(d),
+        Message::Reset(r) => sane_reset(r),
+    }
+}
+
+/// JSON-ish resets: reset keys, values and punctuation in random order.
+fn reset_jsonish() -> impl Strategy<Value = String> {
+    let atoms = prop::sample::select(vec![
+        "{",
+        "}",
+        "[",
+        "]",
+        ",",
+        ":",
+        "\"type\"",
+        "\"reset\"",
+        "\"kind\"",
+        "\"set_pose\"",
+        "\"own_half\"",
+        "\"fallen\"",
+        "\"poses\"",
+        "\"spread\"",
+        "1",
+        "-1",
+        "0.5",
+        "1e308",
+        "null",
+        "[1,2,3]",
+        "[0,0,0]",
+    ]);
+    prop::collection::vec(atoms, 0..60).prop_map(|v| v.concat())
 }
 
 /// JSON-ish text: datagram keys, values and punctuation in random order, so
@@ -80,6 +130,41 @@ proptest! {
         match decode_binary(&b) {
             Ok(d) => sane(&d),
             Err(e) => prop_assert!(!e.detail.is_empty(), "{}", e),
+        }
+    }
+
+    #[test]
+    fn any_bytes_after_the_reset_magic_decode_or_fail_cleanly(
+        bytes in prop::collection::vec(any::<u8>(), 0..200),
+        text in reset_jsonish(),
+    ) {
+        let mut b = RESET_MAGIC.to_vec();
+        b.extend_from_slice(&bytes);
+        match decoder().decode_message(&b) {
+            Ok(m) => sane_message(&m),
+            Err(e) => prop_assert!(!e.detail.is_empty(), "{}", e),
+        }
+        match decoder().decode_message(text.as_bytes()) {
+            Ok(m) => sane_message(&m),
+            Err(e) => prop_assert!(!e.detail.is_empty(), "{}", e),
+        }
+    }
+
+    #[test]
+    fn encoded_resets_decode_to_themselves(
+        kind in 1u32..=4,
+        poses in prop::collection::vec((-10.0f64..10.0, -10.0f64..10.0, -4.0f64..4.0), 1..=MAX_RESET_POSES),
+        spread in (0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0),
+    ) {
+        let r = if kind == reset_kind::SET_POSE {
+            let p: Vec<Pose2d> = poses.iter().map(|&(x, y, theta)| Pose2d { x, y, theta }).collect();
+            ResetRequest::candidates(&p, [spread.0, spread.1, spread.2])
+        } else {
+            ResetRequest::of_kind(kind)
+        };
+        match decoder().decode_message(&encode_reset_binary(&r)) {
+            Ok(Message::Reset(d)) => prop_assert_eq!(d, r),
+            other => prop_assert!(false, "{:?}", other),
         }
     }
 
