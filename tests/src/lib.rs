@@ -203,34 +203,105 @@ pub fn workspace_binary(name: &str) -> PathBuf {
     profile_dir.join(name)
 }
 
-/// Processes a test started, stopped with SIGTERM by [`Processes::stop`]
-/// (each must exit 0) or killed on drop.
-#[derive(Default)]
-pub struct Processes {
+/// Service processes, killed (SIGKILL) on drop unless stopped before.
+pub struct Services {
     children: Vec<(String, Child)>,
 }
 
-impl Processes {
-    /// Starts the service binary `claploc-<service> --prefix P`.
-    pub fn service(&mut self, service: &str, prefix: &str) {
-        self.service_with(service, prefix, &[]);
+impl Services {
+    /// Starts `claploc-<name> --prefix P` for each of `names`.
+    pub fn start(names: &[&str], prefix: &str) -> Self {
+        let mut services = Self {
+            children: Vec::new(),
+        };
+        for name in names {
+            services.spawn(name, prefix, &[], Stdio::null());
+        }
+        services
     }
 
-    /// Starts `claploc-<service> --prefix P <extra>`.
-    pub fn service_with(&mut self, service: &str, prefix: &str, extra: &[&str]) {
-        let bin = workspace_binary(&format!("claploc-{service}"));
+    /// Starts `claploc-<name> --prefix P <extra>` with the given stdin.
+    pub fn spawn(&mut self, name: &str, prefix: &str, extra: &[&str], stdin: Stdio) -> &mut Child {
+        let bin = workspace_binary(&format!("claploc-{name}"));
         assert!(
             bin.exists(),
             "{} is missing: build the workspace's binaries first (`cargo test --workspace` does)",
             bin.display()
         );
-        let mut cmd = Command::new(bin);
-        cmd.args(["--prefix", prefix]).args(extra);
-        self.spawn(service, cmd);
+        let child = Command::new(&bin)
+            .args(["--prefix", prefix])
+            .args(extra)
+            .stdin(stdin)
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", bin.display()));
+        self.children.push((name.to_string(), child));
+        &mut self.children.last_mut().expect("just pushed").1
     }
 
-    /// Starts `cmd` (stdout to null, stderr inherited) as `name`.
-    pub fn spawn(&mut self, name: &str, mut cmd: Command) {
+    /// The pid of service `name`.
+    pub fn pid(&self, name: &str) -> i32 {
+        let (_, c) = self
+            .children
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no service {name}"));
+        c.id() as i32
+    }
+
+    /// Sends `signal` to service `name`.
+    pub fn signal(&self, name: &str, signal: i32) {
+        // SAFETY: kill(2) on our own child's pid.
+        assert_eq!(unsafe { libc::kill(self.pid(name), signal) }, 0);
+    }
+
+    /// Names of the services that exited already.
+    pub fn exited(&mut self) -> Vec<String> {
+        self.children
+            .iter_mut()
+            .filter_map(|(n, c)| c.try_wait().ok().flatten().map(|s| format!("{n}: {s}")))
+            .collect()
+    }
+
+    /// SIGTERM to all, then their exit statuses.
+    pub fn stop(mut self) -> Vec<(String, ExitStatus)> {
+        for (_, c) in &self.children {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+        }
+        let deadline = Instant::now() + ANSWER_TIMEOUT;
+        let mut out = Vec::new();
+        for (name, mut c) in std::mem::take(&mut self.children) {
+            let status = loop {
+                if let Some(s) = c.try_wait().expect("try_wait") {
+                    break s;
+                }
+                if Instant::now() > deadline {
+                    let _ = c.kill();
+                    panic!("{name} did not exit after SIGTERM");
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            };
+            out.push((name, status));
+        }
+        out
+    }
+}
+
+impl Drop for Services {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Services {
+    /// Starts `cmd` (stdin and stdout to null, stderr inherited) as `name`
+    /// (a process that is not a service binary: `claploc gamecontroller`).
+    pub fn spawn_command(&mut self, name: &str, mut cmd: Command) {
         let child = cmd
             .stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -240,55 +311,26 @@ impl Processes {
         self.children.push((name.to_string(), child));
     }
 
-    /// SIGTERM to `name`, then its exit status must be 0.
-    pub fn stop_one(&mut self, name: &str) {
+    /// SIGTERM to `name` alone; its exit status.
+    pub fn stop_one(&mut self, name: &str) -> ExitStatus {
         let i = self
             .children
             .iter()
             .position(|(n, _)| n == name)
             .unwrap_or_else(|| panic!("no process {name}"));
-        let (name, child) = self.children.remove(i);
-        stop_child(&name, child);
-    }
-
-    /// SIGTERM to all, in start order; each must exit 0.
-    pub fn stop(mut self) {
-        for (name, child) in std::mem::take(&mut self.children) {
-            stop_child(&name, child);
-        }
-    }
-
-    /// The processes that exited already.
-    pub fn exited(&mut self) -> Vec<String> {
-        self.children
-            .iter_mut()
-            .filter_map(|(n, c)| c.try_wait().ok().flatten().map(|s| format!("{n}: {s}")))
-            .collect()
-    }
-}
-
-fn stop_child(name: &str, mut child: Child) {
-    // SAFETY: kill(2) on our own child's pid.
-    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-    let deadline = Instant::now() + ANSWER_TIMEOUT;
-    let status = loop {
-        if let Some(s) = child.try_wait().expect("try_wait") {
-            break s;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("{name} did not exit after SIGTERM");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
-    assert_eq!(status.code(), Some(0), "{name} exited with {status}");
-}
-
-impl Drop for Processes {
-    fn drop(&mut self) {
-        for (_, c) in &mut self.children {
-            let _ = c.kill();
-            let _ = c.wait();
+        let (name, mut child) = self.children.remove(i);
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let deadline = Instant::now() + ANSWER_TIMEOUT;
+        loop {
+            if let Some(s) = child.try_wait().expect("try_wait") {
+                return s;
+            }
+            if Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("{name} did not exit after SIGTERM");
+            }
+            std::thread::sleep(Duration::from_millis(5));
         }
     }
 }

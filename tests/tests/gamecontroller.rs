@@ -8,7 +8,7 @@
 //! version, wrong team, a duplicate) produce no reset and are counted in
 //! the listener's health by reason.
 
-use claploc_integration_tests::{Processes, StandingOdometry, TestPrefix, claploc_command};
+use claploc_integration_tests::{Services, StandingOdometry, TestPrefix, claploc_command};
 use claploc_runtime::{Runtime, Subscriber, topics};
 use shared_types::{FusedPose, Health, ResetRequest, pose_status, reset_kind};
 use std::net::UdpSocket;
@@ -77,7 +77,7 @@ fn free_port() -> u16 {
 }
 
 /// The next reset on the topic (a bound against hanging).
-fn next_reset(sub: &Subscriber<ResetRequest>, processes: &mut Processes) -> ResetRequest {
+fn next_reset(sub: &Subscriber<ResetRequest>, processes: &mut Services) -> ResetRequest {
     let deadline = Instant::now() + WAIT;
     loop {
         let mut got = None;
@@ -135,9 +135,7 @@ fn a_scripted_game_drives_the_resets_of_the_running_services() {
     )
     .unwrap();
     {
-        let mut processes = Processes::default();
-        processes.service("global-verifier", &p);
-        processes.service("fusion", &p);
+        let mut processes = Services::start(&["global-verifier", "fusion"], &p);
         let odometry = StandingOdometry::start(&p);
         let rt = Runtime::with_prefix("gc-test", &p).unwrap();
         let resets = rt.subscriber(&topics::RESET).unwrap();
@@ -146,7 +144,7 @@ fn a_scripted_game_drives_the_resets_of_the_running_services() {
         let mut cmd = claploc_command();
         cmd.args(["gamecontroller", "--prefix", &p, "--config"])
             .arg(&config);
-        processes.spawn("gamecontroller", cmd);
+        processes.spawn_command("gamecontroller", cmd);
         // the listener is up once it reports its health
         let deadline = Instant::now() + WAIT;
         loop {
@@ -250,7 +248,9 @@ fn a_scripted_game_drives_the_resets_of_the_running_services() {
 
         drop(odometry);
         drop((resets, poses, health, rt));
-        processes.stop();
+        for (name, s) in processes.stop() {
+            assert_eq!(s.code(), Some(0), "{name} exited with {s}");
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
     prefix.finish();

@@ -6,7 +6,7 @@
 //! same resets as UDP datagrams to the real intake (JSON and binary; bad
 //! ones rejected and counted, nothing else changes).
 
-use claploc_integration_tests::{Processes, StandingOdometry, TestPrefix, claploc_command};
+use claploc_integration_tests::{Services, StandingOdometry, TestPrefix, claploc_command};
 use claploc_runtime::{Runtime, Subscriber, topics};
 use intake::Reason;
 use intake::udp::encode_reset_binary;
@@ -52,9 +52,7 @@ fn claploc_reset_moves_the_running_pose_and_refuses_bad_input() {
     let dir = std::env::temp_dir().join(format!("claploc-reset-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     {
-        let mut services = Processes::default();
-        services.service("global-verifier", &p);
-        services.service("fusion", &p);
+        let mut services = Services::start(&["global-verifier", "fusion"], &p);
         let odometry = StandingOdometry::start(&p);
         let rt = Runtime::with_prefix("reset-test", &p).unwrap();
         let poses = rt.subscriber(&topics::POSE).unwrap();
@@ -123,7 +121,8 @@ fn claploc_reset_moves_the_running_pose_and_refuses_bad_input() {
         assert!(now.status & pose_status::NOT_LOCALIZED != 0, "{now:?}");
 
         // without fusion: no answer, exit 1 (the verifier still runs)
-        services.stop_one("fusion");
+        let fusion = services.stop_one("fusion");
+        assert_eq!(fusion.code(), Some(0), "fusion: {fusion}");
         let out = claploc(&["reset", "--global", "--timeout", "1", "--prefix", &p]);
         assert_eq!(out.status.code(), Some(1), "{}", text(&out));
         assert!(
@@ -135,7 +134,9 @@ fn claploc_reset_moves_the_running_pose_and_refuses_bad_input() {
         drop(odometry);
         drop(poses);
         drop(rt);
-        services.stop();
+        for (name, s) in services.stop() {
+            assert_eq!(s.code(), Some(0), "{name} exited with {s}");
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
     prefix.finish();
@@ -159,10 +160,13 @@ fn resets_over_udp_move_the_running_pose_and_bad_ones_are_counted() {
     )
     .unwrap();
     {
-        let mut services = Processes::default();
-        services.service("global-verifier", &p);
-        services.service("fusion", &p);
-        services.service_with("intake", &p, &["--config", config.to_str().unwrap()]);
+        let mut services = Services::start(&["global-verifier", "fusion"], &p);
+        services.spawn(
+            "intake",
+            &p,
+            &["--config", config.to_str().unwrap()],
+            std::process::Stdio::null(),
+        );
         let odometry = StandingOdometry::start(&p);
         let rt = Runtime::with_prefix("reset-udp-test", &p).unwrap();
         let poses = rt.subscriber(&topics::POSE).unwrap();
@@ -271,7 +275,9 @@ fn resets_over_udp_move_the_running_pose_and_bad_ones_are_counted() {
         }
         drop(odometry);
         drop((poses, health, rt));
-        services.stop();
+        for (name, s) in services.stop() {
+            assert_eq!(s.code(), Some(0), "{name} exited with {s}");
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
     prefix.finish();

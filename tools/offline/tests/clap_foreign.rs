@@ -4,21 +4,15 @@
 //! with ours make consistent wrong piles, and without the foreign gates
 //! (`clap.area_margin_m`, `clap.foreign_gate`) the verifier resets to one.
 
-use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream, run_rows};
+mod common;
+
 use claploc_sim::{SimOptions, TrajectoryKind, VisionNoise, generate};
+use common::clap_over_records;
 use rt_config::Config;
 use scenario::Scenario;
 
 fn divergence(s: &Scenario, config: &Config) -> f64 {
-    let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
-    let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let rows = run_rows(
-        &mut clap,
-        &odometry,
-        &s.landmarks,
-        config.localize.output_hz,
-    )
-    .unwrap();
+    let (_, rows) = clap_over_records(s, config, &s.landmarks);
     claploc_eval::evaluate(&s.truth, &rows).divergence_pct
 }
 
@@ -37,10 +31,7 @@ fn a_neighbouring_field_in_view_is_not_taken_for_ours() {
         ..SimOptions::default()
     })
     .unwrap();
-    let config = Config {
-        field: rt_config::FieldConfig::from_dimensions(&s.header.field),
-        ..Config::default()
-    };
+    let config = claploc_offline::config_for(&Default::default(), &s.header);
     assert_eq!(divergence(&s, &config), 0.0, "with the foreign gates");
     // the scenario does exercise them: without, a wrong pile wins a reset
     let mut ungated = config.clone();

@@ -6,21 +6,15 @@
 //! appearing, the schedule decides: seeds 2 and 4 of these 60 s walks
 //! recover equally fast either way, 0.60 and 0.73 s.)
 
-use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream, run_rows};
+mod common;
+
 use claploc_sim::{KidnapTarget, SimOptions, TrajectoryKind, VisionNoise, generate};
+use common::clap_over_records;
 use rt_config::Config;
 use scenario::Scenario;
 
 fn recovery(s: &Scenario, config: &Config) -> Option<f64> {
-    let (_, odometry) = odometry_stream(s, OdometryChoice::Records, &config.inekf).unwrap();
-    let mut clap = ClapLocalizer::new(config, s.header.initial_pose).unwrap();
-    let rows = run_rows(
-        &mut clap,
-        &odometry,
-        &s.landmarks,
-        config.localize.output_hz,
-    )
-    .unwrap();
+    let (_, rows) = clap_over_records(s, config, &s.landmarks);
     let m = claploc_eval::evaluate(&s.truth, &rows);
     assert_eq!(m.kidnaps, 1);
     m.recovery_s
@@ -40,10 +34,7 @@ fn a_kidnap_is_corrected_once_the_pool_has_turned_over() {
             ..SimOptions::default()
         })
         .unwrap();
-        let config = Config {
-            field: rt_config::FieldConfig::from_dimensions(&s.header.field),
-            ..Config::default()
-        };
+        let config = claploc_offline::config_for(&Default::default(), &s.header);
         let fast = recovery(&s, &config).expect("recovered");
         // the 20-frame pool (0.5 s) holds the old pile for about 0.35 s
         assert!(fast < 0.7, "seed {seed}: recovered after {fast:.2} s");
