@@ -297,3 +297,94 @@ impl Drop for Services {
         }
     }
 }
+
+impl Services {
+    /// Starts `cmd` (stdin and stdout to null, stderr inherited) as `name`
+    /// (a process that is not a service binary: `claploc gamecontroller`).
+    pub fn spawn_command(&mut self, name: &str, mut cmd: Command) {
+        let child = cmd
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        self.children.push((name.to_string(), child));
+    }
+
+    /// SIGTERM to `name` alone; its exit status.
+    pub fn stop_one(&mut self, name: &str) -> ExitStatus {
+        let i = self
+            .children
+            .iter()
+            .position(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no process {name}"));
+        let (name, mut child) = self.children.remove(i);
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let deadline = Instant::now() + ANSWER_TIMEOUT;
+        loop {
+            if let Some(s) = child.try_wait().expect("try_wait") {
+                return s;
+            }
+            if Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("{name} did not exit after SIGTERM");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+/// `claploc` of this build, without `$CARGO` (started by cargo it would
+/// build the services).
+pub fn claploc_command() -> Command {
+    let mut cmd = Command::new(workspace_binary("claploc"));
+    cmd.env_remove("CARGO");
+    cmd
+}
+
+/// Odometry of a robot standing still at 500 Hz under `prefix`, from a
+/// thread of its own until the returned guard is dropped.
+pub struct StandingOdometry {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl StandingOdometry {
+    /// Starts publishing.
+    pub fn start(prefix: &str) -> Self {
+        use std::sync::atomic::AtomicBool;
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let prefix = prefix.to_string();
+        let thread = std::thread::spawn(move || {
+            let rt = claploc_runtime::Runtime::with_prefix("robot", &prefix).unwrap();
+            let odometry = rt.publisher(&claploc_runtime::topics::ODOMETRY).unwrap();
+            let mut k = 1u64;
+            while !flag.load(Ordering::Relaxed) {
+                let mut o = shared_types::Odometry {
+                    status: shared_types::odometry_status::VALID,
+                    ..shared_types::Odometry::default()
+                };
+                o.orientation[0] = 1.0;
+                o.header.stamp_ns = k * 2_000_000;
+                odometry.publish(&o).unwrap();
+                k += 1;
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        });
+        Self {
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for StandingOdometry {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}

@@ -10,7 +10,7 @@ use claploc_geometry::Pose;
 use shared_types::stamp::stamp_ns;
 use shared_types::{
     Foot, ImuSample, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, Pose2d, ResetRequest,
-    TruthPose, reset_kind,
+    TruthPose,
 };
 
 /// An IMU record as a message.
@@ -76,11 +76,7 @@ pub fn truth_message(t: f64, pose: &Pose) -> TruthPose {
 
 /// A `SET_POSE` reset to `pose` (a header's initial pose), stamp 0.
 pub fn set_pose_request(pose: &Pose) -> ResetRequest {
-    ResetRequest {
-        kind: reset_kind::SET_POSE,
-        pose: pose2d(pose),
-        ..ResetRequest::default()
-    }
+    ResetRequest::set_pose(pose2d(pose), [0.0; 3])
 }
 
 /// A pose as the messages' planar pose.
@@ -147,8 +143,12 @@ mod tests {
         assert_eq!((t.pose.x, t.pose.y, t.pose.theta), (1.0, 2.0, 0.3));
 
         let r = set_pose_request(&Pose::new(-3.0, 1.0, 0.5));
-        assert_eq!(r.kind, reset_kind::SET_POSE);
-        assert_eq!((r.pose.x, r.pose.y, r.pose.theta), (-3.0, 1.0, 0.5));
+        assert_eq!(r.kind, shared_types::reset_kind::SET_POSE);
+        assert_eq!(r.count, 1);
+        assert_eq!(
+            (r.poses[0].x, r.poses[0].y, r.poses[0].theta),
+            (-3.0, 1.0, 0.5)
+        );
         assert_eq!(r.header.stamp_ns, 0);
     }
 }

@@ -39,7 +39,7 @@ use intake::{FrameValidator, Offer, RateLimiter};
 use rt_config::{Config, ConfigError};
 use scenario::Observation;
 use shared_types::stamp::stamp_ns;
-use shared_types::{FusedPose, LandmarkFrame, Odometry, Pose2d, odometry_status};
+use shared_types::{FusedPose, LandmarkFrame, Odometry, Pose2d, ResetRequest, odometry_status};
 
 /// CLAP: the intake's screening, the local, verifier and fusion nodes.
 pub struct ClapLocalizer {
@@ -86,6 +86,18 @@ impl ClapLocalizer {
     /// Landmark frames the intake's screening rejected whole.
     pub fn frames_rejected(&self) -> u64 {
         self.frames_rejected
+    }
+
+    /// A reset request, to the nodes that read `claploc/reset` (fusion
+    /// first, as its process answers at once); `true` when fusion took it.
+    pub fn reset(&mut self, r: &ResetRequest) -> bool {
+        let taken = self.fusion.reset(r);
+        self.verifier.reset_request(r);
+        if taken {
+            self.poses.push(*self.fusion.out());
+            self.poses_to_readers();
+        }
+        taken
     }
 
     /// Gives the queued fused poses to the nodes that read `claploc/pose`,
