@@ -1,0 +1,223 @@
+use super::*;
+
+fn filter() -> ParticleFilter {
+    ParticleFilter::new(&FusionConfig::default())
+}
+
+/// 40 Hz estimates at `pose` while standing (odometry held), `n` of them.
+fn estimates_at(f: &mut ParticleFilter, t: &mut f64, pose: impl Fn(usize) -> Pose, n: usize) {
+    for i in 0..n {
+        for _ in 0..12 {
+            *t += 0.002;
+            f.predict(*t, &Pose::IDENTITY);
+        }
+        f.update(&Measurement {
+            pose: pose(i),
+            cov: [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0004],
+            support: 20,
+        });
+    }
+}
+
+#[test]
+fn a_tight_set_off_the_truth_is_reset_by_consistent_estimates() {
+    // an odometry error carried a tight set 0.5 m and 0.2 rad away
+    let truth = Pose::new(1.0, 1.0, 0.3);
+    let mut without = ParticleFilter::new(&FusionConfig {
+        sensor_reset_after: 0,
+        ..FusionConfig::default()
+    });
+    let mut with = filter();
+    let mut t = 0.0;
+    for f in [&mut without, &mut with] {
+        f.reset(&Pose::new(1.4, 0.7, 0.1), Some((0.02, 0.005)));
+        f.predict(0.0, &Pose::IDENTITY);
+        estimates_at(f, &mut t, |_| truth, 10);
+    }
+    // the robust likelihood alone takes every correct estimate for an outlier
+    assert!(without.estimate().pose.distance(&truth) > 0.4);
+    assert_eq!(without.sensor_resets(), 0);
+    // sensor resetting brings it back within a quarter second
+    let e = with.estimate().pose;
+    assert!(
+        e.distance(&truth) < 0.05 && e.heading_error(&truth) < 0.03,
+        "{e:?}"
+    );
+    assert!(with.sensor_resets() >= 1);
+}
+
+#[test]
+fn flickering_wrong_estimates_do_not_reset_the_set() {
+    // estimates that jump between two wrong poses (a wrong pile seen on
+    // and off) are not alike from one to the next: no sensor reset
+    let truth = Pose::new(1.0, 1.0, 0.3);
+    let mut f = filter();
+    f.reset(&truth, Some((0.02, 0.005)));
+    f.predict(0.0, &Pose::IDENTITY);
+    let mut t = 0.0;
+    let wrong = [Pose::new(2.0, 1.0, 0.3), Pose::new(1.0, 0.0, 0.9)];
+    estimates_at(&mut f, &mut t, |i| wrong[i % 2], 20);
+    assert_eq!(f.sensor_resets(), 0);
+    assert!(f.estimate().pose.distance(&truth) < 0.05);
+}
+
+#[test]
+fn follows_odometry_after_a_reset() {
+    let mut f = filter();
+    f.reset(&Pose::new(1.0, 2.0, 0.5), Some((1e-9, 1e-9)));
+    let mut odo = Pose::new(10.0, 10.0, -1.0);
+    f.predict(0.0, &odo);
+    for k in 1..=100 {
+        odo = odo.compose(&Pose::new(0.01, 0.0, 0.0));
+        f.predict(k as f64 * 0.01, &odo);
+    }
+    let e = f.estimate();
+    let expect = Pose::new(1.0, 2.0, 0.5).compose(&Pose::new(1.0, 0.0, 0.0));
+    assert!(e.pose.distance(&expect) < 0.05, "{:?}", e.pose);
+    assert!(e.cov[0] > 0.0 && e.cov[8] > 0.0);
+}
+
+#[test]
+fn measurements_pull_the_estimate_and_outliers_do_not_wipe_it() {
+    let mut f = filter();
+    f.reset(&Pose::new(0.0, 0.0, 0.0), Some((0.5, 0.2)));
+    let truth = Pose::new(0.3, -0.2, 0.1);
+    let m = Measurement {
+        pose: truth,
+        cov: [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0004],
+        support: 20,
+    };
+    // standing still: 40 Hz estimates between 500 Hz odometry samples
+    let mut t = 0.0;
+    for _ in 0..20 {
+        for _ in 0..12 {
+            t += 0.002;
+            f.predict(t, &Pose::IDENTITY);
+        }
+        assert!(f.update(&m));
+    }
+    let e = f.estimate();
+    assert!(
+        e.pose.distance(&truth) < 0.05 && e.pose.heading_error(&truth) < 0.02,
+        "{:?}",
+        e.pose
+    );
+    // one wild estimate does not move it far
+    let wild = Measurement {
+        pose: Pose::new(5.0, 3.0, 2.0),
+        ..m
+    };
+    f.update(&wild);
+    assert!(f.estimate().pose.distance(&truth) < 0.1);
+    // non-finite input is refused
+    let bad = Measurement {
+        pose: Pose {
+            x: f64::NAN,
+            y: 0.0,
+            theta: 0.0,
+        },
+        ..m
+    };
+    assert!(!f.update(&bad));
+    assert!(f.estimate().pose.is_finite());
+}
+
+#[test]
+fn deterministic_for_a_seed() {
+    let run = || {
+        let mut f = filter();
+        f.reset(&Pose::new(1.0, 1.0, 1.0), None);
+        let mut o = Pose::IDENTITY;
+        for k in 0..50 {
+            o = o.compose(&Pose::new(0.01, 0.001, 0.01));
+            f.predict(k as f64 * 0.002, &o);
+            if k % 10 == 0 {
+                f.update(&Measurement {
+                    pose: Pose::new(1.1, 1.0, 1.0),
+                    cov: [0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.01],
+                    support: 5,
+                });
+            }
+        }
+        f.estimate()
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn widening_the_heading_after_a_fall() {
+    let mut f = filter();
+    f.reset(&Pose::new(0.0, 0.0, 0.0), Some((0.01, 0.01)));
+    let before = f.estimate().cov[8];
+    f.widen_heading();
+    assert!(f.estimate().cov[8] > 10.0 * before);
+}
+
+/// The penalty return of a kid-size field: the sidelines beside the own
+/// penalty mark, facing the field.
+fn sidelines() -> [Pose; 2] {
+    let h = core::f64::consts::FRAC_PI_2;
+    [Pose::new(-3.0, 3.0, -h), Pose::new(-3.0, -3.0, h)]
+}
+
+#[test]
+fn a_reset_to_candidates_reports_one_of_them_until_estimates_decide() {
+    let mut f = filter();
+    let c = sidelines();
+    f.reset_to_candidates(&c, Some((0.05, 0.02)));
+    assert_eq!(f.modes(), 2);
+    // half the particles around each; the estimate is one candidate,
+    // not the middle of the field between them
+    let w = f.mode_weights();
+    assert!((w[0] - 0.5).abs() < 1e-9 && (w[1] - 0.5).abs() < 1e-9);
+    let e = f.estimate().pose;
+    assert!(e.distance(&c[0]) < 0.05, "{e:?}");
+    assert!(f.estimate().cov[4] < 0.01, "{:?}", f.estimate().cov);
+    // the robot is at the second: its estimates decide for it
+    f.predict(0.0, &Pose::IDENTITY);
+    let mut t = 0.0;
+    estimates_at(&mut f, &mut t, |_| c[1], 3);
+    assert_eq!(f.modes(), 1);
+    let e = f.estimate().pose;
+    assert!(
+        e.distance(&c[1]) < 0.05 && e.heading_error(&c[1]) < 0.05,
+        "{e:?}"
+    );
+    // every particle is there now: a fresh single reset is not needed
+    assert!(f.particles.iter().all(|p| p.mode == 0));
+    assert!(
+        f.particles
+            .iter()
+            .all(|p| Pose::new(p.x, p.y, p.theta).distance(&c[1]) < 0.5)
+    );
+}
+
+#[test]
+fn one_candidate_is_a_plain_reset_and_none_changes_nothing() {
+    let mut a = filter();
+    let mut b = filter();
+    let p = Pose::new(1.0, -1.0, 0.5);
+    a.reset(&p, None);
+    b.reset_to_candidates(&[p], None);
+    assert_eq!(a.estimate(), b.estimate());
+    assert_eq!(b.modes(), 1);
+    b.reset_to_candidates(&[], None);
+    assert_eq!(a.estimate(), b.estimate());
+    // more than MAX_MODES: the first MAX_MODES
+    let many = [Pose::new(0.0, 0.0, 0.0); MAX_MODES + 2];
+    b.reset_to_candidates(&many, None);
+    assert_eq!(b.modes(), MAX_MODES);
+}
+
+#[test]
+fn not_initialized_ignores_input() {
+    let mut f = filter();
+    f.predict(0.0, &Pose::IDENTITY);
+    f.predict(0.1, &Pose::new(1.0, 0.0, 0.0));
+    assert!(!f.update(&Measurement {
+        pose: Pose::IDENTITY,
+        cov: [0.01; 9],
+        support: 3
+    }));
+    assert!(!f.initialized());
+}
