@@ -6,11 +6,12 @@ use claploc_trace::Trace;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    // the magic prepended: the fuzzer works on what follows it
-    let mut bytes = claploc_trace::MAGIC.to_vec();
+    // the MCAP magic prepended: the fuzzer works on what follows it
+    let mut bytes = b"\x89MCAP0\r\n".to_vec();
     bytes.extend_from_slice(data);
     if let Ok(t) = Trace::from_bytes(&bytes) {
-        let again = Trace::from_bytes(&t.to_bytes()).expect("a written trace reads back");
-        assert_eq!(again.records.len(), t.records.len());
+        let written = t.to_bytes().expect("a trace read writes");
+        let again = Trace::from_bytes(&written).expect("a written trace reads back");
+        assert_eq!(again, t);
     }
 });

@@ -43,7 +43,7 @@ fn a_lockstep_replay_through_the_live_processes_equals_localize_bit_for_bit() {
     let prefix = TestPrefix::new("lockstep");
     let dir = scratch("lockstep");
     let scenario = dir.join("walk.jsonl");
-    let trace = dir.join("walk.trace");
+    let trace = dir.join("walk.mcap");
     let config = dir.join("lockstep.toml");
     let live = dir.join("live.csv");
     let offline = dir.join("offline.csv");

@@ -1,34 +1,46 @@
 #!/usr/bin/env bash
-# CI check of the Python example: frames published from Python with the
-# iceoryx2 package from PyPI come out of a real claploc-intake.
+# CI checks with independent Python clients from PyPI:
+#  1. frames published from Python with the iceoryx2 package come out of a
+#     real claploc-intake;
+#  2. traces (MCAP) read with the mcap package: one imported from a
+#     simulated scenario (every message against its scenario record) and
+#     one recorded from a live demo (every channel, each kind decoded).
 #
 #   tools/python/ci_check.sh [TARGET_DIR]     (default target/debug)
 #
 # Creates a virtual environment, installs requirements.txt (the exact
-# iceoryx2 version the Rust side pins), starts claploc-intake under a unique
-# prefix, starts read_landmarks.py on claploc/landmarks, publishes with
-# publish_detections.py and fails unless the frames came out. Skips (exit 0,
-# with a message) only when PyPI cannot be reached.
+# iceoryx2 version the Rust side pins, and mcap), starts claploc-intake under
+# a unique prefix, starts read_landmarks.py on claploc/landmarks, publishes
+# with publish_detections.py and fails unless the frames came out; then runs
+# read_trace.py on the two traces. Skips (exit 0, with a message) only when
+# PyPI cannot be reached.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 bin_dir="$(cd "${1:-target/debug}" && pwd)"
 intake="$bin_dir/claploc-intake"
-[[ -x "$intake" ]] || { echo "ci_check: $intake missing (build the workspace first)" >&2; exit 1; }
+claploc="$bin_dir/claploc"
+for b in "$intake" "$claploc"; do
+  [[ -x "$b" ]] || { echo "ci_check: $b missing (build the workspace first)" >&2; exit 1; }
+done
 
 work="$(mktemp -d)"
 prefix="clpy$$_"
+demo_prefix="clpydemo$$_"
 intake_pid=""
 reader_pid=""
+demo_pid=""
 cleanup() {
   [[ -n "$reader_pid" ]] && kill "$reader_pid" 2>/dev/null || true
-  if [[ -n "$intake_pid" ]]; then
-    kill -TERM "$intake_pid" 2>/dev/null || true
-    wait "$intake_pid" 2>/dev/null || true
-  fi
+  for pid in "$intake_pid" "$demo_pid"; do
+    if [[ -n "$pid" ]]; then
+      kill -TERM "$pid" 2>/dev/null || true
+      wait "$pid" 2>/dev/null || true
+    fi
+  done
   # Every process of the prefix has exited: what iceoryx2 keeps after the
   # last node (its global management segment) goes, as the Rust side's
   # admin::teardown_prefix does for test prefixes.
-  rm -f /dev/shm/"$prefix"* 2>/dev/null || true
+  rm -f /dev/shm/"$prefix"* /dev/shm/"$demo_prefix"* 2>/dev/null || true
   rm -rf "$work"
 }
 trap cleanup EXIT
@@ -37,7 +49,7 @@ venv="${CLAPLOC_PY_VENV:-$work/venv}"
 if [[ ! -x "$venv/bin/python" ]]; then
   python3 -m venv "$venv"
 fi
-if ! "$venv/bin/python" -c 'import iceoryx2' 2>/dev/null; then
+if ! "$venv/bin/python" -c 'import iceoryx2, mcap' 2>/dev/null; then
   if ! "$venv/bin/pip" install --quiet --disable-pip-version-check \
       --timeout 20 -r "$here/requirements.txt" 2>"$work/pip.log"; then
     if grep -qiE "connection|network|resolve|timed out|unreachable|No matching distribution" "$work/pip.log" \
@@ -46,7 +58,7 @@ import urllib.request
 urllib.request.urlopen("https://pypi.org/simple/iceoryx2/", timeout=10)
 PY
     then
-      echo "ci_check: SKIPPED: PyPI is unreachable, cannot install iceoryx2 (see below)"
+      echo "ci_check: SKIPPED: PyPI is unreachable, cannot install iceoryx2 and mcap (see below)"
       tail -3 "$work/pip.log"
       exit 0
     fi
@@ -87,3 +99,34 @@ if [[ $intake_status -ne 0 ]]; then
   exit 1
 fi
 echo "ci_check: ok: Python frames came out of claploc-intake (prefix $prefix)"
+
+# 2a. An imported trace: every message against its scenario record.
+"$claploc" sim --output "$work/s.jsonl" --duration 10 --field kid-size --seed 3 >/dev/null
+"$claploc" trace import --scenario "$work/s.jsonl" --output "$work/s.mcap"
+if ! "$py" "$here/read_trace.py" "$work/s.mcap" --scenario "$work/s.jsonl" \
+    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/odometry,claploc/truth; then
+  echo "ci_check: FAILED: the mcap package does not read the imported trace as its scenario" >&2
+  exit 1
+fi
+
+# 2b. A trace recorded from a live demo: every channel, one of each kind decoded.
+"$claploc" demo --prefix "$demo_prefix" --duration 20 --output "$work/demo.svg" \
+  >"$work/demo.log" 2>&1 &
+demo_pid=$!
+for _ in $(seq 600); do
+  grep -q "attach the bundled tools" "$work/demo.log" && break
+  kill -0 "$demo_pid" 2>/dev/null || break
+  sleep 0.1
+done
+grep -q "attach the bundled tools" "$work/demo.log" \
+  || { echo "ci_check: the demo did not start:" >&2; cat "$work/demo.log" >&2; exit 1; }
+"$claploc" trace record --prefix "$demo_prefix" --output "$work/r.mcap" --duration 5
+if ! "$py" "$here/read_trace.py" "$work/r.mcap" --recorded \
+    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/landmarks,claploc/odometry,claploc/local-estimate,claploc/global-estimate,claploc/pose,claploc/health,claploc/truth; then
+  echo "ci_check: FAILED: the mcap package does not read the recorded trace" >&2
+  exit 1
+fi
+kill -TERM "$demo_pid"
+wait "$demo_pid" || true
+demo_pid=""
+echo "ci_check: ok: the mcap package reads the imported and the recorded trace"

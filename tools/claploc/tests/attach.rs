@@ -49,11 +49,11 @@ fn attaching_commands_refuse_a_prefix_where_nothing_runs() {
         "--scenario",
         &p("s.jsonl"),
         "-o",
-        &p("s.cltrace"),
+        &p("s.mcap"),
     ]));
     let prefix = format!("claploc_attach_none_{}_", std::process::id());
-    let recorded = p("recorded.cltrace");
-    let trace = p("s.cltrace");
+    let recorded = p("recorded.mcap");
+    let trace = p("s.mcap");
     let cases: [(&str, Vec<&str>); 4] = [
         (
             "claploc trace record",

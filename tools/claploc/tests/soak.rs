@@ -36,14 +36,14 @@ fn soak_reports_every_part_and_gates_on_its_verdict() {
         "--scenario",
         &p("s.jsonl"),
         "--output",
-        &p("s.cltrace"),
+        &p("s.mcap"),
     ]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let out = claploc(&["trace", "info", "--trace", &p("s.cltrace")]);
+    let out = claploc(&["trace", "info", "--trace", &p("s.mcap")]);
     let info = String::from_utf8_lossy(&out.stdout);
     assert!(
         info.contains("claploc/imu") && info.contains("500.0"),
@@ -53,7 +53,7 @@ fn soak_reports_every_part_and_gates_on_its_verdict() {
         "trace",
         "export",
         "--trace",
-        &p("s.cltrace"),
+        &p("s.mcap"),
         "--output",
         &p("back.jsonl"),
     ]);
@@ -71,7 +71,7 @@ fn soak_reports_every_part_and_gates_on_its_verdict() {
     let out = claploc(&[
         "soak",
         "--trace",
-        &p("s.cltrace"),
+        &p("s.mcap"),
         "--duration",
         "4",
         "--speed",

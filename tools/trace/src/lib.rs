@@ -1,53 +1,59 @@
 //! claploc trace files: every message of chosen services, byte-exact with
-//! its header, in a small versioned binary format.
+//! its header, in an MCAP file (<https://mcap.dev>) that any MCAP reader
+//! opens.
 //!
-//! # Format, version 1 (all integers little-endian)
+//! # Layout of a trace in MCAP
 //!
-//! ```text
-//! file header
-//!   magic          8 bytes  "CLAPTRC\0"
-//!   version        u32      1
-//!   service count  u16      1..=64
-//!   reserved       u16      0
-//!   metadata len   u32      <= 1 MiB
-//!   metadata       bytes    UTF-8 (the scenario header line for imported traces, else empty)
-//!   per service:
-//!     name len     u16, name bytes        e.g. "claploc/imu"
-//!     type len     u16, type name bytes   e.g. "claploc::ImuSampleV1" (layout version in the name)
-//!     size         u32                    payload size, bytes
-//!     align        u32                    payload alignment, bytes
-//! records, until the end of the file
-//!   service        u16      index into the table above
-//!   reserved       u16      0
-//!   size           u32      must equal the service's size
-//!   timestamp      u64      ns: the message's own publish_ns (recorded) or stamp_ns (imported)
-//!   payload        size bytes, the message exactly as it was in shared memory
-//! ```
+//! - One channel per service: the topic is the service name
+//!   (`claploc/imu`), the message encoding [`MESSAGE_ENCODING`] (the
+//!   message's bytes exactly as they were in shared memory: `#[repr(C)]`,
+//!   the byte order of the machine, little-endian on every supported
+//!   target).
+//! - The channel's schema is named by the message's versioned type name
+//!   (`claploc::ImuSampleV1`; the layout version is part of the name), with
+//!   encoding [`SCHEMA_ENCODING`]: a JSON object with the type name, `size`,
+//!   `align`, `byte_order`, and, for the types of this build, `fields`
+//!   (name, offset, size, type of each) and `types` (the same for the
+//!   nested types the fields name).
+//! - Each message's log and publish time is the trace timestamp: the
+//!   message's own `publish_ns` (recorded) or `stamp_ns` (imported); its
+//!   MCAP sequence number counts the channel's messages from 0.
+//! - The scenario header line of an imported scenario is the metadata
+//!   record [`SCENARIO_METADATA`], key `header`.
+//! - Chunked (1 MiB), zstd-compressed, with message and chunk indexes and
+//!   statistics in the summary.
 //!
 //! Reading never panics: a truncated, corrupted or foreign file gives a
-//! [`TraceError`] naming the byte offset and what was wrong there.
+//! [`TraceError`] naming the byte offset of the record (and, inside a
+//! chunk, the record's offset in the chunk's uncompressed records and its
+//! channel) and what was wrong.
 #![warn(missing_docs)]
 
 mod convert;
 mod payload;
+mod read;
+mod write;
 
 pub use convert::{ImportLoss, from_scenario, to_scenario};
-pub use payload::{Payload, decode, encode};
+pub use payload::{BYTE_ORDER, Field, Payload, decode, encode};
+pub use write::TraceWriter;
 
 use std::fmt;
 
-/// First bytes of every trace file.
-pub const MAGIC: [u8; 8] = *b"CLAPTRC\0";
-/// The version this crate writes and reads.
-pub const VERSION: u32 = 1;
+/// Schema encoding of a trace's channels: the layout description (JSON).
+pub const SCHEMA_ENCODING: &str = "claploc-layout";
+/// Message encoding of a trace's channels: the `#[repr(C)]` bytes.
+pub const MESSAGE_ENCODING: &str = "claploc-repr-c";
+/// Name of the metadata record holding the scenario header line.
+pub const SCENARIO_METADATA: &str = "claploc.scenario";
+/// The MCAP profile of a trace file.
+pub const PROFILE: &str = "claploc";
 /// Most services one file may hold.
 pub const MAX_SERVICES: usize = 64;
-/// Largest metadata block.
+/// Largest scenario header.
 pub const MAX_METADATA: usize = 1 << 20;
 /// Largest payload (a `Hypotheses` message is 128 KiB).
 pub const MAX_PAYLOAD: usize = 1 << 20;
-/// Bytes of a record's header.
-pub const RECORD_HEADER: usize = 16;
 
 /// One service of a trace: what its payloads are.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -108,7 +114,8 @@ pub struct Trace {
 /// What is wrong with a trace file, and where.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TraceError {
-    /// Byte offset in the file.
+    /// Byte offset in the file (of the record that is wrong, or holds the
+    /// wrong one: a chunk).
     pub offset: u64,
     /// What was found there.
     pub what: String,
@@ -121,56 +128,6 @@ impl fmt::Display for TraceError {
 }
 
 impl std::error::Error for TraceError {}
-
-struct Cursor<'a> {
-    bytes: &'a [u8],
-    pos: usize,
-}
-
-impl<'a> Cursor<'a> {
-    fn err(&self, at: usize, what: impl Into<String>) -> TraceError {
-        TraceError {
-            offset: at as u64,
-            what: what.into(),
-        }
-    }
-
-    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], TraceError> {
-        let left = self.bytes.len() - self.pos;
-        if n > left {
-            return Err(self.err(
-                self.pos,
-                format!("truncated: {what} needs {n} bytes, {left} left"),
-            ));
-        }
-        let s = &self.bytes[self.pos..self.pos + n];
-        self.pos += n;
-        Ok(s)
-    }
-
-    fn u16(&mut self, what: &str) -> Result<u16, TraceError> {
-        let b = self.take(2, what)?;
-        Ok(u16::from_le_bytes([b[0], b[1]]))
-    }
-
-    fn u32(&mut self, what: &str) -> Result<u32, TraceError> {
-        let b = self.take(4, what)?;
-        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-    }
-
-    fn u64(&mut self, what: &str) -> Result<u64, TraceError> {
-        let b = self.take(8, what)?;
-        let mut a = [0u8; 8];
-        a.copy_from_slice(b);
-        Ok(u64::from_le_bytes(a))
-    }
-
-    fn text(&mut self, n: usize, what: &str) -> Result<String, TraceError> {
-        let at = self.pos;
-        let b = self.take(n, what)?;
-        String::from_utf8(b.to_vec()).map_err(|_| self.err(at, format!("{what} is not UTF-8")))
-    }
-}
 
 impl Trace {
     /// An empty trace of these services.
@@ -190,147 +147,24 @@ impl Trace {
             .map(|i| i as u16)
     }
 
-    /// The file header's bytes.
-    pub fn header_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::new();
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&VERSION.to_le_bytes());
-        out.extend_from_slice(&(self.services.len() as u16).to_le_bytes());
-        out.extend_from_slice(&0u16.to_le_bytes());
-        out.extend_from_slice(&(self.metadata.len() as u32).to_le_bytes());
-        out.extend_from_slice(self.metadata.as_bytes());
-        for s in &self.services {
-            out.extend_from_slice(&(s.name.len() as u16).to_le_bytes());
-            out.extend_from_slice(s.name.as_bytes());
-            out.extend_from_slice(&(s.type_name.len() as u16).to_le_bytes());
-            out.extend_from_slice(s.type_name.as_bytes());
-            out.extend_from_slice(&s.size.to_le_bytes());
-            out.extend_from_slice(&s.align.to_le_bytes());
+    /// Writes the trace as MCAP to `w`.
+    pub fn write_to<W: std::io::Write + std::io::Seek>(&self, w: W) -> Result<W, String> {
+        let mut t = TraceWriter::new(w, &self.metadata, &self.services)?;
+        for r in &self.records {
+            t.write(r.service, r.timestamp_ns, &r.payload)?;
         }
-        out
+        t.finish()
     }
 
     /// The whole file's bytes.
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = self.header_bytes();
-        for r in &self.records {
-            append_record(&mut out, r.service, r.timestamp_ns, &r.payload);
-        }
-        out
+    pub fn to_bytes(&self) -> Result<Vec<u8>, String> {
+        self.write_to(std::io::Cursor::new(Vec::new()))
+            .map(std::io::Cursor::into_inner)
     }
 
     /// Parses a whole file.
     pub fn from_bytes(bytes: &[u8]) -> Result<Trace, TraceError> {
-        let mut c = Cursor { bytes, pos: 0 };
-        let magic = c.take(8, "magic")?;
-        if magic != MAGIC {
-            return Err(c.err(0, "not a claploc trace file (magic is not \"CLAPTRC\\0\")"));
-        }
-        let at = c.pos;
-        let version = c.u32("version")?;
-        if version != VERSION {
-            return Err(c.err(
-                at,
-                format!("format version {version}; this build reads version {VERSION}"),
-            ));
-        }
-        let at = c.pos;
-        let count = c.u16("service count")? as usize;
-        if count == 0 || count > MAX_SERVICES {
-            return Err(c.err(
-                at,
-                format!("service count {count}, must be 1..={MAX_SERVICES}"),
-            ));
-        }
-        let at = c.pos;
-        if c.u16("reserved")? != 0 {
-            return Err(c.err(at, "reserved header field is not 0"));
-        }
-        let at = c.pos;
-        let meta_len = c.u32("metadata length")? as usize;
-        if meta_len > MAX_METADATA {
-            return Err(c.err(
-                at,
-                format!("metadata length {meta_len} over {MAX_METADATA}"),
-            ));
-        }
-        let metadata = c.text(meta_len, "metadata")?;
-        let mut services = Vec::with_capacity(count);
-        for i in 0..count {
-            let at = c.pos;
-            let n = c.u16("service name length")? as usize;
-            if n == 0 {
-                return Err(c.err(at, format!("service {i}: empty name")));
-            }
-            let name = c.text(n, "service name")?;
-            let at = c.pos;
-            let n = c.u16("type name length")? as usize;
-            if n == 0 {
-                return Err(c.err(at, format!("service {i} ({name}): empty type name")));
-            }
-            let type_name = c.text(n, "type name")?;
-            let at = c.pos;
-            let size = c.u32("payload size")?;
-            if size == 0 || size as usize > MAX_PAYLOAD {
-                return Err(c.err(
-                    at,
-                    format!("service {name}: payload size {size}, must be 1..={MAX_PAYLOAD}"),
-                ));
-            }
-            let at = c.pos;
-            let align = c.u32("payload alignment")?;
-            if !align.is_power_of_two() || align > 4096 {
-                return Err(c.err(
-                    at,
-                    format!("service {name}: alignment {align} is not a power of two <= 4096"),
-                ));
-            }
-            if services.iter().any(|s: &ServiceEntry| s.name == name) {
-                return Err(c.err(at, format!("service {name} listed twice")));
-            }
-            services.push(ServiceEntry {
-                name,
-                type_name,
-                size,
-                align,
-            });
-        }
-        let mut records = Vec::new();
-        while c.pos < bytes.len() {
-            let start = c.pos;
-            let service = c.u16("record service index")?;
-            let Some(entry) = services.get(service as usize) else {
-                return Err(c.err(
-                    start,
-                    format!("record: service index {service}, the file has {count} services"),
-                ));
-            };
-            if c.u16("record reserved")? != 0 {
-                return Err(c.err(start + 2, "record: reserved field is not 0"));
-            }
-            let size = c.u32("record size")?;
-            if size != entry.size {
-                return Err(c.err(
-                    start + 4,
-                    format!(
-                        "record of {}: size {size}, the service's payload is {}",
-                        entry.name, entry.size
-                    ),
-                ));
-            }
-            let timestamp_ns = c.u64("record timestamp")?;
-            let payload = c.take(size as usize, "record payload")?.to_vec();
-            records.push(TraceRecord {
-                service,
-                timestamp_ns,
-                payload,
-            });
-        }
-        Ok(Trace {
-            metadata,
-            services,
-            records,
-        })
+        read::parse(bytes)
     }
 
     /// Reads a file.
@@ -341,7 +175,14 @@ impl Trace {
 
     /// Writes a file.
     pub fn save(&self, path: &std::path::Path) -> Result<(), String> {
-        std::fs::write(path, self.to_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+        let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let w = self
+            .write_to(std::io::BufWriter::with_capacity(1 << 20, file))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        w.into_inner()
+            .map_err(|e| format!("{}: {}", path.display(), e.error()))?
+            .sync_all()
+            .map_err(|e| format!("{}: {e}", path.display()))
     }
 
     /// Counts, rates and gaps per service.
@@ -360,15 +201,6 @@ impl Trace {
             })
             .collect()
     }
-}
-
-/// Appends one record (the recorder's streaming write).
-pub fn append_record(out: &mut Vec<u8>, service: u16, timestamp_ns: u64, payload: &[u8]) {
-    out.extend_from_slice(&service.to_le_bytes());
-    out.extend_from_slice(&0u16.to_le_bytes());
-    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    out.extend_from_slice(&timestamp_ns.to_le_bytes());
-    out.extend_from_slice(payload);
 }
 
 /// What `claploc trace info` says about one service.
@@ -457,6 +289,7 @@ pub fn loop_period_ns(stamps: &[u64]) -> u64 {
 mod tests {
     use super::*;
     use shared_types::{ImuSample, LandmarkFrame};
+    use std::collections::BTreeMap;
 
     fn sample() -> Trace {
         let mut t = Trace::new(
@@ -487,10 +320,24 @@ mod tests {
         t
     }
 
+    /// (offset, opcode) of every top-level record.
+    fn records(bytes: &[u8]) -> Vec<(usize, u8)> {
+        let mut out = Vec::new();
+        let mut pos = 8;
+        while pos + 9 <= bytes.len() {
+            let mut len = [0u8; 8];
+            len.copy_from_slice(&bytes[pos + 1..pos + 9]);
+            out.push((pos, bytes[pos]));
+            pos += 9 + u64::from_le_bytes(len) as usize;
+        }
+        out
+    }
+
     #[test]
     fn bytes_round_trip_and_decode() {
         let t = sample();
-        let bytes = t.to_bytes();
+        let bytes = t.to_bytes().unwrap();
+        assert_eq!(&bytes[..8], mcap::MAGIC);
         let back = Trace::from_bytes(&bytes).unwrap();
         assert_eq!(back, t);
         let m: ImuSample = decode(&back.services[0], &back.records[3].payload).unwrap();
@@ -499,39 +346,112 @@ mod tests {
         // the wrong type for the service is refused
         let e = decode::<LandmarkFrame>(&back.services[0], &back.records[3].payload).unwrap_err();
         assert!(e.contains("claploc::ImuSampleV1"), "{e}");
+        // chunked and compressed: the messages are in a zstd chunk
+        let chunks: Vec<_> = records(&bytes)
+            .into_iter()
+            .filter(|r| r.1 == mcap::records::op::CHUNK)
+            .collect();
+        assert_eq!(chunks.len(), 1);
+        let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+        assert_eq!(summary.chunk_indexes[0].compression, "zstd");
+        let stats = summary.stats.expect("statistics");
+        assert_eq!((stats.message_count, stats.channel_count), (11, 2));
+        // indexed: the other readers find the messages through the summary
+        let n = summary.chunk_indexes[0].message_index_offsets.len();
+        assert_eq!(n, 2, "a message index per channel");
     }
 
     #[test]
     fn errors_name_the_offset() {
-        let bytes = sample().to_bytes();
+        let bytes = sample().to_bytes().unwrap();
+        let recs = records(&bytes);
         let e = Trace::from_bytes(&bytes[..bytes.len() - 3]).unwrap_err();
-        assert!(e.what.contains("truncated: record payload"), "{e}");
-        let header = sample().header_bytes().len();
-        let rec = RECORD_HEADER + 80;
-        assert_eq!(e.offset as usize, header + 10 * rec + RECORD_HEADER);
+        assert!(e.what.contains("no MCAP magic after the footer"), "{e}");
+        assert_eq!(e.offset as usize, bytes.len() - 8);
+
+        // cut inside the chunk
+        let (chunk, _) = recs
+            .iter()
+            .copied()
+            .find(|r| r.1 == mcap::records::op::CHUNK)
+            .unwrap();
+        let e = Trace::from_bytes(&bytes[..chunk + 40]).unwrap_err();
+        assert_eq!(e.offset as usize, chunk, "{e}");
+        assert!(
+            e.what.starts_with("truncated: a record (opcode 0x06)"),
+            "{e}"
+        );
 
         let e = Trace::from_bytes(b"PK\x03\x04 a zip file").unwrap_err();
         assert_eq!(e.offset, 0);
-        assert!(e.what.contains("not a claploc trace"));
+        assert!(e.what.contains("no MCAP magic"), "{e}");
 
+        // a flipped byte in the compressed chunk: named by the chunk's offset
         let mut v = bytes.clone();
-        v[8] = 2;
+        let at = recs.iter().position(|r| r.0 == chunk).unwrap();
+        let end = recs[at + 1].0;
+        v[end - 5] ^= 0x55;
         let e = Trace::from_bytes(&v).unwrap_err();
-        assert_eq!((e.offset, e.what.contains("version 2")), (8, true), "{e}");
+        assert_eq!(e.offset as usize, chunk, "{e}");
+        assert!(e.what.starts_with("chunk"), "{e}");
+    }
 
-        // a record claiming service 7
-        let mut v = bytes.clone();
-        v[header] = 7;
-        let e = Trace::from_bytes(&v).unwrap_err();
-        assert_eq!(e.offset as usize, header);
-        assert!(e.what.contains("service index 7"), "{e}");
+    /// An MCAP file of one channel, written by the `mcap` crate directly.
+    fn foreign(schema_encoding: &str, layout: &str, message: &[u8]) -> Vec<u8> {
+        let mut w = mcap::Writer::new(std::io::Cursor::new(Vec::new())).unwrap();
+        let s = w
+            .add_schema("claploc::ImuSampleV1", schema_encoding, layout.as_bytes())
+            .unwrap();
+        let c = w
+            .add_channel(s, "claploc/imu", MESSAGE_ENCODING, &BTreeMap::new())
+            .unwrap();
+        let header = mcap::records::MessageHeader {
+            channel_id: c,
+            sequence: 4,
+            log_time: 1,
+            publish_time: 1,
+        };
+        w.write_to_known_channel(&header, message).unwrap();
+        w.finish().unwrap();
+        w.into_inner().into_inner()
+    }
 
-        // a record whose size disagrees with its service
-        let mut v = bytes;
-        v[header + 4] = 81;
-        let e = Trace::from_bytes(&v).unwrap_err();
-        assert_eq!(e.offset as usize, header + 4);
-        assert!(e.what.contains("size 81"), "{e}");
+    #[test]
+    fn foreign_and_inconsistent_files_are_refused_with_the_channel_named() {
+        let layout = |size: u32| {
+            format!(
+                r#"{{"type_name": "claploc::ImuSampleV1", "size": {size}, "align": 8, "byte_order": "{BYTE_ORDER}"}}"#
+            )
+        };
+        let ok = foreign(SCHEMA_ENCODING, &layout(80), &[0; 80]);
+        let t = Trace::from_bytes(&ok).unwrap();
+        assert_eq!(t.services[0], ServiceEntry::of::<ImuSample>("claploc/imu"));
+        assert_eq!(t.records.len(), 1);
+
+        let e = Trace::from_bytes(&foreign(SCHEMA_ENCODING, &layout(80), &[0; 79])).unwrap_err();
+        assert!(e.what.contains("message 4 on claploc/imu: 79 bytes"), "{e}");
+        assert!(e.what.contains("claploc::ImuSampleV1 is 80"), "{e}");
+
+        let e = Trace::from_bytes(&foreign("ros2msg", "float64 x", &[0; 80])).unwrap_err();
+        assert!(e.what.contains("encoding \"ros2msg\""), "{e}");
+        assert!(e.what.contains("schema 1 (claploc::ImuSampleV1)"), "{e}");
+
+        let e = Trace::from_bytes(&foreign(SCHEMA_ENCODING, "{", &[0; 80])).unwrap_err();
+        assert!(e.what.contains("not JSON"), "{e}");
+    }
+
+    #[test]
+    fn the_writer_refuses_what_the_reader_would() {
+        let imu = ServiceEntry::of::<ImuSample>("claploc/imu");
+        let w = || std::io::Cursor::new(Vec::new());
+        let e = TraceWriter::new(w(), "", &[imu.clone(), imu.clone()])
+            .err()
+            .unwrap();
+        assert!(e.contains("listed twice"), "{e}");
+        let mut t = TraceWriter::new(w(), "", std::slice::from_ref(&imu)).unwrap();
+        let e = t.write(0, 0, &[0; 79]).unwrap_err();
+        assert!(e.contains("79 bytes, the service's payload is 80"), "{e}");
+        assert!(t.write(1, 0, &[0; 80]).unwrap_err().contains("index 1"));
     }
 
     #[test]

@@ -7,11 +7,16 @@ use scenario::{FootRecord, Observation, Record, Scenario};
 use shared_types::Label;
 
 fn scenario() -> Scenario {
+    scenario_of(400)
+}
+
+/// `n` 2 ms steps of every kind, a frame every 12 steps.
+fn scenario_of(n: u64) -> Scenario {
     let header =
         scenario::Header::for_preset("kid-size", Some(Pose::new(-1.0, 0.5, 0.3)), "trace test")
             .expect("a preset");
     let mut s = Scenario::new(header);
-    for k in 0..400u64 {
+    for k in 0..n {
         // times on the ns grid, as a 500 Hz recorder writes them
         let t = (k * 2_000_000) as f64 / 1e9;
         s.push(Record::Imu {
@@ -73,7 +78,7 @@ fn scenario_trace_scenario_is_exact() {
     let (trace, loss) = from_scenario(&s).unwrap();
     assert!(loss.is_exact(), "{loss:?}");
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("t.cltrace");
+    let path = dir.path().join("t.mcap");
     trace.save(&path).unwrap();
     let back = to_scenario(&Trace::load(&path).unwrap(), None).unwrap();
     assert_eq!(back, s);
@@ -85,6 +90,32 @@ fn scenario_trace_scenario_is_exact() {
         info[0].rate_hz
     );
     assert_eq!(info[2].count, 34);
+}
+
+/// Many chunks (1 MiB each before compression): the order of the records
+/// and the channels' ids survive the chunking.
+#[test]
+fn a_long_scenario_round_trips_through_many_chunks() {
+    let s = scenario_of(20_000);
+    let (trace, loss) = from_scenario(&s).unwrap();
+    assert!(loss.is_exact(), "{loss:?}");
+    let bytes = trace.to_bytes().unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(
+        summary.chunk_indexes.len() > 10,
+        "{}",
+        summary.chunk_indexes.len()
+    );
+    let back = Trace::from_bytes(&bytes).unwrap();
+    assert_eq!(back, trace);
+    assert_eq!(to_scenario(&back, None).unwrap(), s);
+    // compressed: a simulated walk's messages take well under their raw size
+    let raw: usize = trace.records.iter().map(|r| r.payload.len()).sum();
+    assert!(
+        bytes.len() * 3 < raw,
+        "{} bytes for {raw} of messages",
+        bytes.len()
+    );
 }
 
 #[test]
@@ -114,7 +145,7 @@ proptest! {
     #[test]
     fn random_bytes_give_an_error_not_a_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
         let _ = Trace::from_bytes(&bytes);
-        let mut with_magic = claploc_trace::MAGIC.to_vec();
+        let mut with_magic = b"\x89MCAP0\r\n".to_vec();
         with_magic.extend_from_slice(&bytes);
         if let Err(e) = Trace::from_bytes(&with_magic) {
             prop_assert!(e.offset as usize <= with_magic.len());
@@ -132,7 +163,7 @@ proptest! {
         s.odometry.truncate(5);
         s.truth.truncate(5);
         s.landmarks.truncate(2);
-        let bytes = from_scenario(&s).unwrap().0.to_bytes();
+        let bytes = from_scenario(&s).unwrap().0.to_bytes().unwrap();
         let mut v = bytes.clone();
         for (at, x) in flips {
             let i = at % v.len();

@@ -167,8 +167,8 @@ pub(super) fn attach_help(prefix: &str) -> String {
     format!(
         "attach the bundled tools to this run with --prefix {prefix}:\n  \
          claploc probe --prefix {prefix} --duration 10      # latency of every hop\n  \
-         claploc trace record --prefix {prefix} --output run.cltrace --duration 10\n  \
-         claploc trace info --trace run.cltrace\n"
+         claploc trace record --prefix {prefix} --output run.mcap --duration 10\n  \
+         claploc trace info --trace run.mcap\n"
     )
 }
 

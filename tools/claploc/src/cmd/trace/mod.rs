@@ -1,5 +1,6 @@
-//! `claploc trace record|replay|info|export|import`: byte-exact recordings
-//! of the pipeline's shared-memory traffic (format in `claploc_trace`).
+//! `claploc trace record|replay|info|export|import`: byte-exact MCAP
+//! recordings of the pipeline's shared-memory traffic (the layout in
+//! `claploc_trace`).
 
 //!
 //! `record` taps the live services, `replay` plays a trace into them
@@ -25,7 +26,7 @@ pub struct Args {
 
 #[derive(clap::Subcommand)]
 enum Cmd {
-    /// Record every message of the chosen services into a trace file.
+    /// Record every message of the chosen services into a trace file (MCAP).
     Record(RecordArgs),
     /// Publish a trace's sensor messages (imu, kinematics, detections)
     /// into the live services with the recorded timing.
@@ -54,12 +55,13 @@ enum Cmd {
         #[arg(long)]
         field: Option<String>,
     },
-    /// A scenario file as a trace.
+    /// A scenario file as a trace (MCAP: opens in Foxglove and any MCAP
+    /// reader).
     Import {
         /// Scenario file.
         #[arg(long)]
         scenario: PathBuf,
-        /// Trace file to write.
+        /// Trace file to write (MCAP, conventionally `.mcap`).
         #[arg(
             long = "output",
             short = 'o',
@@ -72,7 +74,7 @@ enum Cmd {
 
 #[derive(clap::Args)]
 struct RecordArgs {
-    /// Trace file to write.
+    /// Trace file to write (MCAP, conventionally `.mcap`).
     #[arg(
         long = "output",
         short = 'o',
@@ -217,9 +219,8 @@ fn info_text(t: &Trace, path: &std::path::Path) -> String {
         _ => 0.0,
     };
     let mut out = format!(
-        "{}: format v{}, {} records, {:.3} s{}\n\n{:<26} {:<30} {:>7} {:>9} {:>9} {:>12} {:>6} {:>5}\n",
+        "{}: MCAP, {} records, {:.3} s{}\n\n{:<26} {:<30} {:>7} {:>9} {:>9} {:>12} {:>6} {:>5}\n",
         path.display(),
-        claploc_trace::VERSION,
         t.records.len(),
         duration,
         if t.metadata.is_empty() {

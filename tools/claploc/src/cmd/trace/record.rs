@@ -1,13 +1,12 @@
 //! `claploc trace record`: every message of the chosen services into a
-//! trace file, woken by their notifications as the services are.
+//! trace file (MCAP), woken by their notifications as the services are.
 
 use super::{RecordArgs, stack_prefix};
 use crate::cmd::attach;
 use crate::error::CliError;
 use claploc_runtime::{Input, Message, Runtime, RuntimeError, Subscriber, Wake, shutdown, topics};
-use claploc_trace::{Payload, ServiceEntry, Trace, append_record};
+use claploc_trace::{Payload, ServiceEntry, TraceWriter};
 use shared_types::{Stamped, names};
-use std::io::Write;
 use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
@@ -25,12 +24,15 @@ fn full_name(n: &str) -> Result<&'static str, String> {
         })
 }
 
+/// The trace file being written.
+type Out = TraceWriter<std::io::BufWriter<std::fs::File>>;
+
 /// One recorded service.
 trait Tap {
     fn entry(&self) -> ServiceEntry;
     fn input(&self) -> &dyn Input;
-    /// Appends every new message to `out`; the count.
-    fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError>;
+    /// Writes every new message to `out` as service `index`; the count.
+    fn drain(&self, index: u16, out: &mut Out) -> Result<usize, String>;
     fn drops(&self) -> u64;
 }
 
@@ -43,40 +45,52 @@ impl<T: Message + Payload> Tap for Sub<T> {
     fn input(&self) -> &dyn Input {
         &self.0
     }
-    fn drain(&self, index: u16, out: &mut Vec<u8>) -> Result<usize, RuntimeError> {
-        self.0.drain(|m| {
-            let h = Stamped::header(m);
-            // the message's own time: publication (or, unpublished, measurement)
-            let ts = if h.publish_ns != 0 {
-                h.publish_ns
-            } else {
-                h.stamp_ns
-            };
-            append_record(out, index, ts, &claploc_trace::encode(m));
-        })
+    fn drain(&self, index: u16, out: &mut Out) -> Result<usize, String> {
+        let mut failed: Option<String> = None;
+        let n = self
+            .0
+            .drain(|m| {
+                let h = Stamped::header(m);
+                // the message's own time: publication (or, unpublished, measurement)
+                let ts = if h.publish_ns != 0 {
+                    h.publish_ns
+                } else {
+                    h.stamp_ns
+                };
+                if failed.is_none()
+                    && let Err(e) = out.write(index, ts, &claploc_trace::encode(m))
+                {
+                    failed = Some(e);
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        failed.map_or(Ok(n), Err)
     }
     fn drops(&self) -> u64 {
         self.0.drops()
     }
 }
 
-fn tap(rt: &Runtime, name: &str) -> Result<Box<dyn Tap>, RuntimeError> {
+fn tap(rt: &Runtime, name: &str) -> Result<Box<dyn Tap>, String> {
     fn b<T: Message + Payload>(s: Subscriber<T>) -> Box<dyn Tap> {
         Box::new(Sub(s))
     }
+    let e = |e: RuntimeError| e.to_string();
     Ok(match name {
-        names::IMU => b(rt.subscriber(&topics::IMU)?),
-        names::KINEMATICS => b(rt.subscriber(&topics::KINEMATICS)?),
-        names::DETECTIONS => b(rt.subscriber(&topics::DETECTIONS)?),
-        names::LANDMARKS => b(rt.subscriber(&topics::LANDMARKS)?),
-        names::ODOMETRY => b(rt.subscriber(&topics::ODOMETRY)?),
-        names::HYPOTHESES => b(rt.subscriber(&topics::HYPOTHESES)?),
-        names::LOCAL_ESTIMATE => b(rt.subscriber(&topics::LOCAL_ESTIMATE)?),
-        names::GLOBAL_ESTIMATE => b(rt.subscriber(&topics::GLOBAL_ESTIMATE)?),
-        names::POSE => b(rt.subscriber(&topics::POSE)?),
-        names::RESET => b(rt.subscriber(&topics::RESET)?),
-        names::HEALTH => b(rt.subscriber(&topics::HEALTH)?),
-        _ => b(rt.subscriber(&topics::TRUTH)?),
+        names::IMU => b(rt.subscriber(&topics::IMU).map_err(e)?),
+        names::KINEMATICS => b(rt.subscriber(&topics::KINEMATICS).map_err(e)?),
+        names::DETECTIONS => b(rt.subscriber(&topics::DETECTIONS).map_err(e)?),
+        names::LANDMARKS => b(rt.subscriber(&topics::LANDMARKS).map_err(e)?),
+        names::ODOMETRY => b(rt.subscriber(&topics::ODOMETRY).map_err(e)?),
+        names::HYPOTHESES => b(rt.subscriber(&topics::HYPOTHESES).map_err(e)?),
+        names::LOCAL_ESTIMATE => b(rt.subscriber(&topics::LOCAL_ESTIMATE).map_err(e)?),
+        names::GLOBAL_ESTIMATE => b(rt.subscriber(&topics::GLOBAL_ESTIMATE).map_err(e)?),
+        names::POSE => b(rt.subscriber(&topics::POSE).map_err(e)?),
+        names::RESET => b(rt.subscriber(&topics::RESET).map_err(e)?),
+        names::HEALTH => b(rt.subscriber(&topics::HEALTH).map_err(e)?),
+        names::PROGRESS => b(rt.subscriber(&topics::PROGRESS).map_err(e)?),
+        names::TRUTH => b(rt.subscriber(&topics::TRUTH).map_err(e)?),
+        other => return Err(format!("claploc trace record: no tap for service {other}")),
     })
 }
 
@@ -104,14 +118,16 @@ pub(super) fn record(a: RecordArgs) -> Result<(), CliError> {
     let taps: Vec<Box<dyn Tap>> = names
         .iter()
         .map(|n| tap(&rt, n))
-        .collect::<Result<_, _>>()
-        .map_err(|e| e.to_string())?;
-    let header = Trace::new(String::new(), taps.iter().map(|t| t.entry()).collect());
+        .collect::<Result<_, _>>()?;
+    let entries: Vec<ServiceEntry> = taps.iter().map(|t| t.entry()).collect();
     let file = std::fs::File::create(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
-    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-    let io = |e: std::io::Error| format!("{}: {e}", a.out.display());
-    w.write_all(&header.header_bytes()).map_err(io)?;
-    let mut buf = Vec::with_capacity(1 << 16);
+    let at = |e: String| format!("{}: {e}", a.out.display());
+    let mut w = TraceWriter::new(
+        std::io::BufWriter::with_capacity(1 << 20, file),
+        "",
+        &entries,
+    )
+    .map_err(at)?;
     let mut counts = vec![0u64; taps.len()];
     let start = Instant::now();
     eprintln!(
@@ -124,22 +140,19 @@ pub(super) fn record(a: RecordArgs) -> Result<(), CliError> {
     // 50 ms tick ends the recording on time when nothing arrives.
     let inputs: Vec<&dyn Input> = taps.iter().map(|t| t.input()).collect();
     let mut failure: Option<String> = None;
-    let drain_all = |buf: &mut Vec<u8>, counts: &mut [u64]| -> Result<(), String> {
+    let drain_all = |w: &mut Out, counts: &mut [u64]| -> Result<(), String> {
         for (i, t) in taps.iter().enumerate() {
-            counts[i] += t.drain(i as u16, buf).map_err(|e| e.to_string())? as u64;
+            counts[i] += t.drain(i as u16, w)? as u64;
         }
         Ok(())
     };
     rt.run(&inputs, Some(Duration::from_millis(50)), |wake| {
         let res = match wake {
             Wake::Input(i) => taps[i]
-                .drain(i as u16, &mut buf)
-                .map(|n| counts[i] += n as u64)
-                .map_err(|e| e.to_string()),
+                .drain(i as u16, &mut w)
+                .map(|n| counts[i] += n as u64),
             Wake::Tick { .. } => Ok(()),
-        }
-        .and_then(|()| w.write_all(&buf).map_err(io));
-        buf.clear();
+        };
         if let Err(e) = res {
             failure = Some(e);
             return ControlFlow::Break(());
@@ -154,11 +167,15 @@ pub(super) fn record(a: RecordArgs) -> Result<(), CliError> {
     })
     .map_err(|e| CliError::failed(e.to_string()))?;
     if let Some(e) = failure {
-        return Err(CliError::Failed(e));
+        return Err(CliError::Failed(at(e)));
     }
-    drain_all(&mut buf, &mut counts).map_err(CliError::Failed)?;
-    w.write_all(&buf).map_err(io)?;
-    w.flush().map_err(io)?;
+    drain_all(&mut w, &mut counts).map_err(|e| CliError::Failed(at(e)))?;
+    // the summary (indexes, statistics) and the footer
+    let file = w.finish().map_err(at)?;
+    file.into_inner()
+        .map_err(|e| at(e.error().to_string()))?
+        .sync_all()
+        .map_err(|e| at(e.to_string()))?;
     for (i, t) in taps.iter().enumerate() {
         println!(
             "{:<26} {:>9} messages, {} lost (sequence gaps)",
