@@ -148,6 +148,42 @@ impl FieldDimensions {
     pub fn landmark_map(&self) -> LandmarkMap {
         LandmarkMap::from_dimensions(self)
     }
+
+    /// The field's markings as polylines, field frame (m): the outer
+    /// lines, the halfway line, both penalty and goal areas, the goal
+    /// mouths on the goal lines, and the centre circle (72 segments).
+    pub fn line_paths(&self) -> Vec<Vec<(f64, f64)>> {
+        let d = self;
+        let (hl, hw) = (d.length / 2.0, d.width / 2.0);
+        let rect = |x0: f64, x1: f64, y: f64| vec![(x0, -y), (x1, -y), (x1, y), (x0, y), (x0, -y)];
+        let mut v = vec![rect(-hl, hl, hw), vec![(0.0, -hw), (0.0, hw)]];
+        for s in [1.0, -1.0] {
+            v.push(rect(
+                s * hl,
+                s * (hl - d.penalty_area_length),
+                d.penalty_area_width / 2.0,
+            ));
+            v.push(rect(
+                s * hl,
+                s * (hl - d.goal_area_length),
+                d.goal_area_width / 2.0,
+            ));
+            v.push(vec![
+                (s * hl, -d.goal_width / 2.0),
+                (s * hl, d.goal_width / 2.0),
+            ]);
+        }
+        let r = d.centre_circle_diameter / 2.0;
+        v.push(
+            (0..=72)
+                .map(|i| {
+                    let a = f64::from(i) * std::f64::consts::TAU / 72.0;
+                    (r * a.cos(), r * a.sin())
+                })
+                .collect(),
+        );
+        v
+    }
 }
 
 /// The `[field]` section: a preset or custom dimensions.

@@ -104,7 +104,7 @@ echo "ci_check: ok: Python frames came out of claploc-intake (prefix $prefix)"
 "$claploc" sim --output "$work/s.jsonl" --duration 10 --field kid-size --seed 3 >/dev/null
 "$claploc" trace import --scenario "$work/s.jsonl" --output "$work/s.mcap"
 if ! "$py" "$here/read_trace.py" "$work/s.mcap" --scenario "$work/s.jsonl" \
-    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/odometry,claploc/truth; then
+    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/odometry,claploc/truth,/foxglove/field,/foxglove/truth; then
   echo "ci_check: FAILED: the mcap package does not read the imported trace as its scenario" >&2
   exit 1
 fi
@@ -122,7 +122,7 @@ grep -q "attach the bundled tools" "$work/demo.log" \
   || { echo "ci_check: the demo did not start:" >&2; cat "$work/demo.log" >&2; exit 1; }
 "$claploc" trace record --prefix "$demo_prefix" --output "$work/r.mcap" --duration 5
 if ! "$py" "$here/read_trace.py" "$work/r.mcap" --recorded \
-    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/landmarks,claploc/odometry,claploc/local-estimate,claploc/global-estimate,claploc/pose,claploc/health,claploc/truth; then
+    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/landmarks,claploc/odometry,claploc/local-estimate,claploc/global-estimate,claploc/pose,claploc/health,claploc/truth,/foxglove/field,/foxglove/pose,/foxglove/truth; then
   echo "ci_check: FAILED: the mcap package does not read the recorded trace" >&2
   exit 1
 fi

@@ -14,9 +14,12 @@ code, and decoded with `struct`. It checks
 - with --scenario FILE (the scenario the trace was imported from): the
   scenario header in the metadata, the count of each kind, and that every
   message decodes to the values of its scenario record;
-- with --recorded: every channel of --expect has messages, stamps and
-  sequence numbers go forward per publisher, and the decoded values are
-  plausible (finite poses, known service names).
+- with --recorded: stamps and sequence numbers go forward per publisher,
+  and the decoded values are plausible (finite poses, known service names);
+- every channel of --expect has messages;
+- the Foxglove view (channels under /foxglove/, JSON in Foxglove's types):
+  the field scene once with its lines and the map's 31 landmarks, the poses
+  in the field frame with unit quaternions.
 
     python3 read_trace.py TRACE.mcap [--scenario S.jsonl | --recorded] [--expect a,b,c]
 
@@ -33,6 +36,13 @@ from mcap.reader import make_reader
 
 MESSAGE_ENCODING = "claploc-repr-c"
 SCHEMA_ENCODING = "claploc-layout"
+
+# The Foxglove view: topic -> Foxglove type (JSON messages, jsonschema schemas).
+VIEW = {
+    "/foxglove/field": "foxglove.SceneUpdate",
+    "/foxglove/pose": "foxglove.PoseInFrame",
+    "/foxglove/truth": "foxglove.PoseInFrame",
+}
 
 # The documented layouts: (field, struct format), little-endian, no implicit
 # padding (the messages have explicit padding fields).
@@ -229,6 +239,12 @@ def main():
         for t in filter(None, a.expect.split(",")):
             c.check(t in topics, f"no channel {t} (channels: {sorted(topics)})")
         for ch in channels.values():
+            if ch.topic in VIEW:
+                schema = summary.schemas[ch.schema_id]
+                c.check((schema.name, schema.encoding, ch.message_encoding) ==
+                        (VIEW[ch.topic], "jsonschema", "json"),
+                        f"{ch.topic}: {schema.name} {schema.encoding} {ch.message_encoding}")
+                continue
             if not c.check(ch.topic in TYPES, f"unknown channel {ch.topic}"):
                 continue
             c.check(ch.message_encoding == MESSAGE_ENCODING,
@@ -242,6 +258,10 @@ def main():
         decoded = {}  # topic -> decoded messages (imported: all, in order)
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             topic = channel.topic
+            if topic in VIEW:
+                counts[topic] += 1
+                first.setdefault(topic, json.loads(message.data))
+                continue
             if topic not in TYPES:
                 continue
             fields = TYPES[topic][1]
@@ -273,21 +293,26 @@ def main():
         c.check(stats.get(topics[t].id, 0) == n,
                 f"{t}: {n} messages read, the statistics say {stats.get(topics[t].id, 0)}")
 
+    for t in filter(None, a.expect.split(",")):
+        c.check(counts.get(t, 0) > 0, f"{t}: no message")
+    check_view(c, counts, first)
+    view = {t: counts.pop(t) for t in list(counts) if t in VIEW}
     if a.scenario:
         check_scenario(c, a.scenario, metadata, counts, decoded)
     else:
-        check_recorded(c, a.expect, counts, first)
+        check_recorded(c, first)
+    counts.update(view)
 
     print(f"{a.trace}: {len(channels)} channels, {len(summary.chunk_indexes)} chunks, "
           f"{summary.statistics.message_count} messages")
     for t in sorted(counts):
         example = first.get(t)
-        print(f"  {t:<26} {TYPES.get(t, ('?',))[0]:<28} {counts[t]:>8}  first: "
+        print(f"  {t:<26} {VIEW.get(t) or TYPES.get(t, ('?',))[0]:<28} {counts[t]:>8}  first: "
               f"{short(example) if example else '-'}")
     return report(c)
 
 
-def short(m):
+def short_message(m):
     keep = {k: v for k, v in m.items() if not k.startswith("_") and k not in (
         "landmarks", "feet", "poses", "rejected", "cov", "planar_cov")}
     keep["header"] = {k: m["header"][k] for k in ("seq", "stamp_ns")}
@@ -295,6 +320,30 @@ def short(m):
         keep["service"] = keep["service"].rstrip(b"\0").decode(errors="replace")
     s = json.dumps(keep, default=str)
     return s if len(s) < 160 else s[:157] + "..."
+
+
+def check_view(c, counts, first):
+    """The Foxglove view: the field scene once, poses in the field frame."""
+    if "/foxglove/field" in counts:
+        c.check(counts["/foxglove/field"] == 1, f"{counts['/foxglove/field']} field scenes")
+        e = first["/foxglove/field"]["entities"][0]
+        c.check(e["frame_id"] == "field" and len(e["lines"]) >= 8 and len(e["texts"]) == 31,
+                f"the field scene: frame {e['frame_id']}, {len(e['lines'])} lines, "
+                f"{len(e['texts'])} labels")
+    for t in ("/foxglove/pose", "/foxglove/truth"):
+        if t in first:
+            p = first[t]
+            q = p["pose"]["orientation"]
+            c.check(p["frame_id"] == "field" and abs(math.hypot(q["z"], q["w"]) - 1) < 1e-9,
+                    f"{t}: {p}")
+
+
+def short(m):
+    if "entities" in m:
+        return f"a scene of {len(m['entities'][0]['lines'])} lines, {len(m['entities'][0]['texts'])} labels"
+    if "frame_id" in m:
+        return json.dumps(m["pose"]["position"])
+    return short_message(m)
 
 
 def check_scenario(c, path, metadata, counts, decoded):
@@ -329,9 +378,7 @@ def check_scenario(c, path, metadata, counts, decoded):
             f"channels {sorted(counts)}, scenario kinds {sorted(by_topic)}")
 
 
-def check_recorded(c, expect, counts, first):
-    for t in filter(None, expect.split(",")):
-        c.check(counts.get(t, 0) > 0, f"{t}: no message")
+def check_recorded(c, first):
     finite = lambda p: all(math.isfinite(p[k]) for k in ("x", "y", "theta"))  # noqa: E731
     if "claploc/pose" in first:
         c.check(finite(first["claploc/pose"]["pose"]), "claploc/pose: not finite")

@@ -148,7 +148,7 @@ fn draw_field_chart(
         )))
         .map_err(err)?;
     let line = WHITE.stroke_width(2);
-    for seg in field_lines(field) {
+    for seg in field.line_paths() {
         chart
             .draw_series(std::iter::once(PathElement::new(seg, line)))
             .map_err(err)?;
@@ -228,39 +228,6 @@ fn split_at_jumps(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
         prev = Some(p);
     }
     out
-}
-
-/// The field's markings as polylines, field frame.
-fn field_lines(d: &FieldDimensions) -> Vec<Vec<(f64, f64)>> {
-    let (hl, hw) = (d.length / 2.0, d.width / 2.0);
-    let rect = |x0: f64, x1: f64, y: f64| vec![(x0, -y), (x1, -y), (x1, y), (x0, y), (x0, -y)];
-    let mut v = vec![rect(-hl, hl, hw), vec![(0.0, -hw), (0.0, hw)]];
-    for s in [1.0, -1.0] {
-        v.push(rect(
-            s * hl,
-            s * (hl - d.penalty_area_length),
-            d.penalty_area_width / 2.0,
-        ));
-        v.push(rect(
-            s * hl,
-            s * (hl - d.goal_area_length),
-            d.goal_area_width / 2.0,
-        ));
-        v.push(vec![
-            (s * hl, -d.goal_width / 2.0),
-            (s * hl, d.goal_width / 2.0),
-        ]);
-    }
-    let r = d.centre_circle_diameter / 2.0;
-    v.push(
-        (0..=72)
-            .map(|i| {
-                let a = f64::from(i) * std::f64::consts::TAU / 72.0;
-                (r * a.cos(), r * a.sin())
-            })
-            .collect(),
-    );
-    v
 }
 
 /// The truth pose at `t`, linearly interpolated (heading along the shorter arc).

@@ -22,6 +22,10 @@
 //!   record [`SCENARIO_METADATA`], key `header`.
 //! - Chunked (1 MiB), zstd-compressed, with message and chunk indexes and
 //!   statistics in the summary.
+//! - When the field is known (an imported scenario's header, or the
+//!   recorder's config): the Foxglove view ([`foxglove`]), channels under
+//!   `/foxglove/` in Foxglove's own types, derived from the trace on
+//!   writing and skipped on reading.
 //!
 //! Reading never panics: a truncated, corrupted or foreign file gives a
 //! [`TraceError`] naming the byte offset of the record (and, inside a
@@ -30,6 +34,7 @@
 #![warn(missing_docs)]
 
 mod convert;
+pub mod foxglove;
 mod payload;
 mod read;
 mod write;
@@ -147,9 +152,21 @@ impl Trace {
             .map(|i| i as u16)
     }
 
-    /// Writes the trace as MCAP to `w`.
+    /// The field of the trace's scenario header, if it has one.
+    pub fn field(&self) -> Option<rt_config::FieldDimensions> {
+        if self.metadata.trim().is_empty() {
+            return None;
+        }
+        scenario::Scenario::from_reader(self.metadata.as_bytes(), "trace metadata")
+            .ok()
+            .map(|s| s.header.field)
+    }
+
+    /// Writes the trace as MCAP to `w`, with the Foxglove view when the
+    /// metadata names the field.
     pub fn write_to<W: std::io::Write + std::io::Seek>(&self, w: W) -> Result<W, String> {
-        let mut t = TraceWriter::new(w, &self.metadata, &self.services)?;
+        let field = self.field();
+        let mut t = TraceWriter::new(w, &self.metadata, &self.services, field.as_ref())?;
         for r in &self.records {
             t.write(r.service, r.timestamp_ns, &r.payload)?;
         }
@@ -444,11 +461,11 @@ mod tests {
     fn the_writer_refuses_what_the_reader_would() {
         let imu = ServiceEntry::of::<ImuSample>("claploc/imu");
         let w = || std::io::Cursor::new(Vec::new());
-        let e = TraceWriter::new(w(), "", &[imu.clone(), imu.clone()])
+        let e = TraceWriter::new(w(), "", &[imu.clone(), imu.clone()], None)
             .err()
             .unwrap();
         assert!(e.contains("listed twice"), "{e}");
-        let mut t = TraceWriter::new(w(), "", std::slice::from_ref(&imu)).unwrap();
+        let mut t = TraceWriter::new(w(), "", std::slice::from_ref(&imu), None).unwrap();
         let e = t.write(0, 0, &[0; 79]).unwrap_err();
         assert!(e.contains("79 bytes, the service's payload is 80"), "{e}");
         assert!(t.write(1, 0, &[0; 80]).unwrap_err().contains("index 1"));

@@ -7,6 +7,7 @@
 //! at most their declared size (at most [`MAX_CHUNK`]), and their CRC is
 //! checked: a hostile length never makes the reader reserve more.
 
+use crate::foxglove::{VIEW_ENCODING, VIEW_PREFIX, VIEW_SCHEMA_ENCODING};
 use crate::{
     BYTE_ORDER, MAX_METADATA, MAX_PAYLOAD, MAX_SERVICES, MESSAGE_ENCODING, SCENARIO_METADATA,
     SCHEMA_ENCODING, ServiceEntry, Trace, TraceError, TraceRecord,
@@ -28,6 +29,9 @@ struct Schema {
 #[derive(Default)]
 struct Reader {
     schemas: HashMap<u16, Schema>,
+    /// The Foxglove view's schemas and channels: skipped.
+    view_schemas: std::collections::HashSet<u16>,
+    view_channels: std::collections::HashSet<u16>,
     /// Channel id -> (service index, schema id).
     channels: HashMap<u16, (usize, u16)>,
     services: Vec<ServiceEntry>,
@@ -94,7 +98,38 @@ impl Reader {
     /// Takes one record of the data section (or of a chunk in it).
     fn take(&mut self, record: Record<'_>) -> Result<(), String> {
         match record {
+            Record::Schema { header, .. } if header.encoding == VIEW_SCHEMA_ENCODING => {
+                if header.id == 0 || self.schemas.contains_key(&header.id) {
+                    return Err(format!(
+                        "schema {} ({}): id 0 or taken by a message layout",
+                        header.id, header.name
+                    ));
+                }
+                self.view_schemas.insert(header.id);
+            }
+            Record::Channel(c) if self.view_schemas.contains(&c.schema_id) => {
+                if c.message_encoding != VIEW_ENCODING || !c.topic.starts_with(VIEW_PREFIX) {
+                    return Err(format!(
+                        "channel {} ({}): a {VIEW_SCHEMA_ENCODING} schema outside the view (topics {VIEW_PREFIX}..., encoding {VIEW_ENCODING:?})",
+                        c.id, c.topic
+                    ));
+                }
+                if self.channels.contains_key(&c.id) {
+                    return Err(format!(
+                        "channel {} ({}): id taken by a service",
+                        c.id, c.topic
+                    ));
+                }
+                self.view_channels.insert(c.id);
+            }
+            Record::Message { header, .. } if self.view_channels.contains(&header.channel_id) => {}
             Record::Schema { header, data } => {
+                if self.view_schemas.contains(&header.id) {
+                    return Err(format!(
+                        "schema {} ({}): id taken by a view schema",
+                        header.id, header.name
+                    ));
+                }
                 let s = schema(header.id, &header.name, &header.encoding, &data)?;
                 match self.schemas.get(&header.id) {
                     Some(old) if *old != s => {
@@ -110,6 +145,12 @@ impl Reader {
                 }
             }
             Record::Channel(c) => {
+                if self.view_channels.contains(&c.id) {
+                    return Err(format!(
+                        "channel {} ({}): id taken by the view",
+                        c.id, c.topic
+                    ));
+                }
                 let ctx = |what: String| format!("channel {} ({}): {what}", c.id, c.topic);
                 if let Some(&(_, schema_id)) = self.channels.get(&c.id) {
                     let service = &self.services[self.channels[&c.id].0];

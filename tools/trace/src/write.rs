@@ -1,9 +1,12 @@
 //! Writing a trace as MCAP, one message at a time (the recorder) or whole.
 
+use crate::foxglove::{self, VIEW_ENCODING, VIEW_HZ, VIEW_SCHEMA_ENCODING};
 use crate::{
     MAX_METADATA, MAX_PAYLOAD, MAX_SERVICES, MESSAGE_ENCODING, PROFILE, SCENARIO_METADATA,
     SCHEMA_ENCODING, ServiceEntry, payload::schema_data,
 };
+use rt_config::FieldDimensions;
+use shared_types::{FusedPose, Pose2d, TruthPose, names};
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
@@ -26,6 +29,37 @@ struct Channel {
 pub struct TraceWriter<W: Write + Seek> {
     w: mcap::Writer<W>,
     channels: Vec<Channel>,
+    view: Option<View>,
+}
+
+/// One pose channel of the view: the service it follows, its channel, and
+/// the time of its newest message.
+struct PoseView {
+    service: u16,
+    channel: u16,
+    pick: Pick,
+    entry: ServiceEntry,
+    last_ns: Option<u64>,
+    sequence: u32,
+}
+
+/// The pose of a message of a service, if it has a finite one.
+type Pick = fn(&ServiceEntry, &[u8]) -> Option<Pose2d>;
+
+/// The Foxglove view being written.
+struct View {
+    field: FieldDimensions,
+    /// The field scene's channel, until the scene is written.
+    scene: Option<u16>,
+    poses: Vec<PoseView>,
+}
+
+fn fused(e: &ServiceEntry, b: &[u8]) -> Option<Pose2d> {
+    crate::decode::<FusedPose>(e, b).ok().map(|m| m.pose)
+}
+
+fn truth(e: &ServiceEntry, b: &[u8]) -> Option<Pose2d> {
+    crate::decode::<TruthPose>(e, b).ok().map(|m| m.pose)
 }
 
 fn check_services(services: &[ServiceEntry]) -> Result<(), String> {
@@ -60,8 +94,14 @@ fn check_services(services: &[ServiceEntry]) -> Result<(), String> {
 
 impl<W: Write + Seek> TraceWriter<W> {
     /// Starts a trace of `services` on `w`, with `metadata` (a scenario
-    /// header line, or empty).
-    pub fn new(w: W, metadata: &str, services: &[ServiceEntry]) -> Result<Self, String> {
+    /// header line, or empty), and with the Foxglove view of `field` when
+    /// it is given.
+    pub fn new(
+        w: W,
+        metadata: &str,
+        services: &[ServiceEntry],
+        field: Option<&FieldDimensions>,
+    ) -> Result<Self, String> {
         check_services(services)?;
         if metadata.len() > MAX_METADATA {
             return Err(format!(
@@ -101,7 +141,84 @@ impl<W: Write + Seek> TraceWriter<W> {
                 sequence: 0,
             });
         }
-        Ok(Self { w, channels })
+        let view = match field {
+            None => None,
+            Some(field) => {
+                let mut add = |topic: &str, schema: &str| -> Result<u16, String> {
+                    let id = w
+                        .add_schema(schema, VIEW_SCHEMA_ENCODING, &foxglove::schema(schema))
+                        .map_err(e)?;
+                    w.add_channel(id, topic, VIEW_ENCODING, &BTreeMap::new())
+                        .map_err(e)
+                };
+                let scene = Some(add(foxglove::FIELD_TOPIC, "foxglove.SceneUpdate")?);
+                let mut poses = Vec::new();
+                for (i, s) in services.iter().enumerate() {
+                    let (topic, pick): (&str, Pick) = match s.name.as_str() {
+                        names::POSE if s.carries::<FusedPose>() => (foxglove::POSE_TOPIC, fused),
+                        names::TRUTH if s.carries::<TruthPose>() => (foxglove::TRUTH_TOPIC, truth),
+                        _ => continue,
+                    };
+                    poses.push(PoseView {
+                        service: i as u16,
+                        channel: add(topic, "foxglove.PoseInFrame")?,
+                        pick,
+                        entry: s.clone(),
+                        last_ns: None,
+                        sequence: 0,
+                    });
+                }
+                Some(View {
+                    field: *field,
+                    scene,
+                    poses,
+                })
+            }
+        };
+        Ok(Self { w, channels, view })
+    }
+
+    /// The view's messages after a message of `service` at `timestamp_ns`.
+    fn write_view(
+        &mut self,
+        service: u16,
+        timestamp_ns: u64,
+        payload: &[u8],
+    ) -> Result<(), String> {
+        let Some(view) = self.view.as_mut() else {
+            return Ok(());
+        };
+        let e = |e: mcap::McapError| format!("writing the trace: {e}");
+        let header = |channel_id, sequence| mcap::records::MessageHeader {
+            channel_id,
+            sequence,
+            log_time: timestamp_ns,
+            publish_time: timestamp_ns,
+        };
+        if let Some(channel) = view.scene.take() {
+            let scene = foxglove::field_scene(&view.field, timestamp_ns);
+            self.w
+                .write_to_known_channel(&header(channel, 0), &scene)
+                .map_err(e)?;
+        }
+        for p in view.poses.iter_mut().filter(|p| p.service == service) {
+            let due = p
+                .last_ns
+                .is_none_or(|t| timestamp_ns >= t.saturating_add(1_000_000_000 / VIEW_HZ));
+            let Some(json) = due
+                .then(|| (p.pick)(&p.entry, payload))
+                .flatten()
+                .and_then(|pose| foxglove::pose_in_frame(&pose, timestamp_ns))
+            else {
+                continue;
+            };
+            self.w
+                .write_to_known_channel(&header(p.channel, p.sequence), &json)
+                .map_err(e)?;
+            p.last_ns = Some(timestamp_ns);
+            p.sequence = p.sequence.wrapping_add(1);
+        }
+        Ok(())
     }
 
     /// Appends one message of service `service` (an index into the
@@ -130,7 +247,8 @@ impl<W: Write + Seek> TraceWriter<W> {
         c.sequence = c.sequence.wrapping_add(1);
         self.w
             .write_to_known_channel(&header, payload)
-            .map_err(|e| format!("writing the trace: {e}"))
+            .map_err(|e| format!("writing the trace: {e}"))?;
+        self.write_view(service, timestamp_ns, payload)
     }
 
     /// Writes the summary and the footer; the writer back.

@@ -179,3 +179,57 @@ proptest! {
         }
     }
 }
+
+/// A trace whose metadata names the field carries the Foxglove view:
+/// the field scene once, the truth as `foxglove.PoseInFrame` at most 50 Hz;
+/// reading skips it.
+#[test]
+fn the_foxglove_view_is_written_and_skipped_on_reading() {
+    let s = scenario();
+    let (trace, _) = from_scenario(&s).unwrap();
+    let bytes = trace.to_bytes().unwrap();
+    let mut scenes = Vec::new();
+    let mut truths = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let schema = m.channel.schema.as_ref().unwrap();
+        match m.channel.topic.as_str() {
+            "/foxglove/field" => {
+                assert_eq!(schema.name, "foxglove.SceneUpdate");
+                assert_eq!(m.channel.message_encoding, "json");
+                scenes.push(serde_json::from_slice::<serde_json::Value>(&m.data).unwrap());
+            }
+            "/foxglove/truth" => {
+                assert_eq!(schema.name, "foxglove.PoseInFrame");
+                truths.push((
+                    m.log_time,
+                    serde_json::from_slice::<serde_json::Value>(&m.data).unwrap(),
+                ));
+            }
+            t => assert!(t.starts_with("claploc/"), "{t}"),
+        }
+    }
+    assert_eq!(scenes.len(), 1);
+    let entity = &scenes[0]["entities"][0];
+    assert_eq!(entity["frame_id"], "field");
+    assert_eq!(
+        entity["texts"].as_array().unwrap().len(),
+        31,
+        "the map's landmarks"
+    );
+    assert!(entity["lines"].as_array().unwrap().len() >= 8);
+    // 400 truth records at 2 ms: every 20 ms of them
+    assert_eq!(truths.len(), 40);
+    let (t, p) = &truths[1];
+    assert_eq!(*t, 20_000_000);
+    assert_eq!(p["timestamp"]["nsec"], 20_000_000);
+    let x = p["pose"]["position"]["x"].as_f64().unwrap();
+    assert!((x - (-1.0 + 0.01)).abs() < 1e-12, "{x}");
+    let (qz, qw) = (
+        p["pose"]["orientation"]["z"].as_f64().unwrap(),
+        p["pose"]["orientation"]["w"].as_f64().unwrap(),
+    );
+    assert!((2.0 * qz.atan2(qw) - 0.3).abs() < 1e-12);
+    // skipped on reading: the trace reads back as it was
+    assert_eq!(Trace::from_bytes(&bytes).unwrap(), trace);
+}

@@ -112,6 +112,12 @@ pub(super) fn record(a: RecordArgs) -> Result<(), CliError> {
             .collect(),
     };
     let prefix = stack_prefix(a.prefix, a.config.as_deref())?;
+    // the field of the Foxglove view: the stack's config's
+    let field = rt_config::Config::load_or_default(a.config.as_deref())
+        .map_err(|e| e.to_string())?
+        .field
+        .resolve("field")
+        .map_err(|e| e.to_string())?;
     attach::require_running("claploc trace record", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-record", &prefix).map_err(|e| e.to_string())?;
@@ -126,6 +132,7 @@ pub(super) fn record(a: RecordArgs) -> Result<(), CliError> {
         std::io::BufWriter::with_capacity(1 << 20, file),
         "",
         &entries,
+        Some(&field),
     )
     .map_err(at)?;
     let mut counts = vec![0u64; taps.len()];
