@@ -92,8 +92,8 @@ struct RecordArgs {
     /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
     #[arg(long)]
     prefix: Option<String>,
-    /// Config (TOML) of the stack: its `runtime.prefix`; built-in defaults
-    /// when omitted.
+    /// Config (TOML) of the stack: its `runtime.prefix`, and its field for
+    /// the trace's Foxglove view; built-in defaults when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
 }
