@@ -9,7 +9,7 @@
 //! A new adapter (UDP, ...) is one more constructor returning an [`Adapter`].
 
 use scenario::{Observation, Record, Scenario, ScenarioReader};
-use shared_types::{Landmark, LandmarkFrame, MAX_LANDMARKS};
+use shared_types::{LandmarkFrame, MAX_LANDMARKS};
 use std::io::BufRead;
 use std::path::Path;
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
@@ -193,27 +193,11 @@ fn stream_records(input: impl BufRead, name: &str, tx: &SyncSender<AdapterEvent>
 /// detections in record order, confidence 1 where none is given. More than
 /// the message capacity: the closest are kept, the number left out returned.
 pub fn frame_from_observations(t: f64, observations: &[Observation]) -> (LandmarkFrame, u32) {
-    let mut frame = LandmarkFrame::default();
-    frame.header.stamp_ns = shared_types::stamp::stamp_ns(t);
-    let to_landmark = |o: &Observation| Landmark {
-        label: o.label as u8,
-        _pad: [0; 3],
-        confidence: o.confidence.unwrap_or(1.0) as f32,
-        x: o.x,
-        y: o.y,
-    };
-    if observations.len() <= MAX_LANDMARKS {
-        for o in observations {
-            frame.push(to_landmark(o));
-        }
-        return (frame, 0);
-    }
-    let mut sorted: Vec<&Observation> = observations.iter().collect();
-    sorted.sort_by(|a, b| a.x.hypot(a.y).total_cmp(&b.x.hypot(b.y)));
-    for o in &sorted[..MAX_LANDMARKS] {
-        frame.push(to_landmark(o));
-    }
-    (frame, (observations.len() - MAX_LANDMARKS) as u32)
+    let left_out = observations.len().saturating_sub(MAX_LANDMARKS) as u32;
+    (
+        scenario::messages::landmark_frame(t, observations),
+        left_out,
+    )
 }
 
 /// Paces records by their times against the host clock: the first record is

@@ -41,16 +41,23 @@ pub fn kinematics_message(t: f64, feet: &[FootRecord]) -> LegKinematics {
     m
 }
 
-/// A landmarks record as a detections frame (confidence 1 when absent;
-/// observations beyond the frame's capacity are dropped, as a detector
-/// node would).
+/// A landmarks record as a detections frame (confidence 1 when absent).
+/// A record with more observations than the frame holds keeps the nearest,
+/// closest first (the one rule for the intake's scenario adapter, the
+/// offline run and `claploc trace import`).
 pub fn landmark_frame(t: f64, observations: &[Observation]) -> LandmarkFrame {
     let mut m = LandmarkFrame::default();
     m.header.stamp_ns = stamp_ns(t);
-    for o in observations {
-        if !m.push(landmark(o)) {
-            break;
+    if observations.len() <= shared_types::MAX_LANDMARKS {
+        for o in observations {
+            m.push(landmark(o));
         }
+        return m;
+    }
+    let mut nearest: Vec<&Observation> = observations.iter().collect();
+    nearest.sort_by(|a, b| a.x.hypot(a.y).total_cmp(&b.x.hypot(b.y)));
+    for o in &nearest[..shared_types::MAX_LANDMARKS] {
+        m.push(landmark(o));
     }
     m
 }
