@@ -21,9 +21,10 @@ pub struct FusionConfig {
     pub noise_rot_per_rad: f64,
     /// Motion noise: rotation std per metre translated, rad/m. Default 0.02.
     pub noise_rot_per_m: f64,
-    /// Position diffusion while standing, m/sqrt(s). Default 0.005.
+    /// Position diffusion over time (also while standing: slip the odometry
+    /// does not see), m/sqrt(s). Default 0.01.
     pub noise_trans_per_sqrt_s: f64,
-    /// Heading diffusion while standing, rad/sqrt(s). Default 0.002.
+    /// Heading diffusion over time, rad/sqrt(s). Default 0.004.
     pub noise_rot_per_sqrt_s: f64,
     /// Smallest position std of a local estimate's likelihood, m. Default 0.03.
     pub meas_pos_floor: f64,
@@ -33,7 +34,9 @@ pub struct FusionConfig {
     /// between frames). Default 2.
     pub meas_inflation: f64,
     /// Support at which the likelihood has the estimate's own spread; a
-    /// smaller support widens it by sqrt(reference / support). Default 10.
+    /// smaller support widens it by sqrt(reference / support). Default 1
+    /// (never: a refined estimate's covariance already counts its
+    /// observations).
     pub support_reference: f64,
     /// Outlier share of the likelihood mixture (a wrong estimate cannot wipe
     /// out the particles). Default 0.05.
@@ -41,7 +44,7 @@ pub struct FusionConfig {
     /// Resample when the effective sample size drops below this share of the particles. Default 0.5.
     pub resample_share: f64,
     /// Roughening after resampling: each copy is jittered by this share of
-    /// the likelihood's std. Default 0.2.
+    /// the likelihood's std. Default 0.1.
     pub roughening: f64,
     /// Position std of a reset around the global centroid, m. Default 0.15.
     pub reset_pos_std: f64,
@@ -90,15 +93,15 @@ impl Default for FusionConfig {
             noise_trans_per_rad: 0.01,
             noise_rot_per_rad: 0.05,
             noise_rot_per_m: 0.02,
-            noise_trans_per_sqrt_s: 0.005,
-            noise_rot_per_sqrt_s: 0.002,
+            noise_trans_per_sqrt_s: 0.01,
+            noise_rot_per_sqrt_s: 0.004,
             meas_pos_floor: 0.03,
             meas_heading_floor: 0.01,
             meas_inflation: 2.0,
-            support_reference: 10.0,
+            support_reference: 1.0,
             outlier_weight: 0.05,
             resample_share: 0.5,
-            roughening: 0.2,
+            roughening: 0.1,
             reset_pos_std: 0.15,
             reset_heading_std: 0.05,
             fall_heading_std: 0.6,

@@ -6,7 +6,7 @@
 //!   proportional to the distance translated and the angle turned, plus a
 //!   small diffusion over time.
 //! * [`ParticleFilter::update`]: a local CLAP estimate weights the particles
-//!   with a Gaussian likelihood (diagonal; the estimate's covariance times
+//!   with a Gaussian likelihood (the full 3x3 information; the estimate's covariance times
 //!   `meas_inflation`, floored, widened by `sqrt(support_reference /
 //!   support)` when the support is small) mixed with an outlier share, so one
 //!   wrong estimate cannot wipe out the particle set. Low-variance resampling
@@ -80,7 +80,7 @@ pub struct Estimate {
 pub struct Measurement {
     /// The estimated pose, field frame.
     pub pose: Pose,
-    /// Its covariance, row-major 3x3 (only the diagonal is used).
+    /// Its covariance, row-major 3x3 (x, y, heading; m and rad).
     pub cov: [f64; 9],
     /// Its support (hypotheses in the cluster).
     pub support: u32,
@@ -112,6 +112,26 @@ pub struct ParticleFilter {
     /// heaviest at the last change.
     modes: usize,
     mode: u8,
+}
+
+/// The inverse of a symmetric 3x3 matrix given by its upper triangle
+/// `[xx, xy, xh, yy, yh, hh]`, in the same form; `None` unless it is
+/// positive definite.
+fn information(c: [f64; 6]) -> Option<[f64; 6]> {
+    let [a, b, d, e, f, g] = c;
+    // cofactors
+    let ia = e * g - f * f;
+    let ib = d * f - b * g;
+    let id = b * f - d * e;
+    let det = a * ia + b * ib + d * id;
+    // Sylvester: every leading minor positive
+    if !(a > 0.0 && a * e - b * b > 0.0 && det > 0.0 && det.is_finite()) {
+        return None;
+    }
+    let ie = a * g - d * d;
+    let if_ = b * d - a * f;
+    let ig = a * e - b * b;
+    Some([ia / det, ib / det, id / det, ie / det, if_ / det, ig / det])
 }
 
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
@@ -305,17 +325,39 @@ impl ParticleFilter {
             return false;
         }
         self.flush();
+        let prior_cov = self.cached.cov;
         let c = &self.cfg;
         let widen = (c.support_reference / m.support.max(1) as f64).max(1.0);
         let var = |v: f64, floor: f64| (v.max(0.0) * c.meas_inflation).max(floor * floor) * widen;
         let vx = var(m.cov[0], c.meas_pos_floor);
         let vy = var(m.cov[4], c.meas_pos_floor);
         let vh = var(m.cov[8], c.meas_heading_floor);
+        // the full information matrix: the diagonal as floored above, the
+        // correlations (a heading error moves the position by the lever arm
+        // to the landmarks) scaled with it; diagonal when that is not
+        // positive definite
+        let info = {
+            let k = c.meas_inflation * widen;
+            let sym = |a: usize, b: usize| 0.5 * (m.cov[a] + m.cov[b]) * k;
+            information([vx, sym(1, 3), sym(2, 6), vy, sym(5, 7), vh]).unwrap_or([
+                1.0 / vx,
+                0.0,
+                0.0,
+                1.0 / vy,
+                0.0,
+                1.0 / vh,
+            ])
+        };
         let likelihood = |p: &Particle| {
             let dx = p.x - m.pose.x;
             let dy = p.y - m.pose.y;
             let dh = angle_diff(p.theta, m.pose.theta);
-            (-0.5 * (dx * dx / vx + dy * dy / vy + dh * dh / vh)).exp()
+            let [a, b, d, e, f, g] = info;
+            let q = a * dx * dx
+                + e * dy * dy
+                + g * dh * dh
+                + 2.0 * (b * dx * dy + d * dx * dh + f * dy * dh);
+            (-0.5 * q).exp()
         };
         if self.sensor_reset_due(m, [vx, vy, vh], likelihood) {
             self.sensor_reset(m, [vx.sqrt(), vy.sqrt(), vh.sqrt()]);
@@ -342,8 +384,16 @@ impl ParticleFilter {
         }
         let ess = 1.0 / sum_sq;
         if ess < self.cfg.resample_share * self.particles.len() as f64 {
+            // roughening: a share of the likelihood's std, and at least
+            // Gordon et al.'s K E N^(-1/d) (K = 0.2, the set's extent E taken
+            // as 6 stds of the set before this update, d = 3), so that a set
+            // still broad after a reset walks to the estimates quickly and a
+            // converged one is not shaken more than the likelihood allows
             let k = self.cfg.roughening;
-            self.resample([k * vx.sqrt(), k * vy.sqrt(), k * vh.sqrt()]);
+            let g = 1.2 * (self.particles.len() as f64).powf(-1.0 / 3.0);
+            let prior = prior_cov;
+            let j = |v: f64, i: usize| (k * v.sqrt()).max(g * prior[i].max(0.0).sqrt());
+            self.resample([j(vx, 0), j(vy, 4), j(vh, 8)]);
         }
         self.settle_modes();
         self.cached = self.particle_estimate();

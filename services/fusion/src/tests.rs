@@ -221,3 +221,50 @@ fn not_initialized_ignores_input() {
     }));
     assert!(!f.initialized());
 }
+
+#[test]
+fn information_inverts_a_positive_definite_covariance_and_refuses_others() {
+    // a fit's covariance: the heading correlated with y (lever arm)
+    let c = [0.004, 0.001, -0.0005, 0.009, 0.002, 0.0009];
+    let i = information(c).expect("positive definite");
+    let full = |u: [f64; 6]| [[u[0], u[1], u[2]], [u[1], u[3], u[4]], [u[2], u[4], u[5]]];
+    let (a, b) = (full(c), full(i));
+    for (r, row) in a.iter().enumerate() {
+        for k in 0..3 {
+            let p: f64 = row.iter().zip(&b).map(|(x, col)| x * col[k]).sum();
+            let want = if r == k { 1.0 } else { 0.0 };
+            assert!((p - want).abs() < 1e-9, "({r},{k}) {p}");
+        }
+    }
+    // indefinite (correlation above 1), singular, negative, non-finite
+    assert!(information([1.0, 2.0, 0.0, 1.0, 0.0, 1.0]).is_none());
+    assert!(information([1.0, 1.0, 0.0, 1.0, 0.0, 1.0]).is_none());
+    assert!(information([-1.0, 0.0, 0.0, 1.0, 0.0, 1.0]).is_none());
+    assert!(information([f64::NAN, 0.0, 0.0, 1.0, 0.0, 1.0]).is_none());
+}
+
+#[test]
+fn a_correlated_estimate_pulls_along_its_correlation() {
+    // y and heading strongly correlated: a particle off in both, along the
+    // correlation, fits better than one off in y alone
+    let mut f = filter();
+    f.reset(&Pose::new(0.0, 0.0, 0.0), Some((0.3, 0.1)));
+    let m = Measurement {
+        pose: Pose::new(0.0, 0.0, 0.0),
+        cov: [0.001, 0.0, 0.0, 0.0, 0.01, 0.0019, 0.0, 0.0019, 0.0004],
+        support: 20,
+    };
+    let mut t = 0.0;
+    for _ in 0..20 {
+        for _ in 0..12 {
+            t += 0.002;
+            f.predict(t, &Pose::IDENTITY);
+        }
+        assert!(f.update(&m));
+    }
+    // the set takes on the estimate's correlation (0.95; a diagonal
+    // likelihood would leave it near 0)
+    let e = f.estimate();
+    let r = e.cov[5] / (e.cov[4] * e.cov[8]).sqrt();
+    assert!(r > 0.5, "correlation {r}: {:?}", e.cov);
+}
