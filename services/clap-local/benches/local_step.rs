@@ -12,17 +12,14 @@ fn bench(c: &mut Criterion) {
     let mut obs: Vec<RawObservation> = clap
         .map()
         .iter()
-        .filter(|l| {
-            let b = truth.inverse_transform_point([l.x, l.y]);
-            b[0] > 0.0 && b[1].atan2(b[0]).abs() < 0.96 && b[0].hypot(b[1]) < 8.0
-        })
+        .filter(|l| truth.sees([l.x, l.y], 8.0, 0.96))
         .take(4)
         .map(|l| {
-            let b = truth.inverse_transform_point([l.x, l.y]);
+            let o = RawObservation::seen_from(&truth, l);
             RawObservation {
-                label: l.label as u8,
-                x: b[0] + 0.03,
-                y: b[1] - 0.02,
+                x: o.x + 0.03,
+                y: o.y - 0.02,
+                ..o
             }
         })
         .collect();

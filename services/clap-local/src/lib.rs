@@ -115,6 +115,19 @@ pub struct RawObservation {
     pub y: f64,
 }
 
+impl RawObservation {
+    /// Map landmark `l` as seen without error from `pose` (body frame): the
+    /// exact detections of tests, benchmarks and tools.
+    pub fn seen_from(pose: &Pose, l: &MapLandmark) -> Self {
+        let b = pose.inverse_transform_point([l.x, l.y]);
+        Self {
+            label: l.label as u8,
+            x: b[0],
+            y: b[1],
+        }
+    }
+}
+
 impl From<&shared_types::Landmark> for RawObservation {
     fn from(l: &shared_types::Landmark) -> Self {
         Self {

@@ -24,14 +24,7 @@ fn noiseless_config() -> Config {
 fn observe(pose: &Pose, landmarks: &[MapLandmark]) -> Vec<RawObservation> {
     landmarks
         .iter()
-        .map(|l| {
-            let b = pose.inverse_transform_point([l.x, l.y]);
-            RawObservation {
-                label: l.label as u8,
-                x: b[0],
-                y: b[1],
-            }
-        })
+        .map(|l| RawObservation::seen_from(pose, l))
         .collect()
 }
 
@@ -251,11 +244,7 @@ fn hypothesis_capacity_is_counted_not_exceeded() {
 
 fn visible(pose: &Pose, map: &[MapLandmark], fov: f64, range: f64) -> Vec<MapLandmark> {
     map.iter()
-        .filter(|l| {
-            let b = pose.inverse_transform_point([l.x, l.y]);
-            let r = b[0].hypot(b[1]);
-            r <= range && b[1].atan2(b[0]).abs() <= fov / 2.0
-        })
+        .filter(|l| pose.sees([l.x, l.y], range, fov / 2.0))
         .copied()
         .collect()
 }

@@ -19,11 +19,10 @@ fn local_step_does_not_allocate() {
             .iter()
             .take(5 + k % 5)
             .map(|l| {
-                let b = truth.inverse_transform_point([l.x, l.y]);
+                let o = RawObservation::seen_from(&truth, l);
                 RawObservation {
-                    label: l.label as u8,
-                    x: b[0] + 0.01 * (k as f64).sin(),
-                    y: b[1],
+                    x: o.x + 0.01 * (k as f64).sin(),
+                    ..o
                 }
             })
             .collect();

@@ -4,19 +4,25 @@ fn filter() -> ParticleFilter {
     ParticleFilter::new(&FusionConfig::default())
 }
 
-/// 40 Hz estimates at `pose` while standing (odometry held), `n` of them.
-fn estimates_at(f: &mut ParticleFilter, t: &mut f64, pose: impl Fn(usize) -> Pose, n: usize) {
+/// `n` 40 Hz estimates while standing (500 Hz odometry held between them);
+/// each update must be taken.
+fn standing(f: &mut ParticleFilter, t: &mut f64, n: usize, m: impl Fn(usize) -> Measurement) {
     for i in 0..n {
         for _ in 0..12 {
             *t += 0.002;
             f.predict(*t, &Pose::IDENTITY);
         }
-        f.update(&Measurement {
-            pose: pose(i),
-            cov: [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0004],
-            support: 20,
-        });
+        assert!(f.update(&m(i)));
     }
+}
+
+/// 40 Hz estimates at `pose` while standing (odometry held), `n` of them.
+fn estimates_at(f: &mut ParticleFilter, t: &mut f64, pose: impl Fn(usize) -> Pose, n: usize) {
+    standing(f, t, n, |i| Measurement {
+        pose: pose(i),
+        cov: [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0004],
+        support: 20,
+    });
 }
 
 #[test]
@@ -88,14 +94,7 @@ fn measurements_pull_the_estimate_and_outliers_do_not_wipe_it() {
         support: 20,
     };
     // standing still: 40 Hz estimates between 500 Hz odometry samples
-    let mut t = 0.0;
-    for _ in 0..20 {
-        for _ in 0..12 {
-            t += 0.002;
-            f.predict(t, &Pose::IDENTITY);
-        }
-        assert!(f.update(&m));
-    }
+    standing(&mut f, &mut 0.0, 20, |_| m);
     let e = f.estimate();
     assert!(
         e.pose.distance(&truth) < 0.05 && e.pose.heading_error(&truth) < 0.02,
@@ -254,14 +253,7 @@ fn a_correlated_estimate_pulls_along_its_correlation() {
         cov: [0.001, 0.0, 0.0, 0.0, 0.01, 0.0019, 0.0, 0.0019, 0.0004],
         support: 20,
     };
-    let mut t = 0.0;
-    for _ in 0..20 {
-        for _ in 0..12 {
-            t += 0.002;
-            f.predict(t, &Pose::IDENTITY);
-        }
-        assert!(f.update(&m));
-    }
+    standing(&mut f, &mut 0.0, 20, |_| m);
     // the set takes on the estimate's correlation (0.95; a diagonal
     // likelihood would leave it near 0)
     let e = f.estimate();

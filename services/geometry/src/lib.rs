@@ -119,6 +119,15 @@ impl Pose {
         [c * dx + s * dy, -s * dx + c * dy]
     }
 
+    /// Whether a camera at this pose, looking along its heading, sees point
+    /// `p` (outer frame): within `range` (m) and `half_fov` (rad) of the
+    /// heading.
+    #[inline]
+    pub fn sees(&self, p: [f64; 2], range: f64, half_fov: f64) -> bool {
+        let b = self.inverse_transform_point(p);
+        b[0].hypot(b[1]) <= range && b[1].atan2(b[0]).abs() <= half_fov
+    }
+
     /// The point mirror through the field centre: (-x, -y, theta + pi).
     #[inline]
     pub fn mirrored(&self) -> Pose {

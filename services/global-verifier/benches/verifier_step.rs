@@ -13,14 +13,7 @@ fn bench(c: &mut Criterion) {
     let obs: Vec<RawObservation> = clap
         .map()
         .iter()
-        .map(|l| {
-            let b = truth.inverse_transform_point([l.x, l.y]);
-            RawObservation {
-                label: l.label as u8,
-                x: b[0],
-                y: b[1],
-            }
-        })
+        .map(|l| RawObservation::seen_from(&truth, l))
         .collect();
     clap.set_observations(obs);
     clap.generate();

@@ -7,23 +7,13 @@ use rt_config::MapLandmark;
 fn observe(pose: &Pose, landmarks: &[MapLandmark]) -> Vec<RawObservation> {
     landmarks
         .iter()
-        .map(|l| {
-            let b = pose.inverse_transform_point([l.x, l.y]);
-            RawObservation {
-                label: l.label as u8,
-                x: b[0],
-                y: b[1],
-            }
-        })
+        .map(|l| RawObservation::seen_from(pose, l))
         .collect()
 }
 
 fn visible(pose: &Pose, map: &[MapLandmark]) -> Vec<MapLandmark> {
     map.iter()
-        .filter(|l| {
-            let b = pose.inverse_transform_point([l.x, l.y]);
-            b[0].hypot(b[1]) <= 8.0 && b[1].atan2(b[0]).abs() <= 55f64.to_radians()
-        })
+        .filter(|l| pose.sees([l.x, l.y], 8.0, 55f64.to_radians()))
         .copied()
         .collect()
 }

@@ -18,14 +18,7 @@ fn verifier_step_does_not_allocate() {
         .map()
         .iter()
         .take(7)
-        .map(|l| {
-            let b = truth.inverse_transform_point([l.x, l.y]);
-            RawObservation {
-                label: l.label as u8,
-                x: b[0],
-                y: b[1],
-            }
-        })
+        .map(|l| RawObservation::seen_from(&truth, l))
         .collect();
     clap.set_observations(obs.iter().copied());
     clap.generate();

@@ -72,6 +72,20 @@ pub struct Observation {
     pub confidence: Option<f64>,
 }
 
+impl Observation {
+    /// Map landmark `l` as seen without error from `pose` (body frame), with
+    /// no confidence: the exact detections of tests and benchmarks.
+    pub fn seen_from(pose: &claploc_geometry::Pose, l: &rt_config::MapLandmark) -> Self {
+        let b = pose.inverse_transform_point([l.x, l.y]);
+        Self {
+            label: l.label,
+            x: b[0],
+            y: b[1],
+            confidence: None,
+        }
+    }
+}
+
 /// One foot of a kinematics record.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FootRecord {

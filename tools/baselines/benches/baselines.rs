@@ -14,15 +14,7 @@ fn frame(map: &LandmarkMap, truth: &Pose, false_detections: &[(f64, f64)]) -> Ve
     let mut v: Vec<Observation> = map
         .landmarks
         .iter()
-        .map(|l| {
-            let b = truth.inverse_transform_point([l.x, l.y]);
-            Observation {
-                label: l.label,
-                x: b[0],
-                y: b[1],
-                confidence: None,
-            }
-        })
+        .map(|l| Observation::seen_from(truth, l))
         .filter(|o| o.x > 0.0 && o.x.hypot(o.y) < 6.0)
         .collect();
     v.sort_by(|a, b| a.x.hypot(a.y).total_cmp(&b.x.hypot(b.y)));

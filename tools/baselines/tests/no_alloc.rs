@@ -17,15 +17,7 @@ fn frames(truth: &Pose, map: &rt_config::LandmarkMap) -> Vec<Vec<Observation>> {
     let mut real: Vec<Observation> = map
         .landmarks
         .iter()
-        .map(|l| {
-            let b = truth.inverse_transform_point([l.x, l.y]);
-            Observation {
-                label: l.label,
-                x: b[0],
-                y: b[1],
-                confidence: None,
-            }
-        })
+        .map(|l| Observation::seen_from(truth, l))
         .filter(|o| o.x > 0.0 && o.x.hypot(o.y) < 7.0)
         .collect();
     real.sort_by(|a, b| a.x.hypot(a.y).total_cmp(&b.x.hypot(b.y)));

@@ -40,23 +40,16 @@ impl Synth {
     pub fn frame(&mut self, truth: &Pose, noisy: bool) -> Vec<Observation> {
         let mut v = Vec::new();
         for l in &self.map.landmarks {
-            let b = truth.inverse_transform_point([l.x, l.y]);
-            let range = b[0].hypot(b[1]);
-            if range > MAX_RANGE || b[1].atan2(b[0]).abs() > HALF_FOV {
+            if !truth.sees([l.x, l.y], MAX_RANGE, HALF_FOV) {
                 continue;
             }
-            let (mut x, mut y) = (b[0], b[1]);
+            let mut o = Observation::seen_from(truth, l);
             if noisy {
-                let s = self.vision().position_sigma(range);
-                x += s * self.rng.sample::<f64, _>(StandardNormal);
-                y += s * self.rng.sample::<f64, _>(StandardNormal);
+                let s = self.vision().position_sigma(o.x.hypot(o.y));
+                o.x += s * self.rng.sample::<f64, _>(StandardNormal);
+                o.y += s * self.rng.sample::<f64, _>(StandardNormal);
             }
-            v.push(Observation {
-                label: l.label,
-                x,
-                y,
-                confidence: None,
-            });
+            v.push(o);
         }
         v.sort_by(|a, b| a.x.hypot(a.y).total_cmp(&b.x.hypot(b.y)));
         v
