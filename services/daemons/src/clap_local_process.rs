@@ -38,12 +38,8 @@ struct Args {
     service: ServiceArgs,
 }
 
-/// The process: parses its arguments, runs until SIGINT/SIGTERM.
-pub fn main() -> ExitCode {
-    main_from(std::env::args_os())
-}
-
-/// [`main`] with the command line given (its first item is the program's name).
+/// The process: parses its command line (its first item is the program's
+/// name), runs until SIGINT/SIGTERM.
 pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     service::main_from("claploc-clap-local", command_line, run)
 }
