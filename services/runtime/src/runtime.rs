@@ -402,6 +402,7 @@ struct Lockstep {
     ports: RefCell<Vec<Counted>>,
     clock: Rc<Cell<u64>>,
     last: Cell<Progress>,
+    errors: RefCell<crate::service::ThinnedLog>,
 }
 
 impl Lockstep {
@@ -413,6 +414,10 @@ impl Lockstep {
             ports: RefCell::new(Vec::new()),
             clock: Rc::new(Cell::new(0)),
             last: Cell::new(last),
+            errors: RefCell::new(crate::service::ThinnedLog::new(
+                name.to_string(),
+                "progress publish",
+            )),
         })
     }
 
@@ -461,7 +466,7 @@ impl Lockstep {
         }
         p.header.stamp_ns = monotonic_ns();
         if let Err(e) = self.publisher.publish(&p) {
-            tracing::warn!("{name}: progress report not published: {e}");
+            self.errors.borrow_mut().error(&e);
         }
         self.last.set(p);
     }

@@ -161,16 +161,16 @@ fn exit_status(binary: &str, result: Result<(), ServiceError>, stop: Option<i32>
 /// (the counts are in `Health` anyway).
 #[derive(Debug)]
 pub struct ThinnedLog {
-    service: &'static str,
+    service: std::borrow::Cow<'static, str>,
     what: &'static str,
     count: u64,
 }
 
 impl ThinnedLog {
     /// A log of `what` (`"publish"`, `"read"`) for `service`.
-    pub const fn new(service: &'static str, what: &'static str) -> Self {
+    pub fn new(service: impl Into<std::borrow::Cow<'static, str>>, what: &'static str) -> Self {
         Self {
-            service,
+            service: service.into(),
             what,
             count: 0,
         }

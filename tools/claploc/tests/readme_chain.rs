@@ -135,3 +135,35 @@ fn localize_writes_rows_at_the_configured_output_rate() {
         assert!(number(&v, "coverage") > 0.99, "{method}: {v}");
     }
 }
+
+/// A write error of `localize --fused` names the fused-pose file, not the
+/// poses file (`/dev/full` takes the open and fails every write).
+#[test]
+fn a_fused_write_error_names_the_fused_file() {
+    if !Path::new("/dev/full").exists() {
+        eprintln!("skipped: no /dev/full on this system");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (scenario, poses) = (path(dir.path(), "s.jsonl"), path(dir.path(), "p.csv"));
+    claploc(&[
+        "sim",
+        "--output",
+        &scenario,
+        "--trajectory",
+        "c",
+        "--duration",
+        "4",
+        "--seed",
+        "2",
+    ]);
+    let out = Command::new(env!("CARGO_BIN_EXE_claploc"))
+        .args(["localize", "--scenario", &scenario, "--output", &poses])
+        .args(["--method", "clap", "--fused", "/dev/full"])
+        .output()
+        .expect("run claploc");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("/dev/full"), "{err}");
+    assert!(!err.contains("p.csv"), "{err}");
+}

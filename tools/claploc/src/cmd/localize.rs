@@ -86,6 +86,8 @@ pub fn run(a: Args) -> Result<(), String> {
         None => None,
     };
     let pb = progress::bar("localize");
+    // which file a write error is about
+    let fused_failed = std::cell::Cell::new(false);
     claploc_offline::run_scenario_with(
         &s,
         choice,
@@ -94,7 +96,7 @@ pub fn run(a: Args) -> Result<(), String> {
         localizer.as_mut(),
         |row| {
             if let (Some(f), Some(m)) = (fused.as_mut(), row.fused.as_ref()) {
-                f.write(m)?;
+                f.write(m).inspect_err(|_| fused_failed.set(true))?;
             }
             w.write(row)
         },
@@ -102,7 +104,13 @@ pub fn run(a: Args) -> Result<(), String> {
     )
     .map_err(|e| match e {
         RunError::Odometry(m) => in_scenario(m),
-        RunError::Output(e) => format!("{}: {e}", a.output.display()),
+        RunError::Output(e) => {
+            let path = match (&a.fused, fused_failed.get()) {
+                (Some(fused), true) => fused,
+                _ => &a.output,
+            };
+            format!("{}: {e}", path.display())
+        }
     })?;
     pb.finish_and_clear();
     let ran = start.elapsed();
