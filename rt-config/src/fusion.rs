@@ -34,9 +34,9 @@ pub struct FusionConfig {
     /// between frames). Default 2.
     pub meas_inflation: f64,
     /// Support at which the likelihood has the estimate's own spread; a
-    /// smaller support widens it by sqrt(reference / support). Default 1
-    /// (never: a refined estimate's covariance already counts its
-    /// observations).
+    /// smaller support widens it by sqrt(reference / support). Default 3
+    /// (a refined estimate's covariance counts its observations, but a
+    /// pile of two or three hypotheses is often a false one).
     pub support_reference: f64,
     /// Outlier share of the likelihood mixture (a wrong estimate cannot wipe
     /// out the particles). Default 0.05.
@@ -98,7 +98,7 @@ impl Default for FusionConfig {
             meas_pos_floor: 0.03,
             meas_heading_floor: 0.01,
             meas_inflation: 2.0,
-            support_reference: 1.0,
+            support_reference: 3.0,
             outlier_weight: 0.05,
             resample_share: 0.5,
             roughening: 0.1,
