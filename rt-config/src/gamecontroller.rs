@@ -21,6 +21,10 @@ pub enum GameControllerProtocol {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GameControllerConfig {
+    /// `claploc run` starts the listener beside the services (as the
+    /// process `gamecontroller`, supervised like them). Default false: run
+    /// it by hand or as a unit of its own.
+    pub enabled: bool,
     /// Local address (`IP:PORT`) the listener binds. Default
     /// `"0.0.0.0:3838"` (the GameController's broadcast port).
     pub bind: String,
@@ -62,6 +66,7 @@ pub struct GameControllerConfig {
 impl Default for GameControllerConfig {
     fn default() -> Self {
         Self {
+            enabled: false,
             bind: "0.0.0.0:3838".into(),
             allow: vec!["0.0.0.0/0".into(), "::/0".into()],
             protocol: GameControllerProtocol::Hl,
@@ -88,6 +93,11 @@ impl GameControllerConfig {
     }
 
     pub(crate) fn validate(&self, v: &mut Validator) {
+        v.check(
+            !self.enabled || self.team != 0,
+            "gamecontroller.enabled",
+            "the listener is enabled but gamecontroller.team is not set (0)",
+        );
         v.check(
             self.bind.parse::<SocketAddr>().is_ok(),
             "gamecontroller.bind",

@@ -193,6 +193,10 @@ mod tests {
                 &["robot.toml", "clap.delta_t", "positive"],
             ),
             ("[clap]\ndelta_t = nan\n", &["clap.delta_t", "finite"]),
+            (
+                "[gamecontroller]\nenabled = true\n",
+                &["gamecontroller.enabled", "gamecontroller.team"],
+            ),
             ("[clap]\ndelta_t = \"big\"\n", &["clap.delta_t", "line 2"]),
             (
                 "[verifier]\nrate_hz = 0.0\n",

@@ -255,3 +255,121 @@ fn a_scripted_game_drives_the_resets_of_the_running_services() {
     let _ = std::fs::remove_dir_all(&dir);
     prefix.finish();
 }
+
+fn alive_pid(prefix: &str, name: &str) -> Option<i32> {
+    claploc_runtime::admin::list_nodes(prefix)
+        .ok()?
+        .into_iter()
+        .find(|n| n.name == name && n.liveness == claploc_runtime::admin::NodeLiveness::Alive)
+        .and_then(|n| n.pid)
+}
+
+/// `claploc run` with `[gamecontroller] enabled = true`: the listener runs
+/// as a supervised child under the stack's prefix (its first packet gives
+/// the own-half reset), is restarted after a SIGKILL (and the new one
+/// answers its first packet too), and is stopped first on SIGTERM.
+#[test]
+fn claploc_run_starts_and_supervises_the_enabled_listener() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let prefix = TestPrefix::new("gcrun");
+    let p = prefix.as_str().to_string();
+    let dir = std::env::temp_dir().join(format!("claploc-gcrun-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = free_port();
+    let config = dir.join("run.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[runtime]\nrestart_backoff_initial_s = 0.2\n\n[gamecontroller]\nenabled = true\n\
+             bind = \"127.0.0.1:{port}\"\nallow = [\"127.0.0.1/32\"]\nteam = {TEAM}\n\
+             player = {PLAYER}\n"
+        ),
+    )
+    .unwrap();
+    let mut run = claploc_command()
+        .arg("run")
+        .arg("--config")
+        .arg(&config)
+        .args(["--prefix", &p, "--services", "fusion"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start claploc run");
+    let err = run.stderr.take().unwrap();
+    let (tx, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            eprintln!("run: {line}");
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    {
+        let rt = Runtime::with_prefix("gc-run-test", &p).unwrap();
+        let resets = rt.subscriber(&topics::RESET).unwrap();
+        let gc = UdpSocket::bind("127.0.0.1:0").unwrap();
+        // the listener's first packet: the own half; sent until it is up
+        let first_reset = |number: u8| {
+            let deadline = Instant::now() + WAIT;
+            loop {
+                gc.send_to(
+                    &packet(number, INITIAL, true, 0, [TEAM, OTHER]),
+                    ("127.0.0.1", port),
+                )
+                .unwrap();
+                std::thread::sleep(Duration::from_millis(50));
+                let mut got = None;
+                resets.drain(|r| got = Some(*r)).unwrap();
+                if let Some(r) = got {
+                    return r;
+                }
+                assert!(Instant::now() < deadline, "the listener sent no reset");
+            }
+        };
+        assert_eq!(first_reset(0).kind, reset_kind::OWN_HALF);
+        let victim = alive_pid(&p, "gamecontroller").expect("the listener's node");
+        // SAFETY: kill(2) on the listener of this test's own prefix.
+        assert_eq!(unsafe { libc::kill(victim, libc::SIGKILL) }, 0);
+        let deadline = Instant::now() + WAIT;
+        while alive_pid(&p, "gamecontroller").is_none_or(|pid| pid == victim) {
+            assert!(Instant::now() < deadline, "the listener was not restarted");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        // a new listener: its first packet is the own half again
+        assert_eq!(first_reset(1).kind, reset_kind::OWN_HALF);
+    }
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(run.id() as i32, libc::SIGTERM) }, 0);
+    let deadline = Instant::now() + WAIT;
+    let status = loop {
+        if let Some(s) = run.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "claploc run did not stop");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let lines: Vec<String> = lines.iter().collect();
+    assert!(status.success(), "claploc run: {status}\n{lines:#?}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("gamecontroller (pid") && l.contains("SIGKILL")),
+        "the death was not reported: {lines:#?}"
+    );
+    let stopped: Vec<&str> = lines
+        .iter()
+        .filter_map(|l| l.strip_prefix("claploc: stopped "))
+        .collect();
+    assert_eq!(stopped.len(), 2, "{lines:#?}");
+    assert!(
+        stopped[0].starts_with("gamecontroller: exited with status 0")
+            && stopped[1].starts_with("fusion: exited with status 0"),
+        "{lines:#?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = prefix.finish();
+    assert!(report.was_clean(), "{report:?}");
+}

@@ -20,7 +20,9 @@ mod spec;
 mod supervisor;
 
 pub use report::{Event, Stopped, SuperviseError, describe_status};
-pub use spec::{ChildSpec, config_file, enabled_services, locate_services};
+pub use spec::{
+    ChildSpec, GAMECONTROLLER, config_file, enabled_services, launch_list, locate_services,
+};
 pub use supervisor::Supervisor;
 
 use std::time::Duration;

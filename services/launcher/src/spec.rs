@@ -34,6 +34,23 @@ impl ChildSpec {
         }
     }
 
+    /// The GameController listener of a claploc stack, run from the
+    /// launcher's own executable: `<exe> gamecontroller --config <config>
+    /// --prefix <prefix>` (its resets go to the stack's prefix).
+    pub fn gamecontroller(exe: &Path, config: &Path, prefix: &str) -> Self {
+        Self {
+            name: GAMECONTROLLER.to_string(),
+            program: exe.to_path_buf(),
+            args: vec![
+                GAMECONTROLLER.into(),
+                "--config".into(),
+                config.as_os_str().to_owned(),
+                "--prefix".into(),
+                prefix.into(),
+            ],
+        }
+    }
+
     /// [`ChildSpec::service`] of each of `names`, in that order.
     pub fn services(names: &[&str], exe: &Path, config: &Path, prefix: &str) -> Vec<Self> {
         names
@@ -41,6 +58,28 @@ impl ChildSpec {
             .map(|n| Self::service(n, exe, config, prefix))
             .collect()
     }
+}
+
+/// The name of the GameController listener's process in a launch list.
+pub const GAMECONTROLLER: &str = "gamecontroller";
+
+/// What a launcher starts for `config`, in start (and stop) order: the
+/// GameController listener first when `[gamecontroller] enabled` (a source,
+/// like the intake: stopped first), then the services `names` (in the order
+/// given, [`enabled_services`] for the config's own).
+pub fn launch_list(
+    config: &Config,
+    names: &[&str],
+    exe: &Path,
+    config_path: &Path,
+    prefix: &str,
+) -> Vec<ChildSpec> {
+    let mut specs = Vec::with_capacity(names.len() + 1);
+    if config.gamecontroller.enabled {
+        specs.push(ChildSpec::gamecontroller(exe, config_path, prefix));
+    }
+    specs.extend(ChildSpec::services(names, exe, config_path, prefix));
+    specs
 }
 
 /// The services of `runtime` that are enabled, in launch order
@@ -72,4 +111,40 @@ pub fn config_file(given: Option<&Path>, config: &Config, dir: &Path) -> Result<
 /// to start (all are in this executable).
 pub fn locate_services(_names: &[&str]) -> Result<PathBuf, String> {
     std::env::current_exe().map_err(|e| format!("cannot find own binary: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_launch_list_has_the_listener_first_only_when_enabled() {
+        let exe = Path::new("/bin/claploc");
+        let cfg = Path::new("/etc/claploc.toml");
+        let mut config = Config::default();
+        let names = enabled_services(&config.runtime);
+        let off = launch_list(&config, &names, exe, cfg, "r3_");
+        assert_eq!(
+            off.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
+            RuntimeConfig::SERVICE_NAMES.to_vec()
+        );
+        config.gamecontroller.enabled = true;
+        config.gamecontroller.team = 23;
+        let on = launch_list(&config, &names, exe, cfg, "r3_");
+        assert_eq!(on.len(), names.len() + 1);
+        assert_eq!(on[0].name, GAMECONTROLLER);
+        assert_eq!(on[0].program, exe);
+        let args: Vec<&str> = on[0].args.iter().map(|a| a.to_str().unwrap()).collect();
+        assert_eq!(
+            args,
+            [
+                "gamecontroller",
+                "--config",
+                "/etc/claploc.toml",
+                "--prefix",
+                "r3_"
+            ]
+        );
+        assert_eq!(&on[1..], &off[..]);
+    }
 }

@@ -11,11 +11,13 @@
 //! data stops at its source, and fusion, the one the planners read, is the
 //! last to go), each given a timeout before SIGKILL. The prefix is not torn
 //! down: other processes of the robot may use it; only dead nodes are
-//! cleaned up.
+//! cleaned up. With `[gamecontroller] enabled = true` the GameController
+//! listener (`claploc gamecontroller --config FILE --prefix P`) runs beside
+//! them, supervised the same way, started and stopped first.
 
 use crate::error::CliError;
 use claploc_launcher::{
-    ChildSpec, Event, POLL_PERIOD, STOP_TIMEOUT, Stopped, Supervisor, enabled_services,
+    Event, POLL_PERIOD, STOP_TIMEOUT, Stopped, Supervisor, enabled_services, launch_list,
     locate_services,
 };
 use rt_config::{Config, RuntimeConfig};
@@ -49,7 +51,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let bin_dir = locate_services(&names)?;
     let config_path =
         std::fs::canonicalize(&a.config).map_err(|e| format!("{}: {e}", a.config.display()))?;
-    let specs = ChildSpec::services(&names, &bin_dir, &config_path, &prefix);
+    let specs = launch_list(&config, &names, &bin_dir, &config_path, &prefix);
     let mut sup = Supervisor::start(specs, &prefix, &config.runtime)
         .map_err(|e| CliError::failed(e.to_string()))?;
     for (name, pid) in sup.children() {
@@ -59,8 +61,13 @@ pub fn run(a: Args) -> Result<(), CliError> {
         eprintln!("claploc run: CPU wake-up latency held at {us} us (runtime.cpu_dma_latency_us)");
     }
     eprintln!(
-        "claploc run: {} services under prefix {prefix:?}; Ctrl-C or SIGTERM stops them",
-        names.len()
+        "claploc run: {} services{} under prefix {prefix:?}; Ctrl-C or SIGTERM stops them",
+        names.len(),
+        if config.gamecontroller.enabled {
+            " and the GameController listener"
+        } else {
+            ""
+        }
     );
     let mut events = Vec::new();
     let result = loop {
