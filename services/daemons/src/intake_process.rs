@@ -7,7 +7,11 @@
 //! adapter), checks each with [`intake::FrameValidator`], paces them
 //! with [`intake::RateLimiter`] and publishes them on `claploc/landmarks`.
 //! A UDP datagram may also carry a reset (`intake::udp`, JSON or binary,
-//! the same allow-list): it is published on `claploc/reset` as it came.
+//! the same allow-list): it is published on `claploc/reset` as it came;
+//! or an IMU sample or leg kinematics, published on `claploc/imu` and
+//! `claploc/kinematics` for the InEKF (each port opened at the first such
+//! datagram, so a robot that publishes into shared memory keeps both
+//! publisher slots of those services).
 //! Rejections are counted in `Health` under the [`intake::reason`] codes and
 //! logged at most once per second per reason (through `tracing`, filtered
 //! by `CLAPLOC_LOG`). Exits 0 on SIGINT/SIGTERM,
@@ -15,7 +19,7 @@
 
 use clap::Parser;
 use claploc_runtime::service::{self, ServiceArgs, ServiceError, ThinnedLog};
-use claploc_runtime::{Publisher, Runtime, Wake, monotonic_ns, topics};
+use claploc_runtime::{Message, Publisher, Runtime, Topic, Wake, monotonic_ns, topics};
 use intake::adapter::{Adapter, AdapterEvent};
 use intake::udp::{Datagram, UdpInput};
 use intake::{FrameValidator, Offer, RateLimiter, Reason, RejectLog};
@@ -123,6 +127,38 @@ impl Intake {
     }
 }
 
+/// A publisher opened when the first message for it comes: `None` before,
+/// `Some(Err)` after it could not be opened (said once, not retried).
+type LazyPort<T> = Option<Result<Publisher<T>, ()>>;
+
+/// Publishes `m` (its origin: the datagram's arrival `now`) on `topic`,
+/// opening the port first when this is its first message.
+fn publish_sample<T: Message + shared_types::Stamped>(
+    rt: &Runtime,
+    state: &mut Intake,
+    port: &mut LazyPort<T>,
+    topic: &Topic<T>,
+    mut m: T,
+    now: u64,
+) {
+    let port = port.get_or_insert_with(|| match rt.publisher(topic) {
+        Ok(p) => {
+            tracing::info!("{NAME}: publishing UDP samples on {}", topic.name);
+            Ok(p)
+        }
+        Err(e) => {
+            tracing::error!("{NAME}: cannot publish UDP samples on {}: {e}", topic.name);
+            Err(())
+        }
+    });
+    if let Ok(p) = port {
+        m.header_mut().origin_ns = now;
+        if let Err(e) = p.publish(&m) {
+            state.publish_errors.error(&e);
+        }
+    }
+}
+
 fn run(args: Args) -> Result<(), ServiceError> {
     let config = args.service.load()?;
     let mut adapters: Vec<Adapter> = Vec::new();
@@ -150,6 +186,8 @@ fn run(args: Args) -> Result<(), ServiceError> {
         Some(_) => Some(rt.publisher(&topics::RESET)?),
         None => None,
     };
+    let mut imu: LazyPort<shared_types::ImuSample> = None;
+    let mut kinematics: LazyPort<shared_types::LegKinematics> = None;
     let mut state = Intake {
         validator: FrameValidator::new(&config),
         udp_validator: FrameValidator::new(&config),
@@ -215,6 +253,15 @@ fn run(args: Args) -> Result<(), ServiceError> {
                         }
                     }
                 }
+                Datagram::Imu(m) => publish_sample(&rt, &mut state, &mut imu, &topics::IMU, m, now),
+                Datagram::Kinematics(m) => publish_sample(
+                    &rt,
+                    &mut state,
+                    &mut kinematics,
+                    &topics::KINEMATICS,
+                    m,
+                    now,
+                ),
                 Datagram::Rejected { error, from } => state.reject(
                     &rt,
                     error.reason,

@@ -5,11 +5,15 @@
 
 use intake::Reason;
 use intake::udp::{
-    DatagramDecoder, MAGIC, Message, RESET_MAGIC, decode_binary, encode_binary, encode_reset_binary,
+    DatagramDecoder, IMU_MAGIC, KINEMATICS_MAGIC, MAGIC, Message, RESET_MAGIC, decode_binary,
+    encode_binary, encode_imu_binary, encode_kinematics_binary, encode_reset_binary,
 };
 use proptest::prelude::*;
 use rt_config::IntakeConfig;
-use shared_types::{Landmark, MAX_LANDMARKS, MAX_RESET_POSES, Pose2d, ResetRequest, reset_kind};
+use shared_types::{
+    Foot, ImuSample, Landmark, LegKinematics, MAX_FEET, MAX_LANDMARKS, MAX_RESET_POSES, Pose2d,
+    ResetRequest, reset_kind,
+};
 
 fn decoder() -> DatagramDecoder {
     DatagramDecoder::new(&IntakeConfig::default())
@@ -36,11 +40,81 @@ fn sane_reset(r: &ResetRequest) {
     assert!(r.spread.iter().all(|s| s.is_finite() && *s >= 0.0), "{r:?}");
 }
 
+fn sane_imu(m: &ImuSample) {
+    assert!(
+        m.gyro.iter().chain(&m.accel).all(|x| x.is_finite()),
+        "{m:?}"
+    );
+}
+
+fn sane_kinematics(m: &LegKinematics) {
+    assert!(m.count as usize <= MAX_FEET, "{m:?}");
+    for (i, f) in m.feet().iter().enumerate() {
+        assert!(f.contact <= 1 && f.has_cov <= 1, "{m:?}");
+        assert!(f.pos.iter().chain(&f.cov).all(|x| x.is_finite()), "{m:?}");
+        assert!(f.cov.iter().all(|c| *c >= 0.0), "{m:?}");
+        assert!(m.feet()[..i].iter().all(|g| g.id != f.id), "{m:?}");
+    }
+}
+
 fn sane_message(m: &Message) {
     match m {
         Message::Frame(d) => sane(d),
         Message::Reset(r) => sane_reset(r),
+        Message::Imu(s) => sane_imu(s),
+        Message::Kinematics(k) => sane_kinematics(k),
     }
+}
+
+/// JSON-ish IMU and kinematics samples: their keys, values and punctuation
+/// in random order.
+fn sample_jsonish() -> impl Strategy<Value = String> {
+    let atoms = prop::sample::select(vec![
+        "{",
+        "}",
+        "[",
+        "]",
+        ",",
+        ":",
+        "\"type\"",
+        "\"imu\"",
+        "\"kinematics\"",
+        "\"t\"",
+        "\"gyro\"",
+        "\"accel\"",
+        "\"feet\"",
+        "\"id\"",
+        "\"contact\"",
+        "\"pos\"",
+        "\"cov\"",
+        "true",
+        "1",
+        "-1",
+        "0.5",
+        "1e308",
+        "null",
+        "[1,2,3]",
+        "[0,-1,0]",
+    ]);
+    prop::collection::vec(atoms, 0..60).prop_map(|v| v.concat())
+}
+
+fn foot() -> impl Strategy<Value = Foot> {
+    (
+        0u8..6,
+        0u8..2,
+        0u8..2,
+        prop::array::uniform3(-1.0f64..1.0),
+        prop::array::uniform3(-0.1f64..0.1),
+    )
+        .prop_map(|(id, contact, has_cov, pos, cov)| Foot {
+            id,
+            contact,
+            has_cov,
+            _pad: [0; 5],
+            pos,
+            cov: if has_cov == 1 { cov } else { [0.0; 3] },
+        })
 }
 
 /// JSON-ish resets: reset keys, values and punctuation in random order.
@@ -165,6 +239,56 @@ proptest! {
         match decoder().decode_message(&encode_reset_binary(&r)) {
             Ok(Message::Reset(d)) => prop_assert_eq!(d, r),
             other => prop_assert!(false, "{:?}", other),
+        }
+    }
+
+    #[test]
+    fn any_bytes_after_the_sample_magics_decode_or_fail_cleanly(
+        bytes in prop::collection::vec(any::<u8>(), 0..300),
+        text in sample_jsonish(),
+    ) {
+        for magic in [IMU_MAGIC, KINEMATICS_MAGIC] {
+            let mut b = magic.to_vec();
+            b.extend_from_slice(&bytes);
+            match decoder().decode_message(&b) {
+                Ok(m) => sane_message(&m),
+                Err(e) => prop_assert!(!e.detail.is_empty(), "{}", e),
+            }
+        }
+        match decoder().decode_message(text.as_bytes()) {
+            Ok(m) => sane_message(&m),
+            Err(e) => prop_assert!(!e.detail.is_empty(), "{}", e),
+        }
+    }
+
+    #[test]
+    fn encoded_samples_decode_to_themselves_or_to_their_reason(
+        t in 0.0f64..1e6,
+        gyro in prop::array::uniform3(-10.0f64..10.0),
+        accel in prop::array::uniform3(-30.0f64..30.0),
+        feet in prop::collection::vec(foot(), 0..=MAX_FEET),
+    ) {
+        let want = scenario::messages::imu_message(t, gyro, accel);
+        match decoder().decode_message(&encode_imu_binary(t, &gyro, &accel)) {
+            Ok(Message::Imu(m)) => prop_assert_eq!(m, want),
+            other => prop_assert!(false, "{:?}", other),
+        }
+        let mut k = LegKinematics::default();
+        k.header.stamp_ns = shared_types::stamp::stamp_ns(t);
+        k.feet[..feet.len()].copy_from_slice(&feet);
+        k.count = feet.len() as u32;
+        let distinct = feet.iter().enumerate().all(|(i, f)| feet[..i].iter().all(|g| g.id != f.id));
+        let no_negative = feet.iter().all(|f| f.cov.iter().all(|c| *c >= 0.0));
+        match decoder().decode_message(&encode_kinematics_binary(&k)) {
+            Ok(Message::Kinematics(m)) => {
+                prop_assert!(distinct && no_negative);
+                prop_assert_eq!(m, k);
+            }
+            Ok(other) => prop_assert!(false, "{:?}", other),
+            Err(e) => {
+                prop_assert!(!(distinct && no_negative), "{}", e);
+                prop_assert_eq!(e.reason, Reason::BadRecord);
+            }
         }
     }
 

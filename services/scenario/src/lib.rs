@@ -18,7 +18,7 @@ mod writer;
 
 pub use poses::{PoseRow, PosesError, read_poses, read_poses_str};
 pub use reader::{ScenarioError, ScenarioReader};
-pub use strict::json_kind;
+pub use strict::{json_kind, parse_imu, parse_kinematics};
 pub use writer::ScenarioWriter;
 
 use claploc_geometry::Pose;

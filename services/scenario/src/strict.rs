@@ -171,7 +171,10 @@ pub(crate) fn parse_header(o: &Map<String, Value>) -> Res<Header> {
     })
 }
 
-pub(crate) fn parse_imu(o: &Map<String, Value>) -> Res<Record> {
+/// An `imu` record's object (its `type` not checked) as a [`Record::Imu`];
+/// the error names the key and what is wrong (the reader adds file and
+/// line; the intake's UDP form uses it as it is).
+pub fn parse_imu(o: &Map<String, Value>) -> Res<Record> {
     Ok(Record::Imu {
         t: time(o)?,
         gyro: vec3(get(o, "gyro")?, "key `gyro`")?,
@@ -179,7 +182,10 @@ pub(crate) fn parse_imu(o: &Map<String, Value>) -> Res<Record> {
     })
 }
 
-pub(crate) fn parse_kinematics(o: &Map<String, Value>) -> Res<Record> {
+/// A `kinematics` record's object (its `type` not checked) as a
+/// [`Record::Kinematics`]: at most [`MAX_FEET`] feet, distinct ids, no
+/// negative variance; errors as [`parse_imu`]'s.
+pub fn parse_kinematics(o: &Map<String, Value>) -> Res<Record> {
     let t = time(o)?;
     let feet_v = get(o, "feet")?;
     let arr = feet_v

@@ -2,8 +2,10 @@
 //! either form.
 
 use super::{
-    CameraProjection, DecodeError, Decoded, MAGIC, Message, RESET_MAGIC, bad, camera_t,
-    confidence_ok, decode_binary, decode_reset_binary, decode_reset_json, malformed,
+    CameraProjection, DecodeError, Decoded, IMU_MAGIC, KINEMATICS_MAGIC, MAGIC, Message,
+    RESET_MAGIC, bad, camera_t, confidence_ok, decode_binary, decode_imu_binary, decode_imu_json,
+    decode_kinematics_binary, decode_kinematics_json, decode_reset_binary, decode_reset_json,
+    malformed,
 };
 use crate::Reason;
 use rt_config::IntakeConfig;
@@ -78,8 +80,10 @@ impl DatagramDecoder {
         }
     }
 
-    /// Decodes one datagram of any form: a frame, or a reset (the binary
-    /// form when it starts with [`RESET_MAGIC`], JSON with `"type":"reset"`).
+    /// Decodes one datagram of any form: a frame, a reset, an IMU sample
+    /// or leg kinematics (the binary forms by their magic, [`MAGIC`],
+    /// [`RESET_MAGIC`], [`IMU_MAGIC`], [`KINEMATICS_MAGIC`]; JSON by its
+    /// `type`: `"reset"`, `"imu"`, `"kinematics"`, else a frame).
     pub fn decode_message(&self, bytes: &[u8]) -> Result<Message, DecodeError> {
         if bytes.starts_with(&MAGIC) {
             return decode_binary(bytes).map(Message::Frame);
@@ -87,11 +91,21 @@ impl DatagramDecoder {
         if bytes.starts_with(&RESET_MAGIC) {
             return decode_reset_binary(bytes).map(Message::Reset);
         }
-        let o = json_object(bytes)?;
-        if matches!(o.get("type"), Some(Value::String(s)) if s == "reset") {
-            return decode_reset_json(&o).map(Message::Reset);
+        if bytes.starts_with(&IMU_MAGIC) {
+            return decode_imu_binary(bytes).map(Message::Imu);
         }
-        self.decode_json_object(&o).map(Message::Frame)
+        if bytes.starts_with(&KINEMATICS_MAGIC) {
+            return decode_kinematics_binary(bytes).map(Message::Kinematics);
+        }
+        let o = json_object(bytes)?;
+        match o.get("type") {
+            Some(Value::String(s)) if s == "reset" => decode_reset_json(&o).map(Message::Reset),
+            Some(Value::String(s)) if s == "imu" => decode_imu_json(&o).map(Message::Imu),
+            Some(Value::String(s)) if s == "kinematics" => {
+                decode_kinematics_json(&o).map(Message::Kinematics)
+            }
+            _ => self.decode_json_object(&o).map(Message::Frame),
+        }
     }
 
     /// Decodes the JSON form.
@@ -105,7 +119,7 @@ impl DatagramDecoder {
             Some(Value::String(s)) if s == "landmarks" => {}
             Some(v) => {
                 return Err(bad(format!(
-                    "`type`: expected \"landmarks\" or \"reset\", got {v}"
+                    "`type`: expected \"landmarks\", \"reset\", \"imu\" or \"kinematics\", got {v}"
                 )));
             }
         }

@@ -75,11 +75,49 @@
 //! The length must be exactly `32 + 24 n` bytes. A reset that fails a
 //! check (unknown kind, no pose, more than 4, a non-finite value, a
 //! negative spread) is rejected whole and counted like a bad frame.
+//!
+//! # IMU and kinematics
+//!
+//! The same socket takes the robot's IMU samples and leg kinematics (a
+//! walking controller without iceoryx2; published on `claploc/imu` and
+//! `claploc/kinematics` for the InEKF), from the same allow-listed
+//! senders. JSON: a scenario `imu` or `kinematics` record, read by the
+//! scenario reader's own record parser. Binary, little endian (the layouts
+//! of `tools/c/claploc.h`):
+//!
+//! | offset | size | IMU (`CLPI`, exactly 64 bytes) |
+//! |--------|------|--------------------------------|
+//! | 0      | 4    | magic `b"CLPI"`                |
+//! | 4      | 1    | version, 1                     |
+//! | 5      | 3    | reserved, 0                    |
+//! | 8      | 8    | `t` (f64, s)                   |
+//! | 16     | 24   | gyro (3 f64, rad/s, body frame)|
+//! | 40     | 24   | accel (3 f64, m/s^2)           |
+//!
+//! | offset    | size | kinematics (`CLPK`, exactly `16 + 56 n` bytes) |
+//! |-----------|------|------------------------------------------------|
+//! | 0         | 4    | magic `b"CLPK"`                                |
+//! | 4         | 1    | version, 1                                     |
+//! | 5         | 1    | reserved, 0                                    |
+//! | 6         | 2    | count `n` (u16), at most `MAX_FEET` (4)        |
+//! | 8         | 8    | `t` (f64, s)                                   |
+//! | 16 + 56 i | 1    | foot id (u8)                                   |
+//! | 17 + 56 i | 1    | contact (u8, 0 or 1)                           |
+//! | 18 + 56 i | 1    | has_cov (u8, 0 or 1)                           |
+//! | 19 + 56 i | 5    | reserved, 0                                    |
+//! | 24 + 56 i | 24   | pos (3 f64, m, body frame)                     |
+//! | 48 + 56 i | 24   | cov (3 f64, m^2; read when has_cov is 1)       |
+//!
+//! A sample that fails a check (a non-finite value, a time outside
+//! [0, 1e10] s, more than 4 feet, a flag other than 0 or 1, a duplicate
+//! foot id, a negative variance) is rejected whole and counted like a bad
+//! frame; order and gaps are the InEKF's to judge.
 
 mod binary;
 mod camera;
 mod json;
 mod reset;
+mod sensors;
 mod socket;
 #[cfg(test)]
 mod tests;
@@ -90,6 +128,11 @@ pub use json::DatagramDecoder;
 pub use reset::{
     RESET_HEADER_LEN, RESET_MAGIC, RESET_POSE_LEN, RESET_VERSION, decode_reset_binary,
     decode_reset_json, encode_reset_binary,
+};
+pub use sensors::{
+    IMU_LEN, IMU_MAGIC, IMU_VERSION, KINEMATICS_FOOT_LEN, KINEMATICS_HEADER_LEN, KINEMATICS_MAGIC,
+    KINEMATICS_VERSION, decode_imu_binary, decode_imu_json, decode_kinematics_binary,
+    decode_kinematics_json, encode_imu_binary, encode_kinematics_binary,
 };
 pub use socket::{Datagram, UdpInput};
 
@@ -153,6 +196,10 @@ pub enum Message {
     Frame(Decoded),
     /// A reset for the stack.
     Reset(shared_types::ResetRequest),
+    /// An IMU sample (header `stamp_ns` from `t`, the rest zero).
+    Imu(shared_types::ImuSample),
+    /// Leg kinematics (header `stamp_ns` from `t`, the rest zero).
+    Kinematics(shared_types::LegKinematics),
 }
 
 /// Checks a datagram's sender and size before it is decoded:
@@ -177,12 +224,21 @@ fn bad(detail: impl Into<String>) -> DecodeError {
 }
 
 fn camera_t(t: f64) -> Result<u64, DecodeError> {
+    time_stamp(t, "camera_t")
+}
+
+/// A datagram's time `key` (s) as a stamp, ns: finite, in
+/// [0, [`MAX_CAMERA_T`]] (every form's time, frames and samples).
+fn time_stamp(t: f64, key: &str) -> Result<u64, DecodeError> {
     if !t.is_finite() {
-        return Err(DecodeError::new(Reason::NonFinite, "`camera_t` not finite"));
+        return Err(DecodeError::new(
+            Reason::NonFinite,
+            format!("`{key}` not finite"),
+        ));
     }
     if !(0.0..=MAX_CAMERA_T).contains(&t) {
         return Err(bad(format!(
-            "`camera_t` = {t} outside [0, {MAX_CAMERA_T:e}] s"
+            "`{key}` = {t} outside [0, {MAX_CAMERA_T:e}] s"
         )));
     }
     Ok((t * 1e9).round() as u64)

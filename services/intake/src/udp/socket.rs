@@ -22,6 +22,10 @@ pub enum Datagram {
         /// Sender.
         from: SocketAddr,
     },
+    /// A decoded IMU sample (header: `stamp_ns` only).
+    Imu(shared_types::ImuSample),
+    /// Decoded leg kinematics (header: `stamp_ns` only).
+    Kinematics(shared_types::LegKinematics),
     /// A rejected datagram; `from` its sender.
     Rejected {
         /// Why.
@@ -96,6 +100,8 @@ impl UdpInput {
             f(match got {
                 Ok(Message::Frame(d)) => Datagram::Frame(d),
                 Ok(Message::Reset(request)) => Datagram::Reset { request, from },
+                Ok(Message::Imu(m)) => Datagram::Imu(m),
+                Ok(Message::Kinematics(m)) => Datagram::Kinematics(m),
                 Err(error) => Datagram::Rejected { error, from },
             });
         }

@@ -362,7 +362,7 @@ fn a_bad_bind_address_is_a_clear_error() {
 fn reset_of(bytes: &[u8]) -> Result<ResetRequest, DecodeError> {
     match decoder().decode_message(bytes)? {
         Message::Reset(r) => Ok(r),
-        Message::Frame(f) => panic!("a frame: {f:?}"),
+        other => panic!("not a reset: {other:?}"),
     }
 }
 
@@ -525,3 +525,5 @@ fn a_reset_through_the_socket_and_one_from_a_stranger() {
         Err(Reason::UdpNotAllowed)
     );
 }
+
+mod sensors;
