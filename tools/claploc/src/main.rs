@@ -44,6 +44,9 @@ enum Command {
     Reset(cmd::reset::Args),
     /// Record, replay, inspect and convert traces of the shared-memory traffic.
     Trace(cmd::trace::Args),
+    /// Print the layouts of every message and their constants as JSON (for
+    /// mirrors in other languages: tools/c/claploc.h, tools/python).
+    Layouts(cmd::layouts::Args),
     /// Loop a trace's replay into the services and report what degrades.
     Soak(cmd::soak::Args),
     /// Start the real-time services of a config as processes and supervise them.
@@ -97,6 +100,7 @@ fn main() -> ExitCode {
         Command::Reset(a) => cmd::reset::run(a),
         Command::Gamecontroller(a) => cmd::gamecontroller::run(a),
         Command::Trace(a) => cmd::trace::run(a),
+        Command::Layouts(a) => cmd::layouts::run(a),
         Command::Soak(a) => cmd::soak::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Demo(a) => cmd::demo::run(*a),

@@ -40,7 +40,7 @@ mod read;
 mod write;
 
 pub use convert::{ImportLoss, from_scenario, to_scenario};
-pub use payload::{BYTE_ORDER, Field, Payload, decode, encode};
+pub use payload::{BYTE_ORDER, Field, Payload, decode, encode, layouts};
 pub use write::TraceWriter;
 
 use std::fmt;

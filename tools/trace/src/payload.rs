@@ -209,6 +209,36 @@ pub(crate) fn schema_data(entry: &crate::ServiceEntry) -> Vec<u8> {
     serde_json::to_vec_pretty(&v).expect("a JSON value serialises")
 }
 
+/// The layouts of every message of this build and of the types their
+/// fields nest (JSON), the ones the channels' schemas carry:
+/// `{"byte_order", "repr": "C", "messages": [{"type_name", "size",
+/// "align", "fields": [{"name", "offset", "size", "type"}]}],
+/// "types": {"claploc::HeaderV1": {"size", "align", "fields"}}}`. What
+/// `claploc layouts` prints, and what the C header (`tools/c/claploc.h`)
+/// and the Python mirror (`tools/python`) are checked against.
+pub fn layouts() -> serde_json::Value {
+    let messages: Vec<serde_json::Value> = known()
+        .iter()
+        .map(|(l, f)| {
+            serde_json::json!({
+                "type_name": l.type_name, "size": l.size, "align": l.align, "fields": fields_json(f),
+            })
+        })
+        .collect();
+    let types: serde_json::Map<String, serde_json::Value> = nested()
+        .iter()
+        .map(|(l, f)| {
+            (
+                l.type_name.to_string(),
+                serde_json::json!({"size": l.size, "align": l.align, "fields": fields_json(f)}),
+            )
+        })
+        .collect();
+    serde_json::json!({
+        "byte_order": BYTE_ORDER, "repr": "C", "messages": messages, "types": types,
+    })
+}
+
 /// The message's bytes, as they are in shared memory.
 pub fn encode<T: Payload>(m: &T) -> Vec<u8> {
     // SAFETY: `T` is one of the sealed plain-data messages (no implicit
@@ -297,6 +327,29 @@ mod tests {
                 l.type_name
             );
         }
+    }
+
+    #[test]
+    fn the_layouts_list_every_message_and_nested_type_once() {
+        let v = layouts();
+        let names: Vec<&str> = v["messages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["type_name"].as_str().unwrap())
+            .collect();
+        assert_eq!(names.len(), known().len());
+        assert!(names.contains(&"claploc::ResetRequestV2"), "{names:?}");
+        let m = &v["messages"][names
+            .iter()
+            .position(|n| *n == "claploc::FusedPoseV1")
+            .unwrap()];
+        assert_eq!(
+            (m["size"].as_u64(), m["fields"][3]["name"].as_str()),
+            (Some(136), Some("status"))
+        );
+        assert_eq!(v["types"].as_object().unwrap().len(), nested().len());
+        assert_eq!(v["types"]["claploc::LandmarkV1"]["fields"][2]["offset"], 4);
     }
 
     #[test]

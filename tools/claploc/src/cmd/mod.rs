@@ -6,6 +6,7 @@ pub mod eval;
 pub mod experiment;
 pub mod gamecontroller;
 pub mod inekf;
+pub mod layouts;
 pub mod localize;
 pub mod probe;
 pub mod reset;
