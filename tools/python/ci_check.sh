@@ -5,7 +5,12 @@
 #  2. a reset sent from Python moves a real claploc-fusion's pose;
 #  3. traces (MCAP) read with the mcap package: one imported from a
 #     simulated scenario (every message against its scenario record) and
-#     one recorded from a live demo (every channel, each kind decoded).
+#     one recorded from a live demo (every channel, each kind decoded);
+#  0. (first) the ctypes mirror against the Rust layouts (`claploc layouts`,
+#     check_layouts.py);
+#  4. IMU and kinematics sent over UDP from Python (binary and JSON) come
+#     out of a real claploc-intake on claploc/imu and claploc/kinematics,
+#     and its health, read from Python, counts a bad one.
 #
 #   tools/python/ci_check.sh [TARGET_DIR]     (default target/debug)
 #
@@ -73,6 +78,11 @@ PY
 fi
 py="$venv/bin/python"
 
+if ! "$claploc" layouts | PYTHONPATH="$here" "$py" "$here/check_layouts.py"; then
+  echo "ci_check: FAILED: tools/python/claploc_messages.py does not match the Rust layouts" >&2
+  exit 1
+fi
+
 "$intake" --prefix "$prefix" &
 intake_pid=$!
 # The reader subscribes first (history 0: only frames sent after it).
@@ -134,6 +144,41 @@ if [[ $fusion_status -ne 0 ]]; then
   exit 1
 fi
 echo "ci_check: ok: a reset sent from Python moved claploc-fusion's pose (prefix $prefix)"
+
+# 4. IMU and kinematics over UDP into a real intake, read back from shared memory.
+port="$("$py" -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+printf '[intake]\nudp_bind = "127.0.0.1:%s"\nudp_allow = ["127.0.0.1/32"]\n' "$port" >"$work/udp.toml"
+"$intake" --prefix "$prefix" --config "$work/udp.toml" &
+intake_pid=$!
+sleep 1
+kill -0 "$intake_pid" || { echo "ci_check: claploc-intake (UDP) exited" >&2; exit 1; }
+for form in "" "--json"; do
+  start=$([[ -z "$form" ]] && echo 1.0 || echo 10.0)
+  if ! PYTHONPATH="$here" "$py" "$here/send_imu_udp.py" --to "127.0.0.1:$port" --prefix "$prefix" \
+      --samples 250 --start "$start" --check $form --timeout "${CLAPLOC_PY_TIMEOUT:-30}"; then
+    echo "ci_check: FAILED: IMU and kinematics sent over UDP from Python ($form) did not come out of claploc-intake" >&2
+    exit 1
+  fi
+done
+# a sample with a NaN gyro: counted under non_finite (intake reason 1)
+"$py" - "$port" <<'PY'
+import socket, struct, sys
+b = struct.pack("<4sB3xd3d3d", b"CLPI", 1, 20.0, float("nan"), 0, 0, 0, 0, 9.81)
+socket.socket(socket.AF_INET, socket.SOCK_DGRAM).sendto(b, ("127.0.0.1", int(sys.argv[1])))
+PY
+if ! PYTHONPATH="$here" "$py" "$here/read_health.py" --prefix "$prefix" --expect intake --rejected 1=1 \
+    --seconds "${CLAPLOC_PY_TIMEOUT:-30}" >"$work/health.out"; then
+  cat "$work/health.out"
+  echo "ci_check: FAILED: the intake's health, read from Python, does not count the bad UDP sample" >&2
+  exit 1
+fi
+tail -1 "$work/health.out"
+kill -TERM "$intake_pid"
+intake_status=0
+wait "$intake_pid" || intake_status=$?
+intake_pid=""
+[[ $intake_status -eq 0 ]] || { echo "ci_check: FAILED: claploc-intake exited with $intake_status" >&2; exit 1; }
+echo "ci_check: ok: IMU and kinematics sent over UDP from Python came out of claploc-intake; its health read from Python"
 
 # 3a. An imported trace: every message against its scenario record.
 "$claploc" sim --output "$work/s.jsonl" --duration 10 --field kid-size --seed 3 >/dev/null

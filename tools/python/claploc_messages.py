@@ -1,31 +1,44 @@
 """ctypes mirrors of claploc's shared-memory messages and the service QoS.
 
-Mirrors shared-types/src/lib.rs (`Header`, `Landmark`, `LandmarkFrame`,
-type name "claploc::LandmarkFrameV2", 808 bytes; `Pose2d`, `ResetRequest`,
-type name "claploc::ResetRequestV2", 160 bytes; `FusedPose`, type name
-"claploc::FusedPoseV1", 136 bytes) and services/runtime/src/topics.rs
-(`Qos::FRAMES`, `Qos::REPORTS`, `Qos::STREAM`): iceoryx2
-compares only the size, alignment and type name when a service is opened, so
-the sizes are asserted here and the QoS below must stay equal to the Rust
-side's.
+Mirrors every message of shared-types/src/lib.rs (`MESSAGES`: ImuSample,
+LegKinematics, LandmarkFrame, Odometry, Hypotheses, LocalEstimate,
+GlobalEstimate, FusedPose, ResetRequest, Health, TruthPose, Progress; and
+the types they nest, `TYPES`) and services/runtime/src/topics.rs
+(`Qos::FRAMES`, `Qos::REPORTS`, `Qos::STREAM`): iceoryx2 compares only the
+size, alignment and type name when a service is opened, so the sizes are
+asserted here, and check_layouts.py compares every field's offset and size,
+every type name and every constant with the Rust side's (`claploc layouts`;
+tools/python/ci_check.sh and `cargo test -p claploc` run it). The QoS below
+must stay equal to the Rust side's.
+
+The module imports iceoryx2 only when a node or service is opened, so the
+layouts can be checked (and the UDP forms used) without it.
 """
 
 import ctypes
+import struct
 import time
 
-import iceoryx2 as iox
-
 MAX_LANDMARKS = 32
+MAX_HYPOTHESES = 4096
+MAX_FEET = 4
+MAX_REJECT_REASONS = 16
+SERVICE_NAME_LEN = 24
 MAX_RESET_POSES = 4
+MAX_COUNTED = 16
 
 # Labels (shared_types::Label).
 LABELS = {"L": 0, "T": 1, "X": 2, "G": 3}
 
 # Services (shared_types::names) and their paired event services.
+IMU = "claploc/imu"
+KINEMATICS = "claploc/kinematics"
 DETECTIONS = "claploc/detections"
 LANDMARKS = "claploc/landmarks"
+ODOMETRY = "claploc/odometry"
 RESET = "claploc/reset"
 POSE = "claploc/pose"
+HEALTH = "claploc/health"
 NOTIFY_SUFFIX = "/notify"
 
 # Kinds of ResetRequest.kind (shared_types::reset_kind).
@@ -58,10 +71,40 @@ NOT_LOCALIZED = 1 << 3
 FALLEN_BIT = 1 << 4
 CANDIDATES = 1 << 5
 
+# Status bits of Odometry.status (shared_types::odometry_status).
+ODOMETRY_VALID = 1 << 0
+ODOMETRY_FALLEN = 1 << 1
+ODOMETRY_REINITIALISED = 1 << 2
+
+# The constants of `claploc layouts` by their names there.
+CONSTANTS = {
+    "MAX_LANDMARKS": MAX_LANDMARKS,
+    "MAX_HYPOTHESES": MAX_HYPOTHESES,
+    "MAX_FEET": MAX_FEET,
+    "MAX_REJECT_REASONS": MAX_REJECT_REASONS,
+    "SERVICE_NAME_LEN": SERVICE_NAME_LEN,
+    "MAX_RESET_POSES": MAX_RESET_POSES,
+    "MAX_COUNTED": MAX_COUNTED,
+    "ODOMETRY_VALID": ODOMETRY_VALID,
+    "ODOMETRY_FALLEN": ODOMETRY_FALLEN,
+    "ODOMETRY_REINITIALISED": ODOMETRY_REINITIALISED,
+    "POSE_LOCALIZED": LOCALIZED,
+    "POSE_ODOMETRY_ONLY": ODOMETRY_ONLY,
+    "POSE_RESET": RESET_BIT,
+    "POSE_NOT_LOCALIZED": NOT_LOCALIZED,
+    "POSE_FALLEN": FALLEN_BIT,
+    "POSE_CANDIDATES": CANDIDATES,
+    "RESET_SET_POSE": SET_POSE,
+    "RESET_OWN_HALF": OWN_HALF,
+    "RESET_GLOBAL": GLOBAL,
+    "RESET_FALLEN": FALLEN,
+}
+
 
 class Header(ctypes.Structure):
     """shared_types::Header: 4 x u64, 32 bytes."""
 
+    TYPE_NAME = "claploc::HeaderV1"
     _fields_ = [
         ("seq", ctypes.c_uint64),
         ("stamp_ns", ctypes.c_uint64),
@@ -73,6 +116,7 @@ class Header(ctypes.Structure):
 class Landmark(ctypes.Structure):
     """shared_types::Landmark: 24 bytes."""
 
+    TYPE_NAME = "claploc::LandmarkV1"
     _fields_ = [
         ("label", ctypes.c_uint8),
         ("_pad", ctypes.c_uint8 * 3),
@@ -97,10 +141,13 @@ class LandmarkFrame(ctypes.Structure):
         """The Rust side's #[type_name]: iceoryx2 checks it on open."""
         return "claploc::LandmarkFrameV2"
 
+    TYPE_NAME = "claploc::LandmarkFrameV2"
+
 
 class Pose2d(ctypes.Structure):
     """shared_types::Pose2d: x, y (m), theta (rad), 24 bytes."""
 
+    TYPE_NAME = "claploc::Pose2dV1"
     _fields_ = [
         ("x", ctypes.c_double),
         ("y", ctypes.c_double),
@@ -126,6 +173,8 @@ class ResetRequest(ctypes.Structure):
         """The Rust side's #[type_name]: iceoryx2 checks it on open."""
         return "claploc::ResetRequestV2"
 
+    TYPE_NAME = "claploc::ResetRequestV2"
+
 
 class FusedPose(ctypes.Structure):
     """shared_types::FusedPose: 136 bytes, alignment 8."""
@@ -143,6 +192,222 @@ class FusedPose(ctypes.Structure):
         """The Rust side's #[type_name]: iceoryx2 checks it on open."""
         return "claploc::FusedPoseV1"
 
+    TYPE_NAME = "claploc::FusedPoseV1"
+
+
+class ImuSample(ctypes.Structure):
+    """shared_types::ImuSample: gyro (rad/s), specific force (m/s^2), body frame."""
+
+    TYPE_NAME = "claploc::ImuSampleV1"
+    _fields_ = [
+        ("header", Header),
+        ("gyro", ctypes.c_double * 3),
+        ("accel", ctypes.c_double * 3),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
+class Foot(ctypes.Structure):
+    """shared_types::Foot: contact and has_cov 0 or 1, pos (m), cov (m^2)."""
+
+    TYPE_NAME = "claploc::FootV1"
+    _fields_ = [
+        ("id", ctypes.c_uint8),
+        ("contact", ctypes.c_uint8),
+        ("has_cov", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 5),
+        ("pos", ctypes.c_double * 3),
+        ("cov", ctypes.c_double * 3),
+    ]
+
+
+class LegKinematics(ctypes.Structure):
+    """shared_types::LegKinematics: the first `count` feet valid."""
+
+    TYPE_NAME = "claploc::LegKinematicsV1"
+    _fields_ = [
+        ("header", Header),
+        ("count", ctypes.c_uint32),
+        ("_pad", ctypes.c_uint32),
+        ("feet", Foot * MAX_FEET),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
+class Odometry(ctypes.Structure):
+    """shared_types::Odometry: the InEKF's state in its odometry frame."""
+
+    TYPE_NAME = "claploc::OdometryV1"
+    _fields_ = [
+        ("header", Header),
+        ("orientation", ctypes.c_double * 4),
+        ("velocity", ctypes.c_double * 3),
+        ("position", ctypes.c_double * 3),
+        ("planar", Pose2d),
+        ("planar_cov", ctypes.c_double * 9),
+        ("status", ctypes.c_uint32),
+        ("_pad", ctypes.c_uint32),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
+class Hypothesis(ctypes.Structure):
+    """shared_types::Hypothesis: field-frame pose and weight."""
+
+    TYPE_NAME = "claploc::HypothesisV1"
+    _fields_ = [("pose", Pose2d), ("weight", ctypes.c_double)]
+
+
+class Hypotheses(ctypes.Structure):
+    """shared_types::Hypotheses: every pair hypothesis of one frame."""
+
+    TYPE_NAME = "claploc::HypothesesV1"
+    _fields_ = [
+        ("header", Header),
+        ("frame_seq", ctypes.c_uint64),
+        ("odometry_at_frame", Pose2d),
+        ("count", ctypes.c_uint32),
+        ("truncated", ctypes.c_uint32),
+        ("poses", Hypothesis * MAX_HYPOTHESES),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
+class LocalEstimate(ctypes.Structure):
+    """shared_types::LocalEstimate: the local cluster of one frame."""
+
+    TYPE_NAME = "claploc::LocalEstimateV1"
+    _fields_ = [
+        ("header", Header),
+        ("frame_seq", ctypes.c_uint64),
+        ("pose", Pose2d),
+        ("cov", ctypes.c_double * 9),
+        ("prior", Pose2d),
+        ("support", ctypes.c_uint32),
+        ("total", ctypes.c_uint32),
+        ("valid", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 7),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
+class GlobalEstimate(ctypes.Structure):
+    """shared_types::GlobalEstimate: the K-means verifier's answer."""
+
+    TYPE_NAME = "claploc::GlobalEstimateV2"
+    _fields_ = [
+        ("header", Header),
+        ("centroids", Pose2d * 2),
+        ("support", ctypes.c_uint32 * 2),
+        ("chosen", ctypes.c_uint32),
+        ("pooled", ctypes.c_uint32),
+        ("valid", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 3),
+        ("prior_support", ctypes.c_uint32),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
+class Health(ctypes.Structure):
+    """shared_types::Health: one service's report, 1 Hz; `rejected` by the
+    service's reason codes (docs/inputs.md)."""
+
+    TYPE_NAME = "claploc::HealthV1"
+    _fields_ = [
+        ("header", Header),
+        ("service", ctypes.c_uint8 * SERVICE_NAME_LEN),
+        ("cycles", ctypes.c_uint64),
+        ("deadline_misses", ctypes.c_uint64),
+        ("worst_cycle_ns", ctypes.c_uint64),
+        ("recent_worst_cycle_ns", ctypes.c_uint64),
+        ("period_ns", ctypes.c_uint64),
+        ("drops", ctypes.c_uint64),
+        ("rejected", ctypes.c_uint64 * MAX_REJECT_REASONS),
+        ("rss_bytes", ctypes.c_uint64),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+    def service_name(self) -> str:
+        """The service name up to the first NUL."""
+        return bytes(self.service).split(b"\0", 1)[0].decode("ascii", "replace")
+
+
+class TruthPose(ctypes.Structure):
+    """shared_types::TruthPose: the simulator's true pose."""
+
+    TYPE_NAME = "claploc::TruthPoseV1"
+    _fields_ = [("header", Header), ("pose", Pose2d)]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
+class Progress(ctypes.Structure):
+    """shared_types::Progress: a service's counts in a lockstep replay."""
+
+    TYPE_NAME = "claploc::ProgressV1"
+    _fields_ = [
+        ("header", Header),
+        ("service", ctypes.c_uint8 * SERVICE_NAME_LEN),
+        ("reads", ctypes.c_uint32),
+        ("writes", ctypes.c_uint32),
+        ("received", ctypes.c_uint64 * MAX_COUNTED),
+        ("published", ctypes.c_uint64 * MAX_COUNTED),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
+# Every message and every nested type, for check_layouts.py.
+MESSAGES = [
+    ImuSample,
+    LegKinematics,
+    LandmarkFrame,
+    Odometry,
+    Hypotheses,
+    LocalEstimate,
+    GlobalEstimate,
+    FusedPose,
+    ResetRequest,
+    Health,
+    TruthPose,
+    Progress,
+]
+TYPES = [Header, Pose2d, Foot, Landmark, Hypothesis]
+
 
 assert ctypes.sizeof(Header) == 32
 assert ctypes.sizeof(Pose2d) == 24
@@ -153,6 +418,18 @@ assert ctypes.sizeof(FusedPose) == 136 and FusedPose.status.offset == 128
 assert ctypes.sizeof(Landmark) == 24 and Landmark.x.offset == 8
 assert ctypes.sizeof(LandmarkFrame) == 808 and ctypes.alignment(LandmarkFrame) == 8
 assert LandmarkFrame.count.offset == 32 and LandmarkFrame.landmarks.offset == 40
+assert ctypes.sizeof(ImuSample) == 80 and ctypes.sizeof(LegKinematics) == 264
+assert ctypes.sizeof(Odometry) == 216 and ctypes.sizeof(Health) == 240
+assert ctypes.sizeof(Hypotheses) == 131144 and ctypes.sizeof(Progress) == 320
+assert ctypes.sizeof(LocalEstimate) == 176 and ctypes.sizeof(GlobalEstimate) == 104
+assert ctypes.sizeof(TruthPose) == 56
+
+
+def _iox():
+    """The iceoryx2 package, imported when a node or service is opened."""
+    import iceoryx2
+
+    return iceoryx2
 
 
 def monotonic_ns() -> int:
@@ -163,6 +440,7 @@ def monotonic_ns() -> int:
 def node(prefix: str, name: str) -> "iox.Node":
     """A node under the stack's iceoryx2 prefix (the built-in defaults
     otherwise, as the Rust side uses)."""
+    iox = _iox()
     config = iox.config.default()
     config.global_cfg.prefix = iox.FileName.new(prefix)
     return (
@@ -174,6 +452,7 @@ def node(prefix: str, name: str) -> "iox.Node":
 
 
 def _pubsub(n: "iox.Node", name: str, payload, buffer: int, publishers: int, subscribers: int):
+    iox = _iox()
     return (
         n.service_builder(iox.ServiceName.new(name))
         .publish_subscribe(payload)
@@ -209,6 +488,7 @@ def event_service(n: "iox.Node", name: str, ports: int = MAX_EVENT_PORTS):
     """Opens (or creates) the event service paired with `name` (`ports`:
     the data service's Qos::max_event_ports(); REPORTS_MAX_EVENT_PORTS for
     claploc/reset)."""
+    iox = _iox()
     return (
         n.service_builder(iox.ServiceName.new(name + NOTIFY_SUFFIX))
         .event()
@@ -216,3 +496,39 @@ def event_service(n: "iox.Node", name: str, ports: int = MAX_EVENT_PORTS):
         .max_listeners(ports)
         .open_or_create()
     )
+
+
+def stream_service(n: "iox.Node", name: str, payload):
+    """Opens (or creates) a 500 Hz stream (claploc/imu, claploc/kinematics,
+    claploc/odometry, claploc/pose: Qos::STREAM) of `payload`."""
+    return _pubsub(n, name, payload, STREAM_SUBSCRIBER_BUFFER, STREAM_MAX_PUBLISHERS, STREAM_MAX_SUBSCRIBERS)
+
+
+def health_service(n: "iox.Node"):
+    """Opens (or creates) claploc/health (Health, Qos::REPORTS)."""
+    return _pubsub(
+        n, HEALTH, Health, REPORTS_SUBSCRIBER_BUFFER, REPORTS_MAX_PUBLISHERS, REPORTS_MAX_SUBSCRIBERS
+    )
+
+
+# ---- the UDP forms of the intake (docs/inputs.md, tools/c/claploc.h) ----
+
+UDP_IMU_MAGIC = b"CLPI"
+UDP_KINEMATICS_MAGIC = b"CLPK"
+
+
+def udp_imu(t: float, gyro, accel) -> bytes:
+    """The binary IMU datagram (64 bytes, little endian): t (s), gyro
+    (rad/s), specific force (m/s^2), body frame."""
+    return struct.pack("<4sB3xd3d3d", UDP_IMU_MAGIC, 1, t, *gyro, *accel)
+
+
+def udp_kinematics(t: float, feet) -> bytes:
+    """The binary kinematics datagram (16 + 56 n bytes): `feet` a list of
+    (id, contact, pos, cov or None)."""
+    b = struct.pack("<4sBxHd", UDP_KINEMATICS_MAGIC, 1, len(feet), t)
+    for foot_id, contact, pos, cov in feet:
+        b += struct.pack(
+            "<BBB5x3d3d", foot_id, 1 if contact else 0, 0 if cov is None else 1, *pos, *(cov or (0.0, 0.0, 0.0))
+        )
+    return b
