@@ -18,12 +18,12 @@ mod writer;
 
 pub use poses::{PoseRow, PosesError, read_poses, read_poses_str};
 pub use reader::{ScenarioError, ScenarioReader};
-pub use strict::{json_kind, parse_imu, parse_kinematics};
+pub use strict::{json_kind, parse_imu, parse_kinematics, parse_reset_request};
 pub use writer::ScenarioWriter;
 
 use claploc_geometry::Pose;
 use rt_config::FieldDimensions;
-use shared_types::Label;
+use shared_types::{Label, ResetRequest};
 use std::path::Path;
 
 /// The scenario format's `format` value.
@@ -125,6 +125,14 @@ pub enum Record {
         /// True pose, field frame.
         pose: Pose,
     },
+    /// A reset for the localizer at `t` (a referee placement, a penalty
+    /// return, a fall, a re-initialisation): what `claploc/reset` carries.
+    Reset {
+        /// Time, s.
+        t: f64,
+        /// The request: kind, candidate poses, spread (header zero).
+        request: ResetRequest,
+    },
 }
 
 impl Record {
@@ -135,7 +143,8 @@ impl Record {
             | Record::Kinematics { t, .. }
             | Record::Odometry { t, .. }
             | Record::Landmarks { t, .. }
-            | Record::Truth { t, .. } => *t,
+            | Record::Truth { t, .. }
+            | Record::Reset { t, .. } => *t,
         }
     }
 }
@@ -169,6 +178,15 @@ pub struct TimedPose {
     pub pose: Pose,
 }
 
+/// A reset of a loaded scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResetRecord {
+    /// Time, s.
+    pub t: f64,
+    /// The request (header zero).
+    pub request: ResetRequest,
+}
+
 /// A landmark frame of a loaded scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LandmarkRecord {
@@ -200,6 +218,8 @@ pub struct Scenario {
     pub landmarks: Vec<LandmarkRecord>,
     /// Ground truth.
     pub truth: Vec<TimedPose>,
+    /// Resets.
+    pub resets: Vec<ResetRecord>,
     /// The kind (`kind::*`) of every record pushed, in push order: the
     /// merge order of [`Scenario::records`] while it matches the vectors.
     order: Vec<u8>,
@@ -213,6 +233,9 @@ mod kind {
     pub const ODOMETRY: u8 = 2;
     pub const LANDMARKS: u8 = 3;
     pub const TRUTH: u8 = 4;
+    pub const RESET: u8 = 5;
+    /// Number of kinds.
+    pub const COUNT: usize = 6;
 }
 
 impl PartialEq for Scenario {
@@ -223,6 +246,7 @@ impl PartialEq for Scenario {
             && self.odometry == other.odometry
             && self.landmarks == other.landmarks
             && self.truth == other.truth
+            && self.resets == other.resets
             && self.merge_order() == other.merge_order()
     }
 }
@@ -237,6 +261,7 @@ impl Scenario {
             odometry: Vec::new(),
             landmarks: Vec::new(),
             truth: Vec::new(),
+            resets: Vec::new(),
             order: Vec::new(),
         }
     }
@@ -264,6 +289,10 @@ impl Scenario {
             Record::Truth { t, pose } => {
                 self.truth.push(TimedPose { t, pose });
                 kind::TRUTH
+            }
+            Record::Reset { t, request } => {
+                self.resets.push(ResetRecord { t, request });
+                kind::RESET
             }
         };
         self.order.push(k);
@@ -297,6 +326,7 @@ impl Scenario {
             .max(last(self.odometry.last().map(|r| r.t)))
             .max(last(self.landmarks.last().map(|r| r.t)))
             .max(last(self.truth.last().map(|r| r.t)))
+            .max(last(self.resets.last().map(|r| r.t)))
     }
 
     /// Appends `other`'s records after this scenario's (the second part of
@@ -307,16 +337,18 @@ impl Scenario {
         self.odometry.append(&mut other.odometry);
         self.landmarks.append(&mut other.landmarks);
         self.truth.append(&mut other.truth);
+        self.resets.append(&mut other.resets);
         self.order.append(&mut other.order);
     }
 
-    fn lens(&self) -> [usize; 5] {
+    fn lens(&self) -> [usize; kind::COUNT] {
         [
             self.imu.len(),
             self.kinematics.len(),
             self.odometry.len(),
             self.landmarks.len(),
             self.truth.len(),
+            self.resets.len(),
         ]
     }
 
@@ -326,7 +358,8 @@ impl Scenario {
             kind::KINEMATICS => self.kinematics[i].t,
             kind::ODOMETRY => self.odometry[i].t,
             kind::LANDMARKS => self.landmarks[i].t,
-            _ => self.truth[i].t,
+            kind::TRUTH => self.truth[i].t,
+            _ => self.resets[i].t,
         }
     }
 
@@ -336,12 +369,12 @@ impl Scenario {
     /// order.
     fn merge_order(&self) -> std::borrow::Cow<'_, [u8]> {
         let lens = self.lens();
-        let mut counts = [0usize; 5];
+        let mut counts = [0usize; kind::COUNT];
         for &k in &self.order {
             counts[usize::from(k)] += 1;
         }
         if counts == lens {
-            let mut next = [0usize; 5];
+            let mut next = [0usize; kind::COUNT];
             let mut last = f64::NEG_INFINITY;
             let in_order = self.order.iter().all(|&k| {
                 let t = self.time_of(k, next[usize::from(k)]);
@@ -354,12 +387,12 @@ impl Scenario {
                 return std::borrow::Cow::Borrowed(&self.order);
             }
         }
-        let mut next = [0usize; 5];
+        let mut next = [0usize; kind::COUNT];
         let mut order = Vec::with_capacity(lens.iter().sum());
         loop {
             // the earliest next record; the lowest kind on a tie
             let mut best: Option<(u8, f64)> = None;
-            for k in 0..5u8 {
+            for k in 0..kind::COUNT as u8 {
                 let i = next[usize::from(k)];
                 if i < lens[usize::from(k)] {
                     let t = self.time_of(k, i);
@@ -380,11 +413,12 @@ impl Scenario {
     /// All records merged back into one time-ordered stream: in the order
     /// they came (a loaded file's order, or the order of [`Scenario::push`]),
     /// equal times included. After the vectors were edited directly: by
-    /// time, equal times as imu, kinematics, odometry, landmarks, truth.
+    /// time, equal times as imu, kinematics, odometry, landmarks, truth,
+    /// reset.
     pub fn records(&self) -> Vec<Record> {
         let order = self.merge_order();
         let mut out = Vec::with_capacity(order.len());
-        let mut next = [0usize; 5];
+        let mut next = [0usize; kind::COUNT];
         for &k in order.iter() {
             let i = next[usize::from(k)];
             next[usize::from(k)] += 1;
@@ -415,9 +449,13 @@ impl Scenario {
                         observations: r.observations.clone(),
                     }
                 }
-                _ => Record::Truth {
+                kind::TRUTH => Record::Truth {
                     t: self.truth[i].t,
                     pose: self.truth[i].pose,
+                },
+                _ => Record::Reset {
+                    t: self.resets[i].t,
+                    request: self.resets[i].request,
                 },
             });
         }

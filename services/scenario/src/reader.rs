@@ -6,7 +6,8 @@
 
 use crate::fast::parse_hot;
 use crate::strict::{
-    parse_header, parse_imu, parse_kinematics, parse_landmarks, parse_odometry, parse_truth,
+    parse_header, parse_imu, parse_kinematics, parse_landmarks, parse_odometry, parse_reset,
+    parse_truth,
 };
 use crate::{Header, Record};
 use rt_config::FieldDimensions;
@@ -150,6 +151,7 @@ impl<R: BufRead> ScenarioReader<R> {
                 "odometry" => parse_odometry(&obj),
                 "landmarks" => parse_landmarks(&obj),
                 "truth" => parse_truth(&obj),
+                "reset" => parse_reset(&obj),
                 "header" => Err(
                     "a second header (the header must be the only one, on the first line)".into(),
                 ),

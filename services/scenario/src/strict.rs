@@ -6,7 +6,7 @@ use crate::{FORMAT_NAME, FORMAT_VERSION, FootRecord, Header, Observation, Record
 use claploc_geometry::Pose;
 use rt_config::{FieldConfig, FieldDimensions};
 use serde_json::{Map, Value};
-use shared_types::{Label, MAX_FEET};
+use shared_types::{Label, MAX_FEET, MAX_RESET_POSES, Pose2d, ResetRequest, reset_kind};
 
 type Res<T> = Result<T, String>;
 
@@ -317,4 +317,108 @@ pub(crate) fn parse_landmarks(o: &Map<String, Value>) -> Res<Record> {
         });
     }
     Ok(Record::Landmarks { t, observations })
+}
+
+/// `[x, y, z]` of three finite numbers; errors name `at` (`` `poses[0]` ``)
+/// and the element (`` `poses[0]`[2] ``).
+fn triple(v: &Value, at: &str) -> Res<[f64; 3]> {
+    let Value::Array(a) = v else {
+        return Err(format!(
+            "{at}: expected an array of 3 numbers, got {}",
+            json_kind(v)
+        ));
+    };
+    if a.len() != 3 {
+        return Err(format!("{at}: expected 3 numbers, got {}", a.len()));
+    }
+    let mut out = [0.0; 3];
+    for (k, v) in a.iter().enumerate() {
+        out[k] = number(v, &format!("{at}[{k}]"))?;
+    }
+    Ok(out)
+}
+
+/// The fields of a reset (`kind`, `poses`, `spread`; its `type` and `t`
+/// not read) as a [`ResetRequest`] (header zero), checked as the fusion
+/// takes it: `kind` one of `set_pose` (1 to [`MAX_RESET_POSES`] `poses`,
+/// each `[x, y, theta]`, field frame; an optional `spread` of three
+/// finite, non-negative standard deviations, default zeros: the configured
+/// spread), `own_half`, `global`, `fallen` (neither `poses` nor `spread`).
+/// The scenario's `reset` record and the intake's JSON reset datagram.
+pub fn parse_reset_request(o: &Map<String, Value>) -> Res<ResetRequest> {
+    let kind = match o.get("kind") {
+        None => return Err("missing key `kind`".into()),
+        Some(Value::String(s)) => match s.as_str() {
+            "set_pose" => reset_kind::SET_POSE,
+            "own_half" => reset_kind::OWN_HALF,
+            "global" => reset_kind::GLOBAL,
+            "fallen" => reset_kind::FALLEN,
+            other => {
+                return Err(format!(
+                    "`kind`: {other:?} is not one of set_pose, own_half, global, fallen"
+                ));
+            }
+        },
+        Some(v) => return Err(format!("`kind`: expected a string, got {}", json_kind(v))),
+    };
+    let mut r = ResetRequest::of_kind(kind);
+    if let Some(s) = o.get("spread") {
+        r.spread = triple(s, "`spread`")?;
+    }
+    match o.get("poses") {
+        None => {}
+        Some(Value::Array(a)) => {
+            if a.len() > MAX_RESET_POSES {
+                return Err(format!("{} poses, at most {MAX_RESET_POSES}", a.len()));
+            }
+            for (i, p) in a.iter().enumerate() {
+                let [x, y, theta] = triple(p, &format!("`poses[{i}]`"))?;
+                r.poses[i] = Pose2d { x, y, theta };
+            }
+            r.count = a.len() as u32;
+        }
+        Some(v) => return Err(format!("`poses`: expected an array, got {}", json_kind(v))),
+    }
+    if kind != reset_kind::SET_POSE && o.contains_key("spread") {
+        return Err(format!(
+            "{} takes no poses and no spread",
+            reset_kind::name(kind).unwrap_or("?")
+        ));
+    }
+    check_reset(&r)?;
+    Ok(r)
+}
+
+/// The rules of a reset request the reader and the writer share: a known
+/// kind; 1 to [`MAX_RESET_POSES`] finite poses for `set_pose`, none (and no
+/// spread) for the others; a finite, non-negative spread.
+pub(crate) fn check_reset(r: &ResetRequest) -> Res<()> {
+    let Some(name) = reset_kind::name(r.kind) else {
+        return Err(format!("unknown kind {}", r.kind));
+    };
+    if r.kind == reset_kind::SET_POSE {
+        if r.count == 0 {
+            return Err("set_pose without a pose (`poses`: 1 to 4 of [x, y, theta])".into());
+        }
+        if r.count as usize > MAX_RESET_POSES {
+            return Err(format!("{} poses, at most {MAX_RESET_POSES}", r.count));
+        }
+    } else if r.count != 0 || r.spread != [0.0; 3] {
+        return Err(format!("{name} takes no poses and no spread"));
+    }
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !r.poses().iter().all(|p| finite(&[p.x, p.y, p.theta])) || !finite(&r.spread) {
+        return Err("a pose or the spread is not finite".into());
+    }
+    if r.spread.iter().any(|s| *s < 0.0) {
+        return Err("`spread`: a standard deviation is negative".into());
+    }
+    Ok(())
+}
+
+pub(crate) fn parse_reset(o: &Map<String, Value>) -> Res<Record> {
+    Ok(Record::Reset {
+        t: time(o)?,
+        request: parse_reset_request(o)?,
+    })
 }

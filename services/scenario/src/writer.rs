@@ -95,6 +95,14 @@ impl<W: Write> ScenarioWriter<W> {
                 format!("record at t = {} holds a non-finite number", record.t()),
             ));
         }
+        if let Record::Reset { t, request } = record
+            && let Err(e) = crate::strict::check_reset(request)
+        {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("reset at t = {t}: {e}"),
+            ));
+        }
         let s = &mut self.line;
         match record {
             Record::Imu { t, gyro, accel } => {
@@ -137,6 +145,23 @@ impl<W: Write> ScenarioWriter<W> {
                 num(s, pose.y);
                 s.push_str(",\"theta\":");
                 num(s, pose.theta);
+            }
+            Record::Reset { t, request } => {
+                s.push_str("{\"type\":\"reset\",\"t\":");
+                num(s, *t);
+                let kind = shared_types::reset_kind::name(request.kind).unwrap_or("?");
+                let _ = write!(s, ",\"kind\":\"{kind}\"");
+                if request.kind == shared_types::reset_kind::SET_POSE {
+                    s.push_str(",\"poses\":[");
+                    for (i, p) in request.poses().iter().enumerate() {
+                        if i > 0 {
+                            s.push(',');
+                        }
+                        vec3(s, &[p.x, p.y, p.theta]);
+                    }
+                    s.push_str("],\"spread\":");
+                    vec3(s, &request.spread);
+                }
             }
             Record::Landmarks { t, observations } => {
                 s.push_str("{\"type\":\"landmarks\",\"t\":");
@@ -182,6 +207,14 @@ fn record_is_finite(r: &Record) -> bool {
         }
         Record::Odometry { t, pose } | Record::Truth { t, pose } => {
             t.is_finite() && pose.is_finite()
+        }
+        Record::Reset { t, request } => {
+            t.is_finite()
+                && request.spread.iter().all(|x| x.is_finite())
+                && request
+                    .poses()
+                    .iter()
+                    .all(|p| p.x.is_finite() && p.y.is_finite() && p.theta.is_finite())
         }
         Record::Landmarks { t, observations } => {
             t.is_finite()
@@ -360,6 +393,7 @@ mod tests {
                 Record::Odometry { .. } => "odometry",
                 Record::Landmarks { .. } => "landmarks",
                 Record::Truth { .. } => "truth",
+                Record::Reset { .. } => "reset",
             })
             .collect();
         // records built in code: in the order pushed

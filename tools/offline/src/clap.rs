@@ -192,6 +192,12 @@ impl Localizer for ClapLocalizer {
         self.fallen = fallen;
     }
 
+    /// A scenario's reset: to the fusion and verifier nodes, as the live
+    /// processes take it from `claploc/reset` ([`ClapLocalizer::reset`]).
+    fn reset_request(&mut self, _t: f64, request: &ResetRequest) {
+        self.reset(request);
+    }
+
     fn fused(&self) -> Option<FusedPose> {
         Some(*self.fusion.out())
     }

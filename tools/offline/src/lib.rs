@@ -52,6 +52,12 @@ pub trait Localizer {
     /// The odometry source's fall flag changed at `t` (s) to `fallen`
     /// (called before that sample's [`Localizer::odometry`]). The default ignores it.
     fn fall(&mut self, _t: f64, _fallen: bool) {}
+    /// A reset record of the scenario at `t` (s): what `claploc/reset`
+    /// carries (`request.header.stamp_ns` is `t`'s stamp), given before the
+    /// frames and the odometry sample of its time and after the earlier
+    /// ones. The default ignores it (the baselines and dead reckoning take
+    /// no resets).
+    fn reset_request(&mut self, _t: f64, _request: &shared_types::ResetRequest) {}
     /// The current output (at the last odometry time).
     fn output(&self) -> PoseOutput;
     /// The newest fused-pose message, for a method that makes them as the

@@ -156,7 +156,8 @@ pub fn run_scenario_with(
     let source = choose_source(scenario, choice).map_err(RunError::Odometry)?;
     match source {
         OdometrySource::Records => {
-            let mut runner = Runner::new(&scenario.landmarks, scenario.odometry.len(), output_hz);
+            let mut runner = Runner::new(&scenario.landmarks, scenario.odometry.len(), output_hz)
+                .with_resets(&scenario.resets);
             for r in &scenario.odometry {
                 runner
                     .sample(localizer, &record_sample(r), &mut on_row)
@@ -166,7 +167,8 @@ pub fn run_scenario_with(
         }
         OdometrySource::Inekf => {
             // one callback per IMU record (claploc_inekf::offline::run_scenario)
-            let mut runner = Runner::new(&scenario.landmarks, scenario.imu.len(), output_hz);
+            let mut runner = Runner::new(&scenario.landmarks, scenario.imu.len(), output_hz)
+                .with_resets(&scenario.resets);
             let (full_tx, full_rx) = sync_channel::<Vec<OdometrySample>>(CHUNKS_IN_FLIGHT);
             let (empty_tx, empty_rx) = sync_channel::<Vec<OdometrySample>>(CHUNKS_IN_FLIGHT + 2);
             std::thread::scope(|scope| {

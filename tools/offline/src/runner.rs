@@ -3,7 +3,7 @@
 use crate::Localizer;
 use crate::OdometrySample;
 use claploc_geometry::{Pose, angle_diff};
-use scenario::{LandmarkRecord, PoseRow};
+use scenario::{LandmarkRecord, PoseRow, ResetRecord};
 use shared_types::stamp::stamp_ns;
 use shared_types::{FusedPose, pose_status};
 use std::io;
@@ -135,6 +135,8 @@ const TICK_TOLERANCE_S: f64 = 1e-6;
 pub struct Runner<'a> {
     landmarks: &'a [LandmarkRecord],
     next_frame: usize,
+    resets: &'a [ResetRecord],
+    next_reset: usize,
     prev: Option<OdometrySample>,
     /// The sample before `prev`, for the velocity that carries the in-between rows.
     before_prev: Option<OdometrySample>,
@@ -152,12 +154,37 @@ impl<'a> Runner<'a> {
         Self {
             landmarks,
             next_frame: 0,
+            resets: &[],
+            next_reset: 0,
             prev: None,
             before_prev: None,
             was_fallen: false,
             done: 0,
             total,
             output_hz,
+        }
+    }
+
+    /// The run also gives the localizer the scenario's reset records (in
+    /// time order), each before the frames and the odometry sample of its
+    /// own stamp and after those before it (the live fusion takes resets
+    /// first on every wake-up).
+    pub fn with_resets(mut self, resets: &'a [ResetRecord]) -> Self {
+        self.resets = resets;
+        self
+    }
+
+    /// Gives the localizer every reset stamped at or before `stamp` ns.
+    fn resets_up_to(&mut self, localizer: &mut dyn Localizer, stamp: u64) {
+        while let Some(r) = self
+            .resets
+            .get(self.next_reset)
+            .filter(|r| stamp_ns(r.t) <= stamp)
+        {
+            let mut request = r.request;
+            request.header.stamp_ns = stamp_ns(r.t);
+            localizer.reset_request(r.t, &request);
+            self.next_reset += 1;
         }
     }
 
@@ -182,6 +209,7 @@ impl<'a> Runner<'a> {
             .get(self.next_frame)
             .filter(|f| stamp_ns(f.t) < sample_ns)
         {
+            self.resets_up_to(localizer, stamp_ns(f.t));
             if let Some(prev) = &self.prev {
                 localizer.odometry_at_frame(f.t, &interpolate(prev, od, f.t.max(prev.t)));
             }
@@ -190,6 +218,7 @@ impl<'a> Runner<'a> {
             localizer.landmarks(f.t, &f.observations);
             self.next_frame += 1;
         }
+        self.resets_up_to(localizer, sample_ns);
         if od.fallen != self.was_fallen {
             localizer.fall(od.t, od.fallen);
             self.was_fallen = od.fallen;

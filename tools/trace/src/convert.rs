@@ -1,8 +1,9 @@
 //! Scenario <-> trace.
 //!
 //! A scenario becomes the messages a robot would publish: IMU, kinematics,
-//! detections, plus odometry (`Odometry::planar`) and truth, each stamped
-//! with its time in ns, the trace timestamp being that stamp. The scenario
+//! detections, plus odometry (`Odometry::planar`), truth and resets
+//! (`claploc/reset`, only when the scenario has any), each stamped with its
+//! time in ns, the trace timestamp being that stamp. The scenario
 //! header line is the trace's metadata. Back, every message becomes its
 //! record again.
 //!
@@ -18,7 +19,7 @@ use scenario::{FootRecord, Observation, Record, Scenario, ScenarioWriter};
 use shared_types::stamp::stamp_ns;
 use shared_types::{
     ImuSample, Label, LandmarkFrame, LegKinematics, MAX_FEET, MAX_LANDMARKS, Odometry, Pose2d,
-    TruthPose, names, odometry_status,
+    ResetRequest, TruthPose, names, odometry_status,
 };
 
 /// What a scenario lost on its way into a trace (all zero: exact).
@@ -73,7 +74,7 @@ fn push<T: Payload>(t: &mut Trace, service: u16, m: &T) {
 }
 
 /// The scenario as a trace (services imu, kinematics, detections,
-/// odometry, truth), and what did not fit.
+/// odometry, truth, and reset when it has resets), and what did not fit.
 pub fn from_scenario(s: &Scenario) -> Result<(Trace, ImportLoss), String> {
     let mut header_line = Vec::new();
     ScenarioWriter::new(&mut header_line, &s.header)
@@ -91,6 +92,10 @@ pub fn from_scenario(s: &Scenario) -> Result<(Trace, ImportLoss), String> {
             ServiceEntry::of::<TruthPose>(names::TRUTH),
         ],
     );
+    if !s.resets.is_empty() {
+        t.services
+            .push(ServiceEntry::of::<ResetRequest>(names::RESET));
+    }
     let mut loss = ImportLoss::default();
     for r in s.records() {
         check_time(r.t(), &mut loss);
@@ -128,6 +133,12 @@ pub fn from_scenario(s: &Scenario) -> Result<(Trace, ImportLoss), String> {
                 push(&mut t, 3, &m);
             }
             Record::Truth { t: time, pose } => push(&mut t, 4, &truth_message(*time, pose)),
+            Record::Reset { t: time, request } => {
+                let mut m = *request;
+                m.header = shared_types::Header::default();
+                m.header.stamp_ns = stamp_ns(*time);
+                push(&mut t, 5, &m);
+            }
         }
     }
     Ok((t, loss))
@@ -211,6 +222,12 @@ pub fn to_scenario(trace: &Trace, fallback: Option<scenario::Header>) -> Result<
                     t: time_of(m.header.stamp_ns),
                     pose: pose_of(&m.pose),
                 }
+            }
+            names::RESET => {
+                let mut m: ResetRequest = decode(entry, &r.payload).map_err(ctx)?;
+                let t = time_of(m.header.stamp_ns);
+                m.header = shared_types::Header::default();
+                Record::Reset { t, request: m }
             }
             _ => continue,
         };

@@ -92,6 +92,60 @@ fn scenario_trace_scenario_is_exact() {
     assert_eq!(info[2].count, 34);
 }
 
+/// Reset records travel as `claploc/reset` messages (a channel only when
+/// the scenario has resets) and come back as the same records.
+#[test]
+fn reset_records_round_trip_through_a_trace() {
+    use shared_types::{Pose2d, ResetRequest, names, reset_kind};
+    let plain = scenario_of(100);
+    let mut s = Scenario::new(plain.header.clone());
+    let resets = [
+        (
+            0.0503,
+            ResetRequest::candidates(
+                &[
+                    Pose2d {
+                        x: -3.0,
+                        y: 3.0,
+                        theta: -1.5,
+                    },
+                    Pose2d {
+                        x: -3.0,
+                        y: -3.0,
+                        theta: 1.5,
+                    },
+                ],
+                [0.2, 0.2, 0.15],
+            ),
+        ),
+        (0.1207, ResetRequest::of_kind(reset_kind::OWN_HALF)),
+    ];
+    let mut next = 0;
+    for r in plain.records() {
+        while next < resets.len() && resets[next].0 <= r.t() {
+            s.push(Record::Reset {
+                t: resets[next].0,
+                request: resets[next].1,
+            });
+            next += 1;
+        }
+        s.push(r);
+    }
+    assert_eq!(s.resets.len(), 2);
+    let (trace, loss) = from_scenario(&s).unwrap();
+    assert!(loss.is_exact(), "{loss:?}");
+    assert_eq!(trace.services.len(), 6);
+    assert_eq!(trace.services[5].name, names::RESET);
+    let (without, _) = from_scenario(&plain).unwrap();
+    assert!(without.services.iter().all(|e| e.name != names::RESET));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("r.mcap");
+    trace.save(&path).unwrap();
+    let back = to_scenario(&Trace::load(&path).unwrap(), None).unwrap();
+    assert_eq!(back.resets, s.resets);
+    assert_eq!(back, s);
+}
+
 /// Many chunks (1 MiB each before compression): the order of the records
 /// and the channels' ids survive the chunking.
 #[test]

@@ -4,7 +4,6 @@
 
 use super::{DecodeError, bad, malformed};
 use crate::Reason;
-use scenario::json_kind;
 use serde_json::{Map, Value};
 use shared_types::{MAX_RESET_POSES, Pose2d, ResetRequest, reset_kind};
 
@@ -135,86 +134,19 @@ pub fn encode_reset_binary(r: &ResetRequest) -> Vec<u8> {
     b
 }
 
-fn finite_number(v: &Value, at: &str) -> Result<f64, DecodeError> {
-    match v {
-        Value::Number(n) => n
-            .as_f64()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| DecodeError::new(Reason::NonFinite, format!("reset: {at} not finite"))),
-        v => Err(bad(format!(
-            "reset: {at}: expected a number, got {}",
-            json_kind(v)
-        ))),
-    }
-}
-
-fn triple(v: &Value, at: &str) -> Result<[f64; 3], DecodeError> {
-    let Value::Array(a) = v else {
-        return Err(bad(format!(
-            "reset: {at}: expected an array of 3 numbers, got {}",
-            json_kind(v)
-        )));
-    };
-    if a.len() != 3 {
-        return Err(bad(format!(
-            "reset: {at}: expected 3 numbers, got {}",
-            a.len()
-        )));
-    }
-    let mut out = [0.0; 3];
-    for (k, v) in a.iter().enumerate() {
-        out[k] = finite_number(v, &format!("{at}[{k}]"))?;
-    }
-    Ok(out)
-}
-
-/// Decodes the JSON reset form (an object whose `type` is `"reset"`).
+/// Decodes the JSON reset form (an object whose `type` is `"reset"`): the
+/// fields of the scenario's `reset` record, read by the scenario reader's
+/// own parser; more poses than a request holds count as
+/// `count_over_capacity`, as for frames.
 pub fn decode_reset_json(o: &Map<String, Value>) -> Result<ResetRequest, DecodeError> {
-    let kind = match o.get("kind") {
-        None => return Err(bad("reset: missing key `kind`")),
-        Some(Value::String(s)) => match s.as_str() {
-            "set_pose" => reset_kind::SET_POSE,
-            "own_half" => reset_kind::OWN_HALF,
-            "global" => reset_kind::GLOBAL,
-            "fallen" => reset_kind::FALLEN,
-            other => {
-                return Err(bad(format!(
-                    "reset: `kind`: {other:?} is not one of set_pose, own_half, global, fallen"
-                )));
-            }
-        },
-        Some(v) => {
-            return Err(bad(format!(
-                "reset: `kind`: expected a string, got {}",
-                json_kind(v)
-            )));
-        }
-    };
-    let mut r = ResetRequest::of_kind(kind);
-    if let Some(s) = o.get("spread") {
-        r.spread = triple(s, "`spread`")?;
+    if let Some(Value::Array(a)) = o.get("poses")
+        && a.len() > MAX_RESET_POSES
+    {
+        return Err(DecodeError::new(
+            Reason::CountOverCapacity,
+            format!("reset: {} poses, at most {MAX_RESET_POSES}", a.len()),
+        ));
     }
-    match o.get("poses") {
-        None => {}
-        Some(Value::Array(a)) => {
-            if a.len() > MAX_RESET_POSES {
-                return Err(DecodeError::new(
-                    Reason::CountOverCapacity,
-                    format!("reset: {} poses, at most {MAX_RESET_POSES}", a.len()),
-                ));
-            }
-            for (i, p) in a.iter().enumerate() {
-                let [x, y, theta] = triple(p, &format!("`poses[{i}]`"))?;
-                r.poses[i] = Pose2d { x, y, theta };
-            }
-            r.count = a.len() as u32;
-        }
-        Some(v) => {
-            return Err(bad(format!(
-                "reset: `poses`: expected an array, got {}",
-                json_kind(v)
-            )));
-        }
-    }
+    let r = scenario::parse_reset_request(o).map_err(|m| bad(format!("reset: {m}")))?;
     checked(r)
 }

@@ -1,6 +1,7 @@
 //! The simulated robot's side of the demo: scenario records as the
 //! messages a robot publishes (IMU, kinematics, landmark detections) plus
-//! the simulator's truth (`scenario::messages`), each published on its topic.
+//! the simulator's truth (`scenario::messages`), each published on its
+//! topic; a scenario's reset records on `claploc/reset`.
 //!
 //! `stamp_ns` is the scenario time; `origin_ns` is the monotonic clock read
 //! right before the publish (the time the "sensor" produced the sample), so
@@ -9,7 +10,7 @@
 use claploc_runtime::{Publisher, Runtime, RuntimeError, monotonic_ns, topics};
 use scenario::Record;
 use scenario::messages::{imu_message, kinematics_message, landmark_frame, truth_message};
-use shared_types::{ImuSample, LandmarkFrame, LegKinematics, TruthPose};
+use shared_types::{ImuSample, LandmarkFrame, LegKinematics, ResetRequest, TruthPose};
 
 /// What [`Feed::publish`] published.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -22,6 +23,8 @@ pub enum Published {
     Detections(u64),
     /// Truth.
     Truth,
+    /// A reset.
+    Reset,
     /// Nothing (odometry records: the InEKF makes its own).
     Nothing,
 }
@@ -32,6 +35,7 @@ pub struct Feed {
     kinematics: Publisher<LegKinematics>,
     detections: Publisher<LandmarkFrame>,
     truth: Publisher<TruthPose>,
+    resets: Publisher<ResetRequest>,
 }
 
 impl Feed {
@@ -42,6 +46,7 @@ impl Feed {
             kinematics: rt.publisher(&topics::KINEMATICS)?,
             detections: rt.publisher(&topics::DETECTIONS)?,
             truth: rt.publisher(&topics::TRUTH)?,
+            resets: rt.publisher(&topics::RESET)?,
         })
     }
 
@@ -78,6 +83,13 @@ impl Feed {
             Record::Truth { t, pose } => {
                 self.truth.publish(&truth_message(*t, pose))?;
                 Published::Truth
+            }
+            Record::Reset { t, request } => {
+                let mut m = *request;
+                m.header.stamp_ns = shared_types::stamp::stamp_ns(*t);
+                m.header.origin_ns = monotonic_ns();
+                self.resets.publish(&m)?;
+                Published::Reset
             }
             Record::Odometry { .. } => Published::Nothing,
         })
