@@ -49,6 +49,11 @@ pub struct Args {
     /// Camera rate of the injected landmark frames, Hz.
     #[arg(long, default_value_t = 40.0)]
     frame_hz: f64,
+    /// With --inject: send the landmark frames as binary UDP datagrams to
+    /// the intake at IP:PORT (its `intake.udp_bind`) instead of publishing
+    /// them on claploc/detections; the frame hops then start at the send.
+    #[arg(long, value_name = "IP:PORT", requires = "inject")]
+    udp: Option<std::net::SocketAddr>,
     /// Config (TOML): the stack's prefix and the injected robot's field
     /// and vision model; with `--raw`, its `runtime.cpu_dma_latency_us` is
     /// held during the measurement as the launcher holds it. Built-in
@@ -140,6 +145,7 @@ fn probe_pipeline(a: &Args) -> Result<(), CliError> {
         prefix: &prefix,
         inject: a.inject,
         frame_hz: a.frame_hz,
+        udp: a.udp,
         config: &config,
         live: pipeline::live_wanted(a.json),
     };

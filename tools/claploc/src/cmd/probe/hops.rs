@@ -180,6 +180,14 @@ impl HopStats {
         self.interval[hop.index()].saturating_record(ns);
     }
 
+    /// A frame sent over UDP at `sent_ns` became the landmarks of
+    /// `origin` (the intake's arrival time): its hops start at the send,
+    /// as those of a frame published on `claploc/detections` start at its
+    /// publish. Call it before [`HopStats::observe`] of those landmarks.
+    pub fn sent_by_udp(&mut self, origin: u64, sent_ns: u64) {
+        self.detections.insert(origin, sent_ns);
+    }
+
     /// Takes one header read from `topic`.
     pub fn observe(&mut self, topic: Seen, h: &Header) {
         let (o, p) = (h.origin_ns, h.publish_ns);
@@ -295,6 +303,20 @@ mod tests {
         s.next_interval();
         assert_eq!(s.interval(Hop::ImuToPose).count, 0);
         assert_eq!(s.total(Hop::ImuToPose).count, 1);
+    }
+
+    #[test]
+    fn a_udp_frame_starts_its_chain_at_the_send() {
+        let mut s = HopStats::new();
+        // sent at 1000, arrived (the landmarks' origin) at 2200, published
+        // at 2250, its estimate at 2400, its pose at 2500
+        s.sent_by_udp(2200, 1000);
+        s.observe(Seen::Landmarks, &h(2200, 2250));
+        s.observe(Seen::LocalEstimate, &h(2200, 2400));
+        s.observe(Seen::Pose, &h(2200, 2500));
+        assert_eq!(s.total(Hop::SensorIntake).p50_ns, 1250);
+        assert_eq!(s.total(Hop::FrameToPose).p50_ns, 1500);
+        assert_eq!(s.total(Hop::LocalFusion).p50_ns, 100);
     }
 
     #[test]

@@ -33,6 +33,8 @@ pub struct Options<'a> {
     pub inject: bool,
     /// Camera rate of the injected frames, Hz.
     pub frame_hz: f64,
+    /// Send the injected frames over UDP to this intake address.
+    pub udp: Option<std::net::SocketAddr>,
     /// Config for the injected robot's field and vision model.
     pub config: &'a Config,
     /// Print a line per second.
@@ -51,6 +53,9 @@ pub struct Report {
     pub probe_drops: u64,
     /// Injected messages (IMU, kinematics, frames).
     pub injected: (u64, u64, u64),
+    /// Frames sent over UDP not yet seen on claploc/landmarks: (stamp,
+    /// send time), oldest first, bounded.
+    pub(crate) udp_sent: std::collections::VecDeque<(u64, u64)>,
     /// Measured time, s.
     pub elapsed_s: f64,
     /// Stopped by a signal.
@@ -66,11 +71,15 @@ impl Report {
             received: BTreeMap::new(),
             probe_drops: 0,
             injected: (0, 0, 0),
+            udp_sent: std::collections::VecDeque::with_capacity(UDP_SENT_KEEP),
             elapsed_s: 0.0,
             interrupted: false,
         }
     }
 }
+
+/// UDP frames remembered until the intake publishes them (6 s at 40 Hz).
+const UDP_SENT_KEEP: usize = 256;
 
 /// Subscribers on every measured topic and the health topic.
 pub(crate) struct Ports {
@@ -107,9 +116,16 @@ impl Ports {
             .detections
             .drain(|m| hops.observe(Seen::Detections, &m.header))
             .map_err(e)?;
+        let sent = &mut r.udp_sent;
         n[1] = self
             .landmarks
-            .drain(|m| hops.observe(Seen::Landmarks, &m.header))
+            .drain(|m| {
+                if let Some(i) = sent.iter().position(|(s, _)| *s == m.header.stamp_ns) {
+                    hops.sent_by_udp(m.header.origin_ns, sent[i].1);
+                    sent.remove(i);
+                }
+                hops.observe(Seen::Landmarks, &m.header)
+            })
             .map_err(e)?;
         n[2] = self
             .local
@@ -231,6 +247,14 @@ pub fn measure(o: &Options) -> Result<Report, String> {
         }
         robot = Some(r);
     }
+    let udp = match o.udp {
+        Some(to) => Some((
+            std::net::UdpSocket::bind(if to.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" })
+                .map_err(|e| format!("--udp: {e}"))?,
+            to,
+        )),
+        None => None,
+    };
     let start = Instant::now();
     let mut next_tick = start;
     let mut next_line = start + Duration::from_secs(1);
@@ -246,14 +270,33 @@ pub fn measure(o: &Options) -> Result<Report, String> {
             break;
         }
         if let Some(r) = &mut robot {
-            let (feed, injected) = (&r.feed, &mut report.injected);
-            r.sim.advance_to(t, &mut |rec| match feed.publish(rec) {
-                Ok(Published::Imu(_)) => injected.0 += 1,
-                Ok(Published::Kinematics) => injected.1 += 1,
-                Ok(Published::Detections(_)) => injected.2 += 1,
-                Ok(_) => {}
-                Err(e) => {
-                    publish_error.get_or_insert_with(|| e.to_string());
+            let (feed, injected, sent) = (&r.feed, &mut report.injected, &mut report.udp_sent);
+            r.sim.advance_to(t, &mut |rec| {
+                if let (Some((socket, to)), scenario::Record::Landmarks { t, observations }) =
+                    (&udp, rec)
+                {
+                    let frame = scenario::messages::landmark_frame(*t, observations);
+                    let bytes = intake::udp::encode_binary(*t, frame.landmarks());
+                    if sent.len() == UDP_SENT_KEEP {
+                        sent.pop_front();
+                    }
+                    sent.push_back((frame.header.stamp_ns, claploc_runtime::monotonic_ns()));
+                    match socket.send_to(&bytes, to) {
+                        Ok(_) => injected.2 += 1,
+                        Err(e) => {
+                            publish_error.get_or_insert_with(|| format!("udp: {e}"));
+                        }
+                    }
+                    return;
+                }
+                match feed.publish(rec) {
+                    Ok(Published::Imu(_)) => injected.0 += 1,
+                    Ok(Published::Kinematics) => injected.1 += 1,
+                    Ok(Published::Detections(_)) => injected.2 += 1,
+                    Ok(_) => {}
+                    Err(e) => {
+                        publish_error.get_or_insert_with(|| e.to_string());
+                    }
                 }
             });
             if let Some(e) = publish_error.take() {
