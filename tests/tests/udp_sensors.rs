@@ -153,8 +153,9 @@ fn imu_and_kinematics_over_udp_become_odometry_and_bad_ones_are_counted() {
             "{} kinematics",
             kins.len()
         );
-        let on_grid =
-            |stamp: u64| stamp % 2_000_000 == 0 && (1..=SAMPLES).contains(&(stamp / 2_000_000));
+        let on_grid = |stamp: u64| {
+            stamp.is_multiple_of(2_000_000) && (1..=SAMPLES).contains(&(stamp / 2_000_000))
+        };
         for w in imus.windows(2) {
             assert!(w[0].header.stamp_ns < w[1].header.stamp_ns, "in order");
         }
