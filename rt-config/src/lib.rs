@@ -16,6 +16,7 @@ mod gamecontroller;
 mod inekf;
 mod intake;
 mod localize;
+mod ros2;
 mod runtime;
 mod valid;
 mod vision;
@@ -32,6 +33,7 @@ pub use gamecontroller::{GameControllerConfig, GameControllerProtocol};
 pub use inekf::InekfConfig;
 pub use intake::{CameraMount, Cidr, IntakeConfig, KeepOrder};
 pub use localize::{LocalizeConfig, StartPrior};
+pub use ros2::{Ros2Config, Ros2ServiceMapping, Ros2Stamps};
 pub use runtime::{MAX_PREFIX_LEN, RuntimeConfig, ServiceSettings};
 pub use valid::{Section, Valid};
 pub use vision::VisionConfig;
@@ -66,6 +68,8 @@ pub struct Config {
     pub runtime: RuntimeConfig,
     /// `[gamecontroller]`: the GameController listener.
     pub gamecontroller: GameControllerConfig,
+    /// `[ros2]`: the ROS 2 bridge.
+    pub ros2: Ros2Config,
 }
 
 impl Config {
@@ -123,6 +127,7 @@ impl Config {
         self.intake.validate(&mut v);
         self.runtime.validate(&mut v);
         self.gamecontroller.validate(&mut v);
+        self.ros2.validate(&mut v);
         v.check(
             self.merge.delta_c <= 4.0 * self.clap.delta_t,
             "merge.delta_c",

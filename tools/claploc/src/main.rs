@@ -42,6 +42,10 @@ enum Command {
     /// Send one reset to running services (place the robot, candidate
     /// poses, own half, global, fallen) and wait for the fused pose to show it.
     Reset(cmd::reset::Args),
+    /// The ROS 2 bridge: the fused pose, TF and diagnostics out;
+    /// /initialpose, global relocalization and detections in (DDS, no ROS
+    /// installation needed).
+    Ros2(cmd::ros2::Args),
     /// Record, replay, inspect and convert traces of the shared-memory traffic.
     Trace(cmd::trace::Args),
     /// Loop a trace's replay into the services and report what degrades.
@@ -96,6 +100,7 @@ fn main() -> ExitCode {
         Command::Probe(a) => cmd::probe::run(a),
         Command::Reset(a) => cmd::reset::run(a),
         Command::Gamecontroller(a) => cmd::gamecontroller::run(a),
+        Command::Ros2(a) => cmd::ros2::run(a),
         Command::Trace(a) => cmd::trace::run(a),
         Command::Soak(a) => cmd::soak::run(a),
         Command::Run(a) => cmd::run::run(a),

@@ -9,6 +9,7 @@ pub mod inekf;
 pub mod localize;
 pub mod probe;
 pub mod reset;
+pub mod ros2;
 pub mod run;
 pub mod sim;
 pub mod soak;
