@@ -5,7 +5,10 @@
 #  2. a reset sent from Python moves a real claploc-fusion's pose;
 #  3. traces (MCAP) read with the mcap package: one imported from a
 #     simulated scenario (every message against its scenario record) and
-#     one recorded from a live demo (every channel, each kind decoded).
+#     one recorded from a live demo (every channel, each kind decoded);
+#  4. `claploc ros2` against the Cyclone DDS Python binding (cyclonedds):
+#     the integration test tests/tests/ros2.rs with this environment's
+#     Python (poses, TF, /initialpose, relocalization, detections).
 #
 #   tools/python/ci_check.sh [TARGET_DIR]     (default target/debug)
 #
@@ -53,7 +56,7 @@ venv="${CLAPLOC_PY_VENV:-$work/venv}"
 if [[ ! -x "$venv/bin/python" ]]; then
   python3 -m venv "$venv"
 fi
-if ! "$venv/bin/python" -c 'import iceoryx2, mcap' 2>/dev/null; then
+if ! "$venv/bin/python" -c 'import iceoryx2, mcap, cyclonedds' 2>/dev/null; then
   if ! "$venv/bin/pip" install --quiet --disable-pip-version-check \
       --timeout 20 -r "$here/requirements.txt" 2>"$work/pip.log"; then
     if grep -qiE "connection|network|resolve|timed out|unreachable|No matching distribution" "$work/pip.log" \
@@ -62,7 +65,7 @@ import urllib.request
 urllib.request.urlopen("https://pypi.org/simple/iceoryx2/", timeout=10)
 PY
     then
-      echo "ci_check: SKIPPED: PyPI is unreachable, cannot install iceoryx2 and mcap (see below)"
+      echo "ci_check: SKIPPED: PyPI is unreachable, cannot install iceoryx2, mcap and cyclonedds (see below)"
       tail -3 "$work/pip.log"
       exit 0
     fi
@@ -165,3 +168,11 @@ kill -TERM "$demo_pid"
 wait "$demo_pid" || true
 demo_pid=""
 echo "ci_check: ok: the mcap package reads the imported and the recorded trace"
+
+# 4. The ROS 2 bridge against an independent DDS: Cyclone DDS from PyPI.
+if ! CLAPLOC_ROS2_PYTHON="$py" CLAPLOC_ROS2_REQUIRED=1 \
+    cargo test -q -p claploc-integration-tests --test ros2 -- --nocapture; then
+  echo "ci_check: FAILED: claploc ros2 against the Cyclone DDS client" >&2
+  exit 1
+fi
+echo "ci_check: ok: a Cyclone DDS client received claploc's pose and TF and reset and fed the stack through claploc ros2"

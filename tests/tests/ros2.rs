@@ -1,0 +1,371 @@
+//! `claploc ros2` against an independent ROS 2 client: the Eclipse Cyclone
+//! DDS Python binding (`cyclonedds` from PyPI) with the ROS 2 messages
+//! written as IDL in `tools/python/ros2_client.py`; claploc's code is on one
+//! end only. The real intake and fusion run under this test's own prefix,
+//! fed with odometry by this test process, and the bridge and the client on
+//! a DDS domain of this run's own.
+//!
+//! The client needs a Python with `cyclonedds`: `CLAPLOC_ROS2_PYTHON`
+//! names it (`tools/python/ci_check.sh` sets it to its virtual
+//! environment's and sets `CLAPLOC_ROS2_REQUIRED=1`); without it the test
+//! says so and passes, unless `CLAPLOC_ROS2_REQUIRED` is set.
+
+use claploc_integration_tests::{Peer, Services, TestPrefix, claploc_command};
+use claploc_runtime::{Runtime, monotonic_ns, topics};
+use shared_types::{FusedPose, Health, LandmarkFrame, Odometry, odometry_status, pose_status};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A bound against hanging, not a timing assertion.
+const WAIT: Duration = Duration::from_secs(20);
+/// The odometry pose this test publishes (the base in the odometry frame).
+const ODOM: (f64, f64, f64) = (0.7, -0.4, 0.3);
+/// Where fusion starts (`--initial-pose`).
+const START: (f64, f64, f64) = (1.0, 2.0, 0.5);
+
+fn python() -> Option<PathBuf> {
+    match std::env::var_os("CLAPLOC_ROS2_PYTHON") {
+        Some(p) => Some(PathBuf::from(p)),
+        None => {
+            assert!(
+                std::env::var_os("CLAPLOC_ROS2_REQUIRED").is_none(),
+                "CLAPLOC_ROS2_REQUIRED is set but CLAPLOC_ROS2_PYTHON (a Python with cyclonedds) is not"
+            );
+            eprintln!(
+                "ros2: skipped: CLAPLOC_ROS2_PYTHON (a Python with the cyclonedds package) is not set; tools/python/ci_check.sh runs this test with one"
+            );
+            None
+        }
+    }
+}
+
+/// What this test reads from the services, on a thread of its own.
+#[derive(Default)]
+struct Seen {
+    poses: Vec<FusedPose>,
+    landmarks: Vec<LandmarkFrame>,
+    health: HashMap<String, Health>,
+}
+
+/// Odometry at 500 Hz (constant pose [`ODOM`], stamped with the monotonic
+/// clock as a robot does), and a reader of the fused pose, the intake's
+/// landmarks and the health reports.
+struct Robot {
+    stop: Arc<AtomicBool>,
+    seen: Arc<Mutex<Seen>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Robot {
+    fn start(prefix: &str) -> Self {
+        let stop = Arc::new(AtomicBool::new(false));
+        let seen = Arc::new(Mutex::new(Seen::default()));
+        let (flag, out, prefix) = (stop.clone(), seen.clone(), prefix.to_string());
+        let thread = std::thread::spawn(move || {
+            let rt = Runtime::with_prefix("robot", &prefix).unwrap();
+            let odometry = rt.publisher(&topics::ODOMETRY).unwrap();
+            let poses = rt.subscriber(&topics::POSE).unwrap();
+            let landmarks = rt.subscriber(&topics::LANDMARKS).unwrap();
+            let health = rt.subscriber(&topics::HEALTH).unwrap();
+            let mut o = Odometry {
+                status: odometry_status::VALID,
+                ..Odometry::default()
+            };
+            o.orientation[0] = 1.0;
+            (o.planar.x, o.planar.y, o.planar.theta) = ODOM;
+            while !flag.load(Ordering::Relaxed) {
+                o.header.stamp_ns = monotonic_ns();
+                odometry.publish(&o).unwrap();
+                let mut s = out.lock().unwrap();
+                poses.drain(|p| s.poses.push(*p)).unwrap();
+                landmarks.drain(|l| s.landmarks.push(*l)).unwrap();
+                health
+                    .drain(|h| {
+                        s.health.insert(h.service_name().to_string(), *h);
+                    })
+                    .unwrap();
+                drop(s);
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        });
+        Self {
+            stop,
+            seen,
+            thread: Some(thread),
+        }
+    }
+
+    /// Waits until `f` on what was seen gives `Some`.
+    fn wait_for<T>(&self, what: &str, mut f: impl FnMut(&Seen) -> Option<T>) -> T {
+        let deadline = Instant::now() + WAIT;
+        loop {
+            if let Some(t) = f(&self.seen.lock().unwrap()) {
+                return t;
+            }
+            assert!(Instant::now() < deadline, "no {what} in time");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    fn rejected(&self, service: &str, code: usize) -> u64 {
+        self.seen
+            .lock()
+            .unwrap()
+            .health
+            .get(service)
+            .map_or(0, |h| h.rejected[code])
+    }
+}
+
+impl Drop for Robot {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// A number of a JSON object's line (`key` followed by `": "`).
+fn num(line: &str, key: &str) -> f64 {
+    let at = line
+        .find(&format!("\"{key}\": "))
+        .unwrap_or_else(|| panic!("no {key} in {line}"));
+    let rest = &line[at + key.len() + 4..];
+    let end = rest.find([',', '}', ']']).unwrap_or(rest.len());
+    rest[..end]
+        .trim()
+        .parse()
+        .unwrap_or_else(|e| panic!("{key} in {line}: {e}"))
+}
+
+/// The numbers of a JSON array `key`.
+fn nums(line: &str, key: &str) -> Vec<f64> {
+    let at = line.find(&format!("\"{key}\": [")).expect(key);
+    let rest = &line[at + key.len() + 5..];
+    rest[..rest.find(']').unwrap()]
+        .split(',')
+        .map(|v| v.trim().parse().unwrap())
+        .collect()
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(std::f64::consts::TAU);
+    if d > std::f64::consts::PI {
+        d - std::f64::consts::TAU
+    } else {
+        d
+    }
+}
+
+/// `n` poses from the client: its `pose` lines.
+fn client_poses(client: &mut Peer, n: usize) -> Vec<String> {
+    client.send(&format!("wait_poses {n} 20"));
+    let mut out = Vec::new();
+    loop {
+        let line = client.expect("pose");
+        if line.starts_with("poses done") {
+            return out;
+        }
+        out.push(line);
+    }
+}
+
+fn write_config(dir: &Path, domain: u16) -> PathBuf {
+    let path = dir.join("ros2.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "[ros2]\ndomain_id = {domain}\nservice_mapping = \"cyclone\"\npose_rate_hz = 100.0\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
+    let Some(python) = python() else { return };
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/python/ros2_client.py");
+    let prefix = TestPrefix::new("ros2");
+    let p = prefix.as_str().to_string();
+    // a domain of this run's own: parallel runs do not cross
+    let domain = 30 + (std::process::id() % 200) as u16;
+    let dir = std::env::temp_dir().join(format!("claploc-ros2-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = write_config(&dir, domain);
+    {
+        let mut services = Services::start(&["intake"], &p);
+        let start = format!("--initial-pose={},{},{}", START.0, START.1, START.2);
+        services.spawn("fusion", &p, &[&start], std::process::Stdio::null());
+        let robot = Robot::start(&p);
+        let mut bridge = claploc_command();
+        bridge.args(["ros2", "--prefix", &p, "--config", config.to_str().unwrap()]);
+        services.spawn_command("ros2", bridge);
+        let mut client = Peer::spawn(
+            python.to_str().unwrap(),
+            &[script.to_str().unwrap(), "--domain", &domain.to_string()],
+        );
+        client.expect("ready");
+
+        // (a) poses with covariance and TF, against the fused poses
+        let lines = client_poses(&mut client, 5);
+        assert_eq!(lines.len(), 5, "{lines:?}");
+        let offset = {
+            let real = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .as_nanos() as i64;
+            real - monotonic_ns() as i64
+        };
+        let fused = robot.seen.lock().unwrap().poses.clone();
+        for line in &lines {
+            assert!(line.contains("\"frame\": \"map\""), "{line}");
+            let stamp = num(line, "stamp_ns") as i64;
+            let f = fused
+                .iter()
+                .find(|f| (f.header.stamp_ns as i64 + offset - stamp).abs() < 500_000)
+                .unwrap_or_else(|| panic!("no fused pose at the stamp of {line}"));
+            assert!((num(line, "x") - f.pose.x).abs() < 1e-9, "{line} {f:?}");
+            assert!((num(line, "y") - f.pose.y).abs() < 1e-9, "{line} {f:?}");
+            assert!(angle_diff(num(line, "yaw"), f.pose.theta).abs() < 1e-9);
+            assert!((num(line, "qnorm") - 1.0).abs() < 1e-12);
+            let cov = nums(line, "cov");
+            assert_eq!(cov.len(), 36);
+            for (a, i) in [0usize, 1, 5].into_iter().enumerate() {
+                for (b, j) in [0usize, 1, 5].into_iter().enumerate() {
+                    assert_eq!(cov[i * 6 + j], f.cov[a * 3 + b], "cov[{i},{j}] {line}");
+                }
+            }
+            assert!(f.cov[0] > 0.0, "a real covariance: {f:?}");
+        }
+        client.send("wait_tf 3 20");
+        let mut tfs = Vec::new();
+        loop {
+            let line = client.expect("tf");
+            if line.starts_with("tf done") {
+                break;
+            }
+            tfs.push(line);
+        }
+        assert_eq!(tfs.len(), 3);
+        for line in &tfs {
+            // [map -> odom, odom -> base_footprint], at one stamp
+            let (a, b) = line.split_at(line.find("}, {").expect(line));
+            assert!(
+                a.contains("\"parent\": \"map\", \"child\": \"odom\""),
+                "{line}"
+            );
+            assert!(
+                b.contains("\"parent\": \"odom\", \"child\": \"base_footprint\""),
+                "{line}"
+            );
+            assert_eq!(num(a, "stamp_ns"), num(b, "stamp_ns"));
+            let (ox, oy, oth) = (num(b, "x"), num(b, "y"), num(b, "yaw"));
+            assert!((ox - ODOM.0).abs() < 1e-9 && (oy - ODOM.1).abs() < 1e-9);
+            assert!(angle_diff(oth, ODOM.2).abs() < 1e-9);
+            // map -> odom, then odom -> base: the fused pose at that stamp
+            let (mx, my, mth) = (num(a, "x"), num(a, "y"), num(a, "yaw"));
+            let (c, s) = (mth.cos(), mth.sin());
+            let (x, y, th) = (mx + c * ox - s * oy, my + s * ox + c * oy, mth + oth);
+            let stamp = num(a, "stamp_ns") as i64;
+            let fused = robot.seen.lock().unwrap().poses.clone();
+            let f = fused
+                .iter()
+                .find(|f| (f.header.stamp_ns as i64 + offset - stamp).abs() < 500_000)
+                .unwrap_or_else(|| panic!("no fused pose at the stamp of {line}"));
+            assert!(
+                (x - f.pose.x).abs() < 1e-9 && (y - f.pose.y).abs() < 1e-9,
+                "{line} {f:?}"
+            );
+            assert!(angle_diff(th, f.pose.theta).abs() < 1e-9);
+        }
+
+        // (b) /initialpose: the fused pose moves there, and so does the ROS pose
+        client.send("initialpose -2.0 1.5 -1.0 0.0004 0.0004 0.0001");
+        client.expect("sent initialpose");
+        let moved = robot.wait_for("fused pose at the /initialpose", |s| {
+            s.poses
+                .iter()
+                .rev()
+                .find(|f| f.status & pose_status::RESET != 0 && (f.pose.x + 2.0).abs() < 0.2)
+                .copied()
+        });
+        assert!((moved.pose.y - 1.5).abs() < 0.2, "{moved:?}");
+        assert!(angle_diff(moved.pose.theta, -1.0).abs() < 0.1, "{moved:?}");
+        let lines = client_poses(&mut client, 100);
+        let last = lines.last().expect("poses after the reset");
+        assert!(
+            (num(last, "x") + 2.0).abs() < 0.2 && (num(last, "y") - 1.5).abs() < 0.2,
+            "{last}"
+        );
+
+        // (c) detections: a good frame comes out of the intake, bad ones are counted
+        client.send("markings good");
+        client.expect("sent markings");
+        let frame = robot.wait_for("the frame from ROS out of the intake", |s| {
+            s.landmarks.last().copied()
+        });
+        let got: Vec<(u8, f64, f64)> = frame
+            .landmarks()
+            .iter()
+            .map(|l| (l.label, l.x, l.y))
+            .collect();
+        // closest first: the L (2, 1), the T (3, -0.5), the post (4.5, 0.75)
+        assert_eq!(got, vec![(0, 2.0, 1.0), (1, 3.0, -0.5), (3, 4.5, 0.75)]);
+        assert!((frame.landmarks()[0].confidence - 0.9).abs() < 1e-6);
+        let bridge_reason = |r: claploc_ros2::Reason| r.code();
+        let intake_non_finite = intake::Reason::NonFinite.code();
+        let before = (
+            robot.rejected("ros2", bridge_reason(claploc_ros2::Reason::WrongFrame)),
+            robot.rejected("ros2", bridge_reason(claploc_ros2::Reason::Malformed)),
+            robot.rejected("intake", intake_non_finite),
+        );
+        for kind in ["wrong_frame", "nan", "truncated"] {
+            client.send(&format!("markings {kind}"));
+            client.expect("sent markings");
+        }
+        robot.wait_for("the bad messages counted", |s| {
+            let r = |svc: &str, c: usize| s.health.get(svc).map_or(0, |h| h.rejected[c]);
+            (r("ros2", bridge_reason(claploc_ros2::Reason::WrongFrame)) > before.0
+                && r("ros2", bridge_reason(claploc_ros2::Reason::Malformed)) > before.1
+                && r("intake", intake_non_finite) > before.2)
+                .then_some(())
+        });
+        // the bridge runs on: a good frame after the bad ones still arrives
+        let n = robot.seen.lock().unwrap().landmarks.len();
+        client.send("markings good");
+        client.expect("sent markings");
+        robot.wait_for("a frame after the bad ones", |s| {
+            (s.landmarks.len() > n).then_some(())
+        });
+
+        // (d) diagnostics of every service
+        client.send("wait_diagnostics 20");
+        let d = client.expect("diagnostics");
+        for name in ["claploc: intake", "claploc: fusion", "claploc: ros2"] {
+            assert!(d.contains(name), "{name}: {d}");
+        }
+
+        // (e) global relocalization: answered, fusion re-initialised
+        client.send("relocalize 20");
+        client.expect("reply");
+        robot.wait_for("fusion re-initialised", |s| {
+            s.poses
+                .last()
+                .filter(|f| f.status & pose_status::NOT_LOCALIZED != 0)
+                .copied()
+        });
+
+        client.send("quit");
+        assert!(client.wait().success());
+        for (name, status) in services.stop() {
+            assert!(status.success(), "{name}: {status}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    prefix.finish();
+}
