@@ -8,8 +8,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Ros2Stamps {
-    /// `CLOCK_MONOTONIC` (the simulator, the demo, a robot that stamps its
-    /// IMU samples with the monotonic clock): ROS time is the stamp plus
+    /// `CLOCK_MONOTONIC` (a robot that stamps its IMU samples with the
+    /// monotonic clock): ROS time is the stamp plus
     /// `CLOCK_REALTIME - CLOCK_MONOTONIC`, read when the bridge starts.
     Monotonic,
     /// ROS time already (nanoseconds since the Unix epoch, or the

@@ -78,7 +78,9 @@ impl RosPorts {
             .new_node(
                 NodeName::new(&c.namespace, &c.node_name)
                     .map_err(|e| format!("ros2.node_name: {e:?}"))?,
-                NodeOptions::new().enable_rosout(false),
+                NodeOptions::new()
+                    .enable_rosout(false)
+                    .start_parameter_services(false),
             )
             .map_err(|e| format!("ROS node {:?}: {e:?}", c.node_name))?;
         macro_rules! publisher {
