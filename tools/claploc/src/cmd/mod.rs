@@ -10,6 +10,7 @@ pub mod layouts;
 pub mod localize;
 pub mod probe;
 pub mod reset;
+pub mod ros2;
 pub mod run;
 pub mod sim;
 pub mod soak;
