@@ -157,6 +157,24 @@ pub mod pose_status {
     /// A reset to several candidate poses is not decided yet: `pose` is the
     /// likeliest candidate (carried with the odometry), not a confirmed pose.
     pub const CANDIDATES: u32 = 1 << 5;
+
+    /// Each bit's name, in the order a status reads.
+    pub const NAMES: [(u32, &str); 6] = [
+        (LOCALIZED, "localized"),
+        (ODOMETRY_ONLY, "odometry-only"),
+        (NOT_LOCALIZED, "not-localized"),
+        (CANDIDATES, "candidates"),
+        (FALLEN, "fallen"),
+        (RESET, "reset"),
+    ];
+
+    /// The names of the bits set in `status` ([`NAMES`]).
+    pub fn names(status: u32) -> impl Iterator<Item = &'static str> {
+        NAMES
+            .into_iter()
+            .filter(move |(bit, _)| status & bit != 0)
+            .map(|(_, name)| name)
+    }
 }
 
 /// The fused pose for planners and controllers.

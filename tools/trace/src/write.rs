@@ -1,12 +1,12 @@
 //! Writing a trace as MCAP, one message at a time (the recorder) or whole.
 
-use crate::foxglove::{self, VIEW_ENCODING, VIEW_HZ, VIEW_SCHEMA_ENCODING};
+use crate::foxglove::{self, Input, Sources, VIEW_ENCODING, VIEW_SCHEMA_ENCODING};
 use crate::{
     MAX_METADATA, MAX_PAYLOAD, MAX_SERVICES, MESSAGE_ENCODING, PROFILE, SCENARIO_METADATA,
     SCHEMA_ENCODING, ServiceEntry, payload::schema_data,
 };
 use rt_config::FieldDimensions;
-use shared_types::{FusedPose, Pose2d, TruthPose, names};
+use shared_types::{FusedPose, Health, LandmarkFrame, ResetRequest, TruthPose, names};
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
@@ -29,37 +29,44 @@ struct Channel {
 pub struct TraceWriter<W: Write + Seek> {
     w: mcap::Writer<W>,
     channels: Vec<Channel>,
-    view: Option<View>,
+    view: Option<ViewOut>,
 }
 
-/// One pose channel of the view: the service it follows, its channel, and
-/// the time of its newest message.
-struct PoseView {
-    service: u16,
-    channel: u16,
-    pick: Pick,
-    entry: ServiceEntry,
-    last_ns: Option<u64>,
-    sequence: u32,
+/// The Foxglove view being written: the view, its channels' MCAP ids,
+/// their sequence numbers, and what each service feeds it.
+struct ViewOut {
+    view: foxglove::View,
+    channels: Vec<u16>,
+    sequences: Vec<u32>,
+    /// Per service: the view's input kind, `None` for a service it ignores.
+    feeds: Vec<Option<Feed>>,
+    /// The services, to decode their messages.
+    entries: Vec<ServiceEntry>,
+    /// The field scene is written at the first message.
+    scene_written: bool,
 }
 
-/// The pose of a message of a service, if it has a finite one.
-type Pick = fn(&ServiceEntry, &[u8]) -> Option<Pose2d>;
-
-/// The Foxglove view being written.
-struct View {
-    field: FieldDimensions,
-    /// The field scene's channel, until the scene is written.
-    scene: Option<u16>,
-    poses: Vec<PoseView>,
+/// Which view input a service's messages are.
+#[derive(Clone, Copy)]
+enum Feed {
+    Pose,
+    Truth,
+    Landmarks,
+    Reset,
+    Health,
 }
 
-fn fused(e: &ServiceEntry, b: &[u8]) -> Option<Pose2d> {
-    crate::decode::<FusedPose>(e, b).ok().map(|m| m.pose)
-}
-
-fn truth(e: &ServiceEntry, b: &[u8]) -> Option<Pose2d> {
-    crate::decode::<TruthPose>(e, b).ok().map(|m| m.pose)
+impl Feed {
+    fn of(s: &ServiceEntry) -> Option<Feed> {
+        Some(match s.name.as_str() {
+            names::POSE if s.carries::<FusedPose>() => Feed::Pose,
+            names::TRUTH if s.carries::<TruthPose>() => Feed::Truth,
+            names::LANDMARKS if s.carries::<LandmarkFrame>() => Feed::Landmarks,
+            names::RESET if s.carries::<ResetRequest>() => Feed::Reset,
+            names::HEALTH if s.carries::<Health>() => Feed::Health,
+            _ => return None,
+        })
+    }
 }
 
 fn check_services(services: &[ServiceEntry]) -> Result<(), String> {
@@ -144,34 +151,30 @@ impl<W: Write + Seek> TraceWriter<W> {
         let view = match field {
             None => None,
             Some(field) => {
-                let mut add = |topic: &str, schema: &str| -> Result<u16, String> {
-                    let id = w
-                        .add_schema(schema, VIEW_SCHEMA_ENCODING, &foxglove::schema(schema))
+                let feeds: Vec<Option<Feed>> = services.iter().map(Feed::of).collect();
+                let present = services
+                    .iter()
+                    .zip(&feeds)
+                    .filter(|(_, f)| f.is_some())
+                    .map(|(s, _)| s.name.as_str());
+                let view = foxglove::View::new(field, Sources::of_services(present));
+                let mut ids = Vec::with_capacity(view.channels().len());
+                for c in view.channels() {
+                    let schema = w
+                        .add_schema(c.schema_name, VIEW_SCHEMA_ENCODING, &c.schema)
                         .map_err(e)?;
-                    w.add_channel(id, topic, VIEW_ENCODING, &BTreeMap::new())
-                        .map_err(e)
-                };
-                let scene = Some(add(foxglove::FIELD_TOPIC, "foxglove.SceneUpdate")?);
-                let mut poses = Vec::new();
-                for (i, s) in services.iter().enumerate() {
-                    let (topic, pick): (&str, Pick) = match s.name.as_str() {
-                        names::POSE if s.carries::<FusedPose>() => (foxglove::POSE_TOPIC, fused),
-                        names::TRUTH if s.carries::<TruthPose>() => (foxglove::TRUTH_TOPIC, truth),
-                        _ => continue,
-                    };
-                    poses.push(PoseView {
-                        service: i as u16,
-                        channel: add(topic, "foxglove.PoseInFrame")?,
-                        pick,
-                        entry: s.clone(),
-                        last_ns: None,
-                        sequence: 0,
-                    });
+                    ids.push(
+                        w.add_channel(schema, &c.topic, VIEW_ENCODING, &BTreeMap::new())
+                            .map_err(e)?,
+                    );
                 }
-                Some(View {
-                    field: *field,
-                    scene,
-                    poses,
+                Some(ViewOut {
+                    sequences: vec![0; ids.len()],
+                    channels: ids,
+                    view,
+                    feeds,
+                    entries: services.to_vec(),
+                    scene_written: false,
                 })
             }
         };
@@ -185,38 +188,56 @@ impl<W: Write + Seek> TraceWriter<W> {
         timestamp_ns: u64,
         payload: &[u8],
     ) -> Result<(), String> {
-        let Some(view) = self.view.as_mut() else {
+        let Some(v) = self.view.as_mut() else {
             return Ok(());
         };
-        let e = |e: mcap::McapError| format!("writing the trace: {e}");
-        let header = |channel_id, sequence| mcap::records::MessageHeader {
-            channel_id,
-            sequence,
-            log_time: timestamp_ns,
-            publish_time: timestamp_ns,
-        };
-        if let Some(channel) = view.scene.take() {
-            let scene = foxglove::field_scene(&view.field, timestamp_ns);
-            self.w
-                .write_to_known_channel(&header(channel, 0), &scene)
-                .map_err(e)?;
+        let mut pending: Vec<(usize, Vec<u8>)> = Vec::new();
+        if !v.scene_written {
+            v.scene_written = true;
+            pending.push((0, v.view.field_scene(timestamp_ns)));
         }
-        for p in view.poses.iter_mut().filter(|p| p.service == service) {
-            let due = p
-                .last_ns
-                .is_none_or(|t| timestamp_ns >= t.saturating_add(1_000_000_000 / VIEW_HZ));
-            let Some(json) = due
-                .then(|| (p.pick)(&p.entry, payload))
-                .flatten()
-                .and_then(|pose| foxglove::pose_in_frame(&pose, timestamp_ns))
-            else {
-                continue;
+        let entry = &v.entries[service as usize];
+        let mut out = |id: usize, json: Vec<u8>| pending.push((id, json));
+        let ts = timestamp_ns;
+        match v.feeds[service as usize] {
+            None => {}
+            Some(Feed::Pose) => {
+                if let Ok(m) = crate::decode::<FusedPose>(entry, payload) {
+                    v.view.on(Input::Pose(&m), ts, &mut out);
+                }
+            }
+            Some(Feed::Truth) => {
+                if let Ok(m) = crate::decode::<TruthPose>(entry, payload) {
+                    v.view.on(Input::Truth(&m), ts, &mut out);
+                }
+            }
+            Some(Feed::Landmarks) => {
+                if let Ok(m) = crate::decode::<LandmarkFrame>(entry, payload) {
+                    v.view.on(Input::Landmarks(&m), ts, &mut out);
+                }
+            }
+            Some(Feed::Reset) => {
+                if let Ok(m) = crate::decode::<ResetRequest>(entry, payload) {
+                    v.view.on(Input::Reset(&m), ts, &mut out);
+                }
+            }
+            Some(Feed::Health) => {
+                if let Ok(m) = crate::decode::<Health>(entry, payload) {
+                    v.view.on(Input::Health(&m), ts, &mut out);
+                }
+            }
+        }
+        for (id, json) in pending {
+            let header = mcap::records::MessageHeader {
+                channel_id: v.channels[id],
+                sequence: v.sequences[id],
+                log_time: timestamp_ns,
+                publish_time: timestamp_ns,
             };
+            v.sequences[id] = v.sequences[id].wrapping_add(1);
             self.w
-                .write_to_known_channel(&header(p.channel, p.sequence), &json)
-                .map_err(e)?;
-            p.last_ns = Some(timestamp_ns);
-            p.sequence = p.sequence.wrapping_add(1);
+                .write_to_known_channel(&header, &json)
+                .map_err(|e| format!("writing the trace: {e}"))?;
         }
         Ok(())
     }

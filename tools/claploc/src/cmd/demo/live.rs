@@ -131,19 +131,7 @@ pub(super) fn ms(ns: u64) -> f64 {
 }
 
 pub(super) fn status_text(status: u32) -> String {
-    let mut s = Vec::new();
-    for (bit, name) in [
-        (pose_status::LOCALIZED, "localized"),
-        (pose_status::ODOMETRY_ONLY, "odometry-only"),
-        (pose_status::NOT_LOCALIZED, "not-localized"),
-        (pose_status::FALLEN, "fallen"),
-        (pose_status::RESET, "reset"),
-    ] {
-        if status & bit != 0 {
-            s.push(name);
-        }
-    }
-    s.join(",")
+    pose_status::names(status).collect::<Vec<_>>().join(",")
 }
 
 pub(super) fn live_line(obs: &mut Observed, t: f64) -> String {
