@@ -18,6 +18,7 @@ mod intake;
 mod localize;
 mod runtime;
 mod valid;
+mod view;
 mod vision;
 
 use serde::{Deserialize, Serialize};
@@ -34,6 +35,7 @@ pub use intake::{CameraMount, Cidr, IntakeConfig, KeepOrder};
 pub use localize::{LocalizeConfig, StartPrior};
 pub use runtime::{MAX_PREFIX_LEN, RuntimeConfig, ServiceSettings};
 pub use valid::{Section, Valid};
+pub use view::ViewConfig;
 pub use vision::VisionConfig;
 
 /// The whole configuration.
@@ -66,6 +68,8 @@ pub struct Config {
     pub runtime: RuntimeConfig,
     /// `[gamecontroller]`: the GameController listener.
     pub gamecontroller: GameControllerConfig,
+    /// `[view]`: the live Foxglove view.
+    pub view: ViewConfig,
 }
 
 impl Config {
@@ -123,6 +127,7 @@ impl Config {
         self.intake.validate(&mut v);
         self.runtime.validate(&mut v);
         self.gamecontroller.validate(&mut v);
+        self.view.validate(&mut v);
         v.check(
             self.merge.delta_c <= 4.0 * self.clap.delta_t,
             "merge.delta_c",
@@ -198,6 +203,11 @@ mod tests {
                 "[verifier]\nrate_hz = 0.0\n",
                 &["verifier.rate_hz", "positive"],
             ),
+            (
+                "[view]\naddress = \"localhost\"\n",
+                &["view.address", "IP:PORT"],
+            ),
+            ("[view]\nmax_clients = 0\n", &["view.max_clients"]),
             (
                 "[verifier]\ntrim_share = 0.95\n",
                 &["verifier.trim_share", "within"],

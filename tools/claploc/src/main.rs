@@ -46,6 +46,9 @@ enum Command {
     Trace(cmd::trace::Args),
     /// Loop a trace's replay into the services and report what degrades.
     Soak(cmd::soak::Args),
+    /// Serve a running stack live to Foxglove (Foxglove WebSocket protocol):
+    /// the field, the fused pose and its uncertainty, detections, resets, health.
+    View(cmd::view::Args),
     /// Start the real-time services of a config as processes and supervise them.
     Run(cmd::run::Args),
     /// The live demo: the services plus a simulated robot in real time, live
@@ -98,6 +101,7 @@ fn main() -> ExitCode {
         Command::Gamecontroller(a) => cmd::gamecontroller::run(a),
         Command::Trace(a) => cmd::trace::run(a),
         Command::Soak(a) => cmd::soak::run(a),
+        Command::View(a) => cmd::view::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Demo(a) => cmd::demo::run(*a),
         Command::Sim(a) => cmd::sim::run(*a).map_err(Into::into),

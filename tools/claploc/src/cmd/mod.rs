@@ -13,6 +13,7 @@ pub mod run;
 pub mod sim;
 pub mod soak;
 pub mod trace;
+pub mod view;
 
 /// A subcommand's arguments parsed from `argv` (its name first) as the
 /// command line parses them, for the subcommands' tests.

@@ -199,7 +199,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
 
 /// The prefix of the stack a command attaches to: `--prefix` (checked by
 /// the config's rules) or the config's `runtime.prefix`.
-pub(super) fn stack_prefix(
+pub(crate) fn stack_prefix(
     prefix: Option<String>,
     config: Option<&std::path::Path>,
 ) -> Result<String, String> {
