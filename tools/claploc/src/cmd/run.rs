@@ -19,7 +19,7 @@ use claploc_launcher::{
     locate_services,
 };
 use rt_config::{Config, RuntimeConfig};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `claploc run`.
@@ -34,6 +34,44 @@ pub struct Args {
     /// Services to start, comma separated (default: the config's enabled ones).
     #[arg(long, value_delimiter = ',')]
     services: Option<Vec<String>>,
+    /// Also start the live Foxglove view (`claploc view`, supervised like
+    /// the services) on the config's `view.address`.
+    #[arg(long)]
+    view: bool,
+    /// IP:PORT of the live view instead of `view.address` (implies --view).
+    #[arg(long, value_name = "IP:PORT")]
+    view_address: Option<String>,
+}
+
+/// The live view as a supervised child of `run` or `demo`: `<exe> view
+/// --config C --prefix P --wait 20 [--address A]` (it waits for the
+/// services it is started with).
+pub fn view_spec(exe: &Path, config: &Path, prefix: &str, address: Option<&str>) -> ChildSpec {
+    let mut args: Vec<std::ffi::OsString> = vec![
+        "view".into(),
+        "--config".into(),
+        config.as_os_str().to_owned(),
+        "--prefix".into(),
+        prefix.into(),
+        "--wait".into(),
+        "20".into(),
+    ];
+    if let Some(a) = address {
+        args.push("--address".into());
+        args.push(a.into());
+    }
+    ChildSpec {
+        name: "view".into(),
+        program: exe.to_path_buf(),
+        args,
+    }
+}
+
+/// A `--view-address` value, checked as `view.address` is.
+pub fn check_view_address(config: &Config, address: &str) -> Result<(), String> {
+    let mut c = config.clone();
+    c.view.address = address.to_string();
+    c.validate().map_err(|e| format!("--view-address: {e}"))
 }
 
 /// Runs the command: exit code 2 for a config or arguments that cannot run
@@ -49,7 +87,18 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let bin_dir = locate_services(&names)?;
     let config_path =
         std::fs::canonicalize(&a.config).map_err(|e| format!("{}: {e}", a.config.display()))?;
-    let specs = ChildSpec::services(&names, &bin_dir, &config_path, &prefix);
+    if let Some(addr) = &a.view_address {
+        check_view_address(&config, addr)?;
+    }
+    let mut specs = ChildSpec::services(&names, &bin_dir, &config_path, &prefix);
+    if a.view || a.view_address.is_some() {
+        specs.push(view_spec(
+            &bin_dir,
+            &config_path,
+            &prefix,
+            a.view_address.as_deref(),
+        ));
+    }
     let mut sup = Supervisor::start(specs, &prefix, &config.runtime)
         .map_err(|e| CliError::failed(e.to_string()))?;
     for (name, pid) in sup.children() {

@@ -80,6 +80,20 @@ pub struct Args {
     /// up (other processes may still watch it).
     #[arg(long)]
     prefix: Option<String>,
+    /// Also start the live Foxglove view (`claploc view`, supervised like
+    /// the services) on the config's `view.address`.
+    #[arg(long)]
+    view: bool,
+    /// IP:PORT of the live view instead of `view.address` (implies --view).
+    #[arg(long, value_name = "IP:PORT")]
+    view_address: Option<String>,
+}
+
+impl Args {
+    /// Whether the live view runs too.
+    pub(crate) fn view_wanted(&self) -> bool {
+        self.view || self.view_address.is_some()
+    }
 }
 
 /// Runs the command: exit code 2 for bad arguments or input (or a busy
@@ -98,6 +112,9 @@ pub fn run(a: Args) -> Result<(), CliError> {
         )));
     }
     let config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
+    if let Some(addr) = &a.view_address {
+        crate::cmd::run::check_view_address(&config, addr)?;
+    }
     let source = source::robot_source(&a, &config)?;
     let own_prefix = a.prefix.is_none();
     let prefix = match &a.prefix {

@@ -6,7 +6,7 @@ use super::observe::Outputs;
 use super::source::RobotSource;
 use super::summary::Summary;
 use super::{Args, STARTUP_TIMEOUT, feed::Feed};
-use crate::cmd::run::print_stopped;
+use crate::cmd::run::{print_stopped, view_spec};
 use claploc_launcher::{ChildSpec, Event, POLL_PERIOD, STOP_TIMEOUT, Supervisor};
 use claploc_runtime::{Runtime, admin, shutdown, topics};
 use iceoryx2::service::port_factory::PortFactory as _;
@@ -44,7 +44,15 @@ pub(super) fn demo(
         health,
     };
 
-    let specs = ChildSpec::services(names, bin_dir, config_path, prefix);
+    let mut specs = ChildSpec::services(names, bin_dir, config_path, prefix);
+    if a.view_wanted() {
+        specs.push(view_spec(
+            bin_dir,
+            config_path,
+            prefix,
+            a.view_address.as_deref(),
+        ));
+    }
     let mut sup = Supervisor::start(specs, prefix, &config.runtime).map_err(|e| e.to_string())?;
     println!(
         "claploc demo: {} for {:.0} s at speed {}, prefix {prefix}",
@@ -114,6 +122,7 @@ pub(super) fn demo(
         .iter()
         .map(|n| (n.to_string(), sup.restarts(n)))
         .collect();
+    let view_restarts = a.view_wanted().then(|| sup.restarts("view"));
     drop(sup);
     print_stopped(&stopped);
     // this process's ports and node go before the prefix is torn down
@@ -122,7 +131,7 @@ pub(super) fn demo(
         println!("claploc demo: interrupted before the services were up");
         return Ok(());
     };
-    summary.print(&restarts, &source);
+    summary.print(&restarts, view_restarts, &source);
     let svg_poses: Vec<TimedPose> = summary
         .observed
         .poses

@@ -15,7 +15,14 @@ pub(super) struct Summary {
 }
 
 impl Summary {
-    pub(super) fn print(&self, restarts: &[(String, u32)], source: &RobotSource) {
+    /// `view`: the live view's restarts, when it ran (its row is not in
+    /// the services' total).
+    pub(super) fn print(
+        &self,
+        restarts: &[(String, u32)],
+        view: Option<u32>,
+        source: &RobotSource,
+    ) {
         let o = &self.observed;
         println!();
         println!(
@@ -89,11 +96,9 @@ impl Summary {
         let tps = stats::ticks_per_second();
         let pct = |ticks: u64| 100.0 * ticks as f64 / tps / self.cpu_wall_s.max(1e-9);
         let mb = |b: u64| b as f64 / (1024.0 * 1024.0);
-        let mut total_ticks = 0;
-        for (name, restarts) in restarts {
+        let row = |name: &str, restarts: u32| {
             let h = o.health.get(name).cloned().unwrap_or_default();
             let u = o.usage.get(name).cloned().unwrap_or_default();
-            total_ticks += u.ticks();
             println!(
                 "  {name:<16} {restarts:>8} {:>9} {:>8} {:>11.3} {:>6} {:>8} {:>7.2} {:>8.1} {:>9.1}",
                 h.cycles,
@@ -105,6 +110,11 @@ impl Summary {
                 mb(u.rss),
                 mb(u.peak_rss)
             );
+            u.ticks()
+        };
+        let mut total_ticks = 0;
+        for (name, restarts) in restarts {
+            total_ticks += row(name, *restarts);
         }
         println!(
             "  {:<16} {:>8} {:>9} {:>8} {:>11} {:>6} {:>8} {:>7.2}   (of one core)",
@@ -128,6 +138,9 @@ impl Summary {
             "",
             pct(self.demo_ticks)
         );
+        if let Some(r) = view {
+            row("view", r);
+        }
         if !o.events.is_empty() {
             println!();
             println!("supervisor events:");
