@@ -5,12 +5,16 @@
 #  2. a reset sent from Python moves a real claploc-fusion's pose;
 #  3. traces (MCAP) read with the mcap package: one imported from a
 #     simulated scenario (every message against its scenario record) and
-#     one recorded from a live demo (every channel, each kind decoded).
+#     one recorded from a live demo (every channel, each kind decoded);
+#  4. the live Foxglove view (`demo --view`) read with the websockets
+#     package speaking foxglove.websocket.v1 (view_client.py), and the
+#     integration test of `claploc view` with real services
+#     (tests/tests/view.rs) run with that Python client.
 #
 #   tools/python/ci_check.sh [TARGET_DIR]     (default target/debug)
 #
 # Creates a virtual environment, installs requirements.txt (the exact
-# iceoryx2 version the Rust side pins, and mcap), starts claploc-intake under
+# iceoryx2 version the Rust side pins, mcap and websockets), starts claploc-intake under
 # a unique prefix, starts read_landmarks.py on claploc/landmarks, publishes
 # with publish_detections.py and fails unless the frames came out; then
 # starts claploc-fusion under the same prefix and fails unless a reset sent
@@ -53,7 +57,7 @@ venv="${CLAPLOC_PY_VENV:-$work/venv}"
 if [[ ! -x "$venv/bin/python" ]]; then
   python3 -m venv "$venv"
 fi
-if ! "$venv/bin/python" -c 'import iceoryx2, mcap' 2>/dev/null; then
+if ! "$venv/bin/python" -c 'import iceoryx2, mcap, websockets' 2>/dev/null; then
   if ! "$venv/bin/pip" install --quiet --disable-pip-version-check \
       --timeout 20 -r "$here/requirements.txt" 2>"$work/pip.log"; then
     if grep -qiE "connection|network|resolve|timed out|unreachable|No matching distribution" "$work/pip.log" \
@@ -62,7 +66,7 @@ import urllib.request
 urllib.request.urlopen("https://pypi.org/simple/iceoryx2/", timeout=10)
 PY
     then
-      echo "ci_check: SKIPPED: PyPI is unreachable, cannot install iceoryx2 and mcap (see below)"
+      echo "ci_check: SKIPPED: PyPI is unreachable, cannot install iceoryx2, mcap and websockets (see below)"
       tail -3 "$work/pip.log"
       exit 0
     fi
@@ -144,9 +148,11 @@ if ! "$py" "$here/read_trace.py" "$work/s.mcap" --scenario "$work/s.jsonl" \
   exit 1
 fi
 
-# 3b. A trace recorded from a live demo: every channel, one of each kind decoded.
-"$claploc" demo --prefix "$demo_prefix" --duration 20 --output "$work/demo.svg" \
-  >"$work/demo.log" 2>&1 &
+# 3b. A trace recorded from a live demo: every channel, one of each kind
+# decoded. The demo runs its live view too (step 4).
+view_port="$("$py" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+"$claploc" demo --prefix "$demo_prefix" --duration 40 --output "$work/demo.svg" \
+  --view-address "127.0.0.1:$view_port" >"$work/demo.log" 2>&1 &
 demo_pid=$!
 for _ in $(seq 600); do
   grep -q "attach the bundled tools" "$work/demo.log" && break
@@ -157,11 +163,31 @@ grep -q "attach the bundled tools" "$work/demo.log" \
   || { echo "ci_check: the demo did not start:" >&2; cat "$work/demo.log" >&2; exit 1; }
 "$claploc" trace record --prefix "$demo_prefix" --output "$work/r.mcap" --duration 5
 if ! "$py" "$here/read_trace.py" "$work/r.mcap" --recorded \
-    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/landmarks,claploc/odometry,claploc/local-estimate,claploc/global-estimate,claploc/pose,claploc/health,claploc/truth,/foxglove/field,/foxglove/pose,/foxglove/truth; then
+    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/landmarks,claploc/odometry,claploc/local-estimate,claploc/global-estimate,claploc/pose,claploc/health,claploc/truth,/foxglove/field,/foxglove/pose,/foxglove/truth,/foxglove/pose_uncertainty,/foxglove/pose_status,/foxglove/detections,/foxglove/health/fusion; then
   echo "ci_check: FAILED: the mcap package does not read the recorded trace" >&2
+  exit 1
+fi
+echo "ci_check: ok: the mcap package reads the imported and the recorded trace"
+
+# 4a. The demo's live view, with the websockets package: every channel a
+# demo feeds sends a message, the fused pose decodes.
+if ! "$py" "$here/view_client.py" --url "ws://127.0.0.1:$view_port" --timeout 20 \
+    --expect /foxglove/field,/foxglove/pose,/foxglove/truth,/foxglove/pose_uncertainty,/foxglove/pose_status,/foxglove/detections,/foxglove/health/intake,/foxglove/health/inekf,/foxglove/health/clap-local,/foxglove/health/global-verifier,/foxglove/health/fusion,/foxglove/health/view,/foxglove/view; then
+  echo "ci_check: FAILED: the websockets client does not read the demo's live view" >&2
+  cat "$work/demo.log" >&2
   exit 1
 fi
 kill -TERM "$demo_pid"
 wait "$demo_pid" || true
 demo_pid=""
-echo "ci_check: ok: the mcap package reads the imported and the recorded trace"
+echo "ci_check: ok: the websockets package reads the demo's live view"
+
+# 4b. `claploc view` with real services (tests/tests/view.rs), its Python
+# client required: built already by the workspace's tests.
+if ! (cd "$here/../.." && CLAPLOC_PY="$py" CLAPLOC_PY_REQUIRED=1 \
+    cargo test -q -p claploc-integration-tests --test view >"$work/view-test.log" 2>&1); then
+  echo "ci_check: FAILED: the view integration test with the Python client" >&2
+  cat "$work/view-test.log" >&2
+  exit 1
+fi
+echo "ci_check: ok: claploc view with real services, read by the Python websockets client"

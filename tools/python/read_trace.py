@@ -19,7 +19,8 @@ code, and decoded with `struct`. It checks
 - every channel of --expect has messages;
 - the Foxglove view (channels under /foxglove/, JSON in Foxglove's types):
   the field scene once with its lines and the map's 31 landmarks, the poses
-  in the field frame with unit quaternions.
+  in the field frame with unit quaternions, the uncertainty ellipse, the
+  detections, the status, the log and the health reports.
 
     python3 read_trace.py TRACE.mcap [--scenario S.jsonl | --recorded] [--expect a,b,c]
 
@@ -42,7 +43,13 @@ VIEW = {
     "/foxglove/field": "foxglove.SceneUpdate",
     "/foxglove/pose": "foxglove.PoseInFrame",
     "/foxglove/truth": "foxglove.PoseInFrame",
+    "/foxglove/pose_uncertainty": "foxglove.SceneUpdate",
+    "/foxglove/pose_status": "claploc.PoseStatus",
+    "/foxglove/detections": "foxglove.SceneUpdate",
+    "/foxglove/log": "foxglove.Log",
 }
+VIEW.update({f"/foxglove/health/{s}": "claploc.Health" for s in (
+    "intake", "inekf", "clap-local", "global-verifier", "fusion", "view")})
 
 # The documented layouts: (field, struct format), little-endian, no implicit
 # padding (the messages have explicit padding fields).
@@ -338,13 +345,36 @@ def check_view(c, counts, first):
             q = p["pose"]["orientation"]
             c.check(p["frame_id"] == "field" and abs(math.hypot(q["z"], q["w"]) - 1) < 1e-9,
                     f"{t}: {p}")
+    for t in ("/foxglove/pose_uncertainty", "/foxglove/detections"):
+        if t in first:
+            e = first[t]["entities"][0]
+            c.check(e["frame_id"] == "field" and isinstance(e["spheres"], list)
+                    and isinstance(e["lines"], list), f"{t}: {e}")
+    if "/foxglove/pose_uncertainty" in first:
+        e = first["/foxglove/pose_uncertainty"]["entities"][0]
+        c.check(len(e["lines"]) >= 1 and len(e["lines"][0]["points"]) > 8,
+                f"the uncertainty scene has no ellipse: {e}")
+    if "/foxglove/pose_status" in first:
+        s = first["/foxglove/pose_status"]
+        c.check(isinstance(s["status"], str) and isinstance(s["bits"], int), f"status {s}")
+    if "/foxglove/log" in first:
+        m = first["/foxglove/log"]
+        c.check(m["level"] in (1, 2, 3, 4, 5) and "reset" in m["message"], f"log {m}")
+    for t, m in first.items():
+        if t.startswith("/foxglove/health/"):
+            c.check(m["service"] == t.rsplit("/", 1)[1] and m["cycles"] >= 0, f"{t}: {m}")
 
 
 def short(m):
     if "entities" in m:
-        return f"a scene of {len(m['entities'][0]['lines'])} lines, {len(m['entities'][0]['texts'])} labels"
+        e = m["entities"][0]
+        return (f"a scene of {len(e['lines'])} lines, {len(e['texts'])} labels, "
+                f"{len(e.get('spheres', []))} spheres")
     if "frame_id" in m:
         return json.dumps(m["pose"]["position"])
+    if "header" not in m:  # a JSON message of the view (log, status, health)
+        t = json.dumps({k: v for k, v in m.items() if k != "timestamp"})
+        return t if len(t) < 160 else t[:157] + "..."
     return short_message(m)
 
 
