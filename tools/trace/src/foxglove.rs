@@ -23,8 +23,8 @@
 //!   of its label within [`MATCH_RADIUS`] is drawn faint with a `?`;
 //! - `/foxglove/log` (`foxglove.Log`): every reset request of
 //!   `claploc/reset`, and each time fusion's reset count goes up;
-//! - `/foxglove/health/<service>` (JSON): each service's `claploc/health`
-//!   report (cycles, deadline misses, worst cycles, drops, rejects, memory).
+//! - `/foxglove/health/<service>` (JSON): each service's (and the live
+//!   view's own) `claploc/health` report (cycles, deadline misses, worst cycles, drops, rejects, memory).
 
 use rt_config::{FieldDimensions, RuntimeConfig};
 use serde_json::{Value, json};
@@ -64,6 +64,11 @@ pub const STATUS_HZ: u64 = 10;
 /// A detection with no map landmark of its label this close (m) is drawn
 /// as unmatched (a false detection, or the pose is off).
 pub const MATCH_RADIUS: f64 = 0.75;
+/// The health reporters with a channel each: the services and the live
+/// view itself.
+pub fn health_sources() -> impl Iterator<Item = &'static str> {
+    RuntimeConfig::SERVICE_NAMES.into_iter().chain(["view"])
+}
 /// Fused poses kept to place a landmark frame under the pose of its time
 /// (0.5 s at 500 Hz).
 const POSE_HISTORY: usize = 256;
@@ -150,7 +155,7 @@ struct Ids {
     status: Option<usize>,
     detections: Option<usize>,
     log: Option<usize>,
-    /// The first health channel; one per [`RuntimeConfig::SERVICE_NAMES`].
+    /// The first health channel; one per [`health_sources`].
     health: Option<usize>,
 }
 
@@ -168,8 +173,9 @@ pub struct View {
     pose_count: usize,
     /// Fusion's reset count of the previous pose.
     resets: Option<u32>,
-    /// Health reports of services the view has no channel for.
-    unknown_health: u64,
+    /// Health reports of processes the view has no channel for (tools
+    /// such as the recorder or the demo report health too).
+    other_health: u64,
 }
 
 impl View {
@@ -195,7 +201,7 @@ impl View {
         ids.log = add(sources.reset || sources.pose, LOG_TOPIC, "foxglove.Log");
         if sources.health {
             ids.health = Some(channels.len());
-            for s in RuntimeConfig::SERVICE_NAMES {
+            for s in health_sources() {
                 channels.push(channel(
                     &format!("{HEALTH_TOPIC_PREFIX}{s}"),
                     "claploc.Health",
@@ -210,7 +216,7 @@ impl View {
             poses: [(0, Pose2d::default()); POSE_HISTORY],
             pose_count: 0,
             resets: None,
-            unknown_health: 0,
+            other_health: 0,
         }
     }
 
@@ -219,9 +225,9 @@ impl View {
         &self.channels
     }
 
-    /// Health reports of a service the view has no channel for.
-    pub fn unknown_health(&self) -> u64 {
-        self.unknown_health
+    /// Health reports of a process the view has no channel for.
+    pub fn other_health(&self) -> u64 {
+        self.other_health
     }
 
     /// The field scene (channel 0) at `ns`.
@@ -266,12 +272,9 @@ impl View {
             }
             Input::Health(m) => {
                 let Some(first) = self.ids.health else { return };
-                match RuntimeConfig::SERVICE_NAMES
-                    .iter()
-                    .position(|s| *s == m.service_name())
-                {
+                match health_sources().position(|s| s == m.service_name()) {
                     Some(i) => out(first + i, to_vec(&health_json(m))),
-                    None => self.unknown_health += 1,
+                    None => self.other_health += 1,
                 }
             }
         }
@@ -893,7 +896,7 @@ mod tests {
         assert_eq!(out[0].1["worst_cycle_ms"], 1.5);
         h.set_service("intruder");
         assert!(collect(&mut v, Input::Health(&h), 4).is_empty());
-        assert_eq!(v.unknown_health(), 1);
+        assert_eq!(v.other_health(), 1);
     }
 
     #[test]
