@@ -19,6 +19,7 @@ mod localize;
 mod ros2;
 mod runtime;
 mod valid;
+mod view;
 mod vision;
 
 use serde::{Deserialize, Serialize};
@@ -36,6 +37,7 @@ pub use localize::{LocalizeConfig, StartPrior};
 pub use ros2::{Ros2Config, Ros2ServiceMapping, Ros2Stamps};
 pub use runtime::{MAX_PREFIX_LEN, RuntimeConfig, ServiceSettings};
 pub use valid::{Section, Valid};
+pub use view::ViewConfig;
 pub use vision::VisionConfig;
 
 /// The whole configuration.
@@ -70,6 +72,8 @@ pub struct Config {
     pub gamecontroller: GameControllerConfig,
     /// `[ros2]`: the ROS 2 bridge.
     pub ros2: Ros2Config,
+    /// `[view]`: the live Foxglove view.
+    pub view: ViewConfig,
 }
 
 impl Config {
@@ -128,6 +132,7 @@ impl Config {
         self.runtime.validate(&mut v);
         self.gamecontroller.validate(&mut v);
         self.ros2.validate(&mut v);
+        self.view.validate(&mut v);
         v.check(
             self.merge.delta_c <= 4.0 * self.clap.delta_t,
             "merge.delta_c",
@@ -207,6 +212,11 @@ mod tests {
                 "[verifier]\nrate_hz = 0.0\n",
                 &["verifier.rate_hz", "positive"],
             ),
+            (
+                "[view]\naddress = \"localhost\"\n",
+                &["view.address", "IP:PORT"],
+            ),
+            ("[view]\nmax_clients = 0\n", &["view.max_clients"]),
             (
                 "[verifier]\ntrim_share = 0.95\n",
                 &["verifier.trim_share", "within"],

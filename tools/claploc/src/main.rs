@@ -53,6 +53,9 @@ enum Command {
     Layouts(cmd::layouts::Args),
     /// Loop a trace's replay into the services and report what degrades.
     Soak(cmd::soak::Args),
+    /// Serve a running stack live to Foxglove (Foxglove WebSocket protocol):
+    /// the field, the fused pose and its uncertainty, detections, resets, health.
+    View(cmd::view::Args),
     /// Start the real-time services of a config as processes and supervise them.
     Run(cmd::run::Args),
     /// The live demo: the services plus a simulated robot in real time, live
@@ -107,6 +110,7 @@ fn main() -> ExitCode {
         Command::Trace(a) => cmd::trace::run(a),
         Command::Layouts(a) => cmd::layouts::run(a),
         Command::Soak(a) => cmd::soak::run(a),
+        Command::View(a) => cmd::view::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Demo(a) => cmd::demo::run(*a),
         Command::Sim(a) => cmd::sim::run(*a).map_err(Into::into),
