@@ -17,8 +17,8 @@
 
 use crate::error::CliError;
 use claploc_launcher::{
-    Event, POLL_PERIOD, STOP_TIMEOUT, Stopped, Supervisor, enabled_services, launch_list,
-    locate_services,
+    ChildSpec, Event, POLL_PERIOD, STOP_TIMEOUT, Stopped, Supervisor, enabled_services,
+    launch_list, locate_services,
 };
 use rt_config::{Config, RuntimeConfig};
 use std::path::{Path, PathBuf};
