@@ -6,13 +6,16 @@
 //!   proportional to the distance translated and the angle turned, plus a
 //!   small diffusion over time.
 //! * [`ParticleFilter::update`]: a local CLAP estimate weights the particles
-//!   with a Gaussian likelihood (the full 3x3 information; the estimate's covariance times
-//!   `meas_inflation`, floored, widened by `sqrt(support_reference /
-//!   support)` when the support is small) mixed with an outlier share, so one
+//!   with a Gaussian likelihood (the full 3x3 covariance of the estimate,
+//!   times `meas_inflation`, its diagonal floored, widened by
+//!   `sqrt(support_reference / support)` when the support is small; a fit's
+//!   heading and position errors are correlated) mixed with an outlier share, so one
 //!   wrong estimate cannot wipe out the particle set. Low-variance resampling
 //!   when the effective sample size drops below `resample_share`.
 //!   Each resampled copy is jittered by `roughening` times the likelihood's
-//!   std (roughening), so the set does not collapse while the robot stands.
+//!   std, or by Gordon et al.'s bandwidth of the set when that is larger
+//!   (roughening), so the set does not collapse while the robot stands and
+//!   a set still broad after a reset walks to the estimates.
 //!   Sensor resetting (Lenser and Veloso 2000): when consecutive estimates,
 //!   offset alike from the set, lie where the set has next to no weight
 //!   (a slipping foot or a wandering gyro bias carried a tight set away; the
@@ -391,8 +394,7 @@ impl ParticleFilter {
             // converged one is not shaken more than the likelihood allows
             let k = self.cfg.roughening;
             let g = 1.2 * (self.particles.len() as f64).powf(-1.0 / 3.0);
-            let prior = prior_cov;
-            let j = |v: f64, i: usize| (k * v.sqrt()).max(g * prior[i].max(0.0).sqrt());
+            let j = |v: f64, i: usize| (k * v.sqrt()).max(g * prior_cov[i].max(0.0).sqrt());
             self.resample([j(vx, 0), j(vy, 4), j(vh, 8)]);
         }
         self.settle_modes();
