@@ -161,12 +161,12 @@ impl Gait {
         }
         out.clear();
         for i in 0..2 {
-            if let FootState::Swing { to, t1, .. } = self.feet[i] {
-                if t >= t1 {
-                    self.feet[i] = FootState::Stance(to);
-                    self.land(i, t);
-                    tick.landed = true;
-                }
+            if let FootState::Swing { to, t1, .. } = self.feet[i]
+                && t >= t1
+            {
+                self.feet[i] = FootState::Stance(to);
+                self.land(i, t);
+                tick.landed = true;
             }
         }
         if self.slip_random > 0.0 || self.slip_backward != 0.0 {

@@ -254,14 +254,14 @@ impl Simulator {
                     ),
                     _ => self.opts.describe(),
                 };
-                if let GyroScale::Typical(x) = self.opts.gyro_scale_error {
-                    if x != 0.0 {
-                        let g = self.gyro_scale;
-                        d.push_str(&format!(
-                            " (this run's gyro scale errors {:+.5} {:+.5} {:+.5})",
-                            g[0], g[1], g[2]
-                        ));
-                    }
+                if let GyroScale::Typical(x) = self.opts.gyro_scale_error
+                    && x != 0.0
+                {
+                    let g = self.gyro_scale;
+                    d.push_str(&format!(
+                        " (this run's gyro scale errors {:+.5} {:+.5} {:+.5})",
+                        g[0], g[1], g[2]
+                    ));
                 }
                 d
             },
@@ -418,7 +418,7 @@ impl Simulator {
         }
 
         let truth = s.planar();
-        if k % self.odom_every == 0 {
+        if k.is_multiple_of(self.odom_every) {
             self.odometry(t, &truth, out);
         }
 
@@ -451,7 +451,7 @@ impl Simulator {
         }
         self.emit_arrived(t, true, out);
 
-        if k % self.truth_every == 0 {
+        if k.is_multiple_of(self.truth_every) {
             out(&Record::Truth { t, pose: truth });
         }
 

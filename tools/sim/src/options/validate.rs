@@ -87,13 +87,13 @@ impl SimOptions {
         }
         if let Some(t) = self.fall_at {
             within("fall_at", t, 0.0, 1e6)?;
-            if let Some(d) = self.duration {
-                if t >= d {
-                    return Err(SimError::new(
-                        "fall_at",
-                        format!("{t} s is not before the end of the scenario ({d} s)"),
-                    ));
-                }
+            if let Some(d) = self.duration
+                && t >= d
+            {
+                return Err(SimError::new(
+                    "fall_at",
+                    format!("{t} s is not before the end of the scenario ({d} s)"),
+                ));
             }
         }
         within(
@@ -226,7 +226,7 @@ impl SimOptions {
             ("odometry_hz", self.odometry_hz),
             ("truth_hz", self.truth_hz),
         ] {
-            if hz == 0 || IMU_HZ % hz != 0 {
+            if hz == 0 || !IMU_HZ.is_multiple_of(hz) {
                 return Err(SimError::new(
                     name,
                     format!("must divide {IMU_HZ} Hz, got {hz}"),
