@@ -343,11 +343,23 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
             (s.landmarks.len() > n).then_some(())
         });
 
-        // (d) diagnostics of every service
-        client.send("wait_diagnostics 20");
-        let d = client.expect("diagnostics");
-        for name in ["claploc: intake", "claploc: fusion", "claploc: ros2"] {
-            assert!(d.contains(name), "{name}: {d}");
+        // (d) diagnostics of every service: an array holds the services
+        // whose health the bridge has read so far, so the first ones after
+        // the start may lack one
+        let deadline = Instant::now() + WAIT;
+        loop {
+            client.send("wait_diagnostics 20");
+            let d = client.expect("diagnostics");
+            let names = ["claploc: intake", "claploc: fusion", "claploc: ros2"];
+            let missing: Vec<&str> = names.into_iter().filter(|n| !d.contains(n)).collect();
+            if missing.is_empty() {
+                break;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "{missing:?} not in the diagnostics: {d}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
         }
 
         // (e) global relocalization: answered, fusion re-initialised

@@ -352,7 +352,14 @@ def main() -> int:
                         dp2, Topic(dp2, "rt/soccer_vision_3d/markings", TruncatedMarkingArray),
                         qos=qos(False, 5))
                     wait_matched(truncated, 20.0)
-                truncated.write(TruncatedMarkingArray(header=Header(stamp=stamp, frame_id="base_footprint")))
+                    # best effort: the bridge's reader may match this new
+                    # participant later than it matched the reader; a sample
+                    # written before that is lost, so give discovery time and
+                    # send a few (each one is counted)
+                    time.sleep(1.0)
+                for _ in range(3):
+                    truncated.write(TruncatedMarkingArray(header=Header(stamp=stamp, frame_id="base_footprint")))
+                    time.sleep(0.1)
                 say("sent markings")
                 continue
             frame = "camera" if kind == "wrong_frame" else "base_footprint"
