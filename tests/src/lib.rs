@@ -319,19 +319,29 @@ impl Services {
             .position(|(n, _)| n == name)
             .unwrap_or_else(|| panic!("no process {name}"));
         let (name, mut child) = self.children.remove(i);
-        // SAFETY: kill(2) on our own child's pid.
-        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-        let deadline = Instant::now() + ANSWER_TIMEOUT;
-        loop {
-            if let Some(s) = child.try_wait().expect("try_wait") {
-                return s;
-            }
-            if Instant::now() > deadline {
-                let _ = child.kill();
-                panic!("{name} did not exit after SIGTERM");
-            }
-            std::thread::sleep(Duration::from_millis(5));
+        terminate(&mut child, &name, ANSWER_TIMEOUT)
+    }
+}
+
+/// SIGTERM to `child` (`name` in the messages); its exit status once it
+/// exits, or a panic (after SIGKILL) when it has not within `within`.
+pub fn terminate(child: &mut Child, name: &str, within: Duration) -> ExitStatus {
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) },
+        0,
+        "SIGTERM to {name}"
+    );
+    let deadline = Instant::now() + within;
+    loop {
+        if let Some(s) = child.try_wait().expect("try_wait") {
+            return s;
         }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("{name} did not exit after SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 

@@ -8,7 +8,9 @@
 //! version, wrong team, a duplicate) produce no reset and are counted in
 //! the listener's health by reason.
 
-use claploc_integration_tests::{Services, StandingOdometry, TestPrefix, claploc_command};
+use claploc_integration_tests::{
+    Services, StandingOdometry, TestPrefix, claploc_command, terminate,
+};
 use claploc_runtime::{Runtime, Subscriber, topics};
 use shared_types::{FusedPose, Health, ResetRequest, pose_status, reset_kind};
 use std::net::UdpSocket;
@@ -341,16 +343,7 @@ fn claploc_run_starts_and_supervises_the_enabled_listener() {
         // a new listener: its first packet is the own half again
         assert_eq!(first_reset(1).kind, reset_kind::OWN_HALF);
     }
-    // SAFETY: kill(2) on our own child.
-    assert_eq!(unsafe { libc::kill(run.id() as i32, libc::SIGTERM) }, 0);
-    let deadline = Instant::now() + WAIT;
-    let status = loop {
-        if let Some(s) = run.try_wait().unwrap() {
-            break s;
-        }
-        assert!(Instant::now() < deadline, "claploc run did not stop");
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    let status = terminate(&mut run, "claploc run", WAIT);
     let lines: Vec<String> = lines.iter().collect();
     assert!(status.success(), "claploc run: {status}\n{lines:#?}");
     assert!(

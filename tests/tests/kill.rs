@@ -15,7 +15,7 @@
 //! Needs the binaries of the workspace (`claploc`, `claploc-<service>`)
 //! next to this test's directory: `cargo test --workspace` builds them.
 
-use claploc_integration_tests::{TestPrefix, workspace_binary};
+use claploc_integration_tests::{TestPrefix, terminate, workspace_binary};
 use claploc_runtime::{Subscriber, admin, topics};
 use shared_types::{FusedPose, TruthPose, pose_status};
 use std::io::{BufRead, BufReader};
@@ -461,16 +461,7 @@ fn run_restarts_a_killed_service_and_stops_all_in_order_on_sigterm() {
         &|| alive_pid(&p, "clap-local").is_some_and(|pid| pid != victim),
         "clap-local was not restarted",
     );
-    // SAFETY: kill(2) on our own child.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
-    let deadline = Instant::now() + WAIT;
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(Instant::now() < deadline, "claploc run did not stop");
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    let status = terminate(&mut child, "claploc run", WAIT);
     let lines: Vec<String> = lines.iter().collect();
     assert!(status.success(), "claploc run: {status}\n{lines:#?}");
     assert!(
