@@ -54,8 +54,6 @@ pub struct IntakeConfig {
     /// Largest datagram accepted, bytes; longer ones are rejected
     /// (counted). Default 8192.
     pub udp_max_datagram: usize,
-    /// How often the non-blocking UDP socket is checked, ms. Default 2.5.
-    pub udp_poll_ms: f64,
     /// `[intake.camera]`: the camera mount, for detections given as 3-D
     /// points in the camera frame.
     pub camera: CameraMount,
@@ -172,7 +170,6 @@ impl Default for IntakeConfig {
             udp_bind: None,
             udp_allow: vec!["127.0.0.1/32".into(), "::1/128".into()],
             udp_max_datagram: 8192,
-            udp_poll_ms: 2.5,
             camera: CameraMount::default(),
         }
     }
@@ -203,7 +200,6 @@ impl IntakeConfig {
             }
         }
         v.count_in_range("intake.udp_max_datagram", self.udp_max_datagram, 64, 65_507);
-        v.in_range("intake.udp_poll_ms", self.udp_poll_ms, 0.1, 100.0);
         let c = &self.camera;
         for (i, t) in c.translation.iter().enumerate() {
             v.in_range(&format!("intake.camera.translation[{i}]"), *t, -5.0, 5.0);
@@ -241,7 +237,6 @@ mod tests {
                 "[intake]\nudp_max_datagram = 10\n",
                 "intake.udp_max_datagram",
             ),
-            ("[intake]\nudp_poll_ms = 0.0\n", "intake.udp_poll_ms"),
             ("[intake.camera]\npitch = 4.0\n", "intake.camera.pitch"),
             (
                 "[intake.camera]\ntranslation = [0.0, 0.0, 9.0]\n",

@@ -23,7 +23,9 @@ pub struct Health {
     pub recent_worst_cycle_ns: u64,
     /// The service's nominal period, ns (0: event driven without a period).
     pub period_ns: u64,
-    /// Inputs lost, detected by gaps in their sequence numbers.
+    /// Inputs lost, detected by gaps in their sequence numbers (and, for a
+    /// UDP socket, the datagrams the kernel dropped for a full receive
+    /// buffer).
     pub drops: u64,
     /// Inputs rejected, by reason; the service documents its reason codes.
     pub rejected: [u64; MAX_REJECT_REASONS],

@@ -16,6 +16,8 @@ use shared_types::{FusedPose, Health, ResetRequest, pose_status, reset_kind};
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
+mod support;
+
 /// A bound against hanging, not a timing assertion.
 const WAIT: Duration = Duration::from_secs(20);
 const TEAM: u8 = 23;
@@ -365,4 +367,256 @@ fn claploc_run_starts_and_supervises_the_enabled_listener() {
     let _ = std::fs::remove_dir_all(&dir);
     let report = prefix.finish();
     assert!(report.was_clean(), "{report:?}");
+}
+
+/// The game's GameController at scenario time `t`: the packet it
+/// broadcasts (state, firstHalf, this robot's penalty, the teams in the
+/// packet's order), from the times of the scenario's events.
+struct Script {
+    set: f64,
+    penalized: f64,
+    unpenalized: f64,
+    half_time: f64,
+}
+
+impl Script {
+    fn at(&self, t: f64) -> (u8, bool, u8, [u8; 2]) {
+        let first = [TEAM, OTHER];
+        let second = [OTHER, TEAM];
+        if t >= self.half_time + 1.0 {
+            (READY, false, 0, second)
+        } else if t >= self.half_time {
+            (INITIAL, false, 0, second)
+        } else if t >= self.half_time - 0.5 {
+            (FINISHED, true, 0, first)
+        } else if t >= self.unpenalized {
+            (PLAYING, true, 0, first)
+        } else if t >= self.penalized {
+            (PLAYING, true, PUSHING, first)
+        } else if t >= self.set + 1.0 {
+            (PLAYING, true, 0, first)
+        } else if t >= self.set {
+            (SET, true, 0, first)
+        } else if t >= self.set / 2.0 {
+            (READY, true, 0, first)
+        } else {
+            (INITIAL, true, 0, first)
+        }
+    }
+}
+
+/// The game of `claploc sim --trajectory game --resets` on the kid-size
+/// field, its robot walking at 0.5 m/s, played in real time through the
+/// five service processes, with `claploc gamecontroller` reading real
+/// packets (every 0.5 s and at every change, as the GameController
+/// broadcasts) that follow the scenario's events: INITIAL at the sideline,
+/// READY, SET at the kickoff pose, PLAYING through both halves, a penalty
+/// (the robot is put on the sideline beside the own penalty mark) and its
+/// end, half time (put on the other sideline) and the second half's
+/// INITIAL and READY. The listener's resets are the scenario's, and at
+/// every check (4 a second, outside the settling after a reset and the
+/// penalty) the fused pose is localized and within 0.5 m and 0.3 rad of
+/// the truth: never the mirrored pose, whose heading is pi off.
+#[test]
+fn a_scripted_game_on_a_walking_robot_is_followed_and_never_mirrored() {
+    use claploc_sim::{SimOptions, TrajectoryKind, VisionNoise};
+    use support::robot::Robot;
+    const SERVICES: [&str; 5] = ["intake", "inekf", "clap-local", "global-verifier", "fusion"];
+    /// Settling after a reset that starts again (the own half), s.
+    const BOOTSTRAP_S: f64 = 2.5;
+    /// Settling after the penalty's two candidates, s.
+    const CANDIDATES_S: f64 = 1.5;
+    let scenario = claploc_sim::generate(&SimOptions {
+        field: "kid-size".into(),
+        trajectory: TrajectoryKind::Game,
+        resets: true,
+        speed: 0.5,
+        noise: VisionNoise::PaperReal,
+        initial_pose: false,
+        ..SimOptions::default()
+    })
+    .unwrap();
+    // the scenario's events: its resets and the truth's jumps
+    let want: Vec<(f64, ResetRequest)> = scenario.resets.iter().map(|r| (r.t, r.request)).collect();
+    let kinds: Vec<(u32, u32)> = want.iter().map(|(_, r)| (r.kind, r.count)).collect();
+    assert_eq!(
+        kinds,
+        [
+            (reset_kind::OWN_HALF, 0),
+            (reset_kind::SET_POSE, 1),
+            (reset_kind::SET_POSE, 2),
+            (reset_kind::OWN_HALF, 0)
+        ]
+    );
+    let truth = claploc_eval::Truth::new(&scenario.truth);
+    let jumps: Vec<f64> = truth.kidnap_times().collect();
+    assert_eq!(jumps.len(), 2, "{jumps:?}");
+    let script = Script {
+        set: want[1].0,
+        penalized: jumps[0],
+        unpenalized: want[2].0,
+        half_time: want[3].0,
+    };
+    assert!(script.set < script.penalized && script.penalized < script.unpenalized);
+    let kickoff = want[1].1.poses[0];
+    let end = scenario.truth.last().unwrap().t;
+
+    let prefix = TestPrefix::new("gamewalk");
+    let p = prefix.as_str().to_string();
+    let dir = std::env::temp_dir().join(format!("claploc-gamewalk-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let port = free_port();
+    let config = dir.join("match.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[field]\npreset = \"kid-size\"\n\n[gamecontroller]\nbind = \"127.0.0.1:{port}\"\n\
+             allow = [\"127.0.0.1/32\"]\nteam = {TEAM}\nplayer = {PLAYER}\n\
+             kickoff_pose = [{}, {}, {}]\n",
+            kickoff.x, kickoff.y, kickoff.theta
+        ),
+    )
+    .unwrap();
+    let config_arg = config.to_str().unwrap().to_string();
+    let records = scenario.records();
+    let (poses, got) = {
+        let mut processes = Services::start(&[], &p);
+        for name in SERVICES {
+            processes.spawn(
+                name,
+                &p,
+                &["--config", &config_arg],
+                std::process::Stdio::null(),
+            );
+        }
+        let mut cmd = claploc_command();
+        cmd.args(["gamecontroller", "--prefix", &p, "--config", &config_arg]);
+        processes.spawn_command("gamecontroller", cmd);
+        let rt = Runtime::with_prefix("gamewalk-test", &p).unwrap();
+        let robot = Robot::new(&rt);
+        let resets = rt.subscriber(&topics::RESET).unwrap();
+        let pose_sub = rt.subscriber(&topics::POSE).unwrap();
+        let health = rt.subscriber(&topics::HEALTH).unwrap();
+        // every process reports from inside its loop: all ports exist
+        let mut up: Vec<String> = Vec::new();
+        let deadline = Instant::now() + WAIT;
+        while up.len() < SERVICES.len() + 1 {
+            health
+                .drain(|h| {
+                    let n = h.service_name().to_string();
+                    if !up.contains(&n) {
+                        up.push(n)
+                    }
+                })
+                .unwrap();
+            let gone = processes.exited();
+            assert!(gone.is_empty(), "exited: {gone:?}");
+            assert!(Instant::now() < deadline, "not up: {up:?}");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let gc = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let mut number = 0u8;
+        let mut last: Option<(u8, bool, u8, [u8; 2])> = None;
+        let mut next_broadcast = 0.0;
+        let mut poses: Vec<FusedPose> = Vec::with_capacity(2 * scenario.imu.len());
+        let mut got: Vec<ResetRequest> = Vec::new();
+        let start = Instant::now();
+        robot.play(&records, 0.0, f64::INFINITY, start, true, |t| {
+            let now = script.at(t);
+            if last != Some(now) || t >= next_broadcast {
+                let (state, first_half, penalty, teams) = now;
+                gc.send_to(
+                    &packet(number, state, first_half, penalty, teams),
+                    ("127.0.0.1", port),
+                )
+                .unwrap();
+                number = number.wrapping_add(1);
+                last = Some(now);
+                next_broadcast = t + 0.5;
+            }
+            pose_sub.drain(|p| poses.push(*p)).unwrap();
+            resets.drain(|r| got.push(*r)).unwrap();
+        });
+        std::thread::sleep(Duration::from_millis(300));
+        pose_sub.drain(|p| poses.push(*p)).unwrap();
+        resets.drain(|r| got.push(*r)).unwrap();
+        let gone = processes.exited();
+        assert!(gone.is_empty(), "exited during the game: {gone:?}");
+        drop((robot, resets, pose_sub, health, rt));
+        for (name, s) in processes.stop() {
+            assert_eq!(s.code(), Some(0), "{name} exited with {s}");
+        }
+        (poses, got)
+    };
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = prefix.finish();
+    assert!(report.was_clean(), "{report:?}");
+
+    // the listener sent the scenario's resets, in order
+    let same = |a: &ResetRequest, b: &ResetRequest| {
+        a.kind == b.kind && a.count == b.count && a.poses() == b.poses() && a.spread == b.spread
+    };
+    assert_eq!(got.len(), want.len(), "{got:?}");
+    for (g, (t, w)) in got.iter().zip(&want) {
+        assert!(same(g, w), "at {t} s: sent {g:?}, the scenario has {w:?}");
+    }
+    // the fused pose against the truth, 4 times a second
+    let settled = |t: f64| {
+        (t >= BOOTSTRAP_S && t < script.penalized)
+            || (t >= script.unpenalized + CANDIDATES_S && t < script.half_time)
+            || t >= script.half_time + BOOTSTRAP_S
+    };
+    let mut checks = 0;
+    let mut worst = (0.0f64, 0.0f64);
+    let mut i = 0;
+    let mut tc = 0.0;
+    while tc <= end {
+        // the newest pose stamped at or before the check
+        while i + 1 < poses.len() && poses[i + 1].header.stamp_ns as f64 * 1e-9 <= tc {
+            i += 1;
+        }
+        let p = &poses[i];
+        let t = p.header.stamp_ns as f64 * 1e-9;
+        if settled(tc) && t <= tc && tc - t < 0.1 {
+            let truth_pose = truth.at(t).expect("truth at the pose's time");
+            let est = claploc_geometry::Pose::new(p.pose.x, p.pose.y, p.pose.theta);
+            let (d, h) = (truth_pose.distance(&est), truth_pose.heading_error(&est));
+            let mirror = claploc_geometry::Pose::new(
+                -truth_pose.x,
+                -truth_pose.y,
+                truth_pose.theta + std::f64::consts::PI,
+            );
+            assert!(
+                p.status & pose_status::NOT_LOCALIZED == 0 && d < 0.5 && h < 0.3,
+                "at {tc:.2} s: fused ({:.3}, {:.3}, {:.3}) status {:#x}, truth ({:.3}, {:.3}, {:.3}): \
+                 {d:.3} m, {h:.3} rad off ({:.3} m from the mirrored pose)",
+                est.x,
+                est.y,
+                est.theta,
+                p.status,
+                truth_pose.x,
+                truth_pose.y,
+                truth_pose.theta,
+                mirror.distance(&est)
+            );
+            worst = (worst.0.max(d), worst.1.max(h));
+            checks += 1;
+        }
+        tc += 0.25;
+    }
+    println!(
+        "game on a walking robot: {} poses, {checks} checks over {end:.1} s, worst {:.3} m / {:.2} deg",
+        poses.len(),
+        worst.0,
+        worst.1.to_degrees()
+    );
+    // most of the game is checked (a stalled pose stream fails the
+    // `tc - t` condition and would leave checks out)
+    let span = (script.penalized - BOOTSTRAP_S)
+        + (script.half_time - script.unpenalized - CANDIDATES_S)
+        + (end - script.half_time - BOOTSTRAP_S);
+    assert!(
+        checks as f64 >= 0.9 * 4.0 * span,
+        "{checks} checks over {span:.1} s of settled game"
+    );
 }

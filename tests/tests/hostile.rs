@@ -531,11 +531,11 @@ fn hostile_config_files_are_refused_with_the_key_named() {
     }
     // a file's errors name the file
     let path = std::env::temp_dir().join(format!("claploc-hostile-{}.toml", std::process::id()));
-    std::fs::write(&path, "[intake]\nudp_poll_ms = 0.0\n").unwrap();
+    std::fs::write(&path, "[intake]\nudp_max_datagram = 10\n").unwrap();
     let e = Config::load(&path).unwrap_err().to_string();
     std::fs::remove_file(&path).unwrap();
     assert!(
-        e.contains(&path.display().to_string()) && e.contains("intake.udp_poll_ms"),
+        e.contains(&path.display().to_string()) && e.contains("intake.udp_max_datagram"),
         "{e}"
     );
 }

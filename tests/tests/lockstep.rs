@@ -1,6 +1,7 @@
 //! One code path for offline and live, proven bit for bit: a simulated walk
 //! with the real robot's errors (`claploc sim --realistic`, a kidnap in the
-//! middle) is localized twice, by `claploc localize --method clap` in one
+//! middle, announced by a reset record: the referee's placement) is
+//! localized twice, by `claploc localize --method clap` in one
 //! process and by the five real service processes over real shared memory
 //! (`runtime.lockstep = true`, fed by `claploc trace replay --lockstep`),
 //! and the two fused-pose streams (`--fused`, every number at full
@@ -58,6 +59,7 @@ fn a_lockstep_replay_through_the_live_processes_equals_localize_bit_for_bit() {
             "--realistic",
             "--seed",
             "7",
+            "--resets",
             "-o",
         ],
         &[&scenario],
@@ -68,8 +70,10 @@ fn a_lockstep_replay_through_the_live_processes_equals_localize_bit_for_bit() {
     );
     std::fs::write(&config, "[runtime]\nlockstep = true\n").unwrap();
     // fusion starts where localize starts: the header's initial pose
-    let p = scenario::Scenario::load(&scenario)
-        .unwrap()
+    let loaded = scenario::Scenario::load(&scenario).unwrap();
+    // the kidnap's placement, which the replay must send as localize applies it
+    assert_eq!(loaded.resets.len(), 1, "{:?}", loaded.resets);
+    let p = loaded
         .header
         .initial_pose
         .expect("the simulator writes an initial pose");

@@ -15,15 +15,18 @@ use claploc_offline::{ClapLocalizer, OdometryChoice, odometry_stream};
 use claploc_runtime::{Publisher, Runtime, Subscriber, topics};
 use claploc_sim::{SimOptions, VisionNoise};
 use rt_config::Config;
-use scenario::{PoseRow, Record, Scenario};
+use scenario::{PoseRow, Scenario};
 use shared_types::{
-    Foot, FusedPose, Health, ImuSample, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, Odometry,
-    Pose2d, ResetRequest, pose_status,
+    FusedPose, Health, Landmark, LandmarkFrame, LegKinematics, Odometry, Pose2d, ResetRequest,
+    pose_status,
 };
 use std::collections::HashMap;
 use std::process::{ExitStatus, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
+use support::robot::{Robot, imu_message};
+
+mod support;
 
 const SERVICES: [&str; 5] = ["intake", "inekf", "clap-local", "global-verifier", "fusion"];
 /// A bound against hanging, not a timing assertion.
@@ -33,10 +36,6 @@ static SERIAL: Mutex<()> = Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn ns(t: f64) -> u64 {
-    (t * 1e9).round() as u64
 }
 
 fn assert_clean_exit(statuses: &[(String, ExitStatus)]) {
@@ -77,103 +76,6 @@ fn wait_for_health(
                 .collect::<Vec<_>>()
         );
         std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-fn imu_message(t: f64, gyro: [f64; 3], accel: [f64; 3]) -> ImuSample {
-    let mut m = ImuSample::default();
-    m.header.stamp_ns = ns(t);
-    m.gyro = gyro;
-    m.accel = accel;
-    m
-}
-
-fn kinematics_message(t: f64, feet: &[scenario::FootRecord]) -> LegKinematics {
-    let mut m = LegKinematics::default();
-    m.header.stamp_ns = ns(t);
-    for (dst, f) in m.feet.iter_mut().zip(feet) {
-        *dst = Foot {
-            id: f.id,
-            contact: f.contact as u8,
-            has_cov: f.cov.is_some() as u8,
-            _pad: [0; 5],
-            pos: f.pos,
-            cov: f.cov.unwrap_or([0.0; 3]),
-        };
-    }
-    m.count = feet.len().min(MAX_FEET) as u32;
-    m
-}
-
-/// The robot's side of the test: publishes sensor data in real time.
-struct Robot {
-    imu: Publisher<ImuSample>,
-    kinematics: Publisher<LegKinematics>,
-    detections: Publisher<LandmarkFrame>,
-}
-
-impl Robot {
-    fn new(rt: &Runtime) -> Self {
-        Self {
-            imu: rt.publisher(&topics::IMU).unwrap(),
-            kinematics: rt.publisher(&topics::KINEMATICS).unwrap(),
-            detections: rt.publisher(&topics::DETECTIONS).unwrap(),
-        }
-    }
-
-    /// Plays the records with `t` in `[from, to)` at their time after
-    /// `start` (host), kinematics before the IMU sample of the same instant;
-    /// calls `between` after every instant. Returns the IMU samples sent.
-    fn play(
-        &self,
-        records: &[Record],
-        from: f64,
-        to: f64,
-        start: Instant,
-        landmarks: bool,
-        mut between: impl FnMut(),
-    ) -> usize {
-        let mut imu = 0;
-        let slice: Vec<&Record> = records
-            .iter()
-            .filter(|r| r.t() >= from && r.t() < to)
-            .collect();
-        let mut i = 0;
-        while i < slice.len() {
-            let t = slice[i].t();
-            let mut j = i;
-            while j < slice.len() && slice[j].t() == t {
-                j += 1;
-            }
-            let due = start + Duration::from_secs_f64(t);
-            let now = Instant::now();
-            if due > now {
-                std::thread::sleep(due - now);
-            }
-            for r in &slice[i..j] {
-                if let Record::Kinematics { t, feet } = r {
-                    self.kinematics
-                        .publish(&kinematics_message(*t, feet))
-                        .unwrap();
-                }
-            }
-            for r in &slice[i..j] {
-                match r {
-                    Record::Imu { t, gyro, accel } => {
-                        self.imu.publish(&imu_message(*t, *gyro, *accel)).unwrap();
-                        imu += 1;
-                    }
-                    Record::Landmarks { t, observations } if landmarks => {
-                        let (frame, _) = intake::adapter::frame_from_observations(*t, observations);
-                        self.detections.publish(&frame).unwrap();
-                    }
-                    _ => {}
-                }
-            }
-            between();
-            i = j;
-        }
-        imu
     }
 }
 
@@ -268,7 +170,7 @@ fn the_five_processes_track_a_simulated_walk_as_well_as_the_offline_run() {
 
         let mut poses: Vec<FusedPose> = Vec::with_capacity(2 * imu_records);
         let start = Instant::now();
-        let sent = robot.play(&records, 0.0, f64::INFINITY, start, true, || {
+        let sent = robot.play(&records, 0.0, f64::INFINITY, start, true, |_| {
             pose_sub.drain(|p| poses.push(*p)).unwrap();
         });
         assert_eq!(sent, imu_records);
@@ -495,7 +397,7 @@ fn a_stopped_subscriber_blocks_no_publisher() {
         let start = Instant::now();
         let window = |from: f64, to: f64, what: &str| {
             let mut stamps = Vec::new();
-            let sent = robot.play(&records, from, to, start, false, || {
+            let sent = robot.play(&records, from, to, start, false, |_| {
                 pose_sub
                     .drain(|p| stamps.push(p.header.stamp_ns as f64 * 1e-9))
                     .unwrap();
@@ -661,7 +563,7 @@ fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
             }
         };
         let start = Instant::now();
-        robot.play(&records, 0.0, f64::INFINITY, start, true, || {
+        robot.play(&records, 0.0, f64::INFINITY, start, true, |_| {
             pose_sub.drain(|p| poses.push(*p)).unwrap();
             if let Some(until) = stopped_until
                 && Instant::now() >= until

@@ -45,7 +45,7 @@ fn samples_arrive_in_order_with_their_content_through_the_event_loop() {
                     imu.drain(|s| got.push(*s)).unwrap();
                 }
                 Wake::Tick { .. } => ticks += 1,
-                Wake::Input(_) => unreachable!("one input"),
+                Wake::Input(_) | Wake::Readable(_) => unreachable!("one input"),
             }
             // Bound against hanging (200 ticks = 20 s), not a timing check.
             if got.len() >= 200 || ticks > 200 {

@@ -12,6 +12,8 @@
 //! `claploc/kinematics` for the InEKF (each port opened at the first such
 //! datagram, so a robot that publishes into shared memory keeps both
 //! publisher slots of those services).
+//! Datagrams the kernel dropped for the socket (its receive buffer full:
+//! Linux `SO_RXQ_OVFL`) count as lost inputs in `Health::drops`.
 //! Rejections are counted in `Health` under the [`intake::reason`] codes and
 //! logged at most once per second per reason (through `tracing`, filtered
 //! by `CLAPLOC_LOG`). Exits 0 on SIGINT/SIGTERM,
@@ -19,7 +21,7 @@
 
 use clap::Parser;
 use claploc_runtime::service::{self, ServiceArgs, ServiceError, ThinnedLog};
-use claploc_runtime::{Message, Publisher, Runtime, Topic, Wake, monotonic_ns, topics};
+use claploc_runtime::{Message, Publisher, Readable, Runtime, Topic, Wake, monotonic_ns, topics};
 use intake::adapter::{Adapter, AdapterEvent};
 use intake::udp::{Datagram, UdpInput};
 use intake::{FrameValidator, Offer, RateLimiter, Reason, RejectLog};
@@ -51,9 +53,10 @@ pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> 
     service::main_from("claploc-intake", command_line, run)
 }
 
-/// Datagrams read from the UDP socket per tick at most (a flood beyond it
-/// waits in the socket buffer, where the kernel drops the excess).
-const UDP_PER_TICK: usize = 256;
+/// Datagrams read from the UDP socket per wake-up at most (the loop wakes
+/// again at once while more wait; a flood beyond the socket buffer is
+/// dropped by the kernel, and counted).
+const UDP_PER_WAKE: usize = 256;
 
 /// Everything the loop's callback changes.
 struct Intake {
@@ -65,6 +68,8 @@ struct Intake {
     out: LandmarkFrame,
     publish_errors: ThinnedLog,
     last_error_ns: u64,
+    /// The socket's kernel drops already counted in the health.
+    kernel_drops: u64,
 }
 
 impl Intake {
@@ -170,10 +175,6 @@ fn run(args: Args) -> Result<(), ServiceError> {
     if let Some(addr) = udp.as_ref().and_then(|u| u.local_addr()) {
         tracing::info!("{NAME}: UDP adapter on {addr}");
     }
-    let tick = match &udp {
-        Some(_) => tick.min(Duration::from_secs_f64(config.intake.udp_poll_ms * 1e-3)),
-        None => tick,
-    };
     let rt = Runtime::new(NAME, &config.runtime)?.with_period(tick);
     let detections = rt.subscriber(&topics::DETECTIONS)?;
     let landmarks = rt.publisher(&topics::LANDMARKS)?;
@@ -192,12 +193,18 @@ fn run(args: Args) -> Result<(), ServiceError> {
         out: LandmarkFrame::default(),
         publish_errors: ThinnedLog::new(NAME, "publish"),
         last_error_ns: 0,
+        kernel_drops: 0,
     };
 
-    // Shared-memory frames wake the loop; adapters and held frames are
-    // served on the tick (at the maximum rate, so a held frame waits at
-    // most one interval).
-    let exit = rt.run(&[&detections], Some(tick), |wake| {
+    // Shared-memory frames and datagrams on the socket wake the loop;
+    // adapters and held frames are served on the tick (at the maximum
+    // rate, so a held frame waits at most one interval).
+    let readable = udp
+        .as_ref()
+        .map(|u| Readable::new(u.socket()))
+        .transpose()?;
+    let readables: Vec<&Readable> = readable.iter().collect();
+    let exit = rt.run_with(&[&detections], &readables, Some(tick), |wake| {
         let now = monotonic_ns();
         if let Wake::Input(_) = wake {
             // the service's time: the host clock, or the frame's own
@@ -228,8 +235,8 @@ fn run(args: Args) -> Result<(), ServiceError> {
                 }
             }
         }
-        if let Some(u) = udp.as_mut() {
-            let polled = u.poll(UDP_PER_TICK, |d| match d {
+        if let (Wake::Readable(_), Some(u)) = (wake, udp.as_mut()) {
+            let polled = u.poll(UDP_PER_WAKE, |d| match d {
                 Datagram::Frame(mut d) => {
                     for (reason, n) in Reason::ALL.into_iter().zip(d.dropped) {
                         if n > 0 {
@@ -268,6 +275,21 @@ fn run(args: Args) -> Result<(), ServiceError> {
             });
             if let Err(e) = polled {
                 state.log_error(now, &e);
+            }
+            // datagrams the kernel dropped (the receive buffer was full):
+            // lost inputs, in the health's drops
+            if let Some(total) = u.kernel_drops()
+                && total > state.kernel_drops
+            {
+                rt.health().lost(total - state.kernel_drops);
+                state.log_error(
+                    now,
+                    &format!(
+                        "udp: the kernel dropped {} datagrams so far (receive buffer full)",
+                        total
+                    ),
+                );
+                state.kernel_drops = total;
             }
         }
         if let Some(frame) = state.limiter.take_due(rt.now_ns()) {

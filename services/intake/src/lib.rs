@@ -18,8 +18,8 @@
 //!   loop over a channel: a scenario file or JSON Lines on stdin, both read
 //!   with the strict scenario reader and played at their records' pace;
 //! * [`udp`]: datagrams (JSON or a compact binary form) from allow-listed
-//!   senders, read by the main loop from a non-blocking socket on its tick
-//!   (`intake.udp_poll_ms`); detections given as 3-D camera points are
+//!   senders, read by the main loop from a non-blocking socket as soon as
+//!   one arrives (the loop's WaitSet waits on the socket); detections given as 3-D camera points are
 //!   projected with the `[intake.camera]` mount.
 //!
 //! The validator and the limiter are pure: the host time is an argument, no

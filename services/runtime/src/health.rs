@@ -17,6 +17,8 @@ pub struct HealthCounters {
     worst_cycle_ns: Cell<u64>,
     recent_worst_cycle_ns: Cell<u64>,
     rejected: Cell<[u64; MAX_REJECT_REASONS]>,
+    /// Inputs lost outside the ports (datagrams the kernel dropped).
+    lost: Cell<u64>,
 }
 
 impl HealthCounters {
@@ -30,7 +32,15 @@ impl HealthCounters {
             worst_cycle_ns: Cell::new(0),
             recent_worst_cycle_ns: Cell::new(0),
             rejected: Cell::new([0; MAX_REJECT_REASONS]),
+            lost: Cell::new(0),
         }
+    }
+
+    /// Counts `n` inputs lost before the service could read them, outside
+    /// its ports (a socket's datagrams the kernel dropped); reported in
+    /// `Health::drops` with the ports' own.
+    pub fn lost(&self, n: u64) {
+        self.lost.set(self.lost.get() + n);
     }
 
     /// The nominal period, ns.
@@ -110,7 +120,7 @@ impl HealthCounters {
         h.worst_cycle_ns = self.worst_cycle_ns.get();
         h.recent_worst_cycle_ns = self.recent_worst_cycle_ns.replace(0);
         h.period_ns = self.period_ns.get();
-        h.drops = drops;
+        h.drops = drops + self.lost.get();
         h.rejected = self.rejected.get();
         h.rss_bytes = rss_bytes;
         h

@@ -82,7 +82,10 @@
 //!
 //! A periodic service passes `Some(period)` as `tick` and gets
 //! [`Wake::Tick`] on an absolute grid; ticks it was too late for are counted
-//! as deadline misses.
+//! as deadline misses. A service that also reads a socket passes it to
+//! [`Runtime::run_with`] as a [`Readable`] and gets [`Wake::Readable`] as
+//! soon as a datagram arrives (the WaitSet waits on the descriptor; no
+//! polling).
 #![warn(missing_docs)]
 
 pub mod admin;
@@ -103,7 +106,7 @@ pub use backoff::Backoff;
 pub use clock::monotonic_ns;
 pub use error::RuntimeError;
 pub use port::{Input, Publisher, Subscriber, open_event, open_service};
-pub use runtime::{Exit, Runtime, Wake};
+pub use runtime::{Exit, Readable, Runtime, Wake};
 pub use shared_types::stamp::{StampGate, StampVerdict};
 pub use timer::Timer;
 pub use topics::{Message, Qos, Topic};

@@ -159,6 +159,7 @@ impl RawProbe {
                 let _ = self.ping.publish(&ProbeSample::default());
                 ControlFlow::Continue(())
             }
+            Wake::Readable(_) => ControlFlow::Continue(()),
             Wake::Input(_) => {
                 let n = self.pong.drain(|_| {}).unwrap_or(0);
                 if n > 0 {
@@ -216,6 +217,7 @@ impl RawProbe {
                         }
                     }
                 }
+                Wake::Readable(_) => {}
                 Wake::Input(_) => {
                     let _ = self.pong.drain(|p| {
                         let now = monotonic_ns();

@@ -30,7 +30,48 @@ pub enum Wake {
         /// Ticks missed since the previous one.
         missed: u64,
     },
+    /// `readables[i]` of [`Runtime::run_with`] is readable (a datagram
+    /// waits on the socket): read it until it would block. The loop wakes
+    /// again while it stays readable.
+    Readable(usize),
 }
+
+/// A file descriptor the event loop waits on beside its inputs (a UDP
+/// socket): the WaitSet wakes when it is readable. It holds a duplicate of
+/// the descriptor (the same socket; closed when this is dropped), so the
+/// owner stays free to read it.
+#[derive(Debug)]
+pub struct Readable {
+    fd: FileDescriptor,
+}
+
+impl Readable {
+    /// A duplicate of `owner`'s descriptor.
+    pub fn new(owner: &impl std::os::fd::AsFd) -> Result<Self, RuntimeError> {
+        use std::os::fd::IntoRawFd;
+        let dup = owner
+            .as_fd()
+            .try_clone_to_owned()
+            .map_err(|e| RuntimeError::Os {
+                call: "dup",
+                reason: e.to_string(),
+            })?;
+        let raw = dup.into_raw_fd();
+        let fd = FileDescriptor::new(raw).ok_or(RuntimeError::Os {
+            call: "dup",
+            reason: format!("descriptor {raw} is not valid"),
+        })?;
+        Ok(Self { fd })
+    }
+}
+
+impl FileDescriptorBased for Readable {
+    fn file_descriptor(&self) -> &FileDescriptor {
+        &self.fd
+    }
+}
+
+impl SynchronousMultiplexing for Readable {}
 
 /// Why [`Runtime::run`] returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -235,6 +276,22 @@ impl Runtime {
         &self,
         inputs: &[&dyn Input],
         tick: Option<Duration>,
+        step: F,
+    ) -> Result<Exit, RuntimeError>
+    where
+        F: FnMut(Wake) -> ControlFlow<()>,
+    {
+        self.run_with(inputs, &[], tick, step)
+    }
+
+    /// [`Runtime::run`], also woken ([`Wake::Readable`]) when one of
+    /// `readables` is readable: a socket is served as soon as a datagram
+    /// arrives, without a polling tick.
+    pub fn run_with<F>(
+        &self,
+        inputs: &[&dyn Input],
+        readables: &[&Readable],
+        tick: Option<Duration>,
         mut step: F,
     ) -> Result<Exit, RuntimeError>
     where
@@ -275,6 +332,14 @@ impl Runtime {
                 waitset
                     .attach_notification(input.listener())
                     .map_err(|e| ws_err(&format!("attach input {i}"), format!("{e:?}")))?,
+            );
+        }
+        let mut readable_guards = Vec::with_capacity(readables.len());
+        for (i, r) in readables.iter().enumerate() {
+            readable_guards.push(
+                waitset
+                    .attach_notification(*r)
+                    .map_err(|e| ws_err(&format!("attach descriptor {i}"), format!("{e:?}")))?,
             );
         }
         let extra: Vec<Rc<Listener<ipc::Service>>> = match &self.lockstep {
@@ -353,6 +418,15 @@ impl Runtime {
                     if id.has_event_from(g) {
                         inputs[i].clear_notifications();
                         if cycle(Wake::Input(i)) {
+                            stopped = true;
+                            return CallbackProgression::Stop;
+                        }
+                        return CallbackProgression::Continue;
+                    }
+                }
+                for (i, g) in readable_guards.iter().enumerate() {
+                    if id.has_event_from(g) {
+                        if cycle(Wake::Readable(i)) {
                             stopped = true;
                             return CallbackProgression::Stop;
                         }

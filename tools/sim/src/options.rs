@@ -64,6 +64,14 @@ pub struct SimOptions {
     pub kidnap_at: Option<f64>,
     /// Kidnap: where it is put down. Default [`KidnapTarget::OtherHalf`].
     pub kidnap_target: KidnapTarget,
+    /// Write the `reset` records the simulated situation implies, at the
+    /// first tick at or after it: the kidnap's put-down pose as a referee
+    /// placement (`SET_POSE`), and the game's resets
+    /// ([`TrajectoryKind::Game`]: `OWN_HALF` in INITIAL, `SET_POSE` to the
+    /// kickoff pose in SET, `SET_POSE` to both sideline poses when the
+    /// penalty ends, `OWN_HALF` after half time). Default false (an
+    /// unannounced kidnap).
+    pub resets: bool,
     /// Time of a fall, s (`None`: no fall). The robot stumbles to a stop, falls
     /// forward (tilt 80 degrees), lies `lie_duration` seeing nothing, gets up,
     /// and turns back onto its route. Default `None`.
@@ -229,6 +237,7 @@ impl Default for SimOptions {
             step_height: 0.05,
             kidnap_at: None,
             kidnap_target: KidnapTarget::OtherHalf,
+            resets: false,
             fall_at: None,
             fall_heading_change: 0.0,
             lie_duration: 2.0,

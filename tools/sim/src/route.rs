@@ -21,6 +21,8 @@ pub(crate) enum Leg {
 pub(crate) fn route(kind: TrajectoryKind, d: &FieldDimensions, laps: u32) -> Vec<Leg> {
     match kind {
         TrajectoryKind::Spin => spin(d, laps),
+        // scripted in the timeline
+        TrajectoryKind::Game => Vec::new(),
         _ => split_sharp(&repeat(&lap_points(kind, d), laps)),
     }
 }
@@ -82,7 +84,7 @@ fn lap_points(kind: TrajectoryKind, d: &FieldDimensions) -> Vec<[f64; 2]> {
                 [0.0, -ys],
             ]
         }
-        TrajectoryKind::Spin => Vec::new(),
+        TrajectoryKind::Spin | TrajectoryKind::Game => Vec::new(),
     }
 }
 

@@ -100,6 +100,8 @@ pub struct Simulator {
     camera: Camera,
     /// Next tick to emit.
     tick: u64,
+    /// The next of the timeline's resets to emit.
+    next_reset: usize,
     last_tick: u64,
     dt: f64,
     /// State at `tick`.
@@ -210,6 +212,7 @@ impl Simulator {
             gait,
             camera,
             tick: 0,
+            next_reset: 0,
             last_tick,
             dt,
             state,
@@ -335,6 +338,18 @@ impl Simulator {
     fn step(&mut self, out: &mut impl FnMut(&Record)) {
         let k = self.tick;
         let t = self.tick_time(k);
+        // resets at the first tick at or after their time (a jump's shows
+        // from the same tick on)
+        while let Some((at, request)) = self.timeline.resets().get(self.next_reset) {
+            if *at > t {
+                break;
+            }
+            out(&Record::Reset {
+                t,
+                request: *request,
+            });
+            self.next_reset += 1;
+        }
         // frames that arrived since the last tick (before this tick's imu)
         self.emit_arrived(t, false, out);
         let t_next = self.tick_time(k + 1);

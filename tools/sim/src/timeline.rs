@@ -7,8 +7,9 @@ use crate::path::Path;
 use crate::route::{Leg, kidnap_route, route};
 use crate::so3::{self, Mat3, Vec3};
 use claploc_geometry::{Pose, wrap_angle};
-use rt_config::FieldDimensions;
-use std::f64::consts::{PI, TAU};
+use rt_config::{FieldDimensions, GameControllerConfig};
+use shared_types::{Pose2d, ResetRequest, reset_kind};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Tilt of a fallen robot, rad (beyond 60 degrees: a fall detector sees it).
 pub(crate) const FALL_TILT: f64 = 80.0 * PI / 180.0;
@@ -18,6 +19,12 @@ pub(crate) const FALL_TIME: f64 = 1.0;
 const GET_UP_TIME: f64 = 2.5;
 /// Standing still before the route starts and around a kidnap, s.
 const STAND_TIME: f64 = 1.0;
+/// The game: INITIAL at the sideline, s.
+const GAME_INITIAL_TIME: f64 = 3.0;
+/// The game: SET at the kickoff pose, s.
+const GAME_SET_TIME: f64 = 2.0;
+/// The game: penalized at the sideline, s.
+const GAME_PENALTY_TIME: f64 = 3.0;
 
 /// The planned state of the body at one time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,6 +86,16 @@ struct Builder<'a> {
     phases: Vec<Phase>,
     paths: Vec<Path>,
     pose: Pose,
+    /// The resets the situation implies, at their planned time.
+    resets: Vec<(f64, ResetRequest)>,
+}
+
+fn pose2d(p: Pose) -> Pose2d {
+    Pose2d {
+        x: p.x,
+        y: p.y,
+        theta: p.theta,
+    }
 }
 
 impl<'a> Builder<'a> {
@@ -93,6 +110,89 @@ impl<'a> Builder<'a> {
 
     fn push(&mut self, duration: f64, kind: PhaseKind) {
         self.phases.push(Phase { duration, kind });
+    }
+
+    /// A reset now, when the options ask for the implied resets.
+    fn announce(&mut self, request: ResetRequest) {
+        if self.opts.resets {
+            let t = self.time();
+            self.resets.push((t, request));
+        }
+    }
+
+    /// Picked up and put down at `pose` without feeling it.
+    fn put_down(&mut self, pose: Pose) {
+        self.jump(pose.compose(&self.pose.inverse()));
+        self.pose = pose;
+    }
+
+    /// The scripted match of [`TrajectoryKind::Game`], from its start at
+    /// the own sideline (the builder's pose).
+    fn game(&mut self, d: &FieldDimensions) {
+        let (hl, hw) = (d.length / 2.0, d.width / 2.0);
+        let gc = GameControllerConfig::default();
+        let kickoff = Pose {
+            x: -0.25 * hl,
+            y: 0.0,
+            theta: 0.0,
+        };
+        let start = self.pose;
+        // INITIAL: at the sideline
+        self.announce(ResetRequest::of_kind(reset_kind::OWN_HALF));
+        self.stand(GAME_INITIAL_TIME);
+        // READY: to the kickoff pose
+        self.walk(&[[start.x, start.y], [start.x, -0.4 * hw], [kickoff.x, 0.0]]);
+        self.turn(wrap_angle(kickoff.theta - self.pose.theta));
+        // SET
+        self.announce(ResetRequest::set_pose(pose2d(kickoff), gc.kickoff_spread));
+        self.stand(GAME_SET_TIME);
+        // PLAYING: into the opponent half and back
+        self.walk(&[
+            [kickoff.x, 0.0],
+            [0.2 * hl, 0.3 * hw],
+            [0.2 * hl, -0.3 * hw],
+            [-0.4 * hl, -0.3 * hw],
+        ]);
+        self.stand(STAND_TIME);
+        // a penalty: on the nearer sideline beside the own penalty mark,
+        // facing into the field, until it ends
+        let x = -(hl - d.penalty_mark_distance);
+        let side = if self.pose.y >= 0.0 { 1.0 } else { -1.0 };
+        self.put_down(Pose {
+            x,
+            y: side * hw,
+            theta: -side * FRAC_PI_2,
+        });
+        self.stand(GAME_PENALTY_TIME);
+        let sidelines = [
+            Pose2d {
+                x,
+                y: hw,
+                theta: -FRAC_PI_2,
+            },
+            Pose2d {
+                x,
+                y: -hw,
+                theta: FRAC_PI_2,
+            },
+        ];
+        self.announce(ResetRequest::candidates(
+            &sidelines,
+            gc.penalty_return_spread,
+        ));
+        self.walk(&[[x, side * hw], [x, side * 0.3 * hw], [-0.3 * hl, 0.0]]);
+        self.stand(STAND_TIME);
+        // half time: the teams change ends; the own half is x < 0 in
+        // either half, the robot starts from its other sideline
+        self.put_down(Pose {
+            x: start.x,
+            y: -start.y,
+            theta: -start.theta,
+        });
+        self.announce(ResetRequest::of_kind(reset_kind::OWN_HALF));
+        self.stand(GAME_INITIAL_TIME);
+        self.walk(&[[start.x, -start.y], [start.x, 0.4 * hw], [kickoff.x, 0.0]]);
+        self.turn(wrap_angle(kickoff.theta - self.pose.theta));
     }
 
     fn stand(&mut self, duration: f64) {
@@ -161,6 +261,7 @@ impl<'a> Builder<'a> {
                 phases: Vec::new(),
                 paths: Vec::new(),
                 pose: self.pose,
+                resets: Vec::new(),
             };
             b.legs(&make(1));
             b.time().max(1.0)
@@ -202,6 +303,7 @@ impl<'a> Builder<'a> {
                     phases: Vec::new(),
                     paths: std::mem::take(&mut self.paths),
                     pose: after,
+                    resets: Vec::new(),
                 };
                 rest.walk_part(path, s0 + s, len - s);
                 self.paths = rest.paths;
@@ -328,6 +430,8 @@ pub(crate) struct Timeline {
     paths: Vec<Path>,
     /// (time, world transform): applied between the last tick before and the first at or after.
     jumps: Vec<(f64, Pose)>,
+    /// The resets the situation implies, in time order.
+    resets: Vec<(f64, ResetRequest)>,
     route_end: f64,
     body_height: f64,
     bob: f64,
@@ -341,17 +445,27 @@ impl Timeline {
     /// Plans the motion for the options.
     pub fn build(opts: &SimOptions, d: &FieldDimensions) -> Result<Timeline, SimError> {
         let kind = opts.trajectory;
-        let first = route(kind, d, 1);
-        let start =
-            first_pose(&first).ok_or_else(|| SimError::new("trajectory", "route has no walk"))?;
+        let start = match kind {
+            // at the own half's sideline, facing into the field
+            TrajectoryKind::Game => Pose {
+                x: -0.25 * d.length,
+                y: -d.width / 2.0,
+                theta: FRAC_PI_2,
+            },
+            _ => first_pose(&route(kind, d, 1))
+                .ok_or_else(|| SimError::new("trajectory", "route has no walk"))?,
+        };
         let mut b = Builder {
             opts,
             phases: Vec::new(),
             paths: Vec::new(),
             pose: start,
+            resets: Vec::new(),
         };
-        b.stand(STAND_TIME);
-        if kind == TrajectoryKind::Kidnap {
+        if kind == TrajectoryKind::Game {
+            b.game(d);
+        } else if kind == TrajectoryKind::Kidnap {
+            b.stand(STAND_TIME);
             match kidnap_time(opts) {
                 Some(t) => {
                     // picked up at rest at exactly t: the walk is cut early
@@ -372,23 +486,31 @@ impl Timeline {
             let post = |laps| kidnap_route(opts.kidnap_target, d, laps);
             let put_down = first_pose(&post(1))
                 .ok_or_else(|| SimError::new("trajectory", "kidnap route has no walk"))?;
-            b.jump(put_down.compose(&b.pose.inverse()));
-            b.pose = put_down;
+            b.put_down(put_down);
+            // the referee's placement, when announced
+            b.announce(ResetRequest::set_pose(pose2d(put_down), [0.0; 3]));
             b.stand(STAND_TIME);
             match opts.duration {
                 Some(t) => b.legs_until(&post, t),
                 None => b.legs(&post(opts.laps)),
             }
         } else {
+            b.stand(STAND_TIME);
             match opts.duration {
                 Some(t) => b.legs_until(&|laps| route(kind, d, laps), t),
                 None => b.legs(&route(kind, d, opts.laps)),
             }
         }
         if let Some(t) = opts.fall_at {
+            let before = b.time();
             let tail = b.cut_at(t);
             b.fall(opts.fall_heading_change);
             b.phases.extend(tail);
+            // what was planned after the fall comes that much later
+            let delay = b.time() - before;
+            for r in b.resets.iter_mut().filter(|r| r.0 > t) {
+                r.0 += delay;
+            }
         }
         let route_end = b.time();
         b.stand(f64::INFINITY);
@@ -411,6 +533,7 @@ impl Timeline {
             phases,
             paths: b.paths,
             jumps,
+            resets: b.resets,
             route_end,
             body_height: opts.body_height,
             bob: opts.bob_amplitude,
@@ -419,6 +542,12 @@ impl Timeline {
             step_period: opts.step_period,
             ramp: opts.accel_time,
         })
+    }
+
+    /// The resets the situation implies (planned time, request), in time
+    /// order.
+    pub fn resets(&self) -> &[(f64, ResetRequest)] {
+        &self.resets
     }
 
     /// When the route ends (the robot stands still afterwards), s.

@@ -1,8 +1,8 @@
 //! `claploc gamecontroller`: the GameController listener, its own process
 //! beside the five services.
 //!
-//! It binds `[gamecontroller] bind` (UDP, non-blocking, read every 10 ms on
-//! the runtime's timer), drops datagrams from senders outside
+//! It binds `[gamecontroller] bind` (UDP, non-blocking, read as soon as a
+//! packet arrives: the runtime's WaitSet waits on the socket), drops datagrams from senders outside
 //! `gamecontroller.allow`, hands the others to
 //! [`gamecontroller::GameTracker`] and publishes the resets it asks for on
 //! `claploc/reset`, each logged with its cause. Its `Health` (service
@@ -20,17 +20,13 @@
 //! senders (loopback by default) while the listener's is the field network.
 
 use crate::error::CliError;
-use claploc_runtime::{Runtime, topics};
+use claploc_runtime::{Readable, Runtime, Wake, topics};
 use gamecontroller::{DropReason, GameTracker};
 use rt_config::Config;
 use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::time::Duration;
-
-/// How often the socket is read.
-const POLL: Duration = Duration::from_millis(10);
 /// Largest datagram read (longer ones are cut and dropped as too long).
 const MAX_DATAGRAM: usize = 2048;
 
@@ -107,8 +103,12 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let mut buf = vec![0u8; MAX_DATAGRAM + 1];
     let mut logged = [false; DropReason::ALL.len()];
     let mut failure = None;
+    let readable = Readable::new(&socket).map_err(|e| CliError::failed(e.to_string()))?;
     let exit = rt
-        .run(&[], Some(POLL), |_| {
+        .run_with(&[], &[&readable], None, |wake| {
+            if !matches!(wake, Wake::Readable(_)) {
+                return ControlFlow::Continue(());
+            }
             loop {
                 let (len, from) = match socket.recv_from(&mut buf) {
                     Ok(r) => r,

@@ -79,6 +79,12 @@ pub struct Args {
     /// Kidnap: where the robot is put down.
     #[arg(long, value_enum, default_value = "other-half")]
     kidnap_to: KidnapArg,
+    /// Write the reset records the situation implies: the kidnap's put-down
+    /// pose as a referee placement (SET_POSE), the game's GameController
+    /// resets (own half in INITIAL, the kickoff pose in SET, both sidelines
+    /// when the penalty ends, own half after half time).
+    #[arg(long)]
+    resets: bool,
     /// Make the robot fall at this time, s: it stops, falls forward, lies
     /// seeing nothing, gets up and turns back onto its route.
     #[arg(long)]

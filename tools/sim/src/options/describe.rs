@@ -31,6 +31,9 @@ impl SimOptions {
             };
             s.push_str(&format!(", kidnap {at} to the {to}"));
         }
+        if self.resets {
+            s.push_str(", with the reset records it implies");
+        }
         if let Some(t) = self.fall_at {
             s.push_str(&format!(
                 ", fall at {t} s with heading change {} rad",

@@ -25,11 +25,20 @@ pub enum TrajectoryKind {
     /// jumps; odometry, IMU and kinematics do not see it) and walks a
     /// rectangle there.
     Kidnap,
+    /// A scripted match, as the GameController runs it: the robot stands
+    /// at its own half's sideline (INITIAL), walks to its kickoff pose
+    /// (READY), stands (SET), walks through both halves (PLAYING), is
+    /// penalized (picked up and put on the sideline beside the own penalty
+    /// mark, on the nearer side), walks back in when the penalty ends, and
+    /// after half time starts again from the other sideline of its own
+    /// half and walks to the kickoff pose. With `resets` the scenario
+    /// carries the resets the GameController listener sends for it.
+    Game,
 }
 
 impl TrajectoryKind {
     /// Every kind with its command-line name.
-    pub const ALL: [(TrajectoryKind, &'static str); 7] = [
+    pub const ALL: [(TrajectoryKind, &'static str); 8] = [
         (TrajectoryKind::Box, "box"),
         (TrajectoryKind::C, "c"),
         (TrajectoryKind::X, "x"),
@@ -37,6 +46,7 @@ impl TrajectoryKind {
         (TrajectoryKind::Tour, "tour"),
         (TrajectoryKind::Spin, "spin"),
         (TrajectoryKind::Kidnap, "kidnap"),
+        (TrajectoryKind::Game, "game"),
     ];
 
     /// The command-line name.

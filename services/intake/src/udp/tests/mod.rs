@@ -350,6 +350,62 @@ fn a_real_socket_admits_decodes_and_rejects() {
     );
 }
 
+/// A receive buffer too small for a burst: what the kernel dropped is
+/// counted, and with what was read it is everything sent.
+#[cfg(target_os = "linux")]
+#[test]
+fn datagrams_the_kernel_drops_for_a_full_buffer_are_counted() {
+    use std::os::fd::AsRawFd;
+    let c = IntakeConfig {
+        udp_bind: Some("127.0.0.1:0".into()),
+        udp_max_datagram: 64,
+        ..IntakeConfig::default()
+    };
+    let mut input = UdpInput::bind(&c).unwrap().unwrap();
+    assert_eq!(input.kernel_drops(), Some(0));
+    let small: libc::c_int = 2048; // the kernel's minimum (it doubles it)
+    // SAFETY: setsockopt on the test's own socket with a c_int value.
+    let rc = unsafe {
+        libc::setsockopt(
+            input.socket().as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_RCVBUF,
+            (&small as *const libc::c_int).cast(),
+            core::mem::size_of::<libc::c_int>() as libc::socklen_t,
+        )
+    };
+    assert_eq!(rc, 0);
+    let to = input.local_addr().unwrap();
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let sent = 200u64;
+    for _ in 0..sent {
+        // longer than udp_max_datagram: rejected with its sender
+        tx.send_to(&[b'x'; 100], to).unwrap();
+    }
+    let mut read = 0u64;
+    let mut senders = Vec::new();
+    // loopback delivers (or drops) in send_to: everything is there now
+    while input
+        .poll(16, |d| {
+            read += 1;
+            if let Datagram::Rejected { from, .. } = d {
+                senders.push(from);
+            }
+        })
+        .unwrap()
+        > 0
+    {}
+    // a drop is reported with the next datagram queued after it
+    assert_eq!(input.kernel_drops(), Some(0));
+    tx.send_to(&[b'x'; 100], to).unwrap();
+    assert_eq!(input.poll(16, |_| read += 1).unwrap(), 1);
+    let dropped = input.kernel_drops().unwrap();
+    assert!(read > 1 && dropped > 0, "read {read}, dropped {dropped}");
+    assert_eq!(read + dropped, sent + 1, "read {read}, dropped {dropped}");
+    assert_eq!(senders.len() as u64 + 1, read);
+    assert!(senders.iter().all(|f| *f == tx.local_addr().unwrap()));
+}
+
 #[test]
 fn a_bad_bind_address_is_a_clear_error() {
     let mut c = IntakeConfig::default();

@@ -17,6 +17,7 @@ impl Args {
             TrajectoryArg::Tour => TrajectoryKind::Tour,
             TrajectoryArg::Spin => TrajectoryKind::Spin,
             TrajectoryArg::Kidnap => TrajectoryKind::Kidnap,
+            TrajectoryArg::Game => TrajectoryKind::Game,
         };
         let opts = SimOptions {
             seed: self.seed,
@@ -32,6 +33,7 @@ impl Args {
                 KidnapArg::SameHalf => KidnapTarget::SameHalf,
                 KidnapArg::OtherHalf => KidnapTarget::OtherHalf,
             },
+            resets: self.resets,
             fall_at: self.fall_at,
             fall_heading_change: self.fall_heading_change,
             lie_duration: self.lie_duration,

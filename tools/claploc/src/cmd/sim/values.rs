@@ -20,6 +20,11 @@ pub enum TrajectoryArg {
     /// Box laps, then picked up at --kidnap-at (default: half the duration, or
     /// after the laps) and put down elsewhere (--kidnap-to).
     Kidnap,
+    /// A scripted match from the own sideline: INITIAL, READY to the kickoff
+    /// pose, SET, PLAYING through both halves, a penalty and its return,
+    /// half time and the second half's start (--resets: the GameController's
+    /// resets as records).
+    Game,
 }
 
 /// Landmark noise models.

@@ -5,10 +5,11 @@
 //! its inputs in the same order as the nodes of the offline run
 //! (`claploc localize`), whatever the scheduling of the processes.
 //!
-//! The inputs go out in stamp order, and at one stamp kinematics first,
-//! then the IMU sample, then the landmark frame: the order of the offline
-//! run, where a kinematics record corrects the state at the IMU sample of
-//! its time and a frame at a sample's time comes after that sample. With
+//! The inputs go out in stamp order, and at one stamp a reset first, then
+//! kinematics, then the IMU sample, then the landmark frame: the order of
+//! the offline run, where a reset comes before the records of its time, a
+//! kinematics record corrects the state at the IMU sample of its time and
+//! a frame at a sample's time comes after that sample. With
 //! `--fused FILE`, the newest fused pose after each IMU sample (and every
 //! frame at its stamp) is written in `claploc localize --fused`'s format.
 

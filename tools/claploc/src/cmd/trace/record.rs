@@ -158,7 +158,7 @@ pub(super) fn record(a: RecordArgs) -> Result<(), CliError> {
             Wake::Input(i) => taps[i]
                 .drain(i as u16, &mut w)
                 .map(|n| counts[i] += n as u64),
-            Wake::Tick { .. } => Ok(()),
+            Wake::Tick { .. } | Wake::Readable(_) => Ok(()),
         };
         if let Err(e) = res {
             failure = Some(e);

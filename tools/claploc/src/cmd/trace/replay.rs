@@ -12,11 +12,13 @@ use shared_types::{
 };
 use std::time::{Duration, Instant};
 
-/// One replayed sensor service.
+/// One replayed service: a sensor's, or the resets (published on
+/// [`Replayer::resets`]).
 enum Out {
     Imu(Publisher<ImuSample>),
     Kinematics(Publisher<LegKinematics>),
     Detections(Publisher<LandmarkFrame>),
+    Reset,
 }
 
 fn check_layout<T: Payload>(entry: &ServiceEntry) -> Result<(), String> {
@@ -132,7 +134,8 @@ pub(super) fn replay(a: ReplayArgs) -> Result<(), CliError> {
 /// inside the readers' 64-sample buffers.
 pub(crate) const MAX_LATE: Duration = Duration::from_millis(20);
 
-/// Plays a trace's sensor records (imu, kinematics, detections) into the
+/// Plays a trace's sensor records (imu, kinematics, detections) and its
+/// resets (referee placements, penalty returns, falls reported) into the
 /// live services, loop after loop. Each loop can begin with a `SET_POSE`
 /// reset to the trace's start pose (its first localized fused pose, else
 /// its first truth): the services then begin every loop from the same
@@ -143,11 +146,12 @@ pub(crate) struct Replayer {
     trace: Trace,
     outs: Vec<Option<Out>>,
     plan: Vec<usize>,
-    /// Where the trace starts (what it came from, the pose, its stamp), and
-    /// the publisher of the loop-start resets.
-    placement: Option<(&'static str, Pose2d, u64, Publisher<ResetRequest>)>,
+    /// Where the trace starts (what it came from, the pose, its stamp).
+    placement: Option<(&'static str, Pose2d, u64)>,
+    /// The publisher of the loop-start placements and the trace's resets.
+    resets: Option<Publisher<ResetRequest>>,
     /// Fusion's pose stream, watched for its publisher: fusion opens its
-    /// reset subscriber before it, so a placement sent after it is read.
+    /// reset subscriber before it, so a reset sent after it is read.
     fusion_up: Option<Subscriber<FusedPose>>,
     /// `stamp_ns` shift per loop.
     pub stamp_period_ns: u64,
@@ -189,37 +193,47 @@ impl Replayer {
                         rt.publisher(&topics::DETECTIONS).map_err(e)?,
                     ))
                 }
+                names::RESET => {
+                    check_layout::<ResetRequest>(s)?;
+                    Some(Out::Reset)
+                }
                 _ => None,
             });
         }
         let mut plan: Vec<usize> = (0..trace.records.len())
             .filter(|&i| outs[trace.records[i].service as usize].is_some())
             .collect();
-        if plan.is_empty() {
+        plan.sort_by_key(|&i| trace.records[i].timestamp_ns);
+        // the time base is the sensors' (a reset may carry no stamp)
+        let sensors: Vec<usize> = plan
+            .iter()
+            .copied()
+            .filter(|&i| !matches!(outs[trace.records[i].service as usize], Some(Out::Reset)))
+            .collect();
+        if sensors.is_empty() {
             return Err(format!(
                 "{name}: no imu, kinematics or detections records to replay"
             ));
         }
-        plan.sort_by_key(|&i| trace.records[i].timestamp_ns);
-        let stamps: Vec<u64> = plan
+        let stamps: Vec<u64> = sensors
             .iter()
             .filter_map(|&i| {
                 let r = &trace.records[i];
                 stamp_of(&trace.services[r.service as usize], &r.payload)
             })
             .collect();
-        let times: Vec<u64> = plan
+        let times: Vec<u64> = sensors
             .iter()
             .map(|&i| trace.records[i].timestamp_ns)
             .collect();
         let first_stamp = stamps.iter().min().copied().unwrap_or(0);
-        let placement = match start_pose(&trace, first_stamp) {
-            Some((from, pose, stamp)) if set_pose => {
-                Some((from, pose, stamp, rt.publisher(&topics::RESET).map_err(e)?))
-            }
-            _ => None,
+        let placement = start_pose(&trace, first_stamp).filter(|_| set_pose);
+        let any_reset = outs.iter().any(|o| matches!(o, Some(Out::Reset)));
+        let resets = match placement.is_some() || any_reset {
+            true => Some(rt.publisher(&topics::RESET).map_err(e)?),
+            false => None,
         };
-        let fusion_up = match &placement {
+        let fusion_up = match &resets {
             Some(_) => Some(rt.subscriber(&topics::POSE).map_err(e)?),
             None => None,
         };
@@ -233,6 +247,7 @@ impl Replayer {
             outs,
             plan,
             placement,
+            resets,
         })
     }
 
@@ -244,12 +259,13 @@ impl Replayer {
 
     /// The pose each loop starts with (`SET_POSE`), and what it came from.
     pub(crate) fn start_pose(&self) -> Option<(&'static str, Pose2d)> {
-        self.placement.as_ref().map(|(from, p, _, _)| (*from, *p))
+        self.placement.as_ref().map(|(from, p, _)| (*from, *p))
     }
 
     /// Subscribers of the replayed services (imu, detections), for waiting
     /// until the services read them.
-    /// (A loop-start placement also needs fusion up to read it.)
+    /// (A reset, the loop-start placement's or the trace's, also needs
+    /// fusion up to read it.)
     pub(crate) fn readers(&self) -> usize {
         let placement = self
             .fusion_up
@@ -260,7 +276,7 @@ impl Replayer {
             .flatten()
             .map(|o| match o {
                 Out::Imu(p) => p.subscriber_count().min(1),
-                Out::Kinematics(_) => 1,
+                Out::Kinematics(_) | Out::Reset => 1,
                 Out::Detections(p) => p.subscriber_count().min(1),
             })
             .min()
@@ -271,7 +287,7 @@ impl Replayer {
     /// Sends loop `k`'s start placement (`SET_POSE`) when there is one;
     /// the reset topic's index in [`names::COUNTED`] when it was sent.
     pub(crate) fn place(&self, k: u64) -> Result<Option<usize>, String> {
-        let Some((_, pose, stamp, publisher)) = &self.placement else {
+        let (Some((_, pose, stamp)), Some(publisher)) = (&self.placement, &self.resets) else {
             return Ok(None);
         };
         let mut r = ResetRequest::set_pose(*pose, [0.0; 3]);
@@ -286,8 +302,8 @@ impl Replayer {
     }
 
     /// The records in the order of a lockstep replay: by stamp, and at one
-    /// stamp kinematics, then IMU, then landmark frames (the offline run's
-    /// order); `(stamp, kind, record index)`.
+    /// stamp resets, then kinematics, then IMU, then landmark frames (the
+    /// offline run's order); `(stamp, kind, record index)`.
     pub(crate) fn lockstep_plan(&self) -> Vec<(u64, u8, usize)> {
         let mut plan: Vec<(u64, u8, usize)> = self
             .plan
@@ -296,9 +312,10 @@ impl Replayer {
                 let r = &self.trace.records[i];
                 let entry = &self.trace.services[r.service as usize];
                 let kind = match &self.outs[r.service as usize] {
-                    Some(Out::Kinematics(_)) => 0,
-                    Some(Out::Imu(_)) => 1,
-                    _ => 2,
+                    Some(Out::Reset) => 0,
+                    Some(Out::Kinematics(_)) => 1,
+                    Some(Out::Imu(_)) => 2,
+                    _ => 3,
                 };
                 (stamp_of(entry, &r.payload).unwrap_or(0), kind, i)
             })
@@ -317,10 +334,19 @@ impl Replayer {
             Some(Out::Imu(o)) => (send(o, entry, &r.payload, 0, p), names::IMU),
             Some(Out::Kinematics(o)) => (send(o, entry, &r.payload, 0, p), names::KINEMATICS),
             Some(Out::Detections(o)) => (send(o, entry, &r.payload, 0, p), names::DETECTIONS),
+            Some(Out::Reset) => (self.send_reset(entry, &r.payload, 0), names::RESET),
             None => return Err(format!("record {i} is not a replayed service's")),
         };
         res?;
         Ok(names::counted_index(name).unwrap_or(0))
+    }
+
+    /// Publishes a trace's reset record, restamped for loop `k`.
+    fn send_reset(&self, entry: &ServiceEntry, bytes: &[u8], k: u64) -> Result<(), String> {
+        match &self.resets {
+            Some(p) => send(p, entry, bytes, k, self.stamp_period_ns),
+            None => Err("no reset publisher".to_string()),
+        }
     }
 
     /// Plays loop `k` (`speed` None: as fast as possible), timed from
@@ -345,7 +371,9 @@ impl Replayer {
             }
             let r = &self.trace.records[i];
             if let Some(speed) = speed {
-                let due_ns = (k * self.wall_period_ns + (r.timestamp_ns - self.t0)) as f64 / speed;
+                let due_ns = (k * self.wall_period_ns + r.timestamp_ns.saturating_sub(self.t0))
+                    as f64
+                    / speed;
                 let (shift, slips) = self.slip.get();
                 let due = start + shift + Duration::from_nanos(due_ns as u64);
                 let now = Instant::now();
@@ -374,6 +402,7 @@ impl Replayer {
                 Some(Out::Imu(o)) => send(o, entry, &r.payload, k, p),
                 Some(Out::Kinematics(o)) => send(o, entry, &r.payload, k, p),
                 Some(Out::Detections(o)) => send(o, entry, &r.payload, k, p),
+                Some(Out::Reset) => self.send_reset(entry, &r.payload, k),
                 None => Ok(()),
             };
             match res {
