@@ -303,3 +303,92 @@ fn the_box_passes_inside_the_penalty_area_corners_by_the_rounding() {
         );
     }
 }
+
+/// The truth at `t` (the record at or just after it).
+fn truth_at(s: &Scenario, t: f64) -> Pose {
+    s.truth.iter().find(|p| p.t >= t - 1e-9).unwrap().pose
+}
+
+#[test]
+fn the_game_announces_its_resets_where_the_robot_is() {
+    use shared_types::reset_kind;
+    let opts = SimOptions {
+        trajectory: TrajectoryKind::Game,
+        raw_imu: false,
+        resets: true,
+        ..SimOptions::default()
+    }
+    .noiseless();
+    let s = claploc_sim::generate(&opts).unwrap();
+    let (hl, hw) = (D.length / 2.0, D.width / 2.0);
+    let r = &s.resets;
+    let kinds: Vec<(u32, u32)> = r.iter().map(|r| (r.request.kind, r.request.count)).collect();
+    assert_eq!(
+        kinds,
+        [
+            (reset_kind::OWN_HALF, 0),
+            (reset_kind::SET_POSE, 1),
+            (reset_kind::SET_POSE, 2),
+            (reset_kind::OWN_HALF, 0)
+        ]
+    );
+    // INITIAL and after half time: standing on the own half's sidelines
+    let first = truth_at(&s, r[0].t);
+    let second = truth_at(&s, r[3].t);
+    assert!(first.x < 0.0 && (first.y + hw).abs() < 1e-6, "{first:?}");
+    assert!(second.x < 0.0 && (second.y - hw).abs() < 1e-6, "{second:?}");
+    // SET: at the announced kickoff pose
+    let kick = truth_at(&s, r[1].t);
+    let k = r[1].request.poses[0];
+    assert!(kick.distance(&Pose::new(k.x, k.y, k.theta)) < 1e-3, "{kick:?} {k:?}");
+    assert!(angle_diff(kick.theta, k.theta).abs() < 1e-3);
+    // the penalty's end: at one of its two candidates, beside the own
+    // penalty mark; the truth jumped there (the penalty) before
+    let back = truth_at(&s, r[2].t);
+    let x = -(hl - D.penalty_mark_distance);
+    assert!(
+        r[2].request
+            .poses()
+            .iter()
+            .any(|c| back.distance(&Pose::new(c.x, c.y, c.theta)) < 1e-6
+                && angle_diff(back.theta, c.theta).abs() < 1e-6),
+        "{back:?} {:?}",
+        r[2].request.poses()
+    );
+    assert!(r[2].request.poses().iter().all(|c| c.x == x && c.y.abs() == hw));
+    // the robot went into the opponent half while playing
+    let (_, hi) = bounds(&s);
+    assert!(hi[0] > 0.1 * hl, "{hi:?}");
+    // without --resets: none
+    let quiet = claploc_sim::generate(&SimOptions {
+        resets: false,
+        ..opts.clone()
+    })
+    .unwrap();
+    assert!(quiet.resets.is_empty());
+    assert_eq!(quiet.truth, s.truth);
+}
+
+#[test]
+fn an_announced_kidnap_places_the_robot_where_it_is_put_down() {
+    let s = claploc_sim::generate(
+        &SimOptions {
+            trajectory: TrajectoryKind::Kidnap,
+            duration: Some(20.0),
+            raw_imu: false,
+            resets: true,
+            ..SimOptions::default()
+        }
+        .noiseless(),
+    )
+    .unwrap();
+    assert_eq!(s.resets.len(), 1);
+    let r = &s.resets[0];
+    let at = truth_at(&s, r.t);
+    let p = r.request.poses[0];
+    assert_eq!(r.request.count, 1);
+    assert!(at.distance(&Pose::new(p.x, p.y, p.theta)) < 1e-6, "{at:?} {p:?}");
+    // the truth jumped at that tick
+    let before = s.truth.iter().rev().find(|q| q.t < r.t).unwrap().pose;
+    assert!(before.distance(&at) > 1.0);
+}
