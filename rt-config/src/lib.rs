@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 mod baselines;
+mod calibration;
 mod clap;
 mod error;
 mod field;
@@ -27,6 +28,7 @@ use std::path::Path;
 
 pub use crate::clap::{ClapConfig, MergeConfig, VerifierConfig};
 pub use baselines::{AmclConfig, IlmConfig};
+pub use calibration::{CalibrationConfig, CalibrationFile};
 pub use error::{ConfigError, Validator};
 pub use field::{FieldConfig, FieldDimensions, LandmarkMap, MapLandmark};
 pub use fusion::FusionConfig;
@@ -74,6 +76,8 @@ pub struct Config {
     pub ros2: Ros2Config,
     /// `[view]`: the live Foxglove view.
     pub view: ViewConfig,
+    /// `[calibration]`: the camera's online calibration.
+    pub calibration: CalibrationConfig,
 }
 
 impl Config {
@@ -133,6 +137,7 @@ impl Config {
         self.gamecontroller.validate(&mut v);
         self.ros2.validate(&mut v);
         self.view.validate(&mut v);
+        self.calibration.validate(&mut v);
         v.check(
             self.merge.delta_c <= 4.0 * self.clap.delta_t,
             "merge.delta_c",

@@ -291,3 +291,56 @@ pub struct TruthPose {
     /// True pose in the field frame.
     pub pose: Pose2d,
 }
+
+/// Status bits of [`Calibration::status`].
+pub mod calibration_status {
+    /// The calibration is learned and applied (`calibration.enabled`).
+    pub const ENABLED: u32 = 1 << 0;
+    /// Frames teach nothing now (the pose is not confirmed, or settling
+    /// after a reset, a fall or a loss).
+    pub const FROZEN: u32 = 1 << 1;
+    /// The data gave a range scale estimate (`estimate[0]` is valid).
+    pub const SCALE_LEARNED: u32 = 1 << 2;
+    /// The data gave a bearing offset estimate (`estimate[1]` is valid).
+    pub const BEARING_LEARNED: u32 = 1 << 3;
+    /// The data gave a latency estimate (`estimate[2]` is valid).
+    pub const LATENCY_LEARNED: u32 = 1 << 4;
+
+    /// Each bit's name, in the order a status reads.
+    pub const NAMES: [(u32, &str); 5] = [
+        (ENABLED, "enabled"),
+        (FROZEN, "frozen"),
+        (SCALE_LEARNED, "scale-learned"),
+        (BEARING_LEARNED, "bearing-learned"),
+        (LATENCY_LEARNED, "latency-learned"),
+    ];
+}
+
+/// The camera's online calibration (clap-local, at most once per
+/// `calibration.publish_every_s`). Arrays of three are, in order, the range
+/// scale (detected over true range, 1 = exact), the bearing offset (rad,
+/// detected minus true bearing) and the frame latency (s, stamp minus
+/// exposure).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("claploc::CalibrationV1")]
+pub struct Calibration {
+    /// Header; `stamp_ns` is the stamp of the last frame seen.
+    pub header: Header,
+    /// The values applied to the frames (prior and data blended, bounded).
+    pub applied: [f64; 3],
+    /// Standard deviations of `applied`.
+    pub applied_std: [f64; 3],
+    /// The data's own estimates (valid where the status says learned, else 0).
+    pub estimate: [f64; 3],
+    /// Standard deviations of `estimate` (0 where not learned).
+    pub estimate_std: [f64; 3],
+    /// The factor on the vision model's sigma (1 = the model).
+    pub sigma_factor: f64,
+    /// Frames that taught the estimator since start.
+    pub frames_used: u64,
+    /// Batches of evidence behind each estimate (recent, decayed).
+    pub batches: [u32; 3],
+    /// [`calibration_status`] bits.
+    pub status: u32,
+}

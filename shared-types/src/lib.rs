@@ -111,6 +111,7 @@ impl_stamped!(
     Health,
     Progress,
     TruthPose,
+    Calibration,
 );
 
 /// A planar pose, field or odometry frame (the containing message says which).

@@ -26,6 +26,8 @@ pub const POSE: &str = "claploc/pose";
 pub const RESET: &str = "claploc/reset";
 /// Health reports of every service.
 pub const HEALTH: &str = "claploc/health";
+/// The camera's online calibration from clap-local.
+pub const CALIBRATION: &str = "claploc/calibration";
 /// Ground truth (simulator only; never read by the localizer).
 pub const TRUTH: &str = "claploc/truth";
 

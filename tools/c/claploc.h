@@ -50,6 +50,13 @@ extern "C" {
 #define CLAPLOC_POSE_FALLEN (1u << 4)
 #define CLAPLOC_POSE_CANDIDATES (1u << 5)
 
+/* Calibration status bits (claploc_calibration.status). */
+#define CLAPLOC_CALIBRATION_ENABLED (1u << 0)
+#define CLAPLOC_CALIBRATION_FROZEN (1u << 1)
+#define CLAPLOC_CALIBRATION_SCALE_LEARNED (1u << 2)
+#define CLAPLOC_CALIBRATION_BEARING_LEARNED (1u << 3)
+#define CLAPLOC_CALIBRATION_LATENCY_LEARNED (1u << 4)
+
 /* Reset kinds (claploc_reset_request.kind, and the UDP reset's kind). */
 #define CLAPLOC_RESET_SET_POSE 1u
 #define CLAPLOC_RESET_OWN_HALF 2u
@@ -229,6 +236,21 @@ typedef struct claploc_truth_pose {
     claploc_header header;
     claploc_pose2d pose;
 } claploc_truth_pose;
+
+/* claploc/calibration: the camera's online calibration. Arrays of three:
+ * range scale, bearing offset (rad), frame latency (s). */
+#define CLAPLOC_CALIBRATION_TYPE_NAME "claploc::CalibrationV1"
+typedef struct claploc_calibration {
+    claploc_header header;
+    double applied[3];
+    double applied_std[3];
+    double estimate[3];
+    double estimate_std[3];
+    double sigma_factor;
+    uint64_t frames_used;
+    uint32_t batches[3];
+    uint32_t status; /* CLAPLOC_CALIBRATION_* bits */
+} claploc_calibration;
 
 /* claploc/progress: a service's counts in a lockstep replay. */
 #define CLAPLOC_PROGRESS_TYPE_NAME "claploc::ProgressV1"

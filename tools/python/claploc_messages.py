@@ -2,7 +2,8 @@
 
 Mirrors every message of shared-types/src/lib.rs (`MESSAGES`: ImuSample,
 LegKinematics, LandmarkFrame, Odometry, Hypotheses, LocalEstimate,
-GlobalEstimate, FusedPose, ResetRequest, Health, TruthPose, Progress; and
+GlobalEstimate, FusedPose, ResetRequest, Health, TruthPose, Progress,
+Calibration; and
 the types they nest, `TYPES`) and services/runtime/src/topics.rs
 (`Qos::FRAMES`, `Qos::REPORTS`, `Qos::STREAM`): iceoryx2 compares only the
 size, alignment and type name when a service is opened, so the sizes are
@@ -76,6 +77,13 @@ ODOMETRY_VALID = 1 << 0
 ODOMETRY_FALLEN = 1 << 1
 ODOMETRY_REINITIALISED = 1 << 2
 
+# Status bits of Calibration.status (shared_types::calibration_status).
+CALIBRATION_ENABLED = 1 << 0
+CALIBRATION_FROZEN = 1 << 1
+CALIBRATION_SCALE_LEARNED = 1 << 2
+CALIBRATION_BEARING_LEARNED = 1 << 3
+CALIBRATION_LATENCY_LEARNED = 1 << 4
+
 # The constants of `claploc layouts` by their names there.
 CONSTANTS = {
     "MAX_LANDMARKS": MAX_LANDMARKS,
@@ -98,6 +106,11 @@ CONSTANTS = {
     "RESET_OWN_HALF": OWN_HALF,
     "RESET_GLOBAL": GLOBAL,
     "RESET_FALLEN": FALLEN,
+    "CALIBRATION_ENABLED": CALIBRATION_ENABLED,
+    "CALIBRATION_FROZEN": CALIBRATION_FROZEN,
+    "CALIBRATION_SCALE_LEARNED": CALIBRATION_SCALE_LEARNED,
+    "CALIBRATION_BEARING_LEARNED": CALIBRATION_BEARING_LEARNED,
+    "CALIBRATION_LATENCY_LEARNED": CALIBRATION_LATENCY_LEARNED,
 }
 
 
@@ -372,6 +385,29 @@ class TruthPose(ctypes.Structure):
         return cls.TYPE_NAME
 
 
+class Calibration(ctypes.Structure):
+    """shared_types::Calibration: the camera's online calibration (range
+    scale, bearing offset rad, latency s; applied and learned)."""
+
+    TYPE_NAME = "claploc::CalibrationV1"
+    _fields_ = [
+        ("header", Header),
+        ("applied", ctypes.c_double * 3),
+        ("applied_std", ctypes.c_double * 3),
+        ("estimate", ctypes.c_double * 3),
+        ("estimate_std", ctypes.c_double * 3),
+        ("sigma_factor", ctypes.c_double),
+        ("frames_used", ctypes.c_uint64),
+        ("batches", ctypes.c_uint32 * 3),
+        ("status", ctypes.c_uint32),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
 class Progress(ctypes.Structure):
     """shared_types::Progress: a service's counts in a lockstep replay."""
 
@@ -405,6 +441,7 @@ MESSAGES = [
     Health,
     TruthPose,
     Progress,
+    Calibration,
 ]
 TYPES = [Header, Pose2d, Foot, Landmark, Hypothesis]
 
@@ -423,6 +460,7 @@ assert ctypes.sizeof(Odometry) == 216 and ctypes.sizeof(Health) == 240
 assert ctypes.sizeof(Hypotheses) == 131144 and ctypes.sizeof(Progress) == 320
 assert ctypes.sizeof(LocalEstimate) == 176 and ctypes.sizeof(GlobalEstimate) == 104
 assert ctypes.sizeof(TruthPose) == 56
+assert ctypes.sizeof(Calibration) == 160
 
 
 def _iox():

@@ -45,6 +45,7 @@
 //! Everything is preallocated in [`ClapLocal::new`]; a step allocates nothing.
 #![warn(missing_docs)]
 
+pub mod calibration;
 mod index;
 pub mod node;
 mod refine;
@@ -202,6 +203,8 @@ pub struct ClapLocal {
     assoc: [Option<u16>; MAX_LANDMARKS],
     truncated: bool,
     counters: RejectCounters,
+    /// Factor on the vision model's sigma (the calibration's measured spread).
+    sigma_factor: f64,
 }
 
 impl ClapLocal {
@@ -246,12 +249,26 @@ impl ClapLocal {
             assoc: [None; MAX_LANDMARKS],
             truncated: false,
             counters: RejectCounters::default(),
+            sigma_factor: 1.0,
         }
     }
 
     /// The map in use.
     pub fn map(&self) -> &[MapLandmark] {
         &self.map
+    }
+
+    /// Scales the vision model's sigma of the next frames' observations by
+    /// `factor` (finite, positive; else ignored).
+    pub fn set_sigma_factor(&mut self, factor: f64) {
+        if factor.is_finite() && factor > 0.0 {
+            self.sigma_factor = factor;
+        }
+    }
+
+    /// The factor on the vision model's sigma.
+    pub fn sigma_factor(&self) -> f64 {
+        self.sigma_factor
     }
 
     /// The pose metric (position plus scaled heading).
@@ -349,7 +366,7 @@ impl ClapLocal {
                 x: o.x,
                 y: o.y,
                 range,
-                sigma: self.vision.position_sigma(range),
+                sigma: self.vision.position_sigma(range) * self.sigma_factor,
             };
             // insertion into the closest-first list of bounded length
             let pos = self.obs.partition_point(|p| p.range <= range);

@@ -11,16 +11,26 @@
 //! frame's `stamp_ns` and `origin_ns`. While fusion says `NOT_LOCALIZED`
 //! there is no prior: hypotheses only.
 //!
+//! The camera's calibration ([`Calibrator`], `[calibration]`) is applied
+//! here, before the pair hypotheses: each detection is corrected for the
+//! learned range scale and bearing offset, the vision sigma scaled by the
+//! measured spread, and the frame is taken at its *exposure* (its stamp less
+//! the learned latency): its prior, its odometry pose and the stamps of its
+//! estimate and hypotheses are those of the exposure. Each frame whose pose
+//! is confirmed then teaches the calibrator; a reset, a fall, candidates,
+//! "not localized" or a restarted odometry freeze it for `settle_s`.
+//!
 //! Rejections are counted by [`RejectReason`] ([`LocalNode::counters`]):
 //! codes 0-5 by [`ClapLocal`], the frame and stream reasons by the node.
 
+use crate::calibration::{Calibrator, Estimate, Match};
 use crate::{ClapLocal, RawObservation, RejectCounters, RejectReason};
 use claploc_geometry::{Pose, PoseHistory};
-use rt_config::{Config, ConfigError};
+use rt_config::{CalibrationFile, Config, ConfigError};
 use shared_types::stamp::{StampGate, seconds};
 use shared_types::{
-    FusedPose, Hypotheses, Hypothesis, LandmarkFrame, LocalEstimate, MAX_LANDMARKS, Odometry,
-    Pose2d, odometry_status, pose_status,
+    Calibration, FusedPose, Hypotheses, Hypothesis, LandmarkFrame, LocalEstimate, MAX_LANDMARKS,
+    Odometry, Pose2d, calibration_status, odometry_status, pose_status,
 };
 
 /// Samples kept of the odometry and fused-pose streams (1 s at 500 Hz):
@@ -44,6 +54,13 @@ pub struct LocalNode {
     frames: StampGate,
     hypotheses: Box<Hypotheses>,
     estimate: LocalEstimate,
+    calibration: Calibrator,
+    /// The frame's matched detections, for the calibrator.
+    matches: Vec<Match>,
+    publish_every: f64,
+    /// Stamp (s) of the last calibration message handed out.
+    last_calibration: Option<f64>,
+    last_frame: f64,
 }
 
 impl LocalNode {
@@ -59,7 +76,87 @@ impl LocalNode {
             frames: StampGate::new(RESYNC_AFTER_FRAMES),
             hypotheses: Box::new(Hypotheses::empty()),
             estimate: LocalEstimate::default(),
+            calibration: Calibrator::new(&config.calibration, None),
+            matches: Vec::with_capacity(MAX_LANDMARKS),
+            publish_every: config.calibration.publish_every_s,
+            last_calibration: None,
+            last_frame: 0.0,
         })
+    }
+
+    /// Starts the calibration from a persisted one instead of the
+    /// identity; its standard deviations are floored at a twentieth of
+    /// `calibration.prior_std`, so the data can still move it.
+    pub fn load_calibration(&mut self, file: &CalibrationFile, config: &Config) {
+        let floor = config.calibration.prior_std;
+        let v = file.values();
+        let prior = core::array::from_fn(|i| Estimate {
+            value: v[i][0],
+            std: v[i][1].max(floor[i] / 20.0),
+        });
+        self.calibration = Calibrator::new(&config.calibration, Some(prior));
+    }
+
+    /// The applied calibration as a file to persist.
+    pub fn calibration_file(&self) -> CalibrationFile {
+        CalibrationFile::from_values(self.calibration.state().applied.map(|e| [e.value, e.std]))
+    }
+
+    /// The calibrator.
+    pub fn calibrator(&self) -> &Calibrator {
+        &self.calibration
+    }
+
+    /// The calibration message of the last frame, when one is due
+    /// (`calibration.publish_every_s` after the last one handed out).
+    pub fn calibration_due(&mut self) -> Option<Calibration> {
+        let t = self.last_frame;
+        if self
+            .last_calibration
+            .is_some_and(|last| t - last < self.publish_every && t >= last)
+        {
+            return None;
+        }
+        self.last_calibration = Some(t);
+        Some(self.calibration_message())
+    }
+
+    /// The calibration as a message, stamped with the last frame's stamp.
+    pub fn calibration_message(&self) -> Calibration {
+        let s = self.calibration.state();
+        let mut status = 0;
+        if self.calibration.enabled() {
+            status |= calibration_status::ENABLED;
+        }
+        if s.frozen {
+            status |= calibration_status::FROZEN;
+        }
+        let learned = [
+            calibration_status::SCALE_LEARNED,
+            calibration_status::BEARING_LEARNED,
+            calibration_status::LATENCY_LEARNED,
+        ];
+        let mut m = Calibration {
+            header: shared_types::Header {
+                stamp_ns: shared_types::stamp::stamp_ns(self.last_frame),
+                ..shared_types::Header::default()
+            },
+            applied: s.applied.map(|e| e.value),
+            applied_std: s.applied.map(|e| e.std),
+            sigma_factor: s.sigma_factor,
+            frames_used: s.frames_used,
+            batches: s.batches,
+            ..Calibration::default()
+        };
+        for (i, e) in s.estimate.iter().enumerate() {
+            if let Some(e) = e {
+                m.estimate[i] = e.value;
+                m.estimate_std[i] = e.std;
+                status |= learned[i];
+            }
+        }
+        m.status = status;
+        m
     }
 
     /// The local path (its map, observations and hypotheses of the last frame).
@@ -93,6 +190,7 @@ impl LocalNode {
         if o.status & odometry_status::REINITIALISED != 0 {
             // a new odometry frame: the old samples are not comparable
             self.odometry.clear();
+            self.calibration.unsettle(seconds(o.header.stamp_ns));
         }
         if !self
             .odometry
@@ -106,6 +204,13 @@ impl LocalNode {
     pub fn pose_sample(&mut self, p: &FusedPose) {
         self.localized = p.status & pose_status::NOT_LOCALIZED == 0;
         self.fallen = p.status & pose_status::FALLEN != 0;
+        let unsure = pose_status::NOT_LOCALIZED
+            | pose_status::FALLEN
+            | pose_status::CANDIDATES
+            | pose_status::RESET;
+        if p.status & unsure != 0 {
+            self.calibration.unsettle(seconds(p.header.stamp_ns));
+        }
         if !self.localized || p.status & pose_status::RESET != 0 {
             // the pose jumped (or is none): no interpolation across it
             self.fused.clear();
@@ -130,9 +235,21 @@ impl LocalNode {
             self.count(RejectReason::FrameOutOfOrder, 1);
             return false;
         }
+        let t_stamp = seconds(stamp);
+        self.last_frame = t_stamp;
+        // the frame at its exposure, its detections corrected
+        let applied = self.calibration.applied();
+        let latency_ns = shared_types::stamp::stamp_ns(applied[crate::calibration::LATENCY]);
+        let stamp = stamp.saturating_sub(latency_ns);
         let t = seconds(stamp);
+        let cal = &self.calibration;
+        self.local.set_sigma_factor(cal.sigma_factor());
         self.local
-            .set_observations(frame.landmarks().iter().map(RawObservation::from));
+            .set_observations(frame.landmarks().iter().map(|l| {
+                let raw = RawObservation::from(l);
+                let [x, y] = cal.correct([raw.x, raw.y]);
+                RawObservation { x, y, ..raw }
+            }));
         self.local.generate();
         let odometry = self
             .odometry
@@ -144,6 +261,7 @@ impl LocalNode {
             None
         };
         let estimate = prior.and_then(|p| self.local.cluster(&p));
+        self.teach_calibration(t_stamp, estimate.as_ref());
 
         let header = shared_types::Header {
             stamp_ns: stamp,
@@ -185,5 +303,30 @@ impl LocalNode {
         }
         h.count = n as u32;
         true
+    }
+
+    /// The frame's evidence to the calibrator: the refined fix and its
+    /// associations when the pose is confirmed (localized, not down).
+    fn teach_calibration(&mut self, t_stamp: f64, estimate: Option<&crate::LocalEstimate>) {
+        if !self.calibration.enabled() {
+            return;
+        }
+        self.matches.clear();
+        let fix = estimate.filter(|e| self.localized && !self.fallen && e.associated >= 3);
+        if fix.is_some() {
+            let factor = self.local.sigma_factor();
+            self.matches
+                .extend(self.local.associations().map(|(o, l)| Match {
+                    obs: [o.x, o.y],
+                    sigma: o.sigma / factor,
+                    map: [l.x, l.y],
+                }));
+        }
+        self.calibration.frame(
+            t_stamp,
+            fix.map(|e| (&e.pose, &e.cov)),
+            &self.matches,
+            &self.odometry,
+        );
     }
 }

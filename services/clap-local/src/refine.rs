@@ -3,8 +3,9 @@
 //! hypotheses vote for the associations, which are fitted, re-associated
 //! and re-fitted; the fit's information gives the covariance.
 
-use crate::{ClapLocal, FitInformation, RigidFit};
+use crate::{ClapLocal, FitInformation, Observation, RigidFit};
 use claploc_geometry::Pose;
+use rt_config::MapLandmark;
 use shared_types::MAX_LANDMARKS;
 
 impl ClapLocal {
@@ -91,6 +92,15 @@ impl ClapLocal {
         }
         let cov = info.covariance()?;
         Some((pose, cov, n))
+    }
+
+    /// The observations the last refinement associated, with their map
+    /// landmarks (meaningful when the frame's estimate has `associated > 0`).
+    pub fn associations(&self) -> impl Iterator<Item = (&Observation, &MapLandmark)> {
+        self.obs
+            .iter()
+            .zip(&self.assoc)
+            .filter_map(|(o, a)| a.map(|m| (o, &self.map[m as usize])))
     }
 
     /// Observations within the gate of a same-label landmark at `pose`, and

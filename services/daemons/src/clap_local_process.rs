@@ -47,6 +47,19 @@ pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> 
 fn run(args: Args) -> Result<(), ServiceError> {
     let config = args.service.load()?;
     let mut service = LocalNode::new(&config)?;
+    let persist = (config.calibration.enabled && !config.calibration.path.is_empty())
+        .then(|| std::path::PathBuf::from(&config.calibration.path));
+    if let Some(path) = &persist {
+        // a broken file stops the start (it would be a silent guess to
+        // drop it); a missing one is the first run
+        match rt_config::CalibrationFile::load(path)? {
+            Some(f) => {
+                tracing::info!("{NAME}: calibration from {}: {f:?}", path.display());
+                service.load_calibration(&f, &config);
+            }
+            None => tracing::info!("{NAME}: no calibration at {} yet", path.display()),
+        }
+    }
     let mut seen = [0u64; RejectReason::COUNT];
     let rt = Runtime::new(NAME, &config.runtime)?.with_period(PERIOD);
     let landmarks = rt.subscriber(&topics::LANDMARKS)?;
@@ -54,6 +67,7 @@ fn run(args: Args) -> Result<(), ServiceError> {
     let poses = rt.subscriber(&topics::POSE)?;
     let estimates = rt.publisher(&topics::LOCAL_ESTIMATE)?;
     let hypotheses = rt.publisher(&topics::HYPOTHESES)?;
+    let calibration = rt.publisher(&topics::CALIBRATION)?;
     let mut newest = LandmarkFrame::default();
     let mut errors = ThinnedLog::new(NAME, "port");
     let mut report = |e: claploc_runtime::RuntimeError| {
@@ -90,6 +104,11 @@ fn run(args: Args) -> Result<(), ServiceError> {
                 {
                     report(r);
                 }
+                if let Some(c) = service.calibration_due()
+                    && let Err(e) = calibration.publish(&c)
+                {
+                    report(e);
+                }
             }
         }
         rt.health()
@@ -97,5 +116,12 @@ fn run(args: Args) -> Result<(), ServiceError> {
         ControlFlow::Continue(())
     })?;
     tracing::info!("{NAME}: leaving ({exit:?})");
+    if let Some(path) = &persist {
+        let f = service.calibration_file();
+        match f.save(path) {
+            Ok(()) => tracing::info!("{NAME}: calibration written to {}: {f:?}", path.display()),
+            Err(e) => tracing::error!("{NAME}: cannot write calibration {}: {e}", path.display()),
+        }
+    }
     Ok(())
 }

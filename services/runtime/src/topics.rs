@@ -21,8 +21,8 @@
 use core::marker::PhantomData;
 use iceoryx2::prelude::ZeroCopySend;
 use shared_types::{
-    FusedPose, GlobalEstimate, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics,
-    LocalEstimate, Odometry, Progress, ResetRequest, Stamped, TruthPose, names,
+    Calibration, FusedPose, GlobalEstimate, Health, Hypotheses, ImuSample, LandmarkFrame,
+    LegKinematics, LocalEstimate, Odometry, Progress, ResetRequest, Stamped, TruthPose, names,
 };
 
 /// A message that can travel through the runtime: a `#[repr(C)]`
@@ -174,11 +174,17 @@ pub const HEALTH: Topic<Health> = Topic::new(names::HEALTH, "claploc/health/noti
 /// Progress of every service in a lockstep replay (`runtime.lockstep`).
 pub const PROGRESS: Topic<Progress> =
     Topic::new(names::PROGRESS, "claploc/progress/notify", Qos::REPORTS);
+/// The camera's online calibration, about 1 Hz.
+pub const CALIBRATION: Topic<Calibration> = Topic::new(
+    names::CALIBRATION,
+    "claploc/calibration/notify",
+    Qos::REPORTS,
+);
 /// Ground truth (simulator only), 500 Hz.
 pub const TRUTH: Topic<TruthPose> = Topic::new(names::TRUTH, "claploc/truth/notify", Qos::STREAM);
 
 /// Every service of the pipeline, for tools that open them all.
-pub fn all() -> [TopicInfo; 13] {
+pub fn all() -> [TopicInfo; 14] {
     [
         IMU.info(),
         KINEMATICS.info(),
@@ -193,6 +199,7 @@ pub fn all() -> [TopicInfo; 13] {
         HEALTH.info(),
         PROGRESS.info(),
         TRUTH.info(),
+        CALIBRATION.info(),
     ]
 }
 

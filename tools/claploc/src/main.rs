@@ -26,6 +26,9 @@ struct Cli {
 enum Command {
     /// Run a localization method over a scenario file and write the poses CSV.
     Localize(cmd::localize::Args),
+    /// Estimate the camera's calibration (range scale, bearing offset, frame
+    /// latency) from a recording, with its uncertainty.
+    Calibrate(cmd::calibrate::Args),
     /// Score a poses CSV against a scenario's ground truth.
     Eval(cmd::eval::Args),
     /// The paper's experiments on simulated data (`robustness`: its tables and
@@ -100,6 +103,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<(), error::CliError> = match cli.command {
         Command::Localize(a) => cmd::localize::run(a).map_err(Into::into),
+        Command::Calibrate(a) => cmd::calibrate::run(a).map_err(Into::into),
         Command::Eval(a) => cmd::eval::run(a).map_err(Into::into),
         Command::Experiment(a) => cmd::experiment::run(a).map_err(Into::into),
         Command::Inekf(a) => cmd::inekf::run(a).map_err(Into::into),

@@ -83,6 +83,11 @@ impl ClapLocalizer {
         self.local.local().counters()
     }
 
+    /// The local node (its calibration: [`LocalNode::calibration_message`]).
+    pub fn local_node(&self) -> &LocalNode {
+        &self.local
+    }
+
     /// Landmark frames the intake's screening rejected whole.
     pub fn frames_rejected(&self) -> u64 {
         self.frames_rejected

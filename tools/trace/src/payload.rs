@@ -3,9 +3,9 @@
 
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 use shared_types::{
-    Foot, FusedPose, GlobalEstimate, Header, Health, Hypotheses, Hypothesis, ImuSample, Landmark,
-    LandmarkFrame, LegKinematics, LocalEstimate, Odometry, Pose2d, Progress, ResetRequest, Stamped,
-    TruthPose, layout_of,
+    Calibration, Foot, FusedPose, GlobalEstimate, Header, Health, Hypotheses, Hypothesis,
+    ImuSample, Landmark, LandmarkFrame, LegKinematics, LocalEstimate, Odometry, Pose2d, Progress,
+    ResetRequest, Stamped, TruthPose, layout_of,
 };
 
 mod sealed {
@@ -104,6 +104,11 @@ payload! {
         rejected: "u64[16]", rss_bytes: "u64",
     }
     TruthPose { header: HEADER, pose: POSE2D }
+    Calibration {
+        header: HEADER, applied: "f64[3]", applied_std: "f64[3]", estimate: "f64[3]",
+        estimate_std: "f64[3]", sigma_factor: "f64", frames_used: "u64", batches: "u32[3]",
+        status: "u32",
+    }
     Progress {
         header: HEADER, service: "u8[24]", reads: "u32", writes: "u32", received: "u64[16]",
         published: "u64[16]",

@@ -14,6 +14,11 @@ pub struct Args {
     /// Print the metrics as JSON with stable keys instead of a table.
     #[arg(long)]
     json: bool,
+    /// Score only from this many seconds after the first truth record
+    /// (e.g. after a calibration's first 30 s); truth and poses before are
+    /// left out.
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    after: f64,
 }
 
 /// Runs the command.
@@ -25,8 +30,20 @@ pub fn run(a: Args) -> Result<(), String> {
             a.scenario.display()
         ));
     }
-    let poses = scenario::read_poses(&a.poses).map_err(|e| e.to_string())?;
-    let m = claploc_eval::evaluate(&s.truth, &poses);
+    let mut poses = scenario::read_poses(&a.poses).map_err(|e| e.to_string())?;
+    if !(a.after.is_finite() && a.after >= 0.0) {
+        return Err(format!("--after {}: must be a time >= 0 s", a.after));
+    }
+    let from = s.truth[0].t + a.after;
+    let truth: Vec<_> = s.truth.iter().filter(|p| p.t >= from).copied().collect();
+    if truth.is_empty() {
+        return Err(format!(
+            "--after {}: the scenario's truth ends before that",
+            a.after
+        ));
+    }
+    poses.retain(|r| r.t >= from);
+    let m = claploc_eval::evaluate(&truth, &poses);
     if a.json {
         println!(
             "{}",

@@ -6,7 +6,7 @@
 //! (`tools/python/claploc_messages.py`) are checked against it.
 
 use crate::error::CliError;
-use shared_types::{odometry_status, pose_status, reset_kind};
+use shared_types::{calibration_status, odometry_status, pose_status, reset_kind};
 
 /// Arguments of `claploc layouts`.
 #[derive(clap::Args)]
@@ -35,6 +35,11 @@ pub fn constants() -> serde_json::Value {
         "RESET_OWN_HALF": reset_kind::OWN_HALF,
         "RESET_GLOBAL": reset_kind::GLOBAL,
         "RESET_FALLEN": reset_kind::FALLEN,
+        "CALIBRATION_ENABLED": calibration_status::ENABLED,
+        "CALIBRATION_FROZEN": calibration_status::FROZEN,
+        "CALIBRATION_SCALE_LEARNED": calibration_status::SCALE_LEARNED,
+        "CALIBRATION_BEARING_LEARNED": calibration_status::BEARING_LEARNED,
+        "CALIBRATION_LATENCY_LEARNED": calibration_status::LATENCY_LEARNED,
     })
 }
 

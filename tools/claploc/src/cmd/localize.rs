@@ -18,6 +18,17 @@ pub enum OdometryArg {
     Auto,
 }
 
+impl OdometryArg {
+    /// The runner's choice.
+    pub fn choice(self) -> OdometryChoice {
+        match self {
+            OdometryArg::Inekf => OdometryChoice::Inekf,
+            OdometryArg::Records => OdometryChoice::Records,
+            OdometryArg::Auto => OdometryChoice::Auto,
+        }
+    }
+}
+
 /// Arguments of `claploc localize`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -54,11 +65,7 @@ pub fn run(a: Args) -> Result<(), String> {
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
     let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
     let read = start.elapsed();
-    let choice = match a.odometry {
-        OdometryArg::Inekf => OdometryChoice::Inekf,
-        OdometryArg::Records => OdometryChoice::Records,
-        OdometryArg::Auto => OdometryChoice::Auto,
-    };
+    let choice = a.odometry.choice();
     let in_scenario = |e: String| format!("{}: {e}", a.scenario.display());
     // before the output file exists: a scenario without the chosen source
     claploc_offline::choose_source(&s, choice).map_err(in_scenario)?;

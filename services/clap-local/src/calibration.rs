@@ -1,0 +1,516 @@
+//! The camera's online calibration: range scale, bearing (yaw) offset and
+//! frame latency, learned from the frames whose pose is confirmed and
+//! applied where the detections enter CLAP (`[calibration]`,
+//! docs/calibration.md).
+//!
+//! The camera model: a feature at true body-frame point `b` at the frame's
+//! *exposure* is detected at `k R(beta) b` (plus noise), and the frame is
+//! stamped `L` after its exposure. Each quantity is told by its own
+//! evidence, which the others do not bias:
+//!
+//! * **`k`**, from the distances between the frame's matched detections:
+//!   `|m_i - m_j| = k |l_i - l_j|` whatever the pose (a rotation and a
+//!   translation keep distances), so even a mirrored pose teaches the right
+//!   scale. One sample per pair whose map distance is over 1 m, weighted by
+//!   the inverse variance of the pair's distance.
+//! * **`beta`**, from motion: a rotation of every detection about the body
+//!   origin is a heading error of the fix and nothing else, so no single
+//!   frame shows it. But the fixes *move* in the direction the robot walks,
+//!   while their heading is `beta` off it. Between a fix `j` and a fix `k`
+//!   `bearing_baseline_s` later, the odometry's displacement, turned into
+//!   the field by the fixes' heading against the odometry's, points
+//!   `beta` away from the fixes' own displacement. Only the odometry's
+//!   relative motion over the baseline is used (its drift over minutes
+//!   does not matter).
+//! * **`L`**, from turning: a frame shows the heading of its exposure,
+//!   `theta(t - L) = theta(t) - omega L`, so the fixes' heading against the
+//!   odometry's heading at the stamp falls by `L` per rad/s of yaw rate.
+//!   Both are high-passed (`latency_highpass_s`) because that difference
+//!   also drifts slowly with the odometry; the regression slope is `-L`.
+//!
+//! Evidence is averaged in batches of `batch_s` (the batches count as the
+//! independent samples of each estimate's spread) with a memory of
+//! `memory_s`. A value is *applied* as the inverse-variance blend of its
+//! prior (the identity, or the persisted file) and the data's estimate once
+//! that has `min_batches` batches, bounded by `limits`. The estimator learns
+//! only from confirmed frames (localized, not fallen, no candidates, for
+//! `settle_s` since any of those, with a refined fix of at least three
+//! associations), so a lost or kidnapped pose teaches nothing; a gap clears
+//! the baselines and the high-pass.
+//!
+//! The residual spread of the matched detections under the fix (normalised
+//! by the vision model's sigma, per degree of freedom) gives the factor on
+//! that sigma (`adapt_sigma`, bounded to 0.7-2).
+//!
+//! Nothing here allocates after [`Calibrator::new`].
+
+use claploc_geometry::{Pose, angle_diff};
+use rt_config::CalibrationConfig;
+use shared_types::queue::BoundedQueue;
+
+/// Index of the range scale in the arrays of three.
+pub const SCALE: usize = 0;
+/// Index of the bearing offset.
+pub const BEARING: usize = 1;
+/// Index of the frame latency.
+pub const LATENCY: usize = 2;
+
+/// The identity calibration: scale 1, no offset, no latency.
+pub const IDENTITY: [f64; 3] = [1.0, 0.0, 0.0];
+
+/// Fixes kept for the bearing baselines (about 4 s at 60 Hz).
+const RING: usize = 256;
+/// Shortest map distance of a pair that teaches the scale, m.
+const MIN_PAIR_M: f64 = 1.0;
+/// Span over which the odometry's yaw rate is taken, s.
+const RATE_SPAN_S: f64 = 0.04;
+/// Smallest high-passed yaw rate that teaches the latency, rad/s.
+const MIN_RATE: f64 = 0.02;
+/// Memory of the sigma factor, s (shorter than the calibration's: the
+/// spread follows the scale's convergence).
+const SIGMA_MEMORY_S: f64 = 60.0;
+/// Bounds of the sigma factor.
+const SIGMA_BOUNDS: (f64, f64) = (0.7, 2.0);
+/// Relative odometry error over one baseline (lateral, as a share of the
+/// distance): the floor of one bearing sample's variance.
+const ODOMETRY_SHARE: f64 = 0.01;
+/// Largest change of the applied latency per batch, s: frames stay in order.
+const LATENCY_STEP_S: f64 = 0.005;
+
+/// A value with its standard deviation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The value.
+    pub value: f64,
+    /// Its standard deviation.
+    pub std: f64,
+}
+
+/// What the estimator says now ([`Calibrator::state`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CalibrationState {
+    /// The data's estimates (`None` before `min_batches`), by [`SCALE`],
+    /// [`BEARING`], [`LATENCY`].
+    pub estimate: [Option<Estimate>; 3],
+    /// The values applied to the frames, with their standard deviations
+    /// (prior and data blended).
+    pub applied: [Estimate; 3],
+    /// Batches of evidence behind each estimate (decayed by the memory, so
+    /// a count of the recent past).
+    pub batches: [u32; 3],
+    /// The factor on the vision model's sigma.
+    pub sigma_factor: f64,
+    /// Frames that taught the estimator.
+    pub frames_used: u64,
+    /// True while frames teach nothing (not confirmed, or settling).
+    pub frozen: bool,
+}
+
+/// One matched detection of the frame, as the estimator takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Match {
+    /// The detection as CLAP saw it (corrected), body frame, m.
+    pub obs: [f64; 2],
+    /// The vision model's per-axis sigma at its range, m (not adapted).
+    pub sigma: f64,
+    /// The map landmark it was associated with, field frame, m.
+    pub map: [f64; 2],
+}
+
+/// A confirmed fix kept for the bearing baselines.
+#[derive(Debug, Clone, Copy, Default)]
+struct Fix {
+    /// Exposure time (stamp minus the applied latency), s.
+    t: f64,
+    /// Position (from the corrected detections), field frame.
+    p: [f64; 2],
+    /// Heading as the raw detections give it (the applied offset undone).
+    theta: f64,
+    /// Position variance (mean of the two axes), m^2, and heading variance.
+    var_p: f64,
+    var_theta: f64,
+    /// The odometry at the exposure.
+    odometry: Pose,
+    /// The alignment odometry -> field at this fix (unwrapped along the
+    /// ring), the sums of the alignments and heading variances of the ring's
+    /// fixes up to this one, and its number.
+    align: f64,
+    align_sum: f64,
+    var_sum: f64,
+    n: u64,
+}
+
+/// Weighted samples, averaged per batch, batches averaged with a memory.
+#[derive(Debug, Clone, Copy, Default)]
+struct Running {
+    /// The open batch: start, weight, weighted sum.
+    batch: Option<(f64, f64, f64)>,
+    sw: f64,
+    swx: f64,
+    swxx: f64,
+    sww: f64,
+    /// Batches (decayed like the sums).
+    n: f64,
+    last: f64,
+}
+
+impl Running {
+    fn add(&mut self, t: f64, x: f64, w: f64, batch_s: f64, memory_s: f64) -> bool {
+        if !(x.is_finite() && w.is_finite() && w > 0.0) {
+            return false;
+        }
+        let mut closed = false;
+        if let Some((start, bw, bwx)) = self.batch
+            && t - start >= batch_s
+        {
+            self.close(start, bw, bwx, memory_s);
+            self.batch = None;
+            closed = true;
+        }
+        let (start, bw, bwx) = self.batch.unwrap_or((t, 0.0, 0.0));
+        self.batch = Some((start, bw + w, bwx + w * x));
+        closed
+    }
+
+    fn close(&mut self, t: f64, bw: f64, bwx: f64, memory_s: f64) {
+        let decay = if self.n > 0.0 {
+            (-(t - self.last).max(0.0) / memory_s).exp()
+        } else {
+            1.0
+        };
+        self.last = t;
+        let x = bwx / bw;
+        self.sw = self.sw * decay + bw;
+        self.swx = self.swx * decay + bw * x;
+        self.swxx = self.swxx * decay + bw * x * x;
+        self.sww = self.sww * decay * decay + bw * bw;
+        self.n = self.n * decay + 1.0;
+    }
+
+    /// Drops the open batch (the evidence stream broke).
+    fn interrupt(&mut self) {
+        self.batch = None;
+    }
+
+    /// The weighted mean of the batches and its standard deviation (the
+    /// batches' spread over their effective number, not below the inverse
+    /// information), once `min` batches are in.
+    fn estimate(&self, min: u32) -> Option<Estimate> {
+        if self.n + 1e-9 < f64::from(min) || self.sw <= 0.0 {
+            return None;
+        }
+        let mean = self.swx / self.sw;
+        let var = (self.swxx / self.sw - mean * mean).max(0.0);
+        let n_eff = (self.sw * self.sw / self.sww).max(1.0);
+        let std = (var / (n_eff - 1.0).max(1.0))
+            .sqrt()
+            .max(self.sw.recip().sqrt());
+        Some(Estimate { value: mean, std })
+    }
+}
+
+/// The estimator; see the module doc.
+#[derive(Debug, Clone)]
+pub struct Calibrator {
+    cfg: CalibrationConfig,
+    prior: [Estimate; 3],
+    running: [Running; 3],
+    sigma: Running,
+    applied: [Estimate; 3],
+    sigma_factor: f64,
+    ring: BoundedQueue<Fix, RING>,
+    /// High-pass means of the heading difference and the yaw rate, and
+    /// the time of the last sample.
+    highpass: Option<(f64, f64, f64)>,
+    /// Until when frames teach nothing.
+    settled_after: f64,
+    frozen: bool,
+    frames_used: u64,
+}
+
+impl Calibrator {
+    /// An estimator for `cfg` starting from `prior` (value and standard
+    /// deviation of each; `None`: the identity with `cfg.prior_std`).
+    pub fn new(cfg: &CalibrationConfig, prior: Option<[Estimate; 3]>) -> Self {
+        let prior = prior.unwrap_or(core::array::from_fn(|i| Estimate {
+            value: IDENTITY[i],
+            std: cfg.prior_std[i],
+        }));
+        let mut c = Self {
+            cfg: cfg.clone(),
+            prior,
+            running: [Running::default(); 3],
+            sigma: Running::default(),
+            applied: prior,
+            sigma_factor: 1.0,
+            ring: BoundedQueue::new(),
+            highpass: None,
+            settled_after: f64::NEG_INFINITY,
+            frozen: true,
+            frames_used: 0,
+        };
+        c.update_applied(true);
+        c
+    }
+
+    /// True when the calibration is learned and applied.
+    pub fn enabled(&self) -> bool {
+        self.cfg.enabled
+    }
+
+    /// The applied values, by [`SCALE`], [`BEARING`], [`LATENCY`].
+    pub fn applied(&self) -> [f64; 3] {
+        self.applied.map(|e| e.value)
+    }
+
+    /// The factor on the vision model's sigma.
+    pub fn sigma_factor(&self) -> f64 {
+        self.sigma_factor
+    }
+
+    /// A detection corrected with the applied calibration:
+    /// `R(-beta) m / k`.
+    pub fn correct(&self, m: [f64; 2]) -> [f64; 2] {
+        let [k, beta, _] = self.applied();
+        let (s, c) = (-beta).sin_cos();
+        [(c * m[0] - s * m[1]) / k, (s * m[0] + c * m[1]) / k]
+    }
+
+    /// The pose is not confirmed at `t` (reset, fall, candidates, not
+    /// localized, odometry restarted): frames teach nothing until
+    /// `settle_s` after the last such moment.
+    pub fn unsettle(&mut self, t: f64) {
+        self.settled_after = t + self.cfg.settle_s;
+        self.interrupt();
+    }
+
+    fn interrupt(&mut self) {
+        self.ring.clear();
+        self.highpass = None;
+        for r in &mut self.running {
+            r.interrupt();
+        }
+        self.frozen = true;
+    }
+
+    /// One frame stamped `stamp` (s): its fix (pose from the corrected
+    /// detections, its covariance) and matched detections when the frame
+    /// confirmed a pose, the odometry at its exposure and at the stamp
+    /// (and `RATE_SPAN_S` before it) when known. Returns true when a batch
+    /// closed (the applied values may have changed).
+    pub fn frame(
+        &mut self,
+        stamp: f64,
+        fix: Option<(&Pose, &[f64; 9])>,
+        matches: &[Match],
+        odometry: &claploc_geometry::PoseHistory,
+    ) -> bool {
+        if !self.cfg.enabled {
+            return false;
+        }
+        let Some((pose, cov)) = fix.filter(|_| stamp >= self.settled_after && matches.len() >= 3)
+        else {
+            // a frame without a fix breaks no baseline, but teaches nothing
+            self.frozen = stamp < self.settled_after;
+            return false;
+        };
+        self.frozen = false;
+        self.frames_used += 1;
+        let applied = self.applied();
+        let mut closed = false;
+        closed |= self.learn_scale(stamp, matches, applied[SCALE]);
+        closed |= self.learn_sigma(stamp, pose, matches);
+        let fix = Fix {
+            t: stamp - applied[LATENCY],
+            p: [pose.x, pose.y],
+            theta: claploc_geometry::wrap_angle(pose.theta - applied[BEARING]),
+            var_p: 0.5 * (cov[0] + cov[4]).max(0.0),
+            var_theta: cov[8].max(0.0),
+            ..Fix::default()
+        };
+        // a frame may be stamped just after the newest odometry sample:
+        // that sample stands for it (at most one odometry period off)
+        if let Some(o) = odometry.at_or_carried(fix.t, odometry) {
+            closed |= self.learn_bearing(Fix { odometry: o, ..fix });
+        }
+        // the yaw rate over the last RATE_SPAN_S the odometry covers
+        let newest = odometry.newest().map_or(stamp, |(t, _)| t.min(stamp));
+        if let (Some(now), Some(end), Some(start)) = (
+            odometry.at_or_carried(stamp, odometry),
+            odometry.at(newest),
+            odometry.at(newest - RATE_SPAN_S),
+        ) {
+            let rate = angle_diff(end.theta, start.theta) / RATE_SPAN_S;
+            let diff = angle_diff(fix.theta, now.theta);
+            closed |= self.learn_latency(stamp, diff, rate, fix.var_theta);
+        }
+        if closed {
+            self.update_applied(false);
+        }
+        closed
+    }
+
+    fn learn_scale(&mut self, t: f64, matches: &[Match], k_applied: f64) -> bool {
+        let current = self.applied[SCALE].value;
+        let mut closed = false;
+        for (i, a) in matches.iter().enumerate() {
+            for b in &matches[i + 1..] {
+                let dl = (a.map[0] - b.map[0]).hypot(a.map[1] - b.map[1]);
+                if dl < MIN_PAIR_M {
+                    continue;
+                }
+                // the raw distance: the corrected one times the applied scale
+                let dm = k_applied * (a.obs[0] - b.obs[0]).hypot(a.obs[1] - b.obs[1]);
+                let var = (a.sigma * a.sigma + b.sigma * b.sigma) / (dl * dl);
+                let x = dm / dl;
+                // a wrong association is no evidence
+                if (x - current).abs() > (5.0 * var.sqrt()).max(0.05) {
+                    continue;
+                }
+                closed |=
+                    self.running[SCALE].add(t, x, var.recip(), self.cfg.batch_s, self.cfg.memory_s);
+            }
+        }
+        closed
+    }
+
+    fn learn_sigma(&mut self, t: f64, pose: &Pose, matches: &[Match]) -> bool {
+        let dof = 2 * matches.len() as i64 - 3;
+        if dof < 3 {
+            return false;
+        }
+        let chi2: f64 = matches
+            .iter()
+            .map(|m| {
+                let w = pose.transform_point(m.obs);
+                ((w[0] - m.map[0]).powi(2) + (w[1] - m.map[1]).powi(2)) / (m.sigma * m.sigma)
+            })
+            .sum();
+        let dof = dof as f64;
+        let closed = self
+            .sigma
+            .add(t, chi2 / dof, dof, self.cfg.batch_s, SIGMA_MEMORY_S);
+        if closed && self.cfg.adapt_sigma {
+            if let Some(e) = self.sigma.estimate(self.cfg.min_batches) {
+                self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
+            }
+        }
+        closed
+    }
+
+    fn learn_bearing(&mut self, mut k: Fix) -> bool {
+        let baseline = self.cfg.bearing_baseline_s;
+        // keep the fixes of the last 1.5 baselines
+        while self
+            .ring
+            .pop_front_if(|f| f.t < k.t - 1.5 * baseline)
+            .is_some()
+        {}
+        // the alignment odometry -> field (the raw fixes' heading against
+        // the odometry's), unwrapped and summed along the ring
+        let a = angle_diff(k.theta, k.odometry.theta);
+        let (last_align, last_sum, last_sum_var, last_n) = self
+            .ring
+            .as_slice()
+            .last()
+            .map_or((a, 0.0, 0.0, 0), |f| (f.align, f.align_sum, f.var_sum, f.n));
+        k.align = last_align + angle_diff(a, last_align);
+        k.align_sum = last_sum + k.align;
+        k.var_sum = last_sum_var + k.var_theta;
+        k.n = last_n + 1;
+        let current = self.applied[BEARING].value;
+        let mut closed = false;
+        for j in self.ring.as_slice() {
+            let lag = k.t - j.t;
+            if !(0.5 * baseline..=1.5 * baseline).contains(&lag) {
+                continue;
+            }
+            let d_fix = [k.p[0] - j.p[0], k.p[1] - j.p[1]];
+            let d_odo = [k.odometry.x - j.odometry.x, k.odometry.y - j.odometry.y];
+            let len = d_fix[0].hypot(d_fix[1]);
+            if len < self.cfg.min_baseline_m || d_odo[0].hypot(d_odo[1]) < self.cfg.min_baseline_m {
+                continue;
+            }
+            // the mean alignment over the baseline's fixes, j to k
+            let count = (k.n - j.n + 1) as f64;
+            let align = (k.align_sum - j.align_sum + j.align) / count;
+            let var_align = (k.var_sum - j.var_sum + j.var_theta) / (count * count);
+            let predicted = align + d_odo[1].atan2(d_odo[0]);
+            let x = angle_diff(d_fix[1].atan2(d_fix[0]), predicted);
+            let var =
+                (j.var_p + k.var_p) / (len * len) + var_align + ODOMETRY_SHARE * ODOMETRY_SHARE;
+            if angle_diff(x, current).abs() > (5.0 * var.sqrt()).max(3f64.to_radians()) {
+                continue;
+            }
+            closed |= self.running[BEARING].add(
+                k.t,
+                current + angle_diff(x, current),
+                var.recip(),
+                self.cfg.batch_s,
+                self.cfg.memory_s,
+            );
+        }
+        self.ring.push(k);
+        closed
+    }
+
+    fn learn_latency(&mut self, t: f64, diff: f64, rate: f64, var_theta: f64) -> bool {
+        let Some((m_diff, m_rate, last)) = self.highpass else {
+            self.highpass = Some((diff, rate, t));
+            return false;
+        };
+        let a = 1.0 - (-(t - last).max(0.0) / self.cfg.latency_highpass_s).exp();
+        let d = angle_diff(diff, m_diff);
+        let r = rate - m_rate;
+        self.highpass = Some((m_diff + a * d, m_rate + a * r, t));
+        if r.abs() < MIN_RATE {
+            return false;
+        }
+        let var = var_theta.max(1e-8);
+        // d = -L r + noise: the sample -d / r with weight r^2 / var
+        self.running[LATENCY].add(t, -d / r, r * r / var, self.cfg.batch_s, self.cfg.memory_s)
+    }
+
+    fn update_applied(&mut self, first: bool) {
+        let limits = self.cfg.limits;
+        let lo = [1.0 - limits[0], -limits[1], 0.0];
+        let hi = [1.0 + limits[0], limits[1], limits[2]];
+        for i in 0..3 {
+            let p = self.prior[i];
+            let blended = match self.running[i].estimate(self.cfg.min_batches) {
+                Some(d) => {
+                    let (wp, wd) = (p.std.powi(-2), d.std.powi(-2));
+                    Estimate {
+                        value: (wp * p.value + wd * d.value) / (wp + wd),
+                        std: (wp + wd).recip().sqrt(),
+                    }
+                }
+                None => p,
+            };
+            let mut value = blended.value.clamp(lo[i], hi[i]);
+            if i == LATENCY && !first {
+                let now = self.applied[i].value;
+                value = value.clamp(now - LATENCY_STEP_S, now + LATENCY_STEP_S);
+            }
+            self.applied[i] = Estimate {
+                value,
+                std: blended.std,
+            };
+        }
+    }
+
+    /// The estimator's state.
+    pub fn state(&self) -> CalibrationState {
+        CalibrationState {
+            estimate: core::array::from_fn(|i| self.running[i].estimate(self.cfg.min_batches)),
+            applied: self.applied,
+            batches: self.running.map(|r| r.n.round() as u32),
+            sigma_factor: self.sigma_factor,
+            frames_used: self.frames_used,
+            frozen: self.frozen,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,215 @@
+//! The estimator on a synthetic walk: the robot weaves across the field,
+//! the frames carry a known scale, bearing offset and latency, the fixes
+//! are what CLAP gives from the corrected detections (exact up to noise).
+
+use super::*;
+use claploc_geometry::PoseHistory;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rt_config::{Config, MapLandmark};
+
+/// Gaussian by Box-Muller (the tests' own; the crate has no distributions).
+fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    let u: f64 = rng.gen_range(1e-12..1.0);
+    let v: f64 = rng.gen_range(0.0..1.0);
+    (-2.0 * u.ln()).sqrt() * (2.0 * core::f64::consts::PI * v).cos()
+}
+
+/// The true poses every 2 ms: 0.3 m/s with a weaving yaw rate.
+struct Walk {
+    truth: Vec<(f64, Pose)>,
+}
+
+impl Walk {
+    fn new(duration: f64) -> Self {
+        let dt = 0.002;
+        let mut truth = Vec::new();
+        let mut p = truth_start();
+        let mut t = 0.0;
+        while t <= duration + 1e-9 {
+            truth.push((t, p));
+            let omega = 0.5 * (2.0 * core::f64::consts::PI * t / 7.0).sin();
+            let (sn, cs) = p.theta.sin_cos();
+            p = Pose::new(
+                p.x + 0.3 * dt * cs,
+                p.y + 0.3 * dt * sn,
+                p.theta + omega * dt,
+            );
+            t += dt;
+        }
+        Self { truth }
+    }
+
+    fn at(&self, t: f64) -> Pose {
+        let i = ((t / 0.002).round() as usize).min(self.truth.len() - 1);
+        self.truth[i].1
+    }
+}
+
+/// Where the walk starts.
+fn truth_start() -> Pose {
+    Pose::new(-5.0, -1.5, 0.1)
+}
+
+fn map() -> Vec<MapLandmark> {
+    Config::default()
+        .field_dimensions()
+        .unwrap()
+        .landmark_map()
+        .landmarks
+}
+
+/// Runs `cal` over `duration` s of 40 Hz frames of a camera with `camera`
+/// (scale, bearing, latency); returns it.
+fn run(camera: [f64; 3], duration: f64, seed: u64, mut cal: Calibrator) -> Calibrator {
+    let walk = Walk::new(duration + 1.0);
+    let vision = Config::default().vision;
+    let map = map();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    // the odometry frame: the field turned and shifted
+    let odo_of = Pose::new(1.0, 2.0, 0.7);
+    let mut odometry = PoseHistory::new(512);
+    let mut next_odo = 0.0;
+    let [k, beta, latency] = camera;
+    let mut t = 1.0;
+    let mut matches = Vec::new();
+    while t < duration {
+        while next_odo <= t + 1e-9 {
+            odometry.push(next_odo, odo_of.compose(&walk.at(next_odo)));
+            next_odo += 0.002;
+        }
+        let exposure = walk.at(t - latency);
+        matches.clear();
+        for l in &map {
+            let b = exposure.inverse_transform_point([l.x, l.y]);
+            let range = b[0].hypot(b[1]);
+            if range > 6.0 || b[0] < 0.0 {
+                continue;
+            }
+            let sigma = vision.position_sigma(range);
+            let (s, c) = beta.sin_cos();
+            let m = [
+                k * (c * b[0] - s * b[1]) + sigma * gauss(&mut rng),
+                k * (s * b[0] + c * b[1]) + sigma * gauss(&mut rng),
+            ];
+            matches.push(Match {
+                obs: cal.correct(m),
+                sigma,
+                map: [l.x, l.y],
+            });
+        }
+        // CLAP's fix: the rigid least-squares fit of the corrected
+        // detections onto the map (its heading off by what is left of the
+        // bearing offset)
+        let mut fit = claploc_geometry::RigidFit::new();
+        for m in &matches {
+            fit.add(m.obs, m.map, 1.0 / (m.sigma * m.sigma));
+        }
+        let Some(fix) = fit.solve() else {
+            t += 0.025;
+            continue;
+        };
+        // and its covariance, as the refinement gives it
+        let mut info = claploc_geometry::FitInformation::default();
+        for m in &matches {
+            info.add(&fix, m.obs, m.sigma * m.sigma);
+        }
+        let Some(cov) = info.covariance() else {
+            t += 0.025;
+            continue;
+        };
+        cal.frame(t, Some((&fix, &cov)), &matches, &odometry);
+        t += 0.025;
+    }
+    cal
+}
+
+#[test]
+fn converges_within_a_minute_of_walking() {
+    let camera = [1.03, 1f64.to_radians(), 0.04];
+    let cal = run(
+        camera,
+        61.0,
+        1,
+        Calibrator::new(&CalibrationConfig::default(), None),
+    );
+    let s = cal.state();
+    let a = s.applied;
+    assert!((a[SCALE].value - 1.03).abs() < 0.005 * 1.03, "{s:?}");
+    // a fix's heading is good to about a degree here, its position to a
+    // few centimetres: the bearing and the latency are the slow ones
+    assert!(
+        (a[BEARING].value - camera[1]).abs() < 0.3f64.to_radians(),
+        "{s:?}"
+    );
+    assert!((a[LATENCY].value - 0.04).abs() < 0.01, "{s:?}");
+    // the stated uncertainty covers the error
+    for i in 0..3 {
+        let e = s.estimate[i].expect("an estimate after 30 s");
+        assert!((e.value - camera[i]).abs() < 3.0 * e.std, "{i}: {e:?}");
+    }
+    assert!(!s.frozen && s.frames_used > 1500);
+}
+
+#[test]
+fn stays_at_the_identity_without_errors() {
+    let cal = run(
+        IDENTITY,
+        60.0,
+        2,
+        Calibrator::new(&CalibrationConfig::default(), None),
+    );
+    let a = cal.state().applied;
+    assert!((a[SCALE].value - 1.0).abs() < 0.002, "{a:?}");
+    assert!(a[BEARING].value.abs() < 0.2f64.to_radians(), "{a:?}");
+    assert!(a[LATENCY].value < 0.004, "{a:?}");
+    assert!(
+        (cal.sigma_factor() - 1.0).abs() < 0.15,
+        "{}",
+        cal.sigma_factor()
+    );
+}
+
+#[test]
+fn frozen_frames_teach_nothing() {
+    let mut cal = Calibrator::new(&CalibrationConfig::default(), None);
+    cal.unsettle(1e9);
+    let cal = run([1.05, 0.05, 0.08], 20.0, 3, cal);
+    let s = cal.state();
+    assert!(s.frozen && s.frames_used == 0, "{s:?}");
+    assert_eq!(s.applied.map(|e| e.value), IDENTITY);
+    assert!(s.estimate.iter().all(Option::is_none));
+}
+
+#[test]
+fn the_prior_is_applied_until_the_data_speaks() {
+    let prior = [
+        Estimate {
+            value: 1.02,
+            std: 0.001,
+        },
+        Estimate {
+            value: 0.01,
+            std: 0.001,
+        },
+        Estimate {
+            value: 0.03,
+            std: 0.001,
+        },
+    ];
+    let cal = Calibrator::new(&CalibrationConfig::default(), Some(prior));
+    assert_eq!(cal.applied(), [1.02, 0.01, 0.03]);
+    let c = cal.correct([1.02 * 0.01f64.cos(), 1.02 * 0.01f64.sin()]);
+    assert!((c[0] - 1.0).abs() < 1e-12 && c[1].abs() < 1e-12, "{c:?}");
+}
+
+#[test]
+fn disabled_learns_nothing() {
+    let cfg = CalibrationConfig {
+        enabled: false,
+        ..CalibrationConfig::default()
+    };
+    let cal = run([1.05, 0.05, 0.08], 20.0, 4, Calibrator::new(&cfg, None));
+    assert_eq!(cal.applied(), IDENTITY);
+    assert_eq!(cal.state().frames_used, 0);
+}

@@ -1,0 +1,115 @@
+//! `claploc calibrate`: the camera's calibration (range scale, bearing
+//! offset, frame latency) estimated from a recording, by the same local
+//! node `localize --method clap` and the live clap-local run, printed with
+//! its uncertainty and optionally written as a calibration file
+//! (`calibration.path`).
+
+use crate::cmd::localize::OdometryArg;
+use crate::progress;
+use claploc_offline::{ClapLocalizer, RunError, config_for};
+use shared_types::calibration_status;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario file (JSON Lines, format v1).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Config file (TOML); built-in defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Odometry source.
+    #[arg(long, value_enum, default_value = "auto")]
+    odometry: OdometryArg,
+    /// Write the calibration file here (the format `calibration.path` reads).
+    #[arg(long, short = 'o', value_name = "FILE")]
+    output: Option<PathBuf>,
+    /// Print the result as JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: Args) -> Result<(), String> {
+    let mut config =
+        rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
+    if !config.calibration.enabled {
+        return Err(format!(
+            "{}: calibration.enabled is false: nothing to estimate",
+            a.config
+                .as_deref()
+                .map_or("the config".into(), |p| p.display().to_string())
+        ));
+    }
+    // the estimate comes from the recording alone, not from a file
+    config.calibration.path.clear();
+    let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
+    let in_scenario = |e: String| format!("{}: {e}", a.scenario.display());
+    let choice = a.odometry.choice();
+    claploc_offline::choose_source(&s, choice).map_err(in_scenario)?;
+    let config = config_for(&config, &s.header);
+    let mut localizer =
+        ClapLocalizer::new(&config, s.header.initial_pose).map_err(|e| e.to_string())?;
+    let pb = progress::bar("calibrate");
+    claploc_offline::run_scenario_with(
+        &s,
+        choice,
+        &config.inekf,
+        config.localize.output_hz,
+        &mut localizer,
+        |_| Ok(()),
+        |f| pb.set_position((f * 1000.0) as u64),
+    )
+    .map_err(|e| match e {
+        RunError::Odometry(m) => in_scenario(m),
+        RunError::Output(e) => e.to_string(),
+    })?;
+    pb.finish_and_clear();
+    let node = localizer.local_node();
+    let m = node.calibration_message();
+    let learned = [
+        calibration_status::SCALE_LEARNED,
+        calibration_status::BEARING_LEARNED,
+        calibration_status::LATENCY_LEARNED,
+    ]
+    .map(|bit| m.status & bit != 0);
+    if a.json {
+        let v = serde_json::json!({
+            "range_scale": {"applied": m.applied[0], "std": m.applied_std[0], "learned": learned[0], "batches": m.batches[0]},
+            "bearing_offset_rad": {"applied": m.applied[1], "std": m.applied_std[1], "learned": learned[1], "batches": m.batches[1]},
+            "latency_s": {"applied": m.applied[2], "std": m.applied_std[2], "learned": learned[2], "batches": m.batches[2]},
+            "sigma_factor": m.sigma_factor,
+            "frames_used": m.frames_used,
+        });
+        println!("{v}");
+    } else {
+        let note = |l: bool| if l { "" } else { " (not learned: the prior)" };
+        println!(
+            "range scale     {:.4} +- {:.4}{}",
+            m.applied[0],
+            m.applied_std[0],
+            note(learned[0])
+        );
+        println!(
+            "bearing offset  {:.3} +- {:.3} deg{}",
+            m.applied[1].to_degrees(),
+            m.applied_std[1].to_degrees(),
+            note(learned[1])
+        );
+        println!(
+            "frame latency   {:.1} +- {:.1} ms{}",
+            m.applied[2] * 1e3,
+            m.applied_std[2] * 1e3,
+            note(learned[2])
+        );
+        println!(
+            "sigma factor    {:.2}; {} frames taught it",
+            m.sigma_factor, m.frames_used
+        );
+    }
+    if let Some(path) = &a.output {
+        node.calibration_file()
+            .save(path)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
+}
