@@ -14,6 +14,8 @@
 #  5. `claploc ros2` against the Cyclone DDS Python binding (cyclonedds):
 #     the integration test tests/tests/ros2.rs with this environment's
 #     Python (poses, TF, /initialpose, relocalization, detections).
+#  3c. the live demo's camera calibration (claploc/calibration) read with
+#     read_calibration.py;
 #  6. the live Foxglove view (`demo --view`) read with the websockets
 #     package speaking foxglove.websocket.v1 (view_client.py), and the
 #     integration test of `claploc view` with real services
@@ -216,6 +218,16 @@ if ! "$py" "$here/read_trace.py" "$work/r.mcap" --recorded \
   exit 1
 fi
 echo "ci_check: ok: the mcap package reads the imported and the recorded trace"
+
+# 3c. The demo's camera calibration, about 1 Hz from clap-local.
+if ! PYTHONPATH="$here" "$py" "$here/read_calibration.py" --prefix "$demo_prefix" --expect 2 \
+    --seconds "${CLAPLOC_PY_TIMEOUT:-30}" >"$work/calibration.out"; then
+  cat "$work/calibration.out"
+  echo "ci_check: FAILED: the demo's calibration reports, read from Python" >&2
+  exit 1
+fi
+tail -1 "$work/calibration.out"
+echo "ci_check: ok: the demo's calibration read from Python"
 
 # 6a. The demo's live view, with the websockets package: every channel a
 # demo feeds sends a message, the fused pose decodes.

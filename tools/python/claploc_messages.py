@@ -40,6 +40,7 @@ ODOMETRY = "claploc/odometry"
 RESET = "claploc/reset"
 POSE = "claploc/pose"
 HEALTH = "claploc/health"
+CALIBRATION = "claploc/calibration"
 NOTIFY_SUFFIX = "/notify"
 
 # Kinds of ResetRequest.kind (shared_types::reset_kind).
@@ -540,6 +541,13 @@ def stream_service(n: "iox.Node", name: str, payload):
     """Opens (or creates) a 500 Hz stream (claploc/imu, claploc/kinematics,
     claploc/odometry, claploc/pose: Qos::STREAM) of `payload`."""
     return _pubsub(n, name, payload, STREAM_SUBSCRIBER_BUFFER, STREAM_MAX_PUBLISHERS, STREAM_MAX_SUBSCRIBERS)
+
+
+def calibration_service(n: "iox.Node"):
+    """Opens (or creates) claploc/calibration (Calibration, Qos::REPORTS)."""
+    return _pubsub(
+        n, CALIBRATION, Calibration, REPORTS_SUBSCRIBER_BUFFER, REPORTS_MAX_PUBLISHERS, REPORTS_MAX_SUBSCRIBERS
+    )
 
 
 def health_service(n: "iox.Node"):
