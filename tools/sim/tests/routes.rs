@@ -322,7 +322,10 @@ fn the_game_announces_its_resets_where_the_robot_is() {
     let s = claploc_sim::generate(&opts).unwrap();
     let (hl, hw) = (D.length / 2.0, D.width / 2.0);
     let r = &s.resets;
-    let kinds: Vec<(u32, u32)> = r.iter().map(|r| (r.request.kind, r.request.count)).collect();
+    let kinds: Vec<(u32, u32)> = r
+        .iter()
+        .map(|r| (r.request.kind, r.request.count))
+        .collect();
     assert_eq!(
         kinds,
         [
@@ -340,7 +343,10 @@ fn the_game_announces_its_resets_where_the_robot_is() {
     // SET: at the announced kickoff pose
     let kick = truth_at(&s, r[1].t);
     let k = r[1].request.poses[0];
-    assert!(kick.distance(&Pose::new(k.x, k.y, k.theta)) < 1e-3, "{kick:?} {k:?}");
+    assert!(
+        kick.distance(&Pose::new(k.x, k.y, k.theta)) < 1e-3,
+        "{kick:?} {k:?}"
+    );
     assert!(angle_diff(kick.theta, k.theta).abs() < 1e-3);
     // the penalty's end: at one of its two candidates, beside the own
     // penalty mark; the truth jumped there (the penalty) before
@@ -355,7 +361,12 @@ fn the_game_announces_its_resets_where_the_robot_is() {
         "{back:?} {:?}",
         r[2].request.poses()
     );
-    assert!(r[2].request.poses().iter().all(|c| c.x == x && c.y.abs() == hw));
+    assert!(
+        r[2].request
+            .poses()
+            .iter()
+            .all(|c| c.x == x && c.y.abs() == hw)
+    );
     // the robot went into the opponent half while playing
     let (_, hi) = bounds(&s);
     assert!(hi[0] > 0.1 * hl, "{hi:?}");
@@ -387,7 +398,10 @@ fn an_announced_kidnap_places_the_robot_where_it_is_put_down() {
     let at = truth_at(&s, r.t);
     let p = r.request.poses[0];
     assert_eq!(r.request.count, 1);
-    assert!(at.distance(&Pose::new(p.x, p.y, p.theta)) < 1e-6, "{at:?} {p:?}");
+    assert!(
+        at.distance(&Pose::new(p.x, p.y, p.theta)) < 1e-6,
+        "{at:?} {p:?}"
+    );
     // the truth jumped at that tick
     let before = s.truth.iter().rev().find(|q| q.t < r.t).unwrap().pose;
     assert!(before.distance(&at) > 1.0);
