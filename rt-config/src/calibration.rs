@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 pub struct CalibrationConfig {
     /// Learn and apply the calibration. When false the detections enter
     /// CLAP as they are (the persisted file is neither read nor written).
-    /// Default true.
+    /// Default false: on data without camera errors the estimates' noise
+    /// still costs about 2 mm (docs/calibration.md); turn it on for a real
+    /// camera.
     pub enabled: bool,
     /// File the learned calibration is written to on clean shutdown of
     /// `claploc-clap-local` and read from at its start (TOML). Empty: not
@@ -38,7 +40,7 @@ pub struct CalibrationConfig {
     /// undecided before frames teach the estimator again, s. Default 3.
     pub settle_s: f64,
     /// Time between the two fixes whose displacement gives the bearing
-    /// offset, s. Default 2.
+    /// offset, s (the odometry must hold its direction over it; longer averages the fixes' noise better). Default 6.
     pub bearing_baseline_s: f64,
     /// Shortest displacement over the baseline that counts, m. Default 0.3.
     pub min_baseline_m: f64,
@@ -68,12 +70,12 @@ pub struct CalibrationConfig {
 impl Default for CalibrationConfig {
     fn default() -> Self {
         Self {
-            enabled: true,
+            enabled: false,
             path: String::new(),
             memory_s: 600.0,
             batch_s: 0.5,
             settle_s: 3.0,
-            bearing_baseline_s: 2.0,
+            bearing_baseline_s: 6.0,
             min_baseline_m: 0.3,
             latency_highpass_s: 2.0,
             prior_std: [0.05, 0.035, 0.05],

@@ -58,8 +58,8 @@ pub const LATENCY: usize = 2;
 /// The identity calibration: scale 1, no offset, no latency.
 pub const IDENTITY: [f64; 3] = [1.0, 0.0, 0.0];
 
-/// Fixes kept for the bearing baselines (about 4 s at 60 Hz).
-const RING: usize = 256;
+/// Fixes kept for the bearing baselines (1.5 default baselines at 57 Hz).
+const RING: usize = 512;
 /// Shortest map distance of a pair that teaches the scale, m.
 const MIN_PAIR_M: f64 = 1.0;
 /// Span over which the odometry's yaw rate is taken, s.
@@ -102,7 +102,8 @@ pub struct CalibrationState {
     pub sigma_factor: f64,
     /// Frames that taught the estimator.
     pub frames_used: u64,
-    /// True while frames teach nothing (not confirmed, or settling).
+    /// True when the last frame taught nothing (no confirmed pose, settling
+    /// after a reset or a fall, or no refined fix).
     pub frozen: bool,
 }
 
@@ -311,7 +312,7 @@ impl Calibrator {
         let Some((pose, cov)) = fix.filter(|_| stamp >= self.settled_after && matches.len() >= 3)
         else {
             // a frame without a fix breaks no baseline, but teaches nothing
-            self.frozen = stamp < self.settled_after;
+            self.frozen = true;
             return false;
         };
         self.frozen = false;
@@ -390,10 +391,11 @@ impl Calibrator {
         let closed = self
             .sigma
             .add(t, chi2 / dof, dof, self.cfg.batch_s, SIGMA_MEMORY_S);
-        if closed && self.cfg.adapt_sigma {
-            if let Some(e) = self.sigma.estimate(self.cfg.min_batches) {
-                self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
-            }
+        if closed
+            && self.cfg.adapt_sigma
+            && let Some(e) = self.sigma.estimate(self.cfg.min_batches)
+        {
+            self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
         }
         closed
     }

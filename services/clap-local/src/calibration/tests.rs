@@ -51,6 +51,14 @@ fn truth_start() -> Pose {
     Pose::new(-5.0, -1.5, 0.1)
 }
 
+/// The default config, turned on.
+fn on() -> CalibrationConfig {
+    CalibrationConfig {
+        enabled: true,
+        ..CalibrationConfig::default()
+    }
+}
+
 fn map() -> Vec<MapLandmark> {
     Config::default()
         .field_dimensions()
@@ -127,12 +135,7 @@ fn run(camera: [f64; 3], duration: f64, seed: u64, mut cal: Calibrator) -> Calib
 #[test]
 fn converges_within_a_minute_of_walking() {
     let camera = [1.03, 1f64.to_radians(), 0.04];
-    let cal = run(
-        camera,
-        61.0,
-        1,
-        Calibrator::new(&CalibrationConfig::default(), None),
-    );
+    let cal = run(camera, 61.0, 1, Calibrator::new(&on(), None));
     let s = cal.state();
     let a = s.applied;
     assert!((a[SCALE].value - 1.03).abs() < 0.005 * 1.03, "{s:?}");
@@ -153,12 +156,7 @@ fn converges_within_a_minute_of_walking() {
 
 #[test]
 fn stays_at_the_identity_without_errors() {
-    let cal = run(
-        IDENTITY,
-        60.0,
-        2,
-        Calibrator::new(&CalibrationConfig::default(), None),
-    );
+    let cal = run(IDENTITY, 60.0, 2, Calibrator::new(&on(), None));
     let a = cal.state().applied;
     assert!((a[SCALE].value - 1.0).abs() < 0.002, "{a:?}");
     assert!(a[BEARING].value.abs() < 0.2f64.to_radians(), "{a:?}");
@@ -172,7 +170,7 @@ fn stays_at_the_identity_without_errors() {
 
 #[test]
 fn frozen_frames_teach_nothing() {
-    let mut cal = Calibrator::new(&CalibrationConfig::default(), None);
+    let mut cal = Calibrator::new(&on(), None);
     cal.unsettle(1e9);
     let cal = run([1.05, 0.05, 0.08], 20.0, 3, cal);
     let s = cal.state();
@@ -197,7 +195,7 @@ fn the_prior_is_applied_until_the_data_speaks() {
             std: 0.001,
         },
     ];
-    let cal = Calibrator::new(&CalibrationConfig::default(), Some(prior));
+    let cal = Calibrator::new(&on(), Some(prior));
     assert_eq!(cal.applied(), [1.02, 0.01, 0.03]);
     let c = cal.correct([1.02 * 0.01f64.cos(), 1.02 * 0.01f64.sin()]);
     assert!((c[0] - 1.0).abs() < 1e-12 && c[1].abs() < 1e-12, "{c:?}");

@@ -32,14 +32,8 @@ pub struct Args {
 pub fn run(a: Args) -> Result<(), String> {
     let mut config =
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
-    if !config.calibration.enabled {
-        return Err(format!(
-            "{}: calibration.enabled is false: nothing to estimate",
-            a.config
-                .as_deref()
-                .map_or("the config".into(), |p| p.display().to_string())
-        ));
-    }
+    // the command's purpose is the estimate, whatever calibration.enabled says
+    config.calibration.enabled = true;
     // the estimate comes from the recording alone, not from a file
     config.calibration.path.clear();
     let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
@@ -82,29 +76,9 @@ pub fn run(a: Args) -> Result<(), String> {
         });
         println!("{v}");
     } else {
-        let note = |l: bool| if l { "" } else { " (not learned: the prior)" };
-        println!(
-            "range scale     {:.4} +- {:.4}{}",
-            m.applied[0],
-            m.applied_std[0],
-            note(learned[0])
-        );
-        println!(
-            "bearing offset  {:.3} +- {:.3} deg{}",
-            m.applied[1].to_degrees(),
-            m.applied_std[1].to_degrees(),
-            note(learned[1])
-        );
-        println!(
-            "frame latency   {:.1} +- {:.1} ms{}",
-            m.applied[2] * 1e3,
-            m.applied_std[2] * 1e3,
-            note(learned[2])
-        );
-        println!(
-            "sigma factor    {:.2}; {} frames taught it",
-            m.sigma_factor, m.frames_used
-        );
+        for line in lines(&m) {
+            println!("{line}");
+        }
     }
     if let Some(path) = &a.output {
         node.calibration_file()
@@ -112,4 +86,45 @@ pub fn run(a: Args) -> Result<(), String> {
             .map_err(|e| format!("{}: {e}", path.display()))?;
     }
     Ok(())
+}
+
+/// The calibration as text lines (also the demo's and the probe's summary).
+pub fn lines(m: &shared_types::Calibration) -> [String; 4] {
+    let learned = |bit: u32| {
+        if m.status & bit != 0 {
+            ""
+        } else {
+            " (not learned: the prior)"
+        }
+    };
+    [
+        format!(
+            "range scale     {:.4} +- {:.4}{}",
+            m.applied[0],
+            m.applied_std[0],
+            learned(calibration_status::SCALE_LEARNED)
+        ),
+        format!(
+            "bearing offset  {:.3} +- {:.3} deg{}",
+            m.applied[1].to_degrees(),
+            m.applied_std[1].to_degrees(),
+            learned(calibration_status::BEARING_LEARNED)
+        ),
+        format!(
+            "frame latency   {:.1} +- {:.1} ms{}",
+            m.applied[2] * 1e3,
+            m.applied_std[2] * 1e3,
+            learned(calibration_status::LATENCY_LEARNED)
+        ),
+        format!(
+            "sigma factor    {:.2}; {} frames taught it{}",
+            m.sigma_factor,
+            m.frames_used,
+            if m.status & calibration_status::FROZEN != 0 {
+                "; frozen now (pose not confirmed)"
+            } else {
+                ""
+            }
+        ),
+    ]
 }

@@ -25,6 +25,7 @@ pub(super) fn run_live(
         landmarks,
         locals,
         health,
+        calibration,
     } = out;
     let mut obs = Observed::new();
     let names: Vec<String> = sup.children().map(|(n, _)| n.to_string()).collect();
@@ -72,6 +73,7 @@ pub(super) fn run_live(
         });
         let _ = poses.drain(|p| obs.pose(p));
         let _ = landmarks.drain(|_| obs.frames_this_second += 1);
+        let _ = calibration.drain(|c| obs.calibration = Some(*c));
         let _ = health.drain(|h| {
             obs.health
                 .entry(h.service_name().to_string())
@@ -101,6 +103,7 @@ pub(super) fn run_live(
     // the last poses of the last samples
     std::thread::sleep(Duration::from_millis(50));
     let _ = poses.drain(|p| obs.pose(p));
+    let _ = calibration.drain(|c| obs.calibration = Some(*c));
     let _ = health.drain(|h| {
         obs.health
             .entry(h.service_name().to_string())

@@ -22,6 +22,8 @@ pub(super) struct Observed {
     pub(super) health: BTreeMap<String, ServiceHealth>,
     pub(super) usage: BTreeMap<String, ProcessUsage>,
     pub(super) events: Vec<String>,
+    /// The newest camera calibration clap-local published.
+    pub(super) calibration: Option<shared_types::Calibration>,
 }
 
 impl Observed {
@@ -41,6 +43,7 @@ impl Observed {
             health: BTreeMap::new(),
             usage: BTreeMap::new(),
             events: Vec::new(),
+            calibration: None,
         }
     }
 
@@ -82,4 +85,5 @@ pub(super) struct Outputs {
     pub(super) landmarks: claploc_runtime::Subscriber<shared_types::LandmarkFrame>,
     pub(super) locals: claploc_runtime::Subscriber<shared_types::LocalEstimate>,
     pub(super) health: claploc_runtime::Subscriber<shared_types::Health>,
+    pub(super) calibration: claploc_runtime::Subscriber<shared_types::Calibration>,
 }

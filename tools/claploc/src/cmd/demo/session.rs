@@ -37,11 +37,15 @@ pub(super) fn demo(
         .subscriber(&topics::LOCAL_ESTIMATE)
         .map_err(|e| e.to_string())?;
     let health = rt.subscriber(&topics::HEALTH).map_err(|e| e.to_string())?;
+    let calibration = rt
+        .subscriber(&topics::CALIBRATION)
+        .map_err(|e| e.to_string())?;
     let outputs = Outputs {
         poses,
         landmarks,
         locals,
         health,
+        calibration,
     };
 
     let mut specs = ChildSpec::services(names, bin_dir, config_path, prefix);

@@ -141,6 +141,13 @@ impl Summary {
         if let Some(r) = view {
             row("view", r);
         }
+        if let Some(c) = &o.calibration {
+            println!();
+            println!("camera calibration (clap-local, claploc/calibration):");
+            for line in crate::cmd::calibrate::lines(c) {
+                println!("  {line}");
+            }
+        }
         if !o.events.is_empty() {
             println!();
             println!("supervisor events:");

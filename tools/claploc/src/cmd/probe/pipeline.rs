@@ -47,6 +47,8 @@ pub struct Report {
     pub hops: HopStats,
     /// Latest health per service.
     pub health: BTreeMap<String, Health>,
+    /// Latest camera calibration from clap-local.
+    pub calibration: Option<shared_types::Calibration>,
     /// Messages read per topic.
     pub received: BTreeMap<&'static str, u64>,
     /// Samples lost by the probe's own subscribers (sequence gaps).
@@ -68,6 +70,7 @@ impl Report {
         Self {
             hops: HopStats::new(),
             health: BTreeMap::new(),
+            calibration: None,
             received: BTreeMap::new(),
             probe_drops: 0,
             injected: (0, 0, 0),
@@ -90,6 +93,7 @@ pub(crate) struct Ports {
     odometry: Subscriber<shared_types::Odometry>,
     pose: Subscriber<shared_types::FusedPose>,
     health: Subscriber<Health>,
+    calibration: Subscriber<shared_types::Calibration>,
 }
 
 impl Ports {
@@ -104,6 +108,7 @@ impl Ports {
             odometry: rt.subscriber(&topics::ODOMETRY).map_err(e)?,
             pose: rt.subscriber(&topics::POSE).map_err(e)?,
             health: rt.subscriber(&topics::HEALTH).map_err(e)?,
+            calibration: rt.subscriber(&topics::CALIBRATION).map_err(e)?,
         })
     }
 
@@ -147,6 +152,10 @@ impl Ports {
         n[5] = self
             .pose
             .drain(|m| hops.observe(Seen::Pose, &m.header))
+            .map_err(e)?;
+        let calibration = &mut r.calibration;
+        self.calibration
+            .drain(|c| *calibration = Some(*c))
             .map_err(e)?;
         let health = &mut r.health;
         n[6] = self
@@ -371,6 +380,13 @@ pub fn to_json(r: &Report, o: &Options, machine: (usize, String)) -> serde_json:
         "interrupted": r.interrupted,
         "hops": hops,
         "health": health,
+        "calibration": r.calibration.map(|c| serde_json::json!({
+            "applied": c.applied,
+            "applied_std": c.applied_std,
+            "status": c.status,
+            "sigma_factor": c.sigma_factor,
+            "frames_used": c.frames_used,
+        })),
         "received": r.received,
         "poses": r.hops.poses,
         "unmatched_poses": r.hops.unmatched_poses,
@@ -426,6 +442,12 @@ pub fn table(r: &Report, o: &Options, machine: (usize, String)) -> String {
         "\nposes {}, not matched to a pending input {}, probe's own drops {}\n",
         r.hops.poses, r.hops.unmatched_poses, r.probe_drops
     );
+    if let Some(c) = &r.calibration {
+        out += "\ncamera calibration (claploc/calibration):\n";
+        for line in crate::cmd::calibrate::lines(c) {
+            out += &format!("  {line}\n");
+        }
+    }
     out
 }
 
