@@ -97,6 +97,23 @@ pub struct Ros2Config {
     /// (frame `map_frame`), one per verifier answer; empty: none. Default
     /// `"/claploc/centroids"`.
     pub centroids_topic: String,
+    /// `sensor_msgs/msg/Imu` in (best effort), frame `imu_frame`, published
+    /// on `claploc/imu` for the InEKF; empty: not subscribed (the IMU comes
+    /// over shared memory or UDP). Default `""`.
+    pub imu_topic: String,
+    /// The IMU's frame: the frame of the `Imu` messages and the InEKF's
+    /// body frame (x forward, y left, z up), in which the feet are looked
+    /// up. Default `"imu_link"`.
+    pub imu_frame: String,
+    /// `biped_interfaces/msg/Phase` in (the walking's support phase): with
+    /// the sole frames from `/tf` and `/tf_static`, the leg kinematics
+    /// published on `claploc/kinematics`; empty: none. Default `""`.
+    pub support_phase_topic: String,
+    /// The left sole's frame in the robot's TF tree (foot id 0). Default
+    /// `"l_sole"`.
+    pub left_sole_frame: String,
+    /// The right sole's frame (foot id 1). Default `"r_sole"`.
+    pub right_sole_frame: String,
     /// The clock of the services' stamps. Default `monotonic`.
     pub stamps: Ros2Stamps,
     /// How often the bridge reads the services and the ROS inputs, ms.
@@ -128,6 +145,11 @@ impl Default for Ros2Config {
             diagnostics_topic: "/diagnostics".into(),
             diagnostics_hz: 1.0,
             centroids_topic: "/claploc/centroids".into(),
+            imu_topic: String::new(),
+            imu_frame: "imu_link".into(),
+            support_phase_topic: String::new(),
+            left_sole_frame: "l_sole".into(),
+            right_sole_frame: "r_sole".into(),
             stamps: Ros2Stamps::Monotonic,
             poll_ms: 5.0,
         }
@@ -176,6 +198,9 @@ impl Ros2Config {
             ("ros2.map_frame", &self.map_frame),
             ("ros2.odom_frame", &self.odom_frame),
             ("ros2.base_frame", &self.base_frame),
+            ("ros2.imu_frame", &self.imu_frame),
+            ("ros2.left_sole_frame", &self.left_sole_frame),
+            ("ros2.right_sole_frame", &self.right_sole_frame),
         ] {
             v.check(
                 !frame.is_empty()
@@ -192,6 +217,13 @@ impl Ros2Config {
             "ros2.odom_frame",
             "map_frame, odom_frame and base_frame must be three different names",
         );
+        v.check(
+            self.left_sole_frame != self.right_sole_frame
+                && self.left_sole_frame != self.imu_frame
+                && self.right_sole_frame != self.imu_frame,
+            "ros2.right_sole_frame",
+            "left_sole_frame, right_sole_frame and imu_frame must be three different names",
+        );
         for (key, name, optional) in [
             ("ros2.pose_topic", &self.pose_topic, false),
             ("ros2.initialpose_topic", &self.initialpose_topic, true),
@@ -200,6 +232,8 @@ impl Ros2Config {
             ("ros2.goalposts_topic", &self.goalposts_topic, true),
             ("ros2.diagnostics_topic", &self.diagnostics_topic, true),
             ("ros2.centroids_topic", &self.centroids_topic, true),
+            ("ros2.imu_topic", &self.imu_topic, true),
+            ("ros2.support_phase_topic", &self.support_phase_topic, true),
         ] {
             v.check(
                 (optional && name.is_empty()) || (valid_ros_name(name, true) && name != "/"),
@@ -246,6 +280,12 @@ mod tests {
             ("[ros2]\npose_rate_hz = -1.0\n", "ros2.pose_rate_hz"),
             ("[ros2]\nnode_name = \"a/b\"\n", "ros2.node_name"),
             ("[ros2]\nstamps = \"wall\"\n", "ros2.stamps"),
+            ("[ros2]\nimu_topic = \"imu\"\n", "ros2.imu_topic"),
+            (
+                "[ros2]\nleft_sole_frame = \"r_sole\"\n",
+                "ros2.right_sole_frame",
+            ),
+            ("[ros2]\nimu_frame = \"\"\n", "ros2.imu_frame"),
         ] {
             let e = Config::from_toml_str(toml, None).unwrap_err();
             assert_eq!(e.key, key, "{toml}: {e}");

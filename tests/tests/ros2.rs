@@ -12,7 +12,10 @@
 
 use claploc_integration_tests::{Peer, Services, TestPrefix, claploc_command};
 use claploc_runtime::{Runtime, monotonic_ns, topics};
-use shared_types::{FusedPose, Health, LandmarkFrame, Odometry, odometry_status, pose_status};
+use shared_types::{
+    FusedPose, Health, ImuSample, LandmarkFrame, LegKinematics, Odometry, odometry_status,
+    pose_status,
+};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -48,11 +51,15 @@ struct Seen {
     poses: Vec<FusedPose>,
     landmarks: Vec<LandmarkFrame>,
     health: HashMap<String, Health>,
+    imu: Vec<ImuSample>,
+    kinematics: Vec<LegKinematics>,
+    odometry: Vec<Odometry>,
 }
 
-/// Odometry at 500 Hz (constant pose [`ODOM`], stamped with the monotonic
-/// clock as a robot does), and a reader of the fused pose, the intake's
-/// landmarks and the health reports.
+/// With `odometry`, odometry at 500 Hz (constant pose [`ODOM`], stamped
+/// with the monotonic clock as a robot does); a reader of the fused pose,
+/// the intake's landmarks, the health reports, and the IMU, kinematics and
+/// odometry on the services' topics.
 struct Robot {
     stop: Arc<AtomicBool>,
     seen: Arc<Mutex<Seen>>,
@@ -60,13 +67,16 @@ struct Robot {
 }
 
 impl Robot {
-    fn start(prefix: &str) -> Self {
+    fn start(prefix: &str, odometry: bool) -> Self {
         let stop = Arc::new(AtomicBool::new(false));
         let seen = Arc::new(Mutex::new(Seen::default()));
         let (flag, out, prefix) = (stop.clone(), seen.clone(), prefix.to_string());
         let thread = std::thread::spawn(move || {
             let rt = Runtime::with_prefix("robot", &prefix).unwrap();
-            let odometry = rt.publisher(&topics::ODOMETRY).unwrap();
+            let publisher = odometry.then(|| rt.publisher(&topics::ODOMETRY).unwrap());
+            let odometry = rt.subscriber(&topics::ODOMETRY).unwrap();
+            let imu = rt.subscriber(&topics::IMU).unwrap();
+            let kinematics = rt.subscriber(&topics::KINEMATICS).unwrap();
             let poses = rt.subscriber(&topics::POSE).unwrap();
             let landmarks = rt.subscriber(&topics::LANDMARKS).unwrap();
             let health = rt.subscriber(&topics::HEALTH).unwrap();
@@ -77,9 +87,16 @@ impl Robot {
             o.orientation[0] = 1.0;
             (o.planar.x, o.planar.y, o.planar.theta) = ODOM;
             while !flag.load(Ordering::Relaxed) {
-                o.header.stamp_ns = monotonic_ns();
-                odometry.publish(&o).unwrap();
+                if let Some(p) = &publisher {
+                    o.header.stamp_ns = monotonic_ns();
+                    p.publish(&o).unwrap();
+                }
                 let mut s = out.lock().unwrap();
+                if publisher.is_none() {
+                    odometry.drain(|m| s.odometry.push(*m)).unwrap();
+                }
+                imu.drain(|m| s.imu.push(*m)).unwrap();
+                kinematics.drain(|m| s.kinematics.push(*m)).unwrap();
                 poses.drain(|p| s.poses.push(*p)).unwrap();
                 landmarks.drain(|l| s.landmarks.push(*l)).unwrap();
                 health
@@ -161,6 +178,72 @@ fn angle_diff(a: f64, b: f64) -> f64 {
     }
 }
 
+/// Prints the distribution of `latencies` (ns) under `what`.
+fn report_latency(what: &str, mut latencies: Vec<i64>) {
+    latencies.sort_unstable();
+    let n = latencies.len();
+    if n == 0 {
+        eprintln!("ros2 latency: {what}: no samples");
+        return;
+    }
+    let at = |q: f64| latencies[((n - 1) as f64 * q).round() as usize] as f64 * 1e-6;
+    eprintln!(
+        "ros2 latency: {what}: n {n}, min {:.3} ms, median {:.3} ms, p90 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+        at(0.0),
+        at(0.5),
+        at(0.9),
+        at(0.99),
+        at(1.0)
+    );
+}
+
+/// For each message seen (its services' stamp and `publish_ns`), the time
+/// from the client's write of the ROS message of that stamp (`sent`: ROS
+/// stamp and CLOCK_MONOTONIC at the write) to its publication.
+fn latencies(seen: &[(u64, u64)], sent: &[(i64, i64)], offset: i64) -> Vec<i64> {
+    seen.iter()
+        .filter_map(|&(stamp, publish)| {
+            let ros = stamp as i64 + offset;
+            let (_, write) = sent.iter().find(|(s, _)| (s - ros).abs() < 1_000_000)?;
+            Some(publish as i64 - write)
+        })
+        .collect()
+}
+
+/// `CLOCK_REALTIME - CLOCK_MONOTONIC`, ns: the bridge's mapping of the
+/// services' stamps onto ROS time (read at its start; the same to within
+/// microseconds while the clock is not stepped).
+fn ros_offset() -> i64 {
+    let real = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as i64;
+    real - monotonic_ns() as i64
+}
+
+/// User and system CPU time of process `pid`, s.
+fn cpu_seconds(pid: i32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    // after the command's ")": state is field 3, utime 14, stime 15
+    let rest = &stat[stat.rfind(')').unwrap() + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // SAFETY: sysconf has no preconditions.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    (f[11].parse::<f64>().unwrap() + f[12].parse::<f64>().unwrap()) / hz
+}
+
+/// The `[ros_stamp, monotonic]` pairs of list `key` in a `sent walk` line.
+fn sent_pairs(line: &str, key: &str) -> Vec<(i64, i64)> {
+    let json: serde_json::Value =
+        serde_json::from_str(line.trim_start_matches("sent walk ")).unwrap();
+    json[key]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_i64().unwrap(), p[1].as_i64().unwrap()))
+        .collect()
+}
+
 /// `n` poses from the client: its `pose` lines.
 fn client_poses(client: &mut Peer, n: usize) -> Vec<String> {
     client.send(&format!("wait_poses {n} 20"));
@@ -174,12 +257,12 @@ fn client_poses(client: &mut Peer, n: usize) -> Vec<String> {
     }
 }
 
-fn write_config(dir: &Path, domain: u16) -> PathBuf {
+fn write_config(dir: &Path, domain: u16, extra: &str) -> PathBuf {
     let path = dir.join("ros2.toml");
     std::fs::write(
         &path,
         format!(
-            "[ros2]\ndomain_id = {domain}\nservice_mapping = \"cyclone\"\npose_rate_hz = 100.0\n"
+            "[ros2]\ndomain_id = {domain}\nservice_mapping = \"cyclone\"\npose_rate_hz = 100.0\n{extra}"
         ),
     )
     .unwrap();
@@ -196,12 +279,12 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
     let domain = 30 + (std::process::id() % 200) as u16;
     let dir = std::env::temp_dir().join(format!("claploc-ros2-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let config = write_config(&dir, domain);
+    let config = write_config(&dir, domain, "");
     {
         let mut services = Services::start(&["intake"], &p);
         let start = format!("--initial-pose={},{},{}", START.0, START.1, START.2);
         services.spawn("fusion", &p, &[&start], std::process::Stdio::null());
-        let robot = Robot::start(&p);
+        let robot = Robot::start(&p, true);
         let mut bridge = claploc_command();
         bridge.args(["ros2", "--prefix", &p, "--config", config.to_str().unwrap()]);
         services.spawn_command("ros2", bridge);
@@ -214,13 +297,7 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
         // (a) poses with covariance and TF, against the fused poses
         let lines = client_poses(&mut client, 5);
         assert_eq!(lines.len(), 5, "{lines:?}");
-        let offset = {
-            let real = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .unwrap()
-                .as_nanos() as i64;
-            real - monotonic_ns() as i64
-        };
+        let offset = ros_offset();
         let fused = robot.seen.lock().unwrap().poses.clone();
         for line in &lines {
             assert!(line.contains("\"frame\": \"map\""), "{line}");
@@ -242,6 +319,21 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
             }
             assert!(f.cov[0] > 0.0, "a real covariance: {f:?}");
         }
+        // the bridge's added latency, claploc/pose -> the ROS pose taken by
+        // the client (CLOCK_MONOTONIC both); printed, not asserted
+        let lines = client_poses(&mut client, 200);
+        let fused = robot.seen.lock().unwrap().poses.clone();
+        let latencies: Vec<i64> = lines
+            .iter()
+            .filter_map(|line| {
+                let stamp = num(line, "stamp_ns") as i64;
+                let f = fused
+                    .iter()
+                    .find(|f| (f.header.stamp_ns as i64 + offset - stamp).abs() < 500_000)?;
+                Some(num(line, "received_mono_ns") as i64 - f.header.publish_ns as i64)
+            })
+            .collect();
+        report_latency("claploc/pose -> ROS PoseWithCovarianceStamped", latencies);
         client.send("wait_tf 3 20");
         let mut tfs = Vec::new();
         loop {
@@ -371,6 +463,222 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
                 .filter(|f| f.status & pose_status::NOT_LOCALIZED != 0)
                 .copied()
         });
+
+        client.send("quit");
+        assert!(client.wait().success());
+        for (name, status) in services.stop() {
+            assert!(status.success(), "{name}: {status}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    prefix.finish();
+}
+
+/// The ros2 bridge's code of `r`, and that reason's count in `s`.
+fn bridge_count(s: &Seen, r: claploc_ros2::Reason) -> u64 {
+    s.health.get("ros2").map_or(0, |h| h.rejected[r.code()])
+}
+
+#[test]
+fn a_cyclone_dds_client_feeds_the_inekf_with_imu_and_feet_from_tf() {
+    use claploc_ros2::Reason;
+    let Some(python) = python() else { return };
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/python/ros2_client.py");
+    let prefix = TestPrefix::new("ros2-imu");
+    let p = prefix.as_str().to_string();
+    // a domain of this run's own, not the other test's
+    let domain = 30 + ((std::process::id() + 100) % 200) as u16;
+    let dir = std::env::temp_dir().join(format!("claploc-ros2-imu-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = write_config(
+        &dir,
+        domain,
+        "imu_topic = \"/imu/data\"\nsupport_phase_topic = \"/walk_support_state\"\n",
+    );
+    {
+        let mut services = Services::start(&["inekf"], &p);
+        let robot = Robot::start(&p, false);
+        let mut bridge = claploc_command();
+        bridge.args(["ros2", "--prefix", &p, "--config", config.to_str().unwrap()]);
+        services.spawn_command("ros2", bridge);
+        let mut client = Peer::spawn(
+            python.to_str().unwrap(),
+            &[script.to_str().unwrap(), "--domain", &domain.to_string()],
+        );
+        client.expect("ready");
+
+        // (a) 400 instants at 200 Hz: standing on both feet, then turning
+        // at 0.5 rad/s on the left one
+        let cpu = cpu_seconds(services.pid("ros2"));
+        let started = Instant::now();
+        client.send("walk 400 200 0.5");
+        let walk = client.expect("sent walk");
+        let cpu = (cpu_seconds(services.pid("ros2")) - cpu) / started.elapsed().as_secs_f64();
+        let (sent_imu, sent_tf) = (sent_pairs(&walk, "imu"), sent_pairs(&walk, "tf"));
+        let last = robot.wait_for("the IMU samples through the bridge and the InEKF", |s| {
+            let imu = s.imu.last()?;
+            let odometry = s.odometry.last()?;
+            (s.imu.len() >= 200
+                && s.kinematics.iter().any(|k| k.feet()[1].contact == 0)
+                && odometry.header.stamp_ns >= imu.header.stamp_ns)
+                .then_some(imu.header.stamp_ns)
+        });
+        std::thread::sleep(Duration::from_millis(200));
+        let seen = robot.seen.lock().unwrap();
+        let offset = ros_offset();
+        // every sample as sent: its stamp one of the client's, gyro and accel exact
+        for s in &seen.imu {
+            let ros = s.header.stamp_ns as i64 + offset;
+            assert!(
+                sent_imu.iter().any(|(t, _)| (t - ros).abs() < 1_000_000),
+                "an IMU sample at no stamp the client sent: {s:?}"
+            );
+            assert!(s.gyro[2] == 0.0 || s.gyro[2] == 0.5, "{s:?}");
+            assert_eq!((s.gyro[0], s.accel[2]), (0.0, 9.80665), "{s:?}");
+        }
+        // the feet: the soles looked up in imu_link through the knees, the
+        // contacts from the phase, foot 0 the left
+        assert!(
+            seen.kinematics.len() >= 200,
+            "{} kinematics",
+            seen.kinematics.len()
+        );
+        for k in &seen.kinematics {
+            let f = k.feet();
+            assert_eq!((f.len(), f[0].id, f[1].id), (2, 0, 1), "{k:?}");
+            for (foot, y) in [(&f[0], 0.1), (&f[1], -0.1)] {
+                let want = [0.02, y, -0.7];
+                assert!(
+                    foot.pos.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-9),
+                    "{foot:?}"
+                );
+            }
+            assert!(f[0].contact == 1 && f[1].contact <= 1, "{k:?}");
+        }
+        assert!(seen.kinematics.iter().any(|k| k.feet()[1].contact == 1));
+        assert!(
+            seen.kinematics
+                .windows(2)
+                .all(|w| w[1].header.stamp_ns > w[0].header.stamp_ns),
+            "kinematics stamps increase"
+        );
+        // the InEKF's odometry: still while standing, turned by the gyro's
+        // integral over the samples of the turn (the left foot alone leaves
+        // the yaw free)
+        let turn: Vec<&ImuSample> = seen.imu.iter().filter(|s| s.gyro[2] > 0.0).collect();
+        let expected: f64 = turn
+            .windows(2)
+            .map(|w| (w[1].header.stamp_ns - w[0].header.stamp_ns) as f64 * 1e-9)
+            .filter(|dt| *dt <= 0.05)
+            .sum::<f64>()
+            * 0.5;
+        let yaw_at = |stamp: u64| {
+            seen.odometry
+                .iter()
+                .find(|o| o.header.stamp_ns == stamp)
+                .map(|o| o.planar.theta)
+                .unwrap_or_else(|| panic!("no odometry at {stamp}"))
+        };
+        let turned = angle_diff(
+            yaw_at(last),
+            yaw_at(turn.first().expect("turning samples").header.stamp_ns),
+        );
+        assert!(
+            expected > 0.2 && (turned - expected).abs() < 0.3 * expected,
+            "the odometry turned {turned} rad, the gyro {expected} rad"
+        );
+        let standing: Vec<&Odometry> = seen
+            .odometry
+            .iter()
+            .filter(|o| o.header.stamp_ns < turn[0].header.stamp_ns)
+            .collect();
+        assert!(
+            standing
+                .iter()
+                .all(|o| angle_diff(o.planar.theta, standing[0].planar.theta).abs() < 0.05),
+            "the odometry turned while standing"
+        );
+        // the bridge's added latency and CPU: printed, not asserted
+        let imu: Vec<(u64, u64)> = seen
+            .imu
+            .iter()
+            .map(|s| (s.header.stamp_ns, s.header.publish_ns))
+            .collect();
+        let kinematics: Vec<(u64, u64)> = seen
+            .kinematics
+            .iter()
+            .map(|s| (s.header.stamp_ns, s.header.publish_ns))
+            .collect();
+        report_latency("ROS Imu -> claploc/imu", latencies(&imu, &sent_imu, offset));
+        report_latency(
+            "ROS /tf -> claploc/kinematics",
+            latencies(&kinematics, &sent_tf, offset),
+        );
+        eprintln!(
+            "ros2 cpu: {:.1} % of a core while the client sent 200 Imu, TFMessage and Phase per second",
+            cpu * 100.0
+        );
+        drop(seen);
+
+        // (b) bad ones: rejected, counted by name, the bridge runs on
+        let reasons = [
+            Reason::WrongFrame,
+            Reason::NonFinite,
+            Reason::Stale,
+            Reason::Malformed,
+            Reason::BadPhase,
+            Reason::BadTransform,
+        ];
+        let before: Vec<u64> = {
+            let s = robot.seen.lock().unwrap();
+            reasons.iter().map(|r| bridge_count(&s, *r)).collect()
+        };
+        let n = robot.seen.lock().unwrap().imu.len();
+        client.send("bad_sensors");
+        client.expect("sent bad_sensors");
+        robot.wait_for("the bad sensor messages counted", |s| {
+            reasons
+                .iter()
+                .zip(&before)
+                .all(|(r, b)| bridge_count(s, *r) > *b)
+                .then_some(())
+        });
+        assert_eq!(
+            robot.seen.lock().unwrap().imu.len(),
+            n,
+            "a bad IMU sample went through"
+        );
+        client.send("walk 40 200 0.0");
+        client.expect("sent walk");
+        robot.wait_for("IMU samples after the bad ones", |s| {
+            (s.imu.len() > n).then_some(())
+        });
+        // the diagnostics name the rejections
+        let deadline = Instant::now() + WAIT;
+        loop {
+            client.send("wait_diagnostics 20");
+            let d = client.expect("diagnostics");
+            let want = [
+                "claploc: inekf",
+                "claploc: ros2",
+                "\"rejected_non_finite\"",
+                "\"rejected_bad_phase\"",
+                "\"rejected_bad_transform\"",
+            ];
+            let missing: Vec<&str> = want.into_iter().filter(|n| !d.contains(n)).collect();
+            if missing.is_empty() {
+                assert!(
+                    !d.contains("rejected_code_"),
+                    "a rejection without its name: {d}"
+                );
+                break;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "{missing:?} not in the diagnostics: {d}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
 
         client.send("quit");
         assert!(client.wait().success());

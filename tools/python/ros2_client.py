@@ -21,6 +21,18 @@ Driven line by line over stdin, it answers on stdout (one line each):
                            (std_srvs/srv/Empty, rmw_cyclonedds' request
                            header): "reply" when answered
   wait_diagnostics TIMEOUT one DiagnosticArray: "diagnostics {json}"
+  walk N RATE GZ           a standing robot turning at GZ rad/s: /tf_static
+                           (base_link -> imu_link, the knees -> the soles), then
+                           N times at RATE Hz a sensor_msgs/Imu (frame
+                           imu_link, stamped now), the knees on /tf and a
+                           biped_interfaces/Phase (DOUBLE_STANCE for the first
+                           half, LEFT_STANCE after): "sent walk {json}" with
+                           each Imu's and /tf's stamp and CLOCK_MONOTONIC at
+                           its write
+  bad_sensors              an Imu in frame "base_link", one with a NaN rate, one
+                           5 s old, one truncated (a header under the Imu type
+                           name), a Phase of 7, a /tf with a NaN translation,
+                           each a few times: "sent bad_sensors"
   quit
 
   python ros2_client.py --domain ID
@@ -34,7 +46,7 @@ import time
 from dataclasses import dataclass, field
 from typing import List
 
-from cyclonedds.core import Policy, Qos
+from cyclonedds.core import InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import array, float32, float64, int32, int64, sequence, uint8, uint32, uint64
@@ -202,6 +214,45 @@ class GoalpostArray(IdlStruct, typename="soccer_vision_3d_msgs::msg::dds_::Goalp
     posts: sequence[Goalpost] = field(default_factory=list)
 
 
+@dataclass
+class Imu(IdlStruct, typename="sensor_msgs::msg::dds_::Imu_"):
+    header: Header = field(default_factory=Header)
+    orientation: Quaternion = field(default_factory=Quaternion)
+    orientation_covariance: array[float64, 9] = field(default_factory=lambda: [0.0] * 9)
+    angular_velocity: Vector3 = field(default_factory=Vector3)
+    angular_velocity_covariance: array[float64, 9] = field(default_factory=lambda: [0.0] * 9)
+    linear_acceleration: Vector3 = field(default_factory=Vector3)
+    linear_acceleration_covariance: array[float64, 9] = field(default_factory=lambda: [0.0] * 9)
+
+
+@dataclass
+class TruncatedImu(IdlStruct, typename="sensor_msgs::msg::dds_::Imu_"):
+    """The Imu's type name over a header alone (a message of the wrong size)."""
+    header: Header = field(default_factory=Header)
+
+
+@dataclass
+class Phase(IdlStruct, typename="biped_interfaces::msg::dds_::Phase_"):
+    header: Header = field(default_factory=Header)
+    phase: int32 = 0
+
+
+LEFT_STANCE, RIGHT_STANCE, DOUBLE_STANCE = 0, 1, 2
+
+# The standing robot of `walk`: the IMU 0.1 m above base_link, the knees
+# 0.3 m below the hips, the soles 0.3 m below the knees and 0.02 m ahead.
+# The soles in imu_link are then (0.02, +-0.1, -0.7).
+IMU_IN_BASE = (0.0, 0.0, 0.1)
+KNEES_IN_BASE = {"l_knee": (0.0, 0.1, -0.3), "r_knee": (0.0, -0.1, -0.3)}
+SOLES_IN_KNEES = {"l_sole": ("l_knee", (0.02, 0.0, -0.3)), "r_sole": ("r_knee", (0.02, 0.0, -0.3))}
+
+
+def transform(parent: str, child: str, xyz, stamp: "Time") -> "TransformStamped":
+    return TransformStamped(
+        header=Header(stamp=stamp, frame_id=parent), child_frame_id=child,
+        transform=Transform(translation=Vector3(x=xyz[0], y=xyz[1], z=xyz[2])))
+
+
 # std_srvs/srv/Empty as rmw_cyclonedds puts it on DDS: the request header
 # (the client's GUID's last 8 bytes, a sequence number) before the payload,
 # whose one member stands for the empty structure.
@@ -219,10 +270,10 @@ class EmptyResponse(IdlStruct, typename="std_srvs::srv::dds_::Empty_Response_"):
     structure_needs_at_least_one_member: uint8 = 0
 
 
-def qos(reliable: bool, depth: int) -> Qos:
+def qos(reliable: bool, depth: int, transient_local: bool = False) -> Qos:
     return Qos(
         Policy.Reliability.Reliable(duration(milliseconds=100)) if reliable else Policy.Reliability.BestEffort,
-        Policy.Durability.Volatile,
+        Policy.Durability.TransientLocal if transient_local else Policy.Durability.Volatile,
         Policy.History.KeepLast(depth),
         # plain CDR, as ROS 2's middlewares write
         Policy.DataRepresentation(use_cdrv0_representation=True),
@@ -255,15 +306,27 @@ def wait_matched(writer: DataWriter, timeout: float) -> bool:
     return False
 
 
-def take_n(reader: DataReader, n: int, timeout: float):
+def take_n(dp, reader: DataReader, n: int, timeout: float):
+    """N samples, each with CLOCK_MONOTONIC when it was taken: the reader
+    is waited on (a WaitSet), so that the time is the arrival's."""
     out = []
     end = time.monotonic() + timeout
+    waitset = WaitSet(dp)
+    condition = ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any)
+    waitset.attach(condition)
     while len(out) < n and time.monotonic() < end:
+        waitset.wait(duration(milliseconds=50))
         got = reader.take(N=n - len(out))
-        out.extend(s for s in got if s is not None)
-        if len(out) < n:
-            time.sleep(0.005)
+        now = time.monotonic_ns()
+        out.extend((s, now) for s in got if s is not None)
+    waitset.detach(condition)
     return out
+
+
+def sleep_until(t: float) -> None:
+    d = t - time.monotonic()
+    if d > 0:
+        time.sleep(d)
 
 
 def main() -> int:
@@ -283,6 +346,11 @@ def main() -> int:
     markings = DataWriter(dp, topic(MarkingArray, "rt/soccer_vision_3d/markings"), qos=qos(False, 5))
     goalposts = DataWriter(dp, topic(GoalpostArray, "rt/soccer_vision_3d/goalposts"), qos=qos(False, 5))
     truncated = None
+    imu = DataWriter(dp, topic(Imu, "rt/imu/data"), qos=qos(False, 100))
+    phase = DataWriter(dp, topic(Phase, "rt/walk_support_state"), qos=qos(False, 10))
+    tf_out = DataWriter(dp, topic(TFMessage, "rt/tf"), qos=qos(True, 100))
+    tf_static = DataWriter(dp, topic(TFMessage, "rt/tf_static"), qos=qos(True, 100, transient_local=True))
+    truncated_imu = None
     request = DataWriter(
         dp, topic(EmptyRequest, "rq/reinitialize_global_localizationRequest"), qos=qos(True, 10))
     reply = DataReader(
@@ -299,10 +367,11 @@ def main() -> int:
         if cmd == "quit":
             break
         if cmd == "wait_poses":
-            got = take_n(poses, int(words[1]), float(words[2]))
-            for m in got:
+            got = take_n(dp, poses, int(words[1]), float(words[2]))
+            for m, at in got:
                 p = m.pose.pose
                 say("pose " + json.dumps({
+                    "received_mono_ns": at,
                     "stamp_ns": stamp_ns(m.header.stamp),
                     "frame": m.header.frame_id,
                     "x": p.position.x, "y": p.position.y, "z": p.position.z,
@@ -313,8 +382,8 @@ def main() -> int:
                 }))
             say(f"poses done {len(got)}")
         elif cmd == "wait_tf":
-            got = take_n(tf, int(words[1]), float(words[2]))
-            for m in got:
+            got = take_n(dp, tf, int(words[1]), float(words[2]))
+            for m, _ in got:
                 say("tf " + json.dumps([{
                     "stamp_ns": stamp_ns(t.header.stamp),
                     "parent": t.header.frame_id,
@@ -400,15 +469,65 @@ def main() -> int:
                 time.sleep(0.01)
             say("reply" if answered else "error: no reply")
         elif cmd == "wait_diagnostics":
-            got = take_n(diagnostics, 1, float(words[1]))
+            got = take_n(dp, diagnostics, 1, float(words[1]))
             if got:
-                m = got[0]
+                m = got[0][0]
                 say("diagnostics " + json.dumps([{
                     "level": s.level, "name": s.name, "message": s.message,
                     "values": {kv.key: kv.value for kv in s.values},
                 } for s in m.status]))
             else:
                 say("error: no diagnostics")
+        elif cmd == "walk":
+            n, rate, gz = int(words[1]), float(words[2]), float(words[3])
+            if not all(wait_matched(w, 20.0) for w in (imu, phase, tf_out, tf_static)):
+                say("error: walk: no subscription matched")
+                continue
+            # best effort: the bridge's readers may match a moment after this
+            # writer matched them; samples before that are lost
+            time.sleep(1.0)
+            stamp = now_time()
+            statics = [transform("base_link", "imu_link", IMU_IN_BASE, stamp)]
+            statics += [transform(k, s_, xyz, stamp) for s_, (k, xyz) in SOLES_IN_KNEES.items()]
+            tf_static.write(TFMessage(transforms=statics))
+            sent = {"imu": [], "tf": []}
+            start = time.monotonic()
+            for i in range(n):
+                sleep_until(start + i / rate)
+                stamp = now_time()
+                ph = DOUBLE_STANCE if i < n // 2 else LEFT_STANCE
+                phase.write(Phase(header=Header(stamp=stamp), phase=ph))
+                sent["tf"].append([stamp_ns(stamp), time.monotonic_ns()])
+                tf_out.write(TFMessage(transforms=[
+                    transform("base_link", k, xyz, stamp) for k, xyz in KNEES_IN_BASE.items()]))
+                m = Imu(header=Header(stamp=stamp, frame_id="imu_link"))
+                m.angular_velocity = Vector3(z=gz)
+                m.linear_acceleration = Vector3(z=9.80665)
+                m.orientation_covariance = [-1.0] + [0.0] * 8
+                sent["imu"].append([stamp_ns(stamp), time.monotonic_ns()])
+                imu.write(m)
+            say("sent walk " + json.dumps(sent))
+        elif cmd == "bad_sensors":
+            if truncated_imu is None:
+                dp3 = DomainParticipant(args.domain)
+                truncated_imu = DataWriter(dp3, Topic(dp3, "rt/imu/data", TruncatedImu), qos=qos(False, 5))
+                wait_matched(truncated_imu, 20.0)
+                time.sleep(1.0)
+            for _ in range(3):
+                stamp = now_time()
+                for frame, gz, age in (("base_link", 0.0, 0), ("imu_link", math.nan, 0),
+                                       ("imu_link", 0.0, 5_000_000_000)):
+                    ns = stamp_ns(stamp) - age
+                    m = Imu(header=Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
+                                          frame_id=frame))
+                    m.angular_velocity = Vector3(z=gz)
+                    m.linear_acceleration = Vector3(z=9.80665)
+                    imu.write(m)
+                truncated_imu.write(TruncatedImu(header=Header(stamp=stamp, frame_id="imu_link")))
+                phase.write(Phase(header=Header(stamp=stamp), phase=7))
+                tf_out.write(TFMessage(transforms=[transform("base_link", "junk", (math.nan, 0.0, 0.0), stamp)]))
+                time.sleep(0.1)
+            say("sent bad_sensors")
         else:
             say(f"error: unknown command {cmd!r}")
     return 0

@@ -3,12 +3,13 @@
 
 use crate::Reason;
 use crate::convert::{
-    Clock, check_detection_header, diagnostic_status, goalpost_observations, header,
-    initialpose_request, map_to_odom, marking_observations, planar_pose, pose_message, transform,
+    Clock, TfTree, check_age, check_header, check_stamp, diagnostic_status, goalpost_observations,
+    header, imu_sample, initialpose_request, kinematics_sample, map_to_odom, marking_observations,
+    phase_contacts, planar_pose, pose_message, transform,
 };
 use crate::msgs::{
-    DiagnosticArray, Empty, GoalpostArray, MarkingArray, PoseArray, PoseWithCovarianceStamped,
-    TfMessage, TypeName, empty_service_type,
+    DiagnosticArray, Empty, GoalpostArray, Imu, MarkingArray, Phase, PoseArray,
+    PoseWithCovarianceStamped, TfMessage, TypeName, empty_service_type,
 };
 use claploc_geometry::{Pose as Pose2, PoseHistory};
 use claploc_runtime::{Publisher, Runtime, monotonic_ns, topics};
@@ -21,7 +22,8 @@ use rt_config::{Config, Ros2Config, Ros2ServiceMapping};
 use scenario::Observation;
 use shared_types::stamp::seconds;
 use shared_types::{
-    FusedPose, Health, LandmarkFrame, ResetRequest, odometry_status, pose_status, reset_kind,
+    FusedPose, Health, ImuSample, LandmarkFrame, LegKinematics, ResetRequest, odometry_status,
+    pose_status, reset_kind,
 };
 use std::ops::ControlFlow;
 use std::time::Duration;
@@ -44,12 +46,22 @@ fn reliable(depth: usize) -> QosProfile {
         .history(History::KeepLast { depth })
 }
 
-/// Sensor data: best effort, the last 5 (rclcpp's `SensorDataQoS`).
-fn sensor_data() -> QosProfile {
+/// Sensor data: best effort, the last `depth` (rclcpp's `SensorDataQoS`
+/// keeps 5; the IMU at 500 Hz needs more between two polls).
+fn sensor_data(depth: usize) -> QosProfile {
     QosProfile::subscription_default()
         .reliability_best_effort()
         .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 5 })
+        .history(History::KeepLast { depth })
+}
+
+/// tf2's static listener: reliable, transient local (the transforms
+/// published before the bridge started), the last 100.
+fn tf_static() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_reliable(WhenFull::Fail)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 100 })
 }
 
 fn topic_name(key: &str, name: &str) -> Result<Name, String> {
@@ -66,6 +78,10 @@ struct RosPorts {
     relocalize: Option<ros2_client::Server<Empty, Empty>>,
     markings: Option<ros2_client::Subscription<MarkingArray>>,
     goalposts: Option<ros2_client::Subscription<GoalpostArray>>,
+    imu: Option<ros2_client::Subscription<Imu>>,
+    phase: Option<ros2_client::Subscription<Phase>>,
+    tf_in: Option<ros2_client::Subscription<TfMessage>>,
+    tf_static_in: Option<ros2_client::Subscription<TfMessage>>,
     // the node owns the DDS entities' registration; kept alive with them
     _node: Node,
 }
@@ -107,11 +123,65 @@ impl RosPorts {
             &c.pose_topic,
             reliable(10)
         );
-        // tf2's broadcaster: reliable, volatile, the last 100
-        let tf = (c.tf || c.odom_tf).then(|| -> Result<_, String> {
-            Ok(publisher!(TfMessage, "tf", "/tf", reliable(100)))
-        });
-        let tf = tf.transpose()?;
+        // tf2's broadcaster and listener: reliable, volatile, the last 100;
+        // one topic for the bridge's transforms out and the robot's in
+        let feet = !c.support_phase_topic.is_empty();
+        let tf_topic = if c.tf || c.odom_tf || feet {
+            Some(
+                node.create_topic(
+                    &topic_name("tf", "/tf")?,
+                    TfMessage::type_name(),
+                    &reliable(100),
+                )
+                .map_err(|e| format!("/tf: {e:?}"))?,
+            )
+        } else {
+            None
+        };
+        let tf = match &tf_topic {
+            Some(t) if c.tf || c.odom_tf => Some(
+                node.create_publisher::<TfMessage>(t, None)
+                    .map_err(|e| format!("/tf: {e:?}"))?,
+            ),
+            _ => None,
+        };
+        let tf_in = match &tf_topic {
+            Some(t) if feet => Some(
+                node.create_subscription::<TfMessage>(t, None)
+                    .map_err(|e| format!("/tf: {e:?}"))?,
+            ),
+            _ => None,
+        };
+        let tf_static_in = feet
+            .then(|| -> Result<_, String> {
+                Ok(subscription!(
+                    TfMessage,
+                    "tf_static",
+                    "/tf_static",
+                    tf_static()
+                ))
+            })
+            .transpose()?;
+        let phase = feet
+            .then(|| -> Result<_, String> {
+                Ok(subscription!(
+                    Phase,
+                    "support_phase_topic",
+                    &c.support_phase_topic,
+                    sensor_data(10)
+                ))
+            })
+            .transpose()?;
+        let imu = (!c.imu_topic.is_empty())
+            .then(|| -> Result<_, String> {
+                Ok(subscription!(
+                    Imu,
+                    "imu_topic",
+                    &c.imu_topic,
+                    sensor_data(100)
+                ))
+            })
+            .transpose()?;
         let diagnostics = (!c.diagnostics_topic.is_empty())
             .then(|| -> Result<_, String> {
                 Ok(publisher!(
@@ -149,7 +219,7 @@ impl RosPorts {
                     MarkingArray,
                     "markings_topic",
                     &c.markings_topic,
-                    sensor_data()
+                    sensor_data(5)
                 ))
             })
             .transpose()?;
@@ -159,7 +229,7 @@ impl RosPorts {
                     GoalpostArray,
                     "goalposts_topic",
                     &c.goalposts_topic,
-                    sensor_data()
+                    sensor_data(5)
                 ))
             })
             .transpose()?;
@@ -191,6 +261,10 @@ impl RosPorts {
             relocalize,
             markings,
             goalposts,
+            imu,
+            phase,
+            tf_in,
+            tf_static_in,
             _node: node,
         })
     }
@@ -227,6 +301,12 @@ struct State<'a> {
     pending: Option<Pending>,
     observations: Vec<Observation>,
     hardware_id: String,
+    /// The robot's transforms (`/tf`, `/tf_static`).
+    tree: TfTree,
+    /// The feet in contact (left, right) from the newest support phase.
+    contacts: Option<(bool, bool)>,
+    /// The stamp of the newest kinematics published.
+    last_kinematics_ns: u64,
 }
 
 impl State<'_> {
@@ -401,7 +481,7 @@ impl State<'_> {
         detections: &Publisher<LandmarkFrame>,
     ) {
         let now_ros = self.ros_now_ns();
-        let stamp = match check_detection_header(
+        let stamp = match check_header(
             h,
             &self.clock,
             &self.c.base_frame,
@@ -435,6 +515,103 @@ impl State<'_> {
         fill(self);
         if complete {
             self.flush(detections);
+        }
+    }
+
+    /// An `Imu` onto `claploc/imu`.
+    fn imu(&mut self, m: &Imu, out: &Publisher<ImuSample>) {
+        let now_ros = self.ros_now_ns();
+        let max_age = (self.c.max_age_s * 1e9) as i64;
+        match imu_sample(m, &self.clock, &self.c.imu_frame, now_ros, max_age) {
+            Ok(mut sample) => {
+                sample.header.origin_ns = monotonic_ns();
+                if let Err(e) = out.publish(&sample) {
+                    self.reject(Reason::PublishFailed, "claploc/imu", &e.to_string());
+                }
+            }
+            Err((reason, detail)) => {
+                let topic = self.c.imu_topic.clone();
+                self.reject(reason, &topic, &detail);
+            }
+        }
+    }
+
+    /// A support phase: the contacts of the kinematics from now on.
+    fn phase(&mut self, m: &Phase) {
+        let r = check_stamp(m.header.stamp, &self.clock).and_then(|_| phase_contacts(m));
+        match r {
+            Ok(c) => self.contacts = Some(c),
+            Err((reason, detail)) => {
+                let topic = self.c.support_phase_topic.clone();
+                self.reject(reason, &topic, &detail);
+            }
+        }
+    }
+
+    /// The transforms of a `/tf` (`is_static` false) or `/tf_static`
+    /// message into the tree.
+    fn transforms(&mut self, m: &TfMessage, is_static: bool) {
+        let what = if is_static { "/tf_static" } else { "/tf" };
+        for t in &m.transforms {
+            let stamp = if is_static {
+                0
+            } else {
+                match check_stamp(t.header.stamp, &self.clock) {
+                    Ok(s) => s,
+                    Err((reason, detail)) => {
+                        let d = format!("{} -> {}: {detail}", t.header.frame_id, t.child_frame_id);
+                        self.reject(reason, what, &d);
+                        continue;
+                    }
+                }
+            };
+            if let Err((reason, detail)) = self.tree.update(t, stamp) {
+                self.reject(reason, what, &detail);
+            }
+        }
+    }
+
+    /// The soles in the IMU frame at the newest transforms' stamp, with
+    /// the support phase's contacts, onto `claploc/kinematics` (once per
+    /// stamp, once a phase has arrived).
+    fn feet(&mut self, out: &Publisher<LegKinematics>) {
+        let Some(contacts) = self.contacts else {
+            return;
+        };
+        let c = self.c;
+        let mut soles = [[0.0; 3]; 2];
+        let mut stamp = 0;
+        for (i, sole) in [&c.left_sole_frame, &c.right_sole_frame].iter().enumerate() {
+            match self.tree.lookup(&c.imu_frame, sole) {
+                Some((p, s)) => {
+                    soles[i] = p;
+                    stamp = stamp.max(s);
+                }
+                None => {
+                    let d = format!(
+                        "{sole} is not connected to {} by the transforms so far",
+                        c.imu_frame
+                    );
+                    return self.reject(Reason::NoTransform, "/tf", &d);
+                }
+            }
+        }
+        // nothing moved since the last (or static transforms only)
+        if stamp <= self.last_kinematics_ns {
+            return;
+        }
+        self.last_kinematics_ns = stamp;
+        let max_age = (c.max_age_s * 1e9) as i64;
+        let r = check_age(self.clock.to_ros(stamp), self.ros_now_ns(), max_age)
+            .and_then(|_| kinematics_sample(stamp, soles, contacts));
+        match r {
+            Ok(mut k) => {
+                k.header.origin_ns = monotonic_ns();
+                if let Err(e) = out.publish(&k) {
+                    self.reject(Reason::PublishFailed, "claploc/kinematics", &e.to_string());
+                }
+            }
+            Err((reason, detail)) => self.reject(reason, "/tf", &format!("the soles: {detail}")),
         }
     }
 
@@ -476,6 +653,16 @@ pub fn run(config: &Config) -> Result<(), String> {
     let globals = rt.subscriber(&topics::GLOBAL_ESTIMATE).map_err(e)?;
     let resets = rt.publisher(&topics::RESET).map_err(e)?;
     let detections = rt.publisher(&topics::DETECTIONS).map_err(e)?;
+    // the sensor streams only when configured: a robot that publishes
+    // them itself keeps its publisher slot
+    let imu_out = (!c.imu_topic.is_empty())
+        .then(|| rt.publisher(&topics::IMU))
+        .transpose()
+        .map_err(e)?;
+    let kinematics_out = (!c.support_phase_topic.is_empty())
+        .then(|| rt.publisher(&topics::KINEMATICS))
+        .transpose()
+        .map_err(e)?;
     let ros = RosPorts::open(c)?;
     let realtime_ns = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -498,6 +685,9 @@ pub fn run(config: &Config) -> Result<(), String> {
         pending: None,
         observations: Vec::with_capacity(2 * shared_types::MAX_LANDMARKS),
         hardware_id: format!("claploc prefix {}", config.runtime.prefix),
+        tree: TfTree::default(),
+        contacts: None,
+        last_kinematics_ns: 0,
     };
     eprintln!(
         "claploc ros2: node {}{} on DDS domain {}, services under prefix {:?}: {} out (every {}), {}ready",
@@ -616,6 +806,44 @@ pub fn run(config: &Config) -> Result<(), String> {
                 }
             }
             s.flush_if_waited(&detections);
+            if let (Some(sub), Some(out)) = (&ros.imu, &imu_out) {
+                for _ in 0..MAX_TAKE {
+                    match sub.take() {
+                        Ok(Some((m, _))) => s.imu(&m, out),
+                        Ok(None) => break,
+                        Err(e) => s.reject(Reason::Malformed, &c.imu_topic, &format!("{e:?}")),
+                    }
+                }
+            }
+            if let Some(out) = &kinematics_out {
+                if let Some(sub) = &ros.phase {
+                    for _ in 0..MAX_TAKE {
+                        match sub.take() {
+                            Ok(Some((m, _))) => s.phase(&m),
+                            Ok(None) => break,
+                            Err(e) => s.reject(
+                                Reason::Malformed,
+                                &c.support_phase_topic,
+                                &format!("{e:?}"),
+                            ),
+                        }
+                    }
+                }
+                for (sub, is_static) in [(&ros.tf_static_in, true), (&ros.tf_in, false)] {
+                    let Some(sub) = sub else { continue };
+                    let what = if is_static { "/tf_static" } else { "/tf" };
+                    for _ in 0..MAX_TAKE {
+                        match sub.take() {
+                            Ok(Some((m, _))) => {
+                                s.transforms(&m, is_static);
+                                s.feet(out);
+                            }
+                            Ok(None) => break,
+                            Err(e) => s.reject(Reason::Malformed, what, &format!("{e:?}")),
+                        }
+                    }
+                }
+            }
             ControlFlow::Continue(())
         })
         .map_err(|e| e.to_string())?;

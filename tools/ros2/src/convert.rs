@@ -3,14 +3,17 @@
 
 use crate::Reason;
 use crate::msgs::{
-    DiagnosticStatus, GoalpostArray, Header, KeyValue, MarkingArray, MarkingIntersection, Point,
-    Pose, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Time, Transform,
+    DiagnosticStatus, GoalpostArray, Header, Imu, KeyValue, MarkingArray, MarkingIntersection,
+    Phase, Point, Pose, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Time, Transform,
     TransformStamped, level,
 };
 use claploc_geometry::{Pose as Pose2, angle_diff};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rt_config::Ros2Stamps;
-use scenario::Observation;
-use shared_types::{FusedPose, Health, Label, Pose2d, ResetRequest};
+use scenario::{FootRecord, Observation};
+use shared_types::reject::RejectCode;
+use shared_types::stamp::seconds;
+use shared_types::{FusedPose, Health, ImuSample, Label, LegKinematics, Pose2d, ResetRequest};
 
 /// The mapping between the services' stamps and ROS time: ROS ns =
 /// stamp ns + `offset_ns`.
@@ -177,39 +180,241 @@ pub fn initialpose_request(
     ))
 }
 
-/// The checks every detection message passes before its detections are
-/// read: the base frame, a valid stamp, not stale. Returns the services'
-/// stamp.
-pub fn check_detection_header(
+/// The checks every sensor message (detections, IMU) passes before its
+/// content is read: its `frame`, a valid stamp, not stale. Returns the
+/// services' stamp.
+pub fn check_header(
     h: &Header,
     clock: &Clock,
-    base_frame: &str,
+    frame: &str,
     now_ros_ns: i64,
     max_age_ns: i64,
 ) -> Result<u64, (Reason, String)> {
-    if h.frame_id != base_frame {
+    if h.frame_id != frame {
         return Err((
             Reason::WrongFrame,
-            format!("frame {:?}, not {base_frame:?}", h.frame_id),
+            format!("frame {:?}, not {frame:?}", h.frame_id),
         ));
     }
-    let Some(stamp) = clock.to_stamp(h.stamp) else {
-        return Err((
+    let stamp = check_stamp(h.stamp, clock)?;
+    check_age(h.stamp, now_ros_ns, max_age_ns)?;
+    Ok(stamp)
+}
+
+/// A ROS stamp as the services' stamp, or `BadStamp`.
+pub fn check_stamp(t: Time, clock: &Clock) -> Result<u64, (Reason, String)> {
+    clock.to_stamp(t).ok_or_else(|| {
+        (
             Reason::BadStamp,
             format!(
                 "stamp {}.{:09} is not a time of the services' clock",
-                h.stamp.sec, h.stamp.nanosec
+                t.sec, t.nanosec
             ),
-        ));
-    };
-    let age = now_ros_ns - h.stamp.to_nanos().unwrap_or(0);
+        )
+    })
+}
+
+/// `Stale` when the ROS stamp `t` is more than `max_age_ns` before now.
+pub fn check_age(t: Time, now_ros_ns: i64, max_age_ns: i64) -> Result<(), (Reason, String)> {
+    let age = now_ros_ns - t.to_nanos().unwrap_or(0);
     if age > max_age_ns {
         return Err((
             Reason::Stale,
             format!("stamp {:.3} s old", age as f64 * 1e-9),
         ));
     }
-    Ok(stamp)
+    Ok(())
+}
+
+/// The bridge's reason for a sample the intake's sample check refused.
+fn sample_rejection(e: intake::udp::DecodeError) -> (Reason, String) {
+    let reason = match e.reason {
+        intake::Reason::NonFinite => Reason::NonFinite,
+        _ => Reason::BadSample,
+    };
+    (reason, e.detail)
+}
+
+/// An `Imu` as claploc's IMU sample at the services' stamp: its header
+/// checked as every sensor message's (frame `imu_frame`), its rate and
+/// acceleration by the intake's IMU check (the one of every IMU input).
+/// The orientation and the covariances are not used.
+pub fn imu_sample(
+    m: &Imu,
+    clock: &Clock,
+    imu_frame: &str,
+    now_ros_ns: i64,
+    max_age_ns: i64,
+) -> Result<ImuSample, (Reason, String)> {
+    let stamp = check_header(&m.header, clock, imu_frame, now_ros_ns, max_age_ns)?;
+    let v = |p: &Point| [p.x, p.y, p.z];
+    let mut s = intake::udp::imu_sample(
+        seconds(stamp),
+        v(&m.angular_velocity),
+        v(&m.linear_acceleration),
+    )
+    .map_err(sample_rejection)?;
+    // exact, not through seconds
+    s.header.stamp_ns = stamp;
+    Ok(s)
+}
+
+/// The feet in contact for a support phase: (left, right).
+pub fn phase_contacts(m: &Phase) -> Result<(bool, bool), (Reason, String)> {
+    match m.phase {
+        Phase::LEFT_STANCE => Ok((true, false)),
+        Phase::RIGHT_STANCE => Ok((false, true)),
+        Phase::DOUBLE_STANCE => Ok((true, true)),
+        p => Err((
+            Reason::BadPhase,
+            format!("phase {p}, not LEFT_STANCE (0), RIGHT_STANCE (1) or DOUBLE_STANCE (2)"),
+        )),
+    }
+}
+
+/// The kinematics of both soles (positions in the IMU frame, m) at the
+/// services' `stamp_ns`, through the intake's kinematics check: the left
+/// sole foot id 0, the right 1, contact from the support phase.
+pub fn kinematics_sample(
+    stamp_ns: u64,
+    soles: [[f64; 3]; 2],
+    contacts: (bool, bool),
+) -> Result<LegKinematics, (Reason, String)> {
+    let feet = [
+        FootRecord {
+            id: 0,
+            contact: contacts.0,
+            pos: soles[0],
+            cov: None,
+        },
+        FootRecord {
+            id: 1,
+            contact: contacts.1,
+            pos: soles[1],
+            cov: None,
+        },
+    ];
+    let mut k =
+        intake::udp::kinematics_sample(seconds(stamp_ns), &feet).map_err(sample_rejection)?;
+    k.header.stamp_ns = stamp_ns;
+    Ok(k)
+}
+
+/// Frames a [`TfTree`] holds at most (later new frames are not kept).
+pub const MAX_TF_FRAMES: usize = 256;
+/// Links walked up from a frame at most (a deeper tree, or a cycle, is
+/// not connected).
+const MAX_TF_DEPTH: usize = 32;
+
+/// One `parent -> child` transform of the robot's tree.
+#[derive(Debug, Clone)]
+struct Link {
+    child: String,
+    parent: String,
+    /// The child's pose in the parent.
+    pose: Isometry3<f64>,
+    /// The services' stamp; 0 for a static transform.
+    stamp_ns: u64,
+}
+
+/// The newest transform of each frame from `/tf` and `/tf_static`, as
+/// tf2's buffer holds them (without the history: the newest wins), and
+/// the lookup of one frame in another through their common ancestor.
+#[derive(Debug, Default)]
+pub struct TfTree {
+    links: Vec<Link>,
+}
+
+impl TfTree {
+    /// Keeps `t` as its child's transform (`stamp_ns` the services' stamp,
+    /// 0 for a static one). `Err` for a non-finite translation or no unit
+    /// quaternion (not kept); `Ok(false)` when the tree is full and the
+    /// frame new.
+    pub fn update(
+        &mut self,
+        t: &TransformStamped,
+        stamp_ns: u64,
+    ) -> Result<bool, (Reason, String)> {
+        let tr = &t.transform.translation;
+        let q = &t.transform.rotation;
+        let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+        if !(tr.x.is_finite() && tr.y.is_finite() && tr.z.is_finite()) {
+            return Err((
+                Reason::BadTransform,
+                format!(
+                    "{} -> {}: translation ({}, {}, {}) is not finite",
+                    t.header.frame_id, t.child_frame_id, tr.x, tr.y, tr.z
+                ),
+            ));
+        }
+        if !(n.is_finite() && (0.5..=1.5).contains(&n)) {
+            return Err((
+                Reason::BadTransform,
+                format!(
+                    "{} -> {}: rotation {q:?} is not a unit quaternion",
+                    t.header.frame_id, t.child_frame_id
+                ),
+            ));
+        }
+        let pose = Isometry3::from_parts(
+            Translation3::new(tr.x, tr.y, tr.z),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z)),
+        );
+        if let Some(l) = self.links.iter_mut().find(|l| l.child == t.child_frame_id) {
+            if l.parent != t.header.frame_id {
+                l.parent.clone_from(&t.header.frame_id);
+            }
+            l.pose = pose;
+            l.stamp_ns = stamp_ns;
+            return Ok(true);
+        }
+        if self.links.len() >= MAX_TF_FRAMES {
+            return Ok(false);
+        }
+        self.links.push(Link {
+            child: t.child_frame_id.clone(),
+            parent: t.header.frame_id.clone(),
+            pose,
+            stamp_ns,
+        });
+        Ok(true)
+    }
+
+    /// `frame`'s ancestors with its pose in each: `[(frame, identity),
+    /// (parent, pose in parent), ...]` up to the root, and the newest stamp
+    /// on the way to each.
+    fn up<'a>(&'a self, frame: &'a str, out: &mut Vec<(&'a str, Isometry3<f64>, u64)>) {
+        out.clear();
+        out.push((frame, Isometry3::identity(), 0));
+        let mut at = frame;
+        while out.len() <= MAX_TF_DEPTH {
+            let Some(l) = self.links.iter().find(|l| l.child == at) else {
+                return;
+            };
+            let (_, pose, stamp) = out[out.len() - 1];
+            out.push((&l.parent, l.pose * pose, stamp.max(l.stamp_ns)));
+            at = &l.parent;
+        }
+        // deeper than any robot's tree, or a cycle
+        out.clear();
+    }
+
+    /// The origin of `frame` in `target` and the newest stamp of the
+    /// transforms that connect them (0: static ones only), or `None` when
+    /// they are not connected.
+    pub fn lookup(&self, target: &str, frame: &str) -> Option<([f64; 3], u64)> {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        self.up(frame, &mut a);
+        self.up(target, &mut b);
+        for (name, in_common, sa) in &a {
+            if let Some((_, target_in_common, sb)) = b.iter().find(|(n, _, _)| n == name) {
+                let p = target_in_common.inverse() * in_common;
+                let t = p.translation.vector;
+                return Some(([t.x, t.y, t.z], (*sa).max(*sb)));
+            }
+        }
+        None
+    }
 }
 
 /// A detector's confidence: unknown (-1) as 1, else as it is (the
@@ -317,6 +522,22 @@ pub fn goalpost_observations(m: &GoalpostArray, out: &mut Vec<Observation>) {
     }
 }
 
+/// The name of rejection `code` in the health of `service` (its
+/// `reject_reasons!` enum), `None` for a service or code the bridge does
+/// not know.
+pub fn reason_name(service: &str, code: usize) -> Option<&'static str> {
+    match service {
+        "intake" => intake::Reason::name_of_code(code),
+        "inekf" => claploc_inekf::RejectReason::name_of_code(code),
+        "clap-local" => clap_local::RejectReason::name_of_code(code),
+        "global-verifier" => global_verifier::node::RejectReason::name_of_code(code),
+        "fusion" => fusion::node::RejectReason::name_of_code(code),
+        "gamecontroller" => gamecontroller::DropReason::name_of_code(code),
+        "ros2" => Reason::name_of_code(code),
+        _ => None,
+    }
+}
+
 /// One service's diagnostic status from its latest health report, seen
 /// `age_ns` ago, and the report before it (for what changed); stale after
 /// `stale_ns`.
@@ -384,7 +605,10 @@ pub fn diagnostic_status(
     ];
     for (code, n) in h.rejected.iter().enumerate().filter(|(_, n)| **n > 0) {
         values.push(KeyValue {
-            key: format!("rejected_code_{code}"),
+            key: match reason_name(name, code) {
+                Some(reason) => format!("rejected_{reason}"),
+                None => format!("rejected_code_{code}"),
+            },
             value: n.to_string(),
         });
     }
@@ -590,17 +814,17 @@ mod tests {
         let h = header(&c, 6_000_000_000, "base_footprint");
         let now = h.stamp.to_nanos().unwrap() + 100_000_000;
         assert_eq!(
-            check_detection_header(&h, &c, "base_footprint", now, 500_000_000),
+            check_header(&h, &c, "base_footprint", now, 500_000_000),
             Ok(6_000_000_000)
         );
         assert_eq!(
-            check_detection_header(&h, &c, "base_link", now, 500_000_000)
+            check_header(&h, &c, "base_link", now, 500_000_000)
                 .unwrap_err()
                 .0,
             Reason::WrongFrame
         );
         assert_eq!(
-            check_detection_header(&h, &c, "base_footprint", now + 1_000_000_000, 500_000_000)
+            check_header(&h, &c, "base_footprint", now + 1_000_000_000, 500_000_000)
                 .unwrap_err()
                 .0,
             Reason::Stale
@@ -610,11 +834,121 @@ mod tests {
             ..Header::default()
         };
         assert_eq!(
-            check_detection_header(&zero, &c, "base_footprint", now, 500_000_000)
+            check_header(&zero, &c, "base_footprint", now, 500_000_000)
                 .unwrap_err()
                 .0,
             Reason::BadStamp
         );
+    }
+
+    fn imu(frame: &str, stamp: Time, gz: f64) -> Imu {
+        let mut m = Imu::default();
+        m.header.frame_id = frame.into();
+        m.header.stamp = stamp;
+        m.angular_velocity.z = gz;
+        m.linear_acceleration.z = 9.81;
+        m
+    }
+
+    #[test]
+    fn an_imu_message_is_an_imu_sample_or_a_named_rejection() {
+        let c = clock();
+        let stamp = c.to_ros(6_000_000_123);
+        let now = stamp.to_nanos().unwrap() + 10_000_000;
+        let max_age = 500_000_000;
+        let s = imu_sample(&imu("imu_link", stamp, 0.5), &c, "imu_link", now, max_age).unwrap();
+        assert_eq!(s.header.stamp_ns, 6_000_000_123);
+        assert_eq!((s.gyro[2], s.accel[2]), (0.5, 9.81));
+        let e = |m: &Imu, now| imu_sample(m, &c, "imu_link", now, max_age).unwrap_err();
+        assert_eq!(e(&imu("base_link", stamp, 0.0), now).0, Reason::WrongFrame);
+        let (r, detail) = e(&imu("imu_link", stamp, f64::NAN), now);
+        assert_eq!(r, Reason::NonFinite);
+        assert!(detail.contains("non-finite"), "{detail}");
+        assert_eq!(
+            e(&imu("imu_link", stamp, 0.0), now + 1_000_000_000).0,
+            Reason::Stale
+        );
+        assert_eq!(
+            e(&imu("imu_link", Time::from_nanos(5), 0.0), now).0,
+            Reason::BadStamp
+        );
+    }
+
+    #[test]
+    fn phases_give_the_contacts_and_feet_pass_the_kinematics_check() {
+        let phase = |p| Phase {
+            phase: p,
+            ..Phase::default()
+        };
+        assert_eq!(phase_contacts(&phase(0)), Ok((true, false)));
+        assert_eq!(phase_contacts(&phase(1)), Ok((false, true)));
+        assert_eq!(phase_contacts(&phase(2)), Ok((true, true)));
+        assert_eq!(phase_contacts(&phase(3)).unwrap_err().0, Reason::BadPhase);
+        let k = kinematics_sample(
+            7_000_000_001,
+            [[0.0, 0.1, -0.5], [0.0, -0.1, -0.45]],
+            (true, false),
+        )
+        .unwrap();
+        assert_eq!(k.header.stamp_ns, 7_000_000_001);
+        let f = k.feet();
+        assert_eq!((f.len(), f[0].id, f[0].contact, f[1].contact), (2, 0, 1, 0));
+        assert_eq!(f[1].pos, [0.0, -0.1, -0.45]);
+        let e = kinematics_sample(1, [[f64::NAN, 0.0, 0.0], [0.0; 3]], (true, true));
+        assert_eq!(e.unwrap_err().0, Reason::NonFinite);
+    }
+
+    fn tf(parent: &str, child: &str, xyz: [f64; 3], yaw: f64) -> TransformStamped {
+        TransformStamped {
+            header: Header {
+                frame_id: parent.into(),
+                ..Header::default()
+            },
+            child_frame_id: child.into(),
+            transform: Transform {
+                translation: Point {
+                    x: xyz[0],
+                    y: xyz[1],
+                    z: xyz[2],
+                },
+                rotation: Quaternion::yaw(yaw),
+            },
+        }
+    }
+
+    #[test]
+    fn the_tf_tree_finds_a_frame_in_another_through_their_common_ancestor() {
+        let mut t = TfTree::default();
+        // base_link -> imu_link (static), base_link -> hip (turned 90 deg)
+        // -> l_sole
+        t.update(&tf("base_link", "imu_link", [0.0, 0.0, 0.2], 0.0), 0)
+            .unwrap();
+        t.update(&tf("base_link", "l_hip", [0.0, 0.1, 0.0], PI / 2.0), 10)
+            .unwrap();
+        assert_eq!(t.lookup("imu_link", "l_sole"), None, "not connected yet");
+        t.update(&tf("l_hip", "l_sole", [0.3, 0.0, -0.5], 0.0), 12)
+            .unwrap();
+        let (p, stamp) = t.lookup("imu_link", "l_sole").unwrap();
+        // the hip's x is the base's y: (0, 0.1 + 0.3, -0.5 - 0.2)
+        assert!((p[0]).abs() < 1e-12 && (p[1] - 0.4).abs() < 1e-12, "{p:?}");
+        assert!((p[2] + 0.7).abs() < 1e-12, "{p:?}");
+        assert_eq!(stamp, 12);
+        // a newer transform of a frame replaces the older
+        t.update(&tf("l_hip", "l_sole", [0.3, 0.0, -0.4], 0.0), 14)
+            .unwrap();
+        let (p, stamp) = t.lookup("imu_link", "l_sole").unwrap();
+        assert!((p[2] + 0.6).abs() < 1e-12 && stamp == 14, "{p:?}");
+        // a frame in itself; a cycle is no connection
+        assert_eq!(t.lookup("l_sole", "l_sole").unwrap().0, [0.0; 3]);
+        t.update(&tf("l_sole", "base_link", [0.0; 3], 0.0), 1)
+            .unwrap();
+        assert_eq!(t.lookup("imu_link", "l_sole"), None);
+        let mut bad = tf("a", "b", [f64::NAN, 0.0, 0.0], 0.0);
+        assert_eq!(t.update(&bad, 1).unwrap_err().0, Reason::BadTransform);
+        bad.transform.translation.x = 0.0;
+        bad.transform.rotation.w = 0.0;
+        bad.transform.rotation.z = 0.0;
+        assert_eq!(t.update(&bad, 1).unwrap_err().0, Reason::BadTransform);
     }
 
     #[test]
@@ -627,11 +961,18 @@ mod tests {
         h.rejected[3] = 2;
         let s = diagnostic_status(&h, None, 0, 3_000_000_000, "p_");
         assert_eq!((s.level, s.name.as_str()), (level::OK, "claploc: fusion"));
+        // by name: fusion's code 3 is local_non_finite
         assert!(
             s.values
                 .iter()
-                .any(|kv| kv.key == "rejected_code_3" && kv.value == "2")
+                .any(|kv| kv.key == "rejected_local_non_finite" && kv.value == "2"),
+            "{:?}",
+            s.values
         );
+        let mut other = h;
+        other.set_service("vision");
+        let s = diagnostic_status(&other, None, 0, 3_000_000_000, "p_");
+        assert!(s.values.iter().any(|kv| kv.key == "rejected_code_3"));
         let mut late = h;
         late.recent_worst_cycle_ns = 3_000_000;
         assert_eq!(

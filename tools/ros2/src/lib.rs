@@ -10,13 +10,17 @@
 //! service for a global relocalization (a `GLOBAL` reset), and the
 //! ros-sports detections (`soccer_vision_3d_msgs` `MarkingArray` and
 //! `GoalpostArray`), published on `claploc/detections` for the intake,
-//! whose validation every frame passes as from any other source.
+//! whose validation every frame passes as from any other source;
+//! `sensor_msgs/msg/Imu` and the feet (the sole frames from `/tf` with the
+//! support phase, `biped_interfaces/msg/Phase`), published on
+//! `claploc/imu` and `claploc/kinematics` after the intake's sample checks.
 //!
 //! The real-time services never wait on the bridge: it only reads their
 //! topics (safe overflow: a slow bridge loses its own samples) and
 //! publishes inputs like any other source. What the bridge itself rejects
 //! (a message that does not decode, a wrong frame, a stale or bad stamp, a
-//! bad pose, an intersection that is no L, T or X) is counted in its
+//! bad pose, an intersection that is no L, T or X, a bad IMU sample,
+//! transform or phase) is counted in its
 //! `Health` (service `ros2`) under [`Reason`].
 #![warn(missing_docs)]
 
@@ -33,12 +37,14 @@ shared_types::reject_reasons! {
         /// truncated, a wrong type under the topic's name).
         Malformed,
         /// A message in another frame than the configured one (`map_frame`
-        /// for `/initialpose`, `base_frame` for detections).
+        /// for `/initialpose`, `base_frame` for detections, `imu_frame` for
+        /// the IMU).
         WrongFrame,
-        /// A detection stamp with `nanosec` not below 1e9, or before the
-        /// services' clock starts.
+        /// A detection, IMU, phase or `/tf` stamp with `nanosec` not below
+        /// 1e9, or before the services' clock starts.
         BadStamp,
-        /// A detection message older than `ros2.max_age_s`.
+        /// A detection or IMU message, or the soles' newest transform, older
+        /// than `ros2.max_age_s`.
         Stale,
         /// An `/initialpose` with a non-finite position, no unit
         /// quaternion, or a variance that is negative or not finite.
@@ -54,5 +60,20 @@ shared_types::reject_reasons! {
         RaysInconsistent,
         /// A ROS or shared-memory publish that failed (the message is lost).
         PublishFailed,
+        /// An IMU sample with a non-finite rate or acceleration, or a sole
+        /// position that is not finite (the intake's sample check).
+        NonFinite,
+        /// An IMU or kinematics sample the intake's sample check refused
+        /// otherwise (a time outside [0, 1e10] s, a negative variance).
+        BadSample,
+        /// A `/tf` or `/tf_static` transform with a non-finite translation or
+        /// no unit quaternion (the transform is not used).
+        BadTransform,
+        /// A sole frame not connected to `ros2.imu_frame` by the transforms
+        /// received so far (no kinematics for that instant).
+        NoTransform,
+        /// A support phase other than LEFT_STANCE, RIGHT_STANCE or
+        /// DOUBLE_STANCE.
+        BadPhase,
     }
 }

@@ -396,6 +396,47 @@ pub struct GoalpostArray {
 }
 ros_message!(GoalpostArray, "soccer_vision_3d_msgs", "GoalpostArray");
 
+/// `sensor_msgs/msg/Imu`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Imu {
+    /// Stamp (the sample's time) and frame (the IMU's).
+    pub header: Header,
+    /// Orientation (not used: the InEKF integrates the rates).
+    pub orientation: Quaternion,
+    /// Its covariance, row-major (not used).
+    pub orientation_covariance: FixedArray<9>,
+    /// Angular rate, rad/s.
+    pub angular_velocity: Vector3,
+    /// Its covariance (not used).
+    pub angular_velocity_covariance: FixedArray<9>,
+    /// Linear acceleration (specific force), m/s^2.
+    pub linear_acceleration: Vector3,
+    /// Its covariance (not used).
+    pub linear_acceleration_covariance: FixedArray<9>,
+}
+ros_message!(Imu, "sensor_msgs", "Imu");
+
+/// `biped_interfaces/msg/Phase` (ros-sports): the support phase of a
+/// biped's walk.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Phase {
+    /// Stamp; the frame is not used.
+    pub header: Header,
+    /// One of [`Phase::LEFT_STANCE`], [`Phase::RIGHT_STANCE`],
+    /// [`Phase::DOUBLE_STANCE`].
+    pub phase: i32,
+}
+ros_message!(Phase, "biped_interfaces", "Phase");
+
+impl Phase {
+    /// The left foot supports (the right swings).
+    pub const LEFT_STANCE: i32 = 0;
+    /// The right foot supports (the left swings).
+    pub const RIGHT_STANCE: i32 = 1;
+    /// Both feet support.
+    pub const DOUBLE_STANCE: i32 = 2;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

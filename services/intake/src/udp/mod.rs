@@ -132,7 +132,8 @@ pub use reset::{
 pub use sensors::{
     IMU_LEN, IMU_MAGIC, IMU_VERSION, KINEMATICS_FOOT_LEN, KINEMATICS_HEADER_LEN, KINEMATICS_MAGIC,
     KINEMATICS_VERSION, decode_imu_binary, decode_imu_json, decode_kinematics_binary,
-    decode_kinematics_json, encode_imu_binary, encode_kinematics_binary,
+    decode_kinematics_json, encode_imu_binary, encode_kinematics_binary, imu_sample,
+    kinematics_sample,
 };
 pub use socket::{Datagram, UdpInput};
 

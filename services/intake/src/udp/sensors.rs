@@ -42,8 +42,10 @@ fn put3(b: &mut Vec<u8>, v: &[f64; 3]) {
     }
 }
 
-/// The one check and mapping of an IMU sample, whatever its form.
-fn imu(t: f64, gyro: [f64; 3], accel: [f64; 3]) -> Result<ImuSample, DecodeError> {
+/// The one check and mapping of an IMU sample, whatever its form (the
+/// UDP forms here, the ROS 2 bridge's `sensor_msgs/msg/Imu`): a time in
+/// [0, 1e10] s, a finite rate and specific force.
+pub fn imu_sample(t: f64, gyro: [f64; 3], accel: [f64; 3]) -> Result<ImuSample, DecodeError> {
     time_stamp(t, "t")?;
     if !gyro.iter().chain(&accel).all(|x| x.is_finite()) {
         return Err(DecodeError::new(
@@ -54,10 +56,11 @@ fn imu(t: f64, gyro: [f64; 3], accel: [f64; 3]) -> Result<ImuSample, DecodeError
     Ok(imu_message(t, gyro, accel))
 }
 
-/// The one check and mapping of a kinematics sample, whatever its form:
-/// at most [`MAX_FEET`] feet, finite positions and variances, no negative
-/// variance, distinct ids.
-fn kinematics(t: f64, feet: &[FootRecord]) -> Result<LegKinematics, DecodeError> {
+/// The one check and mapping of a kinematics sample, whatever its form
+/// (the UDP forms here, the ROS 2 bridge's feet from TF): a time in
+/// [0, 1e10] s, at most [`MAX_FEET`] feet, finite positions and variances,
+/// no negative variance, distinct ids.
+pub fn kinematics_sample(t: f64, feet: &[FootRecord]) -> Result<LegKinematics, DecodeError> {
     time_stamp(t, "t")?;
     if feet.len() > MAX_FEET {
         return Err(DecodeError::new(
@@ -108,7 +111,7 @@ pub fn decode_imu_binary(bytes: &[u8]) -> Result<ImuSample, DecodeError> {
     if bytes[5..8] != [0; 3] {
         return Err(malformed("binary IMU: reserved bytes 5-7 are not 0"));
     }
-    imu(f64_at(bytes, 8), vec3_at(bytes, 16), vec3_at(bytes, 40))
+    imu_sample(f64_at(bytes, 8), vec3_at(bytes, 16), vec3_at(bytes, 40))
 }
 
 /// The binary IMU form of a sample at `t` s (for senders and tests).
@@ -182,7 +185,7 @@ pub fn decode_kinematics_binary(bytes: &[u8]) -> Result<LegKinematics, DecodeErr
             cov: (has_cov == 1).then(|| vec3_at(bytes, o + 32)),
         };
     }
-    kinematics(f64_at(bytes, 8), &feet[..n])
+    kinematics_sample(f64_at(bytes, 8), &feet[..n])
 }
 
 /// The binary kinematics form of `m` (its first [`MAX_FEET`] feet; `t`
@@ -206,7 +209,7 @@ pub fn encode_kinematics_binary(m: &LegKinematics) -> Vec<u8> {
 /// scenario's `imu` record.
 pub fn decode_imu_json(o: &Map<String, Value>) -> Result<ImuSample, DecodeError> {
     match scenario::parse_imu(o).map_err(|m| bad(format!("imu: {m}")))? {
-        Record::Imu { t, gyro, accel } => imu(t, gyro, accel),
+        Record::Imu { t, gyro, accel } => imu_sample(t, gyro, accel),
         other => Err(bad(format!("imu: not an imu record: {other:?}"))),
     }
 }
@@ -224,7 +227,7 @@ pub fn decode_kinematics_json(o: &Map<String, Value>) -> Result<LegKinematics, D
         ));
     }
     match scenario::parse_kinematics(o).map_err(|m| bad(format!("kinematics: {m}")))? {
-        Record::Kinematics { t, feet } => kinematics(t, &feet),
+        Record::Kinematics { t, feet } => kinematics_sample(t, &feet),
         other => Err(bad(format!(
             "kinematics: not a kinematics record: {other:?}"
         ))),
