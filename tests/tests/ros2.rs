@@ -490,10 +490,24 @@ fn a_cyclone_dds_client_feeds_the_inekf_with_imu_and_feet_from_tf() {
     let domain = 30 + ((std::process::id() + 100) % 200) as u16;
     let dir = std::env::temp_dir().join(format!("claploc-ros2-imu-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
+    // the rate of the client's sensors (200 Hz) and the bridge's poll_ms
+    // (its default) may be set to measure the latency at a robot's
+    let env = |key: &str, default: f64| {
+        std::env::var(key).map_or(default, |v| {
+            v.parse().unwrap_or_else(|e| panic!("{key}: {e}"))
+        })
+    };
+    let rate = env("CLAPLOC_ROS2_SENSOR_HZ", 200.0);
+    let poll = env(
+        "CLAPLOC_ROS2_POLL_MS",
+        rt_config::Ros2Config::default().poll_ms,
+    );
     let config = write_config(
         &dir,
         domain,
-        "imu_topic = \"/imu/data\"\nsupport_phase_topic = \"/walk_support_state\"\n",
+        &format!(
+            "imu_topic = \"/imu/data\"\nsupport_phase_topic = \"/walk_support_state\"\npoll_ms = {poll}\n"
+        ),
     );
     {
         let mut services = Services::start(&["inekf"], &p);
@@ -507,18 +521,19 @@ fn a_cyclone_dds_client_feeds_the_inekf_with_imu_and_feet_from_tf() {
         );
         client.expect("ready");
 
-        // (a) 400 instants at 200 Hz: standing on both feet, then turning
-        // at 0.5 rad/s on the left one
+        // (a) 2 s of sensors: standing on both feet, then turning at
+        // 0.5 rad/s on the left one
+        let n = (2.0 * rate) as usize;
         let cpu = cpu_seconds(services.pid("ros2"));
         let started = Instant::now();
-        client.send("walk 400 200 0.5");
+        client.send(&format!("walk {n} {rate} 0.5"));
         let walk = client.expect("sent walk");
         let cpu = (cpu_seconds(services.pid("ros2")) - cpu) / started.elapsed().as_secs_f64();
         let (sent_imu, sent_tf) = (sent_pairs(&walk, "imu"), sent_pairs(&walk, "tf"));
         let last = robot.wait_for("the IMU samples through the bridge and the InEKF", |s| {
             let imu = s.imu.last()?;
             let odometry = s.odometry.last()?;
-            (s.imu.len() >= 200
+            (s.imu.len() >= n / 2
                 && s.kinematics.iter().any(|k| k.feet()[1].contact == 0)
                 && odometry.header.stamp_ns >= imu.header.stamp_ns)
                 .then_some(imu.header.stamp_ns)
@@ -539,7 +554,7 @@ fn a_cyclone_dds_client_feeds_the_inekf_with_imu_and_feet_from_tf() {
         // the feet: the soles looked up in imu_link through the knees, the
         // contacts from the phase, foot 0 the left
         assert!(
-            seen.kinematics.len() >= 200,
+            seen.kinematics.len() >= n / 2,
             "{} kinematics",
             seen.kinematics.len()
         );
@@ -615,7 +630,7 @@ fn a_cyclone_dds_client_feeds_the_inekf_with_imu_and_feet_from_tf() {
             latencies(&kinematics, &sent_tf, offset),
         );
         eprintln!(
-            "ros2 cpu: {:.1} % of a core while the client sent 200 Imu, TFMessage and Phase per second",
+            "ros2 cpu: {:.1} % of a core while the client sent {rate} Imu, TFMessage and Phase per second (poll_ms {poll})",
             cpu * 100.0
         );
         drop(seen);
@@ -648,7 +663,7 @@ fn a_cyclone_dds_client_feeds_the_inekf_with_imu_and_feet_from_tf() {
             n,
             "a bad IMU sample went through"
         );
-        client.send("walk 40 200 0.0");
+        client.send(&format!("walk 40 {rate} 0.0"));
         client.expect("sent walk");
         robot.wait_for("IMU samples after the bad ones", |s| {
             (s.imu.len() > n).then_some(())

@@ -13,7 +13,8 @@
 #     and its health, read from Python, counts a bad one.
 #  5. `claploc ros2` against the Cyclone DDS Python binding (cyclonedds):
 #     the integration test tests/tests/ros2.rs with this environment's
-#     Python (poses, TF, /initialpose, relocalization, detections).
+#     Python (poses, TF, /initialpose, relocalization, detections; IMU,
+#     /tf and the support phase into a real claploc-inekf).
 #  6. the live Foxglove view (`demo --view`) read with the websockets
 #     package speaking foxglove.websocket.v1 (view_client.py), and the
 #     integration test of `claploc view` with real services
@@ -246,4 +247,4 @@ if ! CLAPLOC_ROS2_PYTHON="$py" CLAPLOC_ROS2_REQUIRED=1 \
   echo "ci_check: FAILED: claploc ros2 against the Cyclone DDS client" >&2
   exit 1
 fi
-echo "ci_check: ok: a Cyclone DDS client received claploc's pose and TF and reset and fed the stack through claploc ros2"
+echo "ci_check: ok: a Cyclone DDS client received claploc's pose and TF and reset and fed the stack (detections, IMU, feet from TF) through claploc ros2"
