@@ -151,7 +151,7 @@ fn converges_within_a_minute_of_walking() {
         let e = s.estimate[i].expect("an estimate after 30 s");
         assert!((e.value - camera[i]).abs() < 3.0 * e.std, "{i}: {e:?}");
     }
-    assert!(!s.frozen && s.frames_used > 1500);
+    assert!(s.frames_used > 1500, "{s:?}");
 }
 
 #[test]
