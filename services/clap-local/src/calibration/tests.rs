@@ -147,9 +147,9 @@ fn converges_within_a_minute_of_walking() {
     );
     assert!((a[LATENCY].value - 0.04).abs() < 0.01, "{s:?}");
     // the stated uncertainty covers the error
-    for i in 0..3 {
-        let e = s.estimate[i].expect("an estimate after 30 s");
-        assert!((e.value - camera[i]).abs() < 3.0 * e.std, "{i}: {e:?}");
+    for (i, (e, truth)) in s.estimate.iter().zip(camera).enumerate() {
+        let e = e.expect("an estimate after a minute");
+        assert!((e.value - truth).abs() < 3.0 * e.std, "{i}: {e:?}");
     }
     assert!(s.frames_used > 1500, "{s:?}");
 }
