@@ -5,7 +5,8 @@
 //! process and by the five real service processes over real shared memory
 //! (`runtime.lockstep = true`, fed by `claploc trace replay --lockstep`),
 //! and the two fused-pose streams (`--fused`, every number at full
-//! precision) must be the same bytes.
+//! precision) must be the same bytes. The camera calibration is on, so
+//! its learning and the frames taken at their exposure are compared too.
 //!
 //! Needs the `claploc` and `claploc-*` binaries next to this test's
 //! directory (`target/<profile>/`): `cargo test --workspace` builds them.
@@ -68,7 +69,13 @@ fn a_lockstep_replay_through_the_live_processes_equals_localize_bit_for_bit() {
         &["trace", "import", "--scenario"],
         &[&scenario, Path::new("-o"), &trace],
     );
-    std::fs::write(&config, "[runtime]\nlockstep = true\n").unwrap();
+    // the camera calibration on: the walk has the camera's errors, and its
+    // learning must be the same offline and live too
+    std::fs::write(
+        &config,
+        "[runtime]\nlockstep = true\n\n[calibration]\nenabled = true\n",
+    )
+    .unwrap();
     // fusion starts where localize starts: the header's initial pose
     let loaded = scenario::Scenario::load(&scenario).unwrap();
     // the kidnap's placement, which the replay must send as localize applies it
@@ -128,6 +135,8 @@ fn a_lockstep_replay_through_the_live_processes_equals_localize_bit_for_bit() {
             &poses,
             Path::new("--fused"),
             &offline,
+            Path::new("--config"),
+            &config,
         ],
     );
     let (a, b) = (
