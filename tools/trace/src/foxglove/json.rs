@@ -1,0 +1,134 @@
+//! JSON helpers: the schemas, times, poses and scene primitives of the view.
+
+use super::FRAME;
+use serde_json::{Value, json};
+use shared_types::{Label, Pose2d};
+
+pub(super) fn to_vec(v: &Value) -> Vec<u8> {
+    serde_json::to_vec(v).expect("a JSON value serialises")
+}
+
+pub(super) fn finite(p: &Pose2d) -> bool {
+    p.x.is_finite() && p.y.is_finite() && p.theta.is_finite()
+}
+
+/// A JSON Schema naming a Foxglove type (or a claploc JSON message), with
+/// the fields this view fills.
+pub(crate) fn schema(name: &str) -> Vec<u8> {
+    let time = json!({"type": "object", "properties": {
+        "sec": {"type": "integer"}, "nsec": {"type": "integer"}}});
+    let vec3 = json!({"type": "object", "properties": {
+        "x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}});
+    let quat = json!({"type": "object", "properties": {
+        "x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"},
+        "w": {"type": "number"}}});
+    let pose = json!({"type": "object", "properties": {"position": vec3, "orientation": quat}});
+    let number = json!({"type": "number"});
+    let integer = json!({"type": "integer"});
+    let properties = match name {
+        "foxglove.PoseInFrame" => json!({
+            "timestamp": time, "frame_id": {"type": "string"}, "pose": pose}),
+        "foxglove.Log" => json!({
+            "timestamp": time, "level": integer, "message": {"type": "string"},
+            "name": {"type": "string"}, "file": {"type": "string"}, "line": integer}),
+        "claploc.PoseStatus" => json!({
+            "timestamp": time, "status": {"type": "string"}, "bits": integer,
+            "localized": integer, "odometry_only": integer, "resets": integer,
+            "x": number, "y": number, "theta": number,
+            "std_x": number, "std_y": number, "std_theta": number}),
+        "claploc.Health" => json!({
+            "timestamp": time, "service": {"type": "string"}, "cycles": integer,
+            "deadline_misses": integer, "worst_cycle_ms": number,
+            "recent_worst_cycle_ms": number, "period_ms": number, "drops": integer,
+            "rejected": integer, "rss_mb": number}),
+        _ => json!({
+            "deletions": {"type": "array"},
+            "entities": {"type": "array", "items": {"type": "object", "properties": {
+                "timestamp": time, "frame_id": {"type": "string"}, "id": {"type": "string"},
+                "lifetime": time, "frame_locked": {"type": "boolean"},
+                "lines": {"type": "array"}, "texts": {"type": "array"},
+                "cubes": {"type": "array"}, "spheres": {"type": "array"}}}}}),
+    };
+    let v = json!({"title": name, "type": "object", "properties": properties});
+    to_vec(&v)
+}
+
+pub(super) fn time(ns: u64) -> Value {
+    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
+}
+
+pub(super) fn planar_pose(x: f64, y: f64, z: f64, theta: f64) -> Value {
+    let (s, c) = (theta / 2.0).sin_cos();
+    json!({"position": {"x": x, "y": y, "z": z},
+           "orientation": {"x": 0.0, "y": 0.0, "z": s, "w": c}})
+}
+
+/// `foxglove.PoseInFrame` of a field-frame pose at `ns`; `None` for a
+/// pose that is not finite (JSON has no NaN).
+pub(crate) fn pose_in_frame(p: &Pose2d, ns: u64) -> Option<Vec<u8>> {
+    if !finite(p) {
+        return None;
+    }
+    let v = json!({"timestamp": time(ns), "frame_id": FRAME,
+                   "pose": planar_pose(p.x, p.y, 0.0, p.theta)});
+    Some(to_vec(&v))
+}
+
+pub(super) fn label_color(l: Label) -> Value {
+    let (r, g, b) = match l {
+        Label::L => (0.12, 0.47, 0.71),
+        Label::T => (0.84, 0.15, 0.16),
+        Label::X => (1.0, 0.5, 0.05),
+        Label::G => (0.58, 0.4, 0.74),
+    };
+    json!({"r": r, "g": g, "b": b, "a": 1.0})
+}
+
+/// One scene entity `id` at `ns` in the field frame, with the primitives
+/// of `parts` (`{"lines": [...], ...}`) and empty lists for the rest.
+pub(super) fn entity(id: &str, ns: u64, parts: Value) -> Value {
+    let mut e = json!({
+        "timestamp": time(ns),
+        "frame_id": FRAME,
+        "id": id,
+        "lifetime": time(0),
+        "frame_locked": true,
+        "metadata": [],
+        "arrows": [], "cubes": [], "spheres": [], "cylinders": [],
+        "lines": [], "triangles": [], "texts": [], "models": [],
+    });
+    if let Value::Object(parts) = parts {
+        for (k, v) in parts {
+            e[k] = v;
+        }
+    }
+    e
+}
+
+pub(super) fn scene(entity: Value) -> Value {
+    json!({"deletions": [], "entities": [entity]})
+}
+
+pub(super) fn line(
+    kind: u8,
+    points: &[(f64, f64)],
+    z: f64,
+    thickness: f64,
+    color: &Value,
+) -> Value {
+    json!({
+        "type": kind, // 0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST
+        "pose": planar_pose(0.0, 0.0, 0.0, 0.0),
+        "thickness": thickness,
+        "scale_invariant": false,
+        "points": points.iter().map(|(x, y)| json!({"x": x, "y": y, "z": z})).collect::<Vec<_>>(),
+        "color": color,
+        "colors": [],
+        "indices": [],
+    })
+}
+
+/// A JSON number, or null for NaN and infinities.
+pub(super) fn num(x: f64) -> Value {
+    if x.is_finite() { json!(x) } else { Value::Null }
+}

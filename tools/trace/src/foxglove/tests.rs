@@ -1,0 +1,226 @@
+//! The view's channels, made from claploc messages.
+
+use super::pose::ELLIPSE_SIGMAS;
+use super::*;
+use rt_config::FieldDimensions;
+use serde_json::Value;
+use shared_types::{FusedPose, Health, Label, LandmarkFrame, Pose2d, ResetRequest, pose_status};
+use shared_types::{Landmark, MAX_LANDMARKS};
+
+fn json_of(b: &[u8]) -> Value {
+    serde_json::from_slice(b).unwrap()
+}
+
+fn field() -> FieldDimensions {
+    rt_config::Config::default().field_dimensions().unwrap()
+}
+
+fn fused(stamp: u64, x: f64, y: f64, theta: f64) -> FusedPose {
+    let mut m = FusedPose::default();
+    m.header.stamp_ns = stamp;
+    m.pose = Pose2d { x, y, theta };
+    m.cov = [0.04, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0025];
+    m.status = pose_status::LOCALIZED;
+    m
+}
+
+fn collect(view: &mut View, input: Input<'_>, ns: u64) -> Vec<(String, Value)> {
+    let mut out = Vec::new();
+    let topics: Vec<String> = view.channels().iter().map(|c| c.topic.clone()).collect();
+    view.on(input, ns, &mut |id, b| {
+        out.push((topics[id].clone(), json_of(&b)))
+    });
+    out
+}
+
+#[test]
+fn channels_follow_the_sources() {
+    let all = View::new(&field(), Sources::ALL);
+    let topics: Vec<&str> = all.channels().iter().map(|c| c.topic.as_str()).collect();
+    assert_eq!(topics[0], FIELD_TOPIC);
+    for t in [
+        POSE_TOPIC,
+        TRUTH_TOPIC,
+        UNCERTAINTY_TOPIC,
+        STATUS_TOPIC,
+        DETECTIONS_TOPIC,
+        LOG_TOPIC,
+    ] {
+        assert!(topics.contains(&t), "{t}");
+    }
+    assert!(topics.contains(&"/foxglove/health/fusion"));
+    assert!(topics.iter().all(|t| t.starts_with(VIEW_PREFIX)));
+    let truth_only = View::new(
+        &field(),
+        Sources::of_services(["claploc/truth", "claploc/imu"]),
+    );
+    let t: Vec<&str> = truth_only
+        .channels()
+        .iter()
+        .map(|c| c.topic.as_str())
+        .collect();
+    assert_eq!(t, [FIELD_TOPIC, TRUTH_TOPIC]);
+}
+
+#[test]
+fn a_pose_gives_pose_status_and_ellipse_at_their_rates() {
+    let mut v = View::new(&field(), Sources::ALL);
+    let mut topics = Vec::new();
+    // 1 s of poses at 500 Hz
+    for k in 0..500u64 {
+        let ns = 1_000_000_000 + k * 2_000_000;
+        for (t, _) in collect(&mut v, Input::Pose(&fused(ns, 1.0, 2.0, 0.5)), ns) {
+            topics.push(t);
+        }
+    }
+    let n = |t: &str| topics.iter().filter(|x| *x == t).count();
+    assert_eq!(n(POSE_TOPIC), 50);
+    assert_eq!(n(STATUS_TOPIC), 10);
+    assert_eq!(n(UNCERTAINTY_TOPIC), 10);
+    let out = collect(
+        &mut v,
+        Input::Pose(&fused(3_000_000_000, 1.0, 2.0, 0.5)),
+        3_000_000_000,
+    );
+    let status = &out.iter().find(|(t, _)| t == STATUS_TOPIC).unwrap().1;
+    assert_eq!(status["status"], "localized");
+    assert!((status["std_x"].as_f64().unwrap() - 0.2).abs() < 1e-12);
+    let scene = &out.iter().find(|(t, _)| t == UNCERTAINTY_TOPIC).unwrap().1;
+    let pts = scene["entities"][0]["lines"][0]["points"]
+        .as_array()
+        .unwrap();
+    // the ellipse's x half-axis: 2.45 sigma of 0.2 m around x = 1
+    let max_x = pts
+        .iter()
+        .map(|p| p["x"].as_f64().unwrap())
+        .fold(f64::MIN, f64::max);
+    assert!(
+        (max_x - (1.0 + ELLIPSE_SIGMAS * 0.2)).abs() < 1e-9,
+        "{max_x}"
+    );
+    assert_eq!(scene["entities"][0]["texts"][0]["text"], "localized");
+}
+
+#[test]
+fn detections_sit_under_the_pose_of_their_frame() {
+    let f = field();
+    let mut v = View::new(&f, Sources::ALL);
+    // no pose yet: nothing
+    let mut frame = LandmarkFrame::default();
+    let target = f
+        .landmark_map()
+        .landmarks
+        .iter()
+        .find(|l| l.label == Label::X)
+        .copied()
+        .unwrap();
+    // the robot at (tx - 1, ty) facing +x sees the X one metre ahead,
+    // and a false T two metres to its left
+    frame.push(Landmark {
+        label: Label::X as u8,
+        confidence: 1.0,
+        x: 1.0,
+        y: 0.0,
+        ..Default::default()
+    });
+    frame.push(Landmark {
+        label: Label::T as u8,
+        confidence: 1.0,
+        x: 0.0,
+        y: 2.0,
+        ..Default::default()
+    });
+    frame.header.stamp_ns = 5_000;
+    assert!(collect(&mut v, Input::Landmarks(&frame), 6_000).is_empty());
+    let _ = collect(
+        &mut v,
+        Input::Pose(&fused(4_000, target.x - 1.0, target.y, 0.0)),
+        4_000,
+    );
+    // a later pose far away must not be used for the frame
+    let _ = collect(&mut v, Input::Pose(&fused(9_000, 0.0, 0.0, 2.0)), 9_000);
+    let out = collect(&mut v, Input::Landmarks(&frame), 9_500);
+    assert_eq!(out.len(), 1);
+    let e = &out[0].1["entities"][0];
+    assert_eq!(out[0].0, DETECTIONS_TOPIC);
+    let s = e["spheres"].as_array().unwrap();
+    assert_eq!(s.len(), 2);
+    let x = s[0]["pose"]["position"]["x"].as_f64().unwrap();
+    assert!((x - target.x).abs() < 1e-9);
+    assert_eq!(s[0]["color"]["a"], 1.0, "the X matches the map");
+    assert_eq!(s[1]["color"]["a"], 0.4, "the false T does not");
+    assert_eq!(e["texts"][0]["text"], "T?");
+    // a full frame of garbage never panics
+    let mut bad = LandmarkFrame {
+        count: u32::MAX,
+        ..Default::default()
+    };
+    for l in &mut bad.landmarks[..MAX_LANDMARKS] {
+        *l = Landmark {
+            label: 200,
+            x: f64::NAN,
+            y: 1e308,
+            ..Default::default()
+        };
+    }
+    let out = collect(&mut v, Input::Landmarks(&bad), 10_000);
+    assert_eq!(
+        out[0].1["entities"][0]["spheres"].as_array().unwrap().len(),
+        0
+    );
+}
+
+#[test]
+fn resets_and_health_are_logged_and_plotted() {
+    let mut v = View::new(&field(), Sources::ALL);
+    let r = ResetRequest::candidates(
+        &[
+            Pose2d {
+                x: -3.0,
+                y: 2.0,
+                theta: 0.0,
+            },
+            Pose2d {
+                x: -3.0,
+                y: -2.0,
+                theta: 0.0,
+            },
+        ],
+        [0.0; 3],
+    );
+    let out = collect(&mut v, Input::Reset(&r), 7);
+    assert_eq!(out[0].0, LOG_TOPIC);
+    let m = out[0].1["message"].as_str().unwrap();
+    assert!(m.contains("set_pose") && m.contains(" or "), "{m}");
+    let mut p = fused(1, 0.0, 0.0, 0.0);
+    let _ = collect(&mut v, Input::Pose(&p), 1);
+    p.resets = 1;
+    let out = collect(&mut v, Input::Pose(&p), 2);
+    assert!(
+        out.iter()
+            .any(|(t, j)| t == LOG_TOPIC && j["message"].as_str().unwrap().contains("reset 1"))
+    );
+    let mut h = Health::default();
+    h.set_service("clap-local");
+    h.rejected[0] = 2;
+    h.rejected[3] = 3;
+    h.worst_cycle_ns = 1_500_000;
+    let out = collect(&mut v, Input::Health(&h), 3);
+    assert_eq!(out[0].0, "/foxglove/health/clap-local");
+    assert_eq!(out[0].1["rejected"], 5);
+    assert_eq!(out[0].1["worst_cycle_ms"], 1.5);
+    h.set_service("intruder");
+    assert!(collect(&mut v, Input::Health(&h), 4).is_empty());
+    assert_eq!(v.other_health(), 1);
+}
+
+#[test]
+fn a_pose_that_is_not_finite_writes_no_number_json_cannot_hold() {
+    let mut v = View::new(&field(), Sources::ALL);
+    let mut p = fused(1, f64::NAN, 0.0, 0.0);
+    p.cov[0] = f64::INFINITY;
+    let out = collect(&mut v, Input::Pose(&p), 1);
+    let topics: Vec<&str> = out.iter().map(|(t, _)| t.as_str()).collect();
+    assert_eq!(topics, [STATUS_TOPIC]);
+    assert!(out[0].1["x"].is_null() && out[0].1["std_x"].is_null());
+}
