@@ -82,6 +82,10 @@ pub struct FusionConfig {
     pub smoothing_max_m: f64,
     /// Heading corrections larger than this are shown at once, rad. Default 0.2.
     pub smoothing_max_rad: f64,
+    /// A subsample of the particles (at most `MAX_PARTICLE_SAMPLES`) is
+    /// published on `claploc/particles` this often, Hz of odometry time,
+    /// for viewers (0: never). Default 10.
+    pub particles_hz: f64,
 }
 
 impl Default for FusionConfig {
@@ -112,6 +116,7 @@ impl Default for FusionConfig {
             smoothing_s: 0.05,
             smoothing_max_m: 0.5,
             smoothing_max_rad: 0.2,
+            particles_hz: 10.0,
         }
     }
 }
@@ -146,6 +151,7 @@ impl FusionConfig {
         v.in_range("fusion.outlier_weight", self.outlier_weight, 0.0, 0.99);
         v.in_range("fusion.resample_share", self.resample_share, 0.0, 1.0);
         v.in_range("fusion.roughening", self.roughening, 0.0, 2.0);
+        v.in_range("fusion.particles_hz", self.particles_hz, 0.0, 100.0);
         v.in_range("fusion.sensor_reset_fit", self.sensor_reset_fit, 0.0, 1.0);
         v.in_range(
             "fusion.sensor_reset_share",

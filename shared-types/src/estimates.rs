@@ -1,7 +1,7 @@
 //! Estimates: odometry, hypotheses, the local and global estimates, the
-//! fused pose, reset requests, the ground truth.
+//! fused pose, fusion's particles, reset requests, the ground truth.
 
-use crate::{Header, MAX_HYPOTHESES, Pose2d};
+use crate::{Header, MAX_HYPOTHESES, MAX_PARTICLE_SAMPLES, Pose2d};
 use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
@@ -192,6 +192,48 @@ pub struct FusedPose {
     pub status: u32,
     /// Resets since start.
     pub resets: u32,
+}
+
+/// A subsample of fusion's particle set, for viewers (`claploc view`,
+/// recordings), published at `fusion.particles_hz`. No service reads it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("claploc::ParticlesV1")]
+pub struct Particles {
+    /// Header; `stamp_ns` is the odometry sample time the particles are at.
+    pub header: Header,
+    /// Particles in the filter.
+    pub total: u32,
+    /// Valid entries of `samples` (read them through [`Particles::samples`]):
+    /// every particle when `total` fits, else every `total / count`-th.
+    pub count: u32,
+    /// Modes (candidates of a multi-pose reset) still alive.
+    pub modes: u32,
+    /// Padding, zero.
+    pub _pad: u32,
+    /// The particles: field-frame pose and weight (the weights of all
+    /// `total` particles sum to 1), the first `count` valid.
+    pub samples: [Hypothesis; MAX_PARTICLE_SAMPLES],
+}
+
+impl Default for Particles {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            total: 0,
+            count: 0,
+            modes: 0,
+            _pad: 0,
+            samples: [Hypothesis::default(); MAX_PARTICLE_SAMPLES],
+        }
+    }
+}
+
+impl Particles {
+    /// The valid samples; `count` clamped to the capacity.
+    pub fn samples(&self) -> &[Hypothesis] {
+        &self.samples[..(self.count as usize).min(MAX_PARTICLE_SAMPLES)]
+    }
 }
 
 /// Kinds of [`ResetRequest::kind`].

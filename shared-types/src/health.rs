@@ -5,9 +5,11 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Health of one service, published at 1 Hz.
+///
+/// V2 (248 bytes; V1 was 240): `cpu_ns` at the end.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("claploc::HealthV1")]
+#[type_name("claploc::HealthV2")]
 pub struct Health {
     /// Header; `stamp_ns` is the monotonic time of the report.
     pub header: Header,
@@ -29,6 +31,10 @@ pub struct Health {
     pub rejected: [u64; MAX_REJECT_REASONS],
     /// Resident set size of the process, bytes.
     pub rss_bytes: u64,
+    /// CPU time (user + system, all threads) the process has used since it
+    /// started, ns: the CPU share is its growth between two reports over
+    /// the time between them.
+    pub cpu_ns: u64,
 }
 
 impl Default for Health {
@@ -44,6 +50,7 @@ impl Default for Health {
             drops: 0,
             rejected: [0; MAX_REJECT_REASONS],
             rss_bytes: 0,
+            cpu_ns: 0,
         }
     }
 }

@@ -48,6 +48,8 @@ pub const MAX_HYPOTHESES: usize = 4096;
 pub const MAX_FEET: usize = 4;
 /// Number of rejection reasons counted in [`Health::rejected`].
 pub const MAX_REJECT_REASONS: usize = 16;
+/// Capacity of [`Particles::samples`].
+pub const MAX_PARTICLE_SAMPLES: usize = 128;
 /// Length of [`Health::service`] (a NUL-padded ASCII name).
 pub const SERVICE_NAME_LEN: usize = 24;
 
@@ -107,6 +109,7 @@ impl_stamped!(
     LocalEstimate,
     GlobalEstimate,
     FusedPose,
+    Particles,
     ResetRequest,
     Health,
     Progress,
@@ -141,7 +144,8 @@ const _: () = assert!(core::mem::size_of::<GlobalEstimate>() == 104);
 const _: () = assert!(core::mem::size_of::<FusedPose>() == 136);
 const _: () = assert!(core::mem::size_of::<ResetRequest>() == 160);
 const _: () = assert!(core::mem::size_of::<TruthPose>() == 56);
-const _: () = assert!(core::mem::size_of::<Health>() == 240);
+const _: () = assert!(core::mem::size_of::<Health>() == 248);
+const _: () = assert!(core::mem::size_of::<Particles>() == 4144);
 // Layout changes that keep the size (a field in former padding) break
 // these offsets instead; the same rule applies.
 const _: () = assert!(core::mem::offset_of!(GlobalEstimate, prior_support) == 100);
@@ -158,6 +162,8 @@ const _: () = assert!(core::mem::offset_of!(Hypotheses, poses) == 72);
 const _: () = assert!(core::mem::offset_of!(ResetRequest, count) == 36);
 const _: () = assert!(core::mem::offset_of!(ResetRequest, poses) == 40);
 const _: () = assert!(core::mem::offset_of!(ResetRequest, spread) == 136);
+const _: () = assert!(core::mem::offset_of!(Particles, samples) == 48);
+const _: () = assert!(core::mem::offset_of!(Health, cpu_ns) == 240);
 
 #[cfg(test)]
 mod tests {
@@ -180,6 +186,11 @@ mod tests {
         let mut h = Hypotheses::empty();
         h.count = u32::MAX;
         assert_eq!(h.poses().len(), MAX_HYPOTHESES);
+        let p = Particles {
+            count: u32::MAX,
+            ..Particles::default()
+        };
+        assert_eq!(p.samples().len(), MAX_PARTICLE_SAMPLES);
         let mut r = ResetRequest::candidates(&[Pose2d::default(); 6], [0.0; 3]);
         assert_eq!(r.count as usize, MAX_RESET_POSES);
         r.count = u32::MAX;
@@ -207,6 +218,7 @@ mod tests {
             layout_of::<LocalEstimate>().type_name,
             layout_of::<GlobalEstimate>().type_name,
             layout_of::<FusedPose>().type_name,
+            layout_of::<Particles>().type_name,
             layout_of::<ResetRequest>().type_name,
             layout_of::<Health>().type_name,
             layout_of::<Progress>().type_name,
@@ -250,7 +262,8 @@ mod tests {
             ),
             (layout_of::<FusedPose>(), "claploc::FusedPoseV1", 136),
             (layout_of::<ResetRequest>(), "claploc::ResetRequestV2", 160),
-            (layout_of::<Health>(), "claploc::HealthV1", 240),
+            (layout_of::<Particles>(), "claploc::ParticlesV1", 4144),
+            (layout_of::<Health>(), "claploc::HealthV2", 248),
             (layout_of::<TruthPose>(), "claploc::TruthPoseV1", 56),
             (layout_of::<Progress>(), "claploc::ProgressV1", 320),
         ];

@@ -22,6 +22,8 @@ pub const LOCAL_ESTIMATE: &str = "claploc/local-estimate";
 pub const GLOBAL_ESTIMATE: &str = "claploc/global-estimate";
 /// Fused pose for planners.
 pub const POSE: &str = "claploc/pose";
+/// A subsample of fusion's particles, for viewers.
+pub const PARTICLES: &str = "claploc/particles";
 /// Reset requests from outside.
 pub const RESET: &str = "claploc/reset";
 /// Health reports of every service.

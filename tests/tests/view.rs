@@ -1,13 +1,15 @@
 //! `claploc view` against real services over real shared memory, with
-//! clients that are not claploc's code: the real intake and fusion under
+//! clients that are not claploc's code: the real intake, clap-local,
+//! global-verifier and fusion under
 //! this test's own prefix, fed by this test process (a robot standing at a
 //! known pose: its odometry, a `SET_POSE` reset, the landmark frames it
 //! would see), `claploc view` as its own process, and
 //!
 //! - a tungstenite client speaking `foxglove.websocket.v1`: serverInfo,
 //!   the advertised channels, the fused pose decoded at the robot's pose,
-//!   the detections placed on the map's landmarks, bad input answered with
-//!   a status;
+//!   the detections placed on the map's landmarks, the hypotheses and the
+//!   particles as point clouds, the local pile and the verifier's
+//!   centroids, each service's CPU time, bad input answered with a status;
 //! - the Python client `tools/python/view_client.py` (the `websockets`
 //!   package from PyPI) when `CLAPLOC_PY` names a Python that has it
 //!   (`tools/python/ci_check.sh` runs this test so); with
@@ -199,7 +201,7 @@ fn the_view_serves_real_services_to_foxglove_clients() {
     let prefix = TestPrefix::new("view");
     let p = prefix.as_str().to_string();
     {
-        let services = Services::start(&["intake", "fusion"], &p);
+        let services = Services::start(&["intake", "clap-local", "global-verifier", "fusion"], &p);
         let odometry = StandingOdometry::start(&p);
         let camera = Camera::start(&p);
         let rt = Runtime::with_prefix("view-test", &p).unwrap();
@@ -235,6 +237,14 @@ fn the_view_serves_real_services_to_foxglove_clients() {
                     "/foxglove/log",
                     "/foxglove/health/fusion",
                     "/foxglove/health/intake",
+                    "/foxglove/health/clap-local",
+                    "/foxglove/health/global-verifier",
+                    "/foxglove/hypotheses",
+                    "/foxglove/local_estimate",
+                    "/foxglove/local_support",
+                    "/foxglove/global_estimate",
+                    "/foxglove/global_support",
+                    "/foxglove/particles",
                 ],
             );
             pose = first["/foxglove/pose"].clone();
@@ -262,6 +272,25 @@ fn the_view_serves_real_services_to_foxglove_clients() {
             first["/foxglove/log"]
         );
         assert_eq!(first["/foxglove/health/fusion"]["service"], "fusion");
+        let cpu = first["/foxglove/health/fusion"]["cpu_s"].as_f64().unwrap();
+        assert!(
+            cpu > 0.0,
+            "fusion used no CPU? {}",
+            first["/foxglove/health/fusion"]
+        );
+        // the point clouds: the frame's hypotheses and fusion's particles
+        for t in ["/foxglove/hypotheses", "/foxglove/particles"] {
+            let c = &first[t];
+            assert_eq!(c["frame_id"], "field", "{t}");
+            assert_eq!(c["point_stride"], 20, "{t}");
+            assert!(!c["data"].as_str().unwrap().is_empty(), "{t}: no points");
+        }
+        assert!(
+            first["/foxglove/local_support"]["total"].as_u64().unwrap() > 0,
+            "{}",
+            first["/foxglove/local_support"]
+        );
+        assert!(first["/foxglove/global_support"]["pooled"].is_u64());
         // the detections sit on the map's landmarks (the robot is where
         // fusion says): every sphere matched, full colour
         let spheres = first["/foxglove/detections"]["entities"][0]["spheres"]
@@ -309,7 +338,7 @@ fn the_view_serves_real_services_to_foxglove_clients() {
                         "--url",
                         &format!("ws://{addr}"),
                         "--expect",
-                        "/foxglove/field,/foxglove/pose,/foxglove/pose_status,/foxglove/detections,/foxglove/health/fusion",
+                        "/foxglove/field,/foxglove/pose,/foxglove/pose_status,/foxglove/detections,/foxglove/hypotheses,/foxglove/local_estimate,/foxglove/local_support,/foxglove/global_estimate,/foxglove/global_support,/foxglove/particles,/foxglove/health/fusion",
                         "--timeout",
                         "20",
                     ])

@@ -36,6 +36,7 @@ extern "C" {
 #define CLAPLOC_SERVICE_NAME_LEN 24
 #define CLAPLOC_MAX_RESET_POSES 4
 #define CLAPLOC_MAX_COUNTED 16
+#define CLAPLOC_MAX_PARTICLE_SAMPLES 128
 
 /* Odometry status bits (claploc_odometry.status). */
 #define CLAPLOC_ODOMETRY_VALID (1u << 0)
@@ -208,8 +209,20 @@ typedef struct claploc_reset_request {
     double spread[3];
 } claploc_reset_request;
 
-/* claploc/health: every service at 1 Hz; rejected[] by its reason codes. */
-#define CLAPLOC_HEALTH_TYPE_NAME "claploc::HealthV1"
+/* claploc/particles: a subsample of fusion's particles (pose, weight). */
+#define CLAPLOC_PARTICLES_TYPE_NAME "claploc::ParticlesV1"
+typedef struct claploc_particles {
+    claploc_header header;
+    uint32_t total;
+    uint32_t count;
+    uint32_t modes;
+    uint32_t _pad;
+    claploc_hypothesis samples[CLAPLOC_MAX_PARTICLE_SAMPLES];
+} claploc_particles;
+
+/* claploc/health: every service at 1 Hz; rejected[] by its reason codes;
+ * cpu_ns: the process's CPU time (user + system) since its start. */
+#define CLAPLOC_HEALTH_TYPE_NAME "claploc::HealthV2"
 typedef struct claploc_health {
     claploc_header header;
     uint8_t service[CLAPLOC_SERVICE_NAME_LEN]; /* ASCII, NUL padded */
@@ -221,6 +234,7 @@ typedef struct claploc_health {
     uint64_t drops;
     uint64_t rejected[CLAPLOC_MAX_REJECT_REASONS];
     uint64_t rss_bytes;
+    uint64_t cpu_ns;
 } claploc_health;
 
 /* claploc/truth: the simulator's true pose. */

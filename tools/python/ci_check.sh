@@ -211,16 +211,17 @@ grep -q "attach the bundled tools" "$work/demo.log" \
   || { echo "ci_check: the demo did not start:" >&2; cat "$work/demo.log" >&2; exit 1; }
 "$claploc" trace record --prefix "$demo_prefix" --output "$work/r.mcap" --duration 5
 if ! "$py" "$here/read_trace.py" "$work/r.mcap" --recorded \
-    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/landmarks,claploc/odometry,claploc/local-estimate,claploc/global-estimate,claploc/pose,claploc/health,claploc/truth,/foxglove/field,/foxglove/pose,/foxglove/truth,/foxglove/pose_uncertainty,/foxglove/pose_status,/foxglove/detections,/foxglove/health/fusion; then
+    --expect claploc/imu,claploc/kinematics,claploc/detections,claploc/landmarks,claploc/odometry,claploc/local-estimate,claploc/global-estimate,claploc/pose,claploc/particles,claploc/health,claploc/truth,/foxglove/field,/foxglove/pose,/foxglove/truth,/foxglove/pose_uncertainty,/foxglove/pose_status,/foxglove/detections,/foxglove/local_estimate,/foxglove/local_support,/foxglove/global_estimate,/foxglove/global_support,/foxglove/particles,/foxglove/health/fusion; then
   echo "ci_check: FAILED: the mcap package does not read the recorded trace" >&2
   exit 1
 fi
 echo "ci_check: ok: the mcap package reads the imported and the recorded trace"
 
-# 6a. The demo's live view, with the websockets package: every channel a
-# demo feeds sends a message, the fused pose decodes.
-if ! "$py" "$here/view_client.py" --url "ws://127.0.0.1:$view_port" --timeout 20 \
-    --expect /foxglove/field,/foxglove/pose,/foxglove/truth,/foxglove/pose_uncertainty,/foxglove/pose_status,/foxglove/detections,/foxglove/health/intake,/foxglove/health/inekf,/foxglove/health/clap-local,/foxglove/health/global-verifier,/foxglove/health/fusion,/foxglove/health/view,/foxglove/view; then
+# 6a. The demo's live view, with the websockets package: every advertised
+# channel sends a message (the demo feeds them all), the fused pose and the
+# point clouds decode.
+if ! "$py" "$here/view_client.py" --url "ws://127.0.0.1:$view_port" --timeout 20 --all \
+    --expect /foxglove/field,/foxglove/pose,/foxglove/truth,/foxglove/pose_uncertainty,/foxglove/pose_status,/foxglove/detections,/foxglove/hypotheses,/foxglove/local_estimate,/foxglove/local_support,/foxglove/global_estimate,/foxglove/global_support,/foxglove/particles,/foxglove/health/intake,/foxglove/health/inekf,/foxglove/health/clap-local,/foxglove/health/global-verifier,/foxglove/health/fusion,/foxglove/health/view,/foxglove/view; then
   echo "ci_check: FAILED: the websockets client does not read the demo's live view" >&2
   cat "$work/demo.log" >&2
   exit 1

@@ -2,7 +2,7 @@
 
 Mirrors every message of shared-types/src/lib.rs (`MESSAGES`: ImuSample,
 LegKinematics, LandmarkFrame, Odometry, Hypotheses, LocalEstimate,
-GlobalEstimate, FusedPose, ResetRequest, Health, TruthPose, Progress; and
+GlobalEstimate, FusedPose, Particles, ResetRequest, Health, TruthPose, Progress; and
 the types they nest, `TYPES`) and services/runtime/src/topics.rs
 (`Qos::FRAMES`, `Qos::REPORTS`, `Qos::STREAM`): iceoryx2 compares only the
 size, alignment and type name when a service is opened, so the sizes are
@@ -26,6 +26,7 @@ MAX_REJECT_REASONS = 16
 SERVICE_NAME_LEN = 24
 MAX_RESET_POSES = 4
 MAX_COUNTED = 16
+MAX_PARTICLE_SAMPLES = 128
 
 # Labels (shared_types::Label).
 LABELS = {"L": 0, "T": 1, "X": 2, "G": 3}
@@ -39,6 +40,7 @@ ODOMETRY = "claploc/odometry"
 RESET = "claploc/reset"
 POSE = "claploc/pose"
 HEALTH = "claploc/health"
+PARTICLES = "claploc/particles"
 NOTIFY_SUFFIX = "/notify"
 
 # Kinds of ResetRequest.kind (shared_types::reset_kind).
@@ -332,11 +334,31 @@ class GlobalEstimate(ctypes.Structure):
         return cls.TYPE_NAME
 
 
+class Particles(ctypes.Structure):
+    """shared_types::Particles: a subsample of fusion's particles (pose,
+    weight), at fusion.particles_hz."""
+
+    TYPE_NAME = "claploc::ParticlesV1"
+    _fields_ = [
+        ("header", Header),
+        ("total", ctypes.c_uint32),
+        ("count", ctypes.c_uint32),
+        ("modes", ctypes.c_uint32),
+        ("_pad", ctypes.c_uint32),
+        ("samples", Hypothesis * MAX_PARTICLE_SAMPLES),
+    ]
+
+    @classmethod
+    def type_name(cls) -> str:
+        """The Rust side's #[type_name]: iceoryx2 checks it on open."""
+        return cls.TYPE_NAME
+
+
 class Health(ctypes.Structure):
     """shared_types::Health: one service's report, 1 Hz; `rejected` by the
     service's reason codes (docs/inputs.md)."""
 
-    TYPE_NAME = "claploc::HealthV1"
+    TYPE_NAME = "claploc::HealthV2"
     _fields_ = [
         ("header", Header),
         ("service", ctypes.c_uint8 * SERVICE_NAME_LEN),
@@ -348,6 +370,7 @@ class Health(ctypes.Structure):
         ("drops", ctypes.c_uint64),
         ("rejected", ctypes.c_uint64 * MAX_REJECT_REASONS),
         ("rss_bytes", ctypes.c_uint64),
+        ("cpu_ns", ctypes.c_uint64),
     ]
 
     @classmethod
@@ -401,6 +424,7 @@ MESSAGES = [
     LocalEstimate,
     GlobalEstimate,
     FusedPose,
+    Particles,
     ResetRequest,
     Health,
     TruthPose,
@@ -419,10 +443,10 @@ assert ctypes.sizeof(Landmark) == 24 and Landmark.x.offset == 8
 assert ctypes.sizeof(LandmarkFrame) == 808 and ctypes.alignment(LandmarkFrame) == 8
 assert LandmarkFrame.count.offset == 32 and LandmarkFrame.landmarks.offset == 40
 assert ctypes.sizeof(ImuSample) == 80 and ctypes.sizeof(LegKinematics) == 264
-assert ctypes.sizeof(Odometry) == 216 and ctypes.sizeof(Health) == 240
+assert ctypes.sizeof(Odometry) == 216 and ctypes.sizeof(Health) == 248
 assert ctypes.sizeof(Hypotheses) == 131144 and ctypes.sizeof(Progress) == 320
 assert ctypes.sizeof(LocalEstimate) == 176 and ctypes.sizeof(GlobalEstimate) == 104
-assert ctypes.sizeof(TruthPose) == 56
+assert ctypes.sizeof(TruthPose) == 56 and ctypes.sizeof(Particles) == 4144
 
 
 def _iox():

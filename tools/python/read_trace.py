@@ -20,7 +20,8 @@ code, and decoded with `struct`. It checks
 - the Foxglove view (channels under /foxglove/, JSON in Foxglove's types):
   the field scene once with its lines and the map's 31 landmarks, the poses
   in the field frame with unit quaternions, the uncertainty ellipse, the
-  detections, the status, the log and the health reports.
+  detections, the status, the log, the health reports, the estimates'
+  scenes and numbers, and the point clouds (hypotheses, particles).
 
     python3 read_trace.py TRACE.mcap [--scenario S.jsonl | --recorded] [--expect a,b,c]
 
@@ -28,6 +29,7 @@ Exits 0 when every check passes, 1 with the failures listed otherwise.
 """
 
 import argparse
+import base64
 import json
 import math
 import struct
@@ -47,6 +49,12 @@ VIEW = {
     "/foxglove/pose_status": "claploc.PoseStatus",
     "/foxglove/detections": "foxglove.SceneUpdate",
     "/foxglove/log": "foxglove.Log",
+    "/foxglove/hypotheses": "foxglove.PointCloud",
+    "/foxglove/local_estimate": "foxglove.SceneUpdate",
+    "/foxglove/local_support": "claploc.LocalEstimate",
+    "/foxglove/global_estimate": "foxglove.SceneUpdate",
+    "/foxglove/global_support": "claploc.GlobalEstimate",
+    "/foxglove/particles": "foxglove.PointCloud",
 }
 VIEW.update({f"/foxglove/health/{s}": "claploc.Health" for s in (
     "intake", "inekf", "clap-local", "global-verifier", "fusion", "view")})
@@ -64,6 +72,7 @@ MAX_RESET_POSES = 4
 MAX_FEET = 4
 MAX_LANDMARKS = 32
 MAX_HYPOTHESES = 4096
+MAX_PARTICLE_SAMPLES = 128
 
 # topic -> (type name, fields); a field's format is a struct format, a
 # nested field list, or (field list, count) for an array of structs.
@@ -93,10 +102,13 @@ TYPES = {
     "claploc/reset": ("claploc::ResetRequestV2", [
         ("header", HEADER), ("kind", "I"), ("count", "I"), ("poses", (POSE, MAX_RESET_POSES)),
         ("spread", "3d")]),
-    "claploc/health": ("claploc::HealthV1", [
+    "claploc/particles": ("claploc::ParticlesV1", [
+        ("header", HEADER), ("total", "I"), ("count", "I"), ("modes", "I"), ("_pad", "I"),
+        ("samples", (HYPOTHESIS, MAX_PARTICLE_SAMPLES))]),
+    "claploc/health": ("claploc::HealthV2", [
         ("header", HEADER), ("service", "24s"), ("cycles", "Q"), ("deadline_misses", "Q"),
         ("worst_cycle_ns", "Q"), ("recent_worst_cycle_ns", "Q"), ("period_ns", "Q"),
-        ("drops", "Q"), ("rejected", "16Q"), ("rss_bytes", "Q")]),
+        ("drops", "Q"), ("rejected", "16Q"), ("rss_bytes", "Q"), ("cpu_ns", "Q")]),
     "claploc/truth": ("claploc::TruthPoseV1", [("header", HEADER), ("pose", POSE)]),
     "claploc/progress": ("claploc::ProgressV1", [
         ("header", HEADER), ("service", "24s"), ("reads", "I"), ("writes", "I"),
@@ -363,9 +375,24 @@ def check_view(c, counts, first):
     for t, m in first.items():
         if t.startswith("/foxglove/health/"):
             c.check(m["service"] == t.rsplit("/", 1)[1] and m["cycles"] >= 0, f"{t}: {m}")
+            c.check(m["cpu_s"] >= 0, f"{t}: cpu_s {m.get('cpu_s')}")
+        if VIEW.get(t) == "foxglove.PointCloud":
+            names = [f["name"] for f in m["fields"]]
+            data = base64.b64decode(m["data"], validate=True)
+            c.check(m["frame_id"] == "field" and names == ["x", "y", "z", "theta", "weight"]
+                    and m["point_stride"] == 20 and len(data) % 20 == 0,
+                    f"{t}: fields {names}, stride {m['point_stride']}, {len(data)} bytes")
+    if "/foxglove/local_estimate" in first:
+        e = first["/foxglove/local_estimate"]["entities"][0]
+        c.check(e["frame_id"] == "field" and isinstance(e["arrows"], list), f"local estimate {e}")
+    if "/foxglove/global_support" in first:
+        g = first["/foxglove/global_support"]
+        c.check(g["chosen"] in (0, 1) and g["pooled"] >= 0, f"global support {g}")
 
 
 def short(m):
+    if "point_stride" in m:
+        return f"a point cloud of {len(base64.b64decode(m['data'])) // m['point_stride']} points"
     if "entities" in m:
         e = m["entities"][0]
         return (f"a scene of {len(e['lines'])} lines, {len(e['texts'])} labels, "

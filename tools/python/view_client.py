@@ -6,17 +6,21 @@ package from PyPI, no claploc code), checks the serverInfo and the
 advertised channels, subscribes to every advertised channel (channels
 advertised later too) and decodes the message data frames (opcode 1,
 subscription id u32 LE, log time u64 LE, JSON payload). Fails unless every
-channel of --expect sent at least one message within --timeout seconds and
-the fused pose decodes as a foxglove.PoseInFrame in the field frame.
+channel of --expect (with --all: every advertised channel) sent at least
+one message within --timeout seconds and the fused pose decodes as a
+foxglove.PoseInFrame in the field frame; the point clouds (hypotheses,
+particles) must decode (base64 data, whole points of float32 fields).
 
     view_client.py --url ws://127.0.0.1:8765 \
         --expect /foxglove/field,/foxglove/pose,/foxglove/detections
+    view_client.py --url ws://127.0.0.1:8765 --all
 
 Prints one line per channel (messages received, the first one's fields)
 and a sample of the pose. Exit 0 on success, 1 on a failed check.
 """
 
 import argparse
+import base64
 import json
 import math
 import struct
@@ -51,14 +55,38 @@ def check_pose(p):
     return pos["x"], pos["y"], theta
 
 
+def check_cloud(topic, c):
+    """A foxglove.PointCloud in the field frame: whole points of float32
+    fields (x, y, theta, weight among them), finite; their number."""
+    if c.get("frame_id") != "field":
+        fail(f"{topic}: frame_id {c.get('frame_id')!r}")
+    names = [f["name"] for f in c["fields"]]
+    for k in ("x", "y", "theta", "weight"):
+        if k not in names:
+            fail(f"{topic}: no field {k!r} in {names}")
+    if any(f["type"] != 7 for f in c["fields"]):
+        fail(f"{topic}: a field is not FLOAT32: {c['fields']}")
+    data = base64.b64decode(c["data"], validate=True)
+    stride = c["point_stride"]
+    if stride != 4 * len(names) or len(data) % stride:
+        fail(f"{topic}: {len(data)} bytes of points of stride {stride}")
+    values = struct.unpack(f"<{len(data) // 4}f", data)
+    if not all(math.isfinite(v) for v in values):
+        fail(f"{topic}: a value that is not finite")
+    return len(data) // stride
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--url", required=True)
     ap.add_argument("--expect", default="/foxglove/field,/foxglove/pose",
                     help="comma-separated topics that must send a message")
+    ap.add_argument("--all", action="store_true",
+                    help="every advertised channel must send a message")
     ap.add_argument("--timeout", type=float, default=20.0)
     args = ap.parse_args()
     expect = [t for t in args.expect.split(",") if t]
+    clouds = {}        # topic -> points in its first message
 
     deadline = time.monotonic() + args.timeout
     ws = None
@@ -84,7 +112,9 @@ def main():
         first = {}         # topic -> first decoded message
         pose_sample = None
         while time.monotonic() < deadline:
-            if all(counts.get(t, 0) > 0 for t in expect) and pose_sample is not None:
+            wanted = expect + ([c["topic"] for c in channels.values()] if args.all else [])
+            if all(counts.get(t, 0) > 0 for t in wanted) and pose_sample is not None \
+                    and (not args.all or channels):
                 break
             try:
                 m = ws.recv(timeout=max(0.05, deadline - time.monotonic()))
@@ -120,6 +150,8 @@ def main():
             topic = c["topic"]
             counts[topic] = counts.get(topic, 0) + 1
             first.setdefault(topic, payload)
+            if c["schemaName"] == "foxglove.PointCloud" and topic not in clouds:
+                clouds[topic] = check_cloud(topic, payload)
             if topic == "/foxglove/pose":
                 pose_sample = check_pose(payload)
                 if log_time <= 0:
@@ -138,7 +170,11 @@ def main():
         n = counts.get(t["topic"], 0)
         keys = ",".join(sorted(first[t["topic"]].keys())) if n else "-"
         print(f"view_client: {t['topic']:<32} {t['schemaName']:<22} {n:>5} messages  ({keys})")
-    missing = [t for t in expect if counts.get(t, 0) == 0]
+    if args.all:
+        expect += [c["topic"] for c in channels.values()]
+        if not channels:
+            fail("no channel advertised")
+    missing = sorted({t for t in expect if counts.get(t, 0) == 0})
     if missing:
         fail(f"no message within {args.timeout} s on {', '.join(missing)} "
              f"(advertised: {', '.join(c['topic'] for c in channels.values())})")
@@ -148,7 +184,9 @@ def main():
     if scene is not None and not scene["entities"][0]["lines"]:
         fail("the field scene has no lines")
     x, y, th = pose_sample
-    print(f"view_client: ok: pose ({x:.2f}, {y:.2f}, {math.degrees(th):.1f} deg) in frame field; "
+    points = ", ".join(f"{t} {n} points" for t, n in sorted(clouds.items()))
+    print(f"view_client: ok: {len(counts)} of {len(channels)} channels sent; pose ({x:.2f}, {y:.2f}, "
+          f"{math.degrees(th):.1f} deg) in frame field; {points or 'no point cloud'}; "
           f"bad JSON answered with a status")
 
 

@@ -15,6 +15,10 @@
 //! * each `ResetRequest` sets the pose (`SET_POSE`), re-initialises
 //!   (`OWN_HALF`, `GLOBAL`) or reports a fall (`FALLEN`).
 //!
+//! After an odometry sample, at `fusion.particles_hz` (10 Hz of odometry
+//! time), a subsample of the particles goes to `claploc/particles`, for
+//! viewers ([`FusionNode::particles_due`]: it reads the filter only).
+//!
 //! A local or global estimate and a reset also publish a pose at once (with
 //! the newest odometry stamp and the input's origin), so the pose reflecting
 //! a frame does not wait for the next odometry sample. `pose_status::RESET`
@@ -83,6 +87,7 @@ fn run(args: Args) -> Result<(), ServiceError> {
     let globals = rt.subscriber(&topics::GLOBAL_ESTIMATE)?;
     let resets = rt.subscriber(&topics::RESET)?;
     let poses = rt.publisher(&topics::POSE)?;
+    let particles = rt.publisher(&topics::PARTICLES)?;
     let mut service = FusionNode::new(&config, args.initial_pose);
     let mut seen = [0u64; RejectReason::COUNT];
     let mut publish_errors = ThinnedLog::new(NAME, "publish");
@@ -92,6 +97,7 @@ fn run(args: Args) -> Result<(), ServiceError> {
         }
     };
     let mut read_errors = ThinnedLog::new(NAME, "read");
+    let mut particle_errors = ThinnedLog::new(NAME, "publish particles");
 
     let exit = rt.run(&[&odometry, &locals, &globals, &resets], None, |wake| {
         let Wake::Input(i) = wake else {
@@ -113,6 +119,11 @@ fn run(args: Args) -> Result<(), ServiceError> {
                 .drain(|m| {
                     if service.odometry(m) {
                         publish(service.out());
+                        if let Some(p) = service.particles_due()
+                            && let Err(e) = particles.publish(p)
+                        {
+                            particle_errors.error(&e);
+                        }
                     }
                 })
                 .inspect(|_| service.apply_pending(&mut publish)),

@@ -550,6 +550,36 @@ impl ParticleFilter {
         self.resamples += 1;
     }
 
+    /// A subsample of the particles now into `out`, for viewers: all of
+    /// them when they fit, else every `len / MAX_PARTICLE_SAMPLES`-th, each
+    /// carried by the pending odometry increment without noise (as
+    /// [`Self::estimate`] is), with its weight. Reads only: the filter, its
+    /// random numbers and so its results are the same with or without it.
+    /// No allocation. `count` 0 while not initialized.
+    pub fn sample_into(&self, out: &mut shared_types::Particles) {
+        let n = self.particles.len();
+        let count = if self.initialized {
+            n.min(shared_types::MAX_PARTICLE_SAMPLES)
+        } else {
+            0
+        };
+        for (k, s) in out.samples[..count].iter_mut().enumerate() {
+            let p = &self.particles[k * n / count];
+            let pose = Pose::new(p.x, p.y, p.theta).compose(&self.pending);
+            *s = shared_types::Hypothesis {
+                pose: shared_types::Pose2d {
+                    x: pose.x,
+                    y: pose.y,
+                    theta: pose.theta,
+                },
+                weight: p.w,
+            };
+        }
+        out.total = u32::try_from(n).unwrap_or(u32::MAX);
+        out.count = count as u32;
+        out.modes = self.modes as u32;
+    }
+
     /// The estimate now: the particles' weighted mean (circular in heading)
     /// and covariance at their last change, carried by the pending odometry.
     pub fn estimate(&self) -> Estimate {

@@ -32,8 +32,8 @@ use rt_config::StartPrior;
 use shared_types::queue::BoundedQueue;
 use shared_types::stamp::{StampGate, StampVerdict, seconds};
 use shared_types::{
-    FusedPose, GlobalEstimate, LocalEstimate, MAX_RESET_POSES, Odometry, Pose2d, ResetRequest,
-    odometry_status, pose_status, reset_kind,
+    FusedPose, GlobalEstimate, LocalEstimate, MAX_RESET_POSES, Odometry, Particles, Pose2d,
+    ResetRequest, odometry_status, pose_status, reset_kind,
 };
 
 /// Odometry samples kept to carry estimates to "now" (1 s at 500 Hz).
@@ -121,6 +121,11 @@ pub struct FusionNode {
     published_resets: u32,
     out: FusedPose,
     counters: RejectCounters,
+    /// The particles' subsample for viewers (4 KiB, allocated once), its
+    /// period in odometry time (0: never), and when it was last given.
+    particles: Box<Particles>,
+    particles_period_ns: u64,
+    last_particles_ns: Option<u64>,
 }
 
 impl FusionNode {
@@ -140,7 +145,39 @@ impl FusionNode {
             published_resets: 0,
             out: FusedPose::default(),
             counters: RejectCounters::default(),
+            particles: Box::default(),
+            particles_period_ns: if config.fusion.particles_hz > 0.0 {
+                (1e9 / config.fusion.particles_hz).round() as u64
+            } else {
+                0
+            },
+            last_particles_ns: None,
         }
+    }
+
+    /// The particles' subsample to publish after an odometry sample, at
+    /// most once per `fusion.particles_hz` period of odometry time (and at
+    /// once when that time went back); `None` when not due, turned off, or
+    /// without a particle filter. Reads the filter only, allocates nothing.
+    pub fn particles_due(&mut self) -> Option<&Particles> {
+        let now = self.last_odometry_ns?;
+        if self.particles_period_ns == 0
+            || self
+                .last_particles_ns
+                .is_some_and(|t| now >= t && now - t < self.particles_period_ns)
+        {
+            return None;
+        }
+        if !self.stage.particles_into(&mut self.particles) {
+            return None;
+        }
+        self.last_particles_ns = Some(now);
+        self.particles.header = shared_types::Header {
+            stamp_ns: now,
+            origin_ns: self.out.header.origin_ns,
+            ..shared_types::Header::default()
+        };
+        Some(&self.particles)
     }
 
     /// The pose to publish after a call that returned `true`.
@@ -558,6 +595,49 @@ mod tests {
         assert!(s.out().status & pose_status::CANDIDATES != 0);
         assert!(s.out().status & pose_status::RESET != 0);
         assert_eq!(s.out().resets, before.resets + 1);
+    }
+
+    #[test]
+    fn particles_come_at_their_rate_and_leave_the_pose_unchanged() {
+        let config = rt_config::Config::default();
+        let period = (1e9 / config.fusion.particles_hz) as u64;
+        let mut with = FusionNode::new(&config, Some(Pose::new(1.0, 2.0, 0.5)));
+        let mut without = FusionNode::new(&config, Some(Pose::new(1.0, 2.0, 0.5)));
+        let mut stamps = Vec::new();
+        // 1 s of odometry at 500 Hz, an estimate every 25 ms
+        for k in 0..500u64 {
+            let o = odometry_at(k);
+            assert!(with.odometry(&o) && without.odometry(&o));
+            if let Some(p) = with.particles_due() {
+                stamps.push(p.header.stamp_ns);
+                assert_eq!(p.total as usize, config.fusion.particles);
+                assert_eq!(p.samples().len(), config.fusion.particles.min(128));
+                let w: f64 = p.samples().iter().map(|s| s.weight).sum();
+                assert!((w - 1.0).abs() < 1e-9, "{w}");
+                // around the pose, which the odometry moved
+                let mean_x = p.samples().iter().map(|s| s.pose.x * s.weight).sum::<f64>();
+                assert!((mean_x - with.out().pose.x).abs() < 0.1, "{mean_x}");
+            }
+            if k % 12 == 6 {
+                let e = estimate_at(k * 2_000_000);
+                let mut e = e;
+                e.pose.x += 1.0;
+                e.pose.y += 2.0;
+                assert_eq!(with.local(&e), without.local(&e));
+            }
+            assert_eq!(with.out(), without.out(), "sample {k}");
+        }
+        assert_eq!(stamps.len(), 10, "{stamps:?}");
+        assert!(
+            stamps.windows(2).all(|w| w[1] - w[0] == period),
+            "{stamps:?}"
+        );
+        // turned off
+        let mut off = config.clone();
+        off.fusion.particles_hz = 0.0;
+        let mut n = FusionNode::new(&off, Some(Pose::IDENTITY));
+        assert!(n.odometry(&odometry_at(0)));
+        assert!(n.particles_due().is_none());
     }
 
     #[test]

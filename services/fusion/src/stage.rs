@@ -128,6 +128,19 @@ impl FusionStage {
         stage
     }
 
+    /// A subsample of the particles into `out`
+    /// ([`ParticleFilter::sample_into`]); `false` (and `out` unchanged)
+    /// without a particle filter (`localize.particle_filter = false`).
+    pub fn particles_into(&self, out: &mut shared_types::Particles) -> bool {
+        match &self.track {
+            Track::Direct(_) => false,
+            Track::Filter(f) => {
+                f.sample_into(out);
+                true
+            }
+        }
+    }
+
     /// The current pose, `None` while not localized.
     pub fn pose(&self) -> Option<Pose> {
         match &self.track {

@@ -153,6 +153,24 @@ impl Default for RssReader {
     }
 }
 
+/// CPU time (user + system, all threads) this process has used since it
+/// started, ns, from `getrusage(RUSAGE_SELF)`: one system call, no
+/// allocation; 0 when it fails.
+pub fn cpu_time_ns() -> u64 {
+    // SAFETY: `getrusage` fills the zeroed struct it is given.
+    let mut u: libc::rusage = unsafe { core::mem::zeroed() };
+    // SAFETY: a valid pointer to a rusage struct.
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return 0;
+    }
+    let ns = |t: libc::timeval| {
+        (t.tv_sec.max(0) as u64)
+            .saturating_mul(1_000_000_000)
+            .saturating_add((t.tv_usec.max(0) as u64).saturating_mul(1_000))
+    };
+    ns(u.ru_utime).saturating_add(ns(u.ru_stime))
+}
+
 /// The second field of `statm` (resident pages).
 fn parse_statm_resident(text: &[u8]) -> Option<u64> {
     let s = core::str::from_utf8(text).ok()?;
@@ -207,5 +225,18 @@ mod tests {
         assert_eq!(parse_statm_resident(b"1000"), None);
         assert_eq!(parse_statm_resident(b"\xff\xfe"), None);
         assert!(RssReader::new().rss_bytes() > 0, "this process has pages");
+    }
+
+    #[test]
+    fn cpu_time_counts_this_process_and_never_goes_back() {
+        let before = cpu_time_ns();
+        // some work of our own: the count is of this process
+        let mut x = 0u64;
+        for i in 0..2_000_000u64 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(i);
+        }
+        std::hint::black_box(x);
+        let after = cpu_time_ns();
+        assert!(before > 0 && after >= before, "{before} {after}");
     }
 }

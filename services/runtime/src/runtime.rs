@@ -213,9 +213,10 @@ impl Runtime {
     /// Publishes a health report now (the loop does it every health period).
     pub fn publish_health(&self, inputs: &[&dyn Input]) {
         let drops = inputs.iter().map(|i| i.drops()).sum();
-        let report = self
-            .health
-            .report(&self.name, drops, self.rss.rss_bytes(), monotonic_ns());
+        let mut report =
+            self.health
+                .report(&self.name, drops, self.rss.rss_bytes(), monotonic_ns());
+        report.cpu_ns = crate::health::cpu_time_ns();
         if let Err(e) = self.health_pub.publish(&report) {
             // Health is best effort: say it once, keep the service running.
             if self.health_errors.replace(self.health_errors.get() + 1) == 0 {

@@ -22,7 +22,7 @@ use core::marker::PhantomData;
 use iceoryx2::prelude::ZeroCopySend;
 use shared_types::{
     FusedPose, GlobalEstimate, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics,
-    LocalEstimate, Odometry, Progress, ResetRequest, Stamped, TruthPose, names,
+    LocalEstimate, Odometry, Particles, Progress, ResetRequest, Stamped, TruthPose, names,
 };
 
 /// A message that can travel through the runtime: a `#[repr(C)]`
@@ -166,6 +166,10 @@ pub const GLOBAL_ESTIMATE: Topic<GlobalEstimate> = Topic::new(
 );
 /// Fused pose, 500 Hz.
 pub const POSE: Topic<FusedPose> = Topic::new(names::POSE, "claploc/pose/notify", Qos::STREAM);
+/// A subsample of fusion's particles, at `fusion.particles_hz` (10 Hz;
+/// 4 KiB each: the short buffer of the large messages, 0.8 s at 10 Hz).
+pub const PARTICLES: Topic<Particles> =
+    Topic::new(names::PARTICLES, "claploc/particles/notify", Qos::BULK);
 /// Reset requests from outside.
 pub const RESET: Topic<ResetRequest> =
     Topic::new(names::RESET, "claploc/reset/notify", Qos::REPORTS);
@@ -178,7 +182,7 @@ pub const PROGRESS: Topic<Progress> =
 pub const TRUTH: Topic<TruthPose> = Topic::new(names::TRUTH, "claploc/truth/notify", Qos::STREAM);
 
 /// Every service of the pipeline, for tools that open them all.
-pub fn all() -> [TopicInfo; 13] {
+pub fn all() -> [TopicInfo; 14] {
     [
         IMU.info(),
         KINEMATICS.info(),
@@ -189,6 +193,7 @@ pub fn all() -> [TopicInfo; 13] {
         LOCAL_ESTIMATE.info(),
         GLOBAL_ESTIMATE.info(),
         POSE.info(),
+        PARTICLES.info(),
         RESET.info(),
         HEALTH.info(),
         PROGRESS.info(),

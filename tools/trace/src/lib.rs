@@ -27,7 +27,11 @@
 //!   `/foxglove/` in Foxglove's own types, derived from the trace on
 //!   writing and skipped on reading.
 //!
-//! Reading never panics: a truncated, corrupted or foreign file gives a
+//! A file that ends early (its recorder was killed: no footer, a record
+//! cut) is read up to the last complete record, and [`Trace::cut`] says
+//! where it ends and what was cut.
+//!
+//! Reading never panics: a corrupted or foreign file gives a
 //! [`TraceError`] naming the byte offset of the record (and, inside a
 //! chunk, the record's offset in the chunk's uncompressed records and its
 //! channel) and what was wrong.
@@ -114,6 +118,11 @@ pub struct Trace {
     pub services: Vec<ServiceEntry>,
     /// The records, in file order.
     pub records: Vec<TraceRecord>,
+    /// Where the file ends early, when it does (its writer was killed before
+    /// it finished: no footer, or a record cut): the offset of the record
+    /// the bytes end in. `records` are those of every complete record
+    /// before it (a recorder writes its chunks out every second).
+    pub cut: Option<TraceError>,
 }
 
 /// What is wrong with a trace file, and where.
@@ -141,6 +150,7 @@ impl Trace {
             metadata,
             services,
             records: Vec::new(),
+            cut: None,
         }
     }
 
@@ -179,7 +189,8 @@ impl Trace {
             .map(std::io::Cursor::into_inner)
     }
 
-    /// Parses a whole file.
+    /// Parses a whole file; one its writer did not finish gives the
+    /// records before the cut, and says where it is ([`Trace::cut`]).
     pub fn from_bytes(bytes: &[u8]) -> Result<Trace, TraceError> {
         read::parse(bytes)
     }
@@ -382,7 +393,16 @@ mod tests {
     fn errors_name_the_offset() {
         let bytes = sample().to_bytes().unwrap();
         let recs = records(&bytes);
-        let e = Trace::from_bytes(&bytes[..bytes.len() - 3]).unwrap_err();
+        // the end magic cut: every record is there, the cut is named
+        let t = Trace::from_bytes(&bytes[..bytes.len() - 3]).unwrap();
+        assert_eq!(t.records, sample().records);
+        let cut = t.cut.unwrap();
+        assert!(cut.what.contains("end magic"), "{cut}");
+        assert_eq!(cut.offset as usize, bytes.len() - 8);
+        let mut v = bytes.clone();
+        let n = v.len();
+        v[n - 2] ^= 1;
+        let e = Trace::from_bytes(&v).unwrap_err();
         assert!(e.what.contains("no MCAP magic after the footer"), "{e}");
         assert_eq!(e.offset as usize, bytes.len() - 8);
 
@@ -411,6 +431,64 @@ mod tests {
         let e = Trace::from_bytes(&v).unwrap_err();
         assert_eq!(e.offset as usize, chunk, "{e}");
         assert!(e.what.starts_with("chunk"), "{e}");
+    }
+
+    /// A trace written chunk by chunk (a flush after every 3 messages, as
+    /// a recorder's every second), cut anywhere: the records read are the
+    /// first ones of the whole, every complete chunk's, and the cut is
+    /// named at or before the end; before the first chunk is complete
+    /// there is no channel: an error at the cut.
+    #[test]
+    fn a_cut_file_gives_every_complete_chunk_before_the_cut() {
+        let t = sample();
+        let mut w =
+            TraceWriter::new(std::io::Cursor::new(Vec::new()), "", &t.services, None).unwrap();
+        let mut ends = Vec::new();
+        for (k, r) in t.records.iter().enumerate() {
+            w.write(r.service, r.timestamp_ns, &r.payload).unwrap();
+            if k % 3 == 2 {
+                w.flush().unwrap();
+                ends.push(k + 1);
+            }
+        }
+        let bytes = w.finish().unwrap().into_inner();
+        let chunks: Vec<usize> = records(&bytes)
+            .into_iter()
+            .filter(|r| r.1 == mcap::records::op::CHUNK)
+            .map(|r| r.0)
+            .collect();
+        assert_eq!(chunks.len(), 4, "3 flushed and the last");
+        let whole = Trace::from_bytes(&bytes).unwrap();
+        assert_eq!((whole.records.len(), whole.cut), (11, None));
+        let mut seen = std::collections::BTreeSet::new();
+        for len in 8..bytes.len() {
+            match Trace::from_bytes(&bytes[..len]) {
+                Ok(part) => {
+                    let cut = part.cut.expect("a cut file says so");
+                    assert!(cut.offset as usize <= len, "{len}: {cut}");
+                    assert!(cut.what.starts_with("truncated"), "{cut}");
+                    let n = part.records.len();
+                    assert_eq!(part.records[..], whole.records[..n], "{len}");
+                    // as many as the complete chunks before the cut hold
+                    let complete = chunks.iter().filter(|&&c| c < cut.offset as usize).count();
+                    let want = if complete > ends.len() {
+                        11
+                    } else if complete == 0 {
+                        0
+                    } else {
+                        ends[complete - 1]
+                    };
+                    assert_eq!(n, want, "{len}: {cut}");
+                    seen.insert(n);
+                }
+                Err(e) => {
+                    // only before the first chunk (with the channels) is complete
+                    assert!(e.offset as usize <= chunks[0], "{len}: {e}");
+                    assert!(e.what.contains("no channel before it"), "{e}");
+                }
+            }
+        }
+        assert_eq!(seen.into_iter().collect::<Vec<_>>(), [3, 6, 9, 11]);
     }
 
     /// An MCAP file of one channel, written by the `mcap` crate directly.

@@ -4,8 +4,8 @@
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 use shared_types::{
     Foot, FusedPose, GlobalEstimate, Header, Health, Hypotheses, Hypothesis, ImuSample, Landmark,
-    LandmarkFrame, LegKinematics, LocalEstimate, Odometry, Pose2d, Progress, ResetRequest, Stamped,
-    TruthPose, layout_of,
+    LandmarkFrame, LegKinematics, LocalEstimate, Odometry, Particles, Pose2d, Progress,
+    ResetRequest, Stamped, TruthPose, layout_of,
 };
 
 mod sealed {
@@ -97,11 +97,15 @@ payload! {
         pooled: "u32", valid: "u8", _pad: "u8[3]", prior_support: "u32",
     }
     FusedPose { header: HEADER, pose: POSE2D, cov: "f64[9]", status: "u32", resets: "u32" }
+    Particles {
+        header: HEADER, total: "u32", count: "u32", modes: "u32", _pad: "u32",
+        samples: "claploc::HypothesisV1[128]",
+    }
     ResetRequest { header: HEADER, kind: "u32", count: "u32", poses: "claploc::Pose2dV1[4]", spread: "f64[3]" }
     Health {
         header: HEADER, service: "u8[24]", cycles: "u64", deadline_misses: "u64",
         worst_cycle_ns: "u64", recent_worst_cycle_ns: "u64", period_ns: "u64", drops: "u64",
-        rejected: "u64[16]", rss_bytes: "u64",
+        rejected: "u64[16]", rss_bytes: "u64", cpu_ns: "u64",
     }
     TruthPose { header: HEADER, pose: POSE2D }
     Progress {

@@ -246,50 +246,61 @@ impl Reader {
 /// One record's place: offset, opcode, body.
 type Frame<'a> = (usize, u8, &'a [u8]);
 
+/// Where the bytes end inside a record (its offset) and what was cut.
+type Cut = (usize, String);
+
 /// The records of `bytes` from `pos` on, up to the end or (when
-/// `until_footer`) the footer; an error names the offset and what is
-/// missing. Returns the frames and where the footer's end is.
+/// `until_footer`) the footer, and where the last one ends. The bytes
+/// ending inside a record is a [`Cut`]: an error in a chunk's records
+/// (their size is checked, so it is corruption), and in the file the
+/// records before it are kept (a recorder killed before it finished).
 fn frames(
     bytes: &[u8],
     mut pos: usize,
     until_footer: bool,
-) -> Result<(Vec<Frame<'_>>, usize), (usize, String)> {
+) -> Result<(Vec<Frame<'_>>, usize, Option<Cut>), Cut> {
     let mut out = Vec::new();
     loop {
         let at = pos;
         let left = bytes.len() - pos;
         if left == 0 && !until_footer {
-            return Ok((out, pos));
+            return Ok((out, pos, None));
         }
-        if left < 9 {
-            return Err((
-                at,
-                format!(
-                    "truncated: a record needs 9 bytes of opcode and length, {left} left{}",
-                    if until_footer {
-                        " (no footer: the recording was not finished)"
-                    } else {
-                        ""
-                    }
-                ),
-            ));
-        }
-        let opcode = bytes[pos];
-        let mut len = [0u8; 8];
-        len.copy_from_slice(&bytes[pos + 1..pos + 9]);
-        let len = u64::from_le_bytes(len);
-        pos += 9;
-        let left = (bytes.len() - pos) as u64;
-        if len > left {
-            return Err((
-                at,
-                format!("truncated: a record (opcode {opcode:#04x}) of {len} bytes, {left} left"),
-            ));
-        }
-        out.push((at, opcode, &bytes[pos..pos + len as usize]));
-        pos += len as usize;
-        if until_footer && opcode == op::FOOTER {
-            return Ok((out, pos));
+        let cut = if left < 9 {
+            Some(format!(
+                "truncated: a record needs 9 bytes of opcode and length, {left} left{}",
+                if until_footer {
+                    " (no footer: the recording was not finished)"
+                } else {
+                    ""
+                }
+            ))
+        } else {
+            let opcode = bytes[pos];
+            let mut len = [0u8; 8];
+            len.copy_from_slice(&bytes[pos + 1..pos + 9]);
+            let len = u64::from_le_bytes(len);
+            let left = (left - 9) as u64;
+            if len > left {
+                Some(format!(
+                    "truncated: a record (opcode {opcode:#04x}) of {len} bytes, {left} left"
+                ))
+            } else {
+                pos += 9;
+                out.push((at, opcode, &bytes[pos..pos + len as usize]));
+                pos += len as usize;
+                if until_footer && opcode == op::FOOTER {
+                    return Ok((out, pos, None));
+                }
+                None
+            }
+        };
+        if let Some(what) = cut {
+            return if until_footer {
+                Ok((out, at, Some((at, what))))
+            } else {
+                Err((at, what))
+            };
         }
     }
 }
@@ -349,16 +360,22 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Trace, TraceError> {
             "not a trace file: no MCAP magic (\\x89MCAP0\\r\\n)".into(),
         ));
     }
-    let (records, end) = frames(bytes, magic, true).map_err(|(at, e)| err(at, e))?;
-    let rest = &bytes[end..];
-    if rest.len() < magic || rest[..magic] != *mcap::MAGIC {
-        return Err(err(end, "no MCAP magic after the footer".into()));
-    }
-    if rest.len() > magic {
-        return Err(err(
-            end + magic,
-            format!("{} bytes after the end magic", rest.len() - magic),
-        ));
+    let (records, end, mut cut) = frames(bytes, magic, true).map_err(|(at, e)| err(at, e))?;
+    if cut.is_none() {
+        let rest = &bytes[end..];
+        if rest.len() < magic && mcap::MAGIC.starts_with(rest) {
+            cut = Some((
+                end,
+                "truncated: the end magic after the footer is cut".into(),
+            ));
+        } else if rest.len() < magic || rest[..magic] != *mcap::MAGIC {
+            return Err(err(end, "no MCAP magic after the footer".into()));
+        } else if rest.len() > magic {
+            return Err(err(
+                end + magic,
+                format!("{} bytes after the end magic", rest.len() - magic),
+            ));
+        }
     }
     let mut r = Reader::default();
     for (i, &(at, opcode, body)) in records.iter().enumerate() {
@@ -379,7 +396,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Trace, TraceError> {
             Record::Chunk { header, data } => {
                 let inner =
                     uncompress(&header, &data).map_err(|e| err(at, format!("chunk: {e}")))?;
-                let (chunk, _) = frames(&inner, 0, false)
+                let (chunk, _, _) = frames(&inner, 0, false)
                     .map_err(|(k, e)| err(at, format!("chunk, at byte {k} of its records: {e}")))?;
                 for (k, opcode, body) in chunk {
                     mcap::parse_record(opcode, body)
@@ -392,14 +409,18 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Trace, TraceError> {
         }
     }
     if r.services.is_empty() {
-        return Err(err(
-            bytes.len(),
-            "no channel: the trace holds no service".into(),
-        ));
+        return Err(match cut {
+            Some((at, what)) => err(at, format!("{what}; no channel before it")),
+            None => err(bytes.len(), "no channel: the trace holds no service".into()),
+        });
     }
     Ok(Trace {
         metadata: r.metadata.unwrap_or_default(),
         services: r.services,
         records: r.records,
+        cut: cut.map(|(at, what)| TraceError {
+            offset: at as u64,
+            what,
+        }),
     })
 }

@@ -1,12 +1,16 @@
 //! Writing a trace as MCAP, one message at a time (the recorder) or whole.
 
+use crate::Payload;
 use crate::foxglove::{self, Input, Sources, VIEW_ENCODING, VIEW_SCHEMA_ENCODING};
 use crate::{
     MAX_METADATA, MAX_PAYLOAD, MAX_SERVICES, MESSAGE_ENCODING, PROFILE, SCENARIO_METADATA,
     SCHEMA_ENCODING, ServiceEntry, payload::schema_data,
 };
 use rt_config::FieldDimensions;
-use shared_types::{FusedPose, Health, LandmarkFrame, ResetRequest, TruthPose, names};
+use shared_types::{
+    FusedPose, GlobalEstimate, Health, Hypotheses, LandmarkFrame, LocalEstimate, Particles,
+    ResetRequest, TruthPose, names,
+};
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
@@ -24,8 +28,9 @@ struct Channel {
 /// Writes a trace file: the services' channels and schemas and the
 /// metadata at once, then message after message; [`TraceWriter::finish`]
 /// writes the summary (indexes, statistics) and the footer. A file not
-/// finished (the writer was killed) lacks its footer and is refused by the
-/// reader.
+/// finished (the writer was killed) lacks its footer: the reader takes
+/// what is before the cut, the chunks written so far
+/// ([`TraceWriter::flush`] writes the current one out).
 pub struct TraceWriter<W: Write + Seek> {
     w: mcap::Writer<W>,
     channels: Vec<Channel>,
@@ -54,6 +59,25 @@ enum Feed {
     Landmarks,
     Reset,
     Health,
+    Hypotheses,
+    Local,
+    Global,
+    Particles,
+}
+
+/// The view's messages of one message of `T` (nothing when it does not
+/// decode: the trace's own channel keeps it as it was).
+fn feed<T: Payload>(
+    view: &mut foxglove::View,
+    entry: &ServiceEntry,
+    payload: &[u8],
+    ts: u64,
+    out: &mut dyn FnMut(usize, Vec<u8>),
+    input: impl Fn(&T) -> Input<'_>,
+) {
+    if let Ok(m) = crate::decode::<T>(entry, payload) {
+        view.on(input(&m), ts, out);
+    }
 }
 
 impl Feed {
@@ -64,6 +88,10 @@ impl Feed {
             names::LANDMARKS if s.carries::<LandmarkFrame>() => Feed::Landmarks,
             names::RESET if s.carries::<ResetRequest>() => Feed::Reset,
             names::HEALTH if s.carries::<Health>() => Feed::Health,
+            names::HYPOTHESES if s.carries::<Hypotheses>() => Feed::Hypotheses,
+            names::LOCAL_ESTIMATE if s.carries::<LocalEstimate>() => Feed::Local,
+            names::GLOBAL_ESTIMATE if s.carries::<GlobalEstimate>() => Feed::Global,
+            names::PARTICLES if s.carries::<Particles>() => Feed::Particles,
             _ => return None,
         })
     }
@@ -199,32 +227,23 @@ impl<W: Write + Seek> TraceWriter<W> {
         let entry = &v.entries[service as usize];
         let mut out = |id: usize, json: Vec<u8>| pending.push((id, json));
         let ts = timestamp_ns;
+        let view = &mut v.view;
         match v.feeds[service as usize] {
             None => {}
-            Some(Feed::Pose) => {
-                if let Ok(m) = crate::decode::<FusedPose>(entry, payload) {
-                    v.view.on(Input::Pose(&m), ts, &mut out);
-                }
-            }
-            Some(Feed::Truth) => {
-                if let Ok(m) = crate::decode::<TruthPose>(entry, payload) {
-                    v.view.on(Input::Truth(&m), ts, &mut out);
-                }
-            }
+            Some(Feed::Pose) => feed(view, entry, payload, ts, &mut out, |m| Input::Pose(m)),
+            Some(Feed::Truth) => feed(view, entry, payload, ts, &mut out, |m| Input::Truth(m)),
             Some(Feed::Landmarks) => {
-                if let Ok(m) = crate::decode::<LandmarkFrame>(entry, payload) {
-                    v.view.on(Input::Landmarks(&m), ts, &mut out);
-                }
+                feed(view, entry, payload, ts, &mut out, |m| Input::Landmarks(m))
             }
-            Some(Feed::Reset) => {
-                if let Ok(m) = crate::decode::<ResetRequest>(entry, payload) {
-                    v.view.on(Input::Reset(&m), ts, &mut out);
-                }
+            Some(Feed::Reset) => feed(view, entry, payload, ts, &mut out, |m| Input::Reset(m)),
+            Some(Feed::Health) => feed(view, entry, payload, ts, &mut out, |m| Input::Health(m)),
+            Some(Feed::Hypotheses) => {
+                feed(view, entry, payload, ts, &mut out, |m| Input::Hypotheses(m))
             }
-            Some(Feed::Health) => {
-                if let Ok(m) = crate::decode::<Health>(entry, payload) {
-                    v.view.on(Input::Health(&m), ts, &mut out);
-                }
+            Some(Feed::Local) => feed(view, entry, payload, ts, &mut out, |m| Input::Local(m)),
+            Some(Feed::Global) => feed(view, entry, payload, ts, &mut out, |m| Input::Global(m)),
+            Some(Feed::Particles) => {
+                feed(view, entry, payload, ts, &mut out, |m| Input::Particles(m))
             }
         }
         for (id, json) in pending {
@@ -270,6 +289,15 @@ impl<W: Write + Seek> TraceWriter<W> {
             .write_to_known_channel(&header, payload)
             .map_err(|e| format!("writing the trace: {e}"))?;
         self.write_view(service, timestamp_ns, payload)
+    }
+
+    /// Ends the chunk being written and flushes it to the writer: a file
+    /// cut after this (the recorder killed) keeps every message so far
+    /// ([`crate::Trace::cut`]).
+    pub fn flush(&mut self) -> Result<(), String> {
+        self.w
+            .flush()
+            .map_err(|e| format!("flushing the trace: {e}"))
     }
 
     /// Writes the summary and the footer; the writer back.

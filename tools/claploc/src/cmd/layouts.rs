@@ -22,6 +22,7 @@ pub fn constants() -> serde_json::Value {
         "SERVICE_NAME_LEN": shared_types::SERVICE_NAME_LEN,
         "MAX_RESET_POSES": shared_types::MAX_RESET_POSES,
         "MAX_COUNTED": shared_types::MAX_COUNTED,
+        "MAX_PARTICLE_SAMPLES": shared_types::MAX_PARTICLE_SAMPLES,
         "ODOMETRY_VALID": odometry_status::VALID,
         "ODOMETRY_FALLEN": odometry_status::FALLEN,
         "ODOMETRY_REINITIALISED": odometry_status::REINITIALISED,

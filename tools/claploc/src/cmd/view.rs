@@ -58,6 +58,10 @@ struct Taps {
     landmarks: Subscriber<shared_types::LandmarkFrame>,
     reset: Subscriber<shared_types::ResetRequest>,
     health: Subscriber<shared_types::Health>,
+    hypotheses: Subscriber<shared_types::Hypotheses>,
+    local: Subscriber<shared_types::LocalEstimate>,
+    global: Subscriber<shared_types::GlobalEstimate>,
+    particles: Subscriber<shared_types::Particles>,
 }
 
 impl Taps {
@@ -69,6 +73,10 @@ impl Taps {
             landmarks: rt.subscriber(&topics::LANDMARKS).map_err(e)?,
             reset: rt.subscriber(&topics::RESET).map_err(e)?,
             health: rt.subscriber(&topics::HEALTH).map_err(e)?,
+            hypotheses: rt.subscriber(&topics::HYPOTHESES).map_err(e)?,
+            local: rt.subscriber(&topics::LOCAL_ESTIMATE).map_err(e)?,
+            global: rt.subscriber(&topics::GLOBAL_ESTIMATE).map_err(e)?,
+            particles: rt.subscriber(&topics::PARTICLES).map_err(e)?,
         })
     }
 
@@ -79,6 +87,10 @@ impl Taps {
             + self.landmarks.drops()
             + self.reset.drops()
             + self.health.drops()
+            + self.hypotheses.drops()
+            + self.local.drops()
+            + self.global.drops()
+            + self.particles.drops()
     }
 }
 
@@ -226,7 +238,13 @@ pub fn run(a: Args) -> Result<(), CliError> {
                         + drain(&taps.truth, &mut view, &server, |m| Input::Truth(m))?
                         + drain(&taps.landmarks, &mut view, &server, |m| Input::Landmarks(m))?
                         + drain(&taps.reset, &mut view, &server, |m| Input::Reset(m))?
-                        + drain(&taps.health, &mut view, &server, |m| Input::Health(m))?)
+                        + drain(&taps.health, &mut view, &server, |m| Input::Health(m))?
+                        + drain(&taps.hypotheses, &mut view, &server, |m| {
+                            Input::Hypotheses(m)
+                        })?
+                        + drain(&taps.local, &mut view, &server, |m| Input::Local(m))?
+                        + drain(&taps.global, &mut view, &server, |m| Input::Global(m))?
+                        + drain(&taps.particles, &mut view, &server, |m| Input::Particles(m))?)
                 })();
                 match res {
                     Ok(n) => read += n as u64,

@@ -26,8 +26,14 @@ pub(super) fn reset_text(m: &ResetRequest) -> String {
     t
 }
 
-pub(super) fn health_json(h: &Health) -> Value {
+/// The health report as JSON; `previous` is the same process's previous
+/// report's (stamp, CPU time), for its CPU share since then (null without
+/// one, or when the process restarted).
+pub(super) fn health_json(h: &Health, previous: Option<(u64, u64)>) -> Value {
     let ms = |ns: u64| ns as f64 * 1e-6;
+    let cpu_percent = previous
+        .filter(|&(t, c)| h.header.stamp_ns > t && h.cpu_ns >= c)
+        .map(|(t, c)| 100.0 * (h.cpu_ns - c) as f64 / (h.header.stamp_ns - t) as f64);
     json!({
         "timestamp": time(h.header.stamp_ns),
         "service": h.service_name(),
@@ -39,5 +45,7 @@ pub(super) fn health_json(h: &Health) -> Value {
         "drops": h.drops,
         "rejected": h.rejected.iter().fold(0u64, |a, r| a.saturating_add(*r)),
         "rss_mb": h.rss_bytes as f64 / (1024.0 * 1024.0),
+        "cpu_s": h.cpu_ns as f64 / 1e9,
+        "cpu_percent": cpu_percent,
     })
 }

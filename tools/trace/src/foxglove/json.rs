@@ -40,13 +40,26 @@ pub(crate) fn schema(name: &str) -> Vec<u8> {
             "timestamp": time, "service": {"type": "string"}, "cycles": integer,
             "deadline_misses": integer, "worst_cycle_ms": number,
             "recent_worst_cycle_ms": number, "period_ms": number, "drops": integer,
-            "rejected": integer, "rss_mb": number}),
+            "rejected": integer, "rss_mb": number, "cpu_s": number, "cpu_percent": number}),
+        "claploc.LocalEstimate" => json!({
+            "timestamp": time, "valid": integer, "support": integer, "total": integer,
+            "x": number, "y": number, "theta": number}),
+        "claploc.GlobalEstimate" => json!({
+            "timestamp": time, "valid": integer, "chosen": integer, "support_0": integer,
+            "support_1": integer, "pooled": integer, "prior_support": integer}),
+        "foxglove.PointCloud" => json!({
+            "timestamp": time, "frame_id": {"type": "string"}, "pose": pose,
+            "point_stride": integer,
+            "fields": {"type": "array", "items": {"type": "object", "properties": {
+                "name": {"type": "string"}, "offset": integer, "type": integer}}},
+            "data": {"type": "string", "contentEncoding": "base64"}}),
         _ => json!({
             "deletions": {"type": "array"},
             "entities": {"type": "array", "items": {"type": "object", "properties": {
                 "timestamp": time, "frame_id": {"type": "string"}, "id": {"type": "string"},
                 "lifetime": time, "frame_locked": {"type": "boolean"},
                 "lines": {"type": "array"}, "texts": {"type": "array"},
+                "arrows": {"type": "array"},
                 "cubes": {"type": "array"}, "spheres": {"type": "array"}}}}}),
     };
     let v = json!({"title": name, "type": "object", "properties": properties});
@@ -131,4 +144,52 @@ pub(super) fn line(
 /// A JSON number, or null for NaN and infinities.
 pub(super) fn num(x: f64) -> Value {
     if x.is_finite() { json!(x) } else { Value::Null }
+}
+
+/// Standard base64 (RFC 4648, with padding): how JSON carries a bytes field.
+pub(super) fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (u32::from(c[0]) << 16)
+            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
+            | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// `foxglove.PointCloud` in the field frame at `ns` of `points`, each the
+/// float32 values of `fields` in order (little-endian, packed).
+pub(super) fn point_cloud<const N: usize>(
+    fields: &[&str; N],
+    points: impl Iterator<Item = [f32; N]>,
+    ns: u64,
+) -> Value {
+    let mut data = Vec::new();
+    for p in points {
+        for v in p {
+            data.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let fields: Vec<Value> = fields
+        .iter()
+        .enumerate()
+        // type 7: FLOAT32
+        .map(|(i, f)| json!({"name": f, "offset": 4 * i, "type": 7}))
+        .collect();
+    json!({
+        "timestamp": time(ns),
+        "frame_id": FRAME,
+        "pose": planar_pose(0.0, 0.0, 0.0, 0.0),
+        "point_stride": 4 * N,
+        "fields": fields,
+        "data": base64(&data),
+    })
 }

@@ -23,10 +23,26 @@
 //!   of its label within [`MATCH_RADIUS`] is drawn faint with a `?`;
 //! - `/foxglove/log` (`foxglove.Log`): every reset request of
 //!   `claploc/reset`, and each time fusion's reset count goes up;
+//! - `/foxglove/hypotheses` (`foxglove.PointCloud`, at most [`STATUS_HZ`]):
+//!   CLAP's pair hypotheses of the frame (`claploc/hypotheses`), each a
+//!   point with its heading and weight as fields to colour by;
+//! - `/foxglove/local_estimate` (`foxglove.SceneUpdate`, every frame) and
+//!   `/foxglove/local_support` (JSON): the local cluster's pile
+//!   (`claploc/local-estimate`): its pose, 95 % ellipse and support of the
+//!   total, and the prior it was centred on;
+//! - `/foxglove/global_estimate` (`foxglove.SceneUpdate`) and
+//!   `/foxglove/global_support` (JSON): the verifier's two centroids
+//!   (`claploc/global-estimate`) with their support, the chosen one bright;
+//! - `/foxglove/particles` (`foxglove.PointCloud`, as fusion publishes
+//!   them, `fusion.particles_hz`): a subsample of fusion's particles
+//!   (`claploc/particles`), heading and weight as fields;
 //! - `/foxglove/health/<service>` (JSON): each service's (and the live
-//!   view's own) `claploc/health` report (cycles, deadline misses, worst cycles, drops, rejects, memory).
+//!   view's own) `claploc/health` report (cycles, deadline misses, worst
+//!   cycles, drops, rejects, memory, CPU time and its share since the
+//!   previous report, in % of one core).
 
 mod detections;
+mod estimates;
 mod events;
 mod field;
 mod json;
@@ -37,11 +53,17 @@ mod tests;
 pub(crate) use field::field_scene;
 pub(crate) use json::{pose_in_frame, schema};
 
+use estimates::{
+    global_json, global_scene, hypotheses_cloud, local_json, local_scene, particles_cloud,
+};
 use events::{health_json, log, reset_text};
 use json::{finite, to_vec};
 use pose::{status_json, status_words, uncertainty_scene};
 use rt_config::{FieldDimensions, RuntimeConfig};
-use shared_types::{FusedPose, Health, LandmarkFrame, Pose2d, ResetRequest, TruthPose, names};
+use shared_types::{
+    FusedPose, GlobalEstimate, Health, Hypotheses, LandmarkFrame, LocalEstimate, Particles, Pose2d,
+    ResetRequest, TruthPose, names,
+};
 
 /// Message encoding of the view's channels.
 pub const VIEW_ENCODING: &str = "json";
@@ -63,6 +85,18 @@ pub const STATUS_TOPIC: &str = "/foxglove/pose_status";
 pub const DETECTIONS_TOPIC: &str = "/foxglove/detections";
 /// Resets as log entries.
 pub const LOG_TOPIC: &str = "/foxglove/log";
+/// The frame's pair hypotheses.
+pub const HYPOTHESES_TOPIC: &str = "/foxglove/hypotheses";
+/// The local cluster's pile.
+pub const LOCAL_TOPIC: &str = "/foxglove/local_estimate";
+/// The local estimate's support, to plot.
+pub const LOCAL_SUPPORT_TOPIC: &str = "/foxglove/local_support";
+/// The verifier's centroids.
+pub const GLOBAL_TOPIC: &str = "/foxglove/global_estimate";
+/// The verifier's supports, to plot.
+pub const GLOBAL_SUPPORT_TOPIC: &str = "/foxglove/global_support";
+/// Fusion's particles.
+pub const PARTICLES_TOPIC: &str = "/foxglove/particles";
 /// Each service's health: this + the service name.
 pub const HEALTH_TOPIC_PREFIX: &str = "/foxglove/health/";
 /// The coordinate frame of everything in the view: the field frame.
@@ -96,6 +130,14 @@ pub enum Input<'a> {
     Reset(&'a ResetRequest),
     /// `claploc/health`.
     Health(&'a Health),
+    /// `claploc/hypotheses`.
+    Hypotheses(&'a Hypotheses),
+    /// `claploc/local-estimate`.
+    Local(&'a LocalEstimate),
+    /// `claploc/global-estimate`.
+    Global(&'a GlobalEstimate),
+    /// `claploc/particles`.
+    Particles(&'a Particles),
 }
 
 /// Which inputs a view gets (a trace's view: the services it records).
@@ -111,6 +153,14 @@ pub struct Sources {
     pub reset: bool,
     /// Health reports.
     pub health: bool,
+    /// Pair hypotheses.
+    pub hypotheses: bool,
+    /// Local estimates.
+    pub local: bool,
+    /// Global estimates.
+    pub global: bool,
+    /// Fusion's particles.
+    pub particles: bool,
 }
 
 impl Sources {
@@ -121,6 +171,10 @@ impl Sources {
         landmarks: true,
         reset: true,
         health: true,
+        hypotheses: true,
+        local: true,
+        global: true,
+        particles: true,
     };
 
     /// The inputs among the services `names` (`claploc/pose`, ...).
@@ -133,6 +187,10 @@ impl Sources {
                 names::LANDMARKS => s.landmarks = true,
                 names::RESET => s.reset = true,
                 names::HEALTH => s.health = true,
+                names::HYPOTHESES => s.hypotheses = true,
+                names::LOCAL_ESTIMATE => s.local = true,
+                names::GLOBAL_ESTIMATE => s.global = true,
+                names::PARTICLES => s.particles = true,
                 _ => {}
             }
         }
@@ -160,6 +218,12 @@ struct Ids {
     status: Option<usize>,
     detections: Option<usize>,
     log: Option<usize>,
+    hypotheses: Option<usize>,
+    local: Option<usize>,
+    local_support: Option<usize>,
+    global: Option<usize>,
+    global_support: Option<usize>,
+    particles: Option<usize>,
     /// The first health channel; one per [`health_sources`].
     health: Option<usize>,
 }
@@ -181,6 +245,8 @@ pub struct View {
     /// Health reports of processes the view has no channel for (tools
     /// such as the recorder or the demo report health too).
     other_health: u64,
+    /// Per health channel: the previous report's (stamp, CPU time).
+    last_cpu: Vec<Option<(u64, u64)>>,
 }
 
 impl View {
@@ -204,6 +270,16 @@ impl View {
             "foxglove.SceneUpdate",
         );
         ids.log = add(sources.reset || sources.pose, LOG_TOPIC, "foxglove.Log");
+        ids.hypotheses = add(sources.hypotheses, HYPOTHESES_TOPIC, "foxglove.PointCloud");
+        ids.local = add(sources.local, LOCAL_TOPIC, "foxglove.SceneUpdate");
+        ids.local_support = add(sources.local, LOCAL_SUPPORT_TOPIC, "claploc.LocalEstimate");
+        ids.global = add(sources.global, GLOBAL_TOPIC, "foxglove.SceneUpdate");
+        ids.global_support = add(
+            sources.global,
+            GLOBAL_SUPPORT_TOPIC,
+            "claploc.GlobalEstimate",
+        );
+        ids.particles = add(sources.particles, PARTICLES_TOPIC, "foxglove.PointCloud");
         if sources.health {
             ids.health = Some(channels.len());
             for s in health_sources() {
@@ -222,6 +298,7 @@ impl View {
             pose_count: 0,
             resets: None,
             other_health: 0,
+            last_cpu: vec![None; health_sources().count()],
         }
     }
 
@@ -278,8 +355,39 @@ impl View {
             Input::Health(m) => {
                 let Some(first) = self.ids.health else { return };
                 match health_sources().position(|s| s == m.service_name()) {
-                    Some(i) => out(first + i, to_vec(&health_json(m))),
+                    Some(i) => {
+                        let previous = self.last_cpu[i].replace((m.header.stamp_ns, m.cpu_ns));
+                        out(first + i, to_vec(&health_json(m, previous)));
+                    }
                     None => self.other_health += 1,
+                }
+            }
+            Input::Hypotheses(m) => {
+                if let Some(id) = self.ids.hypotheses
+                    && self.due(id, ns, STATUS_HZ)
+                {
+                    out(id, to_vec(&hypotheses_cloud(m, ns)));
+                }
+            }
+            Input::Local(m) => {
+                if let Some(id) = self.ids.local {
+                    out(id, to_vec(&local_scene(m, ns)));
+                }
+                if let Some(id) = self.ids.local_support {
+                    out(id, to_vec(&local_json(m, ns)));
+                }
+            }
+            Input::Global(m) => {
+                if let Some(id) = self.ids.global {
+                    out(id, to_vec(&global_scene(m, ns)));
+                }
+                if let Some(id) = self.ids.global_support {
+                    out(id, to_vec(&global_json(m, ns)));
+                }
+            }
+            Input::Particles(m) => {
+                if let Some(id) = self.ids.particles {
+                    out(id, to_vec(&particles_cloud(m, ns)));
                 }
             }
         }

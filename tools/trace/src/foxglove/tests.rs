@@ -4,7 +4,10 @@ use super::pose::ELLIPSE_SIGMAS;
 use super::*;
 use rt_config::FieldDimensions;
 use serde_json::Value;
-use shared_types::{FusedPose, Health, Label, LandmarkFrame, Pose2d, ResetRequest, pose_status};
+use shared_types::{
+    FusedPose, GlobalEstimate, Health, Hypotheses, Hypothesis, Label, LandmarkFrame, LocalEstimate,
+    Particles, Pose2d, ResetRequest, pose_status,
+};
 use shared_types::{Landmark, MAX_LANDMARKS};
 
 fn json_of(b: &[u8]) -> Value {
@@ -45,6 +48,12 @@ fn channels_follow_the_sources() {
         STATUS_TOPIC,
         DETECTIONS_TOPIC,
         LOG_TOPIC,
+        HYPOTHESES_TOPIC,
+        LOCAL_TOPIC,
+        LOCAL_SUPPORT_TOPIC,
+        GLOBAL_TOPIC,
+        GLOBAL_SUPPORT_TOPIC,
+        PARTICLES_TOPIC,
     ] {
         assert!(topics.contains(&t), "{t}");
     }
@@ -223,4 +232,207 @@ fn a_pose_that_is_not_finite_writes_no_number_json_cannot_hold() {
     let topics: Vec<&str> = out.iter().map(|(t, _)| t.as_str()).collect();
     assert_eq!(topics, [STATUS_TOPIC]);
     assert!(out[0].1["x"].is_null() && out[0].1["std_x"].is_null());
+}
+
+/// Standard base64 decoding, for the point clouds' data.
+fn unbase64(s: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("not base64: {c}"),
+    };
+    let mut out = Vec::new();
+    for q in s.as_bytes().chunks(4) {
+        let pad = q.iter().filter(|&&c| c == b'=').count();
+        let n = q
+            .iter()
+            .map(|&c| if c == b'=' { 0 } else { u32::from(value(c)) })
+            .fold(0u32, |a, v| (a << 6) | v);
+        out.extend_from_slice(&n.to_be_bytes()[1..4 - pad]);
+    }
+    out
+}
+
+/// The point cloud's points, each its float32 fields.
+fn points(cloud: &Value) -> Vec<Vec<f32>> {
+    let stride = cloud["point_stride"].as_u64().unwrap() as usize;
+    let data = unbase64(cloud["data"].as_str().unwrap());
+    assert_eq!(data.len() % stride, 0);
+    data.chunks(stride)
+        .map(|p| {
+            p.chunks(4)
+                .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn base64_is_the_standard_one() {
+    for (raw, enc) in [
+        (&b""[..], ""),
+        (b"f", "Zg=="),
+        (b"fo", "Zm8="),
+        (b"foo", "Zm9v"),
+        (b"foobar", "Zm9vYmFy"),
+        (&[0xff, 0xfe, 0x00][..], "//4A"),
+    ] {
+        assert_eq!(super::json::base64(raw), enc);
+        assert_eq!(unbase64(enc), raw);
+    }
+}
+
+fn weighted(x: f64, y: f64, theta: f64, weight: f64) -> Hypothesis {
+    Hypothesis {
+        pose: Pose2d { x, y, theta },
+        weight,
+    }
+}
+
+#[test]
+fn hypotheses_and_particles_are_point_clouds_with_heading_and_weight() {
+    let mut v = View::new(&field(), Sources::ALL);
+    let mut h = Hypotheses::empty();
+    h.poses[0] = weighted(1.5, -2.0, 0.25, 3.0);
+    h.poses[1] = weighted(f64::NAN, 0.0, 0.0, 1.0);
+    h.poses[2] = weighted(-4.0, 1.0, -3.0, 0.5);
+    h.count = 3;
+    let out = collect(&mut v, Input::Hypotheses(&h), 1_000);
+    assert_eq!(out.len(), 1);
+    assert_eq!(out[0].0, HYPOTHESES_TOPIC);
+    let c = &out[0].1;
+    assert_eq!(c["frame_id"], FRAME);
+    let names: Vec<&str> = c["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["x", "y", "z", "theta", "weight"]);
+    let p = points(c);
+    assert_eq!(p.len(), 2, "the NaN one is left out");
+    assert_eq!(p[0], [1.5, -2.0, 0.03, 0.25, 3.0]);
+    assert_eq!(p[1][0], -4.0);
+    // at most STATUS_HZ: the next frame 50 ms later is skipped
+    assert!(collect(&mut v, Input::Hypotheses(&h), 50_001_000).is_empty());
+    assert_eq!(collect(&mut v, Input::Hypotheses(&h), 100_001_000).len(), 1);
+    // a hostile count is clamped, never a panic
+    h.count = u32::MAX;
+    let out = collect(&mut v, Input::Hypotheses(&h), 300_000_000);
+    assert_eq!(points(&out[0].1).len(), shared_types::MAX_HYPOTHESES - 1);
+
+    let mut particles = Particles {
+        total: 100,
+        count: 2,
+        modes: 1,
+        ..Particles::default()
+    };
+    particles.samples[0] = weighted(0.5, 0.5, 1.0, 0.01);
+    particles.samples[1] = weighted(0.6, 0.4, 1.1, 0.02);
+    let out = collect(&mut v, Input::Particles(&particles), 7);
+    assert_eq!(out[0].0, PARTICLES_TOPIC);
+    let p = points(&out[0].1);
+    assert_eq!(p.len(), 2);
+    assert_eq!(p[1], [0.6, 0.4, 0.06, 1.1, 0.02]);
+}
+
+#[test]
+fn the_pile_and_the_centroids_are_drawn_and_plotted() {
+    let mut v = View::new(&field(), Sources::ALL);
+    let mut l = LocalEstimate {
+        pose: Pose2d {
+            x: 1.0,
+            y: 2.0,
+            theta: 0.5,
+        },
+        cov: [0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.001],
+        prior: Pose2d {
+            x: 1.1,
+            y: 2.1,
+            theta: 0.4,
+        },
+        support: 12,
+        total: 30,
+        valid: 1,
+        ..LocalEstimate::default()
+    };
+    let out = collect(&mut v, Input::Local(&l), 5);
+    let topics: Vec<&str> = out.iter().map(|(t, _)| t.as_str()).collect();
+    assert_eq!(topics, [LOCAL_TOPIC, LOCAL_SUPPORT_TOPIC]);
+    let e = &out[0].1["entities"][0];
+    assert_eq!(e["arrows"].as_array().unwrap().len(), 2, "prior and pile");
+    assert_eq!(e["lines"].as_array().unwrap().len(), 1, "the ellipse");
+    assert_eq!(e["texts"][0]["text"], "pile 12/30");
+    assert_eq!(out[1].1["support"], 12);
+    assert_eq!(out[1].1["x"], 1.0);
+    l.valid = 0;
+    l.pose.x = f64::NAN;
+    let out = collect(&mut v, Input::Local(&l), 6);
+    let e = &out[0].1["entities"][0];
+    assert_eq!(e["arrows"].as_array().unwrap().len(), 1, "the prior only");
+    assert_eq!(e["texts"][0]["text"], "no pile 12/30");
+    assert!(out[1].1["x"].is_null());
+
+    let g = GlobalEstimate {
+        centroids: [
+            Pose2d {
+                x: -2.0,
+                y: 1.0,
+                theta: 0.0,
+            },
+            Pose2d {
+                x: 2.0,
+                y: -1.0,
+                theta: std::f64::consts::PI,
+            },
+        ],
+        support: [40, 38],
+        chosen: 1,
+        pooled: 90,
+        valid: 1,
+        prior_support: 37,
+        ..GlobalEstimate::default()
+    };
+    let out = collect(&mut v, Input::Global(&g), 8);
+    let topics: Vec<&str> = out.iter().map(|(t, _)| t.as_str()).collect();
+    assert_eq!(topics, [GLOBAL_TOPIC, GLOBAL_SUPPORT_TOPIC]);
+    let e = &out[0].1["entities"][0];
+    assert_eq!(e["arrows"][1]["color"]["a"], 1.0, "the chosen one bright");
+    assert_eq!(e["arrows"][0]["color"]["a"], 0.35);
+    assert_eq!(e["texts"][1]["text"], "centroid 1: 38 (chosen)");
+    assert_eq!(
+        (
+            out[1].1["support_0"].as_u64(),
+            out[1].1["prior_support"].as_u64()
+        ),
+        (Some(40), Some(37))
+    );
+}
+
+#[test]
+fn health_plots_the_cpu_share_since_the_previous_report() {
+    let mut v = View::new(&field(), Sources::ALL);
+    let mut h = Health::default();
+    h.set_service("fusion");
+    h.header.stamp_ns = 1_000_000_000;
+    h.cpu_ns = 300_000_000;
+    let out = collect(&mut v, Input::Health(&h), 1);
+    assert!(out[0].1["cpu_percent"].is_null(), "no previous report");
+    assert_eq!(out[0].1["cpu_s"], 0.3);
+    h.header.stamp_ns = 3_000_000_000;
+    h.cpu_ns = 400_000_000;
+    let out = collect(&mut v, Input::Health(&h), 2);
+    let pct = out[0].1["cpu_percent"].as_f64().unwrap();
+    assert!((pct - 5.0).abs() < 1e-9, "{pct}");
+    // another service keeps its own
+    h.set_service("inekf");
+    assert!(collect(&mut v, Input::Health(&h), 3)[0].1["cpu_percent"].is_null());
+    // a restarted process (its CPU time went back) has no share
+    h.set_service("fusion");
+    h.header.stamp_ns = 4_000_000_000;
+    h.cpu_ns = 1_000;
+    assert!(collect(&mut v, Input::Health(&h), 4)[0].1["cpu_percent"].is_null());
 }

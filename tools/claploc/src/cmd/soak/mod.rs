@@ -141,7 +141,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
             a.speed, config.intake.max_rate_hz
         );
     }
-    let trace = Trace::load(&a.trace)?;
+    let trace = crate::cmd::trace::load(&a.trace, "claploc soak")?;
     let own_prefix = a.prefix.is_none() && !a.attach;
     let prefix = match &a.prefix {
         Some(p) => check_prefix(&config, p.clone())?,

@@ -146,7 +146,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
             scenario: out,
             field,
         } => {
-            let trace = Trace::load(&file)?;
+            let trace = load(&file, "claploc trace export")?;
             let field = field.unwrap_or_else(|| rt_config::Config::default().field.preset);
             let fallback = scenario::Header::for_preset(
                 &field,
@@ -210,6 +210,29 @@ pub(crate) fn stack_prefix(
     }
 }
 
+/// What a cut recording holds, in a sentence: where it ends and what the
+/// reader kept.
+pub(crate) fn cut_text(t: &Trace) -> Option<String> {
+    t.cut.as_ref().map(|c| {
+        format!(
+            "cut at byte {}, not finished (its recorder was killed?): {}; the {} records before it are read",
+            c.offset,
+            c.what,
+            t.records.len()
+        )
+    })
+}
+
+/// Reads a trace file; a cut one (its recorder was killed) is read up to
+/// the cut, with a warning on stderr saying where.
+pub(crate) fn load(path: &std::path::Path, command: &str) -> Result<Trace, String> {
+    let t = Trace::load(path)?;
+    if let Some(c) = cut_text(&t) {
+        eprintln!("{command}: warning: {}: {c}", path.display());
+    }
+    Ok(t)
+}
+
 fn info_text(t: &Trace, path: &std::path::Path) -> String {
     let info = t.info();
     let first = info.iter().filter_map(|i| i.span_ns.map(|s| s.0)).min();
@@ -219,7 +242,7 @@ fn info_text(t: &Trace, path: &std::path::Path) -> String {
         _ => 0.0,
     };
     let mut out = format!(
-        "{}: MCAP, {} records, {:.3} s{}\n\n{:<26} {:<30} {:>7} {:>9} {:>9} {:>12} {:>6} {:>5}\n",
+        "{}: MCAP, {} records, {:.3} s{}\n{}\n{:<26} {:<30} {:>7} {:>9} {:>9} {:>12} {:>6} {:>5}\n",
         path.display(),
         t.records.len(),
         duration,
@@ -228,6 +251,7 @@ fn info_text(t: &Trace, path: &std::path::Path) -> String {
         } else {
             ", scenario header in the metadata"
         },
+        cut_text(t).map_or(String::new(), |c| format!("{c}\n")),
         "service",
         "type",
         "size",

@@ -1,5 +1,8 @@
 //! `claploc trace record`: every message of the chosen services into a
 //! trace file (MCAP), woken by their notifications as the services are.
+//! The chunk being written goes out to the file every [`FLUSH_EVERY`]:
+//! a recorder killed (SIGKILL, power) leaves a file that reads up to its
+//! last second ([`claploc_trace::Trace::cut`]).
 
 use super::{RecordArgs, stack_prefix};
 use crate::cmd::attach;
@@ -23,6 +26,9 @@ fn full_name(n: &str) -> Result<&'static str, String> {
             )
         })
 }
+
+/// How often the chunk being written is ended and written to the file.
+const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
 /// The trace file being written.
 type Out = TraceWriter<std::io::BufWriter<std::fs::File>>;
@@ -86,6 +92,7 @@ fn tap(rt: &Runtime, name: &str) -> Result<Box<dyn Tap>, String> {
         names::LOCAL_ESTIMATE => b(rt.subscriber(&topics::LOCAL_ESTIMATE).map_err(e)?),
         names::GLOBAL_ESTIMATE => b(rt.subscriber(&topics::GLOBAL_ESTIMATE).map_err(e)?),
         names::POSE => b(rt.subscriber(&topics::POSE).map_err(e)?),
+        names::PARTICLES => b(rt.subscriber(&topics::PARTICLES).map_err(e)?),
         names::RESET => b(rt.subscriber(&topics::RESET).map_err(e)?),
         names::HEALTH => b(rt.subscriber(&topics::HEALTH).map_err(e)?),
         names::PROGRESS => b(rt.subscriber(&topics::PROGRESS).map_err(e)?),
@@ -153,13 +160,18 @@ pub(super) fn record(a: RecordArgs) -> Result<(), CliError> {
         }
         Ok(())
     };
+    let mut next_flush = Instant::now() + FLUSH_EVERY;
     rt.run(&inputs, Some(Duration::from_millis(50)), |wake| {
-        let res = match wake {
+        let mut res = match wake {
             Wake::Input(i) => taps[i]
                 .drain(i as u16, &mut w)
                 .map(|n| counts[i] += n as u64),
             Wake::Tick { .. } => Ok(()),
         };
+        if res.is_ok() && Instant::now() >= next_flush {
+            next_flush = Instant::now() + FLUSH_EVERY;
+            res = w.flush();
+        }
         if let Err(e) = res {
             failure = Some(e);
             return ControlFlow::Break(());

@@ -66,7 +66,7 @@ pub(super) fn replay(a: ReplayArgs) -> Result<(), CliError> {
     if a.loops == 0 {
         return Err("--loop must be at least 1".into());
     }
-    let trace = Trace::load(&a.file)?;
+    let trace = super::load(&a.file, "claploc trace replay")?;
     let prefix = stack_prefix(a.prefix, a.config.as_deref())?;
     attach::require_running("claploc trace replay", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
@@ -481,6 +481,7 @@ mod tests {
                 ServiceEntry::of::<TruthPose>(names::TRUTH),
             ],
             records,
+            cut: None,
         };
         // the first localized pose, not an earlier unlocalized one
         let t = trace(vec![
