@@ -28,6 +28,8 @@ pub const PARTICLES: &str = "claploc/particles";
 pub const RESET: &str = "claploc/reset";
 /// Health reports of every service.
 pub const HEALTH: &str = "claploc/health";
+/// The camera's online calibration from clap-local.
+pub const CALIBRATION: &str = "claploc/calibration";
 /// Ground truth (simulator only; never read by the localizer).
 pub const TRUTH: &str = "claploc/truth";
 

@@ -8,8 +8,8 @@ use crate::{
 };
 use rt_config::FieldDimensions;
 use shared_types::{
-    FusedPose, GlobalEstimate, Health, Hypotheses, LandmarkFrame, LocalEstimate, Particles,
-    ResetRequest, TruthPose, names,
+    Calibration, FusedPose, GlobalEstimate, Health, Hypotheses, LandmarkFrame, LocalEstimate,
+    Particles, ResetRequest, TruthPose, names,
 };
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -63,6 +63,7 @@ enum Feed {
     Local,
     Global,
     Particles,
+    Calibration,
 }
 
 /// The view's messages of one message of `T` (nothing when it does not
@@ -92,6 +93,7 @@ impl Feed {
             names::LOCAL_ESTIMATE if s.carries::<LocalEstimate>() => Feed::Local,
             names::GLOBAL_ESTIMATE if s.carries::<GlobalEstimate>() => Feed::Global,
             names::PARTICLES if s.carries::<Particles>() => Feed::Particles,
+            names::CALIBRATION if s.carries::<Calibration>() => Feed::Calibration,
             _ => return None,
         })
     }
@@ -245,6 +247,9 @@ impl<W: Write + Seek> TraceWriter<W> {
             Some(Feed::Particles) => {
                 feed(view, entry, payload, ts, &mut out, |m| Input::Particles(m))
             }
+            Some(Feed::Calibration) => feed(view, entry, payload, ts, &mut out, |m| {
+                Input::Calibration(m)
+            }),
         }
         for (id, json) in pending {
             let header = mcap::records::MessageHeader {

@@ -62,6 +62,7 @@ struct Taps {
     local: Subscriber<shared_types::LocalEstimate>,
     global: Subscriber<shared_types::GlobalEstimate>,
     particles: Subscriber<shared_types::Particles>,
+    calibration: Subscriber<shared_types::Calibration>,
 }
 
 impl Taps {
@@ -77,6 +78,7 @@ impl Taps {
             local: rt.subscriber(&topics::LOCAL_ESTIMATE).map_err(e)?,
             global: rt.subscriber(&topics::GLOBAL_ESTIMATE).map_err(e)?,
             particles: rt.subscriber(&topics::PARTICLES).map_err(e)?,
+            calibration: rt.subscriber(&topics::CALIBRATION).map_err(e)?,
         })
     }
 
@@ -91,6 +93,7 @@ impl Taps {
             + self.local.drops()
             + self.global.drops()
             + self.particles.drops()
+            + self.calibration.drops()
     }
 }
 
@@ -244,7 +247,10 @@ pub fn run(a: Args) -> Result<(), CliError> {
                         })?
                         + drain(&taps.local, &mut view, &server, |m| Input::Local(m))?
                         + drain(&taps.global, &mut view, &server, |m| Input::Global(m))?
-                        + drain(&taps.particles, &mut view, &server, |m| Input::Particles(m))?)
+                        + drain(&taps.particles, &mut view, &server, |m| Input::Particles(m))?
+                        + drain(&taps.calibration, &mut view, &server, |m| {
+                            Input::Calibration(m)
+                        })?)
                 })();
                 match res {
                     Ok(n) => read += n as u64,

@@ -41,6 +41,13 @@ pub(crate) fn schema(name: &str) -> Vec<u8> {
             "deadline_misses": integer, "worst_cycle_ms": number,
             "recent_worst_cycle_ms": number, "period_ms": number, "drops": integer,
             "rejected": integer, "rss_mb": number, "cpu_s": number, "cpu_percent": number}),
+        "claploc.Calibration" => json!({
+            "timestamp": time, "status": {"type": "string"}, "bits": integer,
+            "range_scale": number, "bearing_offset_deg": number, "latency_ms": number,
+            "range_scale_std": number, "bearing_offset_std_deg": number,
+            "latency_std_ms": number, "estimate_range_scale": number,
+            "estimate_bearing_offset_deg": number, "estimate_latency_ms": number,
+            "sigma_factor": number, "frames_used": integer}),
         "claploc.LocalEstimate" => json!({
             "timestamp": time, "valid": integer, "support": integer, "total": integer,
             "x": number, "y": number, "theta": number}),

@@ -36,6 +36,10 @@
 //! - `/foxglove/particles` (`foxglove.PointCloud`, as fusion publishes
 //!   them, `fusion.particles_hz`): a subsample of fusion's particles
 //!   (`claploc/particles`), heading and weight as fields;
+//! - `/foxglove/calibration` (JSON, as clap-local publishes it): the
+//!   camera's online calibration (`claploc/calibration`): range scale,
+//!   bearing offset and latency applied, their standard deviations, the
+//!   data's own estimates, to plot;
 //! - `/foxglove/health/<service>` (JSON): each service's (and the live
 //!   view's own) `claploc/health` report (cycles, deadline misses, worst
 //!   cycles, drops, rejects, memory, CPU time and its share since the
@@ -56,13 +60,13 @@ pub(crate) use json::{pose_in_frame, schema};
 use estimates::{
     global_json, global_scene, hypotheses_cloud, local_json, local_scene, particles_cloud,
 };
-use events::{health_json, log, reset_text};
+use events::{calibration_json, health_json, log, reset_text};
 use json::{finite, to_vec};
 use pose::{status_json, status_words, uncertainty_scene};
 use rt_config::{FieldDimensions, RuntimeConfig};
 use shared_types::{
-    FusedPose, GlobalEstimate, Health, Hypotheses, LandmarkFrame, LocalEstimate, Particles, Pose2d,
-    ResetRequest, TruthPose, names,
+    Calibration, FusedPose, GlobalEstimate, Health, Hypotheses, LandmarkFrame, LocalEstimate,
+    Particles, Pose2d, ResetRequest, TruthPose, names,
 };
 
 /// Message encoding of the view's channels.
@@ -95,6 +99,8 @@ pub const LOCAL_SUPPORT_TOPIC: &str = "/foxglove/local_support";
 pub const GLOBAL_TOPIC: &str = "/foxglove/global_estimate";
 /// The verifier's supports, to plot.
 pub const GLOBAL_SUPPORT_TOPIC: &str = "/foxglove/global_support";
+/// The camera's online calibration, to plot.
+pub const CALIBRATION_TOPIC: &str = "/foxglove/calibration";
 /// Fusion's particles.
 pub const PARTICLES_TOPIC: &str = "/foxglove/particles";
 /// Each service's health: this + the service name.
@@ -138,6 +144,8 @@ pub enum Input<'a> {
     Global(&'a GlobalEstimate),
     /// `claploc/particles`.
     Particles(&'a Particles),
+    /// `claploc/calibration`.
+    Calibration(&'a Calibration),
 }
 
 /// Which inputs a view gets (a trace's view: the services it records).
@@ -161,6 +169,8 @@ pub struct Sources {
     pub global: bool,
     /// Fusion's particles.
     pub particles: bool,
+    /// The camera's calibration.
+    pub calibration: bool,
 }
 
 impl Sources {
@@ -175,6 +185,7 @@ impl Sources {
         local: true,
         global: true,
         particles: true,
+        calibration: true,
     };
 
     /// The inputs among the services `names` (`claploc/pose`, ...).
@@ -191,6 +202,7 @@ impl Sources {
                 names::LOCAL_ESTIMATE => s.local = true,
                 names::GLOBAL_ESTIMATE => s.global = true,
                 names::PARTICLES => s.particles = true,
+                names::CALIBRATION => s.calibration = true,
                 _ => {}
             }
         }
@@ -224,6 +236,7 @@ struct Ids {
     global: Option<usize>,
     global_support: Option<usize>,
     particles: Option<usize>,
+    calibration: Option<usize>,
     /// The first health channel; one per [`health_sources`].
     health: Option<usize>,
 }
@@ -280,6 +293,11 @@ impl View {
             "claploc.GlobalEstimate",
         );
         ids.particles = add(sources.particles, PARTICLES_TOPIC, "foxglove.PointCloud");
+        ids.calibration = add(
+            sources.calibration,
+            CALIBRATION_TOPIC,
+            "claploc.Calibration",
+        );
         if sources.health {
             ids.health = Some(channels.len());
             for s in health_sources() {
@@ -388,6 +406,11 @@ impl View {
             Input::Particles(m) => {
                 if let Some(id) = self.ids.particles {
                     out(id, to_vec(&particles_cloud(m, ns)));
+                }
+            }
+            Input::Calibration(m) => {
+                if let Some(id) = self.ids.calibration {
+                    out(id, to_vec(&calibration_json(m)));
                 }
             }
         }

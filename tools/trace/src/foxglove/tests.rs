@@ -5,8 +5,8 @@ use super::*;
 use rt_config::FieldDimensions;
 use serde_json::Value;
 use shared_types::{
-    FusedPose, GlobalEstimate, Health, Hypotheses, Hypothesis, Label, LandmarkFrame, LocalEstimate,
-    Particles, Pose2d, ResetRequest, pose_status,
+    Calibration, FusedPose, GlobalEstimate, Health, Hypotheses, Hypothesis, Label, LandmarkFrame,
+    LocalEstimate, Particles, Pose2d, ResetRequest, pose_status,
 };
 use shared_types::{Landmark, MAX_LANDMARKS};
 
@@ -54,6 +54,7 @@ fn channels_follow_the_sources() {
         GLOBAL_TOPIC,
         GLOBAL_SUPPORT_TOPIC,
         PARTICLES_TOPIC,
+        CALIBRATION_TOPIC,
     ] {
         assert!(topics.contains(&t), "{t}");
     }
@@ -435,4 +436,29 @@ fn health_plots_the_cpu_share_since_the_previous_report() {
     h.header.stamp_ns = 4_000_000_000;
     h.cpu_ns = 1_000;
     assert!(collect(&mut v, Input::Health(&h), 4)[0].1["cpu_percent"].is_null());
+}
+
+#[test]
+fn the_calibration_is_plotted_in_readable_units() {
+    let mut v = View::new(&field(), Sources::ALL);
+    let c = Calibration {
+        applied: [1.02, 0.01, 0.03],
+        applied_std: [0.005, 0.002, 0.004],
+        estimate: [1.03, 0.0, 0.0],
+        sigma_factor: 1.2,
+        frames_used: 400,
+        status: shared_types::calibration_status::ENABLED
+            | shared_types::calibration_status::SCALE_LEARNED,
+        ..Calibration::default()
+    };
+    let out = collect(&mut v, Input::Calibration(&c), 9);
+    assert_eq!(out[0].0, CALIBRATION_TOPIC);
+    let j = &out[0].1;
+    assert_eq!(j["status"], "enabled,scale-learned");
+    assert_eq!(j["range_scale"], 1.02);
+    assert!((j["bearing_offset_deg"].as_f64().unwrap() - 0.01f64.to_degrees()).abs() < 1e-12);
+    assert!((j["latency_ms"].as_f64().unwrap() - 30.0).abs() < 1e-9);
+    assert_eq!(j["estimate_range_scale"], 1.03);
+    assert!(j["estimate_latency_ms"].is_null(), "not learned");
+    assert_eq!(j["frames_used"], 400);
 }

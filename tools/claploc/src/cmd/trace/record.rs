@@ -97,6 +97,7 @@ fn tap(rt: &Runtime, name: &str) -> Result<Box<dyn Tap>, String> {
         names::HEALTH => b(rt.subscriber(&topics::HEALTH).map_err(e)?),
         names::PROGRESS => b(rt.subscriber(&topics::PROGRESS).map_err(e)?),
         names::TRUTH => b(rt.subscriber(&topics::TRUTH).map_err(e)?),
+        names::CALIBRATION => b(rt.subscriber(&topics::CALIBRATION).map_err(e)?),
         other => return Err(format!("claploc trace record: no tap for service {other}")),
     })
 }
