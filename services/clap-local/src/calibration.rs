@@ -390,10 +390,11 @@ impl Calibrator {
         let closed = self
             .sigma
             .add(t, chi2 / dof, dof, self.cfg.batch_s, SIGMA_MEMORY_S);
-        if closed && self.cfg.adapt_sigma {
-            if let Some(e) = self.sigma.estimate(self.cfg.min_batches) {
-                self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
-            }
+        if closed
+            && self.cfg.adapt_sigma
+            && let Some(e) = self.sigma.estimate(self.cfg.min_batches)
+        {
+            self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
         }
         closed
     }
