@@ -71,6 +71,14 @@ fn a_recorder_killed_with_sigkill_leaves_a_recording_that_reads_and_replays() {
         let services = Services::start(&["intake", "fusion"], &p);
         let odometry = StandingOdometry::start(&p);
         let imu = Imu::start(&p);
+        // the stack is up once fusion publishes poses
+        let rt = Runtime::with_prefix("record-kill-test", &p).unwrap();
+        let poses = rt.subscriber(&topics::POSE).unwrap();
+        let deadline = Instant::now() + WAIT;
+        while poses.latest().unwrap().is_none() {
+            assert!(Instant::now() < deadline, "no pose from fusion");
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let mut recorder = claploc_command()
             .args([
                 "trace",
@@ -177,7 +185,7 @@ fn a_recorder_killed_with_sigkill_leaves_a_recording_that_reads_and_replays() {
             out.contains(&format!("replayed {} messages", count(names::IMU))),
             "{out}"
         );
-        drop((imu, odometry));
+        drop((imu, odometry, poses, rt));
         for (name, s) in services.stop() {
             assert_eq!(s.code(), Some(0), "{name}: {s}");
         }
