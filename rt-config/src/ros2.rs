@@ -97,6 +97,15 @@ pub struct Ros2Config {
     /// (frame `map_frame`), one per verifier answer; empty: none. Default
     /// `"/claploc/centroids"`.
     pub centroids_topic: String,
+    /// `geometry_msgs/msg/PoseArray` of the local pile (frame `map_frame`):
+    /// the newest frame's pair hypotheses inside the local cluster's final
+    /// window (`clap.cluster_min_radius` in clap-local's pose metric)
+    /// around that frame's local estimate, at most 256 of them; empty:
+    /// none. Default `"/claploc/pile"`.
+    pub pile_topic: String,
+    /// Local piles per second at most, Hz (a lower rate than the frames
+    /// takes the newest frame when one is due). Default 10.
+    pub pile_rate_hz: f64,
     /// `sensor_msgs/msg/Imu` in (best effort), frame `imu_frame`, published
     /// on `claploc/imu` for the InEKF; empty: not subscribed (the IMU comes
     /// over shared memory or UDP). Default `""`.
@@ -145,6 +154,8 @@ impl Default for Ros2Config {
             diagnostics_topic: "/diagnostics".into(),
             diagnostics_hz: 1.0,
             centroids_topic: "/claploc/centroids".into(),
+            pile_topic: "/claploc/pile".into(),
+            pile_rate_hz: 10.0,
             imu_topic: String::new(),
             imu_frame: "imu_link".into(),
             support_phase_topic: String::new(),
@@ -232,6 +243,7 @@ impl Ros2Config {
             ("ros2.goalposts_topic", &self.goalposts_topic, true),
             ("ros2.diagnostics_topic", &self.diagnostics_topic, true),
             ("ros2.centroids_topic", &self.centroids_topic, true),
+            ("ros2.pile_topic", &self.pile_topic, true),
             ("ros2.imu_topic", &self.imu_topic, true),
             ("ros2.support_phase_topic", &self.support_phase_topic, true),
         ] {
@@ -249,6 +261,7 @@ impl Ros2Config {
         v.in_range("ros2.ray_tolerance_deg", self.ray_tolerance_deg, 1.0, 45.0);
         v.in_range("ros2.max_age_s", self.max_age_s, 0.001, 60.0);
         v.in_range("ros2.diagnostics_hz", self.diagnostics_hz, 0.1, 10.0);
+        v.in_range("ros2.pile_rate_hz", self.pile_rate_hz, 0.1, 100.0);
         v.in_range("ros2.poll_ms", self.poll_ms, 1.0, 100.0);
     }
 }
@@ -286,12 +299,14 @@ mod tests {
                 "ros2.right_sole_frame",
             ),
             ("[ros2]\nimu_frame = \"\"\n", "ros2.imu_frame"),
+            ("[ros2]\npile_topic = \"pile\"\n", "ros2.pile_topic"),
+            ("[ros2]\npile_rate_hz = 0.0\n", "ros2.pile_rate_hz"),
         ] {
             let e = Config::from_toml_str(toml, None).unwrap_err();
             assert_eq!(e.key, key, "{toml}: {e}");
         }
         let c = Config::from_toml_str(
-            "[ros2]\nmarkings_topic = \"\"\nstamps = \"ros\"\nservice_mapping = \"cyclone\"\n",
+            "[ros2]\nmarkings_topic = \"\"\npile_topic = \"\"\nstamps = \"ros\"\nservice_mapping = \"cyclone\"\n",
             None,
         )
         .unwrap();

@@ -281,7 +281,7 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
     std::fs::create_dir_all(&dir).unwrap();
     let config = write_config(&dir, domain, "");
     {
-        let mut services = Services::start(&["intake"], &p);
+        let mut services = Services::start(&["intake", "clap-local"], &p);
         let start = format!("--initial-pose={},{},{}", START.0, START.1, START.2);
         services.spawn("fusion", &p, &[&start], std::process::Stdio::null());
         let robot = Robot::start(&p, true);
@@ -454,7 +454,72 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
             std::thread::sleep(Duration::from_millis(100));
         }
 
-        // (e) global relocalization: answered, fusion re-initialised
+        // (e) the local pile: intersections as the robot sees the field's
+        // from the fused pose; clap-local's hypotheses in its local window
+        // come out as a PoseArray around that pose
+        let f = robot.wait_for("a localized fused pose", |s| {
+            s.poses
+                .last()
+                .filter(|f| f.status & pose_status::NOT_LOCALIZED == 0)
+                .copied()
+        });
+        let map = rt_config::FieldDimensions::ADULT_SIZE.landmark_map();
+        let (c, sn) = (f.pose.theta.cos(), f.pose.theta.sin());
+        let mut seen: Vec<(f64, u8, f64, f64)> = map
+            .landmarks
+            .iter()
+            .filter_map(|l| {
+                let rays = match l.label {
+                    shared_types::Label::L => 2,
+                    shared_types::Label::T => 3,
+                    shared_types::Label::X => 4,
+                    _ => return None,
+                };
+                let (dx, dy) = (l.x - f.pose.x, l.y - f.pose.y);
+                let (bx, by) = (c * dx + sn * dy, -sn * dx + c * dy);
+                Some((bx.hypot(by), rays, bx, by))
+            })
+            .filter(|l| l.0 < 5.0)
+            .collect();
+        seen.sort_by(|a, b| a.0.total_cmp(&b.0));
+        seen.truncate(5);
+        assert!(seen.len() >= 3, "intersections near {f:?}: {seen:?}");
+        let spec: Vec<String> = seen
+            .iter()
+            .map(|(_, r, x, y)| format!("{r} {x} {y}"))
+            .collect();
+        client.send(&format!("intersections 20 10 {}", spec.join(" ")));
+        client.expect("sent intersections");
+        client.send("wait_pile 1 20");
+        let mut piles = Vec::new();
+        loop {
+            let line = client.expect("pile");
+            if line.starts_with("pile done") {
+                break;
+            }
+            piles.push(line);
+        }
+        assert!(!piles.is_empty(), "no local pile");
+        for line in &piles {
+            assert!(line.contains("\"frame\": \"map\""), "{line}");
+            let poses = &line[line.find("\"poses\": ").expect(line) + 9..];
+            let v: Vec<f64> = poses
+                .split([',', '[', ']', '}'])
+                .filter_map(|w| w.trim().parse().ok())
+                .collect();
+            assert!(!v.is_empty() && v.len().is_multiple_of(3), "{line}");
+            for p in v.chunks(3) {
+                // inside clap.cluster_min_radius (0.3) of the local estimate,
+                // which is at the fused pose
+                assert!(
+                    (p[0] - f.pose.x).hypot(p[1] - f.pose.y) < 0.5,
+                    "{p:?} far from {f:?}"
+                );
+                assert!(angle_diff(p[2], f.pose.theta).abs() < 0.5, "{p:?} {f:?}");
+            }
+        }
+
+        // (f) global relocalization: answered, fusion re-initialised
         client.send("relocalize 20");
         client.expect("reply");
         robot.wait_for("fusion re-initialised", |s| {

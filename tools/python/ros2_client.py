@@ -21,6 +21,12 @@ Driven line by line over stdin, it answers on stdout (one line each):
                            (std_srvs/srv/Empty, rmw_cyclonedds' request
                            header): "reply" when answered
   wait_diagnostics TIMEOUT one DiagnosticArray: "diagnostics {json}"
+  intersections N RATE R X Y [R X Y ...]
+                           N MarkingArrays at RATE Hz, stamped now, of the
+                           intersections with R rays (2 L, 3 T, 4 X, no rays
+                           given) at X Y in base_footprint: "sent intersections"
+  wait_pile N TIMEOUT      N non-empty PoseArrays from /claploc/pile: "pile
+                           {json}" each, then "pile done"
   walk N RATE GZ           a standing robot turning at GZ rad/s: /tf_static
                            (base_link -> imu_link, the knees -> the soles), then
                            N times at RATE Hz a sensor_msgs/Imu (frame
@@ -94,6 +100,12 @@ class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
 class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
     position: Point = field(default_factory=Point)
     orientation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class PoseArray(IdlStruct, typename="geometry_msgs::msg::dds_::PoseArray_"):
+    header: Header = field(default_factory=Header)
+    poses: sequence[Pose] = field(default_factory=list)
 
 
 @dataclass
@@ -342,6 +354,7 @@ def main() -> int:
     poses = DataReader(dp, topic(PoseWithCovarianceStamped, "rt/claploc/pose"), qos=qos(True, 100))
     tf = DataReader(dp, topic(TFMessage, "rt/tf"), qos=qos(True, 100))
     diagnostics = DataReader(dp, topic(DiagnosticArray, "rt/diagnostics"), qos=qos(True, 10))
+    pile = DataReader(dp, topic(PoseArray, "rt/claploc/pile"), qos=qos(True, 10))
     initialpose = DataWriter(dp, topic(PoseWithCovarianceStamped, "rt/initialpose"), qos=qos(True, 10))
     markings = DataWriter(dp, topic(MarkingArray, "rt/soccer_vision_3d/markings"), qos=qos(False, 5))
     goalposts = DataWriter(dp, topic(GoalpostArray, "rt/soccer_vision_3d/goalposts"), qos=qos(False, 5))
@@ -450,6 +463,37 @@ def main() -> int:
                 g.posts = [post]
                 goalposts.write(g)
             say(f"sent markings {stamp_ns(stamp)}")
+        elif cmd == "intersections":
+            n, rate = int(words[1]), float(words[2])
+            spec = [float(w) for w in words[3:]]
+            if not wait_matched(markings, 20.0):
+                say("error: intersections: no subscription matched")
+                continue
+            start = time.monotonic()
+            for i in range(n):
+                sleep_until(start + i / rate)
+                m = MarkingArray(header=Header(stamp=now_time(), frame_id="base_footprint"))
+                m.intersections = [
+                    MarkingIntersection(center=Point(x=spec[k + 1], y=spec[k + 2]), num_rays=int(spec[k]),
+                                        confidence=Confidence(0.9))
+                    for k in range(0, len(spec) - 2, 3)]
+                markings.write(m)
+            say("sent intersections")
+        elif cmd == "wait_pile":
+            n, timeout = int(words[1]), float(words[2])
+            got = []
+            end = time.monotonic() + timeout
+            while len(got) < n and time.monotonic() < end:
+                for m, _ in take_n(dp, pile, 1, max(0.0, end - time.monotonic())):
+                    if m.poses:
+                        got.append(m)
+            for m in got:
+                say("pile " + json.dumps({
+                    "stamp_ns": stamp_ns(m.header.stamp),
+                    "frame": m.header.frame_id,
+                    "poses": [[p.position.x, p.position.y, yaw_of(p.orientation)] for p in m.poses],
+                }))
+            say(f"pile done {len(got)}")
         elif cmd == "relocalize":
             timeout = float(words[1])
             if not wait_matched(request, 20.0):

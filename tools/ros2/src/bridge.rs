@@ -4,14 +4,14 @@
 use crate::Reason;
 use crate::convert::{
     Clock, TfTree, check_age, check_header, check_stamp, diagnostic_status, goalpost_observations,
-    header, imu_sample, initialpose_request, kinematics_sample, map_to_odom, marking_observations,
-    phase_contacts, planar_pose, pose_message, transform,
+    header, imu_sample, initialpose_request, kinematics_sample, local_pile, map_to_odom,
+    marking_observations, phase_contacts, planar_pose, pose_message, transform,
 };
 use crate::msgs::{
-    DiagnosticArray, Empty, GoalpostArray, Imu, MarkingArray, Phase, PoseArray,
+    BoundedPoseArray, DiagnosticArray, Empty, GoalpostArray, Imu, MarkingArray, Phase, PoseArray,
     PoseWithCovarianceStamped, TfMessage, TypeName, empty_service_type,
 };
-use claploc_geometry::{Pose as Pose2, PoseHistory};
+use claploc_geometry::{Pose as Pose2, PoseHistory, PoseMetric};
 use claploc_runtime::{Publisher, Runtime, monotonic_ns, topics};
 use intake::RejectLog;
 use ros2_client::qos::{Durability, History, WhenFull};
@@ -22,8 +22,8 @@ use rt_config::{Config, Ros2Config, Ros2ServiceMapping};
 use scenario::Observation;
 use shared_types::stamp::seconds;
 use shared_types::{
-    FusedPose, Health, ImuSample, LandmarkFrame, LegKinematics, ResetRequest, odometry_status,
-    pose_status, reset_kind,
+    FusedPose, Health, Hypotheses, ImuSample, LandmarkFrame, LegKinematics, LocalEstimate,
+    ResetRequest, odometry_status, pose_status, reset_kind,
 };
 use std::ops::ControlFlow;
 use std::time::Duration;
@@ -74,6 +74,7 @@ struct RosPorts {
     tf: Option<ros2_client::Publisher<TfMessage>>,
     diagnostics: Option<ros2_client::Publisher<DiagnosticArray>>,
     centroids: Option<ros2_client::Publisher<PoseArray>>,
+    pile: Option<ros2_client::Publisher<BoundedPoseArray>>,
     initialpose: Option<ros2_client::Subscription<PoseWithCovarianceStamped>>,
     relocalize: Option<ros2_client::Server<Empty, Empty>>,
     markings: Option<ros2_client::Subscription<MarkingArray>>,
@@ -202,6 +203,16 @@ impl RosPorts {
                 ))
             })
             .transpose()?;
+        let pile = (!c.pile_topic.is_empty())
+            .then(|| -> Result<_, String> {
+                Ok(publisher!(
+                    BoundedPoseArray,
+                    "pile_topic",
+                    &c.pile_topic,
+                    reliable(10)
+                ))
+            })
+            .transpose()?;
         // as nav2's AMCL and RViz: reliable
         let initialpose = (!c.initialpose_topic.is_empty())
             .then(|| -> Result<_, String> {
@@ -257,6 +268,7 @@ impl RosPorts {
             tf,
             diagnostics,
             centroids,
+            pile,
             initialpose,
             relocalize,
             markings,
@@ -307,6 +319,16 @@ struct State<'a> {
     contacts: Option<(bool, bool)>,
     /// The stamp of the newest kinematics published.
     last_kinematics_ns: u64,
+    /// The newest local estimate (its frame's pile is published when the
+    /// frame's hypotheses arrive: clap-local publishes the estimate first).
+    local: Option<LocalEstimate>,
+    /// clap-local's pose metric and final cluster window.
+    pile_metric: PoseMetric,
+    pile_radius: f64,
+    /// The pile's message, filled in place.
+    pile: Box<BoundedPoseArray>,
+    next_pile_ns: u64,
+    pile_period_ns: u64,
 }
 
 impl State<'_> {
@@ -443,6 +465,46 @@ impl State<'_> {
         };
         if p.publish(m).is_err() {
             let topic = self.c.centroids_topic.clone();
+            self.reject(Reason::PublishFailed, &topic, "send window full");
+        }
+    }
+
+    /// The local pile of a frame of hypotheses, when its local estimate
+    /// was seen and a pile is due.
+    fn pile(&mut self, h: &Hypotheses, ros: &RosPorts) {
+        let Some(p) = &ros.pile else { return };
+        let Some(local) = self.local.filter(|l| l.frame_seq == h.frame_seq) else {
+            return;
+        };
+        let stamp = h.header.stamp_ns;
+        if stamp < self.next_pile_ns {
+            return;
+        }
+        let left_out = local_pile(
+            h,
+            &local,
+            &self.pile_metric,
+            self.pile_radius,
+            &mut self.pile,
+        );
+        if self.pile.poses().is_empty() {
+            return;
+        }
+        self.next_pile_ns = stamp.saturating_add(self.pile_period_ns);
+        self.pile.header.stamp = self.clock.to_ros(stamp);
+        if left_out > 0 {
+            let topic = self.c.pile_topic.clone();
+            self.reject(
+                Reason::PileTruncated,
+                &topic,
+                &format!(
+                    "{left_out} hypotheses in the window left out (a message holds {})",
+                    crate::msgs::BOUNDED_POSES
+                ),
+            );
+        }
+        if p.publish((*self.pile).clone()).is_err() {
+            let topic = self.c.pile_topic.clone();
             self.reject(Reason::PublishFailed, &topic, "send window full");
         }
     }
@@ -651,6 +713,15 @@ pub fn run(config: &Config) -> Result<(), String> {
     let odometry = rt.subscriber(&topics::ODOMETRY).map_err(e)?;
     let health = rt.subscriber(&topics::HEALTH).map_err(e)?;
     let globals = rt.subscriber(&topics::GLOBAL_ESTIMATE).map_err(e)?;
+    // the local pile's inputs only when it is published
+    let pile_inputs = if c.pile_topic.is_empty() {
+        None
+    } else {
+        Some((
+            rt.subscriber(&topics::LOCAL_ESTIMATE).map_err(e)?,
+            rt.subscriber(&topics::HYPOTHESES).map_err(e)?,
+        ))
+    };
     let resets = rt.publisher(&topics::RESET).map_err(e)?;
     let detections = rt.publisher(&topics::DETECTIONS).map_err(e)?;
     // the sensor streams only when configured: a robot that publishes
@@ -688,6 +759,14 @@ pub fn run(config: &Config) -> Result<(), String> {
         tree: TfTree::default(),
         contacts: None,
         last_kinematics_ns: 0,
+        local: None,
+        pile_metric: PoseMetric {
+            heading_scale: config.clap.heading_scale,
+        },
+        pile_radius: config.clap.cluster_min_radius,
+        pile: Box::default(),
+        next_pile_ns: 0,
+        pile_period_ns: (1e9 / c.pile_rate_hz) as u64,
     };
     eprintln!(
         "claploc ros2: node {}{} on DDS domain {}, services under prefix {:?}: {} out (every {}), {}ready",
@@ -707,6 +786,7 @@ pub fn run(config: &Config) -> Result<(), String> {
         },
         if c.tf || c.odom_tf { "/tf out, " } else { "" },
     );
+    s.pile.header.frame_id = c.map_frame.clone();
     let tick = Duration::from_secs_f64(c.poll_ms * 1e-3);
     let tol = c.ray_tolerance_deg.to_radians();
     let mut failure = None;
@@ -717,6 +797,10 @@ pub fn run(config: &Config) -> Result<(), String> {
                 poses.drain(|p| s.pose(p, &ros))?;
                 health.drain(|h| s.health(h))?;
                 globals.drain(|g| s.centroids(g, &ros))?;
+                if let Some((locals, hypotheses)) = &pile_inputs {
+                    locals.drain(|l| s.local = (l.valid == 1).then_some(*l))?;
+                    hypotheses.drain(|h| s.pile(h, &ros))?;
+                }
                 Ok(())
             })();
             if let Err(e) = r {

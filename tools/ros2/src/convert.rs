@@ -3,17 +3,20 @@
 
 use crate::Reason;
 use crate::msgs::{
-    DiagnosticStatus, GoalpostArray, Header, Imu, KeyValue, MarkingArray, MarkingIntersection,
-    Phase, Point, Pose, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, Time, Transform,
-    TransformStamped, level,
+    BoundedPoseArray, DiagnosticStatus, GoalpostArray, Header, Imu, KeyValue, MarkingArray,
+    MarkingIntersection, Phase, Point, Pose, PoseWithCovariance, PoseWithCovarianceStamped,
+    Quaternion, Time, Transform, TransformStamped, level,
 };
-use claploc_geometry::{Pose as Pose2, angle_diff};
+use claploc_geometry::{Pose as Pose2, PoseMetric, angle_diff};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rt_config::Ros2Stamps;
 use scenario::{FootRecord, Observation};
 use shared_types::reject::RejectCode;
 use shared_types::stamp::seconds;
-use shared_types::{FusedPose, Health, ImuSample, Label, LegKinematics, Pose2d, ResetRequest};
+use shared_types::{
+    FusedPose, Health, Hypotheses, ImuSample, Label, LegKinematics, LocalEstimate, Pose2d,
+    ResetRequest,
+};
 
 /// The mapping between the services' stamps and ROS time: ROS ns =
 /// stamp ns + `offset_ns`.
@@ -88,6 +91,36 @@ pub fn planar_pose(p: &Pose2d) -> Pose {
         },
         orientation: Quaternion::yaw(p.theta),
     }
+}
+
+/// The local pile of one frame into `out` (its poses replaced): the pair
+/// hypotheses of `h` closer than `radius` to the local estimate's pose
+/// under `metric` (clap-local's pose metric and its final cluster window,
+/// `clap.cluster_min_radius`), in the frame's order, as many as `out`
+/// holds. Returns how many in the window were left out for the capacity.
+/// Nothing when `local` is no estimate or of another frame.
+pub fn local_pile(
+    h: &Hypotheses,
+    local: &LocalEstimate,
+    metric: &PoseMetric,
+    radius: f64,
+    out: &mut BoundedPoseArray,
+) -> usize {
+    out.clear();
+    if local.valid != 1 || local.frame_seq != h.frame_seq {
+        return 0;
+    }
+    let center = Pose2::new(local.pose.x, local.pose.y, local.pose.theta);
+    let r2 = radius * radius;
+    let mut left_out = 0;
+    for hyp in h.poses() {
+        let p = Pose2::new(hyp.pose.x, hyp.pose.y, hyp.pose.theta);
+        // a non-finite pose compares false and stays out
+        if metric.distance_sq(&p, &center) < r2 && !out.push(planar_pose(&hyp.pose)) {
+            left_out += 1;
+        }
+    }
+    left_out
 }
 
 /// A transform `parent -> child` of the planar pose `p` (the child's pose
@@ -628,7 +661,78 @@ pub fn diagnostic_status(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::msgs::{Confidence, Vector3};
+    use crate::msgs::{BOUNDED_POSES, Confidence, Vector3};
+    use shared_types::Hypothesis;
+
+    fn hypotheses(seq: u64, poses: &[(f64, f64, f64)]) -> Box<Hypotheses> {
+        let mut h = Box::new(Hypotheses::empty());
+        h.frame_seq = seq;
+        for (i, &(x, y, theta)) in poses.iter().enumerate() {
+            h.poses[i] = Hypothesis {
+                pose: Pose2d { x, y, theta },
+                weight: 1.0,
+            };
+        }
+        h.count = poses.len() as u32;
+        h
+    }
+
+    fn local(seq: u64, x: f64, y: f64, theta: f64) -> LocalEstimate {
+        LocalEstimate {
+            frame_seq: seq,
+            pose: Pose2d { x, y, theta },
+            valid: 1,
+            ..LocalEstimate::default()
+        }
+    }
+
+    #[test]
+    fn the_pile_is_the_window_around_the_local_estimate() {
+        let metric = PoseMetric { heading_scale: 1.5 };
+        let h = hypotheses(
+            7,
+            &[
+                (1.0, 2.0, 0.1),   // at the estimate
+                (1.2, 2.1, 0.0),   // 0.22 m, 0.1 rad: inside 0.3
+                (1.0, 2.0, 0.4),   // 0.3 rad * 1.5 = 0.45: outside
+                (1.5, 2.0, 0.1),   // 0.5 m: outside
+                (-1.0, -2.0, 0.1), // the mirror: outside
+                (f64::NAN, 2.0, 0.1),
+            ],
+        );
+        let mut out = Box::<BoundedPoseArray>::default();
+        assert_eq!(
+            local_pile(&h, &local(7, 1.0, 2.0, 0.1), &metric, 0.3, &mut out),
+            0
+        );
+        let xs: Vec<f64> = out.poses().iter().map(|p| p.position.x).collect();
+        assert_eq!(xs, [1.0, 1.2]);
+        // the heading scale counts: at 0.5 m/rad the turned one is inside
+        let loose = PoseMetric { heading_scale: 0.5 };
+        local_pile(&h, &local(7, 1.0, 2.0, 0.1), &loose, 0.3, &mut out);
+        assert_eq!(out.poses().len(), 3);
+        // another frame's estimate, or none: an empty pile
+        local_pile(&h, &local(8, 1.0, 2.0, 0.1), &metric, 0.3, &mut out);
+        assert!(out.poses().is_empty());
+        let mut none = local(7, 1.0, 2.0, 0.1);
+        none.valid = 0;
+        local_pile(&h, &none, &metric, 0.3, &mut out);
+        assert!(out.poses().is_empty());
+    }
+
+    #[test]
+    fn a_pile_beyond_the_capacity_is_cut_and_counted() {
+        let n = BOUNDED_POSES + 10;
+        let poses: Vec<_> = (0..n).map(|i| (i as f64 * 1e-4, 0.0, 0.0)).collect();
+        let h = hypotheses(1, &poses);
+        let mut out = Box::<BoundedPoseArray>::default();
+        let metric = PoseMetric { heading_scale: 1.5 };
+        assert_eq!(
+            local_pile(&h, &local(1, 0.0, 0.0, 0.0), &metric, 0.3, &mut out),
+            10
+        );
+        assert_eq!(out.poses().len(), BOUNDED_POSES);
+    }
 
     const PI: f64 = std::f64::consts::PI;
 

@@ -5,7 +5,8 @@
 //! Out: the fused pose as `geometry_msgs/msg/PoseWithCovarianceStamped`,
 //! TF (`map -> odom` from the fused pose and claploc's InEKF odometry, and
 //! that odometry as `odom -> base_footprint`), the verifier's centroids as
-//! a `PoseArray`, and every service's health as a `DiagnosticArray`.
+//! a `PoseArray`, the local pile (the newest frame's pair hypotheses in
+//! the local cluster's window) as a `PoseArray`, and every service's health as a `DiagnosticArray`.
 //! In: `/initialpose` (a `SET_POSE` reset), a `std_srvs/srv/Empty`
 //! service for a global relocalization (a `GLOBAL` reset), and the
 //! ros-sports detections (`soccer_vision_3d_msgs` `MarkingArray` and
@@ -75,5 +76,8 @@ shared_types::reject_reasons! {
         /// A support phase other than LEFT_STANCE, RIGHT_STANCE or
         /// DOUBLE_STANCE.
         BadPhase,
+        /// A local pile (`ros2.pile_topic`) with more hypotheses in the
+        /// window than a message holds (the rest are left out).
+        PileTruncated,
     }
 }

@@ -200,6 +200,81 @@ pub struct PoseArray {
 }
 ros_message!(PoseArray, "geometry_msgs", "PoseArray");
 
+/// Poses a [`BoundedPoseArray`] holds at most.
+pub const BOUNDED_POSES: usize = 256;
+
+/// `geometry_msgs/msg/PoseArray` of at most [`BOUNDED_POSES`] poses, held
+/// inline: filled in place and published without a heap buffer of poses
+/// per message (on the wire the same as [`PoseArray`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundedPoseArray {
+    /// Stamp and frame.
+    pub header: Header,
+    len: usize,
+    poses: [Pose; BOUNDED_POSES],
+}
+
+impl Default for BoundedPoseArray {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            len: 0,
+            poses: [Pose::default(); BOUNDED_POSES],
+        }
+    }
+}
+
+impl BoundedPoseArray {
+    /// No poses.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Appends `p`; false (and `p` left out) when full.
+    pub fn push(&mut self, p: Pose) -> bool {
+        if self.len == BOUNDED_POSES {
+            return false;
+        }
+        self.poses[self.len] = p;
+        self.len += 1;
+        true
+    }
+
+    /// The poses.
+    pub fn poses(&self) -> &[Pose] {
+        &self.poses[..self.len]
+    }
+}
+
+impl Serialize for BoundedPoseArray {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("PoseArray", 2)?;
+        st.serialize_field("header", &self.header)?;
+        st.serialize_field("poses", self.poses())?;
+        st.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for BoundedPoseArray {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let wire = PoseArray::deserialize(d)?;
+        let mut m = Self {
+            header: wire.header,
+            ..Self::default()
+        };
+        for p in wire.poses {
+            if !m.push(p) {
+                return Err(serde::de::Error::custom(format!(
+                    "a PoseArray of more than {BOUNDED_POSES} poses"
+                )));
+            }
+        }
+        Ok(m)
+    }
+}
+ros_message!(BoundedPoseArray, "geometry_msgs", "PoseArray");
+
 /// `geometry_msgs/msg/Transform`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Transform {
@@ -456,6 +531,29 @@ mod tests {
             .to_nanos(),
             None
         );
+    }
+
+    #[test]
+    fn a_bounded_pose_array_stops_at_its_capacity() {
+        let mut b = BoundedPoseArray::default();
+        for i in 0..BOUNDED_POSES {
+            assert!(b.push(Pose {
+                position: Point {
+                    x: i as f64,
+                    y: 0.0,
+                    z: 0.0
+                },
+                orientation: Quaternion::yaw(0.5),
+            }));
+        }
+        assert!(!b.push(Pose::default()));
+        assert_eq!(b.poses().len(), BOUNDED_POSES);
+        assert_eq!(
+            b.poses()[BOUNDED_POSES - 1].position.x,
+            (BOUNDED_POSES - 1) as f64
+        );
+        b.clear();
+        assert!(b.poses().is_empty());
     }
 
     #[test]
