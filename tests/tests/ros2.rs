@@ -508,6 +508,7 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
                 .filter_map(|w| w.trim().parse().ok())
                 .collect();
             assert!(!v.is_empty() && v.len().is_multiple_of(3), "{line}");
+            eprintln!("ros2: a local pile of {} poses", v.len() / 3);
             for p in v.chunks(3) {
                 // inside clap.cluster_min_radius (0.3) of the local estimate,
                 // which is at the fused pose
