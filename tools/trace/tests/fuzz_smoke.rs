@@ -104,7 +104,13 @@ proptest! {
             }
             Err(e) => {
                 prop_assert!(e.offset as usize <= len, "{}", e);
-                prop_assert!(e.what.contains("no channel before it"), "{}", e);
+                // cut inside the 8-byte magic: not an MCAP file at all;
+                // after it, a cut before the first channel
+                if len < 8 {
+                    prop_assert!(e.what.contains("no MCAP magic"), "{}", e);
+                } else {
+                    prop_assert!(e.what.contains("no channel before it"), "{}", e);
+                }
                 prop_assert!(len < bytes.len() / 4, "{}: {}", len, e);
             }
         }
