@@ -7,9 +7,10 @@ deviations, the running estimate, the frames used and the status.
     python3 read_calibration.py --prefix claploc_ --seconds 5
     python3 read_calibration.py --prefix claploc_ --expect 2
 
-Exits 0 once `--expect` reports came (each with finite values, its
-status ENABLED and a range scale within 0.5 to 1.5), 1 when the time is
-up first or a report is not.
+Exits 0 once `--expect` reports came (each with finite values and a
+range scale within 0.5 to 1.5; `enabled` in the status only when
+`[calibration] enabled = true`, off by default), 1 when the time is up
+first or a report is not.
 """
 
 import argparse
@@ -44,7 +45,6 @@ def plausible(c) -> bool:
     values = list(c.applied) + list(c.applied_std) + list(c.estimate) + list(c.estimate_std)
     return (
         all(math.isfinite(v) for v in values)
-        and c.status & m.CALIBRATION_ENABLED != 0
         and 0.5 <= c.applied[0] <= 1.5
     )
 
