@@ -14,6 +14,11 @@
 //! late finds the poses of its own time. While fusion says
 //! `NOT_LOCALIZED` there is no prior: hypotheses only.
 //!
+//! The frames are corrected with the camera calibration the node learns
+//! (`[calibration]`, docs/calibration.md); the calibration is published on
+//! `claploc/calibration` at most every `calibration.publish_every_s`, read
+//! from `calibration.path` at start and written there on a clean exit.
+//!
 //! `Health::rejected` codes: [`clap_local::RejectReason`]. Exits 0 on SIGINT/SIGTERM, 2 with a one-line
 //! message when it cannot start.
 
