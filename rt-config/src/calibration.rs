@@ -59,6 +59,12 @@ pub struct CalibrationConfig {
     /// Fewest batches before an estimate is trusted at all (until then the
     /// prior is applied). Default 6.
     pub min_batches: u32,
+    /// How far, in its own standard deviations, the data's estimate must
+    /// lie from the prior before it is applied: `[from, full]`. Below
+    /// `from` the prior stays applied, above `full` the inverse-variance
+    /// blend is, in between a linear share of it; so noise on an exact
+    /// camera does not move the calibration. Default [1.5, 3].
+    pub significance: [f64; 2],
     /// Adapt the vision model's sigma to the measured residual spread of
     /// the matched detections (bounded to [0.7, 2] times the model). Default
     /// true.
@@ -81,6 +87,7 @@ impl Default for CalibrationConfig {
             prior_std: [0.05, 0.035, 0.05],
             limits: [0.15, 0.1, 0.2],
             min_batches: 6,
+            significance: [1.5, 3.0],
             adapt_sigma: true,
             publish_every_s: 1.0,
         }
@@ -110,6 +117,12 @@ impl CalibrationConfig {
             self.min_batches >= 3,
             "calibration.min_batches",
             "must be at least 3 (a spread needs samples)",
+        );
+        v.non_negative("calibration.significance[0]", self.significance[0]);
+        v.check(
+            self.significance[1].is_finite() && self.significance[1] > self.significance[0],
+            "calibration.significance",
+            "must be [from, full] with full above from",
         );
         v.positive("calibration.publish_every_s", self.publish_every_s);
     }

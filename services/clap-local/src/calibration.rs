@@ -11,8 +11,14 @@
 //! * **`k`**, from the distances between the frame's matched detections:
 //!   `|m_i - m_j| = k |l_i - l_j|` whatever the pose (a rotation and a
 //!   translation keep distances), so even a mirrored pose teaches the right
-//!   scale. One sample per pair whose map distance is over 1 m, weighted by
-//!   the inverse variance of the pair's distance.
+//!   scale. One sample per pair whose map distance is over 1 m: the
+//!   detections' separation *along* the direction the fix expects it in
+//!   (the noise across it would lengthen it by `var / 2d`, a bias of
+//!   +0.5 % under +-0.5 m noise), weighted by the inverse variance of the
+//!   pair's distance with the frame's sigma share at the *expected*
+//!   ranges (at the measured ones, pairs measured short would weigh more,
+//!   by up to nine times across a step of the vision model's range bands:
+//!   a bias the other way).
 //! * **`beta`**, from motion: a rotation of every detection about the body
 //!   origin is a heading error of the fix and nothing else, so no single
 //!   frame shows it. But the fixes *move* in the direction the robot walks,
@@ -21,18 +27,27 @@
 //!   the field by the fixes' heading against the odometry's, points
 //!   `beta` away from the fixes' own displacement. Only the odometry's
 //!   relative motion over the baseline is used (its drift over minutes
-//!   does not matter).
+//!   does not matter). One sample per fix, against the fix nearest one
+//!   baseline earlier; a baseline with a stop in it (less than a third of
+//!   its odometry displacement on either side of its middle) teaches
+//!   nothing: what the odometry creeps while standing or turning on the
+//!   spot is no direction of walking. The odometry's own direction error
+//!   (its lateral velocity error) is what limits this estimate.
 //! * **`L`**, from turning: a frame shows the heading of its exposure,
 //!   `theta(t - L) = theta(t) - omega L`, so the fixes' heading against the
 //!   odometry's heading at the stamp falls by `L` per rad/s of yaw rate.
 //!   Both are high-passed (`latency_highpass_s`) because that difference
 //!   also drifts slowly with the odometry; the regression slope is `-L`.
 //!
-//! Evidence is averaged in batches of `batch_s` (the batches count as the
-//! independent samples of each estimate's spread) with a memory of
-//! `memory_s`. A value is *applied* as the inverse-variance blend of its
-//! prior (the identity, or the persisted file) and the data's estimate once
-//! that has `min_batches` batches, bounded by `limits`. The estimator learns
+//! Evidence is averaged in batches of `batch_s` with a memory of
+//! `memory_s`; the batches are the samples of each estimate's spread (for
+//! the bearing and the latency, whose samples are correlated over longer
+//! than a batch, [`CORRELATION_S`] of batches count as one). A value is
+//! *applied* as the inverse-variance blend of its prior (the identity, or
+//! the persisted file) and the data's estimate once that has `min_batches`
+//! batches and lies `significance` standard deviations from the prior
+//! (a linear share of the blend in between), bounded by `limits`: on an
+//! exact camera the estimates' noise moves nothing. The estimator learns
 //! only from confirmed frames (localized, not fallen, no candidates, for
 //! `settle_s` since any of those, with a refined fix of at least three
 //! associations), so a lost or kidnapped pose teaches nothing; a gap clears
@@ -72,8 +87,26 @@ const SIGMA_MEMORY_S: f64 = 60.0;
 /// Bounds of the sigma factor.
 const SIGMA_BOUNDS: (f64, f64) = (0.7, 2.0);
 /// Relative odometry error over one baseline (lateral, as a share of the
-/// distance): the floor of one bearing sample's variance.
-const ODOMETRY_SHARE: f64 = 0.01;
+/// distance): the floor of one bearing sample's variance (an InEKF's
+/// direction over a few metres is good to about a degree).
+const ODOMETRY_SHARE: f64 = 0.02;
+/// A bearing sample's baseline lies within these shares of
+/// `bearing_baseline_s`.
+const LAG_RANGE: (f64, f64) = (0.75, 1.25);
+/// Largest scatter of single bearing samples, rad, for the bearing to be
+/// learned at all: beyond it the odometry does not hold its direction over
+/// the baseline (the paper's simulated odometry noise scatters them by
+/// about 15 degrees, an InEKF on a walking robot by one or two).
+const MAX_BEARING_SPREAD: f64 = 0.09;
+/// Each half of a bearing baseline must hold at least this share of its
+/// odometry displacement (a stop in it teaches nothing).
+const HALF_SHARE: f64 = 0.35;
+/// Time over which the samples of each estimate are correlated, s (scale,
+/// bearing, latency): the correlated detection noise for all, the
+/// consecutive baselines' shared fixes and the odometry's slowly varying
+/// direction error for the bearing, the high-pass for the latency. So many
+/// batches count as one independent sample in the standard deviations.
+pub const CORRELATION_S: [f64; 3] = [0.5, 1.0, 1.0];
 /// Largest change of the applied latency per batch, s: frames stay in order.
 const LATENCY_STEP_S: f64 = 0.005;
 
@@ -153,6 +186,9 @@ struct Running {
     /// Batches (decayed like the sums).
     n: f64,
     last: f64,
+    /// The samples themselves (decayed with the batches): weight, weighted
+    /// sum, weighted sum of squares.
+    samples: [f64; 3],
 }
 
 impl Running {
@@ -170,6 +206,8 @@ impl Running {
         }
         let (start, bw, bwx) = self.batch.unwrap_or((t, 0.0, 0.0));
         self.batch = Some((start, bw + w, bwx + w * x));
+        let [sw, swx, swxx] = self.samples;
+        self.samples = [sw + w, swx + w * x, swxx + w * x * x];
         closed
     }
 
@@ -186,6 +224,13 @@ impl Running {
         self.swxx = self.swxx * decay + bw * x * x;
         self.sww = self.sww * decay * decay + bw * bw;
         self.n = self.n * decay + 1.0;
+        self.samples = self.samples.map(|v| v * decay);
+    }
+
+    /// The weighted scatter of single samples about their mean.
+    fn sample_spread(&self) -> Option<f64> {
+        let [sw, swx, swxx] = self.samples;
+        (sw > 0.0).then(|| (swxx / sw - (swx / sw).powi(2)).max(0.0).sqrt())
     }
 
     /// Drops the open batch (the evidence stream broke).
@@ -194,16 +239,22 @@ impl Running {
     }
 
     /// The weighted mean of the batches and its standard deviation (the
-    /// batches' spread over their effective number, not below the inverse
-    /// information), once `min` batches are in.
-    fn estimate(&self, min: u32) -> Option<Estimate> {
-        if self.n + 1e-9 < f64::from(min) || self.sw <= 0.0 {
+    /// batches' spread over their effective number, `per_sample` batches
+    /// counting as one, widened for a small number like Student's t, not
+    /// below the inverse information), once there are `min` such
+    /// independent samples.
+    fn estimate(&self, min: u32, per_sample: f64) -> Option<Estimate> {
+        if self.sw <= 0.0 {
+            return None;
+        }
+        let n_eff = self.sw * self.sw / self.sww / per_sample.max(1.0);
+        if n_eff + 1e-9 < f64::from(min) {
             return None;
         }
         let mean = self.swx / self.sw;
         let var = (self.swxx / self.sw - mean * mean).max(0.0);
-        let n_eff = (self.sw * self.sw / self.sww).max(1.0);
-        let std = (var / (n_eff - 1.0).max(1.0))
+        let small = n_eff / (n_eff - 2.0).max(1.0);
+        let std = (var * small / (n_eff - 1.0).max(1.0))
             .sqrt()
             .max(self.sw.recip().sqrt());
         Some(Estimate { value: mean, std })
@@ -319,7 +370,7 @@ impl Calibrator {
         self.frames_used += 1;
         let applied = self.applied();
         let mut closed = false;
-        closed |= self.learn_scale(stamp, matches, applied[SCALE]);
+        closed |= self.learn_scale(stamp, pose, matches, applied[SCALE]);
         closed |= self.learn_sigma(stamp, pose, matches);
         let fix = Fix {
             t: stamp - applied[LATENCY],
@@ -351,18 +402,36 @@ impl Calibrator {
         closed
     }
 
-    fn learn_scale(&mut self, t: f64, matches: &[Match], k_applied: f64) -> bool {
+    fn learn_scale(&mut self, t: f64, pose: &Pose, matches: &[Match], k_applied: f64) -> bool {
         let current = self.applied[SCALE].value;
+        // the frame's sigma as a share of the range (one number: a sigma
+        // of each detection's measured range would weigh the pairs measured
+        // short more, and the model's range bands make that a step)
+        let share = matches
+            .iter()
+            .map(|m| m.sigma / m.obs[0].hypot(m.obs[1]).max(MIN_PAIR_M))
+            .sum::<f64>()
+            / matches.len().max(1) as f64;
+        // where the fix expects each detection (body frame), and that sigma
+        // at its expected range
+        let expected = |m: &Match| {
+            let e = pose.inverse_transform_point(m.map);
+            (e, share * e[0].hypot(e[1]).max(MIN_PAIR_M))
+        };
         let mut closed = false;
         for (i, a) in matches.iter().enumerate() {
+            let (ea, sa) = expected(a);
             for b in &matches[i + 1..] {
                 let dl = (a.map[0] - b.map[0]).hypot(a.map[1] - b.map[1]);
                 if dl < MIN_PAIR_M {
                     continue;
                 }
-                // the raw distance: the corrected one times the applied scale
-                let dm = k_applied * (a.obs[0] - b.obs[0]).hypot(a.obs[1] - b.obs[1]);
-                let var = (a.sigma * a.sigma + b.sigma * b.sigma) / (dl * dl);
+                let (eb, sb) = expected(b);
+                // the raw separation along the expected direction (the
+                // corrected one times the applied scale)
+                let u = [(ea[0] - eb[0]) / dl, (ea[1] - eb[1]) / dl];
+                let dm = k_applied * (u[0] * (a.obs[0] - b.obs[0]) + u[1] * (a.obs[1] - b.obs[1]));
+                let var = (sa * sa + sb * sb) / (dl * dl);
                 let x = dm / dl;
                 // a wrong association is no evidence
                 if (x - current).abs() > (5.0 * var.sqrt()).max(0.05) {
@@ -393,7 +462,7 @@ impl Calibrator {
             .add(t, chi2 / dof, dof, self.cfg.batch_s, SIGMA_MEMORY_S);
         if closed
             && self.cfg.adapt_sigma
-            && let Some(e) = self.sigma.estimate(self.cfg.min_batches)
+            && let Some(e) = self.sigma.estimate(self.cfg.min_batches, 1.0)
         {
             self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
         }
@@ -402,10 +471,10 @@ impl Calibrator {
 
     fn learn_bearing(&mut self, mut k: Fix) -> bool {
         let baseline = self.cfg.bearing_baseline_s;
-        // keep the fixes of the last 1.5 baselines
+        // keep the fixes of the longest baseline
         while self
             .ring
-            .pop_front_if(|f| f.t < k.t - 1.5 * baseline)
+            .pop_front_if(|f| f.t < k.t - LAG_RANGE.1 * baseline)
             .is_some()
         {}
         // the alignment odometry -> field (the raw fixes' heading against
@@ -420,40 +489,62 @@ impl Calibrator {
         k.align_sum = last_sum + k.align;
         k.var_sum = last_sum_var + k.var_theta;
         k.n = last_n + 1;
-        let current = self.applied[BEARING].value;
-        let mut closed = false;
-        for j in self.ring.as_slice() {
-            let lag = k.t - j.t;
-            if !(0.5 * baseline..=1.5 * baseline).contains(&lag) {
-                continue;
-            }
-            let d_fix = [k.p[0] - j.p[0], k.p[1] - j.p[1]];
-            let d_odo = [k.odometry.x - j.odometry.x, k.odometry.y - j.odometry.y];
-            let len = d_fix[0].hypot(d_fix[1]);
-            if len < self.cfg.min_baseline_m || d_odo[0].hypot(d_odo[1]) < self.cfg.min_baseline_m {
-                continue;
-            }
-            // the mean alignment over the baseline's fixes, j to k
-            let count = (k.n - j.n + 1) as f64;
-            let align = (k.align_sum - j.align_sum + j.align) / count;
-            let var_align = (k.var_sum - j.var_sum + j.var_theta) / (count * count);
-            let predicted = align + d_odo[1].atan2(d_odo[0]);
-            let x = angle_diff(d_fix[1].atan2(d_fix[0]), predicted);
-            let var =
-                (j.var_p + k.var_p) / (len * len) + var_align + ODOMETRY_SHARE * ODOMETRY_SHARE;
-            if angle_diff(x, current).abs() > (5.0 * var.sqrt()).max(3f64.to_radians()) {
-                continue;
-            }
-            closed |= self.running[BEARING].add(
-                k.t,
-                current + angle_diff(x, current),
-                var.recip(),
-                self.cfg.batch_s,
-                self.cfg.memory_s,
-            );
-        }
+        let sample = self.bearing_sample(&k);
         self.ring.push(k);
-        closed
+        sample.is_some_and(|(x, var)| {
+            self.running[BEARING].add(k.t, x, var.recip(), self.cfg.batch_s, self.cfg.memory_s)
+        })
+    }
+
+    /// The bearing sample of fix `k` against the ring's fix nearest one
+    /// baseline before it: the offset and its variance.
+    fn bearing_sample(&self, k: &Fix) -> Option<(f64, f64)> {
+        let baseline = self.cfg.bearing_baseline_s;
+        let ring = self.ring.as_slice();
+        let target = k.t - baseline;
+        let i = ring.partition_point(|f| f.t < target);
+        let jj = match (i.checked_sub(1), ring.get(i)) {
+            (Some(a), Some(b)) if (ring[a].t - target).abs() <= (b.t - target).abs() => a,
+            (_, Some(_)) => i,
+            (Some(a), None) => a,
+            (None, None) => return None,
+        };
+        let j = &ring[jj];
+        let lag = k.t - j.t;
+        if !(LAG_RANGE.0 * baseline..=LAG_RANGE.1 * baseline).contains(&lag) {
+            return None;
+        }
+        let d_fix = [k.p[0] - j.p[0], k.p[1] - j.p[1]];
+        let d_odo = [k.odometry.x - j.odometry.x, k.odometry.y - j.odometry.y];
+        let len = d_fix[0].hypot(d_fix[1]);
+        let len_odo = d_odo[0].hypot(d_odo[1]);
+        if len < self.cfg.min_baseline_m || len_odo < self.cfg.min_baseline_m {
+            return None;
+        }
+        // a stop within the baseline: one half barely moved
+        let middle = 0.5 * (j.t + k.t);
+        let m = ring.get(jj + ring[jj..].partition_point(|f| f.t < middle))?;
+        let first = (m.odometry.x - j.odometry.x).hypot(m.odometry.y - j.odometry.y);
+        let second = (k.odometry.x - m.odometry.x).hypot(k.odometry.y - m.odometry.y);
+        if first.min(second) < HALF_SHARE * len_odo {
+            return None;
+        }
+        // the mean alignment over the baseline's fixes, j to k
+        let count = (k.n - j.n + 1) as f64;
+        let align = (k.align_sum - j.align_sum + j.align) / count;
+        let var_align = (k.var_sum - j.var_sum + j.var_theta) / (count * count);
+        let predicted = align + d_odo[1].atan2(d_odo[0]);
+        let x = angle_diff(d_fix[1].atan2(d_fix[0]), predicted);
+        let var = (j.var_p + k.var_p) / (len * len) + var_align + ODOMETRY_SHARE * ODOMETRY_SHARE;
+        // a slip or a bad fix: beyond the limit and five of its standard
+        // deviations from the prior (not from the applied value, which
+        // would hold on to whatever early noise put there)
+        let prior = self.prior[BEARING].value;
+        let off = angle_diff(x, prior);
+        if off.abs() > self.cfg.limits[BEARING] + 5.0 * var.sqrt() {
+            return None;
+        }
+        Some((prior + off, var))
     }
 
     fn learn_latency(&mut self, t: f64, diff: f64, rate: f64, var_theta: f64) -> bool {
@@ -479,12 +570,19 @@ impl Calibrator {
         let hi = [1.0 + limits[0], limits[1], limits[2]];
         for i in 0..3 {
             let p = self.prior[i];
-            let blended = match self.running[i].estimate(self.cfg.min_batches) {
+            let blended = match self.data_estimate(i) {
                 Some(d) => {
                     let (wp, wd) = (p.std.powi(-2), d.std.powi(-2));
+                    // the data's share: none until it lies `significance`
+                    // standard deviations from the prior
+                    let [from, full] = self.cfg.significance;
+                    let z = (d.value - p.value).abs() / d.std;
+                    let share = ((z - from) / (full - from)).clamp(0.0, 1.0);
+                    let value = (wp * p.value + wd * d.value) / (wp + wd);
+                    let std = (wp + wd).recip().sqrt();
                     Estimate {
-                        value: (wp * p.value + wd * d.value) / (wp + wd),
-                        std: (wp + wd).recip().sqrt(),
+                        value: p.value + share * (value - p.value),
+                        std: p.std + share * (std - p.std),
                     }
                 }
                 None => p,
@@ -501,10 +599,25 @@ impl Calibrator {
         }
     }
 
+    /// The data's estimate `i`, if it has one: enough independent samples
+    /// and, for the bearing, samples that agree to [`MAX_BEARING_SPREAD`].
+    fn data_estimate(&self, i: usize) -> Option<Estimate> {
+        let r = &self.running[i];
+        if i == BEARING && r.sample_spread().is_none_or(|s| s > MAX_BEARING_SPREAD) {
+            return None;
+        }
+        r.estimate(self.cfg.min_batches, self.per_sample(i))
+    }
+
+    /// Batches per independent sample of estimate `i` ([`CORRELATION_S`]).
+    fn per_sample(&self, i: usize) -> f64 {
+        (CORRELATION_S[i] / self.cfg.batch_s).max(1.0)
+    }
+
     /// The estimator's state.
     pub fn state(&self) -> CalibrationState {
         CalibrationState {
-            estimate: core::array::from_fn(|i| self.running[i].estimate(self.cfg.min_batches)),
+            estimate: core::array::from_fn(|i| self.data_estimate(i)),
             applied: self.applied,
             batches: self.running.map(|r| r.n.round() as u32),
             sigma_factor: self.sigma_factor,

@@ -46,6 +46,11 @@ impl Walk {
     }
 }
 
+/// Uniform in [-1, 1].
+fn rng_uniform(rng: &mut ChaCha8Rng) -> f64 {
+    rng.gen_range(-1.0..=1.0)
+}
+
 /// Where the walk starts.
 fn truth_start() -> Pose {
     Pose::new(-5.0, -1.5, 0.1)
@@ -69,7 +74,20 @@ fn map() -> Vec<MapLandmark> {
 
 /// Runs `cal` over `duration` s of 40 Hz frames of a camera with `camera`
 /// (scale, bearing, latency); returns it.
-fn run(camera: [f64; 3], duration: f64, seed: u64, mut cal: Calibrator) -> Calibrator {
+fn run(camera: [f64; 3], duration: f64, seed: u64, cal: Calibrator) -> Calibrator {
+    run_with(camera, duration, seed, 0.0, cal)
+}
+
+/// [`run`] with an odometry whose every 2 ms step errs by up to
+/// `odometry_noise` m and rad (uniform; the paper's simulated odometry has
+/// 0.02 every 10 ms).
+fn run_with(
+    camera: [f64; 3],
+    duration: f64,
+    seed: u64,
+    odometry_noise: f64,
+    mut cal: Calibrator,
+) -> Calibrator {
     let walk = Walk::new(duration + 1.0);
     let vision = Config::default().vision;
     let map = map();
@@ -77,13 +95,23 @@ fn run(camera: [f64; 3], duration: f64, seed: u64, mut cal: Calibrator) -> Calib
     // the odometry frame: the field turned and shifted
     let odo_of = Pose::new(1.0, 2.0, 0.7);
     let mut odometry = PoseHistory::new(512);
+    let mut odo_rng = ChaCha8Rng::seed_from_u64(seed + 1000);
+    let mut odo_pose = odo_of.compose(&walk.at(0.0));
+    let mut last_truth = walk.at(0.0);
     let mut next_odo = 0.0;
     let [k, beta, latency] = camera;
     let mut t = 1.0;
     let mut matches = Vec::new();
     while t < duration {
         while next_odo <= t + 1e-9 {
-            odometry.push(next_odo, odo_of.compose(&walk.at(next_odo)));
+            // the true step in the body frame, with the odometry's error
+            let truth = walk.at(next_odo);
+            let step = last_truth.inverse().compose(&truth);
+            last_truth = truth;
+            let mut e = || odometry_noise * rng_uniform(&mut odo_rng);
+            let step = Pose::new(step.x + e(), step.y + e(), step.theta + e());
+            odo_pose = odo_pose.compose(&step);
+            odometry.push(next_odo, odo_pose);
             next_odo += 0.002;
         }
         let exposure = walk.at(t - latency);
@@ -166,6 +194,35 @@ fn stays_at_the_identity_without_errors() {
         "{}",
         cal.sigma_factor()
     );
+}
+
+#[test]
+fn an_odometry_that_does_not_hold_its_direction_teaches_no_bearing() {
+    // the paper's odometry noise, as +-0.009 every 2 ms (the same random
+    // walk as +-0.02 every 10 ms): the bearing samples scatter by degrees
+    let cal = run_with(IDENTITY, 60.0, 5, 0.009, Calibrator::new(&on(), None));
+    let s = cal.state();
+    assert!(s.estimate[BEARING].is_none(), "{s:?}");
+    assert_eq!(s.applied[BEARING].value, 0.0, "{s:?}");
+    // the scale needs no odometry
+    assert!((s.applied[SCALE].value - 1.0).abs() < 0.002, "{s:?}");
+}
+
+#[test]
+fn noise_alone_moves_nothing() {
+    // an exact camera: what the data says lies within its own uncertainty
+    // of the identity, so the identity stays applied exactly
+    for seed in 10..14 {
+        let cal = run(IDENTITY, 60.0, seed, Calibrator::new(&on(), None));
+        let s = cal.state();
+        for i in [SCALE, BEARING] {
+            let e = s.estimate[i].expect("an estimate after a minute");
+            let z = (e.value - IDENTITY[i]).abs() / e.std;
+            if z < on().significance[0] {
+                assert_eq!(s.applied[i].value, IDENTITY[i], "{seed} {i}: {s:?}");
+            }
+        }
+    }
 }
 
 #[test]

@@ -1,7 +1,9 @@
 //! `claploc experiment`: the paper's experiments on simulated data, from
-//! scenario generation to the report (`robustness`), and the particle-count
-//! measurement of the fusion stage (`particles`).
+//! scenario generation to the report (`robustness`), the particle-count
+//! measurement of the fusion stage (`particles`), and CLAP with and without
+//! the camera's online calibration (`calibration`).
 
+mod calibration;
 mod particles;
 mod report;
 mod robustness;
@@ -39,6 +41,10 @@ enum Which {
     /// CLAP's accuracy against the particle filter's particle count; names
     /// the smallest count within a tolerance of the largest's.
     Particles(particles::Args),
+    /// CLAP with and without the camera's online calibration on the
+    /// simulator's camera errors and on an exact camera, with the learned
+    /// values against the truth; writes calibration.md and calibration.json.
+    Calibration(calibration::Args),
 }
 
 /// Options of every experiment.
@@ -153,6 +159,7 @@ pub fn run(a: Args) -> Result<(), String> {
     match a.which {
         Which::Robustness(r) => robustness::run(r),
         Which::Particles(p) => particles::run(p),
+        Which::Calibration(c) => calibration::run(c),
     }
 }
 

@@ -1,0 +1,378 @@
+//! `claploc experiment calibration`: CLAP with and without the camera's
+//! online calibration (`[calibration]`, docs/calibration.md) on the
+//! simulator's camera errors and on an exact camera, the learned values
+//! against the truth after `--after` s and at the end; writes
+//! calibration.md and calibration.json.
+//!
+//! Only CLAP takes part: the estimator learns from CLAP's own refined fixes
+//! and their associations in the local node, where it also corrects the
+//! detections, so the baselines (AMCL, ILM) see the detections as they are.
+
+use super::runner;
+use super::{command_line, write_file};
+use crate::progress;
+use claploc_eval::Metrics;
+use claploc_offline::{ClapLocalizer, OdometryChoice, config_for};
+use claploc_sim::{SimOptions, TrajectoryKind};
+use rt_config::Config;
+use scenario::{PoseRow, Scenario};
+use std::path::PathBuf;
+
+/// The walks: the paper's three and the tour over the whole field.
+const WALKS: [TrajectoryKind; 4] = [
+    TrajectoryKind::C,
+    TrajectoryKind::X,
+    TrajectoryKind::Zigzag,
+    TrajectoryKind::Tour,
+];
+
+/// Arguments of `claploc experiment calibration`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Directory to write calibration.md and calibration.json into.
+    #[arg(
+        long = "output",
+        short = 'o',
+        visible_alias = "out",
+        value_name = "DIR",
+        default_value = "docs/results"
+    )]
+    out: PathBuf,
+    /// Config file (TOML); built-in defaults when omitted (the calibration
+    /// is turned on and off whatever it says).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Simulator seeds, comma separated: every walk with each.
+    #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3])]
+    seeds: Vec<u64>,
+    /// Length of each walk, s.
+    #[arg(long, default_value_t = 120.0)]
+    duration: f64,
+    /// Score (and read the learned values) from this long after the start, s.
+    #[arg(long, default_value_t = 30.0)]
+    after: f64,
+    /// Worker threads (default: the available cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+/// The camera of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Camera {
+    /// `claploc sim --realistic-camera`.
+    Realistic,
+    /// The same walk with an exact camera (the paper's error bands only).
+    Exact,
+}
+
+impl Camera {
+    fn name(self) -> &'static str {
+        match self {
+            Camera::Realistic => "realistic",
+            Camera::Exact => "exact",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    walk: TrajectoryKind,
+    seed: u64,
+    camera: Camera,
+}
+
+/// The applied calibration: range scale, bearing offset (rad), latency (s).
+type Values = [f64; 3];
+
+struct Outcome {
+    job: Job,
+    /// The camera's truth: range scale, bearing offset, mean latency.
+    truth: Values,
+    off: Metrics,
+    on: Metrics,
+    /// Learned after `--after` s and at the end.
+    early: Values,
+    end: Values,
+}
+
+impl Job {
+    fn options(&self, duration: f64) -> SimOptions {
+        let o = SimOptions {
+            seed: self.seed,
+            trajectory: self.walk,
+            duration: Some(duration),
+            ..SimOptions::default()
+        }
+        .realistic_camera();
+        match self.camera {
+            Camera::Realistic => o,
+            // the same walk, draws and detector; no camera errors
+            Camera::Exact => SimOptions {
+                frame_latency: 0.0,
+                frame_latency_jitter: 0.0,
+                range_scale_error: 0.0,
+                bearing_offset: 0.0,
+                correlated_noise: 0.0,
+                sway_roll: 0.0,
+                sway_pitch: 0.0,
+                other_robots: 0,
+                ..o
+            },
+        }
+    }
+}
+
+/// CLAP over the scenario's first `until` s (all of it: infinity) with the
+/// calibration on or off: its poses and the applied calibration.
+fn run_clap(
+    config: &Config,
+    s: &Scenario,
+    odometry: &[claploc_offline::OdometrySample],
+    enabled: bool,
+    until: f64,
+) -> Result<(Vec<PoseRow>, Values), String> {
+    let mut config = config_for(config, &s.header);
+    config.calibration.enabled = enabled;
+    config.calibration.path.clear();
+    let mut clap = ClapLocalizer::new(&config, s.header.initial_pose).map_err(|e| e.to_string())?;
+    let odometry = &odometry[..odometry.partition_point(|o| o.t <= until)];
+    let landmarks = &s.landmarks[..s.landmarks.partition_point(|l| l.t <= until)];
+    let rows = claploc_offline::run_rows(&mut clap, odometry, landmarks, config.localize.output_hz)
+        .map_err(|e| e.to_string())?;
+    let applied = clap.local_node().calibrator().applied();
+    Ok((rows, applied))
+}
+
+/// The scores from `from` s on.
+fn score_after(s: &Scenario, rows: &[PoseRow], from: f64) -> Metrics {
+    let truth: Vec<_> = s.truth.iter().filter(|p| p.t >= from).copied().collect();
+    let rows: Vec<_> = rows.iter().filter(|r| r.t >= from).copied().collect();
+    claploc_eval::evaluate(&truth, &rows)
+}
+
+fn run_job(config: &Config, job: &Job, duration: f64, after: f64) -> Result<Outcome, String> {
+    let id = format!("{}-{}-{}", job.walk.name(), job.camera.name(), job.seed);
+    let opts = job.options(duration);
+    let s = claploc_sim::generate(&opts).map_err(|e| format!("{id}: {e}"))?;
+    let (_, odometry) = claploc_offline::odometry_stream(&s, OdometryChoice::Auto, &config.inekf)
+        .map_err(|e| format!("{id}: {e}"))?;
+    let from = s.truth.first().map_or(0.0, |p| p.t) + after;
+    let (off, _) = run_clap(config, &s, &odometry, false, f64::INFINITY)?;
+    let (on, end) = run_clap(config, &s, &odometry, true, f64::INFINITY)?;
+    let (_, early) = run_clap(config, &s, &odometry, true, from)?;
+    Ok(Outcome {
+        job: *job,
+        truth: [
+            1.0 + opts.range_scale_error,
+            opts.bearing_offset,
+            opts.frame_latency + 0.5 * opts.frame_latency_jitter,
+        ],
+        off: score_after(&s, &off, from),
+        on: score_after(&s, &on, from),
+        early,
+        end,
+    })
+}
+
+/// Runs the command.
+pub fn run(a: Args) -> Result<(), String> {
+    if !(a.after.is_finite() && a.after >= 0.0 && a.after < a.duration) {
+        return Err(format!(
+            "--after {}: must be a time >= 0 s within --duration {}",
+            a.after, a.duration
+        ));
+    }
+    if a.seeds.is_empty() {
+        return Err("--seeds: give at least one seed".into());
+    }
+    let config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
+    let threads = match a.jobs {
+        Some(0) => return Err("--jobs: must be at least 1".into()),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    let mut jobs = Vec::new();
+    for camera in [Camera::Realistic, Camera::Exact] {
+        for walk in WALKS {
+            for &seed in &a.seeds {
+                jobs.push(Job { walk, seed, camera });
+            }
+        }
+    }
+    let pb = progress::bar("experiment calibration");
+    pb.set_length(jobs.len() as u64);
+    let outcomes = runner::parallel_map(&jobs, threads, |j| {
+        let r = run_job(&config, j, a.duration, a.after);
+        pb.inc(1);
+        r
+    })?;
+    pb.finish_and_clear();
+    let md = report(&a, &outcomes);
+    write_file(&a.out.join("calibration.md"), &md)?;
+    write_file(
+        &a.out.join("calibration.json"),
+        &serde_json::to_string_pretty(&json(&a, &outcomes)).map_err(|e| e.to_string())?,
+    )?;
+    print!("{md}");
+    Ok(())
+}
+
+fn deg(rad: f64) -> f64 {
+    rad.to_degrees()
+}
+
+fn accuracy(m: &Metrics) -> String {
+    format!(
+        "{:.3} m, {:.2} deg, {:.2} %",
+        m.pos_mae_m, m.heading_mae_deg, m.divergence_pct
+    )
+}
+
+fn values(v: &Values) -> String {
+    format!("{:.4}, {:.2} deg, {:.0} ms", v[0], deg(v[1]), v[2] * 1e3)
+}
+
+fn report(a: &Args, outcomes: &[Outcome]) -> String {
+    let mut s = String::new();
+    s.push_str("# CLAP with and without the camera's online calibration\n\n");
+    s.push_str(&format!(
+        "Made by `{}`. Every walk is simulated by `claploc-sim` ({} s, raw IMU and \
+         leg kinematics, so the odometry is the InEKF's as in `claploc localize`), \
+         once with the simulator's camera errors (`--realistic-camera`: range scale \
+         1.03, bearing offset 1 degree, frame latency 40 ms plus 0-10 ms jitter \
+         (45 ms on average), correlated detection noise, body sway, three other \
+         robots) and once with an exact camera (the same walk with the paper's \
+         error bands only). CLAP runs with `calibration.enabled` off and on; the \
+         scores (position MAE, heading MAE, divergence) count from {} s after the \
+         start, and the calibration columns give the applied range scale, bearing \
+         offset and latency after those {} s and at the end.\n\n",
+        command_line(),
+        a.duration,
+        a.after,
+        a.after
+    ));
+    s.push_str(
+        "Only CLAP uses the calibration: it is learned from CLAP's own refined \
+         fixes and their associations in the local node, where it also corrects \
+         the detections; AMCL and ILM get the detections as they are.\n\n",
+    );
+    for camera in [Camera::Realistic, Camera::Exact] {
+        s.push_str(match camera {
+            Camera::Realistic => "## With the camera errors\n\n",
+            Camera::Exact => "## With an exact camera\n\n",
+        });
+        s.push_str(&format!(
+            "| walk | seed | off | on | learned after {} s | learned at the end |\n|---|---|---|---|---|---|\n",
+            a.after
+        ));
+        for o in outcomes.iter().filter(|o| o.job.camera == camera) {
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} |\n",
+                o.job.walk.name(),
+                o.job.seed,
+                accuracy(&o.off),
+                accuracy(&o.on),
+                values(&o.early),
+                values(&o.end)
+            ));
+        }
+        let set: Vec<&Outcome> = outcomes.iter().filter(|o| o.job.camera == camera).collect();
+        if let Some(first) = set.first() {
+            let n = set.len() as f64;
+            let mean = |f: &dyn Fn(&Outcome) -> f64| set.iter().map(|o| f(o)).sum::<f64>() / n;
+            let worst = |f: &dyn Fn(&Outcome) -> f64| set.iter().map(|o| f(o)).fold(0.0, f64::max);
+            s.push_str(&format!(
+                "\nTruth: {}. Mean off {:.3} m, {:.2} deg; on {:.3} m, {:.2} deg; \
+                 worst on {:.3} m, {:.2} deg, {:.2} % diverged. Largest error of the \
+                 values after {} s: range scale {:.2} %, bearing {:.2} deg, latency \
+                 {:.0} ms; at the end: {:.2} %, {:.2} deg, {:.0} ms.\n\n",
+                values(&first.truth),
+                mean(&|o| o.off.pos_mae_m),
+                mean(&|o| o.off.heading_mae_deg),
+                mean(&|o| o.on.pos_mae_m),
+                mean(&|o| o.on.heading_mae_deg),
+                worst(&|o| o.on.pos_mae_m),
+                worst(&|o| o.on.heading_mae_deg),
+                worst(&|o| o.on.divergence_pct),
+                a.after,
+                worst(&|o| 100.0 * (o.early[0] / o.truth[0] - 1.0).abs()),
+                worst(&|o| deg((o.early[1] - o.truth[1]).abs())),
+                worst(&|o| 1e3 * (o.early[2] - o.truth[2]).abs()),
+                worst(&|o| 100.0 * (o.end[0] / o.truth[0] - 1.0).abs()),
+                worst(&|o| deg((o.end[1] - o.truth[1]).abs())),
+                worst(&|o| 1e3 * (o.end[2] - o.truth[2]).abs()),
+            ));
+        }
+    }
+    s
+}
+
+fn json(a: &Args, outcomes: &[Outcome]) -> serde_json::Value {
+    let metrics = |m: &Metrics| {
+        serde_json::json!({
+            "pos_mae_m": m.pos_mae_m,
+            "heading_mae_deg": m.heading_mae_deg,
+            "divergence_pct": m.divergence_pct,
+        })
+    };
+    serde_json::json!({
+        "command": command_line(),
+        "duration_s": a.duration,
+        "after_s": a.after,
+        "runs": outcomes.iter().map(|o| serde_json::json!({
+            "walk": o.job.walk.name(),
+            "seed": o.job.seed,
+            "camera": o.job.camera.name(),
+            "truth": o.truth,
+            "off": metrics(&o.off),
+            "on": metrics(&o.on),
+            "learned_after": o.early,
+            "learned_end": o.end,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_exact_camera_is_the_same_walk_without_the_camera_errors() {
+        let job = |camera| Job {
+            walk: TrajectoryKind::C,
+            seed: 2,
+            camera,
+        };
+        let real = job(Camera::Realistic).options(30.0);
+        let exact = job(Camera::Exact).options(30.0);
+        assert!(real.range_scale_error > 0.0 && real.bearing_offset > 0.0);
+        assert_eq!(exact.range_scale_error, 0.0);
+        assert_eq!(exact.bearing_offset, 0.0);
+        assert_eq!(exact.frame_latency, 0.0);
+        assert_eq!(exact.other_robots, 0);
+        assert_eq!(
+            SimOptions {
+                frame_latency: real.frame_latency,
+                frame_latency_jitter: real.frame_latency_jitter,
+                range_scale_error: real.range_scale_error,
+                bearing_offset: real.bearing_offset,
+                correlated_noise: real.correlated_noise,
+                sway_roll: real.sway_roll,
+                sway_pitch: real.sway_pitch,
+                other_robots: real.other_robots,
+                ..exact
+            },
+            real
+        );
+    }
+
+    #[test]
+    fn values_print_in_degrees_and_milliseconds() {
+        assert_eq!(
+            values(&[1.03, 1f64.to_radians(), 0.045]),
+            "1.0300, 1.00 deg, 45 ms"
+        );
+    }
+}
