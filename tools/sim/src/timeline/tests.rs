@@ -1,4 +1,5 @@
 use super::*;
+use claploc_geometry::wrap_angle;
 
 fn timeline(opts: &SimOptions) -> Timeline {
     Timeline::build(opts, &opts.field_dimensions().unwrap()).unwrap()
