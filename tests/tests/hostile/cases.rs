@@ -1,4 +1,5 @@
-//! The hostile inputs (datagrams and shared-memory frames, each with the reason it must be rejected for) and the decoder's answers to the datagrams.
+//! The hostile inputs (datagrams and shared-memory frames, each with the
+//! reason it must be rejected for) and the decoder's answers to the datagrams.
 
 use super::*;
 use intake::Reason;
