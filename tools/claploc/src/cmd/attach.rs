@@ -5,6 +5,36 @@
 
 use crate::error::CliError;
 use claploc_runtime::admin::{self, NodeLiveness};
+use rt_config::Config;
+use std::path::PathBuf;
+
+/// `--config` and `--prefix` of every command that attaches to a running
+/// stack (`view`, `ros2`, `gamecontroller`, `reset`, `trace record`,
+/// `trace replay`): one definition, so they read the same everywhere.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct StackArgs {
+    /// Config (TOML) of the running stack: its `runtime.prefix` and the
+    /// sections this command reads (built-in defaults when omitted).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// iceoryx2 prefix of the running stack (default: the config's
+    /// `runtime.prefix`).
+    #[arg(long)]
+    pub prefix: Option<String>,
+}
+
+impl StackArgs {
+    /// The config, with `--prefix` (checked by the config's rules) as its
+    /// `runtime.prefix`.
+    pub fn load(&self) -> Result<Config, CliError> {
+        let mut config =
+            Config::load_or_default(self.config.as_deref()).map_err(|e| e.to_string())?;
+        if let Some(p) = &self.prefix {
+            config.runtime.prefix = crate::cmd::run::check_prefix(&config, p.clone())?;
+        }
+        Ok(config)
+    }
+}
 
 /// The names of the live nodes under `prefix`.
 pub fn live_nodes(prefix: &str) -> Result<Vec<String>, CliError> {

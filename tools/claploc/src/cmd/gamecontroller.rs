@@ -22,24 +22,19 @@
 use crate::error::CliError;
 use claploc_runtime::{Readable, Runtime, Wake, topics};
 use gamecontroller::{DropReason, GameTracker};
-use rt_config::Config;
 use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
 use std::ops::ControlFlow;
-use std::path::PathBuf;
 /// Largest datagram read (longer ones are cut and dropped as too long).
 const MAX_DATAGRAM: usize = 2048;
 
 /// Arguments of `claploc gamecontroller`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Config (TOML): `[gamecontroller]` and the field (built-in defaults
-    /// when omitted; then --team is needed).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
-    #[arg(long)]
-    prefix: Option<String>,
+    /// The stack told of the game; its config's `[gamecontroller]` and
+    /// field (without a config, --team is needed).
+    #[command(flatten)]
+    stack: crate::cmd::attach::StackArgs,
     /// This robot's team number (overrides `gamecontroller.team`).
     #[arg(long)]
     team: Option<u8>,
@@ -53,7 +48,7 @@ pub struct Args {
 
 /// Runs the command until SIGINT/SIGTERM.
 pub fn run(a: Args) -> Result<(), CliError> {
-    let mut config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
+    let mut config = a.stack.load()?;
     if let Some(t) = a.team {
         config.gamecontroller.team = t;
     }
@@ -62,9 +57,6 @@ pub fn run(a: Args) -> Result<(), CliError> {
     }
     if let Some(b) = a.bind {
         config.gamecontroller.bind = b;
-    }
-    if let Some(p) = a.prefix {
-        config.runtime.prefix = p;
     }
     config
         .validate()

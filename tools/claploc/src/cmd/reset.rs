@@ -49,14 +49,8 @@ pub struct Args {
     /// `#` are skipped): the robot is at one of them.
     #[arg(long, value_name = "FILE")]
     poses: Option<PathBuf>,
-    /// iceoryx2 prefix of the running stack (default: the config's
-    /// `runtime.prefix`).
-    #[arg(long)]
-    prefix: Option<String>,
-    /// Config (TOML) of the running stack, for its prefix (built-in
-    /// defaults when omitted).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    stack: crate::cmd::attach::StackArgs,
     /// Seconds to wait for fusion's answer.
     #[arg(long, default_value_t = 5.0)]
     timeout: f64,
@@ -265,12 +259,8 @@ pub fn run(a: Args) -> Result<(), CliError> {
         )));
     }
     let r = request(&a)?;
-    let config =
-        rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
-    let prefix = match &a.prefix {
-        Some(p) => crate::cmd::run::check_prefix(&config, p.clone())?,
-        None => config.runtime.prefix.clone(),
-    };
+    let config = a.stack.load()?;
+    let prefix = config.runtime.prefix.clone();
     attach::require_running("claploc reset", &prefix, "")?;
     let what = describe(&r);
     let answer = send_and_wait(

@@ -89,13 +89,10 @@ struct RecordArgs {
     /// Recording time, s (default: until SIGINT/SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
-    #[arg(long)]
-    prefix: Option<String>,
-    /// Config (TOML) of the stack: its `runtime.prefix`, and its field for
-    /// the trace's Foxglove view; built-in defaults when omitted.
-    #[arg(long)]
-    config: Option<PathBuf>,
+    /// The stack recorded; its config's field is drawn in the recording's
+    /// Foxglove channels.
+    #[command(flatten)]
+    stack: crate::cmd::attach::StackArgs,
 }
 
 #[derive(clap::Args)]
@@ -123,13 +120,8 @@ struct ReplayArgs {
     /// full precision to FILE (the format of `claploc localize --fused`).
     #[arg(long, value_name = "FILE", requires = "lockstep")]
     fused: Option<PathBuf>,
-    /// iceoryx2 prefix of the stack (default: the config's `runtime.prefix`).
-    #[arg(long)]
-    prefix: Option<String>,
-    /// Config (TOML) of the stack: its `runtime.prefix`; built-in defaults
-    /// when omitted.
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    stack: crate::cmd::attach::StackArgs,
 }
 
 /// Runs the command.
@@ -202,12 +194,12 @@ pub fn run(a: Args) -> Result<(), CliError> {
 pub(crate) fn stack_prefix(
     prefix: Option<String>,
     config: Option<&std::path::Path>,
-) -> Result<String, String> {
-    let config = rt_config::Config::load_or_default(config).map_err(|e| e.to_string())?;
-    match prefix {
-        Some(p) => crate::cmd::run::check_prefix(&config, p),
-        None => Ok(config.runtime.prefix),
-    }
+) -> Result<String, CliError> {
+    let stack = crate::cmd::attach::StackArgs {
+        config: config.map(Into::into),
+        prefix,
+    };
+    Ok(stack.load()?.runtime.prefix)
 }
 
 /// What a cut recording holds, in a sentence: where it ends and what the

@@ -4,7 +4,7 @@
 //! a recorder killed (SIGKILL, power) leaves a file that reads up to its
 //! last second ([`claploc_trace::Trace::cut`]).
 
-use super::{RecordArgs, stack_prefix};
+use super::RecordArgs;
 use crate::cmd::attach;
 use crate::error::CliError;
 use claploc_runtime::{Input, Message, Runtime, RuntimeError, Subscriber, Wake, shutdown, topics};
@@ -119,13 +119,10 @@ pub(super) fn record(a: RecordArgs) -> Result<(), CliError> {
             .filter(|n| *n != names::HYPOTHESES)
             .collect(),
     };
-    let prefix = stack_prefix(a.prefix, a.config.as_deref())?;
+    let config = a.stack.load()?;
+    let prefix = config.runtime.prefix.clone();
     // the field of the Foxglove view: the stack's config's
-    let field = rt_config::Config::load_or_default(a.config.as_deref())
-        .map_err(|e| e.to_string())?
-        .field
-        .resolve("field")
-        .map_err(|e| e.to_string())?;
+    let field = config.field.resolve("field").map_err(|e| e.to_string())?;
     attach::require_running("claploc trace record", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-record", &prefix).map_err(|e| e.to_string())?;

@@ -1,7 +1,7 @@
 //! `claploc trace replay` and the [`Replayer`]: a trace's sensor messages
 //! published into the live services with the recorded timing.
 
-use super::{ReplayArgs, stack_prefix};
+use super::ReplayArgs;
 use crate::cmd::attach;
 use crate::error::CliError;
 use claploc_runtime::{Message, Publisher, Runtime, RuntimeError, Subscriber, shutdown, topics};
@@ -69,7 +69,7 @@ pub(super) fn replay(a: ReplayArgs) -> Result<(), CliError> {
         return Err("--loop must be at least 1".into());
     }
     let trace = super::load(&a.file, "claploc trace replay")?;
-    let prefix = stack_prefix(a.prefix, a.config.as_deref())?;
+    let prefix = a.stack.load()?.runtime.prefix;
     attach::require_running("claploc trace replay", &prefix, "")?;
     shutdown::install().map_err(|e| e.to_string())?;
     let rt = Runtime::with_prefix("trace-replay", &prefix).map_err(|e| e.to_string())?;
