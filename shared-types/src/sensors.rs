@@ -52,7 +52,34 @@ pub struct LegKinematics {
     pub feet: [Foot; MAX_FEET],
 }
 
+impl Foot {
+    /// A foot with its contact flag and, when given, the variance of its
+    /// position (`None`: the configured default).
+    pub fn new(id: u8, contact: bool, pos: [f64; 3], cov: Option<[f64; 3]>) -> Foot {
+        Foot {
+            id,
+            contact: u8::from(contact),
+            has_cov: u8::from(cov.is_some()),
+            _pad: [0; 5],
+            pos,
+            cov: cov.unwrap_or([0.0; 3]),
+        }
+    }
+}
+
 impl LegKinematics {
+    /// Kinematics at `stamp_ns` (the header's other fields 0) with `feet`;
+    /// feet beyond [`MAX_FEET`] are dropped.
+    pub fn new(stamp_ns: u64, feet: impl IntoIterator<Item = Foot>) -> LegKinematics {
+        let mut m = LegKinematics::default();
+        m.header.stamp_ns = stamp_ns;
+        for (slot, f) in m.feet.iter_mut().zip(feet) {
+            *slot = f;
+            m.count += 1;
+        }
+        m
+    }
+
     /// The valid feet; `count` clamped to the capacity.
     pub fn feet(&self) -> &[Foot] {
         &self.feet[..(self.count as usize).min(MAX_FEET)]

@@ -26,20 +26,13 @@ fn free_port() -> u16 {
 }
 
 fn standing(t_ns: u64) -> LegKinematics {
-    let mut k = LegKinematics::default();
-    k.header.stamp_ns = t_ns;
-    for (i, y) in [0.1, -0.1].into_iter().enumerate() {
-        k.feet[i] = Foot {
-            id: i as u8,
-            contact: 1,
-            has_cov: 0,
-            _pad: [0; 5],
-            pos: [0.0, y, -0.7],
-            cov: [0.0; 3],
-        };
-    }
-    k.count = 2;
-    k
+    LegKinematics::new(
+        t_ns,
+        [0.1, -0.1]
+            .into_iter()
+            .enumerate()
+            .map(|(i, y)| Foot::new(i as u8, true, [0.0, y, -0.7], None)),
+    )
 }
 
 #[test]

@@ -9,8 +9,7 @@ use crate::{FootRecord, Observation};
 use claploc_geometry::Pose;
 use shared_types::stamp::stamp_ns;
 use shared_types::{
-    Foot, ImuSample, Landmark, LandmarkFrame, LegKinematics, MAX_FEET, Pose2d, ResetRequest,
-    TruthPose,
+    Foot, ImuSample, Landmark, LandmarkFrame, LegKinematics, Pose2d, ResetRequest, TruthPose,
 };
 
 /// An IMU record as a message.
@@ -22,23 +21,14 @@ pub fn imu_message(t: f64, gyro: [f64; 3], accel: [f64; 3]) -> ImuSample {
     m
 }
 
-/// A kinematics record as a message (feet beyond [`MAX_FEET`] are dropped;
+/// A kinematics record as a message (feet beyond [`shared_types::MAX_FEET`] are dropped;
 /// the scenario reader already rejects such records).
 pub fn kinematics_message(t: f64, feet: &[FootRecord]) -> LegKinematics {
-    let mut m = LegKinematics::default();
-    m.header.stamp_ns = stamp_ns(t);
-    for (slot, f) in m.feet.iter_mut().zip(feet.iter().take(MAX_FEET)) {
-        *slot = Foot {
-            id: f.id,
-            contact: u8::from(f.contact),
-            has_cov: u8::from(f.cov.is_some()),
-            _pad: [0; 5],
-            pos: f.pos,
-            cov: f.cov.unwrap_or([0.0; 3]),
-        };
-    }
-    m.count = feet.len().min(MAX_FEET) as u32;
-    m
+    LegKinematics::new(
+        stamp_ns(t),
+        feet.iter()
+            .map(|f| Foot::new(f.id, f.contact, f.pos, f.cov)),
+    )
 }
 
 /// A landmarks record as a detections frame (confidence 1 when absent).

@@ -3,40 +3,10 @@
 
 use claploc_runtime::{Publisher, Runtime, topics};
 use scenario::Record;
-use shared_types::{Foot, ImuSample, LandmarkFrame, LegKinematics, MAX_FEET};
+use shared_types::{ImuSample, LandmarkFrame, LegKinematics};
 use std::time::{Duration, Instant};
 
-/// Seconds to nanoseconds.
-pub fn ns(t: f64) -> u64 {
-    (t * 1e9).round() as u64
-}
-
-/// An IMU sample at `t` (s).
-pub fn imu_message(t: f64, gyro: [f64; 3], accel: [f64; 3]) -> ImuSample {
-    let mut m = ImuSample::default();
-    m.header.stamp_ns = ns(t);
-    m.gyro = gyro;
-    m.accel = accel;
-    m
-}
-
-/// Leg kinematics at `t` (s).
-pub fn kinematics_message(t: f64, feet: &[scenario::FootRecord]) -> LegKinematics {
-    let mut m = LegKinematics::default();
-    m.header.stamp_ns = ns(t);
-    for (dst, f) in m.feet.iter_mut().zip(feet) {
-        *dst = Foot {
-            id: f.id,
-            contact: f.contact as u8,
-            has_cov: f.cov.is_some() as u8,
-            _pad: [0; 5],
-            pos: f.pos,
-            cov: f.cov.unwrap_or([0.0; 3]),
-        };
-    }
-    m.count = feet.len().min(MAX_FEET) as u32;
-    m
-}
+pub use scenario::messages::{imu_message, kinematics_message};
 
 /// The robot's side of the test: publishes sensor data in real time.
 pub struct Robot {

@@ -290,25 +290,13 @@ fn the_c_header_has_the_rust_layouts_and_the_udp_forms() {
              pose {RESET_POSE_LEN} imu {IMU_LEN} kinematics {KINEMATICS_HEADER_LEN} foot {KINEMATICS_FOOT_LEN}"
         )]
     );
-    let mut k = LegKinematics::default();
-    k.header.stamp_ns = 2_500_000_000;
-    k.feet[0] = Foot {
-        id: 0,
-        contact: 1,
-        has_cov: 0,
-        _pad: [0; 5],
-        pos: [0.01, 0.1, -0.7],
-        cov: [0.0; 3],
-    };
-    k.feet[1] = Foot {
-        id: 1,
-        contact: 0,
-        has_cov: 1,
-        _pad: [0; 5],
-        pos: [0.0, -0.1, -0.65],
-        cov: [1e-4, 2e-4, 3e-4],
-    };
-    k.count = 2;
+    let k = LegKinematics::new(
+        2_500_000_000,
+        [
+            Foot::new(0, true, [0.01, 0.1, -0.7], None),
+            Foot::new(1, false, [0.0, -0.1, -0.65], Some([1e-4, 2e-4, 3e-4])),
+        ],
+    );
     let lm = |label, confidence, x, y| Landmark {
         label,
         _pad: [0; 3],
