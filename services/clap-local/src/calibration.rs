@@ -44,6 +44,7 @@
 //!
 //! Nothing here allocates after [`Calibrator::new`].
 
+use claploc_geometry::frame::{Body, Odometry};
 use claploc_geometry::{Pose, angle_diff};
 use rt_config::CalibrationConfig;
 use shared_types::queue::BoundedQueue;
@@ -304,7 +305,7 @@ impl Calibrator {
         stamp: f64,
         fix: Option<(&Pose, &[f64; 9])>,
         matches: &[Match],
-        odometry: &claploc_geometry::PoseHistory,
+        odometry: &claploc_geometry::PoseHistory<Odometry, Body>,
     ) -> bool {
         if !self.cfg.enabled {
             return false;
@@ -332,7 +333,10 @@ impl Calibrator {
         // a frame may be stamped just after the newest odometry sample:
         // that sample stands for it (at most one odometry period off)
         if let Some(o) = odometry.at_or_carried(fix.t, odometry) {
-            closed |= self.learn_bearing(Fix { odometry: o, ..fix });
+            closed |= self.learn_bearing(Fix {
+                odometry: o.pose(),
+                ..fix
+            });
         }
         // the yaw rate over the last RATE_SPAN_S the odometry covers
         let newest = odometry.newest().map_or(stamp, |(t, _)| t.min(stamp));
@@ -341,8 +345,8 @@ impl Calibrator {
             odometry.at(newest),
             odometry.at(newest - RATE_SPAN_S),
         ) {
-            let rate = angle_diff(end.theta, start.theta) / RATE_SPAN_S;
-            let diff = angle_diff(fix.theta, now.theta);
+            let rate = angle_diff(end.pose().theta, start.pose().theta) / RATE_SPAN_S;
+            let diff = angle_diff(fix.theta, now.pose().theta);
             closed |= self.learn_latency(stamp, diff, rate, fix.var_theta);
         }
         if closed {

@@ -25,6 +25,7 @@
 
 use crate::calibration::{Calibrator, Estimate, Match};
 use crate::{ClapLocal, RawObservation, RejectCounters, RejectReason};
+use claploc_geometry::frame::{self, Body, Field, Transform};
 use claploc_geometry::{Pose, PoseHistory};
 use rt_config::{CalibrationFile, Config, ConfigError};
 use shared_types::stamp::{StampGate, seconds};
@@ -44,8 +45,8 @@ pub struct LocalNode {
     local: ClapLocal,
     /// The node's own rejections (the frame and stream reasons).
     counters: RejectCounters,
-    odometry: PoseHistory,
-    fused: PoseHistory,
+    odometry: PoseHistory<frame::Odometry, Body>,
+    fused: PoseHistory<Field, Body>,
     localized: bool,
     /// Fusion says the heading is lost (a fall, until the verifier gives it
     /// back): the frame's estimate confirms no pose to gate foreign
@@ -192,10 +193,10 @@ impl LocalNode {
             self.odometry.clear();
             self.calibration.unsettle(seconds(o.header.stamp_ns));
         }
-        if !self
-            .odometry
-            .push(seconds(o.header.stamp_ns), Pose::from(o.planar))
-        {
+        if !self.odometry.push(
+            seconds(o.header.stamp_ns),
+            Transform::from_pose(o.planar.into()),
+        ) {
             self.count(RejectReason::StreamSampleInvalid, 1);
         }
     }
@@ -216,9 +217,10 @@ impl LocalNode {
             self.fused.clear();
         }
         if self.localized
-            && !self
-                .fused
-                .push(seconds(p.header.stamp_ns), Pose::from(p.pose))
+            && !self.fused.push(
+                seconds(p.header.stamp_ns),
+                Transform::from_pose(p.pose.into()),
+            )
         {
             self.count(RejectReason::StreamSampleInvalid, 1);
         }
@@ -254,9 +256,11 @@ impl LocalNode {
         let odometry = self
             .odometry
             .at_or_carried(t, &self.odometry)
-            .unwrap_or(Pose::IDENTITY);
+            .map_or(Pose::IDENTITY, |o| o.pose());
         let prior = if self.localized {
-            self.fused.at_or_carried(t, &self.odometry)
+            self.fused
+                .at_or_carried(t, &self.odometry)
+                .map(|p| p.pose())
         } else {
             None
         };

@@ -2,6 +2,7 @@
 //! estimate, at the configured particle count.
 
 use claploc_geometry::Pose;
+use claploc_geometry::frame::{Motion, OdometryPose};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use fusion::{Measurement, ParticleFilter};
 
@@ -9,7 +10,7 @@ fn bench(c: &mut Criterion) {
     let cfg = rt_config::FusionConfig::default();
     let mut f = ParticleFilter::new(&cfg);
     f.reset(&Pose::new(3.0, 1.0, 0.2), None);
-    let mut odo = Pose::IDENTITY;
+    let mut odo = OdometryPose::origin();
     let mut t = 0.0;
     f.predict(t, &odo);
     let m = Measurement {
@@ -22,7 +23,7 @@ fn bench(c: &mut Criterion) {
         |b| {
             b.iter(|| {
                 t += 0.002;
-                odo = odo.compose(&Pose::new(0.0006, 0.0, 0.0004));
+                odo = odo * Motion::from_pose(Pose::new(0.0006, 0.0, 0.0004));
                 f.predict(t, black_box(&odo));
                 f.update(black_box(&m));
                 black_box(f.estimate())
@@ -34,7 +35,7 @@ fn bench(c: &mut Criterion) {
         |b| {
             b.iter(|| {
                 t += 0.002;
-                odo = odo.compose(&Pose::new(0.0006, 0.0, 0.0004));
+                odo = odo * Motion::from_pose(Pose::new(0.0006, 0.0, 0.0004));
                 f.predict(t, black_box(&odo));
                 black_box(f.estimate())
             })

@@ -39,6 +39,7 @@
 //! step allocates.
 #![warn(missing_docs)]
 
+use claploc_geometry::frame::{Motion, OdometryPose};
 use claploc_geometry::{Pose, angle_diff};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -95,12 +96,12 @@ pub struct ParticleFilter {
     particles: Vec<Particle>,
     scratch: Vec<Particle>,
     rng: ChaCha8Rng,
-    last_odometry: Option<(f64, Pose)>,
+    last_odometry: Option<(f64, OdometryPose)>,
     initialized: bool,
     resamples: u64,
     /// Odometry increment not yet applied to the particles (body frame of
     /// the last flush), the distance and angle it accumulated, and its time.
-    pending: Pose,
+    pending: Motion,
     pending_trans: f64,
     pending_rot: f64,
     pending_dt: f64,
@@ -153,7 +154,7 @@ impl ParticleFilter {
             last_odometry: None,
             initialized: false,
             resamples: 0,
-            pending: Pose::IDENTITY,
+            pending: Motion::origin(),
             pending_trans: 0.0,
             pending_rot: 0.0,
             pending_dt: 0.0,
@@ -242,7 +243,7 @@ impl ParticleFilter {
     }
 
     fn clear_pending(&mut self) {
-        self.pending = Pose::IDENTITY;
+        self.pending = Motion::origin();
         self.pending_trans = 0.0;
         self.pending_rot = 0.0;
         self.pending_dt = 0.0;
@@ -256,7 +257,7 @@ impl ParticleFilter {
 
     /// Takes `odometry` at `t` as the reference of the next increment without
     /// moving the particles (while the robot is down).
-    pub fn reanchor(&mut self, t: f64, odometry: &Pose) {
+    pub fn reanchor(&mut self, t: f64, odometry: &OdometryPose) {
         self.last_odometry = Some((t, *odometry));
     }
 
@@ -279,7 +280,7 @@ impl ParticleFilter {
     /// needed (before a measurement, a reset, a widening): the motion noise is
     /// then independent of the odometry rate, and a 500 Hz odometry costs one
     /// pose composition per sample instead of one per particle.
-    pub fn predict(&mut self, t: f64, odometry: &Pose) {
+    pub fn predict(&mut self, t: f64, odometry: &OdometryPose) {
         let Some((t0, last)) = self.last_odometry.replace((t, *odometry)) else {
             return;
         };
@@ -288,7 +289,8 @@ impl ParticleFilter {
             return;
         }
         let d = last.between(odometry);
-        self.pending = self.pending.compose(&d);
+        self.pending = self.pending * d;
+        let d = d.pose();
         self.pending_trans += d.x.hypot(d.y);
         self.pending_rot += d.theta.abs();
         self.pending_dt += dt;
@@ -296,10 +298,10 @@ impl ParticleFilter {
 
     /// Applies the pending odometry increment to every particle with its noise.
     fn flush(&mut self) {
-        if self.pending_dt == 0.0 && self.pending == Pose::IDENTITY {
+        if self.pending_dt == 0.0 && self.pending == Motion::origin() {
             return;
         }
-        let d = self.pending;
+        let d = self.pending.pose();
         let (trans, rot, dt) = (self.pending_trans, self.pending_rot, self.pending_dt);
         let c = &self.cfg;
         let st = c.noise_trans_per_m * trans
@@ -565,7 +567,7 @@ impl ParticleFilter {
         };
         for (k, s) in out.samples[..count].iter_mut().enumerate() {
             let p = &self.particles[k * n / count];
-            let pose = Pose::new(p.x, p.y, p.theta).compose(&self.pending);
+            let pose = Pose::new(p.x, p.y, p.theta).compose(&self.pending.pose());
             *s = shared_types::Hypothesis {
                 pose: shared_types::Pose2d {
                     x: pose.x,
@@ -584,7 +586,7 @@ impl ParticleFilter {
     /// and covariance at their last change, carried by the pending odometry.
     pub fn estimate(&self) -> Estimate {
         Estimate {
-            pose: self.cached.pose.compose(&self.pending),
+            pose: self.cached.pose.compose(&self.pending.pose()),
             cov: self.cached.cov,
         }
     }

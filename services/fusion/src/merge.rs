@@ -23,6 +23,7 @@
 //!
 //! Otherwise the local estimate stands.
 
+use claploc_geometry::frame::{FieldPose, OdometryPose};
 use claploc_geometry::{Pose, PoseMetric};
 use global_verifier::GlobalResult;
 use rt_config::MergeConfig;
@@ -82,7 +83,7 @@ pub struct MergePolicy {
     cfg: MergeConfig,
     metric: PoseMetric,
     /// The last candidate, its odometry pose, and how many runs in a row it won.
-    candidate: Option<(Pose, Pose, u32)>,
+    candidate: Option<(Pose, OdometryPose, u32)>,
 }
 
 impl MergePolicy {
@@ -108,7 +109,7 @@ impl MergePolicy {
         current: &Pose,
         current_support: u32,
         global: &GlobalResult,
-        odometry: &Pose,
+        odometry: &OdometryPose,
         tracking: bool,
     ) -> Decision {
         let d = decide(
@@ -125,7 +126,7 @@ impl MergePolicy {
         };
         let streak = match self.candidate {
             Some((prev, prev_odom, n)) => {
-                let carried = prev.compose(&prev_odom.between(odometry));
+                let carried = (FieldPose::from_pose(prev) * prev_odom.between(odometry)).pose();
                 if self.metric.distance(&carried, &q) <= self.cfg.delta_c {
                     n + 1
                 } else {
@@ -232,13 +233,13 @@ mod tests {
         let mut policy = MergePolicy::new(&cfg, m);
         let here = Pose::new(3.0, 1.0, 0.2);
         let far = Pose::new(5.0, -1.0, 0.2);
-        let odo0 = Pose::IDENTITY;
+        let odo0 = OdometryPose::origin();
         assert_eq!(
             policy.step(&here, 0, &global(far, 100), &odo0, false),
             Decision::Pending(far)
         );
         // the robot walked 0.15 m forward; the candidate moved with it: confirmed
-        let odo1 = Pose::new(0.15, 0.0, 0.0);
+        let odo1 = OdometryPose::new(0.15, 0.0, 0.0);
         let far1 = far.compose(&Pose::new(0.15, 0.0, 0.0));
         assert_eq!(
             policy.step(&here, 0, &global(far1, 100), &odo1, false),

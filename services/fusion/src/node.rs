@@ -27,6 +27,7 @@
 //! Rejections are counted by [`RejectReason`] ([`FusionNode::counters`]).
 
 use crate::{FusionStage, GlobalResult, Measurement, StageOutput};
+use claploc_geometry::frame::{self, Body, FieldPose, Motion, OdometryPose, Transform};
 use claploc_geometry::{Pose, PoseHistory};
 use rt_config::StartPrior;
 use shared_types::queue::BoundedQueue;
@@ -109,9 +110,9 @@ pub struct FusionNode {
     odometry_only_after: f64,
     /// Maps the odometry source's frame onto the continuous frame the
     /// stage sees (changes when the source re-initialises).
-    frame_offset: Pose,
+    frame_offset: Transform<frame::Odometry, frame::Odometry>,
     /// Continuous-frame odometry by time.
-    history: PoseHistory,
+    history: PoseHistory<frame::Odometry, Body>,
     last_odometry_ns: Option<u64>,
     odometry_gate: StampGate,
     local_gate: StampGate,
@@ -134,7 +135,7 @@ impl FusionNode {
         Self {
             stage: FusionStage::new(config, initial_pose),
             odometry_only_after: config.localize.odometry_only_after_s,
-            frame_offset: Pose::IDENTITY,
+            frame_offset: Transform::origin(),
             history: PoseHistory::new(HISTORY),
             last_odometry_ns: None,
             odometry_gate: StampGate::new(RESYNC_AFTER_SAMPLES),
@@ -201,7 +202,7 @@ impl FusionNode {
 
     /// One odometry sample; `true` when [`Self::out`] should be published.
     pub fn odometry(&mut self, o: &Odometry) -> bool {
-        let raw = Pose::from(o.planar);
+        let raw = OdometryPose::from_pose(o.planar.into());
         if !raw.is_finite() {
             self.count(RejectReason::OdometryNonFinite);
             return false;
@@ -236,14 +237,14 @@ impl FusionNode {
         if reinitialised && let Some(last) = last_continuous {
             // continue where the old frame ended (the motion during the
             // source's restart is not known; the landmarks correct it)
-            self.frame_offset = last.compose(&raw.inverse());
+            self.frame_offset = last * raw.inverse();
             self.count(RejectReason::OdometryReinitialised);
             // a fresh filter's first seconds (velocity and biases converging)
             // turn its yaw: the heading spread is widened for the local
             // estimates to pull it back
             self.stage.odometry_restarted();
         }
-        let odometry = self.frame_offset.compose(&raw);
+        let odometry = self.frame_offset * raw;
         let t = seconds(o.header.stamp_ns);
         self.last_odometry_ns = Some(o.header.stamp_ns);
         self.history.push(t, odometry);
@@ -257,11 +258,11 @@ impl FusionNode {
     }
 
     /// The increment from `t` to the newest odometry, identity when unknown.
-    fn carry_from(&self, t: f64) -> Pose {
+    fn carry_from(&self, t: f64) -> Motion {
         self.history
             .newest()
             .and_then(|(now, _)| self.history.increment(t, now))
-            .unwrap_or(Pose::IDENTITY)
+            .unwrap_or(Motion::origin())
     }
 
     /// Whether the odometry has not reached `t` yet (an estimate of that
@@ -327,7 +328,7 @@ impl FusionNode {
     fn apply_local(&mut self, e: &LocalEstimate) -> bool {
         let t = seconds(e.header.stamp_ns);
         let m = Measurement {
-            pose: Pose::from(e.pose).compose(&self.carry_from(t)),
+            pose: (FieldPose::from_pose(e.pose.into()) * self.carry_from(t)).pose(),
             cov: e.cov,
             support: e.support,
         };
@@ -362,12 +363,15 @@ impl FusionNode {
         let centroids = [Pose::from(g.centroids[0]), Pose::from(g.centroids[1])];
         let d = self.carry_from(seconds(g.header.stamp_ns));
         let result = GlobalResult {
-            centroids: [centroids[0].compose(&d), centroids[1].compose(&d)],
+            centroids: centroids.map(|c| (FieldPose::from_pose(c) * d).pose()),
             support: g.support,
             chosen: g.chosen as usize,
             pooled: g.pooled,
         };
-        let odometry = self.history.newest().map_or(Pose::IDENTITY, |(_, p)| p);
+        let odometry = self
+            .history
+            .newest()
+            .map_or(OdometryPose::origin(), |(_, p)| p);
         self.stage.global(&result, g.prior_support, &odometry);
         self.fill_now(g.header.origin_ns)
     }

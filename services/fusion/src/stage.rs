@@ -18,6 +18,7 @@
 
 use crate::merge::{Decision, MergePolicy};
 use crate::{Measurement, ParticleFilter};
+use claploc_geometry::frame::{FieldPose, Motion, OdometryPose};
 use claploc_geometry::{Pose, PoseMetric};
 use global_verifier::{GlobalResult, Prior, nearest_to_candidates};
 use rt_config::{Config, MergeConfig, StartPrior};
@@ -35,7 +36,7 @@ pub const CANDIDATE_GATE_M: f64 = 1.0;
 struct Candidates {
     poses: [Pose; MAX_RESET_POSES],
     count: usize,
-    odometry: Option<Pose>,
+    odometry: Option<OdometryPose>,
 }
 
 /// How the pose is kept between and across local estimates.
@@ -72,7 +73,7 @@ pub struct FusionStage {
     candidates: Option<Candidates>,
     start_prior: StartPrior,
     odometry_only_after: f64,
-    last_odometry: Option<Pose>,
+    last_odometry: Option<OdometryPose>,
     now: f64,
     last_local_t: f64,
     local_support: u32,
@@ -167,11 +168,11 @@ impl FusionStage {
         let c = self.candidates.as_ref()?;
         let d = match (c.odometry, self.last_odometry) {
             (Some(then), Some(now)) => then.between(&now),
-            _ => Pose::IDENTITY,
+            _ => Motion::origin(),
         };
         let mut out = [Pose::IDENTITY; MAX_RESET_POSES];
         for (o, p) in out.iter_mut().zip(&c.poses[..c.count]) {
-            *o = p.compose(&d);
+            *o = (FieldPose::from_pose(*p) * d).pose();
         }
         Some((out, c.count))
     }
@@ -213,7 +214,7 @@ impl FusionStage {
     /// the odometry source sees the robot down. Returns true when a fall
     /// begins (the caller clears the verifier's pool: its hypotheses were
     /// carried with a heading that is now lost).
-    pub fn odometry(&mut self, t: f64, odometry: &Pose, fallen: bool) -> bool {
+    pub fn odometry(&mut self, t: f64, odometry: &OdometryPose, fallen: bool) -> bool {
         let fall_begins = fallen && !self.fallen;
         self.fallen = fallen;
         self.now = t;
@@ -235,7 +236,9 @@ impl FusionStage {
             return fall_begins;
         }
         match (&mut self.track, last) {
-            (Track::Direct(Some((p, _))), Some(last)) => *p = p.compose(&last.between(odometry)),
+            (Track::Direct(Some((p, _))), Some(last)) => {
+                *p = (FieldPose::from_pose(*p) * last.between(odometry)).pose();
+            }
             (Track::Direct(_), _) => {}
             (Track::Filter(f), _) => f.predict(t, odometry),
         }
@@ -316,7 +319,12 @@ impl FusionStage {
     /// current pose (on the same pooled hypotheses), `odometry` the odometry
     /// pose at the answer's time. Bootstraps, recovers after a fall, or
     /// applies the merge policy; returns the decision taken.
-    pub fn global(&mut self, g: &GlobalResult, prior_support: u32, odometry: &Pose) -> Decision {
+    pub fn global(
+        &mut self,
+        g: &GlobalResult,
+        prior_support: u32,
+        odometry: &OdometryPose,
+    ) -> Decision {
         if let Some((poses, n)) = self.carried_candidates() {
             // the centroid nearest a candidate decides, once supported
             let (k, d2) = nearest_to_candidates(&g.centroids, &poses[..n], &self.metric);

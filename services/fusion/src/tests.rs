@@ -1,4 +1,5 @@
 use super::*;
+use claploc_geometry::frame::OdometryPose;
 
 fn filter() -> ParticleFilter {
     ParticleFilter::new(&FusionConfig::default())
@@ -10,7 +11,7 @@ fn standing(f: &mut ParticleFilter, t: &mut f64, n: usize, m: impl Fn(usize) -> 
     for i in 0..n {
         for _ in 0..12 {
             *t += 0.002;
-            f.predict(*t, &Pose::IDENTITY);
+            f.predict(*t, &OdometryPose::origin());
         }
         assert!(f.update(&m(i)));
     }
@@ -37,7 +38,7 @@ fn a_tight_set_off_the_truth_is_reset_by_consistent_estimates() {
     let mut t = 0.0;
     for f in [&mut without, &mut with] {
         f.reset(&Pose::new(1.4, 0.7, 0.1), Some((0.02, 0.005)));
-        f.predict(0.0, &Pose::IDENTITY);
+        f.predict(0.0, &OdometryPose::origin());
         estimates_at(f, &mut t, |_| truth, 10);
     }
     // the robust likelihood alone takes every correct estimate for an outlier
@@ -59,7 +60,7 @@ fn flickering_wrong_estimates_do_not_reset_the_set() {
     let truth = Pose::new(1.0, 1.0, 0.3);
     let mut f = filter();
     f.reset(&truth, Some((0.02, 0.005)));
-    f.predict(0.0, &Pose::IDENTITY);
+    f.predict(0.0, &OdometryPose::origin());
     let mut t = 0.0;
     let wrong = [Pose::new(2.0, 1.0, 0.3), Pose::new(1.0, 0.0, 0.9)];
     estimates_at(&mut f, &mut t, |i| wrong[i % 2], 20);
@@ -71,10 +72,10 @@ fn flickering_wrong_estimates_do_not_reset_the_set() {
 fn follows_odometry_after_a_reset() {
     let mut f = filter();
     f.reset(&Pose::new(1.0, 2.0, 0.5), Some((1e-9, 1e-9)));
-    let mut odo = Pose::new(10.0, 10.0, -1.0);
+    let mut odo = OdometryPose::new(10.0, 10.0, -1.0);
     f.predict(0.0, &odo);
     for k in 1..=100 {
-        odo = odo.compose(&Pose::new(0.01, 0.0, 0.0));
+        odo = odo * Motion::from_pose(Pose::new(0.01, 0.0, 0.0));
         f.predict(k as f64 * 0.01, &odo);
     }
     let e = f.estimate();
@@ -126,9 +127,9 @@ fn deterministic_for_a_seed() {
     let run = || {
         let mut f = filter();
         f.reset(&Pose::new(1.0, 1.0, 1.0), None);
-        let mut o = Pose::IDENTITY;
+        let mut o = OdometryPose::origin();
         for k in 0..50 {
-            o = o.compose(&Pose::new(0.01, 0.001, 0.01));
+            o = o * Motion::new(0.01, 0.001, 0.01);
             f.predict(k as f64 * 0.002, &o);
             if k % 10 == 0 {
                 f.update(&Measurement {
@@ -173,7 +174,7 @@ fn a_reset_to_candidates_reports_one_of_them_until_estimates_decide() {
     assert!(e.distance(&c[0]) < 0.05, "{e:?}");
     assert!(f.estimate().cov[4] < 0.01, "{:?}", f.estimate().cov);
     // the robot is at the second: its estimates decide for it
-    f.predict(0.0, &Pose::IDENTITY);
+    f.predict(0.0, &OdometryPose::origin());
     let mut t = 0.0;
     estimates_at(&mut f, &mut t, |_| c[1], 3);
     assert_eq!(f.modes(), 1);
@@ -211,8 +212,8 @@ fn one_candidate_is_a_plain_reset_and_none_changes_nothing() {
 #[test]
 fn not_initialized_ignores_input() {
     let mut f = filter();
-    f.predict(0.0, &Pose::IDENTITY);
-    f.predict(0.1, &Pose::new(1.0, 0.0, 0.0));
+    f.predict(0.0, &OdometryPose::origin());
+    f.predict(0.1, &OdometryPose::new(1.0, 0.0, 0.0));
     assert!(!f.update(&Measurement {
         pose: Pose::IDENTITY,
         cov: [0.01; 9],

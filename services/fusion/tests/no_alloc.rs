@@ -2,6 +2,7 @@
 
 use claploc_alloc_count::{CountingAllocator, allocations};
 use claploc_geometry::Pose;
+use claploc_geometry::frame::{Motion, OdometryPose};
 use fusion::{Measurement, ParticleFilter};
 
 #[global_allocator]
@@ -17,9 +18,9 @@ fn fusion_steps_do_not_allocate() {
         support: 20,
     };
     let before = allocations();
-    let mut o = Pose::IDENTITY;
+    let mut o = OdometryPose::origin();
     for k in 0..500 {
-        o = o.compose(&Pose::new(0.001, 0.0, 0.001));
+        o = o * Motion::new(0.001, 0.0, 0.001);
         f.predict(k as f64 * 0.002, &o);
         if k % 12 == 0 {
             f.update(&m);

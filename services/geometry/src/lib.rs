@@ -1,9 +1,12 @@
 //! Geometry shared by every algorithm: poses in SE(2), angle wrapping,
 //! the weighted circular mean and the combined pose metric of the clustering,
 //! the weighted 2-D rigid fit ([`RigidFit`]), the per-detection screening
-//! rules of a landmark frame ([`screen`]) and the rotations of SO(3) ([`so3`]).
+//! rules of a landmark frame ([`screen`]), the rotations of SO(3) ([`so3`])
+//! and typed frames ([`frame`]: a transform knows which frame it maps from
+//! and to).
 #![warn(missing_docs)]
 
+pub mod frame;
 mod history;
 mod rigid;
 pub mod screen;

@@ -76,14 +76,18 @@ fn run(camera: [f64; 3], duration: f64, seed: u64, mut cal: Calibrator) -> Calib
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     // the odometry frame: the field turned and shifted
     let odo_of = Pose::new(1.0, 2.0, 0.7);
-    let mut odometry = PoseHistory::new(512);
+    let mut odometry =
+        PoseHistory::<claploc_geometry::frame::Odometry, claploc_geometry::frame::Body>::new(512);
     let mut next_odo = 0.0;
     let [k, beta, latency] = camera;
     let mut t = 1.0;
     let mut matches = Vec::new();
     while t < duration {
         while next_odo <= t + 1e-9 {
-            odometry.push(next_odo, odo_of.compose(&walk.at(next_odo)));
+            odometry.push(
+                next_odo,
+                claploc_geometry::frame::Transform::from_pose(odo_of.compose(&walk.at(next_odo))),
+            );
             next_odo += 0.002;
         }
         let exposure = walk.at(t - latency);

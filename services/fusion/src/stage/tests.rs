@@ -1,4 +1,5 @@
 use super::*;
+use claploc_geometry::frame::OdometryPose;
 
 fn global_at(p: Pose, support: u32) -> GlobalResult {
     GlobalResult {
@@ -25,12 +26,12 @@ fn bootstraps_from_a_supported_centroid_only() {
     assert!(s.output().status & pose_status::NOT_LOCALIZED != 0);
     let p = Pose::new(-3.0, 1.0, 0.2);
     assert_eq!(
-        s.global(&global_at(p, 5), 0, &Pose::IDENTITY),
+        s.global(&global_at(p, 5), 0, &OdometryPose::origin()),
         Decision::WeakGlobal
     );
     assert!(s.pose().is_none());
     assert_eq!(
-        s.global(&global_at(p, 100), 0, &Pose::IDENTITY),
+        s.global(&global_at(p, 100), 0, &OdometryPose::origin()),
         Decision::Reset(p)
     );
     let q = s.pose().unwrap();
@@ -41,13 +42,18 @@ fn bootstraps_from_a_supported_centroid_only() {
 /// Drives `s` over 2 s of odometry (continuing from `odo`) and local
 /// estimates of a robot walking from `start`; the outputs along the
 /// way and the last odometry pose.
-fn drive(s: &mut FusionStage, t0: f64, odo: Pose, start: &Pose) -> (Vec<StageOutput>, Pose) {
+fn drive(
+    s: &mut FusionStage,
+    t0: f64,
+    odo: OdometryPose,
+    start: &Pose,
+) -> (Vec<StageOutput>, OdometryPose) {
     let (mut odo, mut truth) = (odo, *start);
     let step = Pose::new(0.0006, 0.0, 0.0004);
     let mut out = Vec::new();
     for k in 1..=1000 {
         let t = t0 + k as f64 * 0.002;
-        odo = odo.compose(&step);
+        odo = odo * Motion::from_pose(step);
         truth = truth.compose(&step);
         s.odometry(t, &odo, false);
         if k % 25 == 0 {
@@ -65,7 +71,7 @@ fn drive(s: &mut FusionStage, t0: f64, odo: Pose, start: &Pose) -> (Vec<StageOut
 fn a_placement_starts_over_with_the_same_random_stream() {
     let cfg = Config::default();
     let start = Pose::new(-2.0, 1.0, 0.3);
-    let odo0 = Pose::new(3.0, -1.0, 0.5);
+    let odo0 = OdometryPose::new(3.0, -1.0, 0.5);
     let mut fresh = FusionStage::new(&cfg, None);
     fresh.odometry(0.0, &odo0, false);
     fresh.set_pose(&start, None);
@@ -109,7 +115,7 @@ fn without_a_start_prior_the_tie_is_not_broken() {
     cfg.localize.start_prior = StartPrior::None;
     let mut s = FusionStage::new(&cfg, None);
     let p = Pose::new(-3.0, 1.0, 0.2);
-    s.global(&global_at(p, 500), 0, &Pose::IDENTITY);
+    s.global(&global_at(p, 500), 0, &OdometryPose::origin());
     assert!(s.pose().is_none());
 }
 
@@ -119,7 +125,7 @@ fn merge_needs_confirmation_and_a_fall_bypasses_it() {
     let here = Pose::new(2.0, 1.0, 0.0);
     let mut s = FusionStage::new(&cfg, Some(here));
     let far = Pose::new(4.0, -1.0, 0.5);
-    let odo = Pose::IDENTITY;
+    let odo = OdometryPose::origin();
     assert_eq!(
         s.global(&global_at(far, 100), 0, &odo),
         Decision::Pending(far)
@@ -159,7 +165,7 @@ fn local_estimates_pull_and_odometry_only_is_flagged() {
     let mut t = 0.0;
     for k in 0..200 {
         t = k as f64 * 0.002;
-        s.odometry(t, &Pose::IDENTITY, false);
+        s.odometry(t, &OdometryPose::origin(), false);
         if k % 12 == 0 {
             s.local(t, &measurement(truth));
         }
@@ -167,7 +173,7 @@ fn local_estimates_pull_and_odometry_only_is_flagged() {
     let o = s.output();
     assert!(o.pose.distance(&truth) < 0.03, "{:?}", o.pose);
     assert!(o.status & pose_status::ODOMETRY_ONLY == 0);
-    s.odometry(t + 1.0, &Pose::IDENTITY, false);
+    s.odometry(t + 1.0, &OdometryPose::origin(), false);
     assert!(s.output().status & pose_status::ODOMETRY_ONLY != 0);
 }
 
@@ -192,7 +198,7 @@ fn sidelines() -> [Pose; 2] {
 fn candidates_are_decided_by_the_centroid_near_one_never_by_the_mirror() {
     let cfg = Config::default();
     let mut s = FusionStage::new(&cfg, Some(Pose::new(2.0, 0.0, 0.0)));
-    let odo0 = Pose::new(5.0, 5.0, 1.0);
+    let odo0 = OdometryPose::new(5.0, 5.0, 1.0);
     s.odometry(0.0, &odo0, false);
     let c = sidelines();
     s.set_candidates(&c, None);
@@ -202,7 +208,7 @@ fn candidates_are_decided_by_the_centroid_near_one_never_by_the_mirror() {
     assert_eq!(o.resets, 1);
     // the robot walks 0.5 m into the field from the second candidate
     let step = Pose::new(0.5, 0.0, 0.0);
-    let odo = odo0.compose(&step);
+    let odo = odo0 * Motion::from_pose(step);
     s.odometry(1.0, &odo, false);
     let truth = c[1].compose(&step);
     let Prior::Candidates(p, 2) = s.prior() else {
@@ -242,11 +248,11 @@ fn candidates_are_decided_by_the_centroid_near_one_never_by_the_mirror() {
 fn candidates_far_from_every_centroid_stay_undecided() {
     let cfg = Config::default();
     let mut s = FusionStage::new(&cfg, None);
-    s.odometry(0.0, &Pose::IDENTITY, false);
+    s.odometry(0.0, &OdometryPose::origin(), false);
     s.set_candidates(&sidelines(), None);
     let elsewhere = Pose::new(2.0, 0.5, 0.3);
     assert_eq!(
-        s.global(&global_at(elsewhere, 300), 0, &Pose::IDENTITY),
+        s.global(&global_at(elsewhere, 300), 0, &OdometryPose::origin()),
         Decision::WeakGlobal
     );
     assert!(s.undecided());
@@ -263,7 +269,7 @@ fn direct_track_replaces_the_pose() {
     let p = Pose::new(0.3, 0.1, 0.05);
     s.local(0.0, &measurement(p));
     assert_eq!(s.pose(), Some(p));
-    s.odometry(0.0, &Pose::IDENTITY, false);
-    s.odometry(0.1, &Pose::new(0.1, 0.0, 0.0), false);
+    s.odometry(0.0, &OdometryPose::origin(), false);
+    s.odometry(0.1, &OdometryPose::new(0.1, 0.0, 0.0), false);
     assert!((s.pose().unwrap().x - (p.x + 0.1 * p.theta.cos())).abs() < 1e-9);
 }

@@ -10,7 +10,8 @@ use crate::convert::{
     transform,
 };
 use crate::msgs::{BoundedPoseArray, DiagnosticArray, Imu, Phase, PoseArray, TfMessage};
-use claploc_geometry::{Pose as Pose2, PoseHistory, PoseMetric};
+use claploc_geometry::frame::{Body, FieldPose, Odometry, OdometryPose};
+use claploc_geometry::{PoseHistory, PoseMetric};
 use claploc_runtime::{Publisher, Runtime, monotonic_ns};
 use intake::RejectLog;
 use rt_config::Ros2Config;
@@ -44,7 +45,7 @@ pub(super) struct State<'a> {
     pub(super) clock: Clock,
     pub(super) rt: &'a Runtime,
     pub(super) log: RejectLog<Reason>,
-    pub(super) odometry: PoseHistory,
+    pub(super) odometry: PoseHistory<Odometry, Body>,
     pub(super) next_pose_ns: u64,
     pub(super) pose_period_ns: u64,
     pub(super) services: Vec<(String, Seen)>,
@@ -89,7 +90,7 @@ impl State<'_> {
         if o.status & odometry_status::REINITIALISED != 0 {
             self.odometry.clear();
         }
-        let p = Pose2::new(o.planar.x, o.planar.y, o.planar.theta);
+        let p = OdometryPose::from_pose(o.planar.into());
         // an older or non-finite sample is left out of the history
         self.odometry.push(seconds(o.header.stamp_ns), p);
     }
@@ -119,13 +120,13 @@ impl State<'_> {
         };
         let mut transforms = Vec::with_capacity(2);
         if self.c.tf {
-            let fused = Pose2::new(p.pose.x, p.pose.y, p.pose.theta);
+            let fused = FieldPose::from_pose(p.pose.into());
             transforms.push(transform(
                 &self.clock,
                 stamp,
                 &self.c.map_frame,
                 &self.c.odom_frame,
-                &map_to_odom(&fused, &odom),
+                &map_to_odom(&fused, &odom).pose(),
             ));
         }
         if self.c.odom_tf {
@@ -134,7 +135,7 @@ impl State<'_> {
                 stamp,
                 &self.c.odom_frame,
                 &self.c.base_frame,
-                &odom,
+                &odom.pose(),
             ));
         }
         if ros.tf_publish(tf, transforms).is_err() {

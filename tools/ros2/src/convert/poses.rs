@@ -6,6 +6,7 @@ use crate::msgs::{
     BoundedPoseArray, Point, Pose, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion,
     Transform, TransformStamped,
 };
+use claploc_geometry::frame::{Field, FieldPose, Odometry, OdometryPose, Transform as Transform2};
 use claploc_geometry::{Pose as Pose2, PoseMetric};
 use shared_types::{FusedPose, Hypotheses, LocalEstimate, Pose2d, ResetRequest};
 
@@ -98,8 +99,8 @@ pub fn transform(
 
 /// `map -> odom`: the fused pose (the base in the map) after the inverse
 /// of the odometry pose (the base in the odometry frame) at the same time.
-pub fn map_to_odom(fused: &Pose2, odometry: &Pose2) -> Pose2 {
-    fused.compose(&odometry.inverse())
+pub fn map_to_odom(fused: &FieldPose, odometry: &OdometryPose) -> Transform2<Field, Odometry> {
+    *fused * odometry.inverse()
 }
 
 /// The yaw of a quaternion (x, y, z, w), normalised first; `None` when it

@@ -5,7 +5,8 @@ use crate::msgs::{
     BoundedPoseArray, GoalpostArray, Header, Imu, MarkingArray, MarkingIntersection, Phase, Point,
     PoseWithCovarianceStamped, Quaternion, Time, Transform, TransformStamped, level,
 };
-use claploc_geometry::{Pose as Pose2, PoseMetric, angle_diff};
+use claploc_geometry::frame::{FieldPose, OdometryPose};
+use claploc_geometry::{PoseMetric, angle_diff};
 use rt_config::Ros2Stamps;
 use shared_types::Hypothesis;
 use shared_types::{FusedPose, Health, Hypotheses, Label, LocalEstimate, Pose2d};
@@ -136,10 +137,10 @@ fn the_covariance_fills_x_y_and_yaw_of_the_6x6() {
 
 #[test]
 fn map_to_odom_composes_with_the_odometry_to_the_fused_pose() {
-    let fused = Pose2::new(2.0, 1.0, 0.5);
-    let odom = Pose2::new(-1.0, 3.0, -1.2);
+    let fused = FieldPose::new(2.0, 1.0, 0.5);
+    let odom = OdometryPose::new(-1.0, 3.0, -1.2);
     let t = map_to_odom(&fused, &odom);
-    let back = t.compose(&odom);
+    let (back, fused) = ((t * odom).pose(), fused.pose());
     assert!(back.distance(&fused) < 1e-12);
     assert!(angle_diff(back.theta, fused.theta).abs() < 1e-12);
 }
