@@ -38,6 +38,7 @@
 
 use crate::{KMeansVerifier, Prior};
 use claploc_geometry::Pose;
+use claploc_geometry::frame::{FieldPose, Motion, OdometryPose};
 use rt_config::{Config, ConfigError, StartPrior};
 use shared_types::stamp::StampGate;
 use shared_types::{
@@ -52,7 +53,7 @@ struct Candidates {
     count: usize,
     /// The odometry pose when the reset came (the candidates are carried
     /// from it; before any odometry, from the first sample).
-    odometry: Option<Pose>,
+    odometry: Option<OdometryPose>,
     /// `FusedPose::resets` seen before the reset: a later pose without
     /// `CANDIDATES` is fusion's decision.
     resets_before: u32,
@@ -91,13 +92,13 @@ pub struct VerifierNode {
     verifier: KMeansVerifier,
     start_prior: StartPrior,
     /// The newest odometry: stamp and pose.
-    odometry: Option<(u64, Pose)>,
+    odometry: Option<(u64, OdometryPose)>,
     /// The newest fused pose.
     fused: Option<FusedPose>,
     fallen: bool,
     /// The last localized fused pose and the odometry pose of that time,
     /// while fusion is expected to come back to it.
-    remembered: Option<(Pose, Pose)>,
+    remembered: Option<(FieldPose, OdometryPose)>,
     frames: StampGate,
     /// `origin_ns` of the newest pooled frame (the chain an answer continues).
     origin_ns: u64,
@@ -176,7 +177,7 @@ impl VerifierNode {
 
     /// One odometry sample.
     pub fn odometry_sample(&mut self, o: &Odometry) {
-        let p = Pose::from(o.planar);
+        let p = OdometryPose::from_pose(o.planar.into());
         if !p.is_finite() {
             self.count(RejectReason::BadStreamSample);
             return;
@@ -227,7 +228,7 @@ impl VerifierNode {
         if f.status & pose_status::NOT_LOCALIZED == 0
             && let Some((_, odometry)) = self.odometry
         {
-            self.remembered = Some((Pose::from(f.pose), odometry));
+            self.remembered = Some((FieldPose::from_pose(f.pose.into()), odometry));
         }
         new_stamp && self.due() && self.verify()
     }
@@ -303,11 +304,11 @@ impl VerifierNode {
         if let Some(c) = &self.candidates {
             let d = match (c.odometry, self.odometry) {
                 (Some(then), Some((_, now))) => then.between(&now),
-                _ => Pose::IDENTITY,
+                _ => Motion::origin(),
             };
             let mut carried = [Pose::IDENTITY; MAX_RESET_POSES];
             for (d_, p) in carried.iter_mut().zip(&c.poses[..c.count]) {
-                *d_ = p.compose(&d);
+                *d_ = (FieldPose::from_pose(*p) * d).pose();
             }
             return (localized, Prior::Candidates(carried, c.count));
         }
@@ -316,7 +317,7 @@ impl VerifierNode {
             Some(p) => Prior::Pose(p),
             None => match (self.remembered, self.odometry) {
                 (Some((pose, then)), Some((_, now))) => {
-                    Prior::Pose(pose.compose(&then.between(&now)))
+                    Prior::Pose((pose * then.between(&now)).pose())
                 }
                 _ => match self.start_prior {
                     StartPrior::OwnHalf => Prior::OwnHalf,
@@ -376,7 +377,7 @@ impl VerifierNode {
             },
             ..GlobalEstimate::default()
         };
-        if let Some(g) = self.verifier.step(&now, prior) {
+        if let Some(g) = self.verifier.step(&now.pose(), prior) {
             self.out.centroids = [Pose2d::from(g.centroids[0]), Pose2d::from(g.centroids[1])];
             self.out.support = g.support;
             self.out.chosen = g.chosen as u32;
