@@ -1,7 +1,9 @@
 //! Message time: [`seconds`] and [`stamp_ns`], the one conversion between a
 //! header's nanosecond stamps and the seconds the algorithms compute with;
-//! and [`StampGate`], one input's guard against measurement times going
-//! backwards, with a resync for a source that restarted its clock.
+//! [`Nanos`], a span of time (a period, an age, a timeout) made from the
+//! config's seconds and rates; and [`StampGate`], one input's guard against
+//! measurement times going backwards, with a resync for a source that
+//! restarted its clock.
 
 /// A stamp in seconds: the correctly rounded quotient, so a time with at
 /// most nine decimals (as scenario files write them) comes back as the
@@ -14,14 +16,69 @@ pub fn seconds(stamp_ns: u64) -> f64 {
 /// Seconds as a stamp, ns: rounded to the nearest nanosecond; a negative or
 /// NaN time gives 0.
 pub fn stamp_ns(t: f64) -> u64 {
+    round_ns(t.max(0.0) * 1e9)
+}
+
+/// A non-negative number of nanoseconds, rounded (halves up); NaN gives 0,
+/// beyond `u64::MAX` saturates.
+fn round_ns(x: f64) -> u64 {
     // `f64::round` without std: halves away from zero (the fraction of a
     // non-negative value below 2^52 is exact)
-    let x = t.max(0.0) * 1e9;
+    let x = x.max(0.0);
     let whole = x as u64;
     if x - whole as f64 >= 0.5 {
-        whole + 1
+        whole.saturating_add(1)
     } else {
         whole
+    }
+}
+
+/// A span of time, ns: a period, an age, a timeout. Made from the config's
+/// seconds ([`Nanos::from_secs`]) and rates ([`Nanos::period`]) in one
+/// place, so every process rounds them the same way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
+pub struct Nanos(pub u64);
+
+impl Nanos {
+    /// No time.
+    pub const ZERO: Nanos = Nanos(0);
+    /// One second.
+    pub const SECOND: Nanos = Nanos(1_000_000_000);
+
+    /// `s` seconds, rounded to the nanosecond; negative or NaN give 0.
+    pub fn from_secs(s: f64) -> Nanos {
+        Nanos(stamp_ns(s))
+    }
+
+    /// `ms` milliseconds, rounded to the nanosecond; negative or NaN give 0.
+    pub fn from_millis(ms: f64) -> Nanos {
+        Nanos(round_ns(ms * 1e6))
+    }
+
+    /// The period of a rate, `1 / hz`, rounded to the nanosecond; zero for
+    /// a rate that is not positive and finite (the config's "never").
+    pub fn period(hz: f64) -> Nanos {
+        if hz.is_finite() && hz > 0.0 {
+            Nanos(round_ns(1e9 / hz))
+        } else {
+            Nanos::ZERO
+        }
+    }
+
+    /// Nanoseconds.
+    pub fn ns(self) -> u64 {
+        self.0
+    }
+
+    /// Nanoseconds as a signed number (for ages that may be negative),
+    /// saturating at `i64::MAX`.
+    pub fn signed(self) -> i64 {
+        i64::try_from(self.0).unwrap_or(i64::MAX)
+    }
+
+    /// Seconds (correctly rounded, as [`seconds`]).
+    pub fn secs(self) -> f64 {
+        seconds(self.0)
     }
 }
 
@@ -123,6 +180,21 @@ mod tests {
         assert_eq!(stamp_ns(f64::NAN), 0);
         assert_eq!(stamp_ns(0.000_000_000_4), 0);
         assert_eq!(stamp_ns(0.000_000_000_6), 1);
+    }
+
+    #[test]
+    fn spans_from_seconds_and_rates_round_to_the_nanosecond() {
+        assert_eq!(Nanos::period(40.0), Nanos(25_000_000));
+        assert_eq!(Nanos::period(3.0), Nanos(333_333_333));
+        assert_eq!(Nanos::period(0.0), Nanos::ZERO);
+        assert_eq!(Nanos::period(-1.0), Nanos::ZERO);
+        assert_eq!(Nanos::period(f64::NAN), Nanos::ZERO);
+        assert_eq!(Nanos::from_secs(0.5), Nanos(500_000_000));
+        assert_eq!(Nanos::from_secs(-0.5), Nanos::ZERO);
+        assert_eq!(Nanos::from_millis(2.5), Nanos(2_500_000));
+        assert_eq!(Nanos::from_secs(1e300).signed(), i64::MAX);
+        assert_eq!(Nanos::from_secs(0.018).secs(), 0.018);
+        assert_eq!(Nanos::SECOND.ns(), 1_000_000_000);
     }
 
     #[test]

@@ -189,7 +189,7 @@ fn run(args: Args) -> Result<(), ServiceError> {
         validator: FrameValidator::new(&config),
         udp_validator: FrameValidator::new(&config),
         limiter: RateLimiter::new(config.intake.max_rate_hz, config.intake.max_burst),
-        log: RejectLog::new(1_000_000_000),
+        log: RejectLog::new(shared_types::stamp::Nanos::SECOND.ns()),
         out: LandmarkFrame::default(),
         publish_errors: ThinnedLog::new(NAME, "publish"),
         last_error_ns: 0,

@@ -147,11 +147,8 @@ impl FusionNode {
             out: FusedPose::default(),
             counters: RejectCounters::default(),
             particles: Box::default(),
-            particles_period_ns: if config.fusion.particles_hz > 0.0 {
-                (1e9 / config.fusion.particles_hz).round() as u64
-            } else {
-                0
-            },
+            particles_period_ns: shared_types::stamp::Nanos::period(config.fusion.particles_hz)
+                .ns(),
             last_particles_ns: None,
         }
     }

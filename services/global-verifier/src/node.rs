@@ -133,7 +133,7 @@ impl VerifierNode {
             origin_ns: 0,
             unsupported_frames: 0,
             lost_after_frames: config.verifier.lost_after_frames,
-            period_ns: (1e9 / config.verifier.rate_hz).round() as u64,
+            period_ns: shared_types::stamp::Nanos::period(config.verifier.rate_hz).ns(),
             next_due_ns: None,
             pooled_frame: false,
             candidates: None,

@@ -36,7 +36,7 @@ impl RateLimiter {
     /// A limiter for `max_rate_hz` (> 0) frames per second and bursts of
     /// `burst` (at least 1) frames.
     pub fn new(max_rate_hz: f64, burst: u32) -> Self {
-        let min_interval_ns = (1e9 / max_rate_hz.max(1e-3)) as u64;
+        let min_interval_ns = shared_types::stamp::Nanos::period(max_rate_hz.max(1e-3)).ns();
         let cap_ns = min_interval_ns.saturating_mul(u64::from(burst.max(1)));
         Self {
             min_interval_ns,

@@ -55,7 +55,7 @@ impl FrameValidator {
             confidence_threshold: config.intake.confidence_threshold,
             max_landmarks: config.clap.max_landmarks.min(MAX_LANDMARKS),
             keep: config.intake.keep,
-            max_future_ns: (config.intake.max_future_s * 1e9) as u64,
+            max_future_ns: shared_types::stamp::Nanos::from_secs(config.intake.max_future_s).ns(),
             resync_after: config.intake.resync_after,
             last: None,
             time_rejects_in_row: 0,

@@ -242,7 +242,7 @@ fn time_stamp(t: f64, key: &str) -> Result<u64, DecodeError> {
             "`{key}` = {t} outside [0, {MAX_CAMERA_T:e}] s"
         )));
     }
-    Ok((t * 1e9).round() as u64)
+    Ok(shared_types::stamp::stamp_ns(t))
 }
 
 fn confidence_ok(c: f64, at: &str) -> Result<(), DecodeError> {

@@ -68,14 +68,10 @@ pub fn run(config: &Config) -> Result<(), String> {
         c,
         clock,
         rt: &rt,
-        log: RejectLog::new(1_000_000_000),
+        log: RejectLog::new(shared_types::stamp::Nanos::SECOND.ns()),
         odometry: PoseHistory::new(ODOMETRY_HISTORY),
         next_pose_ns: 0,
-        pose_period_ns: if c.pose_rate_hz > 0.0 {
-            (1e9 / c.pose_rate_hz) as u64
-        } else {
-            0
-        },
+        pose_period_ns: shared_types::stamp::Nanos::period(c.pose_rate_hz).ns(),
         services: Vec::with_capacity(MAX_SERVICES),
         next_diagnostics_ns: 0,
         pending: None,
@@ -91,7 +87,7 @@ pub fn run(config: &Config) -> Result<(), String> {
         pile_radius: config.clap.cluster_min_radius,
         pile: Box::default(),
         next_pile_ns: 0,
-        pile_period_ns: (1e9 / c.pile_rate_hz) as u64,
+        pile_period_ns: shared_types::stamp::Nanos::period(c.pile_rate_hz).ns(),
     };
     eprintln!(
         "claploc ros2: node {}{} on DDS domain {}, services under prefix {:?}: {} out (every {}), {}ready",

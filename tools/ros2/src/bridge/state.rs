@@ -168,7 +168,8 @@ impl State<'_> {
         if now < self.next_diagnostics_ns {
             return;
         }
-        self.next_diagnostics_ns = now + (1e9 / self.c.diagnostics_hz) as u64;
+        self.next_diagnostics_ns =
+            now + shared_types::stamp::Nanos::period(self.c.diagnostics_hz).ns();
         // stale after three missed reports at the services' 1 Hz
         let stale_ns = 3_000_000_000;
         let status = self
@@ -293,7 +294,7 @@ impl State<'_> {
             &self.clock,
             &self.c.base_frame,
             now_ros,
-            (self.c.max_age_s * 1e9) as i64,
+            shared_types::stamp::Nanos::from_secs(self.c.max_age_s).signed(),
         ) {
             Ok(s) => s,
             Err((reason, detail)) => return self.reject(reason, what, &detail),
@@ -328,7 +329,7 @@ impl State<'_> {
     /// An `Imu` onto `claploc/imu`.
     pub(super) fn imu(&mut self, m: &Imu, out: &Publisher<ImuSample>) {
         let now_ros = self.ros_now_ns();
-        let max_age = (self.c.max_age_s * 1e9) as i64;
+        let max_age = shared_types::stamp::Nanos::from_secs(self.c.max_age_s).signed();
         match imu_sample(m, &self.clock, &self.c.imu_frame, now_ros, max_age) {
             Ok(mut sample) => {
                 sample.header.origin_ns = monotonic_ns();
@@ -408,7 +409,7 @@ impl State<'_> {
             return;
         }
         self.last_kinematics_ns = stamp;
-        let max_age = (c.max_age_s * 1e9) as i64;
+        let max_age = shared_types::stamp::Nanos::from_secs(c.max_age_s).signed();
         let r = check_age(self.clock.to_ros(stamp), self.ros_now_ns(), max_age)
             .and_then(|_| kinematics_sample(stamp, soles, contacts));
         match r {
@@ -424,7 +425,7 @@ impl State<'_> {
 
     /// A half frame that waited `merge_wait_ms` goes alone.
     pub(super) fn flush_if_waited(&mut self, detections: &Publisher<LandmarkFrame>) {
-        let wait = (self.c.merge_wait_ms * 1e6) as u64;
+        let wait = shared_types::stamp::Nanos::from_millis(self.c.merge_wait_ms).ns();
         if self
             .pending
             .as_ref()

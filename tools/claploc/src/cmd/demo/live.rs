@@ -161,7 +161,7 @@ pub(super) fn live_line(obs: &mut Observed, t: f64) -> String {
     let Some(p) = obs.last_pose else {
         return format!("t {t:5.1} s  no pose yet  {rates}  {latency}");
     };
-    let pose_t = p.header.stamp_ns as f64 * 1e-9;
+    let pose_t = shared_types::stamp::seconds(p.header.stamp_ns);
     let err = claploc_eval::Truth::new(&obs.truth)
         .at(pose_t)
         .map(|truth| {

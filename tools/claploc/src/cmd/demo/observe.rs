@@ -65,7 +65,7 @@ impl Observed {
         }
         self.poses_this_second += 1;
         let row = PoseRow {
-            t: p.header.stamp_ns as f64 * 1e-9,
+            t: shared_types::stamp::seconds(p.header.stamp_ns),
             pose: Pose::new(p.pose.x, p.pose.y, p.pose.theta),
             localized: p.status & pose_status::NOT_LOCALIZED == 0,
         };

@@ -258,7 +258,7 @@ fn soak(a: &Args, trace: Trace, prefix: &str, sup: &mut Option<Supervisor>) -> R
     };
     let mut report = Report::new();
     let mut det = Determinism {
-        settle_ns: (a.settle_s * 1e9) as u64,
+        settle_ns: shared_types::stamp::Nanos::from_secs(a.settle_s).ns(),
         ..Determinism::default()
     };
     let mut health: BTreeMap<String, HealthSpan> = BTreeMap::new();
