@@ -171,7 +171,7 @@ fn run(args: Args) -> Result<(), ServiceError> {
     }
 
     let tick = Duration::from_secs_f64(1.0 / config.intake.max_rate_hz);
-    let mut udp = UdpInput::bind(&config.intake).map_err(ServiceError::Input)?;
+    let mut udp = UdpInput::bind(&config.intake).map_err(|e| ServiceError::Input(e.to_string()))?;
     if let Some(addr) = udp.as_ref().and_then(|u| u.local_addr()) {
         tracing::info!("{NAME}: UDP adapter on {addr}");
     }
@@ -274,7 +274,7 @@ fn run(args: Args) -> Result<(), ServiceError> {
                 ),
             });
             if let Err(e) = polled {
-                state.log_error(now, &e);
+                state.log_error(now, &e.to_string());
             }
             // datagrams the kernel dropped (the receive buffer was full):
             // lost inputs, in the health's drops

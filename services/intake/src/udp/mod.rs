@@ -135,7 +135,7 @@ pub use sensors::{
     decode_kinematics_json, encode_imu_binary, encode_kinematics_binary, imu_sample,
     kinematics_sample,
 };
-pub use socket::{Datagram, UdpInput};
+pub use socket::{Datagram, UdpError, UdpInput};
 
 use crate::Reason;
 use rt_config::Cidr;

@@ -153,20 +153,59 @@ fn receive(socket: &UdpSocket, buf: &mut [u8]) -> io::Result<(usize, SocketAddr,
     Ok((n as usize, from, count))
 }
 
+/// What [`UdpInput`] could not do.
+#[derive(Debug)]
+pub enum UdpError {
+    /// `intake.udp_bind` is not an IP:PORT address (the text given).
+    BadAddress(String),
+    /// The socket could not be bound to the address or made non-blocking.
+    Bind {
+        /// The configured address.
+        addr: SocketAddr,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// Receiving failed with an error other than "nothing waiting" (such
+    /// as an ICMP error surfacing on the socket; not fatal).
+    Receive(io::Error),
+}
+
+impl std::fmt::Display for UdpError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UdpError::BadAddress(text) => {
+                write!(f, "intake.udp_bind: {text:?} is not an IP:PORT address")
+            }
+            UdpError::Bind { addr, source } => {
+                write!(f, "intake.udp_bind: cannot bind {addr}: {source}")
+            }
+            UdpError::Receive(e) => write!(f, "udp receive: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for UdpError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            UdpError::BadAddress(_) => None,
+            UdpError::Bind { source, .. } => Some(source),
+            UdpError::Receive(e) => Some(e),
+        }
+    }
+}
+
 impl UdpInput {
     /// Binds `config.udp_bind` (`Ok(None)` when it is not set).
-    pub fn bind(config: &IntakeConfig) -> Result<Option<UdpInput>, String> {
+    pub fn bind(config: &IntakeConfig) -> Result<Option<UdpInput>, UdpError> {
         let Some(text) = &config.udp_bind else {
             return Ok(None);
         };
         let addr: SocketAddr = text
             .parse()
-            .map_err(|_| format!("intake.udp_bind: {text:?} is not an IP:PORT address"))?;
-        let socket = UdpSocket::bind(addr)
-            .map_err(|e| format!("intake.udp_bind: cannot bind {addr}: {e}"))?;
-        socket
-            .set_nonblocking(true)
-            .map_err(|e| format!("intake.udp_bind: {e}"))?;
+            .map_err(|_| UdpError::BadAddress(text.clone()))?;
+        let bind = |source| UdpError::Bind { addr, source };
+        let socket = UdpSocket::bind(addr).map_err(bind)?;
+        socket.set_nonblocking(true).map_err(bind)?;
         let counts_drops = enable_drop_count(&socket);
         Ok(Some(UdpInput {
             counts_drops,
@@ -201,7 +240,7 @@ impl UdpInput {
 
     /// Receives up to `max` waiting datagrams without blocking, handing
     /// each to `f`; returns how many were received.
-    pub fn poll(&mut self, max: usize, mut f: impl FnMut(Datagram)) -> Result<usize, String> {
+    pub fn poll(&mut self, max: usize, mut f: impl FnMut(Datagram)) -> Result<usize, UdpError> {
         let mut n = 0;
         while n < max {
             let (len, from) = match receive(&self.socket, &mut self.buf) {
@@ -215,7 +254,7 @@ impl UdpInput {
                 Err(e) if e.kind() == ErrorKind::WouldBlock => break,
                 Err(e) if e.kind() == ErrorKind::Interrupted => continue,
                 // e.g. ICMP errors surfacing on the socket: not fatal
-                Err(e) => return Err(format!("udp receive: {e}")),
+                Err(e) => return Err(UdpError::Receive(e)),
             };
             n += 1;
             let got = match admit(&self.allow, from.ip(), len, self.max_len) {

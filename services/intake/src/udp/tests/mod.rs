@@ -412,7 +412,14 @@ fn a_bad_bind_address_is_a_clear_error() {
     assert!(UdpInput::bind(&c).unwrap().is_none());
     c.udp_bind = Some("nowhere".into());
     let e = UdpInput::bind(&c).err().unwrap();
-    assert!(e.contains("intake.udp_bind"), "{e}");
+    assert!(matches!(&e, super::UdpError::BadAddress(t) if t == "nowhere"));
+    assert!(e.to_string().contains("intake.udp_bind"), "{e}");
+    // a port that is taken: the address and the system's reason
+    let taken = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    c.udp_bind = Some(taken.local_addr().unwrap().to_string());
+    let e = UdpInput::bind(&c).err().unwrap();
+    assert!(matches!(e, super::UdpError::Bind { .. }), "{e}");
+    assert!(e.to_string().contains("cannot bind 127.0.0.1:"), "{e}");
 }
 
 fn reset_of(bytes: &[u8]) -> Result<ResetRequest, DecodeError> {
