@@ -221,7 +221,7 @@ mod tests {
                 "[view]\naddress = \"localhost\"\n",
                 &["view.address", "IP:PORT"],
             ),
-            ("[view]\nmax_clients = 0\n", &["view.max_clients"]),
+            ("[view]\nclient_backlog = 0\n", &["view.client_backlog"]),
             (
                 "[verifier]\ntrim_share = 0.95\n",
                 &["verifier.trim_share", "within"],

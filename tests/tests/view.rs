@@ -5,11 +5,14 @@
 //! known pose: its odometry, a `SET_POSE` reset, the landmark frames it
 //! would see), `claploc view` as its own process, and
 //!
-//! - a tungstenite client speaking `foxglove.websocket.v1`: serverInfo,
+//! - a tungstenite client speaking `foxglove.sdk.v1` (the Foxglove
+//!   WebSocket protocol as the Foxglove SDK's server speaks it): serverInfo,
 //!   the advertised channels, the fused pose decoded at the robot's pose,
 //!   the detections placed on the map's landmarks, the hypotheses and the
 //!   particles as point clouds, the local pile and the verifier's
-//!   centroids, each service's CPU time, bad input answered with a status;
+//!   centroids, each service's CPU time and fusion's latency percentiles,
+//!   the reset as a log entry and a marker, bad input answered with a
+//!   status and counted;
 //! - the Python client `tools/python/view_client.py` (the `websockets`
 //!   package from PyPI) when `CLAPLOC_PY` names a Python that has it
 //!   (`tools/python/ci_check.sh` runs this test so); with
@@ -130,14 +133,12 @@ fn start_view(prefix: &str) -> (Child, String, std::thread::JoinHandle<Vec<Strin
 
 fn connect(addr: &str) -> Ws {
     let mut req = format!("ws://{addr}/").into_client_request().unwrap();
-    req.headers_mut().insert(
-        "Sec-WebSocket-Protocol",
-        "foxglove.websocket.v1".parse().unwrap(),
-    );
+    req.headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
     let (ws, resp) = tungstenite::connect(req).expect("connect to claploc view");
     assert_eq!(
         resp.headers().get("Sec-WebSocket-Protocol").unwrap(),
-        "foxglove.websocket.v1"
+        "foxglove.sdk.v1"
     );
     if let MaybeTlsStream::Plain(t) = ws.get_ref() {
         t.set_read_timeout(Some(WAIT)).unwrap();
@@ -235,6 +236,7 @@ fn the_view_serves_real_services_to_foxglove_clients() {
                     "/foxglove/pose_uncertainty",
                     "/foxglove/detections",
                     "/foxglove/log",
+                    "/foxglove/events",
                     "/foxglove/health/fusion",
                     "/foxglove/health/intake",
                     "/foxglove/health/clap-local",
@@ -271,6 +273,14 @@ fn the_view_serves_real_services_to_foxglove_clients() {
             "{}",
             first["/foxglove/log"]
         );
+        // the reset (or a merge) as a marker that expires
+        let e = &first["/foxglove/events"]["entities"][0];
+        let label = e["texts"][0]["text"].as_str().unwrap();
+        assert!(
+            label.starts_with("reset ") || label.starts_with("merge "),
+            "{e}"
+        );
+        assert_eq!(e["lifetime"]["sec"], 10, "{e}");
         assert_eq!(first["/foxglove/health/fusion"]["service"], "fusion");
         let cpu = first["/foxglove/health/fusion"]["cpu_s"].as_f64().unwrap();
         assert!(
@@ -278,6 +288,12 @@ fn the_view_serves_real_services_to_foxglove_clients() {
             "fusion used no CPU? {}",
             first["/foxglove/health/fusion"]
         );
+        let h = &first["/foxglove/health/fusion"];
+        assert!(h["latency_count"].is_u64(), "{h}");
+        if h["latency_count"].as_u64().unwrap() > 0 {
+            let (p50, max) = (h["latency_p50_ms"].as_f64(), h["latency_max_ms"].as_f64());
+            assert!(p50.unwrap() <= max.unwrap(), "{h}");
+        }
         // the point clouds: the frame's hypotheses and fusion's particles
         for t in ["/foxglove/hypotheses", "/foxglove/particles"] {
             let c = &first[t];
@@ -319,11 +335,8 @@ fn the_view_serves_real_services_to_foxglove_clients() {
                 }
             }
         }
-        assert!(statuses[0].contains("bad JSON"), "{statuses:?}");
-        assert!(
-            statuses[1].contains("unknown channel id 4242"),
-            "{statuses:?}"
-        );
+        assert!(statuses[0].contains("Invalid message"), "{statuses:?}");
+        assert!(statuses[1].contains("4242"), "{statuses:?}");
 
         // the independent Python client (websockets from PyPI)
         match std::env::var("CLAPLOC_PY") {

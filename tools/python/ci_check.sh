@@ -18,7 +18,7 @@
 #  3c. the live demo's camera calibration (claploc/calibration) read with
 #     read_calibration.py;
 #  6. the live Foxglove view (`demo --view`) read with the websockets
-#     package speaking foxglove.websocket.v1 (view_client.py), and the
+#     package speaking foxglove.sdk.v1 (view_client.py), and the
 #     integration test of `claploc view` with real services
 #     (tests/tests/view.rs) run with that Python client.
 #

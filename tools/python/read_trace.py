@@ -20,8 +20,9 @@ code, and decoded with `struct`. It checks
 - the Foxglove view (channels under /foxglove/, JSON in Foxglove's types):
   the field scene once with its lines and the map's 31 landmarks, the poses
   in the field frame with unit quaternions, the uncertainty ellipse, the
-  detections, the status, the log, the health reports, the estimates'
-  scenes and numbers, and the point clouds (hypotheses, particles).
+  detections, the status, the log and the markers of resets and merges,
+  the health reports, the estimates' scenes and numbers, and the point
+  clouds (hypotheses, particles).
 
     python3 read_trace.py TRACE.mcap [--scenario S.jsonl | --recorded] [--expect a,b,c]
 
@@ -49,6 +50,7 @@ VIEW = {
     "/foxglove/pose_status": "claploc.PoseStatus",
     "/foxglove/detections": "foxglove.SceneUpdate",
     "/foxglove/log": "foxglove.Log",
+    "/foxglove/events": "foxglove.SceneUpdate",
     "/foxglove/hypotheses": "foxglove.PointCloud",
     "/foxglove/local_estimate": "foxglove.SceneUpdate",
     "/foxglove/local_support": "claploc.LocalEstimate",
@@ -387,6 +389,11 @@ def check_view(c, counts, first):
             c.check(m["frame_id"] == "field" and names == ["x", "y", "z", "theta", "weight"]
                     and m["point_stride"] == 20 and len(data) % 20 == 0,
                     f"{t}: fields {names}, stride {m['point_stride']}, {len(data)} bytes")
+    if "/foxglove/events" in first:
+        e = first["/foxglove/events"]["entities"][0]
+        c.check(e["frame_id"] == "field" and e["lifetime"]["sec"] > 0
+                and e["texts"][0]["text"].split()[0] in ("reset", "merge"),
+                f"reset or merge marker {e}")
     if "/foxglove/local_estimate" in first:
         e = first["/foxglove/local_estimate"]["entities"][0]
         c.check(e["frame_id"] == "field" and isinstance(e["arrows"], list), f"local estimate {e}")

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """An independent Foxglove WebSocket client for `claploc view`.
 
-Connects with the subprotocol foxglove.websocket.v1 (the `websockets`
+Connects with the subprotocol foxglove.sdk.v1 (the Foxglove WebSocket
+protocol as the official Foxglove SDK's server speaks it; the `websockets`
 package from PyPI, no claploc code), checks the serverInfo and the
 advertised channels, subscribes to every advertised channel (channels
 advertised later too) and decodes the message data frames (opcode 1,
@@ -29,7 +30,7 @@ import time
 
 from websockets.sync.client import connect
 
-SUBPROTOCOL = "foxglove.websocket.v1"
+SUBPROTOCOL = "foxglove.sdk.v1"
 
 
 def fail(msg):
@@ -157,13 +158,14 @@ def main():
                 if log_time <= 0:
                     fail(f"pose log time {log_time}")
 
-        # bad input is answered with a status, the connection stays up
+        # bad input is answered with an error status (level 2), the
+        # connection stays up
         ws.send("{not json")
         answer = {}
         while answer.get("op") != "status":
             m = ws.recv(timeout=10)
             answer = json.loads(m) if isinstance(m, str) else {}
-        if "bad JSON" not in answer.get("message", ""):
+        if answer.get("level") != 2 or not answer.get("message"):
             fail(f"bad JSON answered with {answer}")
 
     for t in sorted(channels.values(), key=lambda c: c["id"]):
@@ -187,7 +189,7 @@ def main():
     points = ", ".join(f"{t} {n} points" for t, n in sorted(clouds.items()))
     print(f"view_client: ok: {len(counts)} of {len(channels)} channels sent; pose ({x:.2f}, {y:.2f}, "
           f"{math.degrees(th):.1f} deg) in frame field; {points or 'no point cloud'}; "
-          f"bad JSON answered with a status")
+          f"bad JSON answered with an error status ({answer['message']!r})")
 
 
 if __name__ == "__main__":

@@ -1,22 +1,24 @@
 //! `claploc view`: the live Foxglove view of a running stack. A separate,
 //! read-only process: it subscribes to the services' topics over iceoryx2
-//! (as `trace record` and `probe` do) and serves them to Foxglove over the
-//! Foxglove WebSocket protocol (`claploc-foxglove-ws`), in the channels of
-//! the trace's Foxglove view ([`claploc_trace::foxglove`]: one piece of
-//! code makes both), plus `/foxglove/view`, its own counters.
+//! (as `trace record` and `probe` do) and serves them to Foxglove through
+//! the official Foxglove SDK's WebSocket server ([`server`]), in the
+//! channels of the trace's Foxglove view ([`claploc_trace::foxglove`]: one
+//! piece of code makes both), plus `/foxglove/view`, its own counters.
 //!
 //! It never slows the services: it only reads (iceoryx2's safe overflow
 //! lets a reader that falls behind lose its oldest samples, the publisher
 //! never waits, and the view counts the gaps), wakes on its own 50 Hz tick
-//! instead of on every 500 Hz sample, and hands its messages to the server
-//! thread through a bounded queue that drops (and counts) what does not
-//! fit; each client has a bounded backlog of its own.
+//! instead of on every 500 Hz sample, and hands each message to the SDK,
+//! which queues it for each client in a bounded backlog that loses its
+//! oldest messages when the client does not keep up (it never blocks).
+
+mod server;
 
 use crate::cmd::attach;
 use crate::error::CliError;
-use claploc_foxglove_ws::{Channel, Options, Server, Stats};
 use claploc_runtime::{Message, Runtime, Subscriber, Wake, monotonic_ns, shutdown, topics};
 use claploc_trace::foxglove::{self, Input, Sources, View};
+use server::{ChannelSpec, Options, Server, Stats};
 use shared_types::Stamped;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -117,32 +119,31 @@ fn drain<T: Message>(
 ) -> Result<usize, String> {
     sub.drain(|m| {
         view.on(input(m), time_of(m), &mut |ch, json| {
-            server.publish(ch, time_of(m), &json);
+            server.publish(ch, time_of(m), json);
         })
     })
     .map_err(|e| e.to_string())
 }
 
 /// The server's channels: the view's, then the view's own counters.
-fn channels(view: &View) -> Vec<Channel> {
-    let mut c: Vec<Channel> = view
+fn channels(view: &View) -> Vec<ChannelSpec> {
+    let spec = |topic: &str, schema_name: &str, schema: Vec<u8>| ChannelSpec {
+        topic: topic.into(),
+        encoding: foxglove::VIEW_ENCODING.into(),
+        schema_name: schema_name.into(),
+        schema_encoding: foxglove::VIEW_SCHEMA_ENCODING.into(),
+        schema,
+    };
+    let mut c: Vec<ChannelSpec> = view
         .channels()
         .iter()
-        .map(|c| Channel {
-            topic: c.topic.clone(),
-            encoding: foxglove::VIEW_ENCODING.into(),
-            schema_name: c.schema_name.into(),
-            schema: String::from_utf8_lossy(&c.schema).into_owned(),
-            schema_encoding: foxglove::VIEW_SCHEMA_ENCODING.into(),
-        })
+        .map(|c| spec(&c.topic, c.schema_name, c.schema.clone()))
         .collect();
-    c.push(Channel {
-        topic: VIEW_STATS_TOPIC.into(),
-        encoding: foxglove::VIEW_ENCODING.into(),
-        schema_name: "claploc.ViewStats".into(),
-        schema: serde_json::json!({"title": "claploc.ViewStats", "type": "object"}).to_string(),
-        schema_encoding: foxglove::VIEW_SCHEMA_ENCODING.into(),
-    });
+    c.push(spec(
+        VIEW_STATS_TOPIC,
+        "claploc.ViewStats",
+        foxglove::schema("claploc.ViewStats"),
+    ));
     c
 }
 
@@ -151,12 +152,12 @@ fn stats_json(s: &Stats, topic_drops: u64, read: u64) -> Vec<u8> {
         "read": read,
         "topic_drops": topic_drops,
         "published": s.published,
-        "queue_drops": s.queue_drops,
-        "backlog_drops": s.backlog_drops,
-        "sent": s.sent,
+        "channels": s.channels,
+        "clients": s.clients,
+        "connections": s.connections,
+        "subscriptions": s.subscriptions,
         "bad_client_messages": s.bad_client_messages,
         "refused": s.refused,
-        "clients": s.clients,
     })
     .to_string()
     .into_bytes()
@@ -211,9 +212,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         Options {
             name: "claploc view".into(),
             metadata: vec![("prefix".into(), prefix.clone())],
-            queue: config.view.queue,
             client_backlog: config.view.client_backlog,
-            max_clients: config.view.max_clients,
         },
     )
     .map_err(|e| {
@@ -227,7 +226,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         "claploc view: serving prefix {prefix:?} on ws://{} (Foxglove: Open connection, Foxglove WebSocket)",
         server.local_addr()
     );
-    server.publish(0, monotonic_ns(), &view.field_scene(monotonic_ns()));
+    server.publish(0, monotonic_ns(), view.field_scene(monotonic_ns()));
     let start = Instant::now();
     let mut read = 0u64;
     let mut next_stats = Instant::now();
@@ -235,12 +234,14 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let exit = rt
         .run(&[], Some(TICK), |w| {
             if let Wake::Tick { .. } = w {
-                // poses first: a landmark frame is placed under the pose of its time
+                // reset requests before the poses that apply them (a reset
+                // or a merge), poses before the landmark frames placed
+                // under the pose of their time
                 let res = (|| -> Result<usize, String> {
-                    Ok(drain(&taps.pose, &mut view, &server, |m| Input::Pose(m))?
+                    Ok(drain(&taps.reset, &mut view, &server, |m| Input::Reset(m))?
+                        + drain(&taps.pose, &mut view, &server, |m| Input::Pose(m))?
                         + drain(&taps.truth, &mut view, &server, |m| Input::Truth(m))?
                         + drain(&taps.landmarks, &mut view, &server, |m| Input::Landmarks(m))?
-                        + drain(&taps.reset, &mut view, &server, |m| Input::Reset(m))?
                         + drain(&taps.health, &mut view, &server, |m| Input::Health(m))?
                         + drain(&taps.hypotheses, &mut view, &server, |m| {
                             Input::Hypotheses(m)
@@ -266,7 +267,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
                 server.publish(
                     stats_channel,
                     monotonic_ns(),
-                    &stats_json(&s, taps.drops(), read),
+                    stats_json(&s, taps.drops(), read),
                 );
             }
             if a.duration
@@ -281,14 +282,13 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let s = server.stats();
     drop(server);
     eprintln!(
-        "claploc view: stopped ({exit:?}) after {:.1} s: {read} messages read, {} lost on the topics (sequence gaps), {} view messages, {} dropped (queue full), {} dropped for slow clients, {} sent, {} clients, {} refused, {} bad client messages",
+        "claploc view: stopped ({exit:?}) after {:.1} s: {read} messages read, {} lost on the topics (sequence gaps), {} view messages on {} channels, {} clients, {} subscriptions, {} refused, {} bad client messages",
         start.elapsed().as_secs_f64(),
         taps.drops(),
         s.published,
-        s.queue_drops,
-        s.backlog_drops,
-        s.sent,
+        s.channels,
         s.connections,
+        s.subscriptions,
         s.refused,
         s.bad_client_messages
     );

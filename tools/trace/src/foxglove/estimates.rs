@@ -41,11 +41,11 @@ pub(super) fn particles_cloud(m: &Particles, ns: u64) -> Value {
     poses_cloud(m.samples(), PARTICLES_Z, ns)
 }
 
-fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
+pub(super) fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
     json!({"r": r, "g": g, "b": b, "a": a})
 }
 
-fn arrow(p: &Pose2d, z: f64, length: f64, color: &Value) -> Value {
+pub(super) fn arrow(p: &Pose2d, z: f64, length: f64, color: &Value) -> Value {
     json!({
         "pose": planar_pose(p.x, p.y, z, p.theta),
         "shaft_length": 0.7 * length, "shaft_diameter": 0.04,
@@ -54,7 +54,7 @@ fn arrow(p: &Pose2d, z: f64, length: f64, color: &Value) -> Value {
     })
 }
 
-fn text(p: &Pose2d, z: f64, color: &Value, text: String) -> Value {
+pub(super) fn text(p: &Pose2d, z: f64, color: &Value, text: String) -> Value {
     json!({
         "pose": planar_pose(p.x, p.y, z, 0.0),
         "billboard": true, "font_size": 0.2, "scale_invariant": false,

@@ -1,9 +1,123 @@
-//! Resets as log entries, and the services' health to plot.
+//! Resets and merges as log entries and markers, and the services' health
+//! to plot.
 
-use super::json::num;
+use super::estimates::{arrow, color, text};
+use super::json::{entity, line, num, scene};
 use super::json::{time, to_vec};
+use super::pose::status_words;
 use serde_json::{Value, json};
-use shared_types::{Calibration, Health, ResetRequest, calibration_status, reset_kind};
+use shared_types::{
+    Calibration, Health, Pose2d, ResetRequest, calibration_status, pose_status, reset_kind,
+};
+
+/// How long a reset's or merge's marker stays in the scene, s.
+pub const EVENT_LIFETIME_S: u64 = 10;
+/// A reset request this long (ns) before fusion's reset count goes up is
+/// taken as its cause; without one, the verifier's answer is.
+pub const REQUEST_WINDOW_NS: u64 = 1_000_000_000;
+
+/// One step of fusion's reset count: a reset on request, or a merge (the
+/// verifier's answer re-anchored the particles).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Jump {
+    /// Fusion's reset count after it.
+    pub resets: u32,
+    /// The reset request that caused it (its kind), `None` for a merge.
+    pub request: Option<u32>,
+    /// The previous fused pose (the one before the jump), if any.
+    pub from: Option<Pose2d>,
+    /// The fused pose after it.
+    pub to: Pose2d,
+    /// The status bits before and after it.
+    pub before: u32,
+    pub after: u32,
+}
+
+impl Jump {
+    /// `reset` or `merge`.
+    pub fn word(&self) -> &'static str {
+        if self.request.is_some() {
+            "reset"
+        } else {
+            "merge"
+        }
+    }
+
+    /// The log entry's text.
+    pub fn text(&self) -> String {
+        let why = match self.request {
+            Some(kind) => format!(
+                "on request ({})",
+                reset_kind::name(kind).unwrap_or("unknown kind")
+            ),
+            None if self.before & pose_status::CANDIDATES != 0 => {
+                "the verifier decided between the candidates".into()
+            }
+            None if self.before & pose_status::FALLEN != 0 => {
+                "after a fall, on the verifier's centroid".into()
+            }
+            None => "the verifier's centroid replaced the pose".into(),
+        };
+        let to = &self.to;
+        let mut t = format!(
+            "{} (fusion's reset {}): {why}; now ({:.2}, {:.2}, {:.1} deg), {}",
+            self.word(),
+            self.resets,
+            to.x,
+            to.y,
+            to.theta.to_degrees(),
+            status_words(self.after)
+        );
+        if let Some(f) = self.from {
+            let turn = (to.theta - f.theta + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            t += &format!(
+                "; moved {:.2} m and {:.1} deg from ({:.2}, {:.2})",
+                (to.x - f.x).hypot(to.y - f.y),
+                turn.to_degrees(),
+                f.x,
+                f.y
+            );
+        }
+        t
+    }
+
+    /// Its marker (`foxglove.SceneUpdate`): the new pose as an arrow, a
+    /// line from the pose before, and `reset N` or `merge N` above it, red
+    /// for a reset, magenta for a merge, for [`EVENT_LIFETIME_S`]. Each
+    /// has its own entity (`event-N`), so the markers of several coexist.
+    pub fn scene(&self, ns: u64) -> Value {
+        let c = if self.request.is_some() {
+            color(0.95, 0.2, 0.15, 1.0)
+        } else {
+            color(0.9, 0.2, 0.9, 1.0)
+        };
+        let mut lines = Vec::new();
+        if let Some(f) = self.from {
+            lines.push(line(
+                0,
+                &[(f.x, f.y), (self.to.x, self.to.y)],
+                0.08,
+                0.03,
+                &c,
+            ));
+        }
+        let label = format!("{} {}", self.word(), self.resets);
+        let mut e = entity(
+            &format!("event-{}", self.resets),
+            ns,
+            json!({
+                "arrows": [arrow(&self.to, 0.08, 0.8, &c)],
+                "lines": lines,
+                "texts": [text(&self.to, 0.9, &c, label)],
+            }),
+        );
+        e["lifetime"] = time(EVENT_LIFETIME_S * 1_000_000_000);
+        e["frame_locked"] = json!(false);
+        scene(e)
+    }
+}
 
 /// `foxglove.Log` at `ns`: `level` 1 debug, 2 info, 3 warning, 4 error.
 pub(super) fn log(ns: u64, level: u8, name: &str, message: &str) -> Vec<u8> {

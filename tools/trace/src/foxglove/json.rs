@@ -13,8 +13,8 @@ pub(super) fn finite(p: &Pose2d) -> bool {
 }
 
 /// A JSON Schema naming a Foxglove type (or a claploc JSON message), with
-/// the fields this view fills.
-pub(crate) fn schema(name: &str) -> Vec<u8> {
+/// the fields this view fills (any other name: a `foxglove.SceneUpdate`).
+pub fn schema(name: &str) -> Vec<u8> {
     let time = json!({"type": "object", "properties": {
         "sec": {"type": "integer"}, "nsec": {"type": "integer"}}});
     let vec3 = json!({"type": "object", "properties": {
@@ -40,7 +40,9 @@ pub(crate) fn schema(name: &str) -> Vec<u8> {
             "timestamp": time, "service": {"type": "string"}, "cycles": integer,
             "deadline_misses": integer, "worst_cycle_ms": number,
             "recent_worst_cycle_ms": number, "period_ms": number, "drops": integer,
-            "rejected": integer, "rss_mb": number, "cpu_s": number, "cpu_percent": number}),
+            "rejected": integer, "rss_mb": number, "cpu_s": number, "cpu_percent": number,
+            "latency_count": integer, "latency_p50_ms": number, "latency_p90_ms": number,
+            "latency_p99_ms": number, "latency_max_ms": number}),
         "claploc.Calibration" => json!({
             "timestamp": time, "status": {"type": "string"}, "bits": integer,
             "range_scale": number, "bearing_offset_deg": number, "latency_ms": number,
@@ -54,6 +56,10 @@ pub(crate) fn schema(name: &str) -> Vec<u8> {
         "claploc.GlobalEstimate" => json!({
             "timestamp": time, "valid": integer, "chosen": integer, "support_0": integer,
             "support_1": integer, "pooled": integer, "prior_support": integer}),
+        "claploc.ViewStats" => json!({
+            "read": integer, "topic_drops": integer, "published": integer,
+            "channels": integer, "clients": integer, "connections": integer,
+            "subscriptions": integer, "bad_client_messages": integer, "refused": integer}),
         "foxglove.PointCloud" => json!({
             "timestamp": time, "frame_id": {"type": "string"}, "pose": pose,
             "point_stride": integer,

@@ -22,7 +22,12 @@
 //!   pose of the frame's time, coloured by label; one with no map landmark
 //!   of its label within [`MATCH_RADIUS`] is drawn faint with a `?`;
 //! - `/foxglove/log` (`foxglove.Log`): every reset request of
-//!   `claploc/reset`, and each time fusion's reset count goes up;
+//!   `claploc/reset`, and each time fusion's reset count goes up: a reset
+//!   (a request within [`REQUEST_WINDOW_NS`] before) or a merge (none: the
+//!   verifier's answer re-anchored the particles);
+//! - `/foxglove/events` (`foxglove.SceneUpdate`): each of those resets and
+//!   merges as a marker at the new pose, with a line from the pose before,
+//!   for [`EVENT_LIFETIME_S`];
 //! - `/foxglove/hypotheses` (`foxglove.PointCloud`, at most [`STATUS_HZ`]):
 //!   CLAP's pair hypotheses of the frame (`claploc/hypotheses`), each a
 //!   point with its heading and weight as fields to colour by;
@@ -43,26 +48,31 @@
 //! - `/foxglove/health/<service>` (JSON): each service's (and the live
 //!   view's own) `claploc/health` report (cycles, deadline misses, worst
 //!   cycles, drops, rejects, memory, CPU time and its share since the
-//!   previous report, in % of one core).
+//!   previous report, in % of one core), with the service's latency
+//!   percentiles since its previous report ([`latency`]).
 
 mod detections;
 mod estimates;
 mod events;
 mod field;
 mod json;
+mod latency;
 mod pose;
 #[cfg(test)]
 mod tests;
 
 pub(crate) use field::field_scene;
-pub(crate) use json::{pose_in_frame, schema};
+pub(crate) use json::pose_in_frame;
+pub use json::schema;
 
 use estimates::{
     global_json, global_scene, hypotheses_cloud, local_json, local_scene, particles_cloud,
 };
-use events::{calibration_json, health_json, log, reset_text};
+pub use events::{EVENT_LIFETIME_S, REQUEST_WINDOW_NS};
+use events::{Jump, calibration_json, health_json, log, reset_text};
 use json::{finite, to_vec};
-use pose::{status_json, status_words, uncertainty_scene};
+use latency::LatencyWindow;
+use pose::{status_json, uncertainty_scene};
 use rt_config::{FieldDimensions, RuntimeConfig};
 use shared_types::{
     Calibration, FusedPose, GlobalEstimate, Health, Hypotheses, LandmarkFrame, LocalEstimate,
@@ -87,8 +97,10 @@ pub const UNCERTAINTY_TOPIC: &str = "/foxglove/pose_uncertainty";
 pub const STATUS_TOPIC: &str = "/foxglove/pose_status";
 /// The landmark frame's detections under the fused pose.
 pub const DETECTIONS_TOPIC: &str = "/foxglove/detections";
-/// Resets as log entries.
+/// Resets and merges as log entries.
 pub const LOG_TOPIC: &str = "/foxglove/log";
+/// Resets and merges as markers in the field.
+pub const EVENTS_TOPIC: &str = "/foxglove/events";
 /// The frame's pair hypotheses.
 pub const HYPOTHESES_TOPIC: &str = "/foxglove/hypotheses";
 /// The local cluster's pile.
@@ -230,6 +242,7 @@ struct Ids {
     status: Option<usize>,
     detections: Option<usize>,
     log: Option<usize>,
+    events: Option<usize>,
     hypotheses: Option<usize>,
     local: Option<usize>,
     local_support: Option<usize>,
@@ -253,13 +266,31 @@ pub struct View {
     /// The newest fused poses (stamp, pose), a ring.
     poses: [(u64, Pose2d); POSE_HISTORY],
     pose_count: usize,
-    /// Fusion's reset count of the previous pose.
-    resets: Option<u32>,
+    /// Fusion's reset count and status of the previous pose.
+    resets: Option<(u32, u32)>,
+    /// The newest reset request not yet seen applied: (time, kind).
+    request: Option<(u64, u32)>,
     /// Health reports of processes the view has no channel for (tools
     /// such as the recorder or the demo report health too).
     other_health: u64,
     /// Per health channel: the previous report's (stamp, CPU time).
     last_cpu: Vec<Option<(u64, u64)>>,
+    /// Per health channel: its service's latencies since its previous
+    /// report.
+    latency: Vec<LatencyWindow>,
+}
+
+/// The health channel (index among [`health_sources`]) whose service
+/// publishes `input`, for its latency.
+fn latency_source(input: &Input<'_>) -> Option<(usize, shared_types::Header)> {
+    let (service, header) = match input {
+        Input::Landmarks(m) => ("intake", m.header),
+        Input::Local(m) => ("clap-local", m.header),
+        Input::Global(m) => ("global-verifier", m.header),
+        Input::Pose(m) => ("fusion", m.header),
+        _ => return None,
+    };
+    Some((health_sources().position(|s| s == service)?, header))
 }
 
 impl View {
@@ -283,6 +314,7 @@ impl View {
             "foxglove.SceneUpdate",
         );
         ids.log = add(sources.reset || sources.pose, LOG_TOPIC, "foxglove.Log");
+        ids.events = add(sources.pose, EVENTS_TOPIC, "foxglove.SceneUpdate");
         ids.hypotheses = add(sources.hypotheses, HYPOTHESES_TOPIC, "foxglove.PointCloud");
         ids.local = add(sources.local, LOCAL_TOPIC, "foxglove.SceneUpdate");
         ids.local_support = add(sources.local, LOCAL_SUPPORT_TOPIC, "claploc.LocalEstimate");
@@ -315,8 +347,10 @@ impl View {
             poses: [(0, Pose2d::default()); POSE_HISTORY],
             pose_count: 0,
             resets: None,
+            request: None,
             other_health: 0,
             last_cpu: vec![None; health_sources().count()],
+            latency: vec![LatencyWindow::default(); health_sources().count()],
         }
     }
 
@@ -347,6 +381,11 @@ impl View {
 
     /// The messages `input` (published at `ns`) makes: `out(channel, json)`.
     pub fn on(&mut self, input: Input<'_>, ns: u64, out: &mut dyn FnMut(usize, Vec<u8>)) {
+        if self.ids.health.is_some()
+            && let Some((i, header)) = latency_source(&input)
+        {
+            self.latency[i].record(&header);
+        }
         match input {
             Input::Pose(m) => self.on_pose(m, ns, out),
             Input::Truth(m) => {
@@ -366,6 +405,7 @@ impl View {
                 }
             }
             Input::Reset(m) => {
+                self.request = Some((ns, m.kind));
                 if let Some(id) = self.ids.log {
                     out(id, log(ns, 2, names::RESET, &reset_text(m)));
                 }
@@ -375,7 +415,9 @@ impl View {
                 match health_sources().position(|s| s == m.service_name()) {
                     Some(i) => {
                         let previous = self.last_cpu[i].replace((m.header.stamp_ns, m.cpu_ns));
-                        out(first + i, to_vec(&health_json(m, previous)));
+                        let mut j = health_json(m, previous);
+                        self.latency[i].take_json(&mut j);
+                        out(first + i, to_vec(&j));
                     }
                     None => self.other_health += 1,
                 }
@@ -417,20 +459,36 @@ impl View {
     }
 
     fn on_pose(&mut self, m: &FusedPose, ns: u64, out: &mut dyn FnMut(usize, Vec<u8>)) {
+        let from =
+            (self.pose_count > 0).then(|| self.poses[(self.pose_count - 1) % POSE_HISTORY].1);
         if finite(&m.pose) {
             self.poses[self.pose_count % POSE_HISTORY] = (m.header.stamp_ns, m.pose);
             self.pose_count += 1;
         }
-        if let Some(prev) = self.resets.replace(m.resets)
+        if let Some((prev, before)) = self.resets.replace((m.resets, m.status))
             && m.resets > prev
-            && let Some(id) = self.ids.log
         {
-            let text = format!(
-                "fusion reset the particles (reset {}), now {}",
-                m.resets,
-                status_words(m.status)
-            );
-            out(id, log(ns, 2, names::POSE, &text));
+            let request = self
+                .request
+                .take()
+                .filter(|&(t, _)| t <= ns && ns - t <= REQUEST_WINDOW_NS)
+                .map(|(_, kind)| kind);
+            let jump = Jump {
+                resets: m.resets,
+                request,
+                from,
+                to: m.pose,
+                before,
+                after: m.status,
+            };
+            if let Some(id) = self.ids.log {
+                out(id, log(ns, 2, names::POSE, &jump.text()));
+            }
+            if let Some(id) = self.ids.events
+                && finite(&m.pose)
+            {
+                out(id, to_vec(&jump.scene(ns)));
+            }
         }
         if let Some(id) = self.ids.pose
             && finite(&m.pose)

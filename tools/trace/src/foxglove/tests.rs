@@ -225,6 +225,119 @@ fn resets_and_health_are_logged_and_plotted() {
 }
 
 #[test]
+fn resets_and_merges_are_told_apart_logged_and_marked() {
+    let mut v = View::new(&field(), Sources::ALL);
+    let s = 1_000_000_000u64;
+    let _ = collect(&mut v, Input::Pose(&fused(1, 1.0, 1.0, 0.0)), s);
+    // a request, then fusion's count goes up: a reset
+    let r = ResetRequest::set_pose(
+        Pose2d {
+            x: -3.0,
+            y: 2.0,
+            theta: 0.5,
+        },
+        [0.01; 3],
+    );
+    let _ = collect(&mut v, Input::Reset(&r), 2 * s);
+    let mut p = fused(2, -3.0, 2.0, 0.5);
+    p.resets = 1;
+    let out = collect(&mut v, Input::Pose(&p), 2 * s + 10_000_000);
+    let log = &out.iter().find(|(t, _)| t == LOG_TOPIC).unwrap().1;
+    let m = log["message"].as_str().unwrap();
+    assert!(
+        m.starts_with("reset (fusion's reset 1): on request (set_pose)"),
+        "{m}"
+    );
+    assert!(m.contains("moved 4.12 m"), "{m}");
+    let e = &out.iter().find(|(t, _)| t == EVENTS_TOPIC).unwrap().1["entities"][0];
+    assert_eq!(e["id"], "event-1");
+    assert_eq!(e["texts"][0]["text"], "reset 1");
+    assert_eq!(e["lifetime"]["sec"], EVENT_LIFETIME_S);
+    assert_eq!(e["frame_locked"], false);
+    assert_eq!(e["arrows"][0]["pose"]["position"]["x"], -3.0);
+    // the jump from the pose before
+    let pts = &e["lines"][0]["points"];
+    assert_eq!(
+        (pts[0]["x"].clone(), pts[1]["x"].clone()),
+        (1.0.into(), (-3.0).into())
+    );
+    // no request: the verifier's answer re-anchored the particles, a merge
+    let mut q = fused(3, -3.5, 2.0, 0.5);
+    q.resets = 2;
+    let out = collect(&mut v, Input::Pose(&q), 5 * s);
+    let m = out.iter().find(|(t, _)| t == LOG_TOPIC).unwrap().1["message"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert!(
+        m.starts_with("merge (fusion's reset 2): the verifier's centroid"),
+        "{m}"
+    );
+    let e = &out.iter().find(|(t, _)| t == EVENTS_TOPIC).unwrap().1["entities"][0];
+    assert_eq!(
+        (e["id"].clone(), e["texts"][0]["text"].clone()),
+        ("event-2".into(), "merge 2".into())
+    );
+    // a request older than the window is not the cause
+    let _ = collect(&mut v, Input::Reset(&r), 6 * s);
+    let mut c = fused(4, -3.0, 2.0, 0.5);
+    c.resets = 3;
+    c.status = pose_status::LOCALIZED;
+    let out = collect(&mut v, Input::Pose(&c), 6 * s + REQUEST_WINDOW_NS + 1);
+    let e = &out.iter().find(|(t, _)| t == EVENTS_TOPIC).unwrap().1["entities"][0];
+    assert_eq!(e["texts"][0]["text"], "merge 3");
+    // after undecided candidates, the verifier decides
+    let mut d = fused(5, -3.0, 2.0, 0.5);
+    d.status = pose_status::CANDIDATES;
+    let _ = collect(&mut v, Input::Pose(&d), 8 * s);
+    d.resets = 4;
+    d.status = pose_status::LOCALIZED;
+    let out = collect(&mut v, Input::Pose(&d), 9 * s);
+    let m = out.iter().find(|(t, _)| t == LOG_TOPIC).unwrap().1["message"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert!(
+        m.contains("merge") && m.contains("decided between the candidates"),
+        "{m}"
+    );
+    // the same count again: nothing
+    let out = collect(&mut v, Input::Pose(&d), 10 * s);
+    assert!(out.iter().all(|(t, _)| t != LOG_TOPIC && t != EVENTS_TOPIC));
+}
+
+#[test]
+fn health_carries_its_services_latency_percentiles_since_its_previous_report() {
+    let mut v = View::new(&field(), Sources::ALL);
+    for k in 1..=100u64 {
+        let mut p = fused(k, 0.0, 0.0, 0.0);
+        p.header.origin_ns = 1_000_000 * k;
+        p.header.publish_ns = p.header.origin_ns + k * 100_000; // 0.1 .. 10 ms
+        let _ = collect(&mut v, Input::Pose(&p), p.header.publish_ns);
+    }
+    let mut h = Health::default();
+    h.set_service("fusion");
+    h.header.stamp_ns = 1;
+    let out = collect(&mut v, Input::Health(&h), 1);
+    let j = &out[0].1;
+    assert_eq!(j["latency_count"], 100);
+    assert_eq!(j["latency_max_ms"], 10.0);
+    let p50 = j["latency_p50_ms"].as_f64().unwrap();
+    let p99 = j["latency_p99_ms"].as_f64().unwrap();
+    assert!((5.0..=5.0 * 1.125).contains(&p50), "{j}");
+    assert!((9.9..=10.0).contains(&p99), "{j}");
+    // another service's report has its own (empty) window
+    h.set_service("intake");
+    let out = collect(&mut v, Input::Health(&h), 2);
+    assert_eq!(out[0].1["latency_count"], 0);
+    assert!(out[0].1["latency_p50_ms"].is_null());
+    // and fusion's next report starts over
+    h.set_service("fusion");
+    let out = collect(&mut v, Input::Health(&h), 3);
+    assert_eq!(out[0].1["latency_count"], 0);
+}
+
+#[test]
 fn a_pose_that_is_not_finite_writes_no_number_json_cannot_hold() {
     let mut v = View::new(&field(), Sources::ALL);
     let mut p = fused(1, f64::NAN, 0.0, 0.0);
