@@ -94,7 +94,8 @@ fn run_with(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     // the odometry frame: the field turned and shifted
     let odo_of = Pose::new(1.0, 2.0, 0.7);
-    let mut odometry = PoseHistory::new(512);
+    let mut odometry =
+        PoseHistory::<claploc_geometry::frame::Odometry, claploc_geometry::frame::Body>::new(512);
     let mut odo_rng = ChaCha8Rng::seed_from_u64(seed + 1000);
     let mut odo_pose = odo_of.compose(&walk.at(0.0));
     let mut last_truth = walk.at(0.0);
@@ -111,7 +112,10 @@ fn run_with(
             let mut e = || odometry_noise * rng_uniform(&mut odo_rng);
             let step = Pose::new(step.x + e(), step.y + e(), step.theta + e());
             odo_pose = odo_pose.compose(&step);
-            odometry.push(next_odo, odo_pose);
+            odometry.push(
+                next_odo,
+                claploc_geometry::frame::Transform::from_pose(odo_pose),
+            );
             next_odo += 0.002;
         }
         let exposure = walk.at(t - latency);
