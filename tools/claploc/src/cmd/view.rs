@@ -21,7 +21,6 @@ use claploc_trace::foxglove::{self, Input, Sources, View};
 use server::{ChannelSpec, Options, Server, Stats};
 use shared_types::Stamped;
 use std::ops::ControlFlow;
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// The view's own counters, once a second.
@@ -32,14 +31,10 @@ const TICK: Duration = Duration::from_millis(20);
 /// Arguments of `claploc view`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// iceoryx2 prefix of the running stack (default: the config's
-    /// `runtime.prefix`).
-    #[arg(long)]
-    prefix: Option<String>,
-    /// Config (TOML): the stack's prefix, the field drawn, and `[view]`
-    /// (address, queues). Built-in defaults when omitted.
-    #[arg(long)]
-    config: Option<PathBuf>,
+    /// The stack shown; its config's field is drawn and its `[view]`
+    /// (address, backlog) serves.
+    #[command(flatten)]
+    stack: crate::cmd::attach::StackArgs,
     /// IP:PORT to listen on, instead of the config's `view.address`.
     #[arg(long)]
     address: Option<String>,
@@ -187,9 +182,8 @@ pub fn run(a: Args) -> Result<(), CliError> {
     if !(a.wait.is_finite() && (0.0..=600.0).contains(&a.wait)) {
         return Err(format!("--wait must be within [0, 600] s (got {})", a.wait).into());
     }
-    let config =
-        rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
-    let prefix = crate::cmd::trace::stack_prefix(a.prefix.clone(), a.config.as_deref())?;
+    let config = a.stack.load()?;
+    let prefix = config.runtime.prefix.clone();
     let address = match &a.address {
         Some(addr) => {
             let mut c = config.view.clone();

@@ -189,19 +189,6 @@ pub fn run(a: Args) -> Result<(), CliError> {
     }
 }
 
-/// The prefix of the stack a command attaches to: `--prefix` (checked by
-/// the config's rules) or the config's `runtime.prefix`.
-pub(crate) fn stack_prefix(
-    prefix: Option<String>,
-    config: Option<&std::path::Path>,
-) -> Result<String, CliError> {
-    let stack = crate::cmd::attach::StackArgs {
-        config: config.map(Into::into),
-        prefix,
-    };
-    Ok(stack.load()?.runtime.prefix)
-}
-
 /// What a cut recording holds, in a sentence: where it ends and what the
 /// reader kept.
 pub(crate) fn cut_text(t: &Trace) -> Option<String> {
