@@ -236,7 +236,6 @@ fn the_view_serves_real_services_to_foxglove_clients() {
                     "/foxglove/pose_uncertainty",
                     "/foxglove/detections",
                     "/foxglove/log",
-                    "/foxglove/events",
                     "/foxglove/health/fusion",
                     "/foxglove/health/intake",
                     "/foxglove/health/clap-local",
@@ -273,8 +272,13 @@ fn the_view_serves_real_services_to_foxglove_clients() {
             "{}",
             first["/foxglove/log"]
         );
-        // the reset (or a merge) as a marker that expires
-        let e = &first["/foxglove/events"]["entities"][0];
+        // a reset once the view follows fusion's reset count: a marker
+        // that expires (the newest, replayed to a new subscriber)
+        reset
+            .publish(&ResetRequest::set_pose(POSE, [0.01, 0.01, 0.01]))
+            .unwrap();
+        let (events, _) = collect(&mut connect(&addr), &["/foxglove/events"]);
+        let e = &events["/foxglove/events"]["entities"][0];
         let label = e["texts"][0]["text"].as_str().unwrap();
         assert!(
             label.starts_with("reset ") || label.starts_with("merge "),
