@@ -112,17 +112,26 @@ impl Common {
     }
 
     fn threads(&self) -> Result<usize, String> {
-        match self.jobs {
-            Some(0) => Err("--jobs: must be at least 1".into()),
-            Some(n) => Ok(n),
-            None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
-        }
+        threads(self.jobs)
     }
 
     fn create_out(&self) -> Result<(), String> {
-        std::fs::create_dir_all(&self.out)
-            .map_err(|e| format!("cannot create {}: {e}", self.out.display()))
+        create_out(&self.out)
     }
+}
+
+/// The worker threads of `--jobs` (default: the available cores).
+fn threads(jobs: Option<usize>) -> Result<usize, String> {
+    match jobs {
+        Some(0) => Err("--jobs: must be at least 1".into()),
+        Some(n) => Ok(n),
+        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
+}
+
+/// Creates the output directory `out` (and its parents) when missing.
+fn create_out(out: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))
 }
 
 /// Checks the ratios of a sweep: at least one, sorted, duplicates removed.

@@ -186,13 +186,8 @@ pub fn run(a: Args) -> Result<(), String> {
         return Err("--seeds: give at least one seed".into());
     }
     let config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
-    let threads = match a.jobs {
-        Some(0) => return Err("--jobs: must be at least 1".into()),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
+    let threads = super::threads(a.jobs)?;
+    super::create_out(&a.out)?;
     let mut jobs = Vec::new();
     for camera in [Camera::Realistic, Camera::Exact] {
         for walk in WALKS {
