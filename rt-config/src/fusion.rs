@@ -63,7 +63,8 @@ pub struct FusionConfig {
     /// Estimates in a row that do not fit, each offset from the set's mean
     /// like the one before (within `sensor_reset_consistency` of the
     /// likelihood's stds), before a share of the particles is redrawn from
-    /// the estimate (0: never). Default 2.
+    /// the estimate (0: never). Only estimates with at least
+    /// `support_reference` hypotheses count. Default 2.
     pub sensor_reset_after: u32,
     /// Share of the particles redrawn from the estimate's likelihood (the
     /// lowest-weighted ones). Default 0.5.

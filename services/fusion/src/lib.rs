@@ -21,6 +21,8 @@
 //!   (a slipping foot or a wandering gyro bias carried a tight set away; the
 //!   robust likelihood would take every correct estimate for an outlier), a
 //!   share of the lowest-weighted particles is redrawn from the estimate.
+//!   Only estimates with at least `support_reference` hypotheses count: a
+//!   pile of one pair is too often a false one to redraw the set from.
 //! * [`ParticleFilter::reset`]: the particles are redrawn around a pose (the
 //!   merge stage's global centroid, a referee placement);
 //!   [`ParticleFilter::reset_to_candidates`] spreads them evenly over up to
@@ -454,7 +456,8 @@ impl ParticleFilter {
     /// Whether this estimate completes a run of consistent misfits (see
     /// `fusion.sensor_reset_*`): the particles' weighted likelihood under it
     /// is below `sensor_reset_fit`, and so it was for the estimates before,
-    /// each offset from the set's mean like the previous one.
+    /// each offset from the set's mean like the previous one. Only estimates
+    /// with at least `support_reference` hypotheses count.
     fn sensor_reset_due(
         &mut self,
         m: &Measurement,
@@ -462,7 +465,10 @@ impl ParticleFilter {
         likelihood: impl Fn(&Particle) -> f64,
     ) -> bool {
         let c = &self.cfg;
-        if c.sensor_reset_after == 0 {
+        // a pile smaller than `support_reference` is too often a false one
+        // (two landmarks, one pair) to redraw the set from: it neither
+        // starts nor ends a run
+        if c.sensor_reset_after == 0 || f64::from(m.support) < c.support_reference {
             return false;
         }
         let total: f64 = self.particles.iter().map(|p| p.w).sum();

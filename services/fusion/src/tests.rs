@@ -69,6 +69,31 @@ fn flickering_wrong_estimates_do_not_reset_the_set() {
 }
 
 #[test]
+fn a_run_of_one_pair_estimates_does_not_reset_the_set() {
+    // two landmarks, one pair: a false pile can repeat for a few frames
+    // (a mis-association that the next frames keep); it is not trusted
+    // over the whole set, while the same run with a real pile's support is
+    let truth = Pose::new(1.0, 1.0, 0.3);
+    let wrong = Pose::new(1.0, 0.8, 0.0);
+    let run = |support: u32| {
+        let mut f = filter();
+        f.reset(&truth, Some((0.02, 0.005)));
+        f.predict(0.0, &OdometryPose::origin());
+        let mut t = 0.0;
+        standing(&mut f, &mut t, 3, |_| Measurement {
+            pose: wrong,
+            cov: [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0004],
+            support,
+        });
+        f
+    };
+    let few = run(1);
+    assert_eq!(few.sensor_resets(), 0);
+    assert!(few.estimate().pose.distance(&truth) < 0.05);
+    assert!(run(3).sensor_resets() >= 1);
+}
+
+#[test]
 fn follows_odometry_after_a_reset() {
     let mut f = filter();
     f.reset(&Pose::new(1.0, 2.0, 0.5), Some((1e-9, 1e-9)));
