@@ -87,6 +87,18 @@ pub struct FusionConfig {
     /// published on `claploc/particles` this often, Hz of odometry time,
     /// for viewers (0: never). Default 10.
     pub particles_hz: f64,
+    /// Learn the odometry's distance scale from the local estimates and
+    /// predict with the corrected odometry (`services/fusion/src/odometry_scale.rs`).
+    /// Default true.
+    pub odometry_scale_learning: bool,
+    /// Span between the two estimates whose displacement is compared with
+    /// the odometry's, s. Default 2.
+    pub odometry_scale_window_s: f64,
+    /// Std of the scale before anything is learned (a humanoid's leg
+    /// odometry: a few percent). Default 0.05.
+    pub odometry_scale_prior: f64,
+    /// Random walk of the scale (turf, gait), per sqrt(s). Default 0.002.
+    pub odometry_scale_walk: f64,
 }
 
 impl Default for FusionConfig {
@@ -118,6 +130,10 @@ impl Default for FusionConfig {
             smoothing_max_m: 0.5,
             smoothing_max_rad: 0.2,
             particles_hz: 10.0,
+            odometry_scale_learning: true,
+            odometry_scale_window_s: 2.0,
+            odometry_scale_prior: 0.05,
+            odometry_scale_walk: 0.002,
         }
     }
 }
@@ -136,6 +152,7 @@ impl FusionConfig {
             ("fusion.smoothing_s", self.smoothing_s),
             ("fusion.smoothing_max_m", self.smoothing_max_m),
             ("fusion.smoothing_max_rad", self.smoothing_max_rad),
+            ("fusion.odometry_scale_walk", self.odometry_scale_walk),
         ] {
             v.non_negative(k, x);
         }
@@ -145,6 +162,11 @@ impl FusionConfig {
             ("fusion.support_reference", self.support_reference),
             ("fusion.reset_pos_std", self.reset_pos_std),
             ("fusion.reset_heading_std", self.reset_heading_std),
+            (
+                "fusion.odometry_scale_window_s",
+                self.odometry_scale_window_s,
+            ),
+            ("fusion.odometry_scale_prior", self.odometry_scale_prior),
         ] {
             v.positive(k, x);
         }

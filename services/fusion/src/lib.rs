@@ -50,6 +50,7 @@ use rt_config::FusionConfig;
 
 pub mod merge;
 pub mod node;
+pub mod odometry_scale;
 mod stage;
 pub use global_verifier::{GlobalResult, Prior};
 pub use node::FusionNode;

@@ -17,6 +17,7 @@
 //! scattered hypotheses near a wrong one would make it the only one left.
 
 use crate::merge::{Decision, MergePolicy};
+use crate::odometry_scale::OdometryScale;
 use crate::{Measurement, ParticleFilter};
 use claploc_geometry::frame::{FieldPose, Motion, OdometryPose};
 use claploc_geometry::{Pose, PoseMetric};
@@ -74,6 +75,10 @@ pub struct FusionStage {
     start_prior: StartPrior,
     odometry_only_after: f64,
     last_odometry: Option<OdometryPose>,
+    /// The odometry's learned distance scale; the track moves with the
+    /// corrected odometry, the last of which is kept here.
+    odometry_scale: OdometryScale,
+    last_corrected: Option<OdometryPose>,
     now: f64,
     last_local_t: f64,
     local_support: u32,
@@ -110,6 +115,8 @@ impl FusionStage {
             start_prior: config.localize.start_prior,
             odometry_only_after: config.localize.odometry_only_after_s,
             last_odometry: None,
+            odometry_scale: OdometryScale::new(&config.fusion),
+            last_corrected: None,
             now: 0.0,
             last_local_t: f64::NEG_INFINITY,
             local_support: 0,
@@ -140,6 +147,11 @@ impl FusionStage {
                 true
             }
         }
+    }
+
+    /// The odometry's learned distance scale.
+    pub fn odometry_scale(&self) -> &OdometryScale {
+        &self.odometry_scale
     }
 
     /// The current pose, `None` while not localized.
@@ -206,6 +218,7 @@ impl FusionStage {
             Track::Filter(f) => f.reset(pose, spread),
         }
         self.policy.clear();
+        self.odometry_scale.restart_span();
         // a reset is a real jump: shown at once
         self.offset = [0.0; 3];
     }
@@ -218,7 +231,9 @@ impl FusionStage {
         let fall_begins = fallen && !self.fallen;
         self.fallen = fallen;
         self.now = t;
-        let last = self.last_odometry.replace(*odometry);
+        self.last_odometry = Some(*odometry);
+        let corrected = self.odometry_scale.correct(odometry);
+        let last = self.last_corrected.replace(corrected);
         if let Some(c) = &mut self.candidates
             && c.odometry.is_none()
         {
@@ -231,16 +246,16 @@ impl FusionStage {
         // is re-anchored to the odometry when the robot is up again
         if fallen {
             if let Track::Filter(f) = &mut self.track {
-                f.reanchor(t, odometry);
+                f.reanchor(t, &corrected);
             }
             return fall_begins;
         }
         match (&mut self.track, last) {
             (Track::Direct(Some((p, _))), Some(last)) => {
-                *p = (FieldPose::from_pose(*p) * last.between(odometry)).pose();
+                *p = (FieldPose::from_pose(*p) * last.between(&corrected)).pose();
             }
             (Track::Direct(_), _) => {}
-            (Track::Filter(f), _) => f.predict(t, odometry),
+            (Track::Filter(f), _) => f.predict(t, &corrected),
         }
         if let Some(dt) = self.dt_since(t) {
             let k = if self.smoothing_s > 0.0 {
@@ -262,6 +277,7 @@ impl FusionStage {
         if let Track::Filter(f) = &mut self.track {
             f.widen_heading();
         }
+        self.odometry_scale.restart_span();
         self.policy.clear();
         self.recovering = self.pose().is_some();
     }
@@ -273,6 +289,7 @@ impl FusionStage {
         if let Track::Filter(f) = &mut self.track {
             f.widen_heading();
         }
+        self.odometry_scale.restart_span();
     }
 
     /// A fall reported from outside (`ResetRequest` of kind fallen).
@@ -312,6 +329,13 @@ impl FusionStage {
         if used {
             self.local_support = m.support;
             self.last_local_t = t;
+            // an estimate of the tracked pose teaches the odometry's scale
+            if !self.recovering
+                && !self.undecided()
+                && let (Some(_), Some(odometry)) = (before, self.last_odometry)
+            {
+                self.odometry_scale.fix(t, m, &odometry);
+            }
         }
     }
 
@@ -400,6 +424,7 @@ impl FusionStage {
             self.reset_direct(&poses[0], spread);
         }
         self.policy.clear();
+        self.odometry_scale.restart_span();
         self.offset = [0.0; 3];
         self.candidates = (n > 1).then(|| {
             let mut c = Candidates {
@@ -425,6 +450,7 @@ impl FusionStage {
         self.start_prior = start_prior;
         self.recovering = false;
         self.policy.clear();
+        self.odometry_scale.restart_span();
     }
 
     /// The output at the last odometry time. (The RESET status bit is the

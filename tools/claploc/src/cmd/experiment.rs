@@ -19,7 +19,7 @@ const SIM_UNIFORM_TOML: &str = include_str!("../../../../config/sim-uniform.toml
 const SIM_UNIFORM_PATH: &str = "config/sim-uniform.toml";
 /// The paper's whole simulation (its vision and its odometry error model):
 /// `config/sim-paper.toml`, compiled in; the paper's scenarios take its
-/// motion noise.
+/// motion noise, particles and output smoothing.
 const SIM_PAPER_TOML: &str = include_str!("../../../../config/sim-paper.toml");
 const SIM_PAPER_PATH: &str = "config/sim-paper.toml";
 
@@ -77,7 +77,8 @@ struct Common {
 /// The configs of the methods: for the paper-real scenarios, for the
 /// uniform-noise ones (the same with the vision error model of
 /// sim-uniform), and for the paper's own simulation (the uniform one with
-/// the motion noise of the paper's odometry errors, from sim-paper).
+/// sim-paper's fusion settings for the paper's odometry errors: the motion
+/// noise, the particles and the output smoothing).
 struct Configs {
     paper_real: Config,
     uniform: Config,
@@ -103,6 +104,8 @@ impl Common {
         let mut paper_sim = uniform.clone();
         paper_sim.fusion.noise_trans_per_sqrt_s = paper.fusion.noise_trans_per_sqrt_s;
         paper_sim.fusion.noise_rot_per_sqrt_s = paper.fusion.noise_rot_per_sqrt_s;
+        paper_sim.fusion.particles = paper.fusion.particles;
+        paper_sim.fusion.smoothing_s = paper.fusion.smoothing_s;
         paper_sim.validate().map_err(|e| e.to_string())?;
         Ok(Configs {
             paper_real: base,

@@ -142,8 +142,8 @@ pub fn markdown(ctx: &Context, outcomes: &[Outcome]) -> String {
          `claploc eval`. Sweep: trajectories c, x and zigzag with the paper's range-dependent \
          noise (`--noise paper-real`) at false-detection ratios {}; the paper's simulation: box \
          with uniform +-0.5 m noise and the paper's odometry noise (uniform +-0.02 m and \
-         +-0.02 rad every 10 ms; run with the vision error model and the matching motion \
-         noise of `config/sim-paper.toml`); real odometry: c, x, zigzag and tour, and the same-half \
+         +-0.02 rad every 10 ms; run with the vision error model, the matching motion \
+         noise, particles and output smoothing of `config/sim-paper.toml`); real odometry: c, x, zigzag and tour, and the same-half \
          kidnap, with a real humanoid's proprioception errors in the odometry records (foot \
          slip, leg scale, gyro scale and bias walk: `claploc sim --realistic-odometry`, \
          docs/simulator-effects.md) instead of the drift. Divergence: error above 0.5 m or 0.15 rad; a velocity jump: \
