@@ -145,7 +145,7 @@ impl OdometryScale {
             return;
         };
         let dt = t - a.t;
-        if !(dt >= self.window_s) {
+        if dt < self.window_s || !dt.is_finite() {
             if dt < 0.0 {
                 self.anchor = Some(here);
             }
@@ -165,7 +165,9 @@ impl OdometryScale {
         self.var += self.walk * self.walk * dt;
         let innovation = observed - self.scale;
         let s = self.var + r;
-        if !(innovation * innovation <= INNOVATION_GATE * INNOVATION_GATE * s) {
+        if !innovation.is_finite()
+            || innovation * innovation > INNOVATION_GATE * INNOVATION_GATE * s
+        {
             self.rejected += 1;
             return;
         }
