@@ -188,6 +188,11 @@ impl FusionNode {
         self.stage.output()
     }
 
+    /// The odometry's learned distance scale.
+    pub fn odometry_scale(&self) -> &crate::odometry_scale::OdometryScale {
+        self.stage.odometry_scale()
+    }
+
     /// Rejections by [`RejectReason`] since construction.
     pub fn counters(&self) -> &RejectCounters {
         &self.counters

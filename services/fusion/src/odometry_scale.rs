@@ -22,8 +22,10 @@
 //! at all where the odometry's error is a random walk of its own (the
 //! paper's box simulation).
 //!
-//! An observation counts only when the span walked at least
-//! [`MIN_DISTANCE_M`], both estimates have at least `support_reference`
+//! The odometry's own diffusion adds to `|d_odo|^2` on average and would
+//! bias the scale low (errors in the variable); its expected share is taken
+//! off the denominator. An observation counts only when the span walked at
+//! least [`MIN_DISTANCE_M`] and twice that diffusion's std, both estimates have at least `support_reference`
 //! hypotheses, and the scale it gives lies within [`INNOVATION_GATE`] stds
 //! of the current one; the scale stays within [`MAX_DEVIATION`] of 1. The
 //! span restarts after every reset, fall and odometry restart (the estimates
@@ -155,10 +157,16 @@ impl OdometryScale {
         let d_odo = a.odometry.between(odometry).pose();
         let d_fix = a.fix.between(&here.fix).pose();
         let dist2 = d_odo.x * d_odo.x + d_odo.y * d_odo.y;
-        if dist2 < MIN_DISTANCE_M * MIN_DISTANCE_M {
+        // the odometry's own diffusion over the span (both axes) adds to
+        // |d_odo|^2 on average: the least-squares scale of a noisy
+        // displacement is biased low by |d|^2 / (|d|^2 + that), so it is
+        // taken off the denominator, and spans where it would be more than a
+        // quarter of the distance squared teach nothing
+        let odo_noise2 = 2.0 * self.diffusion * self.diffusion * dt;
+        if dist2 < MIN_DISTANCE_M * MIN_DISTANCE_M || dist2 < 4.0 * odo_noise2 {
             return;
         }
-        let observed = (d_fix.x * d_odo.x + d_fix.y * d_odo.y) / dist2;
+        let observed = (d_fix.x * d_odo.x + d_fix.y * d_odo.y) / (dist2 - odo_noise2);
         let fix_var = 0.5 * (m.cov[0] + m.cov[4]).max(0.0) + self.pos_floor * self.pos_floor;
         let r = (2.0 * fix_var + self.diffusion * self.diffusion * dt) / dist2;
         // the scale walks between two spans
@@ -228,15 +236,39 @@ mod tests {
     }
 
     #[test]
-    fn a_random_walk_odometry_teaches_little() {
-        // the paper's odometry noise: 0.115 m per sqrt(s) of diffusion
+    fn a_random_walk_odometry_does_not_bias_the_scale() {
+        // exact distance, but the paper's odometry noise (0.115 m per
+        // sqrt(s) on each axis) on top: the least-squares scale of each
+        // span alone is 13 % low on average; the learned one stays at 1
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
         let c = FusionConfig {
             noise_trans_per_sqrt_s: 0.115,
             ..cfg()
         };
-        let s = walk(1.05, 0.01, 60.0, &c);
-        let strong = walk(1.05, 0.01, 60.0, &cfg());
-        assert!((s.scale() - 1.0).abs() < (strong.scale() - 1.0).abs());
+        for seed in 1..=5 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut s = OdometryScale::new(&c);
+            let step = 0.115 * 0.025f64.sqrt();
+            let (mut nx, mut ny) = (0.0, 0.0);
+            for i in 0..=(300 * 40) {
+                let t = i as f64 * 0.025;
+                let x = 0.3 * t;
+                let n: f64 = StandardNormal.sample(&mut rng);
+                let m: f64 = StandardNormal.sample(&mut rng);
+                nx += step * n;
+                ny += step * m;
+                let raw = OdometryPose::new(x + nx, ny, 0.0);
+                s.correct(&raw);
+                s.fix(t, &fix(Pose::new(1.0 + x, 2.0, 0.0)), &raw);
+            }
+            assert!(
+                (s.scale() - 1.0).abs() < 2.5 * s.std().max(0.01),
+                "seed {seed}: {} +- {}",
+                s.scale(),
+                s.std()
+            );
+        }
     }
 
     #[test]

@@ -207,6 +207,17 @@ impl Localizer for ClapLocalizer {
         Some(*self.fusion.out())
     }
 
+    fn summary(&self) -> Option<String> {
+        let s = self.fusion.odometry_scale();
+        let (learned, refused) = s.counts();
+        Some(format!(
+            "odometry distance scale learned: {:.4} +- {:.4} ({learned} spans, {refused} refused; \
+             fusion.odometry_scale_learning)",
+            s.scale(),
+            s.std()
+        ))
+    }
+
     fn output(&self) -> PoseOutput {
         let o = self.fusion.output();
         PoseOutput {

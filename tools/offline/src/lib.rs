@@ -65,4 +65,9 @@ pub trait Localizer {
     fn fused(&self) -> Option<shared_types::FusedPose> {
         None
     }
+    /// What the method learned over the run, one line for the user (CLAP:
+    /// the odometry's distance scale). The default: nothing.
+    fn summary(&self) -> Option<String> {
+        None
+    }
 }

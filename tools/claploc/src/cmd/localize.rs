@@ -126,6 +126,9 @@ pub fn run(a: Args) -> Result<(), String> {
     if let (Some(f), Some(path)) = (fused, &a.fused) {
         f.finish().map_err(|e| format!("{}: {e}", path.display()))?;
     }
+    if let Some(line) = localizer.summary() {
+        eprintln!("{line}");
+    }
     if a.timings {
         let total = start.elapsed();
         eprintln!(
