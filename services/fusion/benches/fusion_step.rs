@@ -41,6 +41,34 @@ fn bench(c: &mut Criterion) {
             })
         },
     );
+    // the merge stage as the fusion process drives it: one odometry sample
+    // (the learned odometry scale's correction, the prediction) and one
+    // local estimate (the update, the scale's span bookkeeping)
+    let config = rt_config::Config::default();
+    let mut stage = fusion::FusionStage::new(&config, Some(Pose::new(3.0, 1.0, 0.2)));
+    let mut odo = OdometryPose::origin();
+    let mut t = 0.0;
+    let mut x = 3.0;
+    c.bench_function(
+        &format!(
+            "fusion_stage_odometry_local_{}_particles",
+            config.fusion.particles
+        ),
+        |b| {
+            b.iter(|| {
+                t += 0.025;
+                x += 0.0075;
+                odo = odo * Motion::from_pose(Pose::new(0.0078, 0.0, 0.0));
+                stage.odometry(t, black_box(&odo), false);
+                let m = Measurement {
+                    pose: Pose::new(x, 1.0, 0.2),
+                    ..m
+                };
+                stage.local(t, black_box(&m));
+                black_box(stage.output())
+            })
+        },
+    );
 }
 
 criterion_group!(benches, bench);
