@@ -148,7 +148,14 @@ impl Gait {
             if !now.upright || !plan.upright {
                 continue;
             }
-            let to = self.footprint(foot, &plan.ground);
+            let mut to = self.footprint(foot, &plan.ground);
+            // a jump before the landing (a kidnap, a referee's placement)
+            // moves the feet with the body when it happens (`transform`):
+            // until then the target is kept where it lies before the jump
+            if let Some(j) = timeline.jump_between(t, t1) {
+                let q = j.inverse_transform_point([to[0], to[1]]);
+                to = [q[0], q[1], to[2]];
+            }
             let from = match self.feet[foot] {
                 FootState::Stance(d) => d,
                 FootState::Swing { to, .. } => to,

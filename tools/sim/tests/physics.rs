@@ -196,6 +196,38 @@ fn slip_and_kidnap_are_in_the_truth_only() {
 }
 
 #[test]
+fn a_kidnapped_robot_stands_on_its_own_feet() {
+    // picked up and put down elsewhere, a kidnap and the game's placements
+    // (penalty, half time): the feet go with the body, so no foot is ever
+    // farther from it than a leg reaches (it was 4.6 m after a placement,
+    // a contact the InEKF had to take)
+    for opts in [
+        noiseless(TrajectoryKind::Kidnap),
+        SimOptions {
+            trajectory: TrajectoryKind::Game,
+            duration: Some(120.0),
+            ..SimOptions::default()
+        },
+    ] {
+        let s = claploc_sim::generate(&opts).unwrap();
+        let reach = opts.body_height + 0.3;
+        for k in &s.kinematics {
+            for f in &k.feet {
+                let d = f.pos.iter().map(|x| x * x).sum::<f64>().sqrt();
+                assert!(
+                    d < reach,
+                    "{:?} at {} s: foot {} at {d:.2} m (contact {})",
+                    opts.trajectory,
+                    k.t,
+                    f.id,
+                    f.contact
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn noiseless_stance_feet_stay_fixed_in_the_world() {
     for kind in [
         TrajectoryKind::Box,
