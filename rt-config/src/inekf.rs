@@ -28,7 +28,11 @@ pub struct InekfConfig {
     /// Accelerometer bias random walk, m/s^3/sqrt(Hz) (m/s^2 per sqrt(s)). Default 0.0001.
     pub accel_bias_walk: f64,
     /// Random walk of a contact point in the world frame while the foot
-    /// holds, m/s/sqrt(Hz), per axis. Default 0.002.
+    /// holds, m/s/sqrt(Hz), per axis. A stance foot on turf slides a
+    /// centimetre or so per step (1-1.5 cm over a 0.6 s stance is
+    /// 0.013-0.019) and a sole's contact point rolls from heel to toe.
+    /// Default 0.02; a hard floor with a point foot, 0.002 (the slip
+    /// detector then finds a 2 cm slide).
     pub contact_noise: f64,
     /// Random walk of a contact point in the world frame once the foot is
     /// detected slipping (for the rest of its stance), m/s/sqrt(Hz), per
@@ -74,7 +78,7 @@ impl Default for InekfConfig {
             accel_noise: 0.002,
             gyro_bias_walk: 0.0001,
             accel_bias_walk: 0.0001,
-            contact_noise: 0.002,
+            contact_noise: 0.02,
             slip_contact_noise: 0.05,
             slip_gate: 16.27,
             slip_window_s: 0.05,

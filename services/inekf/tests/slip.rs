@@ -78,12 +78,22 @@ fn walk(seed: u64, slip: f64, duration: f64) -> SimOptions {
     }
 }
 
-/// The default config with the slip detector switched off (a gate no
+/// A hard floor's contact model: a holding foot's contact point wanders
+/// 1.5 mm over a stance (`contact_noise` 0.002 instead of the turf
+/// default), so the slides stand out and the slip detector takes them.
+fn hard_floor() -> InekfConfig {
+    InekfConfig {
+        contact_noise: 0.002,
+        ..InekfConfig::default()
+    }
+}
+
+/// The hard floor's model with the slip detector switched off (a gate no
 /// statistic reaches).
 fn ungated() -> InekfConfig {
     InekfConfig {
         slip_gate: 1e300,
-        ..InekfConfig::default()
+        ..hard_floor()
     }
 }
 
@@ -91,11 +101,19 @@ const DURATION: f64 = 120.0;
 
 #[test]
 fn a_slipping_stance_foot_does_not_turn_the_yaw() {
-    let (mut sum_gated, mut sum_plain) = (0.0, 0.0);
+    let (mut sum_gated, mut sum_plain, mut sum_turf) = (0.0, 0.0, 0.0);
     for seed in [1, 2, 3] {
-        let gated = run(walk(seed, 0.01, DURATION), InekfConfig::default());
+        let gated = run(walk(seed, 0.01, DURATION), hard_floor());
         let plain = run(walk(seed, 0.01, DURATION), ungated());
-        eprintln!("seed {seed}: gated {gated:?}, ungated {plain:?}");
+        let turf = run(walk(seed, 0.01, DURATION), InekfConfig::default());
+        eprintln!("seed {seed}: gated {gated:?}, ungated {plain:?}, turf default {turf:?}");
+        assert!(
+            turf.yaw_mae < 15f64.to_radians() && turf.yaw_max < 30f64.to_radians(),
+            "seed {seed}: turf default: yaw error mean {:.2} deg, max {:.2} deg",
+            turf.yaw_mae.to_degrees(),
+            turf.yaw_max.to_degrees()
+        );
+        sum_turf += turf.yaw_mae;
         assert!(
             gated.yaw_mae < 15f64.to_radians() && gated.yaw_max < 30f64.to_radians(),
             "seed {seed}: yaw error mean {:.2} deg, max {:.2} deg",
@@ -111,19 +129,21 @@ fn a_slipping_stance_foot_does_not_turn_the_yaw() {
         sum_gated += gated.yaw_mae;
         sum_plain += plain.yaw_mae;
     }
-    // The holding-foot model alone turns the slides into yaw.
+    // The hard floor's holding-foot model alone turns the slides into yaw;
+    // the detector, or the turf default's looser contact point, does not.
     assert!(
-        sum_plain > 2.0 * sum_gated,
-        "mean yaw error ungated {:.2} deg, gated {:.2} deg",
+        sum_plain > 2.0 * sum_gated && sum_plain > 2.0 * sum_turf,
+        "mean yaw error ungated {:.2} deg, gated {:.2} deg, turf default {:.2} deg",
         (sum_plain / 3.0).to_degrees(),
-        (sum_gated / 3.0).to_degrees()
+        (sum_gated / 3.0).to_degrees(),
+        (sum_turf / 3.0).to_degrees()
     );
 }
 
 #[test]
 fn feet_that_hold_are_not_found_slipping_and_keep_the_yaw() {
     for seed in [1, 2, 3] {
-        let gated = run(walk(seed, 0.0, DURATION), InekfConfig::default());
+        let gated = run(walk(seed, 0.0, DURATION), hard_floor());
         let plain = run(walk(seed, 0.0, DURATION), ungated());
         eprintln!("seed {seed}: gated {gated:?}, ungated {plain:?}");
         assert!(

@@ -4,6 +4,21 @@ use super::*;
 
 const DT: f64 = 0.002;
 
+/// The detector on a hard floor's contact model (`contact_noise` 0.002): a
+/// foot that holds there wanders 1.5 mm over a stance, so a 2 cm slide
+/// stands out. (Under the turf default the contact point takes such a
+/// slide itself.)
+fn filter() -> Inekf {
+    Inekf::new(
+        &Valid::new(InekfConfig {
+            contact_noise: 0.002,
+            ..InekfConfig::default()
+        })
+        .unwrap(),
+        ImuHold::Previous,
+    )
+}
+
 /// Standing level, both feet down 0.2 m apart; foot 0 slides sideways by
 /// `slide` m (linearly over 0.3 s from t = 1 s, once the filter has learnt
 /// where the feet are), foot 1 holds. The
