@@ -110,6 +110,11 @@ impl OdometryScale {
         (self.learned, self.rejected)
     }
 
+    /// The corrected odometry pose of the last [`Self::correct`], if any.
+    pub fn last_corrected(&self) -> Option<OdometryPose> {
+        self.last.map(|(_, corrected)| corrected)
+    }
+
     /// The corrected odometry pose for the raw one: the raw increment since
     /// the last sample with its translation scaled, applied to the last
     /// corrected pose.

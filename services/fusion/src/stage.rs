@@ -76,9 +76,8 @@ pub struct FusionStage {
     odometry_only_after: f64,
     last_odometry: Option<OdometryPose>,
     /// The odometry's learned distance scale; the track moves with the
-    /// corrected odometry, the last of which is kept here.
+    /// corrected odometry it gives.
     odometry_scale: OdometryScale,
-    last_corrected: Option<OdometryPose>,
     now: f64,
     last_local_t: f64,
     local_support: u32,
@@ -116,7 +115,6 @@ impl FusionStage {
             odometry_only_after: config.localize.odometry_only_after_s,
             last_odometry: None,
             odometry_scale: OdometryScale::new(&config.fusion),
-            last_corrected: None,
             now: 0.0,
             last_local_t: f64::NEG_INFINITY,
             local_support: 0,
@@ -232,8 +230,8 @@ impl FusionStage {
         self.fallen = fallen;
         self.now = t;
         self.last_odometry = Some(*odometry);
+        let last = self.odometry_scale.last_corrected();
         let corrected = self.odometry_scale.correct(odometry);
-        let last = self.last_corrected.replace(corrected);
         if let Some(c) = &mut self.candidates
             && c.odometry.is_none()
         {
