@@ -62,6 +62,7 @@ fn frame(seq: u64) -> LandmarkFrame {
 
 #[test]
 fn the_persisted_calibration_is_read_published_and_written_back() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("calibration");
     let file = dir.join("calibration.toml");
@@ -117,6 +118,7 @@ fn the_persisted_calibration_is_read_published_and_written_back() {
 
 #[test]
 fn a_broken_calibration_file_stops_the_start_naming_it() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("calibration-bad");
     let file = dir.join("calibration.toml");

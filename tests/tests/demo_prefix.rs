@@ -18,6 +18,7 @@ fn claploc() -> Command {
 
 #[test]
 fn demo_runs_under_its_prefix_and_the_bundled_tools_attach_to_it() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("demo_prefix");
     let p = prefix.as_str().to_string();
     let dir = std::env::temp_dir().join(format!("claploc-demo-prefix-{}", std::process::id()));

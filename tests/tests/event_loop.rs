@@ -8,6 +8,7 @@ use std::time::Duration;
 
 #[test]
 fn ticks_drive_the_step_and_overruns_count_as_deadline_misses() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("ticks");
     {
         let rt = Runtime::with_prefix("ticker", prefix.as_str()).unwrap();
@@ -39,6 +40,7 @@ fn ticks_drive_the_step_and_overruns_count_as_deadline_misses() {
 
 #[test]
 fn health_is_published_on_its_own_timer() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("health");
     {
         let config = rt_config::RuntimeConfig {

@@ -16,7 +16,7 @@ use shared_types::{FusedPose, Health, ResetRequest, pose_status, reset_kind};
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
-mod support;
+use crate::support;
 
 /// A bound against hanging, not a timing assertion.
 const WAIT: Duration = Duration::from_secs(20);
@@ -123,6 +123,7 @@ fn answer(poses: &Subscriber<FusedPose>, r: &ResetRequest) -> FusedPose {
 
 #[test]
 fn a_scripted_game_drives_the_resets_of_the_running_services() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("gamecontroller");
     let p = prefix.as_str().to_string();
     let dir = std::env::temp_dir().join(format!("claploc-gc-{}", std::process::id()));
@@ -274,6 +275,7 @@ fn alive_pid(prefix: &str, name: &str) -> Option<i32> {
 /// answers its first packet too), and is stopped first on SIGTERM.
 #[test]
 fn claploc_run_starts_and_supervises_the_enabled_listener() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     use std::io::{BufRead, BufReader};
     use std::process::Stdio;
     let prefix = TestPrefix::new("gcrun");
@@ -419,6 +421,7 @@ impl Script {
 /// the truth: never the mirrored pose, whose heading is pi off.
 #[test]
 fn a_scripted_game_on_a_walking_robot_is_followed_and_never_mirrored() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     use claploc_sim::{SimOptions, TrajectoryKind, VisionNoise};
     use support::robot::Robot;
     const SERVICES: [&str; 5] = ["intake", "inekf", "clap-local", "global-verifier", "fusion"];

@@ -277,6 +277,7 @@ struct Kill {
 
 #[test]
 fn every_service_killed_in_turn_is_restarted_and_the_pose_recovers() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let _serial = serial();
     let prefix = TestPrefix::new("kill");
     let dir = std::env::temp_dir().join(format!("claploc-kill-{}", std::process::id()));
@@ -414,6 +415,7 @@ fn every_service_killed_in_turn_is_restarted_and_the_pose_recovers() {
 /// side first) and the launcher exits 0, leaving nothing behind.
 #[test]
 fn run_restarts_a_killed_service_and_stops_all_in_order_on_sigterm() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let _serial = serial();
     let prefix = TestPrefix::new("run");
     let dir = std::env::temp_dir().join(format!("claploc-run-{}", std::process::id()));

@@ -42,6 +42,7 @@ fn scratch(test: &str) -> PathBuf {
 
 #[test]
 fn a_lockstep_replay_through_the_live_processes_equals_localize_bit_for_bit() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("lockstep");
     let dir = scratch("lockstep");
     let scenario = dir.join("walk.jsonl");

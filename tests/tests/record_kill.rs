@@ -64,6 +64,7 @@ fn size(path: &std::path::Path) -> u64 {
 
 #[test]
 fn a_recorder_killed_with_sigkill_leaves_a_recording_that_reads_and_replays() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("record_kill");
     let p = prefix.as_str().to_string();
     let path = std::env::temp_dir().join(format!("{p}killed.mcap"));

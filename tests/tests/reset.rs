@@ -47,6 +47,7 @@ fn text(out: &Output) -> String {
 
 #[test]
 fn claploc_reset_moves_the_running_pose_and_refuses_bad_input() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("reset_cli");
     let p = prefix.as_str().to_string();
     let dir = std::env::temp_dir().join(format!("claploc-reset-{}", std::process::id()));
@@ -144,6 +145,7 @@ fn claploc_reset_moves_the_running_pose_and_refuses_bad_input() {
 
 #[test]
 fn resets_over_udp_move_the_running_pose_and_bad_ones_are_counted() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("reset_udp");
     let p = prefix.as_str().to_string();
     let dir = std::env::temp_dir().join(format!("claploc-reset-udp-{}", std::process::id()));

@@ -30,6 +30,7 @@ fn subscriber_peer(prefix: &TestPrefix, name: &str) -> Peer {
 
 #[test]
 fn samples_arrive_in_order_with_their_content_through_the_event_loop() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("content");
     {
         let rt = Runtime::with_prefix("observer", prefix.as_str()).unwrap();
@@ -78,6 +79,7 @@ fn samples_arrive_in_order_with_their_content_through_the_event_loop() {
 
 #[test]
 fn sequence_gaps_are_counted_as_drops_and_reported_in_health() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("drops");
     {
         let rt = Runtime::with_prefix("observer", prefix.as_str()).unwrap();
@@ -113,6 +115,7 @@ fn sequence_gaps_are_counted_as_drops_and_reported_in_health() {
 
 #[test]
 fn a_stopped_subscriber_does_not_block_the_publisher() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("sigstop");
     {
         let mut peer = subscriber_peer(&prefix, "stalled");
@@ -151,6 +154,7 @@ fn a_stopped_subscriber_does_not_block_the_publisher() {
 
 #[test]
 fn a_killed_publisher_is_cleaned_up_and_its_restart_publishes_again() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("sigkill");
     {
         let rt = Runtime::with_prefix("supervisor", prefix.as_str()).unwrap();
@@ -203,6 +207,7 @@ fn a_killed_publisher_is_cleaned_up_and_its_restart_publishes_again() {
 
 #[test]
 fn sigterm_exits_cleanly_and_leaves_nothing_stale() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("sigterm");
     {
         let mut peer = subscriber_peer(&prefix, "listener");

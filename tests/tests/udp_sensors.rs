@@ -37,6 +37,7 @@ fn standing(t_ns: u64) -> LegKinematics {
 
 #[test]
 fn imu_and_kinematics_over_udp_become_odometry_and_bad_ones_are_counted() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("udpsensors");
     let p = prefix.as_str().to_string();
     let port = free_port();

@@ -199,6 +199,7 @@ fn collect(ws: &mut Ws, want: &[&str]) -> (std::collections::HashMap<String, Val
 
 #[test]
 fn the_view_serves_real_services_to_foxglove_clients() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("view");
     let p = prefix.as_str().to_string();
     {
@@ -401,6 +402,7 @@ fn the_view_serves_real_services_to_foxglove_clients() {
 
 #[test]
 fn the_view_refuses_a_prefix_where_nothing_runs() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("view_none");
     let out = claploc_command()
         .args([

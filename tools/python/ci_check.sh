@@ -12,7 +12,7 @@
 #     out of a real claploc-intake on claploc/imu and claploc/kinematics,
 #     and its health, read from Python, counts a bad one.
 #  5. `claploc ros2` against the Cyclone DDS Python binding (cyclonedds):
-#     the integration test tests/tests/ros2.rs with this environment's
+#     the integration test tests/tests/ros2/ with this environment's
 #     Python (poses, TF, /initialpose, relocalization, detections; IMU,
 #     /tf and the support phase into a real claploc-inekf).
 #  3c. the live demo's camera calibration (claploc/calibration) read with
@@ -247,7 +247,7 @@ echo "ci_check: ok: the websockets package reads the demo's live view"
 # 6b. `claploc view` with real services (tests/tests/view.rs), its Python
 # client required: built already by the workspace's tests.
 if ! (cd "$here/../.." && CLAPLOC_PY="$py" CLAPLOC_PY_REQUIRED=1 \
-    cargo test -q -p claploc-integration-tests --test view >"$work/view-test.log" 2>&1); then
+    cargo test -q -p claploc-integration-tests --test integration view:: >"$work/view-test.log" 2>&1); then
   echo "ci_check: FAILED: the view integration test with the Python client" >&2
   cat "$work/view-test.log" >&2
   exit 1
@@ -256,7 +256,7 @@ echo "ci_check: ok: claploc view with real services, read by the Python websocke
 
 # 5. The ROS 2 bridge against an independent DDS: Cyclone DDS from PyPI.
 if ! CLAPLOC_ROS2_PYTHON="$py" CLAPLOC_ROS2_REQUIRED=1 \
-    cargo test -q -p claploc-integration-tests --test ros2 -- --nocapture; then
+    cargo test -q -p claploc-integration-tests --test integration ros2:: -- --nocapture; then
   echo "ci_check: FAILED: claploc ros2 against the Cyclone DDS client" >&2
   exit 1
 fi

@@ -215,6 +215,7 @@ pub(crate) fn hostile_datagrams() -> Vec<(&'static str, Vec<u8>, Reason)> {
 
 #[test]
 fn hostile_datagrams_are_rejected_with_their_reason() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let decoder = DatagramDecoder::new(&IntakeConfig::default());
     let cases = hostile_datagrams();
     for (name, bytes, code) in &cases {
@@ -234,6 +235,7 @@ fn hostile_datagrams_are_rejected_with_their_reason() {
 
 #[test]
 fn datagrams_with_unknown_labels_lose_only_those_detections() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let decoder = DatagramDecoder::new(&IntakeConfig::default());
     for (name, bytes) in [
         ("json label Z", br#"{"camera_t":1,"observations":[{"label":"Z","x":1,"y":1},{"label":"T","x":1,"y":2}]}"#.to_vec()),
@@ -247,6 +249,7 @@ fn datagrams_with_unknown_labels_lose_only_those_detections() {
 
 #[test]
 fn senders_outside_the_allow_list_and_oversize_datagrams_are_dropped() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let mut c = IntakeConfig {
         udp_allow: vec!["192.168.10.0/24".into(), "10.0.0.7".into()],
         ..IntakeConfig::default()

@@ -21,6 +21,7 @@ pub(crate) fn frame(stamp_ns: u64, landmarks: &[Landmark]) -> LandmarkFrame {
 
 #[test]
 fn corrupt_frames_and_samples_from_a_foreign_publisher_are_rejected_and_counted() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     use claploc_inekf::RejectReason;
     use intake::Reason;
     let _serial = serial();
@@ -144,6 +145,7 @@ fn corrupt_frames_and_samples_from_a_foreign_publisher_are_rejected_and_counted(
 
 #[test]
 fn a_stopped_subscriber_blocks_no_publisher() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let _serial = serial();
     // the readers stand still longer than a 500 Hz buffer holds (1024
     // samples, 2.05 s), so the stopped one must miss samples
@@ -236,6 +238,7 @@ fn a_stopped_subscriber_blocks_no_publisher() {
 
 #[test]
 fn intake_plays_json_lines_from_stdin_and_counts_the_bad_ones() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     use std::io::Write;
     let _serial = serial();
     let prefix = TestPrefix::new("stdin");

@@ -24,9 +24,8 @@ use std::time::{Duration, Instant};
 use support::robot::{Robot, imu_message};
 
 mod inputs;
+use crate::support;
 use inputs::*;
-#[path = "../support/mod.rs"]
-mod support;
 
 const SERVICES: [&str; 5] = ["intake", "inekf", "clap-local", "global-verifier", "fusion"];
 /// A bound against hanging, not a timing assertion.
@@ -143,6 +142,7 @@ fn place(reset: &Publisher<ResetRequest>, pose: &claploc_geometry::Pose) {
 
 #[test]
 fn the_five_processes_track_a_simulated_walk_as_well_as_the_offline_run() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let _serial = serial();
     const SCENARIO_S: f64 = 20.0;
     let config = Config::default();
@@ -227,6 +227,7 @@ fn the_five_processes_track_a_simulated_walk_as_well_as_the_offline_run() {
 
 #[test]
 fn a_stall_during_a_turn_is_recovered_within_two_seconds() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let _serial = serial();
     const SCENARIO_S: f64 = 32.0;
     // the VM's own stalls reach 0.4 s, one demo run saw one over 1 s; the

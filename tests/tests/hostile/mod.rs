@@ -30,6 +30,7 @@ const MS: u64 = 1_000_000;
 
 #[test]
 fn hostile_frames_in_shared_memory_are_rejected_with_their_reason() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let config = Config::default();
     for (name, f, code) in hostile_frames() {
         let mut v = FrameValidator::new(&config);
@@ -68,6 +69,7 @@ fn hostile_frames_in_shared_memory_are_rejected_with_their_reason() {
 
 #[test]
 fn hostile_scenario_files_are_refused_with_a_message_naming_the_line() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let header =
         r#"{"type":"header","format":"claploc-scenario","version":1,"field":"adult-size"}"#;
     let good = r#"{"type":"imu","t":1,"gyro":[0,0,0],"accel":[0,0,9.81]}"#;
@@ -149,6 +151,7 @@ fn hostile_scenario_files_are_refused_with_a_message_naming_the_line() {
 
 #[test]
 fn hostile_config_files_are_refused_with_the_key_named() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let cases: &[(&str, &str)] = &[
         ("[intake\nmax_rate_hz = 1", "invalid table header"),
         ("[intake]\nmax_rate_hz = \"fast\"\n", "max_rate_hz"),
@@ -204,6 +207,7 @@ fn free_port() -> u16 {
 
 #[test]
 fn a_running_intake_counts_hostile_datagrams_and_frames_and_keeps_publishing() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let prefix = TestPrefix::new("hostileproc");
     let port = free_port();
     let config_path = std::env::temp_dir().join(format!("{}intake.toml", prefix.as_str()));

@@ -19,6 +19,7 @@ mod harness;
 use harness::*;
 #[test]
 fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     let Some(python) = python() else { return };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/python/ros2_client.py");
     let prefix = TestPrefix::new("ros2");
@@ -291,6 +292,7 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
 /// The ros2 bridge's code of `r`, and that reason's count in `s`.
 #[test]
 fn a_cyclone_dds_client_feeds_the_inekf_with_imu_and_feet_from_tf() {
+    let _turn = crate::one_module_at_a_time(module_path!());
     use claploc_ros2::Reason;
     let Some(python) = python() else { return };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/python/ros2_client.py");
