@@ -94,11 +94,14 @@ const ODOMETRY_SHARE: f64 = 0.02;
 /// A bearing sample's baseline lies within these shares of
 /// `bearing_baseline_s`.
 const LAG_RANGE: (f64, f64) = (0.75, 1.25);
-/// Largest scatter of single bearing samples, rad, for the bearing to be
+/// Largest scatter of single bearing samples about their mean, in their
+/// own standard deviations (root mean square), for the bearing to be
 /// learned at all: beyond it the odometry does not hold its direction over
-/// the baseline (the paper's simulated odometry noise scatters them by
-/// about 15 degrees, an InEKF on a walking robot by one or two).
-const MAX_BEARING_SPREAD: f64 = 0.09;
+/// the baseline. The fixes' noise is in each sample's variance, so noisy
+/// fixes (a realistic camera's decimetre scatter makes single samples
+/// scatter by about 5 degrees) scatter by about one; the paper's simulated
+/// odometry noise scatters them by several.
+const MAX_BEARING_SCATTER: f64 = 2.0;
 /// Each half of a bearing baseline must hold at least this share of its
 /// odometry displacement (a stop in it teaches nothing).
 const HALF_SHARE: f64 = 0.35;
@@ -188,8 +191,8 @@ struct Running {
     n: f64,
     last: f64,
     /// The samples themselves (decayed with the batches): weight, weighted
-    /// sum, weighted sum of squares.
-    samples: [f64; 3],
+    /// sum, weighted sum of squares, number.
+    samples: [f64; 4],
 }
 
 impl Running {
@@ -207,8 +210,8 @@ impl Running {
         }
         let (start, bw, bwx) = self.batch.unwrap_or((t, 0.0, 0.0));
         self.batch = Some((start, bw + w, bwx + w * x));
-        let [sw, swx, swxx] = self.samples;
-        self.samples = [sw + w, swx + w * x, swxx + w * x * x];
+        let [sw, swx, swxx, n] = self.samples;
+        self.samples = [sw + w, swx + w * x, swxx + w * x * x, n + 1.0];
         closed
     }
 
@@ -228,10 +231,13 @@ impl Running {
         self.samples = self.samples.map(|v| v * decay);
     }
 
-    /// The weighted scatter of single samples about their mean.
-    fn sample_spread(&self) -> Option<f64> {
-        let [sw, swx, swxx] = self.samples;
-        (sw > 0.0).then(|| (swxx / sw - (swx / sw).powi(2)).max(0.0).sqrt())
+    /// The scatter of single samples about their weighted mean in their
+    /// own standard deviations (the weights are inverse variances): the
+    /// root mean square of `(x - mean) / std`, about one when the samples'
+    /// variances tell their noise.
+    fn normalized_scatter(&self) -> Option<f64> {
+        let [sw, swx, swxx, n] = self.samples;
+        (sw > 0.0 && n > 0.0).then(|| ((swxx - swx * swx / sw) / n).max(0.0).sqrt())
     }
 
     /// Drops the open batch (the evidence stream broke).
@@ -604,10 +610,13 @@ impl Calibrator {
     }
 
     /// The data's estimate `i`, if it has one: enough independent samples
-    /// and, for the bearing, samples that agree to [`MAX_BEARING_SPREAD`].
+    /// and, for the bearing, samples that agree to [`MAX_BEARING_SCATTER`].
     fn data_estimate(&self, i: usize) -> Option<Estimate> {
         let r = &self.running[i];
-        if i == BEARING && r.sample_spread().is_none_or(|s| s > MAX_BEARING_SPREAD) {
+        if i == BEARING
+            && r.normalized_scatter()
+                .is_none_or(|s| s > MAX_BEARING_SCATTER)
+        {
             return None;
         }
         r.estimate(self.cfg.min_batches, self.per_sample(i))

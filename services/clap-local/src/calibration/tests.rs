@@ -75,17 +75,19 @@ fn map() -> Vec<MapLandmark> {
 /// Runs `cal` over `duration` s of 40 Hz frames of a camera with `camera`
 /// (scale, bearing, latency); returns it.
 fn run(camera: [f64; 3], duration: f64, seed: u64, cal: Calibrator) -> Calibrator {
-    run_with(camera, duration, seed, 0.0, cal)
+    run_with(camera, duration, seed, 0.0, 1.0, cal)
 }
 
 /// [`run`] with an odometry whose every 2 ms step errs by up to
 /// `odometry_noise` m and rad (uniform; the paper's simulated odometry has
-/// 0.02 every 10 ms).
+/// 0.02 every 10 ms), and detections noisier than the vision model by
+/// `detection_noise` (1: as the model says).
 fn run_with(
     camera: [f64; 3],
     duration: f64,
     seed: u64,
     odometry_noise: f64,
+    detection_noise: f64,
     mut cal: Calibrator,
 ) -> Calibrator {
     let walk = Walk::new(duration + 1.0);
@@ -126,7 +128,7 @@ fn run_with(
             if range > 6.0 || b[0] < 0.0 {
                 continue;
             }
-            let sigma = vision.position_sigma(range);
+            let sigma = detection_noise * vision.position_sigma(range);
             let (s, c) = beta.sin_cos();
             let m = [
                 k * (c * b[0] - s * b[1]) + sigma * gauss(&mut rng),
@@ -204,12 +206,25 @@ fn stays_at_the_identity_without_errors() {
 fn an_odometry_that_does_not_hold_its_direction_teaches_no_bearing() {
     // the paper's odometry noise, as +-0.009 every 2 ms (the same random
     // walk as +-0.02 every 10 ms): the bearing samples scatter by degrees
-    let cal = run_with(IDENTITY, 60.0, 5, 0.009, Calibrator::new(&on(), None));
+    let cal = run_with(IDENTITY, 60.0, 5, 0.009, 1.0, Calibrator::new(&on(), None));
     let s = cal.state();
     assert!(s.estimate[BEARING].is_none(), "{s:?}");
     assert_eq!(s.applied[BEARING].value, 0.0, "{s:?}");
     // the scale needs no odometry
     assert!((s.applied[SCALE].value - 1.0).abs() < 0.002, "{s:?}");
+}
+
+#[test]
+fn noisy_fixes_still_teach_the_bearing() {
+    // detections five times the model's noise: single bearing samples
+    // scatter by more than 5 degrees, as their variances say, and the
+    // odometry holds its direction; the bearing is learned all the same
+    let camera = [1.0, 1f64.to_radians(), 0.0];
+    let cal = run_with(camera, 120.0, 3, 0.0, 5.0, Calibrator::new(&on(), None));
+    let s = cal.state();
+    let e = s.estimate[BEARING].expect("a bearing estimate");
+    assert!((e.value - camera[1]).abs() < 3.0 * e.std, "{s:?}");
+    assert!(e.std < 0.5f64.to_radians(), "{s:?}");
 }
 
 #[test]
