@@ -40,9 +40,11 @@
 //!   also drifts slowly with the odometry; the regression slope is `-L`.
 //!
 //! Evidence is averaged in batches of `batch_s` with a memory of
-//! `memory_s`; the batches are the samples of each estimate's spread (for
-//! the bearing and the latency, whose samples are correlated over longer
-//! than a batch, [`CORRELATION_S`] of batches count as one). A value is
+//! `memory_s`, every sample weighted by its inverse variance; an
+//! estimate's standard deviation is its inverse information scaled by the
+//! batches' scatter against their weights (for the bearing and the
+//! latency, whose samples are correlated over longer than a batch,
+//! [`CORRELATION_S`] of batches count as one). A value is
 //! *applied* as the inverse-variance blend of its prior (the identity, or
 //! the persisted file) and the data's estimate once that has `min_batches`
 //! batches and lies `significance` standard deviations from the prior
@@ -245,25 +247,28 @@ impl Running {
         self.batch = None;
     }
 
-    /// The weighted mean of the batches and its standard deviation (the
-    /// batches' spread over their effective number, `per_sample` batches
-    /// counting as one, widened for a small number like Student's t, not
-    /// below the inverse information), once there are `min` such
-    /// independent samples.
+    /// The weighted mean of the batches and its standard deviation, once
+    /// there are `min` independent samples (`per_sample` batches counting
+    /// as one, and batches of unequal weight as fewer). The weights are
+    /// inverse variances, so the standard deviation is the inverse
+    /// information, scaled by how much more the batches scatter than their
+    /// weights say (their chi-square per batch, at least one), by
+    /// `per_sample` for the correlation, and widened for a small number of
+    /// samples as with Student's t.
     fn estimate(&self, min: u32, per_sample: f64) -> Option<Estimate> {
-        if self.sw <= 0.0 {
+        if self.sw <= 0.0 || self.n <= 0.0 {
             return None;
         }
-        let n_eff = self.sw * self.sw / self.sww / per_sample.max(1.0);
+        let per_sample = per_sample.max(1.0);
+        let n_eff = self.sw * self.sw / self.sww / per_sample;
         if n_eff + 1e-9 < f64::from(min) {
             return None;
         }
         let mean = self.swx / self.sw;
         let var = (self.swxx / self.sw - mean * mean).max(0.0);
+        let chi2 = (var * self.sw / self.n).max(1.0);
         let small = n_eff / (n_eff - 2.0).max(1.0);
-        let std = (var * small / (n_eff - 1.0).max(1.0))
-            .sqrt()
-            .max(self.sw.recip().sqrt());
+        let std = (per_sample * chi2 * small / self.sw).sqrt();
         Some(Estimate { value: mean, std })
     }
 }
