@@ -64,7 +64,7 @@ pub struct FusionConfig {
     /// like the one before (within `sensor_reset_consistency` of the
     /// likelihood's stds), before a share of the particles is redrawn from
     /// the estimate (0: never). Only estimates with at least
-    /// `support_reference` hypotheses count. Default 2.
+    /// `support_reference` hypotheses count. Default 3.
     pub sensor_reset_after: u32,
     /// Share of the particles redrawn from the estimate's likelihood (the
     /// lowest-weighted ones). Default 0.5.
@@ -123,7 +123,7 @@ impl Default for FusionConfig {
             reset_heading_std: 0.05,
             fall_heading_std: 0.6,
             sensor_reset_fit: 0.011,
-            sensor_reset_after: 2,
+            sensor_reset_after: 3,
             sensor_reset_share: 0.5,
             sensor_reset_consistency: 3.0,
             smoothing_s: 0.05,

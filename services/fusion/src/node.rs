@@ -193,6 +193,11 @@ impl FusionNode {
         self.stage.odometry_scale()
     }
 
+    /// Sensor resets of the particle filter since start.
+    pub fn sensor_resets(&self) -> u64 {
+        self.stage.sensor_resets()
+    }
+
     /// Rejections by [`RejectReason`] since construction.
     pub fn counters(&self) -> &RejectCounters {
         &self.counters

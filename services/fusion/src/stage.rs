@@ -152,6 +152,14 @@ impl FusionStage {
         &self.odometry_scale
     }
 
+    /// Sensor resets of the particle filter since start (0 without one).
+    pub fn sensor_resets(&self) -> u64 {
+        match &self.track {
+            Track::Filter(pf) => pf.sensor_resets(),
+            Track::Direct(_) => 0,
+        }
+    }
+
     /// The current pose, `None` while not localized.
     pub fn pose(&self) -> Option<Pose> {
         match &self.track {

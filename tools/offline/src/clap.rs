@@ -212,9 +212,10 @@ impl Localizer for ClapLocalizer {
         let (learned, refused) = s.counts();
         Some(format!(
             "odometry distance scale learned: {:.4} +- {:.4} ({learned} spans, {refused} refused; \
-             fusion.odometry_scale_learning)",
+             fusion.odometry_scale_learning); sensor resets: {} (fusion.sensor_reset_*)",
             s.scale(),
-            s.std()
+            s.std(),
+            self.fusion.sensor_resets()
         ))
     }
 
