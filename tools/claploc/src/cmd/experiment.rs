@@ -47,10 +47,11 @@ enum Which {
     Calibration(calibration::Args),
 }
 
-/// Options of every experiment.
+/// Where every experiment writes, the config its methods start from and
+/// its worker threads.
 #[derive(clap::Args, Debug, Clone)]
-struct Common {
-    /// Directory to write the results into (created when missing).
+struct Run {
+    /// Directory to write the report into (created when missing).
     #[arg(
         long = "output",
         short = 'o',
@@ -62,6 +63,38 @@ struct Common {
     /// Config file (TOML) of the methods; built-in defaults (= config/default.toml) when omitted.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Worker threads (default: the available cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+impl Run {
+    /// The config of `--config`, or the defaults.
+    fn config(&self) -> Result<Config, String> {
+        Config::load_or_default(self.config.as_deref()).map_err(|e| e.to_string())
+    }
+
+    /// The worker threads of `--jobs` (default: the available cores).
+    fn threads(&self) -> Result<usize, String> {
+        match self.jobs {
+            Some(0) => Err("--jobs: must be at least 1".into()),
+            Some(n) => Ok(n),
+            None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+        }
+    }
+
+    /// Creates the output directory (and its parents) when missing.
+    fn create_out(&self) -> Result<(), String> {
+        std::fs::create_dir_all(&self.out)
+            .map_err(|e| format!("cannot create {}: {e}", self.out.display()))
+    }
+}
+
+/// Options of the robustness and particle experiments.
+#[derive(clap::Args, Debug, Clone)]
+struct Common {
+    #[command(flatten)]
+    run: Run,
     /// Config file whose [vision] error model scores the uniform-noise
     /// scenarios; config/sim-uniform.toml (compiled in) when omitted.
     #[arg(long)]
@@ -69,9 +102,6 @@ struct Common {
     /// Simulator seed of every scenario.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Worker threads (default: the available cores).
-    #[arg(long)]
-    jobs: Option<usize>,
 }
 
 /// The configs of the methods: for the paper-real scenarios, for the
@@ -87,7 +117,7 @@ struct Configs {
 
 impl Common {
     fn configs(&self) -> Result<Configs, String> {
-        let base = Config::load_or_default(self.config.as_deref()).map_err(|e| e.to_string())?;
+        let base = self.run.config()?;
         let vision = match &self.uniform_config {
             Some(p) => Config::load(p).map_err(|e| e.to_string())?.vision,
             None => {
@@ -113,28 +143,6 @@ impl Common {
             paper_sim,
         })
     }
-
-    fn threads(&self) -> Result<usize, String> {
-        threads(self.jobs)
-    }
-
-    fn create_out(&self) -> Result<(), String> {
-        create_out(&self.out)
-    }
-}
-
-/// The worker threads of `--jobs` (default: the available cores).
-fn threads(jobs: Option<usize>) -> Result<usize, String> {
-    match jobs {
-        Some(0) => Err("--jobs: must be at least 1".into()),
-        Some(n) => Ok(n),
-        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
-    }
-}
-
-/// Creates the output directory `out` (and its parents) when missing.
-fn create_out(out: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))
 }
 
 /// Checks the ratios of a sweep: at least one, sorted, duplicates removed.
@@ -182,11 +190,13 @@ mod tests {
     #[test]
     fn the_uniform_config_takes_only_the_vision_model_of_sim_uniform() {
         let c = Common {
-            out: PathBuf::from("unused"),
-            config: None,
+            run: Run {
+                out: PathBuf::from("unused"),
+                config: None,
+                jobs: None,
+            },
             uniform_config: None,
             seed: 1,
-            jobs: None,
         }
         .configs()
         .unwrap();

@@ -16,7 +16,6 @@ use claploc_offline::{ClapLocalizer, OdometryChoice, config_for};
 use claploc_sim::{SimOptions, TrajectoryKind};
 use rt_config::Config;
 use scenario::{PoseRow, Scenario};
-use std::path::PathBuf;
 
 /// The walks: the paper's three and the tour over the whole field.
 const WALKS: [TrajectoryKind; 4] = [
@@ -29,19 +28,10 @@ const WALKS: [TrajectoryKind; 4] = [
 /// Arguments of `claploc experiment calibration`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Directory to write calibration.md and calibration.json into.
-    #[arg(
-        long = "output",
-        short = 'o',
-        visible_alias = "out",
-        value_name = "DIR",
-        default_value = "docs/results"
-    )]
-    out: PathBuf,
-    /// Config file (TOML); built-in defaults when omitted (the calibration
-    /// is turned on and off whatever it says).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    /// The report's directory, the config (the calibration is turned on
+    /// and off whatever it says) and the worker threads.
+    #[command(flatten)]
+    run: super::Run,
     /// Simulator seeds, comma separated: every walk with each.
     #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3])]
     seeds: Vec<u64>,
@@ -51,9 +41,6 @@ pub struct Args {
     /// Score (and read the learned values) from this long after the start, s.
     #[arg(long, default_value_t = 30.0)]
     after: f64,
-    /// Worker threads (default: the available cores).
-    #[arg(long)]
-    jobs: Option<usize>,
 }
 
 /// The camera of a run.
@@ -185,9 +172,9 @@ pub fn run(a: Args) -> Result<(), String> {
     if a.seeds.is_empty() {
         return Err("--seeds: give at least one seed".into());
     }
-    let config = Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
-    let threads = super::threads(a.jobs)?;
-    super::create_out(&a.out)?;
+    let config = a.run.config()?;
+    let threads = a.run.threads()?;
+    a.run.create_out()?;
     let mut jobs = Vec::new();
     for camera in [Camera::Realistic, Camera::Exact] {
         for walk in WALKS {
@@ -205,9 +192,9 @@ pub fn run(a: Args) -> Result<(), String> {
     })?;
     pb.finish_and_clear();
     let md = report(&a, &outcomes);
-    write_file(&a.out.join("calibration.md"), &md)?;
+    write_file(&a.run.out.join("calibration.md"), &md)?;
     write_file(
-        &a.out.join("calibration.json"),
+        &a.run.out.join("calibration.json"),
         &serde_json::to_string_pretty(&json(&a, &outcomes)).map_err(|e| e.to_string())?,
     )?;
     print!("{md}");

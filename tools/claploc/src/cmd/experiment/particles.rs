@@ -231,8 +231,8 @@ pub fn run(a: Args) -> Result<(), String> {
                 .into(),
         );
     }
-    let threads = a.common.threads()?;
-    a.common.create_out()?;
+    let threads = a.common.run.threads()?;
+    a.common.run.create_out()?;
     let specs: Vec<Spec> = PAPER_TRAJECTORIES
         .iter()
         .flat_map(|&t| {
@@ -309,7 +309,7 @@ pub fn run(a: Args) -> Result<(), String> {
          Built-in default (`fusion.particles`): {default}.",
         a.tolerance_pct, sweep.scores[sweep.reference].particles
     );
-    write_file(&a.common.out.join("particles.md"), &md)?;
+    write_file(&a.common.run.out.join("particles.md"), &md)?;
     let json = serde_json::json!({
         "command": command_line(),
         "duration_s": a.duration,
@@ -333,12 +333,12 @@ pub fn run(a: Args) -> Result<(), String> {
         "default": default,
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| format!("particles.json: {e}"))?;
-    write_file(&a.common.out.join("particles.json"), &(text + "\n"))?;
+    write_file(&a.common.run.out.join("particles.json"), &(text + "\n"))?;
     print!("{}", table(&sweep));
     println!(
         "\nsmallest count within {} %: {chosen} (default {default}); wrote {} in {:.1} s",
         a.tolerance_pct,
-        a.common.out.join("particles.md").display(),
+        a.common.run.out.join("particles.md").display(),
         started.elapsed().as_secs_f64()
     );
     Ok(())

@@ -44,9 +44,9 @@ pub fn run(a: Args) -> Result<(), String> {
     });
     let ratios = sweep_ratios(a.ratios)?;
     let mut configs = a.common.configs()?;
-    let threads = a.common.threads()?;
-    let out = &a.common.out;
-    a.common.create_out()?;
+    let threads = a.common.run.threads()?;
+    let out = &a.common.run.out;
+    a.common.run.create_out()?;
     let scenario_dir = out.join("scenarios");
     if a.keep_scenarios {
         std::fs::create_dir_all(&scenario_dir)
@@ -290,11 +290,13 @@ mod tests {
     #[test]
     fn the_methods_cap_holds_the_largest_frame_of_the_suite() {
         let common = Common {
-            out: "unused".into(),
-            config: None,
+            run: super::super::Run {
+                out: "unused".into(),
+                config: None,
+                jobs: None,
+            },
             uniform_config: None,
             seed: 1,
-            jobs: None,
         };
         let mut configs = common.configs().unwrap();
         let specs = suite::robustness(10.0, &[0.0, 1.2], 1);
