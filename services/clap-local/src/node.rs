@@ -98,6 +98,33 @@ impl LocalNode {
         self.calibration = Calibrator::new(&config.calibration, Some(prior));
     }
 
+    /// Where the calibration persists: `calibration.path` while the
+    /// calibration is on and a path is set.
+    pub fn calibration_path(config: &Config) -> Option<std::path::PathBuf> {
+        (config.calibration.enabled && !config.calibration.path.is_empty())
+            .then(|| std::path::PathBuf::from(&config.calibration.path))
+    }
+
+    /// Starts the calibration from the persisted file
+    /// ([`LocalNode::calibration_path`]) as the live process and the
+    /// offline run both do at start; the file read, or `None` without a
+    /// path or before the first run (no file: the identity). A broken file
+    /// is an error naming it and the key: dropping it would be a silent
+    /// guess.
+    pub fn load_persisted_calibration(
+        &mut self,
+        config: &Config,
+    ) -> Result<Option<CalibrationFile>, ConfigError> {
+        let Some(path) = Self::calibration_path(config) else {
+            return Ok(None);
+        };
+        let file = CalibrationFile::load(&path)?;
+        if let Some(f) = &file {
+            self.load_calibration(f, config);
+        }
+        Ok(file)
+    }
+
     /// The applied calibration as a file to persist.
     pub fn calibration_file(&self) -> CalibrationFile {
         CalibrationFile::from_values(self.calibration.state().applied.map(|e| [e.value, e.std]))

@@ -52,16 +52,12 @@ pub fn main_from(command_line: impl IntoIterator<Item = std::ffi::OsString>) -> 
 fn run(args: Args) -> Result<(), ServiceError> {
     let config = args.service.load()?;
     let mut service = LocalNode::new(&config)?;
-    let persist = (config.calibration.enabled && !config.calibration.path.is_empty())
-        .then(|| std::path::PathBuf::from(&config.calibration.path));
+    let persist = LocalNode::calibration_path(&config);
+    // a broken file stops the start; a missing one is the first run
+    let loaded = service.load_persisted_calibration(&config)?;
     if let Some(path) = &persist {
-        // a broken file stops the start (it would be a silent guess to
-        // drop it); a missing one is the first run
-        match rt_config::CalibrationFile::load(path)? {
-            Some(f) => {
-                tracing::info!("{NAME}: calibration from {}: {f:?}", path.display());
-                service.load_calibration(&f, &config);
-            }
+        match loaded {
+            Some(f) => tracing::info!("{NAME}: calibration from {}: {f:?}", path.display()),
             None => tracing::info!("{NAME}: no calibration at {} yet", path.display()),
         }
     }

@@ -62,11 +62,16 @@ pub struct ClapLocalizer {
 
 impl ClapLocalizer {
     /// A localizer for the config; `initial` is the scenario's initial pose.
+    /// The camera calibration starts from `calibration.path` as the live
+    /// clap-local's does (read, never written: a replay does not change
+    /// what the robot starts with next).
     pub fn new(config: &Config, initial: Option<Pose>) -> Result<Self, ConfigError> {
+        let mut local = LocalNode::new(config)?;
+        local.load_persisted_calibration(config)?;
         Ok(Self {
             intake: FrameValidator::new(config),
             limiter: RateLimiter::new(config.intake.max_rate_hz, config.intake.max_burst),
-            local: LocalNode::new(config)?,
+            local,
             verifier: VerifierNode::new(config)?,
             fusion: FusionNode::new(config, initial),
             screened: LandmarkFrame::default(),

@@ -108,7 +108,8 @@ struct Common {
 /// uniform-noise ones (the same with the vision error model of
 /// sim-uniform), and for the paper's own simulation (the uniform one with
 /// sim-paper's fusion settings for the paper's odometry errors: the motion
-/// noise, the particles and the output smoothing).
+/// noise, the particles and the output smoothing; and its intake rate for
+/// the paper's 250 Hz frames).
 struct Configs {
     paper_real: Config,
     uniform: Config,
@@ -136,6 +137,16 @@ impl Common {
         paper_sim.fusion.noise_rot_per_sqrt_s = paper.fusion.noise_rot_per_sqrt_s;
         paper_sim.fusion.particles = paper.fusion.particles;
         paper_sim.fusion.smoothing_s = paper.fusion.smoothing_s;
+        paper_sim.intake.max_rate_hz = paper.intake.max_rate_hz;
+        // ILM's complementary filter moves a share of the way per frame: at
+        // the paper's frame rate the same share would be a six times
+        // shorter time constant (and ILM follows single frames' wrong
+        // associations off the field), so it keeps the share per second
+        paper_sim.ilm.fusion_gain = gain_at_rate(
+            uniform.ilm.fusion_gain,
+            claploc_sim::SimOptions::default().vision_hz,
+            suite::PAPER_SIM_VISION_HZ,
+        );
         paper_sim.validate().map_err(|e| e.to_string())?;
         Ok(Configs {
             paper_real: base,
@@ -143,6 +154,13 @@ impl Common {
             paper_sim,
         })
     }
+}
+
+/// The per-frame share `gain` of a filter that moves that share of the way
+/// to each measurement at `from_hz`, as the share at `to_hz` with the same
+/// time constant: `1 - (1 - gain)^(from_hz / to_hz)`.
+fn gain_at_rate(gain: f64, from_hz: f64, to_hz: f64) -> f64 {
+    1.0 - (1.0 - gain).powf(from_hz / to_hz)
 }
 
 /// Checks the ratios of a sweep: at least one, sorted, duplicates removed.
@@ -205,6 +223,29 @@ mod tests {
         let mut same = c.uniform.clone();
         same.vision = c.paper_real.vision.clone();
         assert_eq!(same, c.paper_real);
+    }
+
+    #[test]
+    fn a_per_frame_gain_keeps_its_time_constant_at_another_rate() {
+        // two frames at 80 Hz move as far as one at 40 Hz
+        let g = gain_at_rate(0.5, 40.0, 80.0);
+        assert!(((1.0 - g) * (1.0 - g) - 0.5).abs() < 1e-12, "{g}");
+        assert!((gain_at_rate(0.3, 40.0, 40.0) - 0.3).abs() < 1e-12);
+        let c = Common {
+            run: Run {
+                out: PathBuf::from("unused"),
+                config: None,
+                jobs: None,
+            },
+            uniform_config: None,
+            seed: 1,
+        }
+        .configs()
+        .unwrap();
+        // the paper's simulation runs at 250 Hz: 0.5 per 40 Hz frame
+        let g = c.paper_sim.ilm.fusion_gain;
+        assert!((g - 0.1051).abs() < 1e-3, "{g}");
+        assert_eq!(c.paper_sim.intake.max_rate_hz, suite::PAPER_SIM_VISION_HZ);
     }
 
     #[test]

@@ -141,9 +141,11 @@ pub fn markdown(ctx: &Context, outcomes: &[Outcome]) -> String {
          through the offline runner of `claploc localize` and is scored by the evaluator of \
          `claploc eval`. Sweep: trajectories c, x and zigzag with the paper's range-dependent \
          noise (`--noise paper-real`) at false-detection ratios {}; the paper's simulation: box \
-         with uniform +-0.5 m noise and the paper's odometry noise (uniform +-0.02 m and \
-         +-0.02 rad every 10 ms; run with the vision error model, the matching motion \
-         noise, particles and output smoothing of `config/sim-paper.toml`); real odometry: c, x, zigzag and tour, and the same-half \
+         with uniform +-0.5 m noise, frames at the paper's 250 Hz, and the paper's odometry \
+         noise (uniform +-0.02 m and +-0.02 rad every 10 ms; run with the vision error model, \
+         the matching motion noise, particles, output smoothing and intake rate of \
+         `config/sim-paper.toml`, and ILM's per-frame gain at the same time constant as \
+         at 40 Hz); real odometry: c, x, zigzag and tour, and the same-half \
          kidnap, with a real humanoid's proprioception errors in the odometry records (foot \
          slip, leg scale, gyro scale and bias walk: `claploc sim --realistic-odometry`, \
          docs/simulator-effects.md) instead of the drift. Divergence: error above 0.5 m or 0.15 rad; a velocity jump: \

@@ -14,6 +14,13 @@ pub const PAPER_TRAJECTORIES: [TrajectoryKind; 3] =
 /// Half width of the paper's simulated uniform landmark noise, m.
 pub const UNIFORM_AMP_M: f64 = 0.5;
 
+/// Camera frame rate of the paper's simulation, Hz: "since this was
+/// simulated, other components did not computationally bottleneck
+/// localization, allowing it to run at +250 Hz" (its Results, Simulation).
+/// The other scenarios keep the simulator's 40 Hz (the ZED 2i with YOLO of
+/// the paper's real runs).
+pub const PAPER_SIM_VISION_HZ: f64 = 250.0;
+
 /// The kidnap comes this long after half the duration, s: the simulator's
 /// stop before a pick-up at `T` (1 s standing after a rest-to-rest stop of at
 /// most two 1 s ramps) then starts at half the duration, so the robot is
@@ -125,9 +132,10 @@ impl Spec {
     /// is measured elsewhere; the real-odometry kinds' errors enter the
     /// records as they would the legs and the gyro), the initial pose in
     /// the header. The paper's simulation adds the paper's odometry noise
-    /// (uniform +-0.02 m and +-0.02 rad every 10 ms).
+    /// (uniform +-0.02 m and +-0.02 rad every 10 ms) and its frame rate.
     pub fn sim_options(&self) -> SimOptions {
         let kidnap = matches!(self.kind, Kind::KidnapSameHalf | Kind::KidnapRealOdometry);
+        let defaults = SimOptions::default();
         let o = SimOptions {
             seed: self.seed,
             trajectory: self.trajectory,
@@ -146,7 +154,12 @@ impl Spec {
             } else {
                 OdometryNoise::Drift
             },
-            ..SimOptions::default()
+            vision_hz: if self.kind == Kind::PaperSim {
+                PAPER_SIM_VISION_HZ
+            } else {
+                defaults.vision_hz
+            },
+            ..defaults
         };
         match self.kind {
             Kind::RealOdometry | Kind::KidnapRealOdometry => o.realistic_odometry(),
@@ -234,6 +247,12 @@ mod tests {
             assert_eq!(
                 o.odom_noise == OdometryNoise::Paper,
                 sp.kind == Kind::PaperSim
+            );
+            assert_eq!(
+                o.vision_hz == PAPER_SIM_VISION_HZ,
+                sp.kind == Kind::PaperSim,
+                "{}",
+                sp.id()
             );
         }
         // plots only at the highest ratio of the sweep
