@@ -63,7 +63,7 @@ pub struct CalibrationConfig {
     /// lie from the prior before it is applied: `[from, full]`. Below
     /// `from` the prior stays applied, above `full` the inverse-variance
     /// blend is, in between a linear share of it; so noise on an exact
-    /// camera does not move the calibration. Default [1.5, 3].
+    /// camera moves the calibration little. Default [1, 2].
     pub significance: [f64; 2],
     /// Adapt the vision model's sigma to the measured residual spread of
     /// the matched detections (bounded to [0.7, 2] times the model). Default
@@ -87,7 +87,7 @@ impl Default for CalibrationConfig {
             prior_std: [0.05, 0.035, 0.05],
             limits: [0.15, 0.1, 0.2],
             min_batches: 6,
-            significance: [1.5, 3.0],
+            significance: [1.0, 2.0],
             adapt_sigma: true,
             publish_every_s: 1.0,
         }
