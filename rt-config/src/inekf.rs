@@ -20,10 +20,12 @@ pub struct InekfConfig {
     /// Accelerometer white noise density, m/s^2/sqrt(Hz), per body axis. Default 0.002.
     pub accel_noise: f64,
     /// Gyroscope bias random walk, rad/s^2/sqrt(Hz) (rad/s per sqrt(s)).
-    /// Default 0.0001 (0.34 deg/s/sqrt(h)): a MEMS gyro on a walking robot,
+    /// Default 0.0002 (0.69 deg/s/sqrt(h)): a MEMS gyro on a walking robot,
     /// whose bias wanders with impacts and temperature far faster than a data
-    /// sheet's in-run instability at rest (an engineering estimate, the one of
-    /// docs/simulator-effects.md).
+    /// sheet's in-run instability at rest. The engineering estimate of
+    /// docs/simulator-effects.md, 0.3 deg/s/sqrt(h) and five times that for
+    /// 0.1 s after each foot strike, averages to 0.3 * sqrt(1 + 0.2 * 24) =
+    /// 0.72 deg/s/sqrt(h) over a gait of a strike every 0.5 s.
     pub gyro_bias_walk: f64,
     /// Accelerometer bias random walk, m/s^3/sqrt(Hz) (m/s^2 per sqrt(s)). Default 0.0001.
     pub accel_bias_walk: f64,
@@ -76,7 +78,7 @@ impl Default for InekfConfig {
         Self {
             gyro_noise: 0.0002,
             accel_noise: 0.002,
-            gyro_bias_walk: 0.0001,
+            gyro_bias_walk: 0.0002,
             accel_bias_walk: 0.0001,
             contact_noise: 0.02,
             slip_contact_noise: 0.05,
