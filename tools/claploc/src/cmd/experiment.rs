@@ -205,9 +205,9 @@ pub fn run(a: Args) -> Result<(), String> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_uniform_config_takes_only_the_vision_model_of_sim_uniform() {
-        let c = Common {
+    /// The configs of the experiments with the built-in defaults.
+    fn default_configs() -> Configs {
+        Common {
             run: Run {
                 out: PathBuf::from("unused"),
                 config: None,
@@ -217,7 +217,12 @@ mod tests {
             seed: 1,
         }
         .configs()
-        .unwrap();
+        .unwrap()
+    }
+
+    #[test]
+    fn the_uniform_config_takes_only_the_vision_model_of_sim_uniform() {
+        let c = default_configs();
         assert_eq!(c.paper_real, Config::default());
         assert_ne!(c.uniform.vision, c.paper_real.vision);
         let mut same = c.uniform.clone();
@@ -231,17 +236,7 @@ mod tests {
         let g = gain_at_rate(0.5, 40.0, 80.0);
         assert!(((1.0 - g) * (1.0 - g) - 0.5).abs() < 1e-12, "{g}");
         assert!((gain_at_rate(0.3, 40.0, 40.0) - 0.3).abs() < 1e-12);
-        let c = Common {
-            run: Run {
-                out: PathBuf::from("unused"),
-                config: None,
-                jobs: None,
-            },
-            uniform_config: None,
-            seed: 1,
-        }
-        .configs()
-        .unwrap();
+        let c = default_configs();
         // the paper's simulation runs at 250 Hz: 0.5 per 40 Hz frame
         let g = c.paper_sim.ilm.fusion_gain;
         assert!((g - 0.1051).abs() < 1e-3, "{g}");
