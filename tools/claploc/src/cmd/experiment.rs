@@ -163,6 +163,22 @@ fn gain_at_rate(gain: f64, from_hz: f64, to_hz: f64) -> f64 {
     1.0 - (1.0 - gain).powf(from_hz / to_hz)
 }
 
+#[cfg(test)]
+impl Common {
+    /// The options with the built-in defaults (seed 1), for tests.
+    fn defaults() -> Self {
+        Common {
+            run: Run {
+                out: PathBuf::from("unused"),
+                config: None,
+                jobs: None,
+            },
+            uniform_config: None,
+            seed: 1,
+        }
+    }
+}
+
 /// Checks the ratios of a sweep: at least one, sorted, duplicates removed.
 fn sweep_ratios(mut ratios: Vec<f64>) -> Result<Vec<f64>, String> {
     if ratios.is_empty() {
@@ -207,17 +223,7 @@ mod tests {
 
     /// The configs of the experiments with the built-in defaults.
     fn default_configs() -> Configs {
-        Common {
-            run: Run {
-                out: PathBuf::from("unused"),
-                config: None,
-                jobs: None,
-            },
-            uniform_config: None,
-            seed: 1,
-        }
-        .configs()
-        .unwrap()
+        Common::defaults().configs().unwrap()
     }
 
     #[test]

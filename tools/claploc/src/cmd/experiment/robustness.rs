@@ -289,21 +289,12 @@ mod tests {
 
     #[test]
     fn the_methods_cap_holds_the_largest_frame_of_the_suite() {
-        let common = Common {
-            run: super::super::Run {
-                out: "unused".into(),
-                config: None,
-                jobs: None,
-            },
-            uniform_config: None,
-            seed: 1,
-        };
-        let mut configs = common.configs().unwrap();
+        let mut configs = Common::defaults().configs().unwrap();
         let specs = suite::robustness(10.0, &[0.0, 1.2], 1);
         // 7 real detections, ceil(1.2 x 7) = 9 false ones
         assert_eq!(raise_landmark_cap(&mut configs, &specs), 16);
         assert_eq!(configs.uniform.clap.max_landmarks, 16);
-        let mut configs = common.configs().unwrap();
+        let mut configs = Common::defaults().configs().unwrap();
         let clean = suite::robustness(10.0, &[0.0], 1);
         assert_eq!(
             raise_landmark_cap(&mut configs, &clean),
