@@ -99,6 +99,16 @@ pub struct FusionConfig {
     pub odometry_scale_prior: f64,
     /// Random walk of the scale (turf, gait), per sqrt(s). Default 0.002.
     pub odometry_scale_walk: f64,
+    /// Learn the odometry's heading drift (the gyro's yaw bias, which no
+    /// IMU filter can observe) from the same spans and predict with the
+    /// drift taken off (`services/fusion/src/odometry_scale.rs`). Default true.
+    pub odometry_drift_learning: bool,
+    /// Std of the drift before anything is learned, rad/s (a MEMS gyro's
+    /// yaw bias left after the start: 0.5 deg/s). Default 0.01.
+    pub odometry_drift_prior: f64,
+    /// Random walk of the drift, rad/s per sqrt(s) (the gyro's bias walk
+    /// while walking, with margin). Default 0.0005.
+    pub odometry_drift_walk: f64,
 }
 
 impl Default for FusionConfig {
@@ -134,6 +144,9 @@ impl Default for FusionConfig {
             odometry_scale_window_s: 2.0,
             odometry_scale_prior: 0.05,
             odometry_scale_walk: 0.002,
+            odometry_drift_learning: true,
+            odometry_drift_prior: 0.01,
+            odometry_drift_walk: 0.0005,
         }
     }
 }
@@ -153,6 +166,7 @@ impl FusionConfig {
             ("fusion.smoothing_max_m", self.smoothing_max_m),
             ("fusion.smoothing_max_rad", self.smoothing_max_rad),
             ("fusion.odometry_scale_walk", self.odometry_scale_walk),
+            ("fusion.odometry_drift_walk", self.odometry_drift_walk),
         ] {
             v.non_negative(k, x);
         }
@@ -167,6 +181,7 @@ impl FusionConfig {
                 self.odometry_scale_window_s,
             ),
             ("fusion.odometry_scale_prior", self.odometry_scale_prior),
+            ("fusion.odometry_drift_prior", self.odometry_drift_prior),
         ] {
             v.positive(k, x);
         }

@@ -1,44 +1,58 @@
-//! The odometry's distance scale, learned online from the local estimates.
+//! The odometry's distance scale and heading drift, learned online from the
+//! local estimates.
 //!
 //! A walking robot's leg odometry over-reads or under-reads distance by a
 //! few percent: the stance foot slides back on turf, the link lengths and
 //! joint offsets of the kinematic model are off (docs/simulator-effects.md).
-//! Between two fixes the particle filter follows the odometry, so a scale
-//! error is a velocity error that every fix has to pull back, and the pose
-//! lags behind the truth by that velocity times the filter's time constant.
+//! Its heading drifts with the gyro's yaw bias, which the IMU filter cannot
+//! observe (gravity says nothing about yaw) and which wanders while the robot
+//! walks, fastest after foot impacts. Between two fixes the particle filter
+//! follows the odometry, so a scale error is a velocity error and a drift a
+//! turn rate error that every fix has to pull back, and the pose lags behind
+//! the truth by that rate times the filter's time constant.
 //!
-//! The local estimates see the robot's true displacement: they are made
-//! from one camera frame each, independently of the odometry. Every
-//! `odometry_scale_window_s` the displacement between the last two
-//! confirmed estimates (in the body frame of the first) is compared with the
-//! odometry's over the same span, a least-squares scale
-//! `s = (d_fix . d_odo) / |d_odo|^2`. A scalar Kalman filter keeps the scale:
-//! prior 1 with std `odometry_scale_prior`, a random walk of
-//! `odometry_scale_walk` per sqrt(s) (the turf and the robot's gait
-//! change), and each observation's variance from the estimates' own
-//! position variance and the fusion's time diffusion
-//! (`noise_trans_per_sqrt_s`) over the span, divided by the distance
-//! squared. So it learns quickly from good fixes on a long walk and barely
-//! at all where the odometry's error is a random walk of its own (the
-//! paper's box simulation).
+//! The local estimates see the robot's true motion: they are made from one
+//! camera frame each, independently of the odometry. Every
+//! `odometry_scale_window_s` the motion between the last two confirmed
+//! estimates (in the body frame of the first) is compared with the raw
+//! odometry's over the same span:
 //!
-//! The odometry's own diffusion adds to `|d_odo|^2` on average and would
-//! bias the scale low (errors in the variable); its expected share is taken
-//! off the denominator. An observation counts only when the span walked at
-//! least [`MIN_DISTANCE_M`] and twice that diffusion's std, both estimates have at least `support_reference`
-//! hypotheses, and the scale it gives lies within [`INNOVATION_GATE`] stds
-//! of the current one; the scale stays within [`MAX_DEVIATION`] of 1. The
-//! span restarts after every reset, fall and odometry restart (the estimates
-//! before them are of another pose track), so a wrong pose does not teach a
-//! wrong scale. The heading is not corrected: a gyro's drift of 0.1 deg/s
-//! moves the heading by 0.003 deg between two 40 Hz frames.
+//! * **Scale:** the least-squares `s = (d_fix . d_odo) / |d_odo|^2`. A
+//!   scalar Kalman filter keeps the scale: prior 1 with std
+//!   `odometry_scale_prior`, a random walk of `odometry_scale_walk` per
+//!   sqrt(s) (the turf and the robot's gait change), and each observation's
+//!   variance from the estimates' own position variance and the fusion's
+//!   time diffusion (`noise_trans_per_sqrt_s`) over the span, divided by the
+//!   distance squared. So it learns quickly from good fixes on a long walk
+//!   and barely at all where the odometry's error is a random walk of its
+//!   own (the paper's box simulation). The odometry's own diffusion adds to
+//!   `|d_odo|^2` on average and would bias the scale low (errors in the
+//!   variable); its expected share is taken off the denominator. A span
+//!   counts only when it walked at least [`MIN_DISTANCE_M`] and twice that
+//!   diffusion's std; the scale stays within [`MAX_DEVIATION`] of 1.
+//! * **Drift:** the heading change of the odometry minus that of the
+//!   estimates, per second (rad/s). A second scalar Kalman filter: prior 0
+//!   with std `odometry_drift_prior`, a random walk of `odometry_drift_walk`
+//!   per sqrt(s) (the gyro's bias walk), each observation's variance from
+//!   the two estimates' heading variance (floored at `meas_heading_floor`)
+//!   and the fusion's heading diffusion (`noise_rot_per_sqrt_s`) over the
+//!   span, divided by the span squared. Standing spans count (a gyro drifts
+//!   standing too); the drift stays within [`MAX_DRIFT`].
+//!
+//! Both count only when both estimates have at least `support_reference`
+//! hypotheses, and each observation only within [`INNOVATION_GATE`] stds of
+//! the current value. The span restarts after every reset, fall and
+//! odometry restart (the estimates before them are of another pose track),
+//! so a wrong pose does not teach a wrong scale or drift.
 //!
 //! [`OdometryScale::correct`] integrates the raw odometry's increments with
-//! their translation scaled; the particle filter predicts with that. Pure
-//! and deterministic; nothing allocates.
+//! their translation scaled and the drift times their duration taken off
+//! their turn; the particle filter predicts with that. Pure and
+//! deterministic; nothing allocates.
 
 use crate::Measurement;
 use claploc_geometry::frame::{FieldPose, Motion, OdometryPose};
+use claploc_geometry::{Pose, angle_diff};
 use rt_config::FusionConfig;
 
 /// The shortest odometry distance (m) of a span that teaches the scale.
@@ -48,6 +62,9 @@ pub const MIN_DISTANCE_M: f64 = 0.2;
 pub const INNOVATION_GATE: f64 = 3.0;
 /// The learned scale stays within 1 +- this.
 pub const MAX_DEVIATION: f64 = 0.2;
+/// The learned heading drift stays within +- this, rad/s (3 deg/s: beyond
+/// any MEMS gyro's bias after its start).
+pub const MAX_DRIFT: f64 = 0.05;
 
 /// The start of the current span: a confirmed estimate and the raw
 /// odometry at it.
@@ -58,75 +75,151 @@ struct Anchor {
     odometry: OdometryPose,
 }
 
-/// The learned distance scale and the corrected odometry.
-#[derive(Debug, Clone)]
-pub struct OdometryScale {
+/// One learned quantity: a scalar Kalman filter with a random walk.
+#[derive(Debug, Clone, Copy)]
+struct Learned {
     enabled: bool,
-    window_s: f64,
-    walk: f64,
-    diffusion: f64,
-    pos_floor: f64,
-    support_reference: f64,
-    scale: f64,
+    value: f64,
     var: f64,
-    anchor: Option<Anchor>,
-    /// The last raw odometry pose and the corrected pose at it.
-    last: Option<(OdometryPose, OdometryPose)>,
+    /// Its random walk, per sqrt(s).
+    walk: f64,
+    /// Where it stays.
+    bounds: (f64, f64),
     learned: u64,
     rejected: u64,
 }
 
-impl OdometryScale {
-    /// Scale 1, nothing learned yet.
-    pub fn new(cfg: &FusionConfig) -> Self {
+impl Learned {
+    fn new(enabled: bool, value: f64, prior: f64, walk: f64, bounds: (f64, f64)) -> Self {
         Self {
-            enabled: cfg.odometry_scale_learning,
-            window_s: cfg.odometry_scale_window_s,
-            walk: cfg.odometry_scale_walk,
-            diffusion: cfg.noise_trans_per_sqrt_s,
-            pos_floor: cfg.meas_pos_floor,
-            support_reference: cfg.support_reference,
-            scale: 1.0,
-            var: cfg.odometry_scale_prior * cfg.odometry_scale_prior,
-            anchor: None,
-            last: None,
+            enabled,
+            value,
+            var: prior * prior,
+            walk,
+            bounds,
             learned: 0,
             rejected: 0,
         }
     }
 
+    /// An observation of variance `r` after a span of `dt` s.
+    fn observe(&mut self, observed: f64, r: f64, dt: f64) {
+        // it walks between two spans
+        self.var += self.walk * self.walk * dt;
+        let innovation = observed - self.value;
+        let s = self.var + r;
+        if !innovation.is_finite()
+            || !s.is_finite()
+            || innovation * innovation > INNOVATION_GATE * INNOVATION_GATE * s
+        {
+            self.rejected += 1;
+            return;
+        }
+        let k = self.var / s;
+        self.value = (self.value + k * innovation).clamp(self.bounds.0, self.bounds.1);
+        self.var *= 1.0 - k;
+        self.learned += 1;
+    }
+}
+
+/// The learned distance scale and heading drift, and the corrected odometry.
+#[derive(Debug, Clone)]
+pub struct OdometryScale {
+    window_s: f64,
+    diffusion: f64,
+    rot_diffusion: f64,
+    pos_floor: f64,
+    heading_floor: f64,
+    support_reference: f64,
+    scale: Learned,
+    drift: Learned,
+    anchor: Option<Anchor>,
+    /// The time and raw odometry pose of the last sample and the corrected
+    /// pose at it.
+    last: Option<(f64, OdometryPose, OdometryPose)>,
+}
+
+impl OdometryScale {
+    /// Scale 1, drift 0, nothing learned yet.
+    pub fn new(cfg: &FusionConfig) -> Self {
+        Self {
+            window_s: cfg.odometry_scale_window_s,
+            diffusion: cfg.noise_trans_per_sqrt_s,
+            rot_diffusion: cfg.noise_rot_per_sqrt_s,
+            pos_floor: cfg.meas_pos_floor,
+            heading_floor: cfg.meas_heading_floor,
+            support_reference: cfg.support_reference,
+            scale: Learned::new(
+                cfg.odometry_scale_learning,
+                1.0,
+                cfg.odometry_scale_prior,
+                cfg.odometry_scale_walk,
+                (1.0 - MAX_DEVIATION, 1.0 + MAX_DEVIATION),
+            ),
+            drift: Learned::new(
+                cfg.odometry_drift_learning,
+                0.0,
+                cfg.odometry_drift_prior,
+                cfg.odometry_drift_walk,
+                (-MAX_DRIFT, MAX_DRIFT),
+            ),
+            anchor: None,
+            last: None,
+        }
+    }
+
     /// The scale applied to the odometry's translation now.
     pub fn scale(&self) -> f64 {
-        self.scale
+        self.scale.value
     }
 
     /// Its std.
     pub fn std(&self) -> f64 {
-        self.var.sqrt()
+        self.scale.var.sqrt()
     }
 
-    /// Spans learned from and spans rejected (by the innovation gate).
+    /// Spans the scale learned from and spans rejected (by the innovation gate).
     pub fn counts(&self) -> (u64, u64) {
-        (self.learned, self.rejected)
+        (self.scale.learned, self.scale.rejected)
+    }
+
+    /// The heading drift taken off the odometry's turn now, rad/s (the
+    /// odometry turns this much faster than the robot).
+    pub fn drift(&self) -> f64 {
+        self.drift.value
+    }
+
+    /// Its std, rad/s.
+    pub fn drift_std(&self) -> f64 {
+        self.drift.var.sqrt()
+    }
+
+    /// Spans the drift learned from and spans rejected.
+    pub fn drift_counts(&self) -> (u64, u64) {
+        (self.drift.learned, self.drift.rejected)
     }
 
     /// The corrected odometry pose of the last [`Self::correct`], if any.
     pub fn last_corrected(&self) -> Option<OdometryPose> {
-        self.last.map(|(_, corrected)| corrected)
+        self.last.map(|(_, _, corrected)| corrected)
     }
 
-    /// The corrected odometry pose for the raw one: the raw increment since
-    /// the last sample with its translation scaled, applied to the last
-    /// corrected pose.
-    pub fn correct(&mut self, raw: &OdometryPose) -> OdometryPose {
+    /// The corrected odometry pose for the raw one at `t` (s): the raw
+    /// increment since the last sample with its translation scaled and the
+    /// drift over its duration taken off its turn, applied to the last
+    /// corrected pose. A sample going back in time turns by its raw turn.
+    pub fn correct(&mut self, t: f64, raw: &OdometryPose) -> OdometryPose {
         let corrected = match self.last {
             None => *raw,
-            Some((last_raw, last_corrected)) => {
+            Some((t0, last_raw, last_corrected)) => {
                 let d = last_raw.between(raw).pose();
-                last_corrected * Motion::new(d.x * self.scale, d.y * self.scale, d.theta)
+                let dt = t - t0;
+                let dt = if dt.is_finite() { dt.max(0.0) } else { 0.0 };
+                let s = self.scale.value;
+                last_corrected * Motion::new(d.x * s, d.y * s, d.theta - self.drift.value * dt)
             }
         };
-        self.last = Some((*raw, corrected));
+        self.last = Some((t, *raw, corrected));
         corrected
     }
 
@@ -139,7 +232,9 @@ impl OdometryScale {
     /// A confirmed local estimate `m` at `t`, made at the raw odometry pose
     /// `odometry`.
     pub fn fix(&mut self, t: f64, m: &Measurement, odometry: &OdometryPose) {
-        if !self.enabled || f64::from(m.support) < self.support_reference {
+        if !(self.scale.enabled || self.drift.enabled)
+            || f64::from(m.support) < self.support_reference
+        {
             return;
         }
         let here = Anchor {
@@ -161,6 +256,18 @@ impl OdometryScale {
         self.anchor = Some(here);
         let d_odo = a.odometry.between(odometry).pose();
         let d_fix = a.fix.between(&here.fix).pose();
+        if self.scale.enabled {
+            self.learn_scale(dt, &d_odo, &d_fix, m);
+        }
+        if self.drift.enabled {
+            let observed = angle_diff(d_odo.theta, d_fix.theta) / dt;
+            let fix_var = m.cov[8].max(0.0) + self.heading_floor * self.heading_floor;
+            let r = (2.0 * fix_var + self.rot_diffusion * self.rot_diffusion * dt) / (dt * dt);
+            self.drift.observe(observed, r, dt);
+        }
+    }
+
+    fn learn_scale(&mut self, dt: f64, d_odo: &Pose, d_fix: &Pose, m: &Measurement) {
         let dist2 = d_odo.x * d_odo.x + d_odo.y * d_odo.y;
         // the odometry's own diffusion over the span (both axes) adds to
         // |d_odo|^2 on average: the least-squares scale of a noisy
@@ -174,27 +281,13 @@ impl OdometryScale {
         let observed = (d_fix.x * d_odo.x + d_fix.y * d_odo.y) / (dist2 - odo_noise2);
         let fix_var = 0.5 * (m.cov[0] + m.cov[4]).max(0.0) + self.pos_floor * self.pos_floor;
         let r = (2.0 * fix_var + self.diffusion * self.diffusion * dt) / dist2;
-        // the scale walks between two spans
-        self.var += self.walk * self.walk * dt;
-        let innovation = observed - self.scale;
-        let s = self.var + r;
-        if !innovation.is_finite()
-            || innovation * innovation > INNOVATION_GATE * INNOVATION_GATE * s
-        {
-            self.rejected += 1;
-            return;
-        }
-        let k = self.var / s;
-        self.scale = (self.scale + k * innovation).clamp(1.0 - MAX_DEVIATION, 1.0 + MAX_DEVIATION);
-        self.var *= 1.0 - k;
-        self.learned += 1;
+        self.scale.observe(observed, r, dt);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use claploc_geometry::Pose;
 
     fn cfg() -> FusionConfig {
         FusionConfig::default()
@@ -218,7 +311,7 @@ mod tests {
             let t = i as f64 * 0.025;
             let x = 0.3 * t;
             let raw = OdometryPose::new(k * x, 0.0, 0.0);
-            s.correct(&raw);
+            s.correct(t, &raw);
             let e = if i % 2 == 0 { err } else { -err };
             s.fix(t, &fix(Pose::new(1.0 + x + e, 2.0 - e, 0.0)), &raw);
         }
@@ -264,7 +357,7 @@ mod tests {
                 nx += step * n;
                 ny += step * m;
                 let raw = OdometryPose::new(x + nx, ny, 0.0);
-                s.correct(&raw);
+                s.correct(t, &raw);
                 s.fix(t, &fix(Pose::new(1.0 + x, 2.0, 0.0)), &raw);
             }
             assert!(
@@ -276,17 +369,104 @@ mod tests {
         }
     }
 
+    /// A walk at `speed` m/s straight along +x (true heading 0) whose
+    /// odometry turns at `rate` rad/s (a gyro's yaw bias) and integrates
+    /// its distance along its own heading; a fix every 25 ms with a
+    /// deterministic heading error of `err` rad (alternating sign). Returns
+    /// the learner and the corrected odometry's heading at 10 s before the
+    /// end and at the end.
+    fn drifting(
+        rate: f64,
+        speed: f64,
+        err: f64,
+        seconds: f64,
+        c: &FusionConfig,
+    ) -> (OdometryScale, f64, f64) {
+        let mut s = OdometryScale::new(c);
+        let n = (seconds * 40.0) as usize;
+        let (mut xo, mut yo) = (0.0, 0.0);
+        let mut before_end = 0.0;
+        let mut end = 0.0;
+        for i in 0..=n {
+            let t = i as f64 * 0.025;
+            let heading = rate * t;
+            if i > 0 {
+                xo += speed * 0.025 * heading.cos();
+                yo += speed * 0.025 * heading.sin();
+            }
+            let raw = OdometryPose::new(xo, yo, heading);
+            let corrected = s.correct(t, &raw).pose().theta;
+            if i + 400 == n {
+                before_end = corrected;
+            }
+            end = corrected;
+            let e = if i % 2 == 0 { err } else { -err };
+            s.fix(t, &fix(Pose::new(1.0 + speed * t, 2.0, e)), &raw);
+        }
+        (s, before_end, end)
+    }
+
+    #[test]
+    fn learns_a_gyro_drift_walking_and_standing() {
+        // 1 deg/s of yaw bias, 0.2 deg fix errors: within 0.05 deg/s after
+        // a minute, walking or standing; the corrected odometry then turns
+        // less than 0.1 deg in 10 s where the raw one turns 10 deg
+        for speed in [0.3, 0.0] {
+            let rate = 1f64.to_radians();
+            let (s, before_end, end) = drifting(rate, speed, 0.0035, 60.0, &cfg());
+            assert!(
+                (s.drift() - rate).abs() < 0.05f64.to_radians(),
+                "speed {speed}: {} deg/s",
+                s.drift().to_degrees()
+            );
+            assert!(s.drift_counts().0 > 20 && s.drift_counts().1 == 0);
+            let turned = angle_diff(end, before_end).abs();
+            assert!(turned < 0.1f64.to_radians(), "speed {speed}: {turned}");
+            // the scale is not disturbed by the drift: the odometry's distance is exact
+            assert!((s.scale() - 1.0).abs() < 0.005, "{}", s.scale());
+            if speed == 0.0 {
+                assert_eq!(s.counts(), (0, 0));
+            }
+        }
+    }
+
+    #[test]
+    fn an_exact_gyro_learns_no_drift() {
+        let (s, _, _) = drifting(0.0, 0.3, 0.0035, 60.0, &cfg());
+        assert!(s.drift().abs() < 0.01f64.to_radians(), "{}", s.drift());
+    }
+
+    #[test]
+    fn a_wrong_heading_is_gated() {
+        let (mut s, _, _) = drifting(0.01, 0.3, 0.0, 30.0, &cfg());
+        let drift = s.drift();
+        let (_, rejected) = s.drift_counts();
+        // a fix 30 deg off (a wrong pile confirmed) two seconds later
+        let raw = s.last.unwrap().1;
+        let raw = raw * Motion::new(0.6, 0.0, 0.02);
+        s.correct(32.0, &raw);
+        s.fix(32.0, &fix(Pose::new(1.0 + 0.3 * 32.0, 2.0, 0.5)), &raw);
+        assert_eq!(s.drift_counts().1, rejected + 1);
+        assert_eq!(s.drift(), drift);
+    }
+
     #[test]
     fn off_learns_nothing_and_corrects_nothing() {
         let c = FusionConfig {
             odometry_scale_learning: false,
+            odometry_drift_learning: false,
             ..cfg()
         };
         let mut s = walk(1.05, 0.0, 30.0, &c);
         assert_eq!(s.scale(), 1.0);
-        // at scale 1 the corrected odometry is the raw one
-        for raw in [Pose::new(2.0, 1.0, 0.5), Pose::new(3.0, 1.0, -0.5)] {
-            let c = s.correct(&OdometryPose::from_pose(raw)).pose();
+        let (d, _, _) = drifting(0.01, 0.3, 0.0, 30.0, &c);
+        assert_eq!((d.drift(), d.drift_counts()), (0.0, (0, 0)));
+        // at scale 1 and drift 0 the corrected odometry is the raw one
+        for (t, raw) in [
+            (31.0, Pose::new(2.0, 1.0, 0.5)),
+            (32.0, Pose::new(3.0, 1.0, -0.5)),
+        ] {
+            let c = s.correct(t, &OdometryPose::from_pose(raw)).pose();
             assert!(c.distance(&raw) < 1e-9 && c.heading_error(&raw) < 1e-12);
         }
     }

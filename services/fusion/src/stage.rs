@@ -239,7 +239,7 @@ impl FusionStage {
         self.now = t;
         self.last_odometry = Some(*odometry);
         let last = self.odometry_scale.last_corrected();
-        let corrected = self.odometry_scale.correct(odometry);
+        let corrected = self.odometry_scale.correct(t, odometry);
         if let Some(c) = &mut self.candidates
             && c.odometry.is_none()
         {

@@ -215,11 +215,16 @@ impl Localizer for ClapLocalizer {
     fn summary(&self) -> Option<String> {
         let s = self.fusion.odometry_scale();
         let (learned, refused) = s.counts();
+        let (drift_learned, drift_refused) = s.drift_counts();
         Some(format!(
             "odometry distance scale learned: {:.4} +- {:.4} ({learned} spans, {refused} refused; \
-             fusion.odometry_scale_learning); sensor resets: {} (fusion.sensor_reset_*)",
+             fusion.odometry_scale_learning); heading drift learned: {:.3} +- {:.3} deg/s \
+             ({drift_learned} spans, {drift_refused} refused; fusion.odometry_drift_learning); \
+             sensor resets: {} (fusion.sensor_reset_*)",
             s.scale(),
             s.std(),
+            s.drift().to_degrees(),
+            s.drift_std().to_degrees(),
             self.fusion.sensor_resets()
         ))
     }
