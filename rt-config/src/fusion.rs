@@ -109,6 +109,13 @@ pub struct FusionConfig {
     /// Random walk of the drift, rad/s per sqrt(s) (the gyro's bias walk
     /// while walking, with margin). Default 0.0005.
     pub odometry_drift_walk: f64,
+    /// Motion noise adaptation: the time constant, s, over which the local
+    /// estimates' innovations are averaged to test whether the particles
+    /// lag them (the odometry is worse than the motion noise says); 0 turns
+    /// the adaptation off. Default 2.
+    pub motion_adapt_s: f64,
+    /// The largest factor the motion noise's stds are multiplied by. Default 4.
+    pub motion_adapt_max: f64,
 }
 
 impl Default for FusionConfig {
@@ -147,6 +154,8 @@ impl Default for FusionConfig {
             odometry_drift_learning: true,
             odometry_drift_prior: 0.01,
             odometry_drift_walk: 0.0005,
+            motion_adapt_s: 2.0,
+            motion_adapt_max: 4.0,
         }
     }
 }
@@ -167,6 +176,7 @@ impl FusionConfig {
             ("fusion.smoothing_max_rad", self.smoothing_max_rad),
             ("fusion.odometry_scale_walk", self.odometry_scale_walk),
             ("fusion.odometry_drift_walk", self.odometry_drift_walk),
+            ("fusion.motion_adapt_s", self.motion_adapt_s),
         ] {
             v.non_negative(k, x);
         }
@@ -186,6 +196,7 @@ impl FusionConfig {
             v.positive(k, x);
         }
         v.in_range("fusion.meas_inflation", self.meas_inflation, 1.0, 100.0);
+        v.in_range("fusion.motion_adapt_max", self.motion_adapt_max, 1.0, 100.0);
         v.in_range("fusion.outlier_weight", self.outlier_weight, 0.0, 0.99);
         v.in_range("fusion.resample_share", self.resample_share, 0.0, 1.0);
         v.in_range("fusion.roughening", self.roughening, 0.0, 2.0);

@@ -119,7 +119,62 @@ pub struct ParticleFilter {
     /// heaviest at the last change.
     modes: usize,
     mode: u8,
+    /// Motion noise adaptation ([`Self::motion_scale`]), and the odometry
+    /// time and the time-weighted factor summed since start.
+    adapt: Adaptation,
+    adapt_time: f64,
+    adapt_scaled: f64,
 }
+
+/// The innovations' whiteness test of the motion noise adaptation: an
+/// exponentially weighted mean and mean square of each axis's innovation
+/// (estimate - particle mean: x, y, heading), the weights' sum of squares
+/// (the mean's variance under white innovations is the mean square times
+/// it) and their sum, and the factor on the motion noise's stds.
+#[derive(Debug, Clone, Copy)]
+struct Adaptation {
+    mean: [f64; 3],
+    square: [f64; 3],
+    w2: f64,
+    filled: f64,
+    /// Odometry time since the last estimate that entered the test.
+    since: f64,
+    scale: f64,
+    /// The smoothed test statistic (mean |t| over the axes).
+    z: f64,
+}
+
+impl Adaptation {
+    const IDLE: Self = Self {
+        mean: [0.0; 3],
+        square: [0.0; 3],
+        w2: 0.0,
+        filled: 0.0,
+        since: 0.0,
+        scale: 1.0,
+        z: WHITE_MAX_T,
+    };
+}
+
+/// The innovations' squared mean over what white innovations would give
+/// (as [`ParticleFilter::motion_scale`] computes it) at which the
+/// motion noise starts to be inflated; the stds are multiplied by the
+/// test's value over this. White innovations give about 1; with this
+/// threshold the factor averaged over a run was 1.02 on a walk with the
+/// simulator's default odometry errors, 1.1 with a real humanoid's
+/// (`--realistic-odometry`), 1.2 on the paper's box simulation and 1.8-1.9
+/// where the gyro bias also wanders 5 times faster (docs/algorithm.md).
+pub const ADAPT_THRESHOLD: f64 = 1.5;
+/// The mean of the largest of three independent |N(0, 1)|: the
+/// adaptation's test statistic for white innovations.
+pub const WHITE_MAX_T: f64 = 1.3263;
+/// An estimate whose innovation is beyond this many of the (diagonal)
+/// innovation stds, squared and summed (chi-square 3, 99.9 %), is left out
+/// of the adaptation's test: a wrong pile or a kidnap is not a lag.
+pub const ADAPT_GATE: f64 = 16.27;
+/// Share of the weighted average that must be filled (about 2.3 time
+/// constants of estimates) before the test may inflate the noise.
+pub const ADAPT_FILLED: f64 = 0.9;
 
 /// The inverse of a symmetric 3x3 matrix given by its upper triangle
 /// `[xx, xy, xh, yy, yh, hh]`, in the same form; `None` unless it is
@@ -170,6 +225,26 @@ impl ParticleFilter {
             sensor_resets: 0,
             modes: 1,
             mode: 0,
+            adapt: Adaptation::IDLE,
+            adapt_time: 0.0,
+            adapt_scaled: 0.0,
+        }
+    }
+
+    /// The factor the motion noise's stds are multiplied by now (1 unless
+    /// the local estimates' innovations show the particles lagging them;
+    /// at most `fusion.motion_adapt_max`).
+    pub fn motion_scale(&self) -> f64 {
+        self.adapt.scale
+    }
+
+    /// The factor on the motion noise averaged over the odometry time since
+    /// start (1 before any motion).
+    pub fn mean_motion_scale(&self) -> f64 {
+        if self.adapt_time > 0.0 {
+            self.adapt_scaled / self.adapt_time
+        } else {
+            1.0
         }
     }
 
@@ -241,6 +316,7 @@ impl ParticleFilter {
         self.mode = 0;
         self.initialized = true;
         self.misfits = 0;
+        self.adapt = Adaptation::IDLE;
         self.clear_pending();
         self.cached = self.particle_estimate();
     }
@@ -307,12 +383,18 @@ impl ParticleFilter {
         let d = self.pending.pose();
         let (trans, rot, dt) = (self.pending_trans, self.pending_rot, self.pending_dt);
         let c = &self.cfg;
-        let st = c.noise_trans_per_m * trans
-            + c.noise_trans_per_rad * rot
-            + c.noise_trans_per_sqrt_s * dt.sqrt();
-        let sr = c.noise_rot_per_rad * rot
-            + c.noise_rot_per_m * trans
-            + c.noise_rot_per_sqrt_s * dt.sqrt();
+        let k = self.adapt.scale;
+        self.adapt.since += dt;
+        self.adapt_time += dt;
+        self.adapt_scaled += k * dt;
+        let st = k
+            * (c.noise_trans_per_m * trans
+                + c.noise_trans_per_rad * rot
+                + c.noise_trans_per_sqrt_s * dt.sqrt());
+        let sr = k
+            * (c.noise_rot_per_rad * rot
+                + c.noise_rot_per_m * trans
+                + c.noise_rot_per_sqrt_s * dt.sqrt());
         for p in &mut self.particles {
             let dx = d.x + st * normal(&mut self.rng);
             let dy = d.y + st * normal(&mut self.rng);
@@ -367,6 +449,7 @@ impl ParticleFilter {
                 + 2.0 * (b * dx * dy + d * dx * dh + f * dy * dh);
             (-0.5 * q).exp()
         };
+        self.adapt_motion_noise(m, [vx, vy, vh]);
         if self.sensor_reset_due(m, [vx, vy, vh], likelihood) {
             self.sensor_reset(m, [vx.sqrt(), vy.sqrt(), vh.sqrt()]);
         }
@@ -452,6 +535,78 @@ impl ParticleFilter {
         }
         self.modes = 1;
         self.mode = 0;
+    }
+
+    /// The motion noise adaptation (Mehra 1970: an optimal filter's
+    /// innovations are white). When the motion noise is smaller than the
+    /// odometry's real error, the particles follow the odometry away from
+    /// the truth between estimates and every estimate pulls them back the
+    /// same way: the innovations keep a sign for as long as the odometry's
+    /// error does. The weighted mean of each axis's innovation over
+    /// `motion_adapt_s` is compared with what white innovations of the same
+    /// mean square would give (their weights' sum of squares times the
+    /// mean square); the ratio of the two's magnitudes (a t statistic),
+    /// the largest of the three axes, smoothed over twice that time, squared
+    /// and normalized to 1 for white innovations, over [`ADAPT_THRESHOLD`]
+    /// is the factor on the motion noise's stds, within 1 and
+    /// `motion_adapt_max`.
+    /// The test is self-normalized, so a measurement covariance larger than
+    /// the real error (`meas_inflation`) does not start it. Only estimates
+    /// with at least `support_reference` hypotheses, of a single mode,
+    /// within [`ADAPT_GATE`] enter it; a reset starts it again at factor 1.
+    fn adapt_motion_noise(&mut self, m: &Measurement, var: [f64; 3]) {
+        let c = &self.cfg;
+        if c.motion_adapt_s <= 0.0 || self.modes > 1 || f64::from(m.support) < c.support_reference {
+            return;
+        }
+        let mean = self.cached.pose;
+        let pc = self.cached.cov;
+        let nu = [
+            m.pose.x - mean.x,
+            m.pose.y - mean.y,
+            angle_diff(m.pose.theta, mean.theta),
+        ];
+        let s = [pc[0] + var[0], pc[4] + var[1], pc[8] + var[2]];
+        let q: f64 = (0..3).map(|i| nu[i] * nu[i] / s[i]).sum();
+        // NaN fails the comparison too
+        let within = q <= ADAPT_GATE;
+        if !within {
+            return;
+        }
+        let a = &mut self.adapt;
+        let b = 1.0 - (-a.since.max(0.0) / c.motion_adapt_s).exp();
+        a.since = 0.0;
+        for (i, v) in nu.iter().enumerate() {
+            a.mean[i] = (1.0 - b) * a.mean[i] + b * v;
+            a.square[i] = (1.0 - b) * a.square[i] + b * v * v;
+        }
+        a.w2 = (1.0 - b) * (1.0 - b) * a.w2 + b * b;
+        a.filled = (1.0 - b) * a.filled + b;
+        if a.filled < ADAPT_FILLED {
+            return;
+        }
+        // each axis's mean over its std under white innovations (a t
+        // statistic), in magnitude, the largest of the three axes (an
+        // odometry error may show in one alone: a sideways slip, a gyro
+        // drift), smoothed over twice the innovations' time constant:
+        // robust to the spikes of the squared mean and to its zeros when an
+        // error changes sign
+        let z = (0..3)
+            .map(|i| {
+                let white = a.square[i] * a.w2;
+                if white > 0.0 {
+                    a.mean[i].abs() / white.sqrt()
+                } else {
+                    0.0
+                }
+            })
+            .fold(0.0, f64::max);
+        let max = c.motion_adapt_max;
+        let b2 = 1.0 - (1.0 - b).sqrt();
+        a.z = (1.0 - b2) * a.z + b2 * z;
+        // squared and normalized so that white innovations give 1
+        let rho = (a.z / WHITE_MAX_T).powi(2);
+        a.scale = (rho / ADAPT_THRESHOLD).clamp(1.0, max);
     }
 
     /// Whether this estimate completes a run of consistent misfits (see

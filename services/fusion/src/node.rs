@@ -193,6 +193,12 @@ impl FusionNode {
         self.stage.odometry_scale()
     }
 
+    /// The motion noise factor averaged since start, and now
+    /// ([`crate::FusionStage::motion_scale`]).
+    pub fn motion_scale(&self) -> (f64, f64) {
+        self.stage.motion_scale()
+    }
+
     /// Sensor resets of the particle filter since start.
     pub fn sensor_resets(&self) -> u64 {
         self.stage.sensor_resets()

@@ -75,6 +75,42 @@ struct Anchor {
     odometry: OdometryPose,
 }
 
+/// The heading offset between the estimates and the raw odometry over one
+/// span, for the drift: every estimate's `theta_fix - theta_odo` (unwrapped
+/// around the span's first), its time and heading variance, summed.
+#[derive(Debug, Clone, Copy, Default)]
+struct HeadingWindow {
+    first: f64,
+    sum: f64,
+    sum_t: f64,
+    sum_var: f64,
+    n: u32,
+}
+
+impl HeadingWindow {
+    fn add(&mut self, t: f64, offset: f64, var: f64) {
+        if self.n == 0 {
+            self.first = offset;
+        }
+        self.sum += angle_diff(offset, self.first);
+        self.sum_t += t;
+        self.sum_var += var;
+        self.n += 1;
+    }
+
+    /// The mean offset, the mean time, and the mean's variance.
+    fn mean(&self) -> Option<(f64, f64, f64)> {
+        (self.n > 0).then(|| {
+            let n = f64::from(self.n);
+            (
+                self.first + self.sum / n,
+                self.sum_t / n,
+                self.sum_var / (n * n),
+            )
+        })
+    }
+}
+
 /// One learned quantity: a scalar Kalman filter with a random walk.
 #[derive(Debug, Clone, Copy)]
 struct Learned {
@@ -134,6 +170,9 @@ pub struct OdometryScale {
     scale: Learned,
     drift: Learned,
     anchor: Option<Anchor>,
+    /// The drift's estimates of the current span and the mean of the last.
+    window: HeadingWindow,
+    last_window: Option<(f64, f64, f64)>,
     /// The time and raw odometry pose of the last sample and the corrected
     /// pose at it.
     last: Option<(f64, OdometryPose, OdometryPose)>,
@@ -164,6 +203,8 @@ impl OdometryScale {
                 (-MAX_DRIFT, MAX_DRIFT),
             ),
             anchor: None,
+            window: HeadingWindow::default(),
+            last_window: None,
             last: None,
         }
     }
@@ -227,6 +268,8 @@ impl OdometryScale {
     /// next confirmed estimate starts a new one. The scale is kept.
     pub fn restart_span(&mut self) {
         self.anchor = None;
+        self.window = HeadingWindow::default();
+        self.last_window = None;
     }
 
     /// A confirmed local estimate `m` at `t`, made at the raw odometry pose
@@ -244,27 +287,74 @@ impl OdometryScale {
         };
         let Some(a) = self.anchor else {
             self.anchor = Some(here);
+            self.add_heading(t, m, odometry);
             return;
         };
         let dt = t - a.t;
         if dt < self.window_s || !dt.is_finite() {
             if dt < 0.0 {
+                self.restart_span();
                 self.anchor = Some(here);
             }
+            self.add_heading(t, m, odometry);
             return;
         }
         self.anchor = Some(here);
-        let d_odo = a.odometry.between(odometry).pose();
-        let d_fix = a.fix.between(&here.fix).pose();
         if self.scale.enabled {
+            let d_odo = a.odometry.between(odometry).pose();
+            let d_fix = a.fix.between(&here.fix).pose();
             self.learn_scale(dt, &d_odo, &d_fix, m);
         }
-        if self.drift.enabled {
-            let observed = angle_diff(d_odo.theta, d_fix.theta) / dt;
-            let fix_var = m.cov[8].max(0.0) + self.heading_floor * self.heading_floor;
-            let r = (2.0 * fix_var + self.rot_diffusion * self.rot_diffusion * dt) / (dt * dt);
-            self.drift.observe(observed, r, dt);
+        // the span's mean heading offset against the last span's: the
+        // drift over the time between their means
+        if let Some((offset, t_mean, var)) = self.window.mean() {
+            if let Some((last_offset, last_t, last_var)) = self.last_window {
+                let span = t_mean - last_t;
+                if span > 0.0 {
+                    let observed = -angle_diff(offset, last_offset) / span;
+                    let r = (var + last_var + self.rot_diffusion * self.rot_diffusion * span)
+                        / (span * span);
+                    self.drift.observe(observed, r, span);
+                }
+            }
+            self.last_window = Some((offset, t_mean, var));
         }
+        self.window = HeadingWindow::default();
+        self.add_heading(t, m, odometry);
+    }
+
+    /// Adds an estimate's heading offset to the span's, unless it is more
+    /// than [`INNOVATION_GATE`] stds from where the last span's mean and the
+    /// drift put it (or from the span's own mean before there is a last
+    /// span): one wrong pile must not turn the mean.
+    fn add_heading(&mut self, t: f64, m: &Measurement, odometry: &OdometryPose) {
+        if !self.drift.enabled {
+            return;
+        }
+        let offset = angle_diff(m.pose.theta, odometry.pose().theta);
+        let var = m.cov[8].max(0.0) + self.heading_floor * self.heading_floor;
+        let expected = match (self.last_window, self.window.mean()) {
+            (Some((last, last_t, last_var)), _) => {
+                let span = (t - last_t).max(0.0);
+                Some((
+                    last - self.drift.value * span,
+                    last_var
+                        + self.drift.var * span * span
+                        + self.rot_diffusion * self.rot_diffusion * span,
+                ))
+            }
+            (None, Some((mean, _, mean_var))) => Some((mean, mean_var)),
+            (None, None) => None,
+        };
+        if let Some((e, e_var)) = expected {
+            let d = angle_diff(offset, e);
+            let within = d * d <= INNOVATION_GATE * INNOVATION_GATE * (var + e_var);
+            if !within {
+                self.drift.rejected += 1;
+                return;
+            }
+        }
+        self.window.add(t, offset, var);
     }
 
     fn learn_scale(&mut self, dt: f64, d_odo: &Pose, d_fix: &Pose, m: &Measurement) {
@@ -438,16 +528,21 @@ mod tests {
 
     #[test]
     fn a_wrong_heading_is_gated() {
-        let (mut s, _, _) = drifting(0.01, 0.3, 0.0, 30.0, &cfg());
-        let drift = s.drift();
-        let (_, rejected) = s.drift_counts();
-        // a fix 30 deg off (a wrong pile confirmed) two seconds later
-        let raw = s.last.unwrap().1;
-        let raw = raw * Motion::new(0.6, 0.0, 0.02);
-        s.correct(32.0, &raw);
-        s.fix(32.0, &fix(Pose::new(1.0 + 0.3 * 32.0, 2.0, 0.5)), &raw);
-        assert_eq!(s.drift_counts().1, rejected + 1);
-        assert_eq!(s.drift(), drift);
+        // a fix 30 deg off (a wrong pile confirmed) two seconds after the
+        // walk is refused: the drift is what the same walk with a right fix
+        // there learns
+        let after = |heading: f64| {
+            let (mut s, _, _) = drifting(0.01, 0.3, 0.0, 30.0, &cfg());
+            let rejected = s.drift_counts().1;
+            let raw = s.last.unwrap().1 * Motion::new(0.6, 0.0, 0.02);
+            s.correct(32.0, &raw);
+            s.fix(32.0, &fix(Pose::new(1.0 + 0.3 * 32.0, 2.0, heading)), &raw);
+            (s.drift(), s.drift_counts().1 - rejected)
+        };
+        let (right, right_rejected) = after(0.0);
+        let (wrong, wrong_rejected) = after(0.5);
+        assert_eq!((right_rejected, wrong_rejected), (0, 1));
+        assert_eq!(wrong, right);
     }
 
     #[test]

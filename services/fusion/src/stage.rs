@@ -152,6 +152,15 @@ impl FusionStage {
         &self.odometry_scale
     }
 
+    /// The particle filter's motion noise factor averaged over time since
+    /// start, and now ([`ParticleFilter::motion_scale`]; 1 without one).
+    pub fn motion_scale(&self) -> (f64, f64) {
+        match &self.track {
+            Track::Filter(pf) => (pf.mean_motion_scale(), pf.motion_scale()),
+            Track::Direct(_) => (1.0, 1.0),
+        }
+    }
+
     /// Sensor resets of the particle filter since start (0 without one).
     pub fn sensor_resets(&self) -> u64 {
         match &self.track {

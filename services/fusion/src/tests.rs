@@ -286,3 +286,82 @@ fn a_correlated_estimate_pulls_along_its_correlation() {
     let r = e.cov[5] / (e.cov[4] * e.cov[8]).sqrt();
     assert!(r > 0.5, "correlation {r}: {:?}", e.cov);
 }
+
+/// A walk along +x at 0.3 m/s for `seconds`: 40 Hz estimates with seeded
+/// Gaussian errors (3 cm, 0.5 deg) around the truth, 500 Hz odometry that
+/// reads the truth plus, when `lagging`, a sideways velocity error of
+/// 0.1 m/s changing sign every 2 s (a leg odometry thrown off by a fast
+/// wandering gyro bias). Returns the filter and its mean position error
+/// over the second half.
+fn walk_with_estimates(cfg: FusionConfig, lagging: bool, seconds: f64) -> (ParticleFilter, f64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut f = ParticleFilter::new(&cfg);
+    let truth = |t: f64| Pose::new(1.0 + 0.3 * t, 2.0, 0.0);
+    f.reset(&truth(0.0), Some((0.02, 0.005)));
+    f.predict(0.0, &OdometryPose::origin());
+    let (mut side, mut err_sum, mut err_n) = (0.0, 0.0, 0);
+    let n = (seconds * 500.0) as usize;
+    for i in 1..=n {
+        let t = i as f64 * 0.002;
+        if lagging {
+            let sign = if (t / 2.0).floor() as i64 % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
+            side += sign * 0.1 * 0.002;
+        }
+        f.predict(t, &OdometryPose::new(0.3 * t, side, 0.0));
+        if i % 25 == 0 {
+            let p = truth(t);
+            let m = Measurement {
+                pose: Pose::new(
+                    p.x + 0.03 * normal(&mut rng),
+                    p.y + 0.03 * normal(&mut rng),
+                    0.0087 * normal(&mut rng),
+                ),
+                cov: [9e-4, 0.0, 0.0, 0.0, 9e-4, 0.0, 0.0, 0.0, 7.6e-5],
+                support: 20,
+            };
+            assert!(f.update(&m));
+            if t > seconds / 2.0 {
+                err_sum += f.estimate().pose.distance(&p);
+                err_n += 1;
+            }
+        }
+    }
+    (f, err_sum / err_n as f64)
+}
+
+#[test]
+fn the_motion_noise_stays_put_on_an_exact_odometry() {
+    let (f, err) = walk_with_estimates(FusionConfig::default(), false, 60.0);
+    assert!(f.mean_motion_scale() < 1.15, "{}", f.mean_motion_scale());
+    assert!(err < 0.02, "{err}");
+}
+
+#[test]
+fn the_motion_noise_grows_when_the_estimates_keep_pulling_one_way() {
+    let off = FusionConfig {
+        motion_adapt_s: 0.0,
+        ..FusionConfig::default()
+    };
+    let (fixed, err_fixed) = walk_with_estimates(off, true, 60.0);
+    assert_eq!(fixed.mean_motion_scale(), 1.0);
+    let (adapted, err) = walk_with_estimates(FusionConfig::default(), true, 60.0);
+    assert!(
+        adapted.mean_motion_scale() > 1.3,
+        "{}",
+        adapted.mean_motion_scale()
+    );
+    assert!(
+        adapted.motion_scale() <= FusionConfig::default().motion_adapt_max,
+        "{}",
+        adapted.motion_scale()
+    );
+    assert!(err < 0.9 * err_fixed, "{err} against {err_fixed}");
+    // a reset starts the test again at factor 1
+    let mut f = adapted;
+    f.reset(&Pose::new(0.0, 0.0, 0.0), None);
+    assert_eq!(f.motion_scale(), 1.0);
+}

@@ -220,11 +220,14 @@ impl Localizer for ClapLocalizer {
             "odometry distance scale learned: {:.4} +- {:.4} ({learned} spans, {refused} refused; \
              fusion.odometry_scale_learning); heading drift learned: {:.3} +- {:.3} deg/s \
              ({drift_learned} spans, {drift_refused} refused; fusion.odometry_drift_learning); \
+             motion noise factor: {:.2} on average, {:.2} at the end (fusion.motion_adapt_*); \
              sensor resets: {} (fusion.sensor_reset_*)",
             s.scale(),
             s.std(),
             s.drift().to_degrees(),
             s.drift_std().to_degrees(),
+            self.fusion.motion_scale().0,
+            self.fusion.motion_scale().1,
             self.fusion.sensor_resets()
         ))
     }
