@@ -30,16 +30,23 @@
 //!   variable); its expected share is taken off the denominator. A span
 //!   counts only when it walked at least [`MIN_DISTANCE_M`] and twice that
 //!   diffusion's std; the scale stays within [`MAX_DEVIATION`] of 1.
-//! * **Drift:** the heading change of the odometry minus that of the
-//!   estimates, per second (rad/s). A second scalar Kalman filter: prior 0
-//!   with std `odometry_drift_prior`, a random walk of `odometry_drift_walk`
-//!   per sqrt(s) (the gyro's bias walk), each observation's variance from
-//!   the two estimates' heading variance (floored at `meas_heading_floor`)
-//!   and the fusion's heading diffusion (`noise_rot_per_sqrt_s`) over the
-//!   span, divided by the span squared. Standing spans count (a gyro drifts
+//! * **Drift:** every estimate's heading offset against the raw odometry
+//!   (`theta_fix - theta_odo`) is averaged over the span; the change of
+//!   that mean from the last span's, over the time between the two means,
+//!   is a drift observation (rad/s; the odometry turns that much faster).
+//!   A second scalar Kalman filter: prior 0 with std
+//!   `odometry_drift_prior`, a random walk of `odometry_drift_walk` per
+//!   sqrt(s) (the gyro's bias walk), each observation's variance from the
+//!   two means' variances (each estimate's heading variance, floored at
+//!   `meas_heading_floor`, over the count squared) and the fusion's heading
+//!   diffusion (`noise_rot_per_sqrt_s`) between them, divided by the time
+//!   squared. Averaging every estimate instead of differencing two makes an
+//!   observation about eight times more precise at 40 Hz. An estimate more
+//!   than [`INNOVATION_GATE`] stds from where the last mean and the drift
+//!   put it does not enter the mean. Standing spans count (a gyro drifts
 //!   standing too); the drift stays within [`MAX_DRIFT`].
 //!
-//! Both count only when both estimates have at least `support_reference`
+//! Both count only estimates with at least `support_reference`
 //! hypotheses, and each observation only within [`INNOVATION_GATE`] stds of
 //! the current value. The span restarts after every reset, fall and
 //! odometry restart (the estimates before them are of another pose track),
