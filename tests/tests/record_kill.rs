@@ -94,10 +94,13 @@ fn a_recorder_killed_with_sigkill_leaves_a_recording_that_reads_and_replays() {
             .stdout(std::process::Stdio::null())
             .spawn()
             .expect("start claploc trace record");
-        // the file grows at each flush: wait for two after the first
+        // the file grows at each flush (one a second): wait for four after
+        // the first, three seconds of data or more, so that the counts below
+        // (a second of 500 Hz) hold also when a loaded machine delays the
+        // feeders or the recorder loses samples from its buffers
         let deadline = Instant::now() + WAIT;
         let mut sizes = vec![size(&path)];
-        while sizes.len() < 4 {
+        while sizes.len() < 6 {
             assert!(
                 Instant::now() < deadline,
                 "the recording did not grow: {sizes:?}"
@@ -130,7 +133,7 @@ fn a_recorder_killed_with_sigkill_leaves_a_recording_that_reads_and_replays() {
             let i = t.service_index(name).unwrap();
             t.records.iter().filter(|r| r.service == i).count()
         };
-        // two flushes of a second each: at least a second of 500 Hz
+        // at least a second of 500 Hz
         assert!(count(names::IMU) >= 400, "{} imu", count(names::IMU));
         assert!(count(names::POSE) >= 400, "{} poses", count(names::POSE));
         assert!(

@@ -140,7 +140,7 @@ struct Adaptation {
     /// Odometry time since the last estimate that entered the test.
     since: f64,
     scale: f64,
-    /// The smoothed test statistic (mean |t| over the axes).
+    /// The smoothed test statistic (the largest axis's |t|).
     z: f64,
 }
 
