@@ -43,7 +43,9 @@
 //!   squared. Averaging every estimate instead of differencing two makes an
 //!   observation about eight times more precise at 40 Hz. An estimate more
 //!   than [`INNOVATION_GATE`] stds from where the last mean and the drift
-//!   put it does not enter the mean. Standing spans count (a gyro drifts
+//!   put it does not enter the mean; after a span of only such estimates
+//!   (the odometry's heading jumped) the next span starts a new reference.
+//!   Standing spans count (a gyro drifts
 //!   standing too); the drift stays within [`MAX_DRIFT`].
 //!
 //! Both count only estimates with at least `support_reference`
@@ -325,6 +327,11 @@ impl OdometryScale {
                 }
             }
             self.last_window = Some((offset, t_mean, var));
+        } else {
+            // a whole span of estimates refused: the offset itself moved
+            // (an odometry heading jump that no restart announced); the
+            // next span starts a new reference instead of refusing forever
+            self.last_window = None;
         }
         self.window = HeadingWindow::default();
         self.add_heading(t, m, odometry);
@@ -550,6 +557,35 @@ mod tests {
         let (wrong, wrong_rejected) = after(0.5);
         assert_eq!((right_rejected, wrong_rejected), (0, 1));
         assert_eq!(wrong, right);
+    }
+
+    #[test]
+    fn a_heading_jump_of_the_odometry_is_refused_then_relearned() {
+        // the raw odometry's heading jumps by 10 deg (a glitch no restart
+        // announced): the estimates after it are refused for a span, then
+        // a new reference is taken and the drift is learned again
+        let rate = 0.5f64.to_radians();
+        let (mut s, _, _) = drifting(rate, 0.3, 0.0035, 30.0, &cfg());
+        let (learned, rejected) = s.drift_counts();
+        let jump = 10f64.to_radians();
+        for i in 1..=(20 * 40) {
+            let t = 30.0 + i as f64 * 0.025;
+            let raw = OdometryPose::new(0.0, 0.0, rate * t + jump);
+            s.correct(t, &raw);
+            let e = if i % 2 == 0 { 0.0035 } else { -0.0035 };
+            s.fix(t, &fix(Pose::new(1.0, 2.0, e)), &raw);
+        }
+        let (learned_after, rejected_after) = s.drift_counts();
+        assert!(
+            rejected_after > rejected + 40,
+            "{rejected} -> {rejected_after}"
+        );
+        assert!(learned_after > learned + 4, "{learned} -> {learned_after}");
+        assert!(
+            (s.drift() - rate).abs() < 0.05f64.to_radians(),
+            "{} deg/s",
+            s.drift().to_degrees()
+        );
     }
 
     #[test]
