@@ -162,7 +162,7 @@ impl Adaptation {
 /// test's value over this. White innovations give about 1; with this
 /// threshold the factor averaged over a run was 1.02 on a walk with the
 /// simulator's default odometry errors, 1.1 with a real humanoid's
-/// (`--realistic-odometry`), 1.2 on the paper's box simulation and 1.8-1.9
+/// (`--realistic-odometry`), 1.2 on the paper's box simulation and 1.7-1.9
 /// where the gyro bias also wanders 5 times faster (docs/algorithm.md).
 pub const ADAPT_THRESHOLD: f64 = 1.5;
 /// The mean of the largest of three independent |N(0, 1)|: the

@@ -41,7 +41,7 @@
 //!   `meas_heading_floor`, over the count squared) and the fusion's heading
 //!   diffusion (`noise_rot_per_sqrt_s`) between them, divided by the time
 //!   squared. Averaging every estimate instead of differencing two makes an
-//!   observation about eight times more precise at 40 Hz. An estimate more
+//!   observation several times more precise (docs/algorithm.md). An estimate more
 //!   than [`INNOVATION_GATE`] stds from where the last mean and the drift
 //!   put it does not enter the mean; after a span of only such estimates
 //!   (the odometry's heading jumped) the next span starts a new reference.
@@ -182,6 +182,8 @@ pub struct OdometryScale {
     /// The drift's estimates of the current span and the mean of the last.
     window: HeadingWindow,
     last_window: Option<(f64, f64, f64)>,
+    /// Estimates kept out of a span's mean by the gate of [`Self::fix`].
+    refused_headings: u64,
     /// The time and raw odometry pose of the last sample and the corrected
     /// pose at it.
     last: Option<(f64, OdometryPose, OdometryPose)>,
@@ -214,6 +216,7 @@ impl OdometryScale {
             anchor: None,
             window: HeadingWindow::default(),
             last_window: None,
+            refused_headings: 0,
             last: None,
         }
     }
@@ -244,9 +247,17 @@ impl OdometryScale {
         self.drift.var.sqrt()
     }
 
-    /// Spans the drift learned from and spans rejected.
+    /// Spans the drift learned from and spans rejected (by the innovation
+    /// gate).
     pub fn drift_counts(&self) -> (u64, u64) {
         (self.drift.learned, self.drift.rejected)
+    }
+
+    /// Estimates kept out of the drift's span means (farther than
+    /// [`INNOVATION_GATE`] stds from where the last mean and the drift put
+    /// them).
+    pub fn refused_headings(&self) -> u64 {
+        self.refused_headings
     }
 
     /// The corrected odometry pose of the last [`Self::correct`], if any.
@@ -274,7 +285,8 @@ impl OdometryScale {
     }
 
     /// Forgets the current span (a reset, a fall, an odometry restart): the
-    /// next confirmed estimate starts a new one. The scale is kept.
+    /// next confirmed estimate starts a new one. The scale and the drift are
+    /// kept.
     pub fn restart_span(&mut self) {
         self.anchor = None;
         self.window = HeadingWindow::default();
@@ -364,7 +376,7 @@ impl OdometryScale {
             let d = angle_diff(offset, e);
             let within = d * d <= INNOVATION_GATE * INNOVATION_GATE * (var + e_var);
             if !within {
-                self.drift.rejected += 1;
+                self.refused_headings += 1;
                 return;
             }
         }
@@ -524,6 +536,7 @@ mod tests {
                 s.drift().to_degrees()
             );
             assert!(s.drift_counts().0 > 20 && s.drift_counts().1 == 0);
+            assert_eq!(s.refused_headings(), 0);
             let turned = angle_diff(end, before_end).abs();
             assert!(turned < 0.1f64.to_radians(), "speed {speed}: {turned}");
             // the scale is not disturbed by the drift: the odometry's distance is exact
@@ -547,11 +560,11 @@ mod tests {
         // there learns
         let after = |heading: f64| {
             let (mut s, _, _) = drifting(0.01, 0.3, 0.0, 30.0, &cfg());
-            let rejected = s.drift_counts().1;
+            let rejected = s.refused_headings();
             let raw = s.last.unwrap().1 * Motion::new(0.6, 0.0, 0.02);
             s.correct(32.0, &raw);
             s.fix(32.0, &fix(Pose::new(1.0 + 0.3 * 32.0, 2.0, heading)), &raw);
-            (s.drift(), s.drift_counts().1 - rejected)
+            (s.drift(), s.refused_headings() - rejected)
         };
         let (right, right_rejected) = after(0.0);
         let (wrong, wrong_rejected) = after(0.5);
@@ -566,7 +579,8 @@ mod tests {
         // a new reference is taken and the drift is learned again
         let rate = 0.5f64.to_radians();
         let (mut s, _, _) = drifting(rate, 0.3, 0.0035, 30.0, &cfg());
-        let (learned, rejected) = s.drift_counts();
+        let (learned, _) = s.drift_counts();
+        let rejected = s.refused_headings();
         let jump = 10f64.to_radians();
         for i in 1..=(20 * 40) {
             let t = 30.0 + i as f64 * 0.025;
@@ -575,7 +589,8 @@ mod tests {
             let e = if i % 2 == 0 { 0.0035 } else { -0.0035 };
             s.fix(t, &fix(Pose::new(1.0, 2.0, e)), &raw);
         }
-        let (learned_after, rejected_after) = s.drift_counts();
+        let (learned_after, _) = s.drift_counts();
+        let rejected_after = s.refused_headings();
         assert!(
             rejected_after > rejected + 40,
             "{rejected} -> {rejected_after}"

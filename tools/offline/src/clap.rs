@@ -216,18 +216,19 @@ impl Localizer for ClapLocalizer {
         let s = self.fusion.odometry_scale();
         let (learned, refused) = s.counts();
         let (drift_learned, drift_refused) = s.drift_counts();
+        let refused_headings = s.refused_headings();
+        let (mean_factor, factor) = self.fusion.motion_scale();
         Some(format!(
             "odometry distance scale learned: {:.4} +- {:.4} ({learned} spans, {refused} refused; \
              fusion.odometry_scale_learning); heading drift learned: {:.3} +- {:.3} deg/s \
-             ({drift_learned} spans, {drift_refused} refused; fusion.odometry_drift_learning); \
-             motion noise factor: {:.2} on average, {:.2} at the end (fusion.motion_adapt_*); \
+             ({drift_learned} spans, {drift_refused} refused, {refused_headings} estimates \
+             refused; fusion.odometry_drift_learning); motion noise factor: {mean_factor:.2} on \
+             average, {factor:.2} at the end (fusion.motion_adapt_*); \
              sensor resets: {} (fusion.sensor_reset_*)",
             s.scale(),
             s.std(),
             s.drift().to_degrees(),
             s.drift_std().to_degrees(),
-            self.fusion.motion_scale().0,
-            self.fusion.motion_scale().1,
             self.fusion.sensor_resets()
         ))
     }
