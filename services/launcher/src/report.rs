@@ -64,6 +64,8 @@ pub enum Event {
         restart_in: Duration,
         /// The dead-node cleanup done right after it was reaped.
         cleanup: CleanupReport,
+        /// How long that cleanup took.
+        cleanup_took: Duration,
     },
     /// A child was started again.
     Restarted {
@@ -86,12 +88,14 @@ impl fmt::Display for Event {
                 ran_for,
                 restart_in,
                 cleanup,
+                cleanup_took,
             } => write!(
                 f,
-                "{name} (pid {pid}) {status} after {:.1} s; dead nodes cleaned up: {} ({} failed); restart in {:.2} s",
+                "{name} (pid {pid}) {status} after {:.1} s; dead nodes cleaned up: {} ({} failed) in {:.0} ms; restart in {:.2} s",
                 ran_for.as_secs_f64(),
                 cleanup.cleaned,
                 cleanup.failed,
+                cleanup_took.as_secs_f64() * 1e3,
                 restart_in.as_secs_f64()
             ),
             Event::Restarted {

@@ -130,7 +130,9 @@ impl Supervisor {
                 Some(Ok(None)) | Some(Err(_)) | None => None,
             };
             if let Some(status) = exited {
+                let cleaning = Instant::now();
                 let cleanup = self.cleanup();
+                let cleanup_took = cleaning.elapsed();
                 let slot = &mut self.slots[i];
                 let pid = slot.child.take().map_or(0, |c| c.id());
                 let ran_for = now.saturating_duration_since(slot.started);
@@ -149,6 +151,7 @@ impl Supervisor {
                     ran_for,
                     restart_in,
                     cleanup,
+                    cleanup_took,
                 });
             }
         }
