@@ -245,9 +245,10 @@ demo_pid=""
 echo "ci_check: ok: the websockets package reads the demo's live view"
 
 # 6b. `claploc view` with real services (tests/tests/view.rs), its Python
-# client required: built already by the workspace's tests.
+# client required: built already by the workspace's tests (`--workspace`,
+# not `-p`: one package alone unifies other features and rebuilds the lot).
 if ! (cd "$here/../.." && CLAPLOC_PY="$py" CLAPLOC_PY_REQUIRED=1 \
-    cargo test -q -p claploc-integration-tests --test integration view:: >"$work/view-test.log" 2>&1); then
+    cargo test -q --workspace --test integration view:: >"$work/view-test.log" 2>&1); then
   echo "ci_check: FAILED: the view integration test with the Python client" >&2
   cat "$work/view-test.log" >&2
   exit 1
@@ -256,7 +257,7 @@ echo "ci_check: ok: claploc view with real services, read by the Python websocke
 
 # 5. The ROS 2 bridge against an independent DDS: Cyclone DDS from PyPI.
 if ! CLAPLOC_ROS2_PYTHON="$py" CLAPLOC_ROS2_REQUIRED=1 \
-    cargo test -q -p claploc-integration-tests --test integration ros2:: -- --nocapture; then
+    cargo test -q --workspace --test integration ros2:: -- --nocapture; then
   echo "ci_check: FAILED: claploc ros2 against the Cyclone DDS client" >&2
   exit 1
 fi
