@@ -9,7 +9,7 @@
 //! `shutdown_signal.rs` stays its own binary: it SIGTERMs its own process,
 //! and the shutdown flag is per process.
 //!
-//! One module: `cargo test -p claploc-integration-tests --test integration
+//! One module: `cargo test --workspace --test integration
 //! pipeline::` (a name filter).
 
 use std::sync::{Condvar, Mutex, MutexGuard};
