@@ -154,12 +154,23 @@ pub(super) fn live_line(obs: &mut Observed, t: f64) -> String {
         lat(obs.second_landmark.percentiles()),
         lat(obs.second_imu.percentiles())
     );
+    let stalls = stall_notes(
+        &mut obs.liveness,
+        obs.health
+            .iter()
+            .map(|(n, h)| (n.as_str(), h.reports, h.cycles)),
+    );
+    let stalls = if stalls.is_empty() {
+        String::new()
+    } else {
+        format!("  ! {}", stalls.join("; "))
+    };
     obs.poses_this_second = 0;
     obs.frames_this_second = 0;
     obs.second_imu.clear();
     obs.second_landmark.clear();
     let Some(p) = obs.last_pose else {
-        return format!("t {t:5.1} s  no pose yet  {rates}  {latency}");
+        return format!("t {t:5.1} s  no pose yet  {rates}  {latency}{stalls}");
     };
     let pose_t = shared_types::stamp::seconds(p.header.stamp_ns);
     let err = claploc_eval::Truth::new(&obs.truth)
@@ -174,11 +185,70 @@ pub(super) fn live_line(obs: &mut Observed, t: f64) -> String {
         })
         .unwrap_or_else(|| "err   -".to_string());
     format!(
-        "t {t:5.1} s  pose ({:6.2}, {:6.2}, {:6.1} deg)  {err}  {rates}  {latency}  resets {}  [{}]",
+        "t {t:5.1} s  pose ({:6.2}, {:6.2}, {:6.1} deg)  {err}  {rates}  {latency}  resets {}  [{}]{stalls}",
         p.pose.x,
         p.pose.y,
         p.pose.theta.to_degrees(),
         p.resets,
         status_text(p.status)
     )
+}
+
+/// What the services' health says of the last second, for the live line:
+/// a service whose reports stopped for two lines or more ("no health for
+/// N s": its loop is blocked, or it is down), or whose reports came but
+/// whose cycle count did not move ("no cycles": its loop runs but nothing
+/// woke it). `now` is each service's reports and cycles so far; `seen`
+/// keeps them between lines.
+pub(super) fn stall_notes<'a>(
+    seen: &mut std::collections::BTreeMap<String, (u64, u64, u32)>,
+    now: impl Iterator<Item = (&'a str, u64, u64)>,
+) -> Vec<String> {
+    let mut notes = Vec::new();
+    for (name, reports, cycles) in now {
+        let Some(last) = seen.get_mut(name) else {
+            seen.insert(name.to_string(), (reports, cycles, 0));
+            continue;
+        };
+        if reports == last.0 {
+            last.2 += 1;
+            if last.2 >= 2 {
+                notes.push(format!("{name}: no health for {} s", last.2));
+            }
+        } else {
+            if cycles == last.1 {
+                notes.push(format!("{name}: no cycles"));
+            }
+            *last = (reports, cycles, 0);
+        }
+    }
+    notes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stall_notes;
+    use std::collections::BTreeMap;
+
+    #[test]
+    fn a_silent_or_idle_service_is_named_on_the_live_line() {
+        let mut seen = BTreeMap::new();
+        let mut line = |v: &[(&'static str, u64, u64)]| stall_notes(&mut seen, v.iter().copied());
+        // the first line only takes note
+        assert!(line(&[("fusion", 1, 500), ("inekf", 1, 500)]).is_empty());
+        // both report and cycle
+        assert!(line(&[("fusion", 2, 1000), ("inekf", 2, 1000)]).is_empty());
+        // fusion reports but does not cycle; inekf misses one report
+        assert_eq!(
+            line(&[("fusion", 3, 1000), ("inekf", 2, 1000)]),
+            ["fusion: no cycles"]
+        );
+        // inekf silent for a second line in a row
+        assert_eq!(
+            line(&[("fusion", 4, 1500), ("inekf", 2, 1000)]),
+            ["inekf: no health for 2 s"]
+        );
+        // back: nothing to say
+        assert!(line(&[("fusion", 5, 2000), ("inekf", 3, 1500)]).is_empty());
+    }
 }

@@ -20,6 +20,9 @@ pub(super) struct Observed {
     pub(super) last_pose: Option<FusedPose>,
     pub(super) odometry_only_poses: u64,
     pub(super) health: BTreeMap<String, ServiceHealth>,
+    /// Per service at the last live line: reports, cycles, and the lines
+    /// in a row without a report ([`super::live::stall_notes`]).
+    pub(super) liveness: BTreeMap<String, (u64, u64, u32)>,
     pub(super) usage: BTreeMap<String, ProcessUsage>,
     pub(super) events: Vec<String>,
     /// The newest camera calibration clap-local published.
@@ -41,6 +44,7 @@ impl Observed {
             last_pose: None,
             odometry_only_poses: 0,
             health: BTreeMap::new(),
+            liveness: BTreeMap::new(),
             usage: BTreeMap::new(),
             events: Vec::new(),
             calibration: None,
