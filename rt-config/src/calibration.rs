@@ -20,9 +20,8 @@ use serde::{Deserialize, Serialize};
 pub struct CalibrationConfig {
     /// Learn and apply the calibration. When false the detections enter
     /// CLAP as they are (the persisted file is neither read nor written).
-    /// Default false: on data without camera errors the estimates' noise
-    /// still costs about 2 mm (docs/calibration.md); turn it on for a real
-    /// camera.
+    /// Default true: every real camera has these errors; on data without
+    /// them the estimator stays at about the identity (docs/calibration.md).
     pub enabled: bool,
     /// File the learned calibration is written to on clean shutdown of
     /// `claploc-clap-local` and read from at its start (TOML). Empty: not
@@ -39,6 +38,18 @@ pub struct CalibrationConfig {
     /// Time after the pose was last reset, not localized, fallen or
     /// undecided before frames teach the estimator again, s. Default 3.
     pub settle_s: f64,
+    /// Apply the learned bearing offset. Its evidence is the direction the
+    /// fixes move in against the odometry's, and an odometry that crabs
+    /// (walks a little sideways of where it says) shows the same way: on an
+    /// exact camera such a crab is learned as a bearing and costs heading
+    /// (docs/calibration.md, "Limits"). false keeps the bearing at its
+    /// prior (the identity, or the persisted file's) while the range scale
+    /// and the latency are still learned; the estimate is still published.
+    /// Default false: on walks with a real humanoid's odometry and an exact
+    /// camera, learning it cost up to 0.75 deg of heading; turn it on where
+    /// the odometry's walking direction is known to be true and the camera's
+    /// yaw is not.
+    pub learn_bearing: bool,
     /// Time between the two fixes whose displacement gives the bearing
     /// offset, s (the odometry must hold its direction over it; longer averages the fixes' noise better). Default 6.
     pub bearing_baseline_s: f64,
@@ -76,11 +87,12 @@ pub struct CalibrationConfig {
 impl Default for CalibrationConfig {
     fn default() -> Self {
         Self {
-            enabled: false,
+            enabled: true,
             path: String::new(),
             memory_s: 600.0,
             batch_s: 0.5,
             settle_s: 3.0,
+            learn_bearing: false,
             bearing_baseline_s: 6.0,
             min_baseline_m: 0.3,
             latency_highpass_s: 2.0,

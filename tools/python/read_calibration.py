@@ -9,7 +9,7 @@ deviations, the running estimate, the frames used and the status.
 
 Exits 0 once `--expect` reports came (each with finite values and a
 range scale within 0.5 to 1.5; `enabled` in the status only when
-`[calibration] enabled = true`, off by default), 1 when the time is up
+`[calibration] enabled = true`, the default), 1 when the time is up
 first or a report is not.
 """
 

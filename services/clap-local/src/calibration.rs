@@ -585,7 +585,10 @@ impl Calibrator {
         let hi = [1.0 + limits[0], limits[1], limits[2]];
         for i in 0..3 {
             let p = self.prior[i];
-            let blended = match self.data_estimate(i) {
+            // an unlearned bearing keeps its prior (its estimate is still
+            // kept and published)
+            let learned = i != BEARING || self.cfg.learn_bearing;
+            let blended = match self.data_estimate(i).filter(|_| learned) {
                 Some(d) => {
                     let (wp, wd) = (p.std.powi(-2), d.std.powi(-2));
                     // the data's share: none until it lies `significance`

@@ -56,10 +56,11 @@ fn truth_start() -> Pose {
     Pose::new(-5.0, -1.5, 0.1)
 }
 
-/// The default config, turned on.
+/// The default config, turned on, the bearing learned too.
 fn on() -> CalibrationConfig {
     CalibrationConfig {
         enabled: true,
+        learn_bearing: true,
         ..CalibrationConfig::default()
     }
 }
@@ -186,6 +187,27 @@ fn converges_within_a_minute_of_walking() {
         assert!((e.value - truth).abs() < 3.0 * e.std, "{i}: {e:?}");
     }
     assert!(s.frames_used > 1500, "{s:?}");
+}
+
+#[test]
+fn an_unlearned_bearing_keeps_its_prior_and_the_rest_is_learned() {
+    // the walk of `converges_within_a_minute_of_walking` with the bearing
+    // not learned: the estimate is there, the applied bearing is the prior
+    let camera = [1.03, 1f64.to_radians(), 0.04];
+    let cfg = CalibrationConfig {
+        learn_bearing: false,
+        ..on()
+    };
+    let cal = run(camera, 61.0, 1, Calibrator::new(&cfg, None));
+    let s = cal.state();
+    assert_eq!(s.applied[BEARING].value, 0.0, "{s:?}");
+    let e = s.estimate[BEARING].expect("a bearing estimate");
+    assert!((e.value - camera[1]).abs() < 3.0 * e.std, "{s:?}");
+    assert!(
+        (s.applied[SCALE].value - 1.03).abs() < 0.005 * 1.03,
+        "{s:?}"
+    );
+    assert!((s.applied[LATENCY].value - 0.04).abs() < 0.01, "{s:?}");
 }
 
 #[test]

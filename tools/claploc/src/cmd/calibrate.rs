@@ -32,8 +32,11 @@ pub struct Args {
 pub fn run(a: Args) -> Result<(), String> {
     let mut config =
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
-    // the command's purpose is the estimate, whatever calibration.enabled says
+    // the command's purpose is the estimate, whatever calibration.enabled
+    // and learn_bearing say (a node that does not learn the bearing still
+    // applies the one of its file)
     config.calibration.enabled = true;
+    config.calibration.learn_bearing = true;
     // the estimate comes from the recording alone, not from a file
     config.calibration.path.clear();
     let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;

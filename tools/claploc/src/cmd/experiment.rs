@@ -108,8 +108,8 @@ struct Common {
 /// uniform-noise ones (the same with the vision error model of
 /// sim-uniform), and for the paper's own simulation (the uniform one with
 /// sim-paper's fusion settings for the paper's odometry errors: the motion
-/// noise, the particles and the output smoothing; and its intake rate for
-/// the paper's 250 Hz frames).
+/// noise, the particles and the output smoothing; its intake rate for the
+/// paper's 250 Hz frames; and its calibration switch).
 struct Configs {
     paper_real: Config,
     uniform: Config,
@@ -138,6 +138,8 @@ impl Common {
         paper_sim.fusion.particles = paper.fusion.particles;
         paper_sim.fusion.smoothing_s = paper.fusion.smoothing_s;
         paper_sim.intake.max_rate_hz = paper.intake.max_rate_hz;
+        // an exact simulated camera with uniform errors: nothing to learn
+        paper_sim.calibration.enabled = paper.calibration.enabled;
         // ILM's complementary filter moves a share of the way per frame: at
         // the paper's frame rate the same share would be a six times
         // shorter time constant (and ILM follows single frames' wrong

@@ -1,8 +1,9 @@
 //! `claploc experiment calibration`: CLAP with and without the camera's
 //! online calibration (`[calibration]`, docs/calibration.md) on the
-//! simulator's camera errors and on an exact camera, the learned values
-//! against the truth after `--after` s and at the end; writes
-//! calibration.md and calibration.json.
+//! simulator's camera errors and on an exact camera, each with the quiet
+//! InEKF odometry and with a real humanoid's (`--realistic-odometry`), the
+//! learned values against the truth after `--after` s and at the end;
+//! writes calibration.md and calibration.json.
 //!
 //! Only CLAP takes part: the estimator learns from CLAP's own refined fixes
 //! and their associations in the local node, where it also corrects the
@@ -61,11 +62,39 @@ impl Camera {
     }
 }
 
+/// The proprioception of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Legs {
+    /// No walking errors: the InEKF's odometry is good to its noise.
+    Quiet,
+    /// `claploc sim --realistic-odometry`: foot slip, leg and gyro scale
+    /// errors, a wandering gyro bias (an odometry that crabs a little).
+    Real,
+}
+
+impl Legs {
+    fn name(self) -> &'static str {
+        match self {
+            Legs::Quiet => "quiet",
+            Legs::Real => "real",
+        }
+    }
+}
+
+/// The report's sets, in its order.
+const SETS: [(Camera, Legs); 4] = [
+    (Camera::Realistic, Legs::Quiet),
+    (Camera::Exact, Legs::Quiet),
+    (Camera::Realistic, Legs::Real),
+    (Camera::Exact, Legs::Real),
+];
+
 #[derive(Debug, Clone, Copy)]
 struct Job {
     walk: TrajectoryKind,
     seed: u64,
     camera: Camera,
+    legs: Legs,
 }
 
 /// The applied calibration: range scale, bearing offset (rad), latency (s).
@@ -91,6 +120,10 @@ impl Job {
             ..SimOptions::default()
         }
         .realistic_camera();
+        let o = match self.legs {
+            Legs::Quiet => o,
+            Legs::Real => o.realistic_odometry(),
+        };
         match self.camera {
             Camera::Realistic => o,
             // the same walk, draws and detector; no camera errors
@@ -138,7 +171,13 @@ fn score_after(s: &Scenario, rows: &[PoseRow], from: f64) -> Metrics {
 }
 
 fn run_job(config: &Config, job: &Job, duration: f64, after: f64) -> Result<Outcome, String> {
-    let id = format!("{}-{}-{}", job.walk.name(), job.camera.name(), job.seed);
+    let id = format!(
+        "{}-{}-{}-{}",
+        job.walk.name(),
+        job.camera.name(),
+        job.legs.name(),
+        job.seed
+    );
     let opts = job.options(duration);
     let s = claploc_sim::generate(&opts).map_err(|e| format!("{id}: {e}"))?;
     let (_, odometry) = claploc_offline::odometry_stream(&s, OdometryChoice::Auto, &config.inekf)
@@ -176,10 +215,15 @@ pub fn run(a: Args) -> Result<(), String> {
     let threads = a.run.threads()?;
     a.run.create_out()?;
     let mut jobs = Vec::new();
-    for camera in [Camera::Realistic, Camera::Exact] {
+    for (camera, legs) in SETS {
         for walk in WALKS {
             for &seed in &a.seeds {
-                jobs.push(Job { walk, seed, camera });
+                jobs.push(Job {
+                    walk,
+                    seed,
+                    camera,
+                    legs,
+                });
             }
         }
     }
@@ -226,7 +270,10 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
          1.03, bearing offset 1 degree, frame latency 40 ms plus 0-10 ms jitter \
          (45 ms on average), correlated detection noise, body sway, three other \
          robots) and once with an exact camera (the same walk with the paper's \
-         error bands only). CLAP runs with `calibration.enabled` off and on; the \
+         error bands only); each once with quiet legs and gyro and once with a \
+         real humanoid's walking errors (`--realistic-odometry`: foot slip, leg and \
+         gyro scale errors, a wandering gyro bias). CLAP runs with \
+         `calibration.enabled` off and on (the rest of the config as given); the \
          scores (position MAE, heading MAE, divergence) count from {} s after the \
          start, and the calibration columns give the applied range scale, bearing \
          offset and latency after those {} s and at the end.\n\n",
@@ -240,16 +287,23 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
          fixes and their associations in the local node, where it also corrects \
          the detections; AMCL and ILM get the detections as they are.\n\n",
     );
-    for camera in [Camera::Realistic, Camera::Exact] {
-        s.push_str(match camera {
-            Camera::Realistic => "## With the camera errors\n\n",
-            Camera::Exact => "## With an exact camera\n\n",
+    for (camera, legs) in SETS {
+        s.push_str(match (camera, legs) {
+            (Camera::Realistic, Legs::Quiet) => "## With the camera errors\n\n",
+            (Camera::Exact, Legs::Quiet) => "## With an exact camera\n\n",
+            (Camera::Realistic, Legs::Real) => {
+                "## With the camera errors and a real humanoid's odometry\n\n"
+            }
+            (Camera::Exact, Legs::Real) => {
+                "## With an exact camera and a real humanoid's odometry\n\n"
+            }
         });
         s.push_str(&format!(
             "| walk | seed | off | on | learned after {} s | learned at the end |\n|---|---|---|---|---|---|\n",
             a.after
         ));
-        for o in outcomes.iter().filter(|o| o.job.camera == camera) {
+        let in_set = |o: &&Outcome| o.job.camera == camera && o.job.legs == legs;
+        for o in outcomes.iter().filter(in_set) {
             s.push_str(&format!(
                 "| {} | {} | {} | {} | {} | {} |\n",
                 o.job.walk.name(),
@@ -260,7 +314,7 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
                 values(&o.end)
             ));
         }
-        let set: Vec<&Outcome> = outcomes.iter().filter(|o| o.job.camera == camera).collect();
+        let set: Vec<&Outcome> = outcomes.iter().filter(in_set).collect();
         if let Some(first) = set.first() {
             let n = set.len() as f64;
             let mean = |f: &dyn Fn(&Outcome) -> f64| set.iter().map(|o| f(o)).sum::<f64>() / n;
@@ -307,6 +361,7 @@ fn json(a: &Args, outcomes: &[Outcome]) -> serde_json::Value {
             "walk": o.job.walk.name(),
             "seed": o.job.seed,
             "camera": o.job.camera.name(),
+            "odometry": o.job.legs.name(),
             "truth": o.truth,
             "off": metrics(&o.off),
             "on": metrics(&o.on),
@@ -326,6 +381,7 @@ mod tests {
             walk: TrajectoryKind::C,
             seed: 2,
             camera,
+            legs: Legs::Quiet,
         };
         let real = job(Camera::Realistic).options(30.0);
         let exact = job(Camera::Exact).options(30.0);
@@ -345,6 +401,29 @@ mod tests {
                 sway_pitch: real.sway_pitch,
                 other_robots: real.other_robots,
                 ..exact
+            },
+            real
+        );
+    }
+
+    #[test]
+    fn real_legs_add_the_walking_errors_and_keep_the_camera() {
+        let job = |legs| Job {
+            walk: TrajectoryKind::X,
+            seed: 1,
+            camera: Camera::Exact,
+            legs,
+        };
+        let quiet = job(Legs::Quiet).options(30.0);
+        let real = job(Legs::Real).options(30.0);
+        assert!(!quiet.walking_errors());
+        assert!(real.walking_errors());
+        assert_eq!(real.bearing_offset, 0.0);
+        assert_eq!(real.range_scale_error, 0.0);
+        assert_eq!(
+            SimOptions {
+                trajectory: quiet.trajectory,
+                ..quiet.realistic_odometry()
             },
             real
         );

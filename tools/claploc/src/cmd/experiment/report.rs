@@ -143,8 +143,8 @@ pub fn markdown(ctx: &Context, outcomes: &[Outcome]) -> String {
          noise (`--noise paper-real`) at false-detection ratios {}; the paper's simulation: box \
          with uniform +-0.5 m noise, frames at the paper's 250 Hz, and the paper's odometry \
          noise (uniform +-0.02 m and +-0.02 rad every 10 ms; run with the vision error model, \
-         the matching motion noise, particles, output smoothing and intake rate of \
-         `config/sim-paper.toml`, and ILM's per-frame gain at the same time constant as \
+         the matching motion noise, particles, output smoothing, intake rate and camera \
+         calibration switch (off: an exact camera) of `config/sim-paper.toml`, and ILM's per-frame gain at the same time constant as \
          at 40 Hz); real odometry: c, x, zigzag and tour, and the same-half \
          kidnap, with a real humanoid's proprioception errors in the odometry records (foot \
          slip, leg scale, gyro scale and bias walk: `claploc sim --realistic-odometry`, \
