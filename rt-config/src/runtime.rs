@@ -35,6 +35,13 @@ pub struct RuntimeConfig {
     /// A child that ran this long since its last start resets the back-off to
     /// `restart_backoff_initial_s`, s. Default 10.0.
     pub restart_backoff_reset_s: f64,
+    /// The launcher's watchdog, s: a child that has published `Health` and
+    /// then publishes none for this long is taken as hung (its loop blocked,
+    /// or nothing wakes it) and is killed, so that it is restarted like a
+    /// child that died. A child is watched from its first report on. 0: no
+    /// watchdog. At least two health periods (2 / `health_hz`) otherwise.
+    /// Default 3.0.
+    pub watchdog_s: f64,
     /// Longest CPU wake-up latency the launcher asks the kernel for while the
     /// stack runs (PM QoS, `/dev/cpu_dma_latency`), us: idle cores stay in
     /// idle states that exit within it (0: they poll instead of halting).
@@ -73,6 +80,7 @@ impl Default for RuntimeConfig {
             restart_backoff_initial_s: 0.1,
             restart_backoff_max_s: 5.0,
             restart_backoff_reset_s: 10.0,
+            watchdog_s: 3.0,
             cpu_dma_latency_us: None,
             lockstep: false,
             intake: ServiceSettings::default(),
@@ -154,6 +162,14 @@ impl RuntimeConfig {
             ),
         );
         v.in_range("runtime.health_hz", self.health_hz, 0.01, 100.0);
+        v.check(
+            self.watchdog_s == 0.0
+                || (self.watchdog_s.is_finite()
+                    && self.health_hz > 0.0
+                    && self.watchdog_s >= 2.0 / self.health_hz),
+            "runtime.watchdog_s",
+            "must be 0 (no watchdog) or at least two health periods (2 / runtime.health_hz s)",
+        );
         v.positive(
             "runtime.restart_backoff_initial_s",
             self.restart_backoff_initial_s,
@@ -226,6 +242,8 @@ mod tests {
             ("[runtime]\nprefix = \"\"\n", "runtime.prefix"),
             ("[runtime]\nprefix = \"a/b\"\n", "runtime.prefix"),
             ("[runtime]\nhealth_hz = 0.0\n", "runtime.health_hz"),
+            ("[runtime]\nwatchdog_s = 1.0\n", "runtime.watchdog_s"),
+            ("[runtime]\nwatchdog_s = -3.0\n", "runtime.watchdog_s"),
             (
                 "[runtime]\ncpu_dma_latency_us = 2000000\n",
                 "runtime.cpu_dma_latency_us",

@@ -420,10 +420,11 @@ fn every_service_killed_in_turn_is_restarted_and_the_pose_recovers() {
 }
 
 /// `claploc run` on its own: all five services come up under the given
-/// prefix, a killed one is restarted, SIGTERM stops them in order (sensor
-/// side first) and the launcher exits 0, leaving nothing behind.
+/// prefix, a killed one is restarted, a hung one (SIGSTOP) is killed by the
+/// watchdog and restarted, SIGTERM stops them in order (sensor side first)
+/// and the launcher exits 0, leaving nothing behind.
 #[test]
-fn run_restarts_a_killed_service_and_stops_all_in_order_on_sigterm() {
+fn run_restarts_a_killed_or_hung_service_and_stops_all_in_order_on_sigterm() {
     let _turn = crate::one_module_at_a_time(module_path!());
     let _serial = serial();
     let prefix = TestPrefix::new("run");
@@ -472,6 +473,21 @@ fn run_restarts_a_killed_service_and_stops_all_in_order_on_sigterm() {
         &|| alive_pid(&p, "clap-local").is_some_and(|pid| pid != victim),
         "clap-local was not restarted",
     );
+    // a hung service (stopped: its loop runs no more, its health stops) is
+    // killed by the watchdog (`runtime.watchdog_s`, 3 s by default) and
+    // restarted
+    let hung = alive_pid(&p, "fusion").unwrap();
+    let stopped_at = Instant::now();
+    // SAFETY: kill(2) on a service process of this test's own prefix.
+    assert_eq!(unsafe { libc::kill(hung, libc::SIGSTOP) }, 0);
+    wait_for(
+        &|| alive_pid(&p, "fusion").is_some_and(|pid| pid != hung),
+        "the stopped fusion was not restarted",
+    );
+    println!(
+        "fusion stopped, restarted after {:.2} s",
+        stopped_at.elapsed().as_secs_f64()
+    );
     let status = terminate(&mut child, "claploc run", WAIT);
     let lines: Vec<String> = lines.iter().collect();
     assert!(status.success(), "claploc run: {status}\n{lines:#?}");
@@ -480,6 +496,13 @@ fn run_restarts_a_killed_service_and_stops_all_in_order_on_sigterm() {
             .iter()
             .any(|l| l.contains("clap-local (pid") && l.contains("killed by signal 9 (SIGKILL)")),
         "the death was not reported: {lines:#?}"
+    );
+    assert!(
+        lines.iter().any(
+            |l| l.contains(&format!("fusion (pid {hung}) published no health"))
+                && l.contains("killed by the watchdog")
+        ),
+        "the watchdog's kill was not reported: {lines:#?}"
     );
     let stopped: Vec<&str> = lines
         .iter()

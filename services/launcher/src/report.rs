@@ -67,6 +67,16 @@ pub enum Event {
         /// How long that cleanup took.
         cleanup_took: Duration,
     },
+    /// The watchdog (`runtime.watchdog_s`) killed a child that had stopped
+    /// publishing its health; it is reaped and restarted as one that died.
+    Unresponsive {
+        /// Service name.
+        name: String,
+        /// Its pid.
+        pid: u32,
+        /// Time since its last health report.
+        silent_for: Duration,
+    },
     /// A child was started again.
     Restarted {
         /// Service name.
@@ -97,6 +107,15 @@ impl fmt::Display for Event {
                 cleanup.failed,
                 cleanup_took.as_secs_f64() * 1e3,
                 restart_in.as_secs_f64()
+            ),
+            Event::Unresponsive {
+                name,
+                pid,
+                silent_for,
+            } => write!(
+                f,
+                "{name} (pid {pid}) published no health for {:.1} s: killed by the watchdog (runtime.watchdog_s)",
+                silent_for.as_secs_f64()
             ),
             Event::Restarted {
                 name,

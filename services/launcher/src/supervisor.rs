@@ -6,7 +6,10 @@ use crate::spec::ChildSpec;
 use claploc_runtime::Backoff;
 use claploc_runtime::admin::{self, CleanupReport};
 use claploc_runtime::process::{CpuLatencyRequest, request_cpu_latency};
+use claploc_runtime::{Subscriber, topics};
+use iceoryx2::prelude::*;
 use rt_config::RuntimeConfig;
+use shared_types::Health;
 use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -18,6 +21,42 @@ struct Slot {
     backoff: Backoff,
     restart_at: Option<Instant>,
     restarts: u32,
+    /// When the running child last published its health (`None`: not yet
+    /// since its start, so not watched).
+    last_health: Option<Instant>,
+}
+
+/// The watchdog's view of the stack: every service's `Health`.
+struct Watchdog {
+    health: Subscriber<Health>,
+    timeout: Duration,
+    // after the subscriber, which it outlives
+    _node: Node<ipc::Service>,
+}
+
+impl Watchdog {
+    fn new(prefix: &str, timeout: Duration) -> Result<Self, String> {
+        let node = admin::create_node("launcher", prefix).map_err(|e| e.to_string())?;
+        let health = Subscriber::new(&node, &topics::HEALTH).map_err(|e| e.to_string())?;
+        Ok(Self {
+            health,
+            timeout,
+            _node: node,
+        })
+    }
+}
+
+/// How long a child has been silent when a watchdog with `timeout` takes
+/// it as hung at `now`: it runs, it reported its health at `last_health`,
+/// and not since `timeout`. `None`: not hung (or not watched yet).
+fn silent_for(
+    running: bool,
+    last_health: Option<Instant>,
+    now: Instant,
+    timeout: Duration,
+) -> Option<Duration> {
+    let silent = now.saturating_duration_since(last_health?);
+    (running && silent > timeout).then_some(silent)
 }
 
 /// The supervised children of one stack, in start order.
@@ -29,6 +68,8 @@ pub struct Supervisor {
     cleanup_pending: bool,
     /// `runtime.cpu_dma_latency_us`, held while the stack runs.
     cpu_latency: Option<CpuLatencyRequest>,
+    /// `runtime.watchdog_s` when it is not 0.
+    watchdog: Option<Watchdog>,
 }
 
 fn spawn(spec: &ChildSpec) -> Result<Child, SuperviseError> {
@@ -90,11 +131,24 @@ impl Supervisor {
                     None
                 }
             });
+        let watchdog = (runtime.watchdog_s > 0.0)
+            .then(|| Watchdog::new(prefix, Duration::from_secs_f64(runtime.watchdog_s)))
+            .and_then(|w| match w {
+                Ok(w) => Some(w),
+                Err(e) => {
+                    eprintln!(
+                        "claploc: warning: runtime.watchdog_s = {} not applied ({e}): a hung service is not restarted",
+                        runtime.watchdog_s
+                    );
+                    None
+                }
+            });
         let mut sup = Supervisor {
             prefix: prefix.to_string(),
             slots: Vec::with_capacity(specs.len()),
             cleanup_pending: false,
             cpu_latency,
+            watchdog,
         };
         for spec in specs {
             match spawn(&spec) {
@@ -105,6 +159,7 @@ impl Supervisor {
                     backoff: Backoff::new(runtime),
                     restart_at: None,
                     restarts: 0,
+                    last_health: None,
                 }),
                 Err(e) => {
                     sup.stop(Duration::from_secs(2));
@@ -161,12 +216,14 @@ impl Supervisor {
         if self.cleanup_pending {
             self.cleanup();
         }
+        self.watch(now, events);
         for slot in &mut self.slots {
             if slot.restart_at.is_some_and(|at| at <= now) {
                 slot.restart_at = None;
                 let child = spawn(&slot.spec)?;
                 slot.restarts += 1;
                 slot.started = now;
+                slot.last_health = None;
                 events.push(Event::Restarted {
                     name: slot.spec.name.clone(),
                     pid: child.id(),
@@ -176,6 +233,40 @@ impl Supervisor {
             }
         }
         Ok(())
+    }
+
+    /// The watchdog: notes each running child's health reports, and kills a
+    /// child that reported once and then not for `runtime.watchdog_s` (the
+    /// next poll reaps it and restarts it as any child that died).
+    fn watch(&mut self, now: Instant, events: &mut Vec<Event>) {
+        let Some(w) = &self.watchdog else { return };
+        let slots = &mut self.slots;
+        // a receive error is the transport's, not a child's: look again on
+        // the next poll
+        let _ = w.health.drain(|h| {
+            if let Some(s) = slots
+                .iter_mut()
+                .find(|s| s.child.is_some() && s.spec.name == h.service_name())
+            {
+                s.last_health = Some(now);
+            }
+        });
+        w.health.clear_notifications();
+        for slot in slots.iter_mut() {
+            let running = slot.child.is_some();
+            let Some(silent) = silent_for(running, slot.last_health, now, w.timeout) else {
+                continue;
+            };
+            slot.last_health = None;
+            if let Some(child) = &slot.child {
+                signal(child, libc::SIGKILL);
+                events.push(Event::Unresponsive {
+                    name: slot.spec.name.clone(),
+                    pid: child.id(),
+                    silent_for: silent,
+                });
+            }
+        }
     }
 
     /// Removes the stale resources of the prefix's dead nodes (a failure to
@@ -280,5 +371,30 @@ impl Drop for Supervisor {
         if self.slots.iter().any(|s| s.child.is_some()) {
             self.stop(Duration::from_secs(2));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_child_is_hung_once_it_reported_and_then_not_for_the_timeout() {
+        let t0 = Instant::now();
+        let timeout = Duration::from_secs(3);
+        let at = |s: f64| t0 + Duration::from_secs_f64(s);
+        // never reported since its start: not watched
+        assert_eq!(silent_for(true, None, at(100.0), timeout), None);
+        // within the timeout
+        assert_eq!(silent_for(true, Some(at(1.0)), at(4.0), timeout), None);
+        // past it
+        assert_eq!(
+            silent_for(true, Some(at(1.0)), at(4.5), timeout),
+            Some(Duration::from_secs_f64(3.5))
+        );
+        // waiting for a restart: nothing to kill
+        assert_eq!(silent_for(false, Some(at(1.0)), at(10.0), timeout), None);
+        // a report stamped after `now` (polled late) is no silence
+        assert_eq!(silent_for(true, Some(at(5.0)), at(4.0), timeout), None);
     }
 }
