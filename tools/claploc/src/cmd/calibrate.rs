@@ -93,31 +93,39 @@ pub fn run(a: Args) -> Result<(), String> {
 
 /// The calibration as text lines (also the demo's and the probe's summary).
 pub fn lines(m: &shared_types::Calibration) -> [String; 4] {
-    let learned = |bit: u32| {
+    // what the data says beside what is applied: they differ while the
+    // estimate is not yet significant, and for a bearing not learned
+    // (`calibration.learn_bearing` off)
+    let learned = |bit: u32, i: usize, unit: f64, digits: usize| {
         if m.status & bit != 0 {
-            ""
+            format!(
+                " (data: {:.digits$} +- {:.digits$})",
+                m.estimate[i] * unit,
+                m.estimate_std[i] * unit
+            )
         } else {
-            " (not learned: the prior)"
+            " (not learned: the prior)".to_string()
         }
     };
+    let deg = 1f64.to_degrees();
     [
         format!(
             "range scale     {:.4} +- {:.4}{}",
             m.applied[0],
             m.applied_std[0],
-            learned(calibration_status::SCALE_LEARNED)
+            learned(calibration_status::SCALE_LEARNED, 0, 1.0, 4)
         ),
         format!(
             "bearing offset  {:.3} +- {:.3} deg{}",
             m.applied[1].to_degrees(),
             m.applied_std[1].to_degrees(),
-            learned(calibration_status::BEARING_LEARNED)
+            learned(calibration_status::BEARING_LEARNED, 1, deg, 3)
         ),
         format!(
             "frame latency   {:.1} +- {:.1} ms{}",
             m.applied[2] * 1e3,
             m.applied_std[2] * 1e3,
-            learned(calibration_status::LATENCY_LEARNED)
+            learned(calibration_status::LATENCY_LEARNED, 2, 1e3, 1)
         ),
         format!(
             "sigma factor    {:.2}; {} frames taught it{}",
@@ -130,4 +138,36 @@ pub fn lines(m: &shared_types::Calibration) -> [String; 4] {
             }
         ),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_shows_the_applied_value_and_what_the_data_says() {
+        // the bearing estimated (1 degree) but not applied, the latency not
+        // learned at all
+        let m = shared_types::Calibration {
+            applied: [1.03, 0.0, 0.0],
+            applied_std: [0.001, 0.035, 0.05],
+            estimate: [1.03, 1f64.to_radians(), 0.0],
+            estimate_std: [0.001, 0.2f64.to_radians(), 0.0],
+            status: calibration_status::SCALE_LEARNED | calibration_status::BEARING_LEARNED,
+            ..shared_types::Calibration::default()
+        };
+        let l = lines(&m);
+        assert_eq!(
+            l[0],
+            "range scale     1.0300 +- 0.0010 (data: 1.0300 +- 0.0010)"
+        );
+        assert_eq!(
+            l[1],
+            "bearing offset  0.000 +- 2.005 deg (data: 1.000 +- 0.200)"
+        );
+        assert_eq!(
+            l[2],
+            "frame latency   0.0 +- 50.0 ms (not learned: the prior)"
+        );
+    }
 }
