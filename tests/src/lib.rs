@@ -298,6 +298,44 @@ impl Drop for Services {
     }
 }
 
+/// The pid of the live node `name` under `prefix`, when one runs.
+pub fn alive_pid(prefix: &str, name: &str) -> Option<i32> {
+    admin::list_nodes(prefix)
+        .ok()?
+        .into_iter()
+        .find(|n| n.name == name && n.liveness == admin::NodeLiveness::Alive)
+        .and_then(|n| n.pid)
+}
+
+impl Services {
+    /// Waits until every started process has its live node (named as it
+    /// was started) under `prefix`: spawning returns before a service has
+    /// opened its node, and a command that attaches to the stack checks
+    /// for live nodes first. Panics after [`ANSWER_TIMEOUT`], naming the
+    /// missing nodes and any process that exited.
+    pub fn wait_alive(&mut self, prefix: &str) {
+        let deadline = Instant::now() + ANSWER_TIMEOUT;
+        loop {
+            let missing: Vec<&str> = self
+                .children
+                .iter()
+                .map(|(n, _)| n.as_str())
+                .filter(|n| alive_pid(prefix, n).is_none())
+                .collect();
+            if missing.is_empty() {
+                return;
+            }
+            let missing = missing.join(", ");
+            let exited = self.exited();
+            assert!(
+                exited.is_empty() && Instant::now() < deadline,
+                "no live node under {prefix:?} for {missing} (exited: {exited:?})"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
 impl Services {
     /// Starts `cmd` (stdin and stdout to null, stderr inherited) as `name`
     /// (a process that is not a service binary: `claploc gamecontroller`).

@@ -9,7 +9,7 @@
 //! the listener's health by reason.
 
 use claploc_integration_tests::{
-    Services, StandingOdometry, TestPrefix, claploc_command, terminate,
+    Services, StandingOdometry, TestPrefix, alive_pid, claploc_command, terminate,
 };
 use claploc_runtime::{Runtime, Subscriber, topics};
 use shared_types::{FusedPose, Health, ResetRequest, pose_status, reset_kind};
@@ -259,14 +259,6 @@ fn a_scripted_game_drives_the_resets_of_the_running_services() {
     }
     let _ = std::fs::remove_dir_all(&dir);
     prefix.finish();
-}
-
-fn alive_pid(prefix: &str, name: &str) -> Option<i32> {
-    claploc_runtime::admin::list_nodes(prefix)
-        .ok()?
-        .into_iter()
-        .find(|n| n.name == name && n.liveness == claploc_runtime::admin::NodeLiveness::Alive)
-        .and_then(|n| n.pid)
 }
 
 /// `claploc run` with `[gamecontroller] enabled = true`: the listener runs

@@ -15,7 +15,7 @@
 //! Needs the binaries of the workspace (`claploc`, `claploc-<service>`)
 //! next to this test's directory: `cargo test --workspace` builds them.
 
-use claploc_integration_tests::{TestPrefix, terminate, workspace_binary};
+use claploc_integration_tests::{TestPrefix, alive_pid, terminate, workspace_binary};
 use claploc_runtime::{Subscriber, admin, topics};
 use shared_types::{FusedPose, TruthPose, pose_status};
 use std::io::{BufRead, BufReader};
@@ -263,14 +263,6 @@ impl Watch {
             - std::f64::consts::PI;
         Some((((p.x - t.1).powi(2) + (p.y - t.2).powi(2)).sqrt(), dh.abs()))
     }
-}
-
-fn alive_pid(prefix: &str, name: &str) -> Option<i32> {
-    admin::list_nodes(prefix)
-        .ok()?
-        .into_iter()
-        .find(|n| n.name == name && n.liveness == admin::NodeLiveness::Alive)
-        .and_then(|n| n.pid)
 }
 
 struct Kill {

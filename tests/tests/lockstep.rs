@@ -103,6 +103,8 @@ fn a_lockstep_replay_through_the_live_processes_equals_localize_bit_for_bit() {
         &["--config", config_arg, &format!("--initial-pose={initial}")],
         Stdio::null(),
     );
+    // the replay attaches only to a stack that runs
+    services.wait_alive(prefix.as_str());
     claploc(
         &[
             "trace",
