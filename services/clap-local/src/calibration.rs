@@ -109,10 +109,13 @@ const MAX_BEARING_SCATTER: f64 = 2.0;
 const HALF_SHARE: f64 = 0.35;
 /// Time over which the samples of each estimate are correlated, s (scale,
 /// bearing, latency): the correlated detection noise for all, the
-/// consecutive baselines' shared fixes and the odometry's slowly varying
-/// direction error for the bearing, the high-pass for the latency. So many
-/// batches count as one independent sample in the standard deviations.
+/// consecutive baselines' shared fixes for the bearing, the high-pass for
+/// the latency. So many batches count as one independent sample in the
+/// standard deviations.
 pub const CORRELATION_S: [f64; 3] = [0.5, 1.0, 1.0];
+/// Closed blocks before their scatter gives an estimate's standard
+/// deviation ([`Running::estimate`]).
+const MIN_BLOCKS: f64 = 4.0;
 /// Largest change of the applied latency per batch, s: frames stay in order.
 const LATENCY_STEP_S: f64 = 0.005;
 
@@ -195,10 +198,19 @@ struct Running {
     /// The samples themselves (decayed with the batches): weight, weighted
     /// sum, weighted sum of squares, number.
     samples: [f64; 4],
+    /// The open block of batches (start, weight, weighted sum), and the
+    /// closed blocks (decayed with the batches): weight, weighted sum,
+    /// weighted sum of squares, number. A block spans the longest time
+    /// over which the samples can share an error (for the bearing, one
+    /// baseline: consecutive baselines walk the same odometry path), so the
+    /// blocks' scatter tells a slow error the batches' scatter hides.
+    block: Option<(f64, f64, f64)>,
+    blocks: [f64; 4],
 }
 
 impl Running {
-    fn add(&mut self, t: f64, x: f64, w: f64, batch_s: f64, memory_s: f64) -> bool {
+    fn add(&mut self, t: f64, x: f64, w: f64, batch_s: [f64; 2], memory_s: f64) -> bool {
+        let [batch_s, block_s] = batch_s;
         if !(x.is_finite() && w.is_finite() && w > 0.0) {
             return false;
         }
@@ -206,7 +218,7 @@ impl Running {
         if let Some((start, bw, bwx)) = self.batch
             && t - start >= batch_s
         {
-            self.close(start, bw, bwx, memory_s);
+            self.close(start, bw, bwx, block_s, memory_s);
             self.batch = None;
             closed = true;
         }
@@ -217,7 +229,7 @@ impl Running {
         closed
     }
 
-    fn close(&mut self, t: f64, bw: f64, bwx: f64, memory_s: f64) {
+    fn close(&mut self, t: f64, bw: f64, bwx: f64, block_s: f64, memory_s: f64) {
         let decay = if self.n > 0.0 {
             (-(t - self.last).max(0.0) / memory_s).exp()
         } else {
@@ -231,6 +243,18 @@ impl Running {
         self.sww = self.sww * decay * decay + bw * bw;
         self.n = self.n * decay + 1.0;
         self.samples = self.samples.map(|v| v * decay);
+        self.blocks = self.blocks.map(|v| v * decay);
+        let (start, kw, kwx) = match self.block {
+            Some((start, kw, kwx)) if t - start < block_s => (start, kw * decay, kwx * decay),
+            Some((_, kw, kwx)) => {
+                let m = kwx / kw;
+                let [sw, swx, swxx, n] = self.blocks;
+                self.blocks = [sw + kw, swx + kw * m, swxx + kw * m * m, n + 1.0];
+                (t, 0.0, 0.0)
+            }
+            None => (t, 0.0, 0.0),
+        };
+        self.block = Some((start, kw + bw, kwx + bw * x));
     }
 
     /// The scatter of single samples about their weighted mean in their
@@ -254,8 +278,12 @@ impl Running {
     /// information, scaled by how much more the batches scatter than their
     /// weights say (their chi-square per batch, at least one), by
     /// `per_sample` for the correlation, and widened for a small number of
-    /// samples as with Student's t.
-    fn estimate(&self, min: u32, per_sample: f64) -> Option<Estimate> {
+    /// samples as with Student's t. Where the closed blocks' scatter says
+    /// more (an error slower than `per_sample` batches), that is the
+    /// standard deviation: the batch-means estimate over the blocks,
+    /// widened the same way for their number; until there are
+    /// [`MIN_BLOCKS`] blocks, each block counts as one sample.
+    fn estimate(&self, min: u32, per_sample: f64, per_block: f64) -> Option<Estimate> {
         if self.sw <= 0.0 || self.n <= 0.0 {
             return None;
         }
@@ -268,8 +296,21 @@ impl Running {
         let var = (self.swxx / self.sw - mean * mean).max(0.0);
         let chi2 = (var * self.sw / self.n).max(1.0);
         let small = n_eff / (n_eff - 2.0).max(1.0);
-        let std = (per_sample * chi2 * small / self.sw).sqrt();
-        Some(Estimate { value: mean, std })
+        let var = per_sample * chi2 * small / self.sw;
+        let [bw, bwx, bwxx, blocks] = self.blocks;
+        let per_block = per_block.max(per_sample);
+        let var = if per_block <= per_sample {
+            var
+        } else if blocks + 1e-9 < MIN_BLOCKS {
+            var * per_block / per_sample
+        } else {
+            let spread = (bwxx - bwx * bwx / bw).max(0.0) / ((blocks - 1.0) * bw);
+            var.max(spread * blocks / (blocks - 2.0))
+        };
+        Some(Estimate {
+            value: mean,
+            std: var.sqrt(),
+        })
     }
 }
 
@@ -452,8 +493,13 @@ impl Calibrator {
                 if (x - current).abs() > (5.0 * var.sqrt()).max(0.05) {
                     continue;
                 }
-                closed |=
-                    self.running[SCALE].add(t, x, var.recip(), self.cfg.batch_s, self.cfg.memory_s);
+                closed |= self.running[SCALE].add(
+                    t,
+                    x,
+                    var.recip(),
+                    self.batches(SCALE),
+                    self.cfg.memory_s,
+                );
             }
         }
         closed
@@ -474,10 +520,10 @@ impl Calibrator {
         let dof = dof as f64;
         let closed = self
             .sigma
-            .add(t, chi2 / dof, dof, self.cfg.batch_s, SIGMA_MEMORY_S);
+            .add(t, chi2 / dof, dof, [self.cfg.batch_s; 2], SIGMA_MEMORY_S);
         if closed
             && self.cfg.adapt_sigma
-            && let Some(e) = self.sigma.estimate(self.cfg.min_batches, 1.0)
+            && let Some(e) = self.sigma.estimate(self.cfg.min_batches, 1.0, 1.0)
         {
             self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
         }
@@ -507,7 +553,13 @@ impl Calibrator {
         let sample = self.bearing_sample(&k);
         self.ring.push(k);
         sample.is_some_and(|(x, var)| {
-            self.running[BEARING].add(k.t, x, var.recip(), self.cfg.batch_s, self.cfg.memory_s)
+            self.running[BEARING].add(
+                k.t,
+                x,
+                var.recip(),
+                self.batches(BEARING),
+                self.cfg.memory_s,
+            )
         })
     }
 
@@ -576,7 +628,13 @@ impl Calibrator {
         }
         let var = var_theta.max(1e-8);
         // d = -L r + noise: the sample -d / r with weight r^2 / var
-        self.running[LATENCY].add(t, -d / r, r * r / var, self.cfg.batch_s, self.cfg.memory_s)
+        self.running[LATENCY].add(
+            t,
+            -d / r,
+            r * r / var,
+            self.batches(LATENCY),
+            self.cfg.memory_s,
+        )
     }
 
     fn update_applied(&mut self, first: bool) {
@@ -627,7 +685,28 @@ impl Calibrator {
         {
             return None;
         }
-        r.estimate(self.cfg.min_batches, self.per_sample(i))
+        r.estimate(
+            self.cfg.min_batches,
+            self.per_sample(i),
+            self.block_s(i) / self.cfg.batch_s,
+        )
+    }
+
+    /// The span of a block of estimate `i`, s: for the bearing one
+    /// baseline (the baselines of one stretch share its odometry error),
+    /// else its correlation time ([`CORRELATION_S`]).
+    fn block_s(&self, i: usize) -> f64 {
+        let c = CORRELATION_S[i].max(self.cfg.batch_s);
+        if i == BEARING {
+            c.max(self.cfg.bearing_baseline_s)
+        } else {
+            c
+        }
+    }
+
+    /// The batch and block spans of estimate `i`, s.
+    fn batches(&self, i: usize) -> [f64; 2] {
+        [self.cfg.batch_s, self.block_s(i)]
     }
 
     /// Batches per independent sample of estimate `i` ([`CORRELATION_S`]).

@@ -76,18 +76,21 @@ fn map() -> Vec<MapLandmark> {
 /// Runs `cal` over `duration` s of 40 Hz frames of a camera with `camera`
 /// (scale, bearing, latency); returns it.
 fn run(camera: [f64; 3], duration: f64, seed: u64, cal: Calibrator) -> Calibrator {
-    run_with(camera, duration, seed, 0.0, 1.0, cal)
+    run_with(camera, duration, seed, [0.0, 0.0], 1.0, cal)
 }
 
 /// [`run`] with an odometry whose every 2 ms step errs by up to
-/// `odometry_noise` m and rad (uniform; the paper's simulated odometry has
-/// 0.02 every 10 ms), and detections noisier than the vision model by
-/// `detection_noise` (1: as the model says).
+/// `odometry_noise[0]` m and rad (uniform; the paper's simulated odometry
+/// has 0.02 every 10 ms) and, sideways, by a random slip of
+/// `odometry_noise[1]` m per half-second step (Gaussian: the stance foot
+/// sliding on turf, so the odometry's direction of walking wanders), and
+/// detections noisier than the vision model by `detection_noise` (1: as
+/// the model says).
 fn run_with(
     camera: [f64; 3],
     duration: f64,
     seed: u64,
-    odometry_noise: f64,
+    odometry_noise: [f64; 2],
     detection_noise: f64,
     mut cal: Calibrator,
 ) -> Calibrator {
@@ -112,8 +115,11 @@ fn run_with(
             let truth = walk.at(next_odo);
             let step = last_truth.inverse().compose(&truth);
             last_truth = truth;
-            let mut e = || odometry_noise * rng_uniform(&mut odo_rng);
-            let step = Pose::new(step.x + e(), step.y + e(), step.theta + e());
+            let [uniform, slip] = odometry_noise;
+            let mut e = || uniform * rng_uniform(&mut odo_rng);
+            let (ex, ey, et) = (e(), e(), e());
+            let ey = ey + slip * (0.002f64 / 0.5).sqrt() * gauss(&mut odo_rng);
+            let step = Pose::new(step.x + ex, step.y + ey, step.theta + et);
             odo_pose = odo_pose.compose(&step);
             odometry.push(
                 next_odo,
@@ -228,7 +234,14 @@ fn stays_at_the_identity_without_errors() {
 fn an_odometry_that_does_not_hold_its_direction_teaches_no_bearing() {
     // the paper's odometry noise, as +-0.009 every 2 ms (the same random
     // walk as +-0.02 every 10 ms): the bearing samples scatter by degrees
-    let cal = run_with(IDENTITY, 60.0, 5, 0.009, 1.0, Calibrator::new(&on(), None));
+    let cal = run_with(
+        IDENTITY,
+        60.0,
+        5,
+        [0.009, 0.0],
+        1.0,
+        Calibrator::new(&on(), None),
+    );
     let s = cal.state();
     assert!(s.estimate[BEARING].is_none(), "{s:?}");
     assert_eq!(s.applied[BEARING].value, 0.0, "{s:?}");
@@ -237,12 +250,50 @@ fn an_odometry_that_does_not_hold_its_direction_teaches_no_bearing() {
 }
 
 #[test]
+fn a_slipping_odometry_widens_the_bearing_instead_of_teaching_it() {
+    // an exact camera and feet that slip sideways by 1 cm a step: over a
+    // 6 s baseline the odometry's direction errs by about a degree, and
+    // the baselines of one stretch share that error; the bearing's
+    // uncertainty must say so, and the identity stay mostly applied
+    let (mut z2, mut applied) = (0.0, 0.0);
+    for seed in 20..30 {
+        let cal = run_with(
+            IDENTITY,
+            120.0,
+            seed,
+            [0.0, 0.01],
+            1.0,
+            Calibrator::new(&on(), None),
+        );
+        let s = cal.state();
+        let e = s.estimate[BEARING].expect("a bearing estimate");
+        // the stated uncertainty covers the error on every walk
+        assert!(e.value.abs() < 3.0 * e.std, "{seed}: {s:?}");
+        z2 += (e.value / e.std).powi(2);
+        applied += s.applied[BEARING].value.abs();
+    }
+    // and is not much wider than the errors (in their root mean square)
+    let z = (z2 / 10.0).sqrt();
+    assert!((0.5..1.6).contains(&z), "{z}");
+    // what the significance rule still lets through is small on average
+    let applied = (applied / 10.0).to_degrees();
+    assert!(applied < 0.25, "{applied} deg");
+}
+
+#[test]
 fn noisy_fixes_still_teach_the_bearing() {
     // detections five times the model's noise: single bearing samples
     // scatter by more than 5 degrees, as their variances say, and the
     // odometry holds its direction; the bearing is learned all the same
     let camera = [1.0, 1f64.to_radians(), 0.0];
-    let cal = run_with(camera, 120.0, 3, 0.0, 5.0, Calibrator::new(&on(), None));
+    let cal = run_with(
+        camera,
+        120.0,
+        3,
+        [0.0, 0.0],
+        5.0,
+        Calibrator::new(&on(), None),
+    );
     let s = cal.state();
     let e = s.estimate[BEARING].expect("a bearing estimate");
     assert!((e.value - camera[1]).abs() < 3.0 * e.std, "{s:?}");
