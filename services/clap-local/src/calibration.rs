@@ -91,7 +91,9 @@ const SIGMA_MEMORY_S: f64 = 60.0;
 const SIGMA_BOUNDS: (f64, f64) = (0.7, 2.0);
 /// Relative odometry error over one baseline (lateral, as a share of the
 /// distance): the floor of one bearing sample's variance (an InEKF's
-/// direction over a few metres is good to about a degree).
+/// direction over a few metres is good to about a degree), shared by the
+/// baselines of one stretch until the blocks' scatter tells how much the
+/// odometry's direction really errs.
 const ODOMETRY_SHARE: f64 = 0.02;
 /// A bearing sample's baseline lies within these shares of
 /// `bearing_baseline_s`.
@@ -200,12 +202,12 @@ struct Running {
     samples: [f64; 4],
     /// The open block of batches (start, weight, weighted sum), and the
     /// closed blocks (decayed with the batches): weight, weighted sum,
-    /// weighted sum of squares, number. A block spans the longest time
+    /// weighted sum of squares, sum of squared weights, number. A block spans the longest time
     /// over which the samples can share an error (for the bearing, one
     /// baseline: consecutive baselines walk the same odometry path), so the
     /// blocks' scatter tells a slow error the batches' scatter hides.
     block: Option<(f64, f64, f64)>,
-    blocks: [f64; 4],
+    blocks: [f64; 5],
 }
 
 impl Running {
@@ -243,13 +245,26 @@ impl Running {
         self.sww = self.sww * decay * decay + bw * bw;
         self.n = self.n * decay + 1.0;
         self.samples = self.samples.map(|v| v * decay);
-        self.blocks = self.blocks.map(|v| v * decay);
+        let [sw, swx, swxx, sww, n] = self.blocks;
+        self.blocks = [
+            sw * decay,
+            swx * decay,
+            swxx * decay,
+            sww * decay * decay,
+            n * decay,
+        ];
         let (start, kw, kwx) = match self.block {
             Some((start, kw, kwx)) if t - start < block_s => (start, kw * decay, kwx * decay),
             Some((_, kw, kwx)) => {
                 let m = kwx / kw;
-                let [sw, swx, swxx, n] = self.blocks;
-                self.blocks = [sw + kw, swx + kw * m, swxx + kw * m * m, n + 1.0];
+                let [sw, swx, swxx, sww, n] = self.blocks;
+                self.blocks = [
+                    sw + kw,
+                    swx + kw * m,
+                    swxx + kw * m * m,
+                    sww + kw * kw,
+                    n + 1.0,
+                ];
                 (t, 0.0, 0.0)
             }
             None => (t, 0.0, 0.0),
@@ -278,12 +293,13 @@ impl Running {
     /// information, scaled by how much more the batches scatter than their
     /// weights say (their chi-square per batch, at least one), by
     /// `per_sample` for the correlation, and widened for a small number of
-    /// samples as with Student's t. Where the closed blocks' scatter says
-    /// more (an error slower than `per_sample` batches), that is the
-    /// standard deviation: the batch-means estimate over the blocks,
-    /// widened the same way for their number; until there are
-    /// [`MIN_BLOCKS`] blocks, each block counts as one sample.
-    fn estimate(&self, min: u32, per_sample: f64, per_block: f64) -> Option<Estimate> {
+    /// samples as with Student's t. With blocks longer than `per_sample`
+    /// batches (an error slower than that), once there are [`MIN_BLOCKS`]
+    /// of them and their scatter says more, that is the standard
+    /// deviation: the batch-means estimate over the blocks, widened the
+    /// same way for their number. Until then the samples of a block are
+    /// taken to share an error of variance `shared` (the model's).
+    fn estimate(&self, min: u32, per_sample: f64, per_block: f64, shared: f64) -> Option<Estimate> {
         if self.sw <= 0.0 || self.n <= 0.0 {
             return None;
         }
@@ -297,12 +313,12 @@ impl Running {
         let chi2 = (var * self.sw / self.n).max(1.0);
         let small = n_eff / (n_eff - 2.0).max(1.0);
         let var = per_sample * chi2 * small / self.sw;
-        let [bw, bwx, bwxx, blocks] = self.blocks;
-        let per_block = per_block.max(per_sample);
+        let [bw, bwx, bwxx, bww, blocks] = self.blocks;
         let var = if per_block <= per_sample {
             var
         } else if blocks + 1e-9 < MIN_BLOCKS {
-            var * per_block / per_sample
+            let open = self.block.map_or(0.0, |(_, w, _)| w);
+            var + shared * (bww + open * open) / (self.sw * self.sw)
         } else {
             let spread = (bwxx - bwx * bwx / bw).max(0.0) / ((blocks - 1.0) * bw);
             var.max(spread * blocks / (blocks - 2.0))
@@ -523,7 +539,7 @@ impl Calibrator {
             .add(t, chi2 / dof, dof, [self.cfg.batch_s; 2], SIGMA_MEMORY_S);
         if closed
             && self.cfg.adapt_sigma
-            && let Some(e) = self.sigma.estimate(self.cfg.min_batches, 1.0, 1.0)
+            && let Some(e) = self.sigma.estimate(self.cfg.min_batches, 1.0, 1.0, 0.0)
         {
             self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
         }
@@ -689,6 +705,11 @@ impl Calibrator {
             self.cfg.min_batches,
             self.per_sample(i),
             self.block_s(i) / self.cfg.batch_s,
+            if i == BEARING {
+                ODOMETRY_SHARE * ODOMETRY_SHARE
+            } else {
+                0.0
+            },
         )
     }
 
