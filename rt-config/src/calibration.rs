@@ -46,7 +46,7 @@ pub struct CalibrationConfig {
     /// prior (the identity, or the persisted file's) while the range scale
     /// and the latency are still learned; the estimate is still published.
     /// Default false: on walks with a real humanoid's odometry and an exact
-    /// camera, learning it cost up to 0.75 deg of heading; turn it on where
+    /// camera, learning it cost up to 0.4 deg of heading; turn it on where
     /// the odometry's walking direction is known to be true and the camera's
     /// yaw is not.
     pub learn_bearing: bool,
