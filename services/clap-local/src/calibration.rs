@@ -202,10 +202,11 @@ struct Running {
     samples: [f64; 4],
     /// The open block of batches (start, weight, weighted sum), and the
     /// closed blocks (decayed with the batches): weight, weighted sum,
-    /// weighted sum of squares, sum of squared weights, number. A block spans the longest time
-    /// over which the samples can share an error (for the bearing, one
-    /// baseline: consecutive baselines walk the same odometry path), so the
-    /// blocks' scatter tells a slow error the batches' scatter hides.
+    /// weighted sum of squares, sum of squared weights, number. A block
+    /// spans the longest time over which the samples can share an error
+    /// (for the bearing, one baseline: consecutive baselines walk the same
+    /// odometry path), so the blocks' scatter tells a slow error the
+    /// batches' scatter hides.
     block: Option<(f64, f64, f64)>,
     blocks: [f64; 5],
 }
