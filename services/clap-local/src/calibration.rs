@@ -331,6 +331,14 @@ impl Running {
     }
 }
 
+/// A detection `m` (body frame) with the camera model's errors taken out:
+/// `R(-beta) m / k` for range scale `k` and bearing offset `beta` (rad).
+/// The one formula the local node and the offline baselines correct with.
+pub fn undo_camera_error(m: [f64; 2], k: f64, beta: f64) -> [f64; 2] {
+    let (s, c) = (-beta).sin_cos();
+    [(c * m[0] - s * m[1]) / k, (s * m[0] + c * m[1]) / k]
+}
+
 /// The estimator; see the module doc.
 #[derive(Debug, Clone)]
 pub struct Calibrator {
@@ -394,8 +402,7 @@ impl Calibrator {
     /// `R(-beta) m / k`.
     pub fn correct(&self, m: [f64; 2]) -> [f64; 2] {
         let [k, beta, _] = self.applied();
-        let (s, c) = (-beta).sin_cos();
-        [(c * m[0] - s * m[1]) / k, (s * m[0] + c * m[1]) / k]
+        undo_camera_error(m, k, beta)
     }
 
     /// The pose is not confirmed at `t` (reset, fall, candidates, not

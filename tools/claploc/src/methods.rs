@@ -2,7 +2,7 @@
 //! and a scenario header into a ready [`Localizer`], shared by
 //! `claploc localize` and `claploc experiment`.
 
-use claploc_offline::{ClapLocalizer, DeadReckoning, Localizer, config_for};
+use claploc_offline::{Calibrated, ClapLocalizer, DeadReckoning, Localizer, config_for};
 use rt_config::Config;
 use scenario::Header;
 
@@ -45,7 +45,10 @@ impl Method {
 
 /// A localizer of `method` for a scenario with `header`, configured by
 /// `config` (its field replaced by the header's, see [`config_for`]),
-/// started from the header's initial pose when there is one.
+/// started from the header's initial pose when there is one. A baseline
+/// (AMCL, ILM) gets its frames corrected with the calibration file at
+/// `calibration.path` when the calibration is on and the file exists
+/// ([`Calibrated`]); CLAP reads that file itself as its starting point.
 pub fn build(
     method: Method,
     config: &Config,
@@ -55,7 +58,7 @@ pub fn build(
     let initial = header.initial_pose;
     let map = || header.field.landmark_map();
     let e = |e: &dyn std::fmt::Display| format!("{}: {e}", method.name());
-    Ok(match method {
+    let baseline: Box<dyn Localizer> = match method {
         Method::Odometry => Box::new(DeadReckoning::new(initial)),
         Method::Amcl => {
             Box::new(claploc_baselines::Amcl::new(&config, &map(), initial).map_err(|x| e(&x))?)
@@ -71,7 +74,33 @@ pub fn build(
                     .map_err(|x| e(&x))?,
             )
         }
-        Method::Clap => Box::new(ClapLocalizer::new(&config, initial).map_err(|x| e(&x))?),
+        Method::Clap => {
+            return Ok(Box::new(
+                ClapLocalizer::new(&config, initial).map_err(|x| e(&x))?,
+            ));
+        }
+    };
+    calibrated(method, &config, baseline)
+}
+
+/// `baseline` with its frames corrected by the calibration file, when the
+/// calibration is on, a path is set and the file is there (a missing file:
+/// nothing learned yet, the frames as they are; a broken one: an error
+/// naming the file and key, as at CLAP's start).
+fn calibrated(
+    method: Method,
+    config: &Config,
+    baseline: Box<dyn Localizer>,
+) -> Result<Box<dyn Localizer>, String> {
+    let c = &config.calibration;
+    if method == Method::Odometry || !c.enabled || c.path.is_empty() {
+        return Ok(baseline);
+    }
+    let file = rt_config::CalibrationFile::load(std::path::Path::new(&c.path))
+        .map_err(|x| format!("{}: {x}", method.name()))?;
+    Ok(match file {
+        Some(f) => Box::new(Calibrated::new(baseline, &f)),
+        None => baseline,
     })
 }
 
@@ -87,6 +116,49 @@ mod tests {
             let v = m.to_possible_value().expect("every method is listed");
             assert_eq!(v.get_name(), m.name());
         }
+    }
+
+    #[test]
+    fn a_baseline_takes_the_calibration_file_and_a_broken_one_is_an_error() {
+        let header = Header::for_preset("adult-size", None, "").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("calibration.toml");
+        let mut config = Config::default();
+        config.calibration.path = path.display().to_string();
+        // no file yet: the frames as they are
+        let summary = |m, config: &Config| build(m, config, &header).unwrap().summary();
+        assert_eq!(summary(Method::Amcl, &config), None);
+        let file = rt_config::CalibrationFile::from_values([
+            [1.03, 0.001],
+            [0.0175, 0.002],
+            [0.045, 0.003],
+        ]);
+        std::fs::write(&path, file.to_toml()).unwrap();
+        for m in [Method::Amcl, Method::Ilm, Method::IlmRansac] {
+            let s = summary(m, &config).unwrap_or_default();
+            assert!(
+                s.contains("range scale 1.0300") && s.contains("45 ms"),
+                "{}: {s}",
+                m.name()
+            );
+        }
+        // dead reckoning has no frames; CLAP reads the file itself
+        assert_eq!(summary(Method::Odometry, &config), None);
+        assert!(
+            !summary(Method::Clap, &config)
+                .unwrap_or_default()
+                .contains("calibration file")
+        );
+        // the calibration off: the file is not read
+        config.calibration.enabled = false;
+        assert_eq!(summary(Method::Amcl, &config), None);
+        config.calibration.enabled = true;
+        std::fs::write(&path, "range_scale = \"far\"\n").unwrap();
+        let err = build(Method::Amcl, &config, &header).err().unwrap();
+        assert!(
+            err.starts_with("amcl: ") && err.contains("calibration.toml"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -6,12 +6,14 @@
 //! are comparable row for row.
 #![warn(missing_docs)]
 
+mod calibrated;
 mod clap;
 mod fixed;
 mod odometry;
 mod runner;
 mod writer;
 
+pub use calibrated::Calibrated;
 pub use clap::ClapLocalizer;
 pub use odometry::{
     DeadReckoning, OdometryChoice, OdometrySample, OdometrySource, RunError, choose_source,

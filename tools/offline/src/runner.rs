@@ -59,7 +59,7 @@ pub fn status_name(status: u32) -> &'static str {
     }
 }
 
-fn interpolate(a: &OdometrySample, b: &OdometrySample, t: f64) -> Pose {
+pub(crate) fn interpolate(a: &OdometrySample, b: &OdometrySample, t: f64) -> Pose {
     if b.t <= a.t {
         return b.pose;
     }

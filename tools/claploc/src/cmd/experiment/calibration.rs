@@ -5,15 +5,19 @@
 //! learned values against the truth after `--after` s and at the end;
 //! writes calibration.md and calibration.json.
 //!
-//! Only CLAP takes part: the estimator learns from CLAP's own refined fixes
-//! and their associations in the local node, where it also corrects the
-//! detections, so the baselines (AMCL, ILM) see the detections as they are.
+//! The estimator learns from CLAP's own refined fixes and their
+//! associations in the local node, where it also corrects the detections.
+//! The baselines (AMCL, ILM-RANSAC) learn nothing; they run once on the
+//! detections as they are and once with the values CLAP had learned after
+//! `--after` s given to them as a calibration file ([`Calibrated`]), so
+//! both are scored on the same span with what was known at its start.
 
 use super::runner;
 use super::{command_line, write_file};
+use crate::methods::{self, Method};
 use crate::progress;
 use claploc_eval::Metrics;
-use claploc_offline::{ClapLocalizer, OdometryChoice, config_for};
+use claploc_offline::{Calibrated, ClapLocalizer, OdometryChoice, config_for};
 use claploc_sim::{SimOptions, TrajectoryKind};
 use rt_config::Config;
 use scenario::{PoseRow, Scenario};
@@ -81,6 +85,9 @@ impl Legs {
     }
 }
 
+/// The baselines run with and without the calibration.
+const BASELINES: [Method; 2] = [Method::Amcl, Method::IlmRansac];
+
 /// The report's sets, in its order.
 const SETS: [(Camera, Legs); 4] = [
     (Camera::Realistic, Legs::Quiet),
@@ -109,6 +116,9 @@ struct Outcome {
     /// Learned after `--after` s and at the end.
     early: Values,
     end: Values,
+    /// Each of [`BASELINES`] without and with the values learned after
+    /// `--after` s.
+    baselines: [[Metrics; 2]; 2],
 }
 
 impl Job {
@@ -163,6 +173,31 @@ fn run_clap(
     Ok((rows, applied))
 }
 
+/// A baseline over the whole scenario, its frames corrected with
+/// `calibration` when there is one.
+fn run_baseline(
+    method: Method,
+    config: &Config,
+    s: &Scenario,
+    odometry: &[claploc_offline::OdometrySample],
+    calibration: Option<&Values>,
+) -> Result<Vec<PoseRow>, String> {
+    let mut config = config_for(config, &s.header);
+    config.calibration.path.clear();
+    let mut loc = methods::build(method, &config, &s.header)?;
+    if let Some(v) = calibration {
+        let file = rt_config::CalibrationFile::from_values(v.map(|x| [x, 0.0]));
+        loc = Box::new(Calibrated::new(loc, &file));
+    }
+    claploc_offline::run_rows(
+        loc.as_mut(),
+        odometry,
+        &s.landmarks,
+        config.localize.output_hz,
+    )
+    .map_err(|e| e.to_string())
+}
+
 /// The scores from `from` s on.
 fn score_after(s: &Scenario, rows: &[PoseRow], from: f64) -> Metrics {
     let truth: Vec<_> = s.truth.iter().filter(|p| p.t >= from).copied().collect();
@@ -186,6 +221,14 @@ fn run_job(config: &Config, job: &Job, duration: f64, after: f64) -> Result<Outc
     let (off, _) = run_clap(config, &s, &odometry, false, f64::INFINITY)?;
     let (on, end) = run_clap(config, &s, &odometry, true, f64::INFINITY)?;
     let (_, early) = run_clap(config, &s, &odometry, true, from)?;
+    let mut baselines = Vec::with_capacity(BASELINES.len());
+    for m in BASELINES {
+        let off = run_baseline(m, config, &s, &odometry, None).map_err(|e| format!("{id}: {e}"))?;
+        let on = run_baseline(m, config, &s, &odometry, Some(&early))
+            .map_err(|e| format!("{id}: {e}"))?;
+        baselines.push([score_after(&s, &off, from), score_after(&s, &on, from)]);
+    }
+    let baselines = [baselines[0].clone(), baselines[1].clone()];
     Ok(Outcome {
         job: *job,
         truth: [
@@ -197,6 +240,7 @@ fn run_job(config: &Config, job: &Job, duration: f64, after: f64) -> Result<Outc
         on: score_after(&s, &on, from),
         early,
         end,
+        baselines,
     })
 }
 
@@ -282,11 +326,14 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
         a.after,
         a.after
     ));
-    s.push_str(
-        "Only CLAP uses the calibration: it is learned from CLAP's own refined \
-         fixes and their associations in the local node, where it also corrects \
-         the detections; AMCL and ILM get the detections as they are.\n\n",
-    );
+    s.push_str(&format!(
+        "The calibration is learned from CLAP's own refined fixes and their \
+         associations in the local node, where it also corrects the detections. \
+         AMCL and ILM-RANSAC learn nothing: they run on the detections as they \
+         are, and with the values CLAP had learned after {} s given to them as a \
+         calibration file (the last section).\n\n",
+        a.after
+    ));
     for (camera, legs) in SETS {
         s.push_str(match (camera, legs) {
             (Camera::Realistic, Legs::Quiet) => "## With the camera errors\n\n",
@@ -342,6 +389,52 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
             ));
         }
     }
+    s.push_str(&format!(
+        "## The baselines with CLAP's calibration\n\nMeans over each set's walks, \
+         scored from {} s: the detections as they are, and corrected with the values \
+         CLAP had learned by then (range scale and bearing offset taken out, the \
+         frame moved from its exposure to its stamp by the odometry; \
+         `claploc localize --method M --config C` does the same where C's \
+         `calibration.path` names a calibration file). In brackets the worst walk's \
+         divergence.\n\n| camera, legs | method | as they are | with the calibration |\n|---|---|---|---|\n",
+        a.after
+    ));
+    for (camera, legs) in SETS {
+        let set: Vec<&Outcome> = outcomes
+            .iter()
+            .filter(|o| o.job.camera == camera && o.job.legs == legs)
+            .collect();
+        if set.is_empty() {
+            continue;
+        }
+        let n = set.len() as f64;
+        for (k, m) in BASELINES.iter().enumerate() {
+            let cell = |j: usize| {
+                let mean = |f: &dyn Fn(&Metrics) -> f64| {
+                    set.iter().map(|o| f(&o.baselines[k][j])).sum::<f64>() / n
+                };
+                let worst = set
+                    .iter()
+                    .map(|o| o.baselines[k][j].divergence_pct)
+                    .fold(0.0, f64::max);
+                format!(
+                    "{:.3} m, {:.2} deg ({:.2} %)",
+                    mean(&|x| x.pos_mae_m),
+                    mean(&|x| x.heading_mae_deg),
+                    worst
+                )
+            };
+            s.push_str(&format!(
+                "| {} camera, {} legs | {} | {} | {} |\n",
+                camera.name(),
+                legs.name(),
+                m.name(),
+                cell(0),
+                cell(1)
+            ));
+        }
+    }
+    s.push('\n');
     s
 }
 
@@ -367,6 +460,10 @@ fn json(a: &Args, outcomes: &[Outcome]) -> serde_json::Value {
             "on": metrics(&o.on),
             "learned_after": o.early,
             "learned_end": o.end,
+            "baselines": BASELINES.iter().enumerate().map(|(k, m)| (m.name().to_string(), serde_json::json!({
+                "off": metrics(&o.baselines[k][0]),
+                "with_calibration": metrics(&o.baselines[k][1]),
+            }))).collect::<serde_json::Map<_, _>>(),
         })).collect::<Vec<_>>(),
     })
 }

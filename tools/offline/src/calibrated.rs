@@ -1,0 +1,224 @@
+//! A fixed camera calibration for a method that learns none (the
+//! baselines): [`Calibrated`] corrects every frame before the method sees
+//! it, with the values of a calibration file (`calibration.path`,
+//! docs/calibration.md), as CLAP's local node corrects its frames with the
+//! values it applies.
+//!
+//! * Range scale `k` and bearing offset `beta`: each detection becomes
+//!   `R(-beta) m / k` ([`undo_camera_error`], the local node's formula).
+//! * Latency `L`: a frame stamped `t` shows the body at its exposure
+//!   `t - L`. CLAP matches it against the pose at `t - L`; a method that
+//!   takes every frame at its stamp gets the detections moved from the body
+//!   at `t - L` into the body at `t` by the odometry between the two (the
+//!   odometry kept over the last [`HISTORY_S`] s, interpolated).
+//!
+//! Nothing allocates per step: the odometry history and the frame's buffer
+//! keep their capacity.
+
+use crate::runner::{PoseOutput, interpolate};
+use crate::{Localizer, OdometrySample};
+use clap_local::calibration::undo_camera_error;
+use claploc_geometry::Pose;
+use rt_config::CalibrationFile;
+use scenario::Observation;
+use std::collections::VecDeque;
+
+/// How far back the odometry is kept beyond the latency, s.
+pub const HISTORY_S: f64 = 0.2;
+/// The most odometry samples kept (500 Hz over 1 s; older ones drop).
+const HISTORY_CAP: usize = 512;
+/// The most detections of a frame corrected (the intake's cap is lower).
+const FRAME_CAP: usize = 256;
+
+/// A method whose frames are corrected with a fixed calibration.
+pub struct Calibrated {
+    inner: Box<dyn Localizer>,
+    scale: f64,
+    bearing: f64,
+    latency: f64,
+    history: VecDeque<OdometrySample>,
+    frame: Vec<Observation>,
+}
+
+impl Calibrated {
+    /// `inner` with its frames corrected by `file`'s values (their
+    /// standard deviations do not matter: nothing is learned).
+    pub fn new(inner: Box<dyn Localizer>, file: &CalibrationFile) -> Self {
+        Self {
+            inner,
+            scale: file.range_scale,
+            bearing: file.bearing_offset_rad,
+            latency: file.latency_s,
+            history: VecDeque::with_capacity(HISTORY_CAP),
+            frame: Vec::with_capacity(FRAME_CAP),
+        }
+    }
+
+    fn remember(&mut self, t: f64, pose: &Pose) {
+        if self.history.len() == HISTORY_CAP {
+            self.history.pop_front();
+        }
+        self.history.push_back(OdometrySample {
+            t,
+            pose: *pose,
+            fallen: false,
+        });
+        let keep = t - self.latency - HISTORY_S;
+        while self.history.len() > 2 && self.history.front().is_some_and(|s| s.t < keep) {
+            self.history.pop_front();
+        }
+    }
+
+    /// The odometry pose at `t` from the history (the oldest or newest
+    /// sample beyond its ends; `None` while it is empty).
+    fn odometry_at(&self, t: f64) -> Option<Pose> {
+        let i = self.history.partition_point(|s| s.t <= t);
+        match (
+            i.checked_sub(1).map(|k| &self.history[k]),
+            self.history.get(i),
+        ) {
+            (Some(a), Some(b)) => Some(interpolate(a, b, t)),
+            (Some(a), None) => Some(a.pose),
+            (None, Some(b)) => Some(b.pose),
+            (None, None) => None,
+        }
+    }
+}
+
+impl Localizer for Calibrated {
+    fn odometry(&mut self, t: f64, odometry: &Pose) {
+        self.remember(t, odometry);
+        self.inner.odometry(t, odometry);
+    }
+
+    fn odometry_at_frame(&mut self, t: f64, odometry: &Pose) {
+        self.remember(t, odometry);
+        self.inner.odometry_at_frame(t, odometry);
+    }
+
+    fn landmarks(&mut self, t: f64, observations: &[Observation]) {
+        // the body at the exposure, seen from the body at the stamp
+        let moved = match (self.odometry_at(t - self.latency), self.odometry_at(t)) {
+            (Some(exposure), Some(now)) => now.between(&exposure),
+            _ => Pose::IDENTITY,
+        };
+        self.frame.clear();
+        for o in observations.iter().take(FRAME_CAP) {
+            let [x, y] =
+                moved.transform_point(undo_camera_error([o.x, o.y], self.scale, self.bearing));
+            self.frame.push(Observation { x, y, ..*o });
+        }
+        self.inner.landmarks(t, &self.frame);
+    }
+
+    fn fall(&mut self, t: f64, fallen: bool) {
+        self.inner.fall(t, fallen);
+    }
+
+    fn reset_request(&mut self, t: f64, request: &shared_types::ResetRequest) {
+        self.inner.reset_request(t, request);
+    }
+
+    fn output(&self) -> PoseOutput {
+        self.inner.output()
+    }
+
+    fn fused(&self) -> Option<shared_types::FusedPose> {
+        self.inner.fused()
+    }
+
+    fn summary(&self) -> Option<String> {
+        let own = format!(
+            "frames corrected with the calibration file: range scale {:.4}, bearing offset {:.2} \
+             deg, latency {:.0} ms (calibration.path)",
+            self.scale,
+            self.bearing.to_degrees(),
+            self.latency * 1e3
+        );
+        Some(match self.inner.summary() {
+            Some(s) => format!("{s}; {own}"),
+            None => own,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::DeadReckoning;
+    use shared_types::Label;
+    use std::cell::RefCell;
+    use std::rc::Rc;
+
+    /// Records the frames it is given.
+    struct Spy(Rc<RefCell<Vec<Observation>>>);
+
+    impl Localizer for Spy {
+        fn odometry(&mut self, _t: f64, _odometry: &Pose) {}
+        fn landmarks(&mut self, _t: f64, observations: &[Observation]) {
+            self.0.borrow_mut().extend_from_slice(observations);
+        }
+        fn output(&self) -> PoseOutput {
+            DeadReckoning::new(None).output()
+        }
+    }
+
+    fn file(scale: f64, bearing: f64, latency: f64) -> CalibrationFile {
+        CalibrationFile::from_values([[scale, 0.0], [bearing, 0.0], [latency, 0.0]])
+    }
+
+    #[test]
+    fn a_frame_is_corrected_and_moved_to_its_stamp() {
+        let seen = Rc::new(RefCell::new(Vec::new()));
+        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &file(1.03, 0.0175, 0.04));
+        // walking forward at 0.5 m/s while turning left at 0.5 rad/s
+        for k in 0..=500 {
+            let t = k as f64 * 0.002;
+            let th = 0.5 * t;
+            // the exact arc: x = sin(th) / 0.5 * 0.5, y = (1 - cos th)
+            c.odometry(t, &Pose::new(th.sin(), 1.0 - th.cos(), th));
+        }
+        let t = 1.0;
+        // a landmark 3 m ahead and 1 m to the left of the body at the
+        // exposure (t - 40 ms), as the camera saw it: turned by its yaw
+        // error and 3 % too far
+        let exposure = Pose::new((0.5f64 * 0.96).sin(), 1.0 - (0.5f64 * 0.96).cos(), 0.48);
+        let b = [3.0, 1.0];
+        let (s, co) = 0.0175f64.sin_cos();
+        let m = [1.03 * (co * b[0] - s * b[1]), 1.03 * (s * b[0] + co * b[1])];
+        c.landmarks(
+            t,
+            &[Observation {
+                label: Label::X,
+                x: m[0],
+                y: m[1],
+                confidence: Some(0.9),
+            }],
+        );
+        let got = seen.borrow()[0];
+        let now = Pose::new(0.5f64.sin(), 1.0 - 0.5f64.cos(), 0.5);
+        let want = now.inverse_transform_point(exposure.transform_point(b));
+        assert!(
+            (got.x - want[0]).abs() < 1e-4 && (got.y - want[1]).abs() < 1e-4,
+            "{got:?} {want:?}"
+        );
+        assert_eq!((got.label, got.confidence), (Label::X, Some(0.9)));
+    }
+
+    #[test]
+    fn the_identity_changes_nothing() {
+        let seen = Rc::new(RefCell::new(Vec::new()));
+        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &file(1.0, 0.0, 0.0));
+        c.odometry(0.0, &Pose::new(1.0, 2.0, 0.3));
+        c.odometry(0.1, &Pose::new(1.1, 2.0, 0.3));
+        let o = Observation {
+            label: Label::T,
+            x: 2.5,
+            y: -1.25,
+            confidence: None,
+        };
+        c.landmarks(0.1, &[o]);
+        let got = seen.borrow()[0];
+        assert!((got.x - o.x).abs() < 1e-12 && (got.y - o.y).abs() < 1e-12);
+    }
+}
