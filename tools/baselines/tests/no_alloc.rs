@@ -67,6 +67,18 @@ fn no_allocation_per_step() {
             "ilm-ransac",
             Box::new(Ilm::new(&config, &map, Some(truth), IlmVariant::Ransac).unwrap()),
         ),
+        (
+            // frames corrected with a calibration file, latency 45 ms
+            "amcl-calibrated",
+            Box::new(claploc_offline::Calibrated::new(
+                Box::new(Amcl::new(&config, &map, Some(truth)).unwrap()),
+                &rt_config::CalibrationFile::from_values([
+                    [1.03, 0.0],
+                    [0.0175, 0.0],
+                    [0.045, 0.0],
+                ]),
+            )),
+        ),
     ];
     for (name, loc) in &mut localizers {
         let before = allocations();
