@@ -118,7 +118,7 @@ struct Outcome {
     end: Values,
     /// Each of [`BASELINES`] without and with the values learned after
     /// `--after` s.
-    baselines: [[Metrics; 2]; 2],
+    baselines: Vec<[Metrics; 2]>,
 }
 
 impl Job {
@@ -228,7 +228,6 @@ fn run_job(config: &Config, job: &Job, duration: f64, after: f64) -> Result<Outc
             .map_err(|e| format!("{id}: {e}"))?;
         baselines.push([score_after(&s, &off, from), score_after(&s, &on, from)]);
     }
-    let baselines = [baselines[0].clone(), baselines[1].clone()];
     Ok(Outcome {
         job: *job,
         truth: [
