@@ -13,7 +13,8 @@
 //!   odometry kept over the last [`HISTORY_S`] s, interpolated).
 //!
 //! Nothing allocates per step: the odometry history and the frame's buffer
-//! keep their capacity.
+//! keep their capacity (the buffer grows only for a frame larger than any
+//! before).
 
 use crate::runner::{PoseOutput, interpolate};
 use crate::{Localizer, OdometrySample};
@@ -27,8 +28,9 @@ use std::collections::VecDeque;
 pub const HISTORY_S: f64 = 0.2;
 /// The most odometry samples kept (500 Hz over 1 s; older ones drop).
 const HISTORY_CAP: usize = 512;
-/// The most detections of a frame corrected (the intake's cap is lower).
-const FRAME_CAP: usize = 256;
+/// The frame buffer's first capacity, detections (a larger frame grows it
+/// once; every detection is corrected and passed on).
+const FRAME_CAP: usize = 64;
 
 /// A method whose frames are corrected with a fixed calibration.
 pub struct Calibrated {
@@ -103,7 +105,7 @@ impl Localizer for Calibrated {
             _ => Pose::IDENTITY,
         };
         self.frame.clear();
-        for o in observations.iter().take(FRAME_CAP) {
+        for o in observations {
             let [x, y] =
                 moved.transform_point(undo_camera_error([o.x, o.y], self.scale, self.bearing));
             self.frame.push(Observation { x, y, ..*o });
@@ -206,7 +208,7 @@ mod tests {
     }
 
     #[test]
-    fn the_identity_changes_nothing() {
+    fn the_identity_changes_nothing_and_every_detection_passes() {
         let seen = Rc::new(RefCell::new(Vec::new()));
         let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &file(1.0, 0.0, 0.0));
         c.odometry(0.0, &Pose::new(1.0, 2.0, 0.3));
@@ -220,5 +222,9 @@ mod tests {
         c.landmarks(0.1, &[o]);
         let got = seen.borrow()[0];
         assert!((got.x - o.x).abs() < 1e-12 && (got.y - o.y).abs() < 1e-12);
+        // a frame larger than the buffer's first capacity loses nothing
+        seen.borrow_mut().clear();
+        c.landmarks(0.1, &vec![o; 3 * FRAME_CAP]);
+        assert_eq!(seen.borrow().len(), 3 * FRAME_CAP);
     }
 }
