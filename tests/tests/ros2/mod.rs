@@ -47,14 +47,17 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
         let lines = client_poses(&mut client, 5);
         assert_eq!(lines.len(), 5, "{lines:?}");
         let offset = ros_offset();
-        let fused = robot.seen.lock().unwrap().poses.clone();
         for line in &lines {
             assert!(line.contains("\"frame\": \"map\""), "{line}");
             let stamp = num(line, "stamp_ns") as i64;
-            let f = fused
-                .iter()
-                .find(|f| (f.header.stamp_ns as i64 + offset - stamp).abs() < 500_000)
-                .unwrap_or_else(|| panic!("no fused pose at the stamp of {line}"));
+            // the client may print a pose before this test's own subscriber
+            // has drained it (it polls every 2 ms, on a loaded machine later)
+            let f = &robot.wait_for(&format!("fused pose at the stamp of {line}"), |s| {
+                s.poses
+                    .iter()
+                    .find(|f| (f.header.stamp_ns as i64 + offset - stamp).abs() < 500_000)
+                    .copied()
+            });
             assert!((num(line, "x") - f.pose.x).abs() < 1e-9, "{line} {f:?}");
             assert!((num(line, "y") - f.pose.y).abs() < 1e-9, "{line} {f:?}");
             assert!(angle_diff(num(line, "yaw"), f.pose.theta).abs() < 1e-9);
@@ -113,11 +116,12 @@ fn a_cyclone_dds_client_sees_the_pose_and_tf_and_resets_and_feeds_the_stack() {
             let (c, s) = (mth.cos(), mth.sin());
             let (x, y, th) = (mx + c * ox - s * oy, my + s * ox + c * oy, mth + oth);
             let stamp = num(a, "stamp_ns") as i64;
-            let fused = robot.seen.lock().unwrap().poses.clone();
-            let f = fused
-                .iter()
-                .find(|f| (f.header.stamp_ns as i64 + offset - stamp).abs() < 500_000)
-                .unwrap_or_else(|| panic!("no fused pose at the stamp of {line}"));
+            let f = &robot.wait_for(&format!("fused pose at the stamp of {line}"), |s| {
+                s.poses
+                    .iter()
+                    .find(|f| (f.header.stamp_ns as i64 + offset - stamp).abs() < 500_000)
+                    .copied()
+            });
             assert!(
                 (x - f.pose.x).abs() < 1e-9 && (y - f.pose.y).abs() < 1e-9,
                 "{line} {f:?}"
