@@ -38,6 +38,14 @@
 //!   odometry's heading at the stamp falls by `L` per rad/s of yaw rate.
 //!   Both are high-passed (`latency_highpass_s`) because that difference
 //!   also drifts slowly with the odometry; the regression slope is `-L`.
+//!   Both are also low-passed first ([`LATENCY_LOWPASS_S`], two stages),
+//!   so the evidence is the turns of the walk and not the gait: a walking
+//!   torso yaws back and forth once per stride, and whatever else the gait
+//!   does to the fixes in the same rhythm (the torso's roll tilting a
+//!   monocular ground projection sideways) is a heading error in step with
+//!   that yaw rate, which the regression would take for latency (on a
+//!   walk with a torso yaw of +-1.5 degrees and a roll of +-2 degrees in
+//!   step with it, 100 ms learned for 45 ms).
 //!
 //! Evidence is averaged in batches of `batch_s` with a memory of
 //! `memory_s`, every sample weighted by its inverse variance; an
@@ -120,6 +128,11 @@ pub const CORRELATION_S: [f64; 3] = [0.5, 1.0, 1.0];
 const MIN_BLOCKS: f64 = 4.0;
 /// Largest change of the applied latency per batch, s: frames stay in order.
 const LATENCY_STEP_S: f64 = 0.005;
+/// Time constant of each of the two low-pass stages the latency's heading
+/// difference and yaw rate go through, s: a gait's yaw rhythm (once per
+/// stride, 0.8-1.7 Hz) keeps 5-20 % of its amplitude, a turn of a few
+/// seconds (0.1-0.3 Hz) 64-94 %.
+pub const LATENCY_LOWPASS_S: f64 = 0.4;
 
 /// A value with its standard deviation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -352,6 +365,9 @@ pub struct Calibrator {
     /// High-pass means of the heading difference and the yaw rate, and
     /// the time of the last sample.
     highpass: Option<(f64, f64, f64)>,
+    /// The two low-pass stages of the heading difference and the yaw rate
+    /// (before the high-pass), and the time of the last sample.
+    lowpass: Option<([[f64; 2]; 2], f64)>,
     /// Until when frames teach nothing.
     settled_after: f64,
     frozen: bool,
@@ -375,6 +391,7 @@ impl Calibrator {
             sigma_factor: 1.0,
             ring: BoundedQueue::new(),
             highpass: None,
+            lowpass: None,
             settled_after: f64::NEG_INFINITY,
             frozen: true,
             frames_used: 0,
@@ -416,6 +433,7 @@ impl Calibrator {
     fn interrupt(&mut self) {
         self.ring.clear();
         self.highpass = None;
+        self.lowpass = None;
         for r in &mut self.running {
             r.interrupt();
         }
@@ -638,7 +656,27 @@ impl Calibrator {
         Some((prior + off, var))
     }
 
+    /// The heading difference and the yaw rate through the two low-pass
+    /// stages ([`LATENCY_LOWPASS_S`]): the same linear filter on both keeps
+    /// `d = -L r` and takes out the gait's rhythm.
+    fn band_limit(&mut self, t: f64, diff: f64, rate: f64) -> (f64, f64) {
+        let Some((mut stages, last)) = self.lowpass else {
+            self.lowpass = Some(([[diff, rate]; 2], t));
+            return (diff, rate);
+        };
+        let a = 1.0 - (-(t - last).max(0.0) / LATENCY_LOWPASS_S).exp();
+        let mut input = [diff, rate];
+        for s in &mut stages {
+            s[0] = claploc_geometry::wrap_angle(s[0] + a * angle_diff(input[0], s[0]));
+            s[1] += a * (input[1] - s[1]);
+            input = *s;
+        }
+        self.lowpass = Some((stages, t));
+        (input[0], input[1])
+    }
+
     fn learn_latency(&mut self, t: f64, diff: f64, rate: f64, var_theta: f64) -> bool {
+        let (diff, rate) = self.band_limit(t, diff, rate);
         let Some((m_diff, m_rate, last)) = self.highpass else {
             self.highpass = Some((diff, rate, t));
             return false;

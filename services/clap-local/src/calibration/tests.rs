@@ -15,19 +15,29 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u.ln()).sqrt() * (2.0 * core::f64::consts::PI * v).cos()
 }
 
-/// The true poses every 2 ms: 0.3 m/s with a weaving yaw rate.
+/// The true poses every 2 ms: 0.3 m/s with a weaving yaw rate, the torso
+/// yawing `yaw` (rad) either way once per 1 s stride on top.
 struct Walk {
     truth: Vec<(f64, Pose)>,
 }
 
+/// The stride's angular frequency, rad/s.
+const STRIDE_W: f64 = 2.0 * core::f64::consts::PI;
+
 impl Walk {
-    fn new(duration: f64) -> Self {
+    fn new(duration: f64, yaw: f64) -> Self {
         let dt = 0.002;
         let mut truth = Vec::new();
         let mut p = truth_start();
         let mut t = 0.0;
         while t <= duration + 1e-9 {
-            truth.push((t, p));
+            truth.push((
+                t,
+                Pose {
+                    theta: p.theta + yaw * (STRIDE_W * t).sin(),
+                    ..p
+                },
+            ));
             let omega = 0.5 * (2.0 * core::f64::consts::PI * t / 7.0).sin();
             let (sn, cs) = p.theta.sin_cos();
             p = Pose::new(
@@ -92,9 +102,33 @@ fn run_with(
     seed: u64,
     odometry_noise: [f64; 2],
     detection_noise: f64,
+    cal: Calibrator,
+) -> Calibrator {
+    run_gait(
+        camera,
+        duration,
+        seed,
+        odometry_noise,
+        detection_noise,
+        [0.0, 0.0],
+        cal,
+    )
+}
+
+/// [`run_with`] on a walk whose torso yaws `gait[0]` (rad) either way
+/// once per stride, and whose fixes' heading errs by `gait[1]` (rad) in
+/// step with that yaw rate (every detection turned by `gait[1] cos`, as
+/// the torso's roll in a monocular ground projection does).
+fn run_gait(
+    camera: [f64; 3],
+    duration: f64,
+    seed: u64,
+    odometry_noise: [f64; 2],
+    detection_noise: f64,
+    gait: [f64; 2],
     mut cal: Calibrator,
 ) -> Calibrator {
-    let walk = Walk::new(duration + 1.0);
+    let walk = Walk::new(duration + 1.0, gait[0]);
     let vision = Config::default().vision;
     let map = map();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -136,7 +170,7 @@ fn run_with(
                 continue;
             }
             let sigma = detection_noise * vision.position_sigma(range);
-            let (s, c) = beta.sin_cos();
+            let (s, c) = (beta + gait[1] * (STRIDE_W * (t - latency)).cos()).sin_cos();
             let m = [
                 k * (c * b[0] - s * b[1]) + sigma * gauss(&mut rng),
                 k * (s * b[0] + c * b[1]) + sigma * gauss(&mut rng),
@@ -193,6 +227,27 @@ fn converges_within_a_minute_of_walking() {
         assert!((e.value - truth).abs() < 3.0 * e.std, "{i}: {e:?}");
     }
     assert!(s.frames_used > 1500, "{s:?}");
+}
+
+#[test]
+fn a_heading_error_in_step_with_the_gait_is_no_latency() {
+    // the torso yaws +-1.5 degrees once per stride and the fixes' heading
+    // errs by +-1 degree in step with that yaw rate: on the gait's rhythm
+    // alone the regression would say 106 ms more; the turns still say 40
+    let camera = [1.03, 0.0, 0.04];
+    let cal = run_gait(
+        camera,
+        61.0,
+        1,
+        [0.0, 0.0],
+        1.0,
+        [1.5f64.to_radians(), 1f64.to_radians()],
+        Calibrator::new(&on(), None),
+    );
+    let s = cal.state();
+    assert!((s.applied[LATENCY].value - 0.04).abs() < 0.01, "{s:?}");
+    let e = s.estimate[LATENCY].expect("a latency estimate");
+    assert!((e.value - 0.04).abs() < 3.0 * e.std, "{s:?}");
 }
 
 #[test]
