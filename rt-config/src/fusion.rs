@@ -66,6 +66,14 @@ pub struct FusionConfig {
     /// the estimate (0: never). Only estimates with at least
     /// `support_reference` hypotheses count. Default 3.
     pub sensor_reset_after: u32,
+    /// ... and the run must also span at least this long, s (from its first
+    /// estimate's odometry time to its last): errors in the gait's rhythm
+    /// (a torso pitching with every step, seen through a monocular ground
+    /// projection, moves every fix the same way for up to half a step)
+    /// repeat alike for a few frames and then turn, while an odometry error
+    /// that carried the set away stays. Default 0.5 (one step of a typical
+    /// gait; 0: the count alone, whatever the frame rate).
+    pub sensor_reset_min_s: f64,
     /// Share of the particles redrawn from the estimate's likelihood (the
     /// lowest-weighted ones). Default 0.5.
     pub sensor_reset_share: f64,
@@ -141,6 +149,7 @@ impl Default for FusionConfig {
             fall_heading_std: 0.6,
             sensor_reset_fit: 0.011,
             sensor_reset_after: 3,
+            sensor_reset_min_s: 0.5,
             sensor_reset_share: 0.5,
             sensor_reset_consistency: 3.0,
             smoothing_s: 0.05,
@@ -208,6 +217,7 @@ impl FusionConfig {
             0.0,
             1.0,
         );
+        v.non_negative("fusion.sensor_reset_min_s", self.sensor_reset_min_s);
         v.positive(
             "fusion.sensor_reset_consistency",
             self.sensor_reset_consistency,

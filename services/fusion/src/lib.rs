@@ -114,6 +114,8 @@ pub struct ParticleFilter {
     /// (estimate - mean, field frame) of the last of them, resets so far.
     misfits: u32,
     misfit_offset: [f64; 3],
+    /// Odometry time of the run's first misfit.
+    misfit_since: f64,
     sensor_resets: u64,
     /// Modes alive (candidates of the last reset not yet dropped), and the
     /// heaviest at the last change.
@@ -222,6 +224,7 @@ impl ParticleFilter {
             },
             misfits: 0,
             misfit_offset: [0.0; 3],
+            misfit_since: 0.0,
             sensor_resets: 0,
             modes: 1,
             mode: 0,
@@ -611,7 +614,8 @@ impl ParticleFilter {
 
     /// Whether this estimate completes a run of consistent misfits (see
     /// `fusion.sensor_reset_*`): the particles' weighted likelihood under it
-    /// is below `sensor_reset_fit`, and so it was for the estimates before,
+    /// is below `sensor_reset_fit`, and so it was for the estimates before
+    /// (at least `sensor_reset_after` of them over `sensor_reset_min_s`),
     /// each offset from the set's mean like the previous one. Only estimates
     /// with at least `support_reference` hypotheses count.
     fn sensor_reset_due(
@@ -646,13 +650,15 @@ impl ParticleFilter {
         ];
         let k = c.sensor_reset_consistency;
         let alike = (0..3).all(|i| (offset[i] - self.misfit_offset[i]).powi(2) <= k * k * var[i]);
+        let now = self.last_odometry.map_or(0.0, |(t, _)| t);
         self.misfits = if self.misfits > 0 && alike {
             self.misfits + 1
         } else {
+            self.misfit_since = now;
             1
         };
         self.misfit_offset = offset;
-        if self.misfits >= c.sensor_reset_after {
+        if self.misfits >= c.sensor_reset_after && now - self.misfit_since >= c.sensor_reset_min_s {
             self.misfits = 0;
             return true;
         }

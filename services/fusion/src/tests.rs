@@ -39,12 +39,13 @@ fn a_tight_set_off_the_truth_is_reset_by_consistent_estimates() {
     for f in [&mut without, &mut with] {
         f.reset(&Pose::new(1.4, 0.7, 0.1), Some((0.02, 0.005)));
         f.predict(0.0, &OdometryPose::origin());
-        estimates_at(f, &mut t, |_| truth, 10);
+        estimates_at(f, &mut t, |_| truth, 30);
     }
     // the robust likelihood alone takes every correct estimate for an outlier
     assert!(without.estimate().pose.distance(&truth) > 0.4);
     assert_eq!(without.sensor_resets(), 0);
-    // sensor resetting brings it back within a quarter second
+    // sensor resetting brings it back within 0.75 s (the run must span
+    // `sensor_reset_min_s`, 0.5 s)
     let e = with.estimate().pose;
     assert!(
         e.distance(&truth) < 0.05 && e.heading_error(&truth) < 0.03,
@@ -69,6 +70,35 @@ fn flickering_wrong_estimates_do_not_reset_the_set() {
 }
 
 #[test]
+fn errors_in_the_gaits_rhythm_do_not_reset_the_set() {
+    // a torso pitching with each 0.5 s step, seen through a monocular
+    // ground projection: every fix is 0.3 m off one way for a quarter of a
+    // second, then the other way; such runs never span
+    // `sensor_reset_min_s`, while the same offset held for 0.6 s does
+    let truth = Pose::new(1.0, 1.0, 0.3);
+    let run = |hold: usize, n: usize| {
+        let mut f = filter();
+        f.reset(&truth, Some((0.02, 0.005)));
+        f.predict(0.0, &OdometryPose::origin());
+        let mut t = 0.0;
+        estimates_at(
+            &mut f,
+            &mut t,
+            |i| {
+                let side = if (i / hold).is_multiple_of(2) { 0.3 } else { -0.3 };
+                Pose::new(truth.x + side, truth.y, truth.theta)
+            },
+            n,
+        );
+        f
+    };
+    let gait = run(10, 80);
+    assert_eq!(gait.sensor_resets(), 0);
+    assert!(gait.estimate().pose.distance(&truth) < 0.05);
+    assert!(run(24, 24).sensor_resets() >= 1);
+}
+
+#[test]
 fn a_run_of_one_pair_estimates_does_not_reset_the_set() {
     // two landmarks, one pair: a false pile can repeat for a few frames
     // (a mis-association that the next frames keep); it is not trusted
@@ -80,7 +110,7 @@ fn a_run_of_one_pair_estimates_does_not_reset_the_set() {
         f.reset(&truth, Some((0.02, 0.005)));
         f.predict(0.0, &OdometryPose::origin());
         let mut t = 0.0;
-        standing(&mut f, &mut t, 3, |_| Measurement {
+        standing(&mut f, &mut t, 24, |_| Measurement {
             pose: wrong,
             cov: [0.0025, 0.0, 0.0, 0.0, 0.0025, 0.0, 0.0, 0.0, 0.0004],
             support,
