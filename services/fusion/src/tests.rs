@@ -85,7 +85,11 @@ fn errors_in_the_gaits_rhythm_do_not_reset_the_set() {
             &mut f,
             &mut t,
             |i| {
-                let side = if (i / hold).is_multiple_of(2) { 0.3 } else { -0.3 };
+                let side = if (i / hold).is_multiple_of(2) {
+                    0.3
+                } else {
+                    -0.3
+                };
                 Pose::new(truth.x + side, truth.y, truth.theta)
             },
             n,

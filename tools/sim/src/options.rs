@@ -207,6 +207,10 @@ pub struct SimOptions {
     pub sway_roll: f64,
     /// Torso pitch sway amplitude while walking, rad (one cycle per step). Default 0.
     pub sway_pitch: f64,
+    /// Torso yaw sway amplitude while walking, rad (one cycle per two
+    /// steps, a quarter cycle behind the roll, so its rate peaks with the
+    /// roll). Not part of `--realistic`. Default 0.
+    pub sway_yaw: f64,
     /// How detections are put on the ground. Default [`CameraProjection::Stereo`].
     pub camera_projection: CameraProjection,
     /// Other robots walking on the field: they hide the features behind
@@ -285,6 +289,7 @@ impl Default for SimOptions {
             correlated_noise_tau: 0.3,
             sway_roll: 0.0,
             sway_pitch: 0.0,
+            sway_yaw: 0.0,
             camera_projection: CameraProjection::Stereo,
             other_robots: 0,
             robot_false_detection: 0.3,

@@ -81,6 +81,7 @@ pub(crate) struct Timeline {
     bob: f64,
     sway_roll: f64,
     sway_pitch: f64,
+    sway_yaw: f64,
     step_period: f64,
     ramp: f64,
 }
@@ -183,6 +184,7 @@ impl Timeline {
             bob: opts.bob_amplitude,
             sway_roll: opts.sway_roll,
             sway_pitch: opts.sway_pitch,
+            sway_yaw: opts.sway_yaw,
             step_period: opts.step_period,
             ramp: opts.accel_time,
         })
@@ -249,16 +251,21 @@ impl Timeline {
                 let zd = -self.bob * ((sdd / v) * sin * sin + (sd / v) * w * (2.0 * w * tau).sin());
                 let (hs, hc) = pt.heading.sin_cos();
                 let mut r = so3::rot_z(pt.heading);
-                if self.sway_roll > 0.0 || self.sway_pitch > 0.0 {
+                if self.sway_roll > 0.0 || self.sway_pitch > 0.0 || self.sway_yaw > 0.0 {
                     // torso sway about the body origin, in step with the
                     // gait (step n, from n * period, swings foot n % 2: the
                     // torso rolls over the other, stance, foot), faded with
-                    // the speed as the bob: R = Rz(heading) Ry(pitch) Rx(roll)
+                    // the speed as the bob:
+                    // R = Rz(heading + yaw) Ry(pitch) Rx(roll)
                     let u = PI * t / self.step_period;
                     let fade = sd / v;
                     let roll = self.sway_roll * fade * u.sin();
                     let pitch = self.sway_pitch * fade * (2.0 * u).sin();
-                    r = so3::mul(&r, &so3::mul(&so3::rot_y(pitch), &so3::rot_x(roll)));
+                    let yaw = -self.sway_yaw * fade * u.cos();
+                    r = so3::mul(
+                        &so3::rot_z(pt.heading + yaw),
+                        &so3::mul(&so3::rot_y(pitch), &so3::rot_x(roll)),
+                    );
                 }
                 MotionSample {
                     p: [pt.pos[0], pt.pos[1], z],

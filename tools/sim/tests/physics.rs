@@ -110,6 +110,53 @@ fn a_swaying_torso_integrates_onto_the_truth_too() {
 }
 
 #[test]
+fn a_yawing_torso_integrates_onto_the_truth_and_swings_its_heading() {
+    // the torso yaws +-2 degrees once per two steps on top of the path's
+    // heading: the IMU still integrates exactly onto the truth, whose
+    // heading swings while the robot walks straight
+    let yaw_amp = 2f64.to_radians();
+    let opts = SimOptions {
+        sway_roll: 2f64.to_radians(),
+        sway_yaw: yaw_amp,
+        ..noiseless(TrajectoryKind::Tour)
+    };
+    let s = claploc_sim::generate(&opts).unwrap();
+    let (pos, yaw, _, _) = integrate(&s, opts.body_height);
+    assert!(pos < 1e-6, "position error {pos} m");
+    assert!(yaw < 1e-8, "heading error {yaw} rad");
+    // the tour's first leg is straight: the heading swings by the amplitude
+    // about its mean there (after the start ramp)
+    let straight: Vec<f64> = s
+        .truth
+        .iter()
+        .filter(|p| p.t > 4.0 && p.t < 10.0)
+        .map(|p| p.pose.theta)
+        .collect();
+    let mean = straight.iter().sum::<f64>() / straight.len() as f64;
+    let swing = straight
+        .iter()
+        .map(|t| (t - mean).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        (swing - yaw_amp).abs() < 0.15 * yaw_amp,
+        "swing {} deg",
+        swing.to_degrees()
+    );
+    let still = SimOptions {
+        sway_yaw: 0.0,
+        ..opts
+    };
+    let s = claploc_sim::generate(&still).unwrap();
+    let swing = s
+        .truth
+        .iter()
+        .filter(|p| p.t > 4.0 && p.t < 10.0)
+        .map(|p| (p.pose.theta - mean).abs())
+        .fold(0.0, f64::max);
+    assert!(swing < 0.1 * yaw_amp, "no yaw sway: {swing} rad");
+}
+
+#[test]
 fn a_fall_without_slip_integrates_too_and_tilts_beyond_60_degrees() {
     let opts = SimOptions {
         fall_at: Some(15.0),

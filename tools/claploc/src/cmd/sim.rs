@@ -329,6 +329,11 @@ pub struct Args {
     /// [default: 0; --realistic: 1, engineering estimate].
     #[arg(long, help_heading = "Real-robot effects")]
     sway_pitch_deg: Option<f64>,
+    /// Torso yaw sway while walking, degrees (one cycle per two steps, its
+    /// rate in step with the roll; the truth's heading swings with it)
+    /// [default: 0, also with --realistic; engineering estimate: 1-2].
+    #[arg(long, help_heading = "Real-robot effects")]
+    sway_yaw_deg: Option<f64>,
     /// How detections are put on the ground (what sway and bob do to them)
     /// [default: stereo, as the paper's ZED 2i depth].
     #[arg(long, help_heading = "Real-robot effects", value_enum)]
@@ -352,6 +357,7 @@ fn flag(option: &str) -> String {
         "bearing_offset" => "--bearing-offset-deg (in rad)".into(),
         "sway_roll" => "--sway-roll-deg (in rad)".into(),
         "sway_pitch" => "--sway-pitch-deg (in rad)".into(),
+        "sway_yaw" => "--sway-yaw-deg (in rad)".into(),
         "gyro_bias_walk" => "--gyro-bias-walk (in rad/s/sqrt(s))".into(),
         "head_pan_amplitude" => "--head-pan-deg".into(),
         "kidnap_target" => "--kidnap-to".into(),

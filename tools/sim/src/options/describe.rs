@@ -117,6 +117,9 @@ impl SimOptions {
                 self.sway_roll, self.sway_pitch
             ));
         }
+        if self.sway_yaw > 0.0 {
+            effects.push(format!("sway yaw {} rad", self.sway_yaw));
+        }
         if self.camera_projection == CameraProjection::Ground {
             effects.push("ground-plane projection".into());
         }

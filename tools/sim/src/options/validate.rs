@@ -213,6 +213,7 @@ impl SimOptions {
         )?;
         within("sway_roll", self.sway_roll, 0.0, 0.3)?;
         within("sway_pitch", self.sway_pitch, 0.0, 0.3)?;
+        within("sway_yaw", self.sway_yaw, 0.0, 0.3)?;
         if self.other_robots > 20 {
             return Err(SimError::new("other_robots", "at most 20"));
         }

@@ -135,6 +135,7 @@ impl Args {
         set(&mut o.correlated_noise_tau, self.correlated_noise_tau);
         set(&mut o.sway_roll, self.sway_roll_deg.map(f64::to_radians));
         set(&mut o.sway_pitch, self.sway_pitch_deg.map(f64::to_radians));
+        set(&mut o.sway_yaw, self.sway_yaw_deg.map(f64::to_radians));
         if let Some(p) = self.camera_projection {
             o.camera_projection = match p {
                 ProjectionArg::Stereo => CameraProjection::Stereo,
