@@ -101,6 +101,18 @@ fn main() -> ExitCode {
         );
     }
     let cli = Cli::parse();
+    if matches!(
+        cli.command,
+        Command::Localize(_)
+            | Command::Calibrate(_)
+            | Command::Eval(_)
+            | Command::Experiment(_)
+            | Command::Inekf(_)
+            | Command::Layouts(_)
+            | Command::Sim(_)
+    ) {
+        end_quietly_on_a_closed_pipe();
+    }
     let result: Result<(), error::CliError> = match cli.command {
         Command::Localize(a) => cmd::localize::run(a).map_err(Into::into),
         Command::Calibrate(a) => cmd::calibrate::run(a).map_err(Into::into),
@@ -125,5 +137,18 @@ fn main() -> ExitCode {
             eprintln!("claploc: {e}");
             ExitCode::from(e.exit_code())
         }
+    }
+}
+
+/// For the commands that only write files and stdout: a reader that closes
+/// the pipe early (`claploc eval ... | head`) ends the process as it ends
+/// any Unix filter, instead of a panic in `println!` on the broken pipe.
+/// Not for the commands with sockets or children (a closed socket must not
+/// kill a live node).
+fn end_quietly_on_a_closed_pipe() {
+    // SAFETY: resets one signal's disposition to the default before any
+    // thread of this process is started; no handler runs Rust code.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

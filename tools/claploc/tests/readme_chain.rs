@@ -167,3 +167,34 @@ fn a_fused_write_error_names_the_fused_file() {
     assert!(err.contains("/dev/full"), "{err}");
     assert!(!err.contains("p.csv"), "{err}");
 }
+
+#[test]
+fn a_reader_that_closes_the_pipe_early_ends_eval_without_a_panic() {
+    // `claploc eval ... | head -c 10`: the reader is gone before eval
+    // writes; the process ends as a Unix filter does (SIGPIPE), not with a
+    // panic in `println!`
+    let dir = tempfile::tempdir().unwrap();
+    let (scenario, poses) = (path(dir.path(), "s.jsonl"), path(dir.path(), "p.csv"));
+    claploc(&["sim", "--out", &scenario, "--duration", "5", "--no-raw-imu"]);
+    claploc(&[
+        "localize",
+        "--scenario",
+        &scenario,
+        "--output",
+        &poses,
+        "--method",
+        "odometry",
+    ]);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_claploc"))
+        .args(["eval", "--scenario", &scenario, "--poses", &poses])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run claploc");
+    // close the read end before eval has read its files
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait for claploc");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_ne!(out.status.code(), Some(101), "{stderr}");
+}
