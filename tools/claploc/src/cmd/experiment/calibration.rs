@@ -1,7 +1,9 @@
 //! `claploc experiment calibration`: CLAP with and without the camera's
 //! online calibration (`[calibration]`, docs/calibration.md) on the
 //! simulator's camera errors and on an exact camera, each with the quiet
-//! InEKF odometry and with a real humanoid's (`--realistic-odometry`), the
+//! InEKF odometry and with a real humanoid's (`--realistic-odometry`), and
+//! the same camera errors seen through a monocular camera on a torso that
+//! yaws with the gait (`--camera-projection ground --sway-yaw-deg 1.5`), the
 //! learned values against the truth after `--after` s and at the end;
 //! writes calibration.md and calibration.json.
 //!
@@ -18,7 +20,7 @@ use crate::methods::{self, Method};
 use crate::progress;
 use claploc_eval::Metrics;
 use claploc_offline::{Calibrated, ClapLocalizer, OdometryChoice, config_for};
-use claploc_sim::{SimOptions, TrajectoryKind};
+use claploc_sim::{CameraProjection, SimOptions, TrajectoryKind};
 use rt_config::Config;
 use scenario::{PoseRow, Scenario};
 
@@ -55,13 +57,22 @@ enum Camera {
     Realistic,
     /// The same walk with an exact camera (the paper's error bands only).
     Exact,
+    /// The realistic camera's errors through a monocular camera (the
+    /// torso's roll, pitch and bob left in the ground projection) on a torso
+    /// that also yaws with the gait: `--realistic-camera --camera-projection
+    /// ground --sway-yaw-deg 1.5`.
+    Monocular,
 }
+
+/// The monocular set's torso yaw sway, degrees.
+const MONOCULAR_SWAY_YAW_DEG: f64 = 1.5;
 
 impl Camera {
     fn name(self) -> &'static str {
         match self {
             Camera::Realistic => "realistic",
             Camera::Exact => "exact",
+            Camera::Monocular => "monocular",
         }
     }
 }
@@ -89,11 +100,12 @@ impl Legs {
 const BASELINES: [Method; 2] = [Method::Amcl, Method::IlmRansac];
 
 /// The report's sets, in its order.
-const SETS: [(Camera, Legs); 4] = [
+const SETS: [(Camera, Legs); 5] = [
     (Camera::Realistic, Legs::Quiet),
     (Camera::Exact, Legs::Quiet),
     (Camera::Realistic, Legs::Real),
     (Camera::Exact, Legs::Real),
+    (Camera::Monocular, Legs::Quiet),
 ];
 
 #[derive(Debug, Clone, Copy)]
@@ -136,6 +148,11 @@ impl Job {
         };
         match self.camera {
             Camera::Realistic => o,
+            Camera::Monocular => SimOptions {
+                camera_projection: CameraProjection::Ground,
+                sway_yaw: MONOCULAR_SWAY_YAW_DEG.to_radians(),
+                ..o
+            },
             // the same walk, draws and detector; no camera errors
             Camera::Exact => SimOptions {
                 frame_latency: 0.0,
@@ -315,13 +332,18 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
          robots) and once with an exact camera (the same walk with the paper's \
          error bands only); each once with quiet legs and gyro and once with a \
          real humanoid's walking errors (`--realistic-odometry`: foot slip, leg and \
-         gyro scale errors, a wandering gyro bias). CLAP runs with \
+         gyro scale errors, a wandering gyro bias); and the camera errors once \
+         more through a monocular camera (`--camera-projection ground`: the \
+         torso's roll, pitch and bob left in the ground projection) on a torso \
+         that also yaws {} degrees either way with each stride \
+         (`--sway-yaw-deg`), quiet legs. CLAP runs with \
          `calibration.enabled` off and on (the rest of the config as given); the \
          scores (position MAE, heading MAE, divergence) count from {} s after the \
          start, and the calibration columns give the applied range scale, bearing \
          offset and latency after those {} s and at the end.\n\n",
         command_line(),
         a.duration,
+        MONOCULAR_SWAY_YAW_DEG,
         a.after,
         a.after
     ));
@@ -342,6 +364,9 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
             }
             (Camera::Exact, Legs::Real) => {
                 "## With an exact camera and a real humanoid's odometry\n\n"
+            }
+            (Camera::Monocular, _) => {
+                "## With the camera errors through a monocular camera on a yawing torso\n\n"
             }
         });
         s.push_str(&format!(
@@ -522,6 +547,27 @@ mod tests {
                 ..quiet.realistic_odometry()
             },
             real
+        );
+    }
+
+    #[test]
+    fn the_monocular_camera_is_the_realistic_one_through_a_ground_projection() {
+        let job = |camera| Job {
+            walk: TrajectoryKind::Zigzag,
+            seed: 3,
+            camera,
+            legs: Legs::Quiet,
+        };
+        let real = job(Camera::Realistic).options(30.0);
+        let mono = job(Camera::Monocular).options(30.0);
+        assert_eq!(real.camera_projection, CameraProjection::Stereo);
+        assert_eq!(
+            SimOptions {
+                camera_projection: CameraProjection::Ground,
+                sway_yaw: 1.5f64.to_radians(),
+                ..real
+            },
+            mono
         );
     }
 
