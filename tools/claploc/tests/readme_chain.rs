@@ -23,6 +23,19 @@ fn path(dir: &Path, name: &str) -> String {
     dir.join(name).to_str().unwrap().to_string()
 }
 
+/// `localize --method odometry` of `scenario` into `poses`.
+fn localize_odometry(scenario: &str, poses: &str) {
+    claploc(&[
+        "localize",
+        "--scenario",
+        scenario,
+        "--output",
+        poses,
+        "--method",
+        "odometry",
+    ]);
+}
+
 /// `eval --json` of `poses` against `scenario`, with the 12 stable keys
 /// checked present.
 fn eval(scenario: &str, poses: &str) -> serde_json::Value {
@@ -69,15 +82,7 @@ fn sim_localize_eval_as_in_the_readme() {
         "20",
         "--no-raw-imu",
     ]);
-    claploc(&[
-        "localize",
-        "--scenario",
-        &scenario,
-        "--output",
-        &poses,
-        "--method",
-        "odometry",
-    ]);
+    localize_odometry(&scenario, &poses);
     let v = eval(&scenario, &poses);
     // 100 Hz odometry records over 20 s, one row each
     assert!((number(&v, "output_hz") - 100.0).abs() < 0.5, "{v}");
@@ -176,15 +181,7 @@ fn a_reader_that_closes_the_pipe_early_ends_eval_without_a_panic() {
     let dir = tempfile::tempdir().unwrap();
     let (scenario, poses) = (path(dir.path(), "s.jsonl"), path(dir.path(), "p.csv"));
     claploc(&["sim", "--out", &scenario, "--duration", "5", "--no-raw-imu"]);
-    claploc(&[
-        "localize",
-        "--scenario",
-        &scenario,
-        "--output",
-        &poses,
-        "--method",
-        "odometry",
-    ]);
+    localize_odometry(&scenario, &poses);
     let mut child = Command::new(env!("CARGO_BIN_EXE_claploc"))
         .args(["eval", "--scenario", &scenario, "--poses", &poses])
         .stdout(std::process::Stdio::piped())
