@@ -132,6 +132,18 @@ pub struct VerifierConfig {
     pub lost_after_frames: u32,
     /// Heading bins of the density grid. Default 12.
     pub grid_heading_bins: usize,
+    /// The stale-pool check: the newest this many frames alone are asked
+    /// where they pile; when that pile is far from the current pose and
+    /// clearly better supported (`change_min_support`, `change_ratio`), the
+    /// older frames are dropped (a kidnap, a pose gone wrong). 0: never.
+    /// Default 4 (0.1 s at 40 Hz).
+    pub change_frames: usize,
+    /// The newest frames' pile needs at least this many hypotheses within
+    /// `clap.delta_t`. Default 32.
+    pub change_min_support: usize,
+    /// ... and more than this many times as many as lie within
+    /// `clap.delta_t` of the current pose. Default 4.
+    pub change_ratio: f64,
 }
 
 impl Default for VerifierConfig {
@@ -145,6 +157,9 @@ impl Default for VerifierConfig {
             grid_cell_m: 0.5,
             grid_heading_bins: 12,
             lost_after_frames: 3,
+            change_frames: 4,
+            change_min_support: 32,
+            change_ratio: 4.0,
         }
     }
 }
@@ -161,6 +176,18 @@ impl VerifierConfig {
             2,
             usize::MAX,
         );
+        v.check(
+            self.change_frames < self.pool_frames,
+            "verifier.change_frames",
+            "must be less than verifier.pool_frames (0: off)",
+        );
+        v.count_in_range(
+            "verifier.change_min_support",
+            self.change_min_support,
+            1,
+            usize::MAX,
+        );
+        v.in_range("verifier.change_ratio", self.change_ratio, 1.0, 1000.0);
     }
 }
 

@@ -23,6 +23,19 @@
 //!   point-symmetric field the two supports tie exactly; only the prior
 //!   (the current estimate, or the own half when bootstrapping) decides.
 //!
+//! * **A stale pool** (`verifier.change_frames`; [`KMeansVerifier::check_stale`],
+//!   run by the node on every pooled frame while localized): the newest
+//!   `change_frames` frames alone are asked where they pile (the densest cell of their hypotheses). When that pile
+//!   lies farther than `clap.delta_t` from the prior, holds at least
+//!   `verifier.change_min_support` of their hypotheses and more than
+//!   `verifier.change_ratio` times as many as lie near the prior, the robot
+//!   is no longer where the older frames say (a kidnap, a pose gone wrong):
+//!   the older frames are dropped, and the pool refills from the newest
+//!   ones. For the next `pool_frames` frames ([`KMeansVerifier::refilling`])
+//!   the check does not run again, so the pool grows back. Without it the
+//!   old frames, carried by odometry, hold the old pile until they leave
+//!   the pool.
+//!
 //! The reset policy between the local estimate and the verifier's answer
 //! is fusion's (`fusion::merge`). All buffers are preallocated; a step allocates nothing.
 #![warn(missing_docs)]
@@ -122,6 +135,8 @@ struct Point {
     weight: f64,
     cos: f64,
     sin: f64,
+    /// Frames pushed after this point's frame (0: the newest frame).
+    age: usize,
 }
 
 /// The global K-means verifier with its preallocated pool.
@@ -139,6 +154,12 @@ pub struct KMeansVerifier {
     active: Vec<u32>,
     next_active: Vec<u32>,
     scratch: Vec<f64>,
+    /// The newest `change_frames` frames' points, for the stale check.
+    recent: Vec<Point>,
+    /// Frames pushed since the pool was found stale (`None`: not refilling).
+    since_restart: Option<usize>,
+    /// Times the pool was found stale.
+    stale_pools: u64,
     grid: Grid,
 }
 
@@ -180,6 +201,9 @@ impl KMeansVerifier {
             active: Vec::with_capacity(cap),
             next_active: Vec::with_capacity(cap),
             scratch: Vec::with_capacity(cap),
+            recent: Vec::with_capacity(cap),
+            since_restart: None,
+            stale_pools: 0,
             grid: Grid::new(field, cfg.grid_cell_m, cfg.grid_heading_bins),
         }
     }
@@ -193,6 +217,12 @@ impl KMeansVerifier {
     {
         let slot = self.next_slot;
         self.next_slot = (self.next_slot + 1) % self.slots.len();
+        if let Some(n) = &mut self.since_restart {
+            *n += 1;
+            if *n >= self.slots.len() {
+                self.since_restart = None;
+            }
+        }
         let base = slot * self.per_frame;
         let mut count = 0;
         for (pose, weight) in hypotheses.into_iter().take(self.per_frame) {
@@ -205,6 +235,7 @@ impl KMeansVerifier {
                 weight,
                 cos,
                 sin,
+                age: 0,
             };
             count += 1;
         }
@@ -217,6 +248,67 @@ impl KMeansVerifier {
     /// Forgets every pooled frame (after a re-initialisation).
     pub fn clear(&mut self) {
         self.slots.iter_mut().for_each(|s| *s = None);
+        self.since_restart = None;
+    }
+
+    /// The pool was found stale fewer than `pool_frames` frames ago and is
+    /// refilling from the frames since (the stale check is off meanwhile).
+    pub fn refilling(&self) -> bool {
+        self.since_restart.is_some()
+    }
+
+    /// Times [`Self::check_stale`] found the pool stale.
+    pub fn stale_pools(&self) -> u64 {
+        self.stale_pools
+    }
+
+    /// The stale check (module doc), with the pool carried to
+    /// `odometry_now`: `true` when the newest `change_frames` frames pile
+    /// far from `pose` (the current estimate), clearly better than near it;
+    /// the older frames are then dropped. Off (`false`) while refilling.
+    pub fn check_stale(&mut self, odometry_now: &Pose, pose: &Pose) -> bool {
+        let m = self.cfg.change_frames;
+        if m == 0 || m >= self.slots.len() || self.since_restart.is_some() {
+            return false;
+        }
+        self.carry(odometry_now);
+        self.drop_stale(pose)
+    }
+
+    fn drop_stale(&mut self, prior: &Pose) -> bool {
+        let m = self.cfg.change_frames;
+        self.recent.clear();
+        self.recent
+            .extend(self.points.iter().filter(|p| p.age < m).copied());
+        let Some(pile) = self.grid.densest(&self.recent) else {
+            return false;
+        };
+        if self.metric.distance(&pile, prior) <= self.delta_t {
+            return false;
+        }
+        let r2 = self.delta_t * self.delta_t;
+        let near = |c: &Pose| {
+            self.recent
+                .iter()
+                .filter(|p| self.metric.distance_sq(&p.pose, c) < r2)
+                .count()
+        };
+        let (at_pile, at_prior) = (near(&pile), near(prior));
+        if at_pile < self.cfg.change_min_support
+            || at_pile as f64 <= self.cfg.change_ratio * at_prior as f64
+        {
+            return false;
+        }
+        let n = self.slots.len();
+        for (s, slot) in self.slots.iter_mut().enumerate() {
+            if (self.next_slot + n - 1 - s) % n >= m {
+                *slot = None;
+            }
+        }
+        self.points.retain(|p| p.age < m);
+        self.since_restart = Some(0);
+        self.stale_pools += 1;
+        true
     }
 
     /// Hypotheses currently pooled (before carrying).
@@ -333,8 +425,10 @@ impl KMeansVerifier {
 
     fn carry(&mut self, now: &Pose) {
         self.points.clear();
+        let frames = self.slots.len();
         for (s, slot) in self.slots.iter().enumerate() {
             let Some(slot) = slot else { continue };
+            let age = (self.next_slot + frames - 1 - s) % frames;
             let delta = slot.odometry.between(now);
             let base = s * self.per_frame;
             let (sd, cd) = delta.theta.sin_cos();
@@ -351,6 +445,7 @@ impl KMeansVerifier {
                     weight: p.weight,
                     cos: c * cd - s * sd,
                     sin: s * cd + c * sd,
+                    age,
                 });
             }
         }

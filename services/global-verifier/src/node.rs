@@ -16,7 +16,9 @@
 //! hypotheses were carried with a heading that is lost), while a restarted
 //! fusion bootstraps, and while the local path has lost its support
 //! (`verifier.lost_after_frames` frames in a row of invalid
-//! `LocalEstimate`s although the frame had hypotheses, as after a kidnap).
+//! `LocalEstimate`s although the frame had hypotheses, as after a kidnap),
+//! and while the pool refills after the verifier found it stale
+//! ([`KMeansVerifier::refilling`]: the newest frames piled elsewhere).
 //!
 //! The prior that picks a centroid comes from the newest `FusedPose`: its
 //! position while `FALLEN`, its pose while localized,
@@ -148,6 +150,12 @@ impl VerifierNode {
         &self.out
     }
 
+    /// Times the pool was found stale and refilled from its newest frames
+    /// ([`KMeansVerifier::check_stale`]).
+    pub fn stale_pools(&self) -> u64 {
+        self.verifier.stale_pools()
+    }
+
     /// Rejections by [`RejectReason`] since construction.
     pub fn counters(&self) -> &RejectCounters {
         &self.counters
@@ -159,8 +167,8 @@ impl VerifierNode {
 
     /// Whether a run is due now: the schedule's time has come in the
     /// odometry's stamps, or a frame was pooled while down, while a
-    /// restarted fusion bootstraps or while the local path has lost its
-    /// support.
+    /// restarted fusion bootstraps, while the local path has lost its
+    /// support or while the pool refills after it was found stale.
     pub fn due(&self) -> bool {
         let scheduled = match (self.odometry, self.next_due_ns) {
             (Some((stamp, _)), Some(next)) => stamp >= next,
@@ -172,6 +180,7 @@ impl VerifierNode {
                 && (self.fallen
                     || self.fusion_came_back()
                     || self.lost()
+                    || self.verifier.refilling()
                     || self.candidates.is_some()))
     }
 
@@ -358,6 +367,15 @@ impl VerifierNode {
                 .map(|p| (Pose::from(p.pose), p.weight)),
         );
         self.pooled_frame = true;
+        // the stale check: against the localized fused pose, with the pool
+        // carried to the newest odometry
+        if let (Some((_, now)), Some(f)) = (self.odometry, self.fused)
+            && f.status & pose_status::NOT_LOCALIZED == 0
+            && !self.fallen
+            && self.candidates.is_none()
+        {
+            self.verifier.check_stale(&now.pose(), &Pose::from(f.pose));
+        }
         true
     }
 

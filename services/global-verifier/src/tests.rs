@@ -211,3 +211,83 @@ fn the_candidates_prior_picks_the_centroid_near_a_candidate() {
     assert!(matches!(Prior::candidates(&[]), Prior::None));
     assert!(matches!(Prior::candidates(&c), Prior::Candidates(_, 2)));
 }
+
+#[test]
+fn a_kidnap_makes_the_pool_stale_and_it_refills_from_the_new_frames() {
+    let (cfg, mut clap, mut ver) = setup(7);
+    let map = clap.map().to_vec();
+    let m = cfg.verifier.change_frames;
+    assert!(m > 1);
+    // the robot stands at `here` for a full pool; its own pile is never stale
+    let here = Pose::new(3.0, 1.0, 0.3);
+    let odom = Pose::IDENTITY;
+    for _ in 0..cfg.verifier.pool_frames {
+        push(
+            &mut clap,
+            &mut ver,
+            &odom,
+            observe(&here, &visible(&here, &map)),
+        );
+        assert!(!ver.check_stale(&odom, &here));
+    }
+    let before = ver.pooled();
+    // picked up and put down elsewhere; the odometry did not see it and the
+    // fused pose is still `here`
+    let there = Pose::new(-1.5, -1.0, 2.0);
+    let seen = visible(&there, &map);
+    assert!(seen.len() >= 5, "{} landmarks in view", seen.len());
+    for k in 1..=m {
+        push(&mut clap, &mut ver, &odom, observe(&there, &seen));
+        let stale = ver.check_stale(&odom, &here);
+        // fewer new frames than `change_frames`: the old pile is still in them
+        assert_eq!(stale, k == m, "after {k} new frames");
+    }
+    assert_eq!(ver.stale_pools(), 1);
+    assert!(ver.refilling());
+    // only the new frames are pooled: the verifier's answer is the new pile
+    assert!(ver.pooled() < before);
+    let g = ver.step(&odom, Prior::Pose(here)).unwrap();
+    let chosen = g.chosen_pose();
+    assert!(
+        chosen.distance(&there) < 1e-6 || chosen.distance(&there.mirrored()) < 1e-6,
+        "{chosen:?}"
+    );
+    assert!(g.chosen_support() as usize >= cfg.verifier.change_min_support);
+    assert!(
+        (ver.support_near(&here) as f64) * cfg.verifier.change_ratio < g.chosen_support() as f64,
+        "{} near the old pose, {}",
+        ver.support_near(&here),
+        g.chosen_support()
+    );
+    // while the pool refills the check is off; after `pool_frames` frames it is on again
+    for _ in 0..cfg.verifier.pool_frames - 1 {
+        push(&mut clap, &mut ver, &odom, observe(&there, &seen));
+        assert!(ver.refilling());
+        assert!(!ver.check_stale(&odom, &here));
+    }
+    push(&mut clap, &mut ver, &odom, observe(&there, &seen));
+    assert!(!ver.refilling());
+    assert!(ver.check_stale(&odom, &here));
+    assert!(!ver.check_stale(&odom, &there));
+
+    // switched off, or with too little support in the new frames: never
+    for (frames, min_support) in [(0, cfg.verifier.change_min_support), (m, 100_000)] {
+        let mut c = cfg.clone();
+        c.verifier.change_frames = frames;
+        c.verifier.change_min_support = min_support;
+        let mut ver = KMeansVerifier::new(&c).unwrap();
+        for _ in 0..cfg.verifier.pool_frames {
+            push(
+                &mut clap,
+                &mut ver,
+                &odom,
+                observe(&here, &visible(&here, &map)),
+            );
+        }
+        for _ in 0..cfg.verifier.pool_frames {
+            push(&mut clap, &mut ver, &odom, observe(&there, &seen));
+            assert!(!ver.check_stale(&odom, &here));
+        }
+        assert_eq!(ver.stale_pools(), 0);
+    }
+}

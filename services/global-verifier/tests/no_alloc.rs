@@ -1,4 +1,5 @@
-//! A verifier step allocates nothing after construction (counting allocator).
+//! A verifier step and the stale-pool check allocate nothing after
+//! construction (counting allocator).
 
 use clap_local::{ClapLocal, RawObservation};
 use claploc_alloc_count::{CountingAllocator, allocations};
@@ -33,12 +34,19 @@ fn verifier_step_does_not_allocate() {
     let _ = ver.step(&Pose::IDENTITY, Prior::OwnHalf);
     let before = allocations();
     let mut answers = 0;
+    let mut stale = 0;
+    // the fused pose far from the frames' pile: the first check finds the
+    // pool stale, the later ones run while it refills
+    let elsewhere = Pose::new(0.0, 2.5, 1.5);
     for k in 0..20 {
-        ver.push_frame(&Pose::new(0.01 * k as f64, 0.0, 0.0), hyps.iter().copied());
+        let odometry = Pose::new(0.01 * k as f64, 0.0, 0.0);
+        ver.push_frame(&odometry, hyps.iter().copied());
+        stale += ver.check_stale(&odometry, &elsewhere) as usize;
         answers += ver
             .step(&Pose::new(0.01 * k as f64, 0.0, 0.0), Prior::Pose(truth))
             .is_some() as usize;
     }
     assert_eq!(allocations() - before, 0);
     assert_eq!(answers, 20);
+    assert_eq!(stale, 1);
 }

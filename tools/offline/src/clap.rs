@@ -224,12 +224,13 @@ impl Localizer for ClapLocalizer {
              ({drift_learned} spans, {drift_refused} refused, {refused_headings} estimates \
              refused; fusion.odometry_drift_learning); motion noise factor: {mean_factor:.2} on \
              average, {factor:.2} at the end (fusion.motion_adapt_*); \
-             sensor resets: {} (fusion.sensor_reset_*)",
+             sensor resets: {} (fusion.sensor_reset_*); stale pools: {} (verifier.change_*)",
             s.scale(),
             s.std(),
             s.drift().to_degrees(),
             s.drift_std().to_degrees(),
-            self.fusion.sensor_resets()
+            self.fusion.sensor_resets(),
+            self.verifier.stale_pools()
         ))
     }
 

@@ -1,10 +1,15 @@
-//! The offline CLAP pipeline after a kidnap within the same half: when the
-//! local path loses its support (no estimate for `verifier.lost_after_frames`
-//! frames), the verifier answers on every frame, and the pose is back as
-//! soon as the verifier's pool has turned over, not on the verifier's next
-//! scheduled runs. (Where spurious local estimates near the old pose keep
-//! appearing, the schedule decides: seeds 2 and 4 of these 60 s walks
-//! recover equally fast either way, 0.60 and 0.73 s.)
+//! The offline CLAP pipeline after a kidnap within the same half. The
+//! verifier asks its newest `verifier.change_frames` frames on every pooled
+//! frame where they pile; when that pile is far from the pose and clearly
+//! better supported, the older frames, carried by odometry to the old pose,
+//! are dropped and the answer comes from the new frames: the pose is back
+//! 0.11-0.36 s after the put-down (the refilled pool must reach
+//! `merge.min_support`). Without that check the pool's turnover decides
+//! (the local path loses its support: the verifier answers on every frame
+//! after `verifier.lost_after_frames` frames, 0.33-0.41 s), and with
+//! neither, the verifier's 8 Hz schedule (0.55 s). (Where spurious local
+//! estimates near the old pose keep appearing, the lost rule does not
+//! fire: seeds 2 and 4 of these walks recover equally fast without it.)
 
 mod common;
 
@@ -21,8 +26,12 @@ fn recovery(s: &Scenario, config: &Config) -> Option<f64> {
 }
 
 #[test]
-fn a_kidnap_is_corrected_once_the_pool_has_turned_over() {
-    for (seed, ratio) in [(1, 0.0), (1, 1.2), (3, 1.2)] {
+fn a_kidnap_is_corrected_from_the_newest_frames() {
+    // (seed, false-detection ratio, bound on the recovery): 0.11 / 0.23 /
+    // 0.36 s measured. On seed 3 the put-down view gives about 5 hypotheses
+    // a frame, so the refilling pool takes 0.15 s to reach
+    // `merge.min_support`.
+    for (seed, ratio, bound) in [(1, 0.0, 0.15), (1, 1.2, 0.3), (3, 1.2, 0.4)] {
         let s = generate(&SimOptions {
             seed,
             trajectory: TrajectoryKind::Kidnap,
@@ -36,16 +45,22 @@ fn a_kidnap_is_corrected_once_the_pool_has_turned_over() {
         .unwrap();
         let config = claploc_offline::config_for(&Default::default(), &s.header);
         let fast = recovery(&s, &config).expect("recovered");
-        // the 20-frame pool (0.5 s) holds the old pile for about 0.35 s
-        assert!(fast < 0.7, "seed {seed}: recovered after {fast:.2} s");
-        // on the verifier's schedule alone it takes longer (0.55 / 0.55 /
-        // 0.55 s; 0.33 / 0.42 / 0.40 s with it)
-        let mut scheduled = config.clone();
+        assert!(fast < bound, "seed {seed}: recovered after {fast:.2} s");
+        // the pool's turnover: 0.33 / 0.36 / 0.41 s
+        let mut turnover = config.clone();
+        turnover.verifier.change_frames = 0;
+        let turnover_s = recovery(&s, &turnover).expect("recovered");
+        assert!(
+            turnover_s > fast + 0.04,
+            "seed {seed}: {turnover_s:.2} s on the pool's turnover, {fast:.2} s"
+        );
+        // the verifier's schedule alone: 0.55 / 0.55 / 0.55 s
+        let mut scheduled = turnover.clone();
         scheduled.verifier.lost_after_frames = 0;
         let slow = recovery(&s, &scheduled).expect("recovered");
         assert!(
-            slow > fast,
-            "seed {seed}: {slow:.2} s on the schedule, {fast:.2} s"
+            slow > turnover_s,
+            "seed {seed}: {slow:.2} s on the schedule, {turnover_s:.2} s"
         );
     }
 }
