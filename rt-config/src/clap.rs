@@ -136,7 +136,10 @@ pub struct VerifierConfig {
     /// where they pile; when that pile is far from the current pose and
     /// clearly better supported (`change_min_support`, `change_ratio`), the
     /// older frames are dropped (a kidnap, a pose gone wrong). 0: never.
-    /// Default 4 (0.1 s at 40 Hz).
+    /// Default 0 (off): with a monocular camera's ground projection on a
+    /// swaying torso, wrong piles pass the check for up to 0.28 s while the
+    /// pose is right (docs/algorithm.md, "A stale pool"). 4 (0.1 s at 40
+    /// Hz) for a camera that measures range (stereo, depth).
     pub change_frames: usize,
     /// The newest frames' pile needs at least this many hypotheses within
     /// `clap.delta_t`. Default 32.
@@ -157,7 +160,7 @@ impl Default for VerifierConfig {
             grid_cell_m: 0.5,
             grid_heading_bins: 12,
             lost_after_frames: 3,
-            change_frames: 4,
+            change_frames: 0,
             change_min_support: 32,
             change_ratio: 4.0,
         }

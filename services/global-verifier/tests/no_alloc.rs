@@ -11,7 +11,8 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn verifier_step_does_not_allocate() {
-    let cfg = rt_config::Config::default();
+    let mut cfg = rt_config::Config::default();
+    cfg.verifier.change_frames = 4;
     let mut clap = ClapLocal::new(&cfg).unwrap();
     let mut ver = KMeansVerifier::new(&cfg).unwrap();
     let truth = Pose::new(-3.0, 1.0, 0.5);
