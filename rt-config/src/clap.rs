@@ -132,14 +132,12 @@ pub struct VerifierConfig {
     pub lost_after_frames: u32,
     /// Heading bins of the density grid. Default 12.
     pub grid_heading_bins: usize,
-    /// The stale-pool check: the newest this many frames alone are asked
+    /// The stale-pool check: while the newest this many frames barely fit
+    /// the map at the current pose (`change_max_fit`), they alone are asked
     /// where they pile; when that pile is far from the current pose and
     /// clearly better supported (`change_min_support`, `change_ratio`), the
     /// older frames are dropped (a kidnap, a pose gone wrong). 0: never.
-    /// Default 0 (off): with a monocular camera's ground projection on a
-    /// swaying torso, wrong piles pass the check for up to 0.28 s while the
-    /// pose is right (docs/algorithm.md, "A stale pool"). 4 (0.1 s at 40
-    /// Hz) for a camera that measures range (stereo, depth).
+    /// Default 4 (0.1 s at 40 Hz).
     pub change_frames: usize,
     /// The newest frames' pile needs at least this many hypotheses within
     /// `clap.delta_t`. Default 32.
@@ -147,6 +145,14 @@ pub struct VerifierConfig {
     /// ... and more than this many times as many as lie within
     /// `clap.delta_t` of the current pose. Default 4.
     pub change_ratio: f64,
+    /// The newest frames barely fit the map when at most this share of
+    /// their landmarks lies near a map landmark of its class at the current
+    /// pose (`LocalEstimate::fitting`). After a kidnap almost none do; where
+    /// the pose is right, even at 120 % false detections or with a
+    /// monocular camera's tilted ground projection, a median of 80-93 % of
+    /// 4 frames' landmarks do (docs/algorithm.md, "A stale pool"). Default
+    /// 0.1.
+    pub change_max_fit: f64,
 }
 
 impl Default for VerifierConfig {
@@ -160,9 +166,10 @@ impl Default for VerifierConfig {
             grid_cell_m: 0.5,
             grid_heading_bins: 12,
             lost_after_frames: 3,
-            change_frames: 0,
+            change_frames: 4,
             change_min_support: 32,
             change_ratio: 4.0,
+            change_max_fit: 0.1,
         }
     }
 }
@@ -191,6 +198,7 @@ impl VerifierConfig {
             usize::MAX,
         );
         v.in_range("verifier.change_ratio", self.change_ratio, 1.0, 1000.0);
+        v.in_range("verifier.change_max_fit", self.change_max_fit, 0.0, 1.0);
     }
 }
 

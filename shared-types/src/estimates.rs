@@ -89,9 +89,13 @@ impl Hypotheses {
 }
 
 /// The naive local cluster of one frame (paper Alg. 1 line 13).
+///
+/// V2 (same 176 bytes): `observations` and `fitting` in the first two
+/// bytes of V1's padding (a V1 publisher's zero padding would read as a
+/// frame that fits nothing: hence the new name).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("claploc::LocalEstimateV1")]
+#[type_name("claploc::LocalEstimateV2")]
 pub struct LocalEstimate {
     /// Header; `stamp_ns` is the landmark frame's measurement time.
     pub header: Header,
@@ -109,8 +113,16 @@ pub struct LocalEstimate {
     pub total: u32,
     /// 1 when `pose` is an estimate, 0 for "no estimate" (no support).
     pub valid: u8,
+    /// Landmarks of the frame the local path used (after the intake's
+    /// screening and the `clap.max_landmarks` cap).
+    pub observations: u8,
+    /// Of them, those within `clap.tolerance_sigmas` of their sigma (at
+    /// least 0.5 m) of a map landmark of their class, placed with `prior`;
+    /// 0 without a prior.
+    /// After a kidnap almost none fit (the verifier's stale-pool check).
+    pub fitting: u8,
     /// Padding, zero.
-    pub _pad: [u8; 7],
+    pub _pad: [u8; 5],
 }
 
 /// The global K-means verifier's answer.

@@ -253,7 +253,7 @@ mod tests {
             (layout_of::<Hypotheses>(), "claploc::HypothesesV1", 131_144),
             (
                 layout_of::<LocalEstimate>(),
-                "claploc::LocalEstimateV1",
+                "claploc::LocalEstimateV2",
                 176,
             ),
             (

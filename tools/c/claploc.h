@@ -169,7 +169,7 @@ typedef struct claploc_hypotheses {
 } claploc_hypotheses;
 
 /* claploc/local-estimate: the local cluster of one frame. */
-#define CLAPLOC_LOCAL_ESTIMATE_TYPE_NAME "claploc::LocalEstimateV1"
+#define CLAPLOC_LOCAL_ESTIMATE_TYPE_NAME "claploc::LocalEstimateV2"
 typedef struct claploc_local_estimate {
     claploc_header header;
     uint64_t frame_seq;
@@ -179,7 +179,9 @@ typedef struct claploc_local_estimate {
     uint32_t support;
     uint32_t total;
     uint8_t valid;
-    uint8_t _pad[7];
+    uint8_t observations; /* landmarks the local path used */
+    uint8_t fitting;      /* of them, near a map landmark of their class at prior */
+    uint8_t _pad[5];
 } claploc_local_estimate;
 
 /* claploc/global-estimate: the K-means verifier's answer. */

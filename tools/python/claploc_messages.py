@@ -309,7 +309,7 @@ class Hypotheses(ctypes.Structure):
 class LocalEstimate(ctypes.Structure):
     """shared_types::LocalEstimate: the local cluster of one frame."""
 
-    TYPE_NAME = "claploc::LocalEstimateV1"
+    TYPE_NAME = "claploc::LocalEstimateV2"
     _fields_ = [
         ("header", Header),
         ("frame_seq", ctypes.c_uint64),
@@ -319,7 +319,9 @@ class LocalEstimate(ctypes.Structure):
         ("support", ctypes.c_uint32),
         ("total", ctypes.c_uint32),
         ("valid", ctypes.c_uint8),
-        ("_pad", ctypes.c_uint8 * 7),
+        ("observations", ctypes.c_uint8),
+        ("fitting", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 5),
     ]
 
     @classmethod

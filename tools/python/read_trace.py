@@ -94,9 +94,10 @@ TYPES = {
     "claploc/hypotheses": ("claploc::HypothesesV1", [
         ("header", HEADER), ("frame_seq", "Q"), ("odometry_at_frame", POSE), ("count", "I"),
         ("truncated", "I"), ("poses", (HYPOTHESIS, MAX_HYPOTHESES))]),
-    "claploc/local-estimate": ("claploc::LocalEstimateV1", [
+    "claploc/local-estimate": ("claploc::LocalEstimateV2", [
         ("header", HEADER), ("frame_seq", "Q"), ("pose", POSE), ("cov", "9d"),
-        ("prior", POSE), ("support", "I"), ("total", "I"), ("valid", "B"), ("_pad", "7s")]),
+        ("prior", POSE), ("support", "I"), ("total", "I"), ("valid", "B"),
+        ("observations", "B"), ("fitting", "B"), ("_pad", "5s")]),
     "claploc/global-estimate": ("claploc::GlobalEstimateV2", [
         ("header", HEADER), ("centroids", (POSE, 2)), ("support", "2I"), ("chosen", "I"),
         ("pooled", "I"), ("valid", "B"), ("_pad", "3s"), ("prior_support", "I")]),

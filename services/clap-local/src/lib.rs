@@ -154,6 +154,13 @@ pub struct Observation {
     pub sigma: f64,
 }
 
+/// The smallest distance within which an observation fits a map landmark
+/// ([`ClapLocal::fitting`]), m: the divergence bound. A pose that close to
+/// the truth sees its landmarks within about that much, even through a
+/// monocular camera's tilted ground projection (a degree of pitch moves a
+/// detection 4 m away by a quarter of a metre).
+pub const FIT_GATE_MIN_M: f64 = 0.5;
+
 /// One pair hypothesis and where it came from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairHypothesis {
@@ -284,6 +291,26 @@ impl ClapLocal {
     /// The accepted observations of the last frame, closest first.
     pub fn observations(&self) -> &[Observation] {
         &self.obs
+    }
+
+    /// How many of the last frame's observations, placed with `pose`, lie
+    /// within `clap.tolerance_sigmas` of their sigma (at least
+    /// [`FIT_GATE_MIN_M`]) of a map landmark of their class: how well the
+    /// frame fits the map there, whatever its pairs say. At the robot's pose most real detections fit; after a
+    /// kidnap, at the old pose, almost none do.
+    pub fn fitting(&self, pose: &Pose) -> usize {
+        let (s, c) = pose.theta.sin_cos();
+        self.obs
+            .iter()
+            .filter(|o| {
+                let x = pose.x + c * o.x - s * o.y;
+                let y = pose.y + s * o.x + c * o.y;
+                let gate = (self.cfg.tolerance_sigmas * o.sigma).max(FIT_GATE_MIN_M);
+                self.map
+                    .iter()
+                    .any(|m| m.label == o.label && (m.x - x).hypot(m.y - y) <= gate)
+            })
+            .count()
     }
 
     /// The hypotheses of the last frame.

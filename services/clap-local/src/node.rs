@@ -304,6 +304,8 @@ impl LocalNode {
             frame_seq: frame.header.seq,
             prior: Pose2d::from(prior.unwrap_or(Pose::IDENTITY)),
             total: self.local.hypotheses().len() as u32,
+            observations: self.local.observations().len().min(u8::MAX as usize) as u8,
+            fitting: prior.map_or(0, |p| self.local.fitting(&p).min(u8::MAX as usize)) as u8,
             ..LocalEstimate::default()
         };
         if let Some(e) = estimate {

@@ -594,3 +594,27 @@ fn reason_codes_and_names_are_the_published_ones() {
     ];
     assert_eq!(RejectReason::ALL.map(RejectReason::name), names);
 }
+
+#[test]
+fn a_frame_fits_the_map_where_it_was_seen_and_hardly_elsewhere() {
+    let cfg = Config::default();
+    let mut clap = ClapLocal::new(&cfg).unwrap();
+    let truth = Pose::new(-2.0, 1.0, 0.4);
+    let seen: Vec<MapLandmark> = clap
+        .map()
+        .iter()
+        .filter(|l| truth.sees([l.x, l.y], 7.0, 55f64.to_radians()))
+        .copied()
+        .collect();
+    assert!(seen.len() >= 4, "{} in view", seen.len());
+    clap.set_observations(observe(&truth, &seen));
+    let n = clap.observations().len();
+    assert_eq!(clap.fitting(&truth), n);
+    // 5 cm and half a degree off: still within the tolerance
+    assert_eq!(clap.fitting(&truth.compose(&Pose::new(0.05, 0.0, 0.01))), n);
+    // where the robot was before a kidnap, or turned half a turn: hardly any
+    for elsewhere in [Pose::new(3.0, -2.0, 2.0), Pose::new(-2.0, 1.0, 0.4 + PI)] {
+        let f = clap.fitting(&elsewhere);
+        assert!(f * 4 < n, "{f} of {n} fit at {elsewhere:?}");
+    }
+}

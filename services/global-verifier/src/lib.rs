@@ -23,10 +23,12 @@
 //!   point-symmetric field the two supports tie exactly; only the prior
 //!   (the current estimate, or the own half when bootstrapping) decides.
 //!
-//! * **A stale pool** (`verifier.change_frames`, off by default;
+//! * **A stale pool** (`verifier.change_frames`;
 //!   [`KMeansVerifier::check_stale`], run by the node on every pooled frame
-//!   while localized): the newest `change_frames` frames alone are asked
-//!   where they pile (the densest cell of their hypotheses). When that pile
+//!   while localized and while the newest frames' landmarks barely fit the
+//!   map at the pose, `verifier.change_max_fit`): the newest
+//!   `change_frames` frames alone are asked where they pile (the densest
+//!   cell of their hypotheses). When that pile
 //!   lies farther than `clap.delta_t` from the prior, holds at least
 //!   `verifier.change_min_support` of their hypotheses and more than
 //!   `verifier.change_ratio` times as many as lie near the prior, the robot
@@ -35,9 +37,9 @@
 //!   ones. For the next `pool_frames` frames ([`KMeansVerifier::refilling`])
 //!   the check does not run again, so the pool grows back. Without it the
 //!   old frames, carried by odometry, hold the old pile until they leave
-//!   the pool. Off by default because a monocular camera's ground
-//!   projection on a swaying torso makes wrong piles that pass the check
-//!   while the pose is right (docs/algorithm.md).
+//!   the pool. (A monocular camera's ground projection on a swaying torso
+//!   makes wrong piles that pass this test while the pose is right; there
+//!   the landmarks still fit the map at the pose, so the node does not ask.)
 //!
 //! The reset policy between the local estimate and the verifier's answer
 //! is fusion's (`fusion::merge`). All buffers are preallocated; a step allocates nothing.

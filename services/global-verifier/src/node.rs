@@ -18,7 +18,11 @@
 //! (`verifier.lost_after_frames` frames in a row of invalid
 //! `LocalEstimate`s although the frame had hypotheses, as after a kidnap),
 //! and while the pool refills after the verifier found it stale
-//! ([`KMeansVerifier::refilling`]: the newest frames piled elsewhere).
+//! ([`KMeansVerifier::refilling`]: the newest frames piled elsewhere). The
+//! stale check runs on every pooled frame while the newest
+//! `verifier.change_frames` local estimates say that at most
+//! `verifier.change_max_fit` of their landmarks fit the map at the fused
+//! pose (`LocalEstimate::fitting`).
 //!
 //! The prior that picks a centroid comes from the newest `FusedPose`: its
 //! position while `FALLEN`, its pose while localized,
@@ -64,6 +68,9 @@ struct Candidates {
 /// Frames in a row going back in time before their source counts as restarted.
 const RESYNC_AFTER_FRAMES: u32 = 10;
 
+/// The ring of the newest local estimates' fit (`verifier.pool_frames` is at most 256).
+const FIT_RING: usize = 256;
+
 shared_types::reject_reasons! {
     /// Why the verifier did not use an input. Its code is its index in
     /// [`RejectCounters`] and in `Health::rejected` of the global-verifier
@@ -108,6 +115,13 @@ pub struct VerifierNode {
     /// had hypotheses (the track lost its support), and the config's limit.
     unsupported_frames: u32,
     lost_after_frames: u32,
+    /// (observations, fitting) of the newest local estimates, a ring of
+    /// `FIT_RING` (the stale-pool check's frames are fewer than
+    /// `pool_frames`, at most 256), and the next slot.
+    fits: [(u8, u8); FIT_RING],
+    fit_next: usize,
+    change_frames: usize,
+    change_max_fit: f64,
     /// The verifier's period in odometry time, ns, and the stamp from which
     /// the next scheduled run is due.
     period_ns: u64,
@@ -135,6 +149,10 @@ impl VerifierNode {
             origin_ns: 0,
             unsupported_frames: 0,
             lost_after_frames: config.verifier.lost_after_frames,
+            fits: [(0, 0); FIT_RING],
+            fit_next: 0,
+            change_frames: config.verifier.change_frames.min(FIT_RING),
+            change_max_fit: config.verifier.change_max_fit,
             period_ns: shared_types::stamp::Nanos::period(config.verifier.rate_hz).ns(),
             next_due_ns: None,
             pooled_frame: false,
@@ -245,11 +263,32 @@ impl VerifierNode {
     /// A local estimate of clap-local (published before its frame's
     /// hypotheses): counts the frames without support, as the offline run does.
     pub fn local_estimate(&mut self, e: &LocalEstimate) {
+        self.fits[self.fit_next] = (e.observations, e.fitting.min(e.observations));
+        self.fit_next = (self.fit_next + 1) % FIT_RING;
         if e.valid != 0 {
             self.unsupported_frames = 0;
         } else if e.total > 0 {
             self.unsupported_frames = self.unsupported_frames.saturating_add(1);
         }
+    }
+
+    /// The newest `verifier.change_frames` frames barely fit the map at the
+    /// fused pose: at most `verifier.change_max_fit` of their landmarks lie
+    /// near a map landmark of their class (after a kidnap almost none do;
+    /// where the pose is right and only its pairs thin out, as with a
+    /// monocular camera on a swaying torso, most still do).
+    fn frames_do_not_fit(&self) -> bool {
+        let n = self.change_frames;
+        if n == 0 {
+            return false;
+        }
+        let (mut observations, mut fitting) = (0u32, 0u32);
+        for k in 1..=n {
+            let (o, f) = self.fits[(self.fit_next + FIT_RING - k) % FIT_RING];
+            observations += o as u32;
+            fitting += f as u32;
+        }
+        observations > 0 && fitting as f64 <= self.change_max_fit * observations as f64
     }
 
     /// The local path lost its support: every new frame is verified.
@@ -367,12 +406,14 @@ impl VerifierNode {
                 .map(|p| (Pose::from(p.pose), p.weight)),
         );
         self.pooled_frame = true;
-        // the stale check: against the localized fused pose, with the pool
-        // carried to the newest odometry
+        // the stale check: while the newest frames do not fit the map at the
+        // localized fused pose, against that pose, with the pool carried to
+        // the newest odometry
         if let (Some((_, now)), Some(f)) = (self.odometry, self.fused)
             && f.status & pose_status::NOT_LOCALIZED == 0
             && !self.fallen
             && self.candidates.is_none()
+            && self.frames_do_not_fit()
         {
             self.verifier.check_stale(&now.pose(), &Pose::from(f.pose));
         }
@@ -462,6 +503,88 @@ mod tests {
         // fusion decided: the pose is the prior again
         n.pose_sample(&fused(c[1], pose_status::LOCALIZED, 6));
         assert!(matches!(n.prior().1, Prior::Pose(_)));
+    }
+
+    /// A frame of `ClapLocal`'s hypotheses of the landmarks in view from
+    /// `at`, and its local estimate saying that `fitting` of them fit.
+    fn frame_seen_from(
+        clap: &mut clap_local::ClapLocal,
+        at: &Pose,
+        stamp_ns: u64,
+        fitting: u8,
+    ) -> (LocalEstimate, Box<Hypotheses>) {
+        let seen: Vec<_> = clap
+            .map()
+            .iter()
+            .filter(|l| at.sees([l.x, l.y], 7.0, 55f64.to_radians()))
+            .map(|l| clap_local::RawObservation::seen_from(at, l))
+            .collect();
+        clap.set_observations(seen);
+        clap.generate();
+        let mut h = Box::new(Hypotheses::empty());
+        h.header.stamp_ns = stamp_ns;
+        for (d, s) in h.poses.iter_mut().zip(clap.hypotheses()) {
+            *d = shared_types::Hypothesis {
+                pose: Pose2d::from(s.pose),
+                weight: s.weight,
+            };
+        }
+        h.count = clap.hypotheses().len().min(MAX_HYPOTHESES) as u32;
+        // a valid estimate (a stray hypothesis near the old pose): the
+        // local path has not lost its support
+        let mut e = LocalEstimate {
+            observations: clap.observations().len() as u8,
+            fitting,
+            total: h.count,
+            support: 1,
+            valid: 1,
+            ..LocalEstimate::default()
+        };
+        e.header.stamp_ns = stamp_ns;
+        (e, h)
+    }
+
+    #[test]
+    fn the_pool_is_dropped_only_while_the_frames_do_not_fit_the_map_at_the_pose() {
+        let config = Config::default();
+        assert!(config.verifier.change_frames > 0);
+        let here = Pose::new(3.0, 1.0, 0.3);
+        let there = Pose::new(-1.5, -1.0, 2.0);
+        // (the share of the new frames' landmarks that fit at `here`, stale)
+        for (share, stale) in [(0.0, true), (0.5, false)] {
+            let mut clap = clap_local::ClapLocal::new(&config).unwrap();
+            let mut n = VerifierNode::new(&config).unwrap();
+            n.odometry_sample(&odometry(1, 0.0));
+            n.pose_sample(&fused(here, pose_status::LOCALIZED, 0));
+            let mut stamp = 2;
+            for _ in 0..config.verifier.pool_frames {
+                let (e, h) = frame_seen_from(&mut clap, &here, stamp, u8::MAX);
+                n.local_estimate(&LocalEstimate {
+                    fitting: e.observations,
+                    ..e
+                });
+                assert!(n.frame(&h));
+                stamp += 1;
+            }
+            assert_eq!(n.stale_pools(), 0);
+            // the kidnap: the robot sees from `there`, the pose is still `here`
+            for _ in 0..config.verifier.pool_frames {
+                let (e, h) = frame_seen_from(&mut clap, &there, stamp, 0);
+                let fitting = (share * e.observations as f64).round() as u8;
+                n.local_estimate(&LocalEstimate { fitting, ..e });
+                assert!(n.frame(&h));
+                stamp += 1;
+            }
+            assert_eq!(n.stale_pools(), stale as u64, "share {share}");
+            assert_eq!(n.verifier.refilling(), stale);
+            // after a run, the next frame is verified at once only while refilling
+            assert!(n.verify());
+            assert!(!n.due());
+            let (e, h) = frame_seen_from(&mut clap, &there, stamp, 0);
+            n.local_estimate(&e);
+            assert!(n.frame(&h));
+            assert_eq!(n.due(), stale, "share {share}");
+        }
     }
 
     #[test]

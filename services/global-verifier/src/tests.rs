@@ -214,14 +214,10 @@ fn the_candidates_prior_picks_the_centroid_near_a_candidate() {
 
 #[test]
 fn a_kidnap_makes_the_pool_stale_and_it_refills_from_the_new_frames() {
-    let (mut cfg, mut clap, _) = setup(7);
-    // off by default (a monocular camera's wrong piles pass it): a stereo
-    // camera's setting
-    assert_eq!(cfg.verifier.change_frames, 0);
-    cfg.verifier.change_frames = 4;
-    let mut ver = KMeansVerifier::new(&cfg).unwrap();
+    let (cfg, mut clap, mut ver) = setup(7);
     let map = clap.map().to_vec();
     let m = cfg.verifier.change_frames;
+    assert!(m > 1);
     // the robot stands at `here` for a full pool; its own pile is never stale
     let here = Pose::new(3.0, 1.0, 0.3);
     let odom = Pose::IDENTITY;

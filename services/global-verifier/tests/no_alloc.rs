@@ -11,8 +11,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn verifier_step_does_not_allocate() {
-    let mut cfg = rt_config::Config::default();
-    cfg.verifier.change_frames = 4;
+    let cfg = rt_config::Config::default();
     let mut clap = ClapLocal::new(&cfg).unwrap();
     let mut ver = KMeansVerifier::new(&cfg).unwrap();
     let truth = Pose::new(-3.0, 1.0, 0.5);

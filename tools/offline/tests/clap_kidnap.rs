@@ -1,17 +1,14 @@
-//! The offline CLAP pipeline after a kidnap within the same half. By
-//! default the pool's turnover decides: the old pile, carried by odometry,
-//! holds the 20-frame pool until it has turned over, and the local path
-//! loses its support, so the verifier answers on every frame after
-//! `verifier.lost_after_frames` frames (0.33-0.41 s); on the verifier's 8 Hz
-//! schedule alone it takes 0.55 s. With the stale-pool check on
-//! (`verifier.change_frames = 4`, the setting for a camera that measures
-//! range) the verifier asks its newest 4 frames on every pooled frame where
-//! they pile; when that pile is far from the pose and clearly better
-//! supported, the older frames are dropped and the answer comes from the
-//! new ones: back 0.11-0.36 s after the put-down (the refilled pool must
-//! reach `merge.min_support`). (Where spurious local
-//! estimates near the old pose keep appearing, the lost rule does not
-//! fire: seeds 2 and 4 of these walks recover equally fast without it.)
+//! The offline CLAP pipeline after a kidnap within the same half. While
+//! the newest frames barely fit the map at the fused pose, the verifier
+//! asks its newest `verifier.change_frames` (4) frames where they pile; when
+//! that pile is far from the pose and clearly better supported, the older
+//! frames, carried by odometry to the old pose, are dropped and the answer
+//! comes from the new ones: back 0.11-0.36 s after the put-down (the
+//! refilled pool must reach `merge.min_support`). Without that check the
+//! pool's turnover decides (the local path loses its support, and the
+//! verifier answers on every frame after `verifier.lost_after_frames`
+//! frames: 0.33-0.41 s), and with neither, the verifier's 8 Hz schedule
+//! (0.55 s).
 
 mod common;
 
@@ -45,12 +42,12 @@ fn a_kidnap_is_corrected_from_the_newest_frames() {
             ..SimOptions::default()
         })
         .unwrap();
-        let turnover = claploc_offline::config_for(&Default::default(), &s.header);
-        let mut stale_check = turnover.clone();
-        stale_check.verifier.change_frames = 4;
-        let fast = recovery(&s, &stale_check).expect("recovered");
+        let config = claploc_offline::config_for(&Default::default(), &s.header);
+        let fast = recovery(&s, &config).expect("recovered");
         assert!(fast < bound, "seed {seed}: recovered after {fast:.2} s");
-        // the default, the pool's turnover: 0.33 / 0.36 / 0.41 s
+        // the pool's turnover: 0.33 / 0.36 / 0.41 s
+        let mut turnover = config.clone();
+        turnover.verifier.change_frames = 0;
         let turnover_s = recovery(&s, &turnover).expect("recovered");
         assert!(
             turnover_s > fast + 0.04,

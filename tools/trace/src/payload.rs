@@ -90,7 +90,8 @@ payload! {
     }
     LocalEstimate {
         header: HEADER, frame_seq: "u64", pose: POSE2D, cov: "f64[9]", prior: POSE2D,
-        support: "u32", total: "u32", valid: "u8", _pad: "u8[7]",
+        support: "u32", total: "u32", valid: "u8", observations: "u8", fitting: "u8",
+        _pad: "u8[5]",
     }
     GlobalEstimate {
         header: HEADER, centroids: "claploc::Pose2dV1[2]", support: "u32[2]", chosen: "u32",
