@@ -107,6 +107,8 @@ pub(super) fn local_json(m: &LocalEstimate, ns: u64) -> Value {
         "valid": m.valid,
         "support": m.support,
         "total": m.total,
+        "observations": m.observations,
+        "fitting": m.fitting,
         "x": num(m.pose.x), "y": num(m.pose.y), "theta": num(m.pose.theta),
     })
 }

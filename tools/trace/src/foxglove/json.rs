@@ -52,6 +52,7 @@ pub fn schema(name: &str) -> Vec<u8> {
             "sigma_factor": number, "frames_used": integer}),
         "claploc.LocalEstimate" => json!({
             "timestamp": time, "valid": integer, "support": integer, "total": integer,
+            "observations": integer, "fitting": integer,
             "x": number, "y": number, "theta": number}),
         "claploc.GlobalEstimate" => json!({
             "timestamp": time, "valid": integer, "chosen": integer, "support_0": integer,

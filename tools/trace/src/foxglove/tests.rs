@@ -471,6 +471,8 @@ fn the_pile_and_the_centroids_are_drawn_and_plotted() {
         support: 12,
         total: 30,
         valid: 1,
+        observations: 7,
+        fitting: 5,
         ..LocalEstimate::default()
     };
     let out = collect(&mut v, Input::Local(&l), 5);
@@ -481,6 +483,8 @@ fn the_pile_and_the_centroids_are_drawn_and_plotted() {
     assert_eq!(e["lines"].as_array().unwrap().len(), 1, "the ellipse");
     assert_eq!(e["texts"][0]["text"], "pile 12/30");
     assert_eq!(out[1].1["support"], 12);
+    assert_eq!(out[1].1["observations"], 7);
+    assert_eq!(out[1].1["fitting"], 5);
     assert_eq!(out[1].1["x"], 1.0);
     l.valid = 0;
     l.pose.x = f64::NAN;
