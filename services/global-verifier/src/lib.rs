@@ -28,8 +28,8 @@
 //!   while localized and while the newest frames' landmarks barely fit the
 //!   map at the pose, `verifier.change_max_fit`): the newest
 //!   `change_frames` frames alone are asked where they pile (the densest
-//!   cell of their hypotheses). When that pile
-//!   lies farther than `clap.delta_t` from the prior, holds at least
+//!   cell of their hypotheses). When that pile lies farther than
+//!   `clap.delta_t` from the prior, holds at least
 //!   `verifier.change_min_support` of their hypotheses and more than
 //!   `verifier.change_ratio` times as many as lie near the prior, the robot
 //!   is no longer where the older frames say (a kidnap, a pose gone wrong):
