@@ -149,7 +149,7 @@ pub struct VerifierConfig {
     /// their landmarks lies near a map landmark of its class at the current
     /// pose (`LocalEstimate::fitting`). After a kidnap almost none do; where
     /// the pose is right, even at 120 % false detections or with a
-    /// monocular camera's tilted ground projection, a median of 80-93 % of
+    /// monocular camera's tilted ground projection, a median of 86-93 % of
     /// 4 frames' landmarks do (docs/algorithm.md, "A stale pool"). Default
     /// 0.1.
     pub change_max_fit: f64,

@@ -116,7 +116,7 @@ pub struct LocalEstimate {
     /// Landmarks of the frame the local path used (after the intake's
     /// screening and the `clap.max_landmarks` cap).
     pub observations: u8,
-    /// Of them, those within `clap.tolerance_sigmas` of their sigma (at
+    /// Of them, those within `clap.refine_gate_sigmas` of their sigma (at
     /// least 0.5 m) of a map landmark of their class, placed with `prior`;
     /// 0 without a prior.
     /// After a kidnap almost none fit (the verifier's stale-pool check).

@@ -294,21 +294,17 @@ impl ClapLocal {
     }
 
     /// How many of the last frame's observations, placed with `pose`, lie
-    /// within `clap.tolerance_sigmas` of their sigma (at least
+    /// within `clap.refine_gate_sigmas` of their sigma (at least
     /// [`FIT_GATE_MIN_M`]) of a map landmark of their class: how well the
-    /// frame fits the map there, whatever its pairs say. At the robot's pose most real detections fit; after a
-    /// kidnap, at the old pose, almost none do.
+    /// frame fits the map there, whatever its pairs say. At the robot's
+    /// pose most real detections fit; after a kidnap, at the old pose,
+    /// almost none do.
     pub fn fitting(&self, pose: &Pose) -> usize {
-        let (s, c) = pose.theta.sin_cos();
         self.obs
             .iter()
             .filter(|o| {
-                let x = pose.x + c * o.x - s * o.y;
-                let y = pose.y + s * o.x + c * o.y;
-                let gate = (self.cfg.tolerance_sigmas * o.sigma).max(FIT_GATE_MIN_M);
-                self.map
-                    .iter()
-                    .any(|m| m.label == o.label && (m.x - x).hypot(m.y - y) <= gate)
+                let gate = (self.cfg.refine_gate_sigmas * o.sigma).max(FIT_GATE_MIN_M);
+                self.nearest_landmark_sq(o, pose) <= gate * gate
             })
             .count()
     }

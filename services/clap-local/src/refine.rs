@@ -105,17 +105,24 @@ impl ClapLocal {
 
     /// Observations within the gate of a same-label landmark at `pose`, and
     /// their summed squared normalised residuals.
+    /// Squared distance from `o`, placed with `pose`, to the nearest map
+    /// landmark of its class (infinite when the map has none).
+    pub(crate) fn nearest_landmark_sq(&self, o: &Observation, pose: &Pose) -> f64 {
+        let w = pose.transform_point([o.x, o.y]);
+        self.by_label[o.label as usize]
+            .iter()
+            .map(|&m| {
+                let l = &self.map[m as usize];
+                (l.x - w[0]).powi(2) + (l.y - w[1]).powi(2)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
     fn score(&self, pose: &Pose) -> (u32, f64) {
         let mut inliers = 0;
         let mut chi2 = 0.0;
         for o in &self.obs {
-            let w = pose.transform_point([o.x, o.y]);
-            let mut best = f64::INFINITY;
-            for &m in &self.by_label[o.label as usize] {
-                let l = &self.map[m as usize];
-                best = best.min((l.x - w[0]).powi(2) + (l.y - w[1]).powi(2));
-            }
-            let z2 = best / (o.sigma * o.sigma);
+            let z2 = self.nearest_landmark_sq(o, pose) / (o.sigma * o.sigma);
             let gate = self.cfg.refine_gate_sigmas;
             if z2 <= gate * gate {
                 inliers += 1;

@@ -220,14 +220,10 @@ fn a_kidnap_makes_the_pool_stale_and_it_refills_from_the_new_frames() {
     assert!(m > 1);
     // the robot stands at `here` for a full pool; its own pile is never stale
     let here = Pose::new(3.0, 1.0, 0.3);
+    let here_seen = visible(&here, &map);
     let odom = Pose::IDENTITY;
     for _ in 0..cfg.verifier.pool_frames {
-        push(
-            &mut clap,
-            &mut ver,
-            &odom,
-            observe(&here, &visible(&here, &map)),
-        );
+        push(&mut clap, &mut ver, &odom, observe(&here, &here_seen));
         assert!(!ver.check_stale(&odom, &here));
     }
     let before = ver.pooled();
@@ -276,17 +272,11 @@ fn a_kidnap_makes_the_pool_stale_and_it_refills_from_the_new_frames() {
         c.verifier.change_frames = frames;
         c.verifier.change_min_support = min_support;
         let mut ver = KMeansVerifier::new(&c).unwrap();
-        for _ in 0..cfg.verifier.pool_frames {
-            push(
-                &mut clap,
-                &mut ver,
-                &odom,
-                observe(&here, &visible(&here, &map)),
-            );
-        }
-        for _ in 0..cfg.verifier.pool_frames {
-            push(&mut clap, &mut ver, &odom, observe(&there, &seen));
-            assert!(!ver.check_stale(&odom, &here));
+        for (at, seen) in [(here, &here_seen), (there, &seen)] {
+            for _ in 0..cfg.verifier.pool_frames {
+                push(&mut clap, &mut ver, &odom, observe(&at, seen));
+                assert!(!ver.check_stale(&odom, &here));
+            }
         }
         assert_eq!(ver.stale_pools(), 0);
     }
