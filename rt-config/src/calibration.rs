@@ -53,6 +53,21 @@ pub struct CalibrationConfig {
     /// Time between the two fixes whose displacement gives the bearing
     /// offset, s (the odometry must hold its direction over it; longer averages the fixes' noise better). Default 6.
     pub bearing_baseline_s: f64,
+    /// Learn and apply the tilt the detector leaves in its ground
+    /// projection: a monocular detector that puts each pixel's ray on the
+    /// ground as if the camera were level reads a point at range `r` under
+    /// a torso tilt `t` towards it at `r / (1 - kappa r t)`, `kappa` the
+    /// inverse of the camera height it assumes; the body's attitude at the
+    /// exposure (the odometry's orientation) takes it out. A stereo camera,
+    /// or a detector that projects with the attitude, leaves none, and the
+    /// estimate stays at about 0. Default true.
+    pub learn_tilt: bool,
+    /// Prior standard deviation of the tilt coefficient `kappa`, 1/m.
+    /// Default 1.
+    pub tilt_prior_std: f64,
+    /// Largest tilt coefficient applied, 1/m (a camera height of at least
+    /// its inverse). Default 4.
+    pub tilt_limit: f64,
     /// Shortest displacement over the baseline that counts, m. Default 0.3.
     pub min_baseline_m: f64,
     /// High-pass time constant of the latency regression, s: the heading
@@ -94,6 +109,9 @@ impl Default for CalibrationConfig {
             settle_s: 3.0,
             learn_bearing: false,
             bearing_baseline_s: 6.0,
+            learn_tilt: true,
+            tilt_prior_std: 1.0,
+            tilt_limit: 4.0,
             min_baseline_m: 0.3,
             latency_highpass_s: 2.0,
             prior_std: [0.05, 0.035, 0.05],
@@ -118,6 +136,8 @@ impl CalibrationConfig {
             10.0,
         );
         v.positive("calibration.min_baseline_m", self.min_baseline_m);
+        v.positive("calibration.tilt_prior_std", self.tilt_prior_std);
+        v.in_range("calibration.tilt_limit", self.tilt_limit, 0.0, 10.0);
         v.positive("calibration.latency_highpass_s", self.latency_highpass_s);
         for (i, s) in self.prior_std.iter().enumerate() {
             v.positive(&format!("calibration.prior_std[{i}]"), *s);
@@ -158,20 +178,34 @@ pub struct CalibrationFile {
     pub latency_s: f64,
     /// Standard deviation of `latency_s`.
     pub latency_std_s: f64,
+    /// Tilt left in the ground projection, 1/m (the inverse of the camera
+    /// height a monocular detector assumes; 0 for none). Files written
+    /// before it was learned lack it: 0.
+    #[serde(default)]
+    pub tilt_per_m: f64,
+    /// Standard deviation of `tilt_per_m`; a file without it: the config's
+    /// prior (`calibration.tilt_prior_std`).
+    #[serde(default)]
+    pub tilt_std_per_m: Option<f64>,
 }
 
 impl CalibrationFile {
-    /// The values as `[value, std]` of range scale, bearing offset, latency.
-    pub fn values(&self) -> [[f64; 2]; 3] {
+    /// The values as `[value, std]` of range scale, bearing offset,
+    /// latency and tilt (`tilt_prior_std` where the file has no tilt std).
+    pub fn values(&self, tilt_prior_std: f64) -> [[f64; 2]; 4] {
         [
             [self.range_scale, self.range_scale_std],
             [self.bearing_offset_rad, self.bearing_offset_std_rad],
             [self.latency_s, self.latency_std_s],
+            [
+                self.tilt_per_m,
+                self.tilt_std_per_m.unwrap_or(tilt_prior_std),
+            ],
         ]
     }
 
-    /// From `[value, std]` of range scale, bearing offset, latency.
-    pub fn from_values(v: [[f64; 2]; 3]) -> Self {
+    /// From `[value, std]` of range scale, bearing offset, latency, tilt.
+    pub fn from_values(v: [[f64; 2]; 4]) -> Self {
         Self {
             range_scale: v[0][0],
             range_scale_std: v[0][1],
@@ -179,6 +213,8 @@ impl CalibrationFile {
             bearing_offset_std_rad: v[1][1],
             latency_s: v[2][0],
             latency_std_s: v[2][1],
+            tilt_per_m: v[3][0],
+            tilt_std_per_m: Some(v[3][1]),
         }
     }
 
@@ -201,6 +237,10 @@ impl CalibrationFile {
         v.positive("range_scale_std", f.range_scale_std);
         v.positive("bearing_offset_std_rad", f.bearing_offset_std_rad);
         v.positive("latency_std_s", f.latency_std_s);
+        v.in_range("tilt_per_m", f.tilt_per_m, 0.0, 10.0);
+        if let Some(s) = f.tilt_std_per_m {
+            v.positive("tilt_std_per_m", s);
+        }
         v.finish().map_err(in_file)?;
         Ok(f)
     }
@@ -240,7 +280,12 @@ mod tests {
 
     #[test]
     fn a_file_round_trips_and_bad_ones_name_the_key() {
-        let f = CalibrationFile::from_values([[1.03, 0.001], [0.0175, 0.002], [0.04, 0.003]]);
+        let f = CalibrationFile::from_values([
+            [1.03, 0.001],
+            [0.0175, 0.002],
+            [0.04, 0.003],
+            [0.8, 0.05],
+        ]);
         let back = CalibrationFile::from_toml_str(&f.to_toml(), None).unwrap();
         assert_eq!(back, f);
         let bad = f.to_toml().replace("latency_s = 0.04", "latency_s = -1.0");

@@ -359,42 +359,48 @@ pub mod calibration_status {
     pub const BEARING_LEARNED: u32 = 1 << 3;
     /// The data gave a latency estimate (`estimate[2]` is valid).
     pub const LATENCY_LEARNED: u32 = 1 << 4;
+    /// The data gave a tilt estimate (`estimate[3]` is valid).
+    pub const TILT_LEARNED: u32 = 1 << 5;
 
     /// Each bit's name, in the order a status reads.
-    pub const NAMES: [(u32, &str); 5] = [
+    pub const NAMES: [(u32, &str); 6] = [
         (ENABLED, "enabled"),
         (FROZEN, "frozen"),
         (SCALE_LEARNED, "scale-learned"),
         (BEARING_LEARNED, "bearing-learned"),
         (LATENCY_LEARNED, "latency-learned"),
+        (TILT_LEARNED, "tilt-learned"),
     ];
 }
 
 /// The camera's online calibration (clap-local, at most once per
-/// `calibration.publish_every_s`). Arrays of three are, in order, the range
+/// `calibration.publish_every_s`). Arrays of four are, in order, the range
 /// scale (detected over true range, 1 = exact), the bearing offset (rad,
-/// detected minus true bearing) and the frame latency (s, stamp minus
-/// exposure).
+/// detected minus true bearing), the frame latency (s, stamp minus
+/// exposure) and the tilt left in the ground projection (1/m, the inverse
+/// of the camera height a monocular detector assumes; 0 = none).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("claploc::CalibrationV1")]
+#[type_name("claploc::CalibrationV2")]
 pub struct Calibration {
     /// Header; `stamp_ns` is the stamp of the last frame seen.
     pub header: Header,
     /// The values applied to the frames (prior and data blended, bounded).
-    pub applied: [f64; 3],
+    pub applied: [f64; 4],
     /// Standard deviations of `applied`.
-    pub applied_std: [f64; 3],
+    pub applied_std: [f64; 4],
     /// The data's own estimates (valid where the status says learned, else 0).
-    pub estimate: [f64; 3],
+    pub estimate: [f64; 4],
     /// Standard deviations of `estimate` (0 where not learned).
-    pub estimate_std: [f64; 3],
+    pub estimate_std: [f64; 4],
     /// The factor on the vision model's sigma (1 = the model).
     pub sigma_factor: f64,
     /// Frames that taught the estimator since start.
     pub frames_used: u64,
     /// Batches of evidence behind each estimate (recent, decayed).
-    pub batches: [u32; 3],
+    pub batches: [u32; 4],
     /// [`calibration_status`] bits.
     pub status: u32,
+    /// Padding, zero.
+    pub _pad: u32,
 }

@@ -48,7 +48,7 @@ assert_layout!(FusedPose, 32 + 24 + 72 + 8, 8);
 assert_layout!(ResetRequest, 32 + 8 + 24 * MAX_RESET_POSES + 24, 8);
 assert_layout!(TruthPose, 56, 8);
 assert_layout!(Particles, 32 + 16 + 32 * MAX_PARTICLE_SAMPLES, 8);
-assert_layout!(Calibration, 32 + 4 * 24 + 8 + 8 + 12 + 4, 8);
+assert_layout!(Calibration, 32 + 4 * 32 + 8 + 8 + 16 + 4 + 4, 8);
 assert_layout!(
     Health,
     32 + SERVICE_NAME_LEN + 6 * 8 + 8 * MAX_REJECT_REASONS + 8 + 8,

@@ -66,7 +66,8 @@ fn the_persisted_calibration_is_read_published_and_written_back() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("calibration");
     let file = dir.join("calibration.toml");
-    let stored = CalibrationFile::from_values([[1.025, 0.004], [0.012, 0.003], [0.035, 0.004]]);
+    let stored =
+        CalibrationFile::from_values([[1.025, 0.004], [0.012, 0.003], [0.035, 0.004], [0.0, 1.0]]);
     stored.save(&file).unwrap();
     let cfg = config(&dir, &file);
     let prefix = TestPrefix::new("calibration");
@@ -97,7 +98,7 @@ fn the_persisted_calibration_is_read_published_and_written_back() {
             std::thread::sleep(Duration::from_millis(25));
         };
         // the file's values are applied (nothing confirmed a pose to learn from)
-        assert_eq!(got.applied, [1.025, 0.012, 0.035], "{got:?}");
+        assert_eq!(got.applied, [1.025, 0.012, 0.035, 0.0], "{got:?}");
         assert_ne!(got.status & calibration_status::ENABLED, 0);
         assert_ne!(got.status & calibration_status::FROZEN, 0);
         assert_eq!(got.frames_used, 0);
@@ -108,7 +109,7 @@ fn the_persisted_calibration_is_read_published_and_written_back() {
         let back = CalibrationFile::load(&file)
             .unwrap()
             .expect("written on exit");
-        let v = back.values();
+        let v = back.values(1.0);
         assert_eq!([v[0][0], v[1][0], v[2][0]], [1.025, 0.012, 0.035]);
     }
     let report = prefix.finish();

@@ -57,6 +57,7 @@ extern "C" {
 #define CLAPLOC_CALIBRATION_SCALE_LEARNED (1u << 2)
 #define CLAPLOC_CALIBRATION_BEARING_LEARNED (1u << 3)
 #define CLAPLOC_CALIBRATION_LATENCY_LEARNED (1u << 4)
+#define CLAPLOC_CALIBRATION_TILT_LEARNED (1u << 5)
 
 /* Reset kinds (claploc_reset_request.kind, and the UDP reset's kind). */
 #define CLAPLOC_RESET_SET_POSE 1u
@@ -253,19 +254,21 @@ typedef struct claploc_truth_pose {
     claploc_pose2d pose;
 } claploc_truth_pose;
 
-/* claploc/calibration: the camera's online calibration. Arrays of three:
- * range scale, bearing offset (rad), frame latency (s). */
-#define CLAPLOC_CALIBRATION_TYPE_NAME "claploc::CalibrationV1"
+/* claploc/calibration: the camera's online calibration. Arrays of four:
+ * range scale, bearing offset (rad), frame latency (s), tilt left in the
+ * ground projection (1/m). */
+#define CLAPLOC_CALIBRATION_TYPE_NAME "claploc::CalibrationV2"
 typedef struct claploc_calibration {
     claploc_header header;
-    double applied[3];
-    double applied_std[3];
-    double estimate[3];
-    double estimate_std[3];
+    double applied[4];
+    double applied_std[4];
+    double estimate[4];
+    double estimate_std[4];
     double sigma_factor;
     uint64_t frames_used;
-    uint32_t batches[3];
+    uint32_t batches[4];
     uint32_t status; /* CLAPLOC_CALIBRATION_* bits */
+    uint32_t _pad;
 } claploc_calibration;
 
 /* claploc/progress: a service's counts in a lockstep replay. */

@@ -86,6 +86,7 @@ CALIBRATION_FROZEN = 1 << 1
 CALIBRATION_SCALE_LEARNED = 1 << 2
 CALIBRATION_BEARING_LEARNED = 1 << 3
 CALIBRATION_LATENCY_LEARNED = 1 << 4
+CALIBRATION_TILT_LEARNED = 1 << 5
 
 # The constants of `claploc layouts` by their names there.
 CONSTANTS = {
@@ -115,6 +116,7 @@ CONSTANTS = {
     "CALIBRATION_SCALE_LEARNED": CALIBRATION_SCALE_LEARNED,
     "CALIBRATION_BEARING_LEARNED": CALIBRATION_BEARING_LEARNED,
     "CALIBRATION_LATENCY_LEARNED": CALIBRATION_LATENCY_LEARNED,
+    "CALIBRATION_TILT_LEARNED": CALIBRATION_TILT_LEARNED,
 }
 
 
@@ -414,19 +416,21 @@ class TruthPose(ctypes.Structure):
 
 class Calibration(ctypes.Structure):
     """shared_types::Calibration: the camera's online calibration (range
-    scale, bearing offset rad, latency s; applied and learned)."""
+    scale, bearing offset rad, latency s, ground-projection tilt 1/m;
+    applied and learned)."""
 
-    TYPE_NAME = "claploc::CalibrationV1"
+    TYPE_NAME = "claploc::CalibrationV2"
     _fields_ = [
         ("header", Header),
-        ("applied", ctypes.c_double * 3),
-        ("applied_std", ctypes.c_double * 3),
-        ("estimate", ctypes.c_double * 3),
-        ("estimate_std", ctypes.c_double * 3),
+        ("applied", ctypes.c_double * 4),
+        ("applied_std", ctypes.c_double * 4),
+        ("estimate", ctypes.c_double * 4),
+        ("estimate_std", ctypes.c_double * 4),
         ("sigma_factor", ctypes.c_double),
         ("frames_used", ctypes.c_uint64),
-        ("batches", ctypes.c_uint32 * 3),
+        ("batches", ctypes.c_uint32 * 4),
         ("status", ctypes.c_uint32),
+        ("_pad", ctypes.c_uint32),
     ]
 
     @classmethod
@@ -488,7 +492,7 @@ assert ctypes.sizeof(Odometry) == 216 and ctypes.sizeof(Health) == 248
 assert ctypes.sizeof(Hypotheses) == 131144 and ctypes.sizeof(Progress) == 320
 assert ctypes.sizeof(LocalEstimate) == 176 and ctypes.sizeof(GlobalEstimate) == 104
 assert ctypes.sizeof(TruthPose) == 56 and ctypes.sizeof(Particles) == 4144
-assert ctypes.sizeof(Calibration) == 160
+assert ctypes.sizeof(Calibration) == 200
 
 
 def _iox():

@@ -114,10 +114,10 @@ TYPES = {
         ("worst_cycle_ns", "Q"), ("recent_worst_cycle_ns", "Q"), ("period_ns", "Q"),
         ("drops", "Q"), ("rejected", "16Q"), ("rss_bytes", "Q"), ("cpu_ns", "Q")]),
     "claploc/truth": ("claploc::TruthPoseV1", [("header", HEADER), ("pose", POSE)]),
-    "claploc/calibration": ("claploc::CalibrationV1", [
-        ("header", HEADER), ("applied", "3d"), ("applied_std", "3d"), ("estimate", "3d"),
-        ("estimate_std", "3d"), ("sigma_factor", "d"), ("frames_used", "Q"), ("batches", "3I"),
-        ("status", "I")]),
+    "claploc/calibration": ("claploc::CalibrationV2", [
+        ("header", HEADER), ("applied", "4d"), ("applied_std", "4d"), ("estimate", "4d"),
+        ("estimate_std", "4d"), ("sigma_factor", "d"), ("frames_used", "Q"), ("batches", "4I"),
+        ("status", "I"), ("_pad", "I")]),
     "claploc/progress": ("claploc::ProgressV1", [
         ("header", HEADER), ("service", "24s"), ("reads", "I"), ("writes", "I"),
         ("received", "16Q"), ("published", "16Q")]),

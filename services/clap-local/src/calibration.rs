@@ -80,9 +80,13 @@ pub const SCALE: usize = 0;
 pub const BEARING: usize = 1;
 /// Index of the frame latency.
 pub const LATENCY: usize = 2;
+/// Index of the tilt left in the ground projection (1 / m).
+pub const TILT: usize = 3;
+/// Quantities estimated: range scale, bearing offset, latency, tilt.
+pub const QUANTITIES: usize = 4;
 
-/// The identity calibration: scale 1, no offset, no latency.
-pub const IDENTITY: [f64; 3] = [1.0, 0.0, 0.0];
+/// The identity calibration: scale 1, no offset, no latency, no tilt.
+pub const IDENTITY: [f64; QUANTITIES] = [1.0, 0.0, 0.0, 0.0];
 
 /// Fixes kept for the bearing baselines (1.5 default baselines at 57 Hz).
 const RING: usize = 512;
@@ -122,7 +126,12 @@ const HALF_SHARE: f64 = 0.35;
 /// consecutive baselines' shared fixes for the bearing, the high-pass for
 /// the latency. So many batches count as one independent sample in the
 /// standard deviations.
-pub const CORRELATION_S: [f64; 3] = [0.5, 1.0, 1.0];
+pub const CORRELATION_S: [f64; QUANTITIES] = [0.5, 1.0, 1.0, 0.5];
+/// Smallest tilt towards a detection that teaches the tilt coefficient,
+/// rad.
+const MIN_TILT: f64 = 0.002;
+/// Shortest range of a detection that teaches the tilt coefficient, m.
+const MIN_TILT_RANGE_M: f64 = 1.0;
 /// Closed blocks before their scatter gives an estimate's standard
 /// deviation ([`Running::estimate`]).
 const MIN_BLOCKS: f64 = 4.0;
@@ -148,13 +157,13 @@ pub struct Estimate {
 pub struct CalibrationState {
     /// The data's estimates (`None` before `min_batches`), by [`SCALE`],
     /// [`BEARING`], [`LATENCY`].
-    pub estimate: [Option<Estimate>; 3],
+    pub estimate: [Option<Estimate>; QUANTITIES],
     /// The values applied to the frames, with their standard deviations
     /// (prior and data blended).
-    pub applied: [Estimate; 3],
+    pub applied: [Estimate; QUANTITIES],
     /// Batches of evidence behind each estimate (decayed by the memory, so
     /// a count of the recent past).
-    pub batches: [u32; 3],
+    pub batches: [u32; QUANTITIES],
     /// The factor on the vision model's sigma.
     pub sigma_factor: f64,
     /// Frames that taught the estimator.
@@ -173,6 +182,16 @@ pub struct Match {
     pub sigma: f64,
     /// The map landmark it was associated with, field frame, m.
     pub map: [f64; 2],
+}
+
+/// The body's attitude at a frame's exposure, for the tilt coefficient.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attitude {
+    /// The body's tilt ([`tilt_of`]).
+    pub tilt: [f64; 2],
+    /// The prior pose at the exposure (the fused pose carried there),
+    /// field frame: the tilt's residuals are taken under it.
+    pub prior: Pose,
 }
 
 /// A confirmed fix kept for the bearing baselines.
@@ -352,14 +371,57 @@ pub fn undo_camera_error(m: [f64; 2], k: f64, beta: f64) -> [f64; 2] {
     [(c * m[0] - s * m[1]) / k, (s * m[0] + c * m[1]) / k]
 }
 
+/// The body's tilt from its orientation quaternion `(w, x, y, z)` (body
+/// to odometry frame) and its heading `yaw` there: the horizontal part of
+/// the body's up axis, in the body's heading frame (x forward, y left).
+/// Leaning forward gives `+x`, leaning left `+y`; upright gives zero.
+pub fn tilt_of(q: [f64; 4], yaw: f64) -> [f64; 2] {
+    let [w, x, y, z] = q;
+    let up = [2.0 * (x * z + w * y), 2.0 * (y * z - w * x)];
+    let (s, c) = yaw.sin_cos();
+    [c * up[0] + s * up[1], -s * up[0] + c * up[1]]
+}
+
+/// A detection `m` (body frame) with the torso's tilt taken out of its
+/// ground projection: a monocular detector that puts the pixel's ray on
+/// the ground as if the camera were level at height `1 / kappa` reads a
+/// point at range `r` as `r' = r / (1 - kappa r t)` where `t` is the tilt
+/// towards the point ([`tilt_of`] along `m`'s direction), so the point is
+/// `m / (1 + kappa r' t)` (to first order in the tilt; the `t / kappa`
+/// the whole frame moves by is a translation the fix takes up). `kappa = 0`
+/// (stereo depth, or a detector that projects with the attitude) is the
+/// identity. Rays that the correction would send past the horizon are
+/// left as they are.
+pub fn undo_tilt(m: [f64; 2], kappa: f64, tilt: [f64; 2]) -> [f64; 2] {
+    let r = m[0].hypot(m[1]);
+    if kappa == 0.0 || r == 0.0 {
+        return m;
+    }
+    let t = (tilt[0] * m[0] + tilt[1] * m[1]) / r;
+    let d = 1.0 + kappa * r * t;
+    if d < 0.5 {
+        return m;
+    }
+    [m[0] / d, m[1] / d]
+}
+
+/// The prior standard deviation of quantity `i` in `cfg`.
+pub fn prior_std(cfg: &CalibrationConfig, i: usize) -> f64 {
+    if i == TILT {
+        cfg.tilt_prior_std
+    } else {
+        cfg.prior_std[i]
+    }
+}
+
 /// The estimator; see the module doc.
 #[derive(Debug, Clone)]
 pub struct Calibrator {
     cfg: CalibrationConfig,
-    prior: [Estimate; 3],
-    running: [Running; 3],
+    prior: [Estimate; QUANTITIES],
+    running: [Running; QUANTITIES],
     sigma: Running,
-    applied: [Estimate; 3],
+    applied: [Estimate; QUANTITIES],
     sigma_factor: f64,
     ring: BoundedQueue<Fix, RING>,
     /// High-pass means of the heading difference and the yaw rate, and
@@ -377,15 +439,15 @@ pub struct Calibrator {
 impl Calibrator {
     /// An estimator for `cfg` starting from `prior` (value and standard
     /// deviation of each; `None`: the identity with `cfg.prior_std`).
-    pub fn new(cfg: &CalibrationConfig, prior: Option<[Estimate; 3]>) -> Self {
+    pub fn new(cfg: &CalibrationConfig, prior: Option<[Estimate; QUANTITIES]>) -> Self {
         let prior = prior.unwrap_or(core::array::from_fn(|i| Estimate {
             value: IDENTITY[i],
-            std: cfg.prior_std[i],
+            std: prior_std(cfg, i),
         }));
         let mut c = Self {
             cfg: cfg.clone(),
             prior,
-            running: [Running::default(); 3],
+            running: [Running::default(); QUANTITIES],
             sigma: Running::default(),
             applied: prior,
             sigma_factor: 1.0,
@@ -405,8 +467,8 @@ impl Calibrator {
         self.cfg.enabled
     }
 
-    /// The applied values, by [`SCALE`], [`BEARING`], [`LATENCY`].
-    pub fn applied(&self) -> [f64; 3] {
+    /// The applied values, by [`SCALE`], [`BEARING`], [`LATENCY`], [`TILT`].
+    pub fn applied(&self) -> [f64; QUANTITIES] {
         self.applied.map(|e| e.value)
     }
 
@@ -418,8 +480,15 @@ impl Calibrator {
     /// A detection corrected with the applied calibration:
     /// `R(-beta) m / k`.
     pub fn correct(&self, m: [f64; 2]) -> [f64; 2] {
-        let [k, beta, _] = self.applied();
+        let [k, beta, _, _] = self.applied();
         undo_camera_error(m, k, beta)
+    }
+
+    /// A detection corrected with the applied calibration, the body's
+    /// tilt at the exposure ([`tilt_of`]) included: [`Self::correct`],
+    /// then [`undo_tilt`].
+    pub fn correct_tilted(&self, m: [f64; 2], tilt: [f64; 2]) -> [f64; 2] {
+        undo_tilt(self.correct(m), self.applied[TILT].value, tilt)
     }
 
     /// The pose is not confirmed at `t` (reset, fall, candidates, not
@@ -450,6 +519,7 @@ impl Calibrator {
         stamp: f64,
         fix: Option<(&Pose, &[f64; 9])>,
         matches: &[Match],
+        attitude: Option<Attitude>,
         odometry: &claploc_geometry::PoseHistory<Odometry, Body>,
     ) -> bool {
         if !self.cfg.enabled {
@@ -467,6 +537,9 @@ impl Calibrator {
         let mut closed = false;
         closed |= self.learn_scale(stamp, pose, matches, applied[SCALE]);
         closed |= self.learn_sigma(stamp, pose, matches);
+        if let Some(a) = attitude {
+            closed |= self.learn_tilt(stamp, &a, matches, applied[TILT]);
+        }
         let fix = Fix {
             t: stamp - applied[LATENCY],
             p: [pose.x, pose.y],
@@ -568,6 +641,43 @@ impl Calibrator {
             && let Some(e) = self.sigma.estimate(self.cfg.min_batches, 1.0, 1.0, 0.0)
         {
             self.sigma_factor = e.value.sqrt().clamp(SIGMA_BOUNDS.0, SIGMA_BOUNDS.1);
+        }
+        closed
+    }
+
+    /// The tilt coefficient from the matched detections' ranges against
+    /// the map's under the prior: a detection read at `r'` for a true `r`
+    /// under a tilt `t` towards it says `1/r - 1/r' = kappa t`
+    /// ([`undo_tilt`]); `r'` is the range before the applied tilt
+    /// correction (undone from the corrected detection). Under the frame's
+    /// own fix most of it would be gone: a pitch moves every detection
+    /// ahead outwards, and the fix moves back with them.
+    fn learn_tilt(&mut self, t: f64, a: &Attitude, matches: &[Match], kappa_applied: f64) -> bool {
+        let (pose, tilt) = (&a.prior, a.tilt);
+        let mut closed = false;
+        for m in matches {
+            let r_seen = m.obs[0].hypot(m.obs[1]);
+            if r_seen < MIN_TILT_RANGE_M {
+                continue;
+            }
+            let towards = (tilt[0] * m.obs[0] + tilt[1] * m.obs[1]) / r_seen;
+            let undo = 1.0 - kappa_applied * r_seen * towards;
+            if towards.abs() < MIN_TILT || undo < 0.5 {
+                continue;
+            }
+            let r_raw = r_seen / undo;
+            let e = pose.inverse_transform_point(m.map);
+            let r = e[0].hypot(e[1]).max(MIN_TILT_RANGE_M);
+            let y = r.recip() - r_raw.recip();
+            // the range's sigma through 1/r
+            let var = (m.sigma * m.sigma / r_raw.powi(4)).max(1e-12);
+            closed |= self.running[TILT].add(
+                t,
+                y / towards,
+                towards * towards / var,
+                self.batches(TILT),
+                self.cfg.memory_s,
+            );
         }
         closed
     }
@@ -701,13 +811,17 @@ impl Calibrator {
 
     fn update_applied(&mut self, first: bool) {
         let limits = self.cfg.limits;
-        let lo = [1.0 - limits[0], -limits[1], 0.0];
-        let hi = [1.0 + limits[0], limits[1], limits[2]];
-        for i in 0..3 {
+        let lo = [1.0 - limits[0], -limits[1], 0.0, 0.0];
+        let hi = [1.0 + limits[0], limits[1], limits[2], self.cfg.tilt_limit];
+        for i in 0..QUANTITIES {
             let p = self.prior[i];
-            // an unlearned bearing keeps its prior (its estimate is still
-            // kept and published)
-            let learned = i != BEARING || self.cfg.learn_bearing;
+            // an unlearned bearing or tilt keeps its prior (its estimate
+            // is still kept and published)
+            let learned = match i {
+                BEARING => self.cfg.learn_bearing,
+                TILT => self.cfg.learn_tilt,
+                _ => true,
+            };
             let blended = match self.data_estimate(i).filter(|_| learned) {
                 Some(d) => {
                     let (wp, wd) = (p.std.powi(-2), d.std.powi(-2));

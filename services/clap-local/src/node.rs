@@ -23,7 +23,7 @@
 //! Rejections are counted by [`RejectReason`] ([`LocalNode::counters`]):
 //! codes 0-5 by [`ClapLocal`], the frame and stream reasons by the node.
 
-use crate::calibration::{Calibrator, Estimate, Match};
+use crate::calibration::{Attitude, Calibrator, Estimate, Match};
 use crate::{ClapLocal, RawObservation, RejectCounters, RejectReason};
 use claploc_geometry::frame::{self, Body, Field, Transform};
 use claploc_geometry::{Pose, PoseHistory};
@@ -62,6 +62,62 @@ pub struct LocalNode {
     /// Stamp (s) of the last calibration message handed out.
     last_calibration: Option<f64>,
     last_frame: f64,
+    tilt: TiltHistory,
+}
+
+/// The body's tilt ([`crate::calibration::tilt_of`]) of the newest
+/// [`HISTORY`] odometry samples, for the frames' exposure times.
+#[derive(Debug, Clone)]
+struct TiltHistory {
+    samples: Box<[(f64, [f64; 2]); HISTORY]>,
+    next: usize,
+    len: usize,
+}
+
+impl TiltHistory {
+    fn new() -> Self {
+        Self {
+            samples: Box::new([(0.0, [0.0; 2]); HISTORY]),
+            next: 0,
+            len: 0,
+        }
+    }
+
+    fn push(&mut self, t: f64, tilt: [f64; 2]) {
+        self.samples[self.next] = (t, tilt);
+        self.next = (self.next + 1) % HISTORY;
+        self.len = (self.len + 1).min(HISTORY);
+    }
+
+    fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// The sample `i`, oldest first.
+    fn get(&self, i: usize) -> (f64, [f64; 2]) {
+        self.samples[(self.next + HISTORY - self.len + i) % HISTORY]
+    }
+
+    /// The tilt of the sample nearest `t` (none without samples).
+    fn at(&self, t: f64) -> [f64; 2] {
+        if self.len == 0 {
+            return [0.0; 2];
+        }
+        let (mut lo, mut hi) = (0, self.len - 1);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if self.get(mid).0 < t {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        let (tb, b) = self.get(lo);
+        match lo.checked_sub(1).map(|i| self.get(i)) {
+            Some((ta, a)) if (t - ta).abs() < (tb - t).abs() => a,
+            _ => b,
+        }
+    }
 }
 
 impl LocalNode {
@@ -82,18 +138,20 @@ impl LocalNode {
             publish_every: config.calibration.publish_every_s,
             last_calibration: None,
             last_frame: 0.0,
+            tilt: TiltHistory::new(),
         })
     }
 
     /// Starts the calibration from a persisted one instead of the
     /// identity; its standard deviations are floored at a twentieth of
-    /// `calibration.prior_std`, so the data can still move it.
+    /// `calibration.prior_std` (and `tilt_prior_std`), so the data can
+    /// still move it.
     pub fn load_calibration(&mut self, file: &CalibrationFile, config: &Config) {
-        let floor = config.calibration.prior_std;
-        let v = file.values();
+        let c = &config.calibration;
+        let v = file.values(c.tilt_prior_std);
         let prior = core::array::from_fn(|i| Estimate {
             value: v[i][0],
-            std: v[i][1].max(floor[i] / 20.0),
+            std: v[i][1].max(crate::calibration::prior_std(c, i) / 20.0),
         });
         self.calibration = Calibrator::new(&config.calibration, Some(prior));
     }
@@ -163,6 +221,7 @@ impl LocalNode {
             calibration_status::SCALE_LEARNED,
             calibration_status::BEARING_LEARNED,
             calibration_status::LATENCY_LEARNED,
+            calibration_status::TILT_LEARNED,
         ];
         let mut m = Calibration {
             header: shared_types::Header {
@@ -218,8 +277,13 @@ impl LocalNode {
         if o.status & odometry_status::REINITIALISED != 0 {
             // a new odometry frame: the old samples are not comparable
             self.odometry.clear();
+            self.tilt.clear();
             self.calibration.unsettle(seconds(o.header.stamp_ns));
         }
+        self.tilt.push(
+            seconds(o.header.stamp_ns),
+            crate::calibration::tilt_of(o.orientation, o.planar.theta),
+        );
         if !self.odometry.push(
             seconds(o.header.stamp_ns),
             Transform::from_pose(o.planar.into()),
@@ -272,11 +336,12 @@ impl LocalNode {
         let stamp = stamp.saturating_sub(latency_ns);
         let t = seconds(stamp);
         let cal = &self.calibration;
+        let tilt = self.tilt.at(t);
         self.local.set_sigma_factor(cal.sigma_factor());
         self.local
             .set_observations(frame.landmarks().iter().map(|l| {
                 let raw = RawObservation::from(l);
-                let [x, y] = cal.correct([raw.x, raw.y]);
+                let [x, y] = cal.correct_tilted([raw.x, raw.y], tilt);
                 RawObservation { x, y, ..raw }
             }));
         self.local.generate();
@@ -292,7 +357,7 @@ impl LocalNode {
             None
         };
         let estimate = prior.and_then(|p| self.local.cluster(&p));
-        self.teach_calibration(t_stamp, estimate.as_ref());
+        self.teach_calibration(t_stamp, estimate.as_ref(), prior.as_ref(), tilt);
 
         let header = shared_types::Header {
             stamp_ns: stamp,
@@ -340,7 +405,13 @@ impl LocalNode {
 
     /// The frame's evidence to the calibrator: the refined fix and its
     /// associations when the pose is confirmed (localized, not down).
-    fn teach_calibration(&mut self, t_stamp: f64, estimate: Option<&crate::LocalEstimate>) {
+    fn teach_calibration(
+        &mut self,
+        t_stamp: f64,
+        estimate: Option<&crate::LocalEstimate>,
+        prior: Option<&Pose>,
+        tilt: [f64; 2],
+    ) {
         if !self.calibration.enabled() {
             return;
         }
@@ -359,7 +430,83 @@ impl LocalNode {
             t_stamp,
             fix.map(|e| (&e.pose, &e.cov)),
             &self.matches,
+            prior.map(|&prior| Attitude { tilt, prior }),
             &self.odometry,
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::{Header, Landmark, LandmarkFrame};
+
+    fn odometry(stamp_ns: u64, orientation: [f64; 4]) -> Odometry {
+        Odometry {
+            header: Header {
+                stamp_ns,
+                ..Header::default()
+            },
+            orientation,
+            status: odometry_status::VALID,
+            ..Odometry::default()
+        }
+    }
+
+    /// A node whose calibration applies `kappa` and nothing else, fed 0.2 s
+    /// of odometry with `orientation` and a localized pose, then one frame
+    /// with a detection at `m`: the observation CLAP is handed.
+    fn seen(kappa: f64, orientation: [f64; 4], m: [f64; 2]) -> [f64; 2] {
+        let config = Config::default();
+        let mut node = LocalNode::new(&config).unwrap();
+        node.load_calibration(
+            &CalibrationFile::from_values([
+                [1.0, 0.001],
+                [0.0, 0.001],
+                [0.0, 0.001],
+                [kappa, 0.001],
+            ]),
+            &config,
+        );
+        for k in 0..100 {
+            node.odometry_sample(&odometry(1_000_000_000 + k * 2_000_000, orientation));
+        }
+        node.pose_sample(&FusedPose {
+            header: Header {
+                stamp_ns: 1_198_000_000,
+                ..Header::default()
+            },
+            status: pose_status::LOCALIZED,
+            ..FusedPose::default()
+        });
+        let mut frame = LandmarkFrame::default();
+        frame.header.stamp_ns = 1_100_000_000;
+        frame.push(Landmark {
+            label: 1,
+            confidence: 1.0,
+            x: m[0],
+            y: m[1],
+            ..Landmark::default()
+        });
+        assert!(node.frame(&frame));
+        let o = node.local().observations()[0];
+        [o.x, o.y]
+    }
+
+    #[test]
+    fn a_frame_is_corrected_for_the_tilt_of_the_body_at_its_exposure() {
+        // the body leans 1 degree forward (nose down), a detection 4 m ahead
+        let d = 1f64.to_radians();
+        let leaning = [(0.5 * d).cos(), 0.0, (0.5 * d).sin(), 0.0];
+        let m = [4.0, 0.0];
+        let kappa = 1.0 / 0.75;
+        let o = seen(kappa, leaning, m);
+        // read farther than it is: brought in by kappa r t
+        let want = 4.0 / (1.0 + kappa * 4.0 * d.sin());
+        assert!((o[0] - want).abs() < 1e-9 && o[1].abs() < 1e-12, "{o:?}");
+        assert!(o[0] < 3.7, "{o:?}");
+        // upright, or no tilt learned: as it came
+        assert_eq!(seen(kappa, [1.0, 0.0, 0.0, 0.0], m), m);
+        assert_eq!(seen(0.0, leaning, m), m);
     }
 }

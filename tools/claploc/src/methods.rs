@@ -132,6 +132,7 @@ mod tests {
             [1.03, 0.001],
             [0.0175, 0.002],
             [0.045, 0.003],
+            [0.0, 1.0],
         ]);
         std::fs::write(&path, file.to_toml()).unwrap();
         for m in [Method::Amcl, Method::Ilm, Method::IlmRansac] {

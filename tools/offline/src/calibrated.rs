@@ -64,6 +64,7 @@ impl Calibrated {
             t,
             pose: *pose,
             fallen: false,
+            orientation: crate::odometry::UPRIGHT,
         });
         let keep = t - self.latency - HISTORY_S;
         while self.history.len() > 2 && self.history.front().is_some_and(|s| s.t < keep) {
@@ -88,6 +89,10 @@ impl Calibrated {
 }
 
 impl Localizer for Calibrated {
+    fn attitude(&mut self, orientation: [f64; 4]) {
+        self.inner.attitude(orientation);
+    }
+
     fn odometry(&mut self, t: f64, odometry: &Pose) {
         self.remember(t, odometry);
         self.inner.odometry(t, odometry);
@@ -166,7 +171,7 @@ mod tests {
     }
 
     fn file(scale: f64, bearing: f64, latency: f64) -> CalibrationFile {
-        CalibrationFile::from_values([[scale, 0.0], [bearing, 0.0], [latency, 0.0]])
+        CalibrationFile::from_values([[scale, 0.0], [bearing, 0.0], [latency, 0.0], [0.0, 0.0]])
     }
 
     #[test]

@@ -53,6 +53,8 @@ pub struct ClapLocalizer {
     fallen: bool,
     /// No odometry sample yet (the first says `REINITIALISED`).
     first_odometry: bool,
+    /// The next odometry sample's orientation ([`Localizer::attitude`]).
+    orientation: [f64; 4],
     /// Fused poses not yet given to the local and verifier nodes, in the
     /// order fusion gave them (reused: no allocation per sample).
     poses: Vec<FusedPose>,
@@ -77,6 +79,7 @@ impl ClapLocalizer {
             screened: LandmarkFrame::default(),
             fallen: false,
             first_odometry: true,
+            orientation: crate::odometry::UPRIGHT,
             poses: Vec::with_capacity(8),
             frames_rejected: 0,
         })
@@ -149,9 +152,14 @@ impl ClapLocalizer {
 }
 
 impl Localizer for ClapLocalizer {
+    fn attitude(&mut self, orientation: [f64; 4]) {
+        self.orientation = orientation;
+    }
+
     fn odometry(&mut self, t: f64, odometry: &Pose) {
         let mut o = Odometry {
             planar: Pose2d::from(*odometry),
+            orientation: self.orientation,
             status: odometry_status::VALID,
             ..Odometry::default()
         };

@@ -49,6 +49,11 @@ pub trait Localizer {
     fn odometry_at_frame(&mut self, t: f64, odometry: &Pose) {
         self.odometry(t, odometry);
     }
+    /// The body's orientation in the odometry frame (unit quaternion `(w,
+    /// x, y, z)`) of the odometry sample that follows (the InEKF's; upright
+    /// from odometry records): what the live odometry message carries
+    /// beside the planar pose. The default ignores it.
+    fn attitude(&mut self, _orientation: [f64; 4]) {}
     /// One camera frame of observations (body frame) at time `t`.
     fn landmarks(&mut self, t: f64, observations: &[Observation]);
     /// The odometry source's fall flag changed at `t` (s) to `fallen`

@@ -19,7 +19,14 @@ pub struct OdometrySample {
     pub pose: Pose,
     /// The source sees the robot down (InEKF tilt beyond `inekf.fall_tilt`).
     pub fallen: bool,
+    /// Orientation of the body in the odometry frame, unit quaternion
+    /// `(w, x, y, z)`: the InEKF's; [`UPRIGHT`] from odometry records,
+    /// which have none.
+    pub orientation: [f64; 4],
 }
+
+/// The orientation of a source without attitude: upright, yaw 0.
+pub const UPRIGHT: [f64; 4] = [1.0, 0.0, 0.0, 0.0];
 
 /// Where the odometry of an offline run comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,6 +81,7 @@ fn record_sample(r: &TimedPose) -> OdometrySample {
         t: r.t,
         pose: r.pose,
         fallen: false,
+        orientation: UPRIGHT,
     }
 }
 
@@ -84,6 +92,7 @@ fn inekf_sample(t: f64, filter: &Inekf) -> OdometrySample {
         t,
         pose: filter.odometry().planar,
         fallen: filter.fallen(),
+        orientation: filter.odometry().orientation,
     }
 }
 

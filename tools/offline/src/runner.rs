@@ -223,6 +223,7 @@ impl<'a> Runner<'a> {
             localizer.fall(od.t, od.fallen);
             self.was_fallen = od.fallen;
         }
+        localizer.attitude(od.orientation);
         localizer.odometry(od.t, &od.pose);
         while let Some(f) = landmarks
             .get(self.next_frame)
@@ -314,6 +315,7 @@ mod tests {
                     t,
                     pose: Pose::new(5.0, 5.0 + t, std::f64::consts::FRAC_PI_2),
                     fallen: false,
+                    orientation: crate::odometry::UPRIGHT,
                 }
             })
             .collect();
@@ -401,6 +403,7 @@ mod tests {
                 t,
                 pose: Pose::IDENTITY,
                 fallen: t == 0.01,
+                orientation: crate::odometry::UPRIGHT,
             })
             .collect();
         let frames = vec![
@@ -440,6 +443,7 @@ mod tests {
                     t,
                     pose: Pose::new(0.3 * t, 0.0, 0.0),
                     fallen: false,
+                    orientation: crate::odometry::UPRIGHT,
                 }
             })
             .collect();
@@ -504,6 +508,7 @@ mod tests {
                 t,
                 pose: Pose::IDENTITY,
                 fallen: false,
+                orientation: crate::odometry::UPRIGHT,
             })
             .collect();
         let mut times = Vec::new();
@@ -547,6 +552,7 @@ mod tests {
                 t,
                 pose: Pose::IDENTITY,
                 fallen: false,
+                orientation: crate::odometry::UPRIGHT,
             })
             .collect();
         let frame = |t| LandmarkRecord {

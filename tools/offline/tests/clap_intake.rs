@@ -59,18 +59,18 @@ fn the_offline_run_starts_from_the_persisted_calibration_as_the_live_node() {
             .map_err(|e| e.to_string())
     };
     // before the first live run there is no file: the identity
-    assert_eq!(applied(&config), Ok([1.0, 0.0, 0.0]));
-    CalibrationFile::from_values([[1.025, 0.004], [0.012, 0.003], [0.035, 0.004]])
+    assert_eq!(applied(&config), Ok([1.0, 0.0, 0.0, 0.0]));
+    CalibrationFile::from_values([[1.025, 0.004], [0.012, 0.003], [0.035, 0.004], [0.5, 0.1]])
         .save(&file)
         .unwrap();
-    assert_eq!(applied(&config), Ok([1.025, 0.012, 0.035]));
+    assert_eq!(applied(&config), Ok([1.025, 0.012, 0.035, 0.5]));
     // read, never written
     let before = std::fs::read_to_string(&file).unwrap();
     let _ = applied(&config);
     assert_eq!(std::fs::read_to_string(&file).unwrap(), before);
     // with the calibration off the file is not read
     config.calibration.enabled = false;
-    assert_eq!(applied(&config), Ok([1.0, 0.0, 0.0]));
+    assert_eq!(applied(&config), Ok([1.0, 0.0, 0.0, 0.0]));
     // a broken file stops the run, naming the file and the key
     config.calibration.enabled = true;
     std::fs::write(&file, "range_scale = 7.0\n").unwrap();

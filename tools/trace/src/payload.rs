@@ -110,9 +110,9 @@ payload! {
     }
     TruthPose { header: HEADER, pose: POSE2D }
     Calibration {
-        header: HEADER, applied: "f64[3]", applied_std: "f64[3]", estimate: "f64[3]",
-        estimate_std: "f64[3]", sigma_factor: "f64", frames_used: "u64", batches: "u32[3]",
-        status: "u32",
+        header: HEADER, applied: "f64[4]", applied_std: "f64[4]", estimate: "f64[4]",
+        estimate_std: "f64[4]", sigma_factor: "f64", frames_used: "u64", batches: "u32[4]",
+        status: "u32", _pad: "u32",
     }
     Progress {
         header: HEADER, service: "u8[24]", reads: "u32", writes: "u32", received: "u64[16]",

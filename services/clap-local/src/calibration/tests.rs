@@ -56,6 +56,9 @@ impl Walk {
     }
 }
 
+/// A camera without errors: scale 1, no bearing offset, no latency.
+const NONE: [f64; 3] = [1.0, 0.0, 0.0];
+
 /// Uniform in [-1, 1].
 fn rng_uniform(rng: &mut ChaCha8Rng) -> f64 {
     rng.gen_range(-1.0..=1.0)
@@ -111,6 +114,7 @@ fn run_with(
         odometry_noise,
         detection_noise,
         [0.0, 0.0],
+        [0.0, 0.0],
         cal,
     )
 }
@@ -118,7 +122,12 @@ fn run_with(
 /// [`run_with`] on a walk whose torso yaws `gait[0]` (rad) either way
 /// once per stride, and whose fixes' heading errs by `gait[1]` (rad) in
 /// step with that yaw rate (every detection turned by `gait[1] cos`, as
-/// the torso's roll in a monocular ground projection does).
+/// the torso's roll in a monocular ground projection does). The torso also
+/// pitches by `sway[0]` (rad) either way once per step and rolls by twice
+/// that once per stride, the frames carry that attitude, and a detector
+/// that takes the camera for level at `1 / sway[1]` m leaves it in the
+/// ranges ([`undo_tilt`]'s model; `sway[1] = 0`: a stereo camera).
+#[allow(clippy::too_many_arguments)]
 fn run_gait(
     camera: [f64; 3],
     duration: f64,
@@ -126,6 +135,7 @@ fn run_gait(
     odometry_noise: [f64; 2],
     detection_noise: f64,
     gait: [f64; 2],
+    sway: [f64; 2],
     mut cal: Calibrator,
 ) -> Calibrator {
     let walk = Walk::new(duration + 1.0, gait[0]);
@@ -162,6 +172,8 @@ fn run_gait(
             next_odo += 0.002;
         }
         let exposure = walk.at(t - latency);
+        let phase = STRIDE_W * (t - latency);
+        let tilt = [sway[0] * (2.0 * phase).sin(), 2.0 * sway[0] * phase.sin()];
         matches.clear();
         for l in &map {
             let b = exposure.inverse_transform_point([l.x, l.y]);
@@ -170,13 +182,15 @@ fn run_gait(
                 continue;
             }
             let sigma = detection_noise * vision.position_sigma(range);
+            let towards = (tilt[0] * b[0] + tilt[1] * b[1]) / range;
+            let b = b.map(|x| x / (1.0 - sway[1] * range * towards));
             let (s, c) = (beta + gait[1] * (STRIDE_W * (t - latency)).cos()).sin_cos();
             let m = [
                 k * (c * b[0] - s * b[1]) + sigma * gauss(&mut rng),
                 k * (s * b[0] + c * b[1]) + sigma * gauss(&mut rng),
             ];
             matches.push(Match {
-                obs: cal.correct(m),
+                obs: cal.correct_tilted(m, tilt),
                 sigma,
                 map: [l.x, l.y],
             });
@@ -201,7 +215,11 @@ fn run_gait(
             t += 0.025;
             continue;
         };
-        cal.frame(t, Some((&fix, &cov)), &matches, &odometry);
+        let attitude = Attitude {
+            tilt,
+            prior: exposure,
+        };
+        cal.frame(t, Some((&fix, &cov)), &matches, Some(attitude), &odometry);
         t += 0.025;
     }
     cal
@@ -242,12 +260,90 @@ fn a_heading_error_in_step_with_the_gait_is_no_latency() {
         [0.0, 0.0],
         1.0,
         [1.5f64.to_radians(), 1f64.to_radians()],
+        [0.0, 0.0],
         Calibrator::new(&on(), None),
     );
     let s = cal.state();
     assert!((s.applied[LATENCY].value - 0.04).abs() < 0.01, "{s:?}");
     let e = s.estimate[LATENCY].expect("a latency estimate");
     assert!((e.value - 0.04).abs() < 3.0 * e.std, "{s:?}");
+}
+
+/// [`run_gait`] on a torso that pitches 1 degree and rolls 2 either way,
+/// with the camera errors of the other tests.
+fn swaying(kappa: f64, seed: u64) -> CalibrationState {
+    let cal = run_gait(
+        [1.03, 0.0, 0.04],
+        61.0,
+        seed,
+        [0.0, 0.0],
+        1.0,
+        [0.0, 0.0],
+        [1f64.to_radians(), kappa],
+        Calibrator::new(&on(), None),
+    );
+    cal.state()
+}
+
+#[test]
+fn the_tilt_a_monocular_detector_leaves_is_learned_and_none_is_learned_without_it() {
+    // a monocular detector at 0.75 m (the simulator's body height) and one
+    // at 1.2 m, on a torso that sways 1 and 2 degrees
+    for (kappa, seed) in [(1.0 / 0.75, 1), (1.0 / 1.2, 2)] {
+        let s = swaying(kappa, seed);
+        let a = s.applied[TILT].value;
+        assert!((a - kappa).abs() < 0.05 * kappa, "{kappa}: {s:?}");
+        // (the estimate's own standard deviation counts its noise, not the
+        // first-order model's bias of a few percent)
+        assert!(s.estimate[TILT].is_some(), "{s:?}");
+        // the other values as without the sway
+        assert!(
+            (s.applied[SCALE].value - 1.03).abs() < 0.005 * 1.03,
+            "{s:?}"
+        );
+    }
+    // stereo depth on the same swaying torso: the sway is in the attitude
+    // and not in the ranges, and nothing is applied
+    for seed in 1..=3 {
+        let s = swaying(0.0, seed);
+        assert!(s.applied[TILT].value.abs() < 0.02, "{seed}: {s:?}");
+    }
+}
+
+#[test]
+fn the_tilt_of_a_leaning_body_and_its_correction() {
+    // upright: none, whatever the yaw
+    let upright = tilt_of([1.0, 0.0, 0.0, 0.0], 0.0);
+    assert_eq!(upright, [0.0, 0.0]);
+    // leaning forward by d (a rotation about the body's y axis, nose down)
+    // at a yaw of 1 rad: the tilt is d ahead in the heading frame
+    let d = 2f64.to_radians();
+    let (yaw, h) = (1.0f64, 0.75);
+    let (sy, cy) = (0.5 * yaw).sin_cos();
+    let (sp, cp) = (0.5 * d).sin_cos();
+    // q = q_yaw * q_pitch
+    let q = [cy * cp, -sy * sp, cy * sp, sy * cp];
+    let t = tilt_of(q, yaw);
+    assert!(
+        (t[0] - d.sin()).abs() < 1e-12 && t[1].abs() < 1e-12,
+        "{t:?}"
+    );
+    // a monocular detector that takes the camera for level at h: the
+    // simulator's projection of a ground point 4 m ahead and 1 m left
+    let p = [4.0, 1.0, -h];
+    let (s, c) = d.sin_cos();
+    // R^T p for R = Ry(d)
+    let q = [c * p[0] - s * p[2], p[1], s * p[0] + c * p[2]];
+    let m = [h / -q[2] * q[0], h / -q[2] * q[1]];
+    let err = |x: [f64; 2]| (x[0] - p[0]).hypot(x[1] - p[1]);
+    assert!(err(m) > 0.3, "{m:?}");
+    // the correction leaves the translation the whole frame moves by (about
+    // h d, which the fix takes up) and a centimetre or so
+    let back = undo_tilt(m, 1.0 / h, t);
+    assert!(err(back) < h * d + 0.01, "{back:?}");
+    // no tilt, or no coefficient: the detection as it is
+    assert_eq!(undo_tilt(m, 1.0 / h, [0.0, 0.0]), m);
+    assert_eq!(undo_tilt(m, 0.0, t), m);
 }
 
 #[test]
@@ -273,7 +369,7 @@ fn an_unlearned_bearing_keeps_its_prior_and_the_rest_is_learned() {
 
 #[test]
 fn stays_at_the_identity_without_errors() {
-    let cal = run(IDENTITY, 60.0, 2, Calibrator::new(&on(), None));
+    let cal = run(NONE, 60.0, 2, Calibrator::new(&on(), None));
     let a = cal.state().applied;
     assert!((a[SCALE].value - 1.0).abs() < 0.002, "{a:?}");
     assert!(a[BEARING].value.abs() < 0.2f64.to_radians(), "{a:?}");
@@ -290,7 +386,7 @@ fn an_odometry_that_does_not_hold_its_direction_teaches_no_bearing() {
     // the paper's odometry noise, as +-0.009 every 2 ms (the same random
     // walk as +-0.02 every 10 ms): the bearing samples scatter by degrees
     let cal = run_with(
-        IDENTITY,
+        NONE,
         60.0,
         5,
         [0.009, 0.0],
@@ -313,7 +409,7 @@ fn a_slipping_odometry_widens_the_bearing_instead_of_teaching_it() {
     let (mut z2, mut applied) = (0.0, 0.0);
     for seed in 20..30 {
         let cal = run_with(
-            IDENTITY,
+            NONE,
             120.0,
             seed,
             [0.0, 0.01],
@@ -360,7 +456,7 @@ fn noise_alone_moves_nothing() {
     // an exact camera: what the data says lies within its own uncertainty
     // of the identity, so the identity stays applied exactly
     for seed in 10..14 {
-        let cal = run(IDENTITY, 60.0, seed, Calibrator::new(&on(), None));
+        let cal = run(NONE, 60.0, seed, Calibrator::new(&on(), None));
         let s = cal.state();
         for i in [SCALE, BEARING] {
             let e = s.estimate[i].expect("an estimate after a minute");
@@ -398,9 +494,13 @@ fn the_prior_is_applied_until_the_data_speaks() {
             value: 0.03,
             std: 0.001,
         },
+        Estimate {
+            value: 0.8,
+            std: 0.01,
+        },
     ];
     let cal = Calibrator::new(&on(), Some(prior));
-    assert_eq!(cal.applied(), [1.02, 0.01, 0.03]);
+    assert_eq!(cal.applied(), [1.02, 0.01, 0.03, 0.8]);
     let c = cal.correct([1.02 * 0.01f64.cos(), 1.02 * 0.01f64.sin()]);
     assert!((c[0] - 1.0).abs() < 1e-12 && c[1].abs() < 1e-12, "{c:?}");
 }

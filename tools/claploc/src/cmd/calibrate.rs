@@ -67,6 +67,7 @@ pub fn run(a: Args) -> Result<(), String> {
         calibration_status::SCALE_LEARNED,
         calibration_status::BEARING_LEARNED,
         calibration_status::LATENCY_LEARNED,
+        calibration_status::TILT_LEARNED,
     ]
     .map(|bit| m.status & bit != 0);
     if a.json {
@@ -74,6 +75,7 @@ pub fn run(a: Args) -> Result<(), String> {
             "range_scale": {"applied": m.applied[0], "std": m.applied_std[0], "learned": learned[0], "batches": m.batches[0]},
             "bearing_offset_rad": {"applied": m.applied[1], "std": m.applied_std[1], "learned": learned[1], "batches": m.batches[1]},
             "latency_s": {"applied": m.applied[2], "std": m.applied_std[2], "learned": learned[2], "batches": m.batches[2]},
+            "tilt_per_m": {"applied": m.applied[3], "std": m.applied_std[3], "learned": learned[3], "batches": m.batches[3]},
             "sigma_factor": m.sigma_factor,
             "frames_used": m.frames_used,
         });
@@ -92,7 +94,7 @@ pub fn run(a: Args) -> Result<(), String> {
 }
 
 /// The calibration as text lines (also the demo's and the probe's summary).
-pub fn lines(m: &shared_types::Calibration) -> [String; 4] {
+pub fn lines(m: &shared_types::Calibration) -> [String; 5] {
     // what the data says beside what is applied: they differ while the
     // estimate is not yet significant, and for a bearing not learned
     // (`calibration.learn_bearing` off)
@@ -128,6 +130,12 @@ pub fn lines(m: &shared_types::Calibration) -> [String; 4] {
             learned(calibration_status::LATENCY_LEARNED, 2, 1e3, 1)
         ),
         format!(
+            "tilt left in    {:.3} +- {:.3} /m{}",
+            m.applied[3],
+            m.applied_std[3],
+            learned(calibration_status::TILT_LEARNED, 3, 1.0, 3)
+        ),
+        format!(
             "sigma factor    {:.2}; {} frames taught it{}",
             m.sigma_factor,
             m.frames_used,
@@ -149,11 +157,13 @@ mod tests {
         // the bearing estimated (1 degree) but not applied, the latency not
         // learned at all
         let m = shared_types::Calibration {
-            applied: [1.03, 0.0, 0.0],
-            applied_std: [0.001, 0.035, 0.05],
-            estimate: [1.03, 1f64.to_radians(), 0.0],
-            estimate_std: [0.001, 0.2f64.to_radians(), 0.0],
-            status: calibration_status::SCALE_LEARNED | calibration_status::BEARING_LEARNED,
+            applied: [1.03, 0.0, 0.0, 0.8],
+            applied_std: [0.001, 0.035, 0.05, 0.01],
+            estimate: [1.03, 1f64.to_radians(), 0.0, 0.8],
+            estimate_std: [0.001, 0.2f64.to_radians(), 0.0, 0.01],
+            status: calibration_status::SCALE_LEARNED
+                | calibration_status::BEARING_LEARNED
+                | calibration_status::TILT_LEARNED,
             ..shared_types::Calibration::default()
         };
         let l = lines(&m);
@@ -168,6 +178,10 @@ mod tests {
         assert_eq!(
             l[2],
             "frame latency   0.0 +- 50.0 ms (not learned: the prior)"
+        );
+        assert_eq!(
+            l[3],
+            "tilt left in    0.800 +- 0.010 /m (data: 0.800 +- 0.010)"
         );
     }
 }

@@ -39,7 +39,7 @@ pub struct Args {
     #[arg(long, short = 'o', visible_alias = "out", value_name = "FILE")]
     output: PathBuf,
     /// Localization method.
-    #[arg(long, value_enum, default_value = "odometry")]
+    #[arg(long, value_enum, default_value = "clap")]
     method: Method,
     /// Odometry source.
     #[arg(long, value_enum, default_value = "auto")]

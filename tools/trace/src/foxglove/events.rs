@@ -166,7 +166,8 @@ pub(super) fn health_json(h: &Health, previous: Option<(u64, u64)>) -> Value {
 }
 
 /// The camera's online calibration, to plot: the applied range scale,
-/// bearing offset (deg) and frame latency (ms) with their standard
+/// bearing offset (deg), frame latency (ms) and ground-projection tilt
+/// (1/m) with their standard
 /// deviations, the data's own estimates (null where not learned), the
 /// sigma factor, the frames used and the status in words.
 pub(super) fn calibration_json(c: &Calibration) -> Value {
@@ -174,9 +175,10 @@ pub(super) fn calibration_json(c: &Calibration) -> Value {
         calibration_status::SCALE_LEARNED,
         calibration_status::BEARING_LEARNED,
         calibration_status::LATENCY_LEARNED,
+        calibration_status::TILT_LEARNED,
     ];
-    // scale as it is, bearing in degrees, latency in ms
-    let unit = [1.0, 180.0 / std::f64::consts::PI, 1e3];
+    // scale as it is, bearing in degrees, latency in ms, tilt in 1/m
+    let unit = [1.0, 180.0 / std::f64::consts::PI, 1e3, 1.0];
     let est = |i: usize| {
         if c.status & learned[i] != 0 {
             num(c.estimate[i] * unit[i])
@@ -196,12 +198,15 @@ pub(super) fn calibration_json(c: &Calibration) -> Value {
         "range_scale": num(c.applied[0]),
         "bearing_offset_deg": num(c.applied[1] * unit[1]),
         "latency_ms": num(c.applied[2] * unit[2]),
+        "tilt_per_m": num(c.applied[3]),
         "range_scale_std": num(c.applied_std[0]),
         "bearing_offset_std_deg": num(c.applied_std[1] * unit[1]),
         "latency_std_ms": num(c.applied_std[2] * unit[2]),
+        "tilt_std_per_m": num(c.applied_std[3]),
         "estimate_range_scale": est(0),
         "estimate_bearing_offset_deg": est(1),
         "estimate_latency_ms": est(2),
+        "estimate_tilt_per_m": est(3),
         "sigma_factor": num(c.sigma_factor),
         "frames_used": c.frames_used,
     })

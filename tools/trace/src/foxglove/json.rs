@@ -49,6 +49,7 @@ pub fn schema(name: &str) -> Vec<u8> {
             "range_scale_std": number, "bearing_offset_std_deg": number,
             "latency_std_ms": number, "estimate_range_scale": number,
             "estimate_bearing_offset_deg": number, "estimate_latency_ms": number,
+            "tilt_per_m": number, "tilt_std_per_m": number, "estimate_tilt_per_m": number,
             "sigma_factor": number, "frames_used": integer}),
         "claploc.LocalEstimate" => json!({
             "timestamp": time, "valid": integer, "support": integer, "total": integer,

@@ -559,9 +559,9 @@ fn health_plots_the_cpu_share_since_the_previous_report() {
 fn the_calibration_is_plotted_in_readable_units() {
     let mut v = View::new(&field(), Sources::ALL);
     let c = Calibration {
-        applied: [1.02, 0.01, 0.03],
-        applied_std: [0.005, 0.002, 0.004],
-        estimate: [1.03, 0.0, 0.0],
+        applied: [1.02, 0.01, 0.03, 0.8],
+        applied_std: [0.005, 0.002, 0.004, 0.01],
+        estimate: [1.03, 0.0, 0.0, 0.0],
         sigma_factor: 1.2,
         frames_used: 400,
         status: shared_types::calibration_status::ENABLED
@@ -577,5 +577,7 @@ fn the_calibration_is_plotted_in_readable_units() {
     assert!((j["latency_ms"].as_f64().unwrap() - 30.0).abs() < 1e-9);
     assert_eq!(j["estimate_range_scale"], 1.03);
     assert!(j["estimate_latency_ms"].is_null(), "not learned");
+    assert_eq!(j["tilt_per_m"], 0.8);
+    assert!(j["estimate_tilt_per_m"].is_null(), "not learned");
     assert_eq!(j["frames_used"], 400);
 }

@@ -116,12 +116,15 @@ struct Job {
     legs: Legs,
 }
 
-/// The applied calibration: range scale, bearing offset (rad), latency (s).
-type Values = [f64; 3];
+/// The applied calibration: range scale, bearing offset (rad), latency (s),
+/// ground-projection tilt (1/m).
+type Values = [f64; 4];
 
 struct Outcome {
     job: Job,
-    /// The camera's truth: range scale, bearing offset, mean latency.
+    /// The camera's truth: range scale, bearing offset, mean latency, the
+    /// tilt a monocular detector leaves (the inverse of its height; 0 for
+    /// stereo depth).
     truth: Values,
     off: Metrics,
     on: Metrics,
@@ -251,6 +254,10 @@ fn run_job(config: &Config, job: &Job, duration: f64, after: f64) -> Result<Outc
             1.0 + opts.range_scale_error,
             opts.bearing_offset,
             opts.frame_latency + 0.5 * opts.frame_latency_jitter,
+            match opts.camera_projection {
+                CameraProjection::Ground => opts.body_height.recip(),
+                CameraProjection::Stereo => 0.0,
+            },
         ],
         off: score_after(&s, &off, from),
         on: score_after(&s, &on, from),
@@ -317,7 +324,13 @@ fn accuracy(m: &Metrics) -> String {
 }
 
 fn values(v: &Values) -> String {
-    format!("{:.4}, {:.2} deg, {:.0} ms", v[0], deg(v[1]), v[2] * 1e3)
+    format!(
+        "{:.4}, {:.2} deg, {:.0} ms, {:.2} /m",
+        v[0],
+        deg(v[1]),
+        v[2] * 1e3,
+        v[3]
+    )
 }
 
 fn report(a: &Args, outcomes: &[Outcome]) -> String {
@@ -340,7 +353,10 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
          `calibration.enabled` off and on (the rest of the config as given); the \
          scores (position MAE, heading MAE, divergence) count from {} s after the \
          start, and the calibration columns give the applied range scale, bearing \
-         offset and latency after those {} s and at the end.\n\n",
+         offset, latency and ground-projection tilt (1/m: the inverse of the camera \
+         height a monocular detector that takes the camera for level assumes, \
+         here the body height, 0.75 m; 0 for stereo depth) after those {} s and at \
+         the end.\n\n",
         command_line(),
         a.duration,
         MONOCULAR_SWAY_YAW_DEG,
@@ -574,8 +590,8 @@ mod tests {
     #[test]
     fn values_print_in_degrees_and_milliseconds() {
         assert_eq!(
-            values(&[1.03, 1f64.to_radians(), 0.045]),
-            "1.0300, 1.00 deg, 45 ms"
+            values(&[1.03, 1f64.to_radians(), 0.045, 1.0 / 0.75]),
+            "1.0300, 1.00 deg, 45 ms, 1.33 /m"
         );
     }
 }
