@@ -374,10 +374,18 @@ pub fn undo_camera_error(m: [f64; 2], k: f64, beta: f64) -> [f64; 2] {
 /// The body's tilt from its orientation quaternion `(w, x, y, z)` (body
 /// to odometry frame) and its heading `yaw` there: the horizontal part of
 /// the body's up axis, in the body's heading frame (x forward, y left).
-/// Leaning forward gives `+x`, leaning left `+y`; upright gives zero.
+/// Leaning forward gives `+x`, leaning left `+y`; upright gives zero. A
+/// quaternion that is not unit is normalised; one that is zero or not
+/// finite (a source without attitude) gives zero, as does a yaw that is
+/// not finite.
 pub fn tilt_of(q: [f64; 4], yaw: f64) -> [f64; 2] {
     let [w, x, y, z] = q;
-    let up = [2.0 * (x * z + w * y), 2.0 * (y * z - w * x)];
+    let n2 = w * w + x * x + y * y + z * z;
+    if !(n2.is_finite() && n2 > 1e-12 && yaw.is_finite()) {
+        return [0.0; 2];
+    }
+    let k = 2.0 / n2;
+    let up = [k * (x * z + w * y), k * (y * z - w * x)];
     let (s, c) = yaw.sin_cos();
     [c * up[0] + s * up[1], -s * up[0] + c * up[1]]
 }
@@ -399,7 +407,7 @@ pub fn undo_tilt(m: [f64; 2], kappa: f64, tilt: [f64; 2]) -> [f64; 2] {
     }
     let t = (tilt[0] * m[0] + tilt[1] * m[1]) / r;
     let d = 1.0 + kappa * r * t;
-    if d < 0.5 {
+    if !(d >= 0.5 && d.is_finite()) {
         return m;
     }
     [m[0] / d, m[1] / d]

@@ -11,6 +11,9 @@
 //!   takes every frame at its stamp gets the detections moved from the body
 //!   at `t - L` into the body at `t` by the odometry between the two (the
 //!   odometry kept over the last [`HISTORY_S`] s, interpolated).
+//! * Tilt `kappa`: each detection is taken out of the ground projection's
+//!   tilt ([`undo_tilt`]) with the body's attitude at the exposure (the
+//!   odometry sample nearest it; none from odometry records).
 //!
 //! Nothing allocates per step: the odometry history and the frame's buffer
 //! keep their capacity (the buffer grows only for a frame larger than any
@@ -18,7 +21,7 @@
 
 use crate::runner::{PoseOutput, interpolate};
 use crate::{Localizer, OdometrySample};
-use clap_local::calibration::undo_camera_error;
+use clap_local::calibration::{tilt_of, undo_camera_error, undo_tilt};
 use claploc_geometry::Pose;
 use rt_config::CalibrationFile;
 use scenario::Observation;
@@ -38,6 +41,9 @@ pub struct Calibrated {
     scale: f64,
     bearing: f64,
     latency: f64,
+    tilt: f64,
+    /// The orientation of the next odometry sample ([`Localizer::attitude`]).
+    orientation: [f64; 4],
     history: VecDeque<OdometrySample>,
     frame: Vec<Observation>,
 }
@@ -51,6 +57,8 @@ impl Calibrated {
             scale: file.range_scale,
             bearing: file.bearing_offset_rad,
             latency: file.latency_s,
+            tilt: file.tilt_per_m,
+            orientation: crate::odometry::UPRIGHT,
             history: VecDeque::with_capacity(HISTORY_CAP),
             frame: Vec::with_capacity(FRAME_CAP),
         }
@@ -64,12 +72,27 @@ impl Calibrated {
             t,
             pose: *pose,
             fallen: false,
-            orientation: crate::odometry::UPRIGHT,
+            orientation: self.orientation,
         });
         let keep = t - self.latency - HISTORY_S;
         while self.history.len() > 2 && self.history.front().is_some_and(|s| s.t < keep) {
             self.history.pop_front();
         }
+    }
+
+    /// The body's tilt ([`tilt_of`]) of the odometry sample nearest `t`
+    /// (none while the history is empty).
+    fn tilt_at(&self, t: f64) -> [f64; 2] {
+        let i = self.history.partition_point(|s| s.t <= t);
+        let nearest = match (
+            i.checked_sub(1).map(|k| &self.history[k]),
+            self.history.get(i),
+        ) {
+            (Some(a), Some(b)) if t - a.t <= b.t - t => Some(a),
+            (_, Some(b)) => Some(b),
+            (a, None) => a,
+        };
+        nearest.map_or([0.0; 2], |s| tilt_of(s.orientation, s.pose.theta))
     }
 
     /// The odometry pose at `t` from the history (the oldest or newest
@@ -90,6 +113,7 @@ impl Calibrated {
 
 impl Localizer for Calibrated {
     fn attitude(&mut self, orientation: [f64; 4]) {
+        self.orientation = orientation;
         self.inner.attitude(orientation);
     }
 
@@ -109,10 +133,11 @@ impl Localizer for Calibrated {
             (Some(exposure), Some(now)) => now.between(&exposure),
             _ => Pose::IDENTITY,
         };
+        let tilt = self.tilt_at(t - self.latency);
         self.frame.clear();
         for o in observations {
-            let [x, y] =
-                moved.transform_point(undo_camera_error([o.x, o.y], self.scale, self.bearing));
+            let m = undo_camera_error([o.x, o.y], self.scale, self.bearing);
+            let [x, y] = moved.transform_point(undo_tilt(m, self.tilt, tilt));
             self.frame.push(Observation { x, y, ..*o });
         }
         self.inner.landmarks(t, &self.frame);
@@ -137,10 +162,11 @@ impl Localizer for Calibrated {
     fn summary(&self) -> Option<String> {
         let own = format!(
             "frames corrected with the calibration file: range scale {:.4}, bearing offset {:.2} \
-             deg, latency {:.0} ms (calibration.path)",
+             deg, latency {:.0} ms, tilt {:.3} /m (calibration.path)",
             self.scale,
             self.bearing.to_degrees(),
-            self.latency * 1e3
+            self.latency * 1e3,
+            self.tilt
         );
         Some(match self.inner.summary() {
             Some(s) => format!("{s}; {own}"),
@@ -210,6 +236,42 @@ mod tests {
             "{got:?} {want:?}"
         );
         assert_eq!((got.label, got.confidence), (Label::X, Some(0.9)));
+    }
+
+    #[test]
+    fn a_frame_is_taken_out_of_the_tilt_of_the_body_at_its_exposure() {
+        let seen = Rc::new(RefCell::new(Vec::new()));
+        let mut f = file(1.0, 0.0, 0.04);
+        f.tilt_per_m = 1.0 / 0.75;
+        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &f);
+        // standing; leaning 1 degree forward until 0.95 s, upright after
+        let d = 1f64.to_radians();
+        for k in 0..=500 {
+            let t = k as f64 * 0.002;
+            let q = if t < 0.95 {
+                [(0.5 * d).cos(), 0.0, (0.5 * d).sin(), 0.0]
+            } else {
+                crate::odometry::UPRIGHT
+            };
+            c.attitude(q);
+            c.odometry(t, &Pose::new(1.0, 2.0, 0.0));
+        }
+        // exposed at 0.96 s: upright, as it came; at 0.94 s: leaning
+        for (t, want) in [(1.0, 4.0), (0.98, 4.0 / (1.0 + 4.0 / 0.75 * d.sin()))] {
+            seen.borrow_mut().clear();
+            let o = Observation {
+                label: Label::X,
+                x: 4.0,
+                y: 0.0,
+                confidence: None,
+            };
+            c.landmarks(t, &[o]);
+            let got = seen.borrow()[0];
+            assert!(
+                (got.x - want).abs() < 1e-9 && got.y.abs() < 1e-12,
+                "{t}: {got:?}"
+            );
+        }
     }
 
     #[test]

@@ -315,6 +315,15 @@ fn the_tilt_of_a_leaning_body_and_its_correction() {
     // upright: none, whatever the yaw
     let upright = tilt_of([1.0, 0.0, 0.0, 0.0], 0.0);
     assert_eq!(upright, [0.0, 0.0]);
+    // no attitude (zeros), or a broken one: none
+    for q in [
+        [0.0; 4],
+        [f64::NAN, 0.0, 0.0, 0.0],
+        [f64::INFINITY, 1.0, 0.0, 0.0],
+    ] {
+        assert_eq!(tilt_of(q, 0.3), [0.0, 0.0], "{q:?}");
+    }
+    assert_eq!(tilt_of([1.0, 0.1, 0.0, 0.0], f64::NAN), [0.0, 0.0]);
     // leaning forward by d (a rotation about the body's y axis, nose down)
     // at a yaw of 1 rad: the tilt is d ahead in the heading frame
     let d = 2f64.to_radians();
@@ -328,6 +337,9 @@ fn the_tilt_of_a_leaning_body_and_its_correction() {
         (t[0] - d.sin()).abs() < 1e-12 && t[1].abs() < 1e-12,
         "{t:?}"
     );
+    // the same quaternion, not normalised
+    let t2 = tilt_of(q.map(|v| 2.0 * v), yaw);
+    assert!((t2[0] - t[0]).abs() < 1e-12 && (t2[1] - t[1]).abs() < 1e-12);
     // a monocular detector that takes the camera for level at h: the
     // simulator's projection of a ground point 4 m ahead and 1 m left
     let p = [4.0, 1.0, -h];

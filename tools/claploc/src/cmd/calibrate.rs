@@ -32,11 +32,12 @@ pub struct Args {
 pub fn run(a: Args) -> Result<(), String> {
     let mut config =
         rt_config::Config::load_or_default(a.config.as_deref()).map_err(|e| e.to_string())?;
-    // the command's purpose is the estimate, whatever calibration.enabled
-    // and learn_bearing say (a node that does not learn the bearing still
-    // applies the one of its file)
+    // the command's purpose is the estimate, whatever calibration.enabled,
+    // learn_bearing and learn_tilt say (a node that does not learn the
+    // bearing or the tilt still applies the one of its file)
     config.calibration.enabled = true;
     config.calibration.learn_bearing = true;
+    config.calibration.learn_tilt = true;
     // the estimate comes from the recording alone, not from a file
     config.calibration.path.clear();
     let s = scenario::Scenario::load(&a.scenario).map_err(|e| e.to_string())?;

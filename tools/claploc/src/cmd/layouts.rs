@@ -41,6 +41,7 @@ pub fn constants() -> serde_json::Value {
         "CALIBRATION_SCALE_LEARNED": calibration_status::SCALE_LEARNED,
         "CALIBRATION_BEARING_LEARNED": calibration_status::BEARING_LEARNED,
         "CALIBRATION_LATENCY_LEARNED": calibration_status::LATENCY_LEARNED,
+        "CALIBRATION_TILT_LEARNED": calibration_status::TILT_LEARNED,
     })
 }
 

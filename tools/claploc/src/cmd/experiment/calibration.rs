@@ -432,8 +432,8 @@ fn report(a: &Args, outcomes: &[Outcome]) -> String {
     s.push_str(&format!(
         "## The baselines with CLAP's calibration\n\nMeans over each set's walks, \
          scored from {} s: the detections as they are, and corrected with the values \
-         CLAP had learned by then (range scale and bearing offset taken out, the \
-         frame moved from its exposure to its stamp by the odometry; \
+         CLAP had learned by then (range scale, bearing offset and tilt taken out, \
+         the frame moved from its exposure to its stamp by the odometry; \
          `claploc localize --method M --config C` does the same where C's \
          `calibration.path` names a calibration file). In brackets the worst walk's \
          divergence.\n\n| camera, legs | method | as they are | with the calibration |\n|---|---|---|---|\n",
