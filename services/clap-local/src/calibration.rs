@@ -1,7 +1,7 @@
-//! The camera's online calibration: range scale, bearing (yaw) offset and
-//! frame latency, learned from the frames whose pose is confirmed and
-//! applied where the detections enter CLAP (`[calibration]`,
-//! docs/calibration.md).
+//! The camera's online calibration: range scale, bearing (yaw) offset,
+//! frame latency and ground-projection tilt, learned from the frames whose
+//! pose is confirmed and applied where the detections enter CLAP
+//! (`[calibration]`, docs/calibration.md).
 //!
 //! The camera model: a feature at true body-frame point `b` at the frame's
 //! *exposure* is detected at `k R(beta) b` (plus noise), and the frame is
@@ -46,6 +46,14 @@
 //!   that yaw rate, which the regression would take for latency (on a
 //!   walk with a torso yaw of +-1.5 degrees and a roll of +-2 degrees in
 //!   step with it, 100 ms learned for 45 ms).
+//!
+//! * **`kappa`**, the tilt a monocular detector leaves in its ground
+//!   projection when it takes the camera for level (the inverse of the
+//!   height it assumes; 0 for stereo depth): a body leaning by `t` towards
+//!   a detection makes its range read `r / (1 - kappa r t)` ([`undo_tilt`];
+//!   the tilt from the odometry's orientation at the exposure,
+//!   [`tilt_of`]). From the matched detections' ranges against the map's
+//!   under the prior (the frame's own fix would move with them).
 //!
 //! Evidence is averaged in batches of `batch_s` with a memory of
 //! `memory_s`, every sample weighted by its inverse variance; an
@@ -156,7 +164,7 @@ pub struct Estimate {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationState {
     /// The data's estimates (`None` before `min_batches`), by [`SCALE`],
-    /// [`BEARING`], [`LATENCY`].
+    /// [`BEARING`], [`LATENCY`], [`TILT`].
     pub estimate: [Option<Estimate>; QUANTITIES],
     /// The values applied to the frames, with their standard deviations
     /// (prior and data blended).
