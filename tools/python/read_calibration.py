@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Reads the camera's online calibration (claploc/calibration, about 1 Hz
 from claploc-clap-local) under a prefix and prints one line per report:
-the applied range scale, bearing offset and latency with their standard
+the applied range scale, bearing offset, latency and ground-projection
+tilt with their standard
 deviations, the running estimate, the frames used and the status.
 
     python3 read_calibration.py --prefix claploc_ --seconds 5
@@ -26,6 +27,7 @@ STATUS = [
     (m.CALIBRATION_SCALE_LEARNED, "scale"),
     (m.CALIBRATION_BEARING_LEARNED, "bearing"),
     (m.CALIBRATION_LATENCY_LEARNED, "latency"),
+    (m.CALIBRATION_TILT_LEARNED, "tilt"),
 ]
 
 
@@ -35,8 +37,9 @@ def describe(c) -> str:
     return (
         f"stamp {c.header.stamp_ns / 1e9:.3f} s: applied scale {a[0]:.4f} +- {s[0]:.4f}, "
         f"bearing {math.degrees(a[1]):.3f} +- {math.degrees(s[1]):.3f} deg, "
-        f"latency {a[2] * 1e3:.1f} +- {s[2] * 1e3:.1f} ms; estimate {e[0]:.4f}, "
-        f"{math.degrees(e[1]):.3f} deg, {e[2] * 1e3:.1f} ms; frames {c.frames_used}, "
+        f"latency {a[2] * 1e3:.1f} +- {s[2] * 1e3:.1f} ms, tilt {a[3]:.3f} +- {s[3]:.3f} /m; "
+        f"estimate {e[0]:.4f}, {math.degrees(e[1]):.3f} deg, {e[2] * 1e3:.1f} ms, "
+        f"{e[3]:.3f} /m; frames {c.frames_used}, "
         f"batches {list(c.batches)}, status {status}"
     )
 

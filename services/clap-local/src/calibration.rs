@@ -678,7 +678,9 @@ impl Calibrator {
             }
             let towards = (tilt[0] * m.obs[0] + tilt[1] * m.obs[1]) / r_seen;
             let undo = 1.0 - kappa_applied * r_seen * towards;
-            if towards.abs() < MIN_TILT || undo < 0.5 {
+            // (beyond 2 the correction was not applied: `undo_tilt` leaves
+            // such a detection as it came)
+            if towards.abs() < MIN_TILT || !(0.5..=2.0).contains(&undo) {
                 continue;
             }
             let r_raw = r_seen / undo;

@@ -37,6 +37,9 @@ use shared_types::{
 /// Samples kept of the odometry and fused-pose streams (1 s at 500 Hz):
 /// the longest a frame may arrive after its exposure and still find them.
 const HISTORY: usize = 512;
+/// Farthest an odometry sample may be from a frame's exposure for its tilt
+/// to be taken, s (five samples at 500 Hz).
+const TILT_MAX_GAP_S: f64 = 0.01;
 /// Frames in a row going back in time before their source counts as restarted.
 pub const RESYNC_AFTER_FRAMES: u32 = 10;
 
@@ -66,7 +69,8 @@ pub struct LocalNode {
 }
 
 /// The body's tilt ([`crate::calibration::tilt_of`]) of the newest
-/// [`HISTORY`] odometry samples, for the frames' exposure times.
+/// [`HISTORY`] odometry samples the odometry history accepted (in time
+/// order), for the frames' exposure times.
 #[derive(Debug, Clone)]
 struct TiltHistory {
     samples: Box<[(f64, [f64; 2]); HISTORY]>,
@@ -83,7 +87,14 @@ impl TiltHistory {
         }
     }
 
+    /// Appends the tilt at `t`, the odometry history's newest time (a
+    /// sample at the newest time replaces it, as there).
     fn push(&mut self, t: f64, tilt: [f64; 2]) {
+        if self.len > 0 && self.get(self.len - 1).0 == t {
+            let last = (self.next + HISTORY - 1) % HISTORY;
+            self.samples[last] = (t, tilt);
+            return;
+        }
         self.samples[self.next] = (t, tilt);
         self.next = (self.next + 1) % HISTORY;
         self.len = (self.len + 1).min(HISTORY);
@@ -98,7 +109,9 @@ impl TiltHistory {
         self.samples[(self.next + HISTORY - self.len + i) % HISTORY]
     }
 
-    /// The tilt of the sample nearest `t` (none without samples).
+    /// The tilt of the sample nearest `t`; none without a sample within
+    /// [`TILT_MAX_GAP_S`] of it (the odometry stopped, or the exposure is
+    /// outside the history).
     fn at(&self, t: f64) -> [f64; 2] {
         if self.len == 0 {
             return [0.0; 2];
@@ -113,9 +126,14 @@ impl TiltHistory {
             }
         }
         let (tb, b) = self.get(lo);
-        match lo.checked_sub(1).map(|i| self.get(i)) {
-            Some((ta, a)) if (t - ta).abs() < (tb - t).abs() => a,
-            _ => b,
+        let (tn, nearest) = match lo.checked_sub(1).map(|i| self.get(i)) {
+            Some((ta, a)) if (t - ta).abs() < (tb - t).abs() => (ta, a),
+            _ => (tb, b),
+        };
+        if (tn - t).abs() <= TILT_MAX_GAP_S {
+            nearest
+        } else {
+            [0.0; 2]
         }
     }
 }
@@ -280,14 +298,15 @@ impl LocalNode {
             self.tilt.clear();
             self.calibration.unsettle(seconds(o.header.stamp_ns));
         }
-        self.tilt.push(
-            seconds(o.header.stamp_ns),
-            crate::calibration::tilt_of(o.orientation, o.planar.theta),
-        );
-        if !self.odometry.push(
+        if self.odometry.push(
             seconds(o.header.stamp_ns),
             Transform::from_pose(o.planar.into()),
         ) {
+            self.tilt.push(
+                seconds(o.header.stamp_ns),
+                crate::calibration::tilt_of(o.orientation, o.planar.theta),
+            );
+        } else {
             self.count(RejectReason::StreamSampleInvalid, 1);
         }
     }
@@ -491,6 +510,26 @@ mod tests {
         assert!(node.frame(&frame));
         let o = node.local().observations()[0];
         [o.x, o.y]
+    }
+
+    #[test]
+    fn the_tilt_is_the_nearest_sample_and_none_far_from_every_sample() {
+        let mut h = TiltHistory::new();
+        assert_eq!(h.at(1.0), [0.0; 2]);
+        // more samples than the ring holds: the newest HISTORY stay
+        for k in 0..(HISTORY + 100) {
+            h.push(k as f64 * 0.002, [k as f64, 0.0]);
+        }
+        let last = (HISTORY + 99) as f64;
+        assert_eq!(h.at(last * 0.002), [last, 0.0]);
+        assert_eq!(h.at(last * 0.002 - 0.0011), [last - 1.0, 0.0]);
+        // a sample at the newest time replaces it
+        h.push(last * 0.002, [-1.0, 0.0]);
+        assert_eq!(h.at(last * 0.002), [-1.0, 0.0]);
+        // beyond the ends by more than TILT_MAX_GAP_S: none
+        assert_eq!(h.at(last * 0.002 + 0.5), [0.0; 2]);
+        assert_eq!(h.at(0.0), [0.0; 2]);
+        assert_eq!(h.at(100.0 * 0.002), [100.0, 0.0]);
     }
 
     #[test]
