@@ -103,7 +103,7 @@ mod timer;
 pub mod topics;
 
 pub use backoff::Backoff;
-pub use clock::monotonic_ns;
+pub use clock::{monotonic_ns, realtime_and_monotonic_ns};
 pub use error::RuntimeError;
 pub use port::{Input, Publisher, Subscriber, open_event, open_service};
 pub use runtime::{Exit, Readable, Runtime, Wake};

@@ -203,11 +203,9 @@ pub(crate) fn latencies(seen: &[(u64, u64)], sent: &[(i64, i64)], offset: i64) -
 /// services' stamps onto ROS time (read at its start; the same to within
 /// microseconds while the clock is not stepped).
 pub(crate) fn ros_offset() -> i64 {
-    let real = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos() as i64;
-    real - monotonic_ns() as i64
+    // read as the bridge reads it: both clocks at one instant
+    let (real, mono) = claploc_runtime::realtime_and_monotonic_ns();
+    real - mono as i64
 }
 
 /// User and system CPU time of process `pid`, s.

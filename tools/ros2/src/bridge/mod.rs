@@ -10,7 +10,7 @@ use crate::convert::{
 };
 use crate::msgs::Empty;
 use claploc_geometry::{PoseHistory, PoseMetric};
-use claploc_runtime::{Runtime, monotonic_ns, topics};
+use claploc_runtime::{Runtime, realtime_and_monotonic_ns, topics};
 use intake::RejectLog;
 use ports::RosPorts;
 use rt_config::Config;
@@ -60,10 +60,8 @@ pub fn run(config: &Config) -> Result<(), String> {
         .transpose()
         .map_err(e)?;
     let ros = RosPorts::open(c)?;
-    let realtime_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as i64);
-    let clock = Clock::new(c.stamps, realtime_ns, monotonic_ns());
+    let (realtime_ns, now_ns) = realtime_and_monotonic_ns();
+    let clock = Clock::new(c.stamps, realtime_ns, now_ns);
     let mut s = State {
         c,
         clock,
