@@ -23,7 +23,7 @@
 //! Rejections are counted by [`RejectReason`] ([`LocalNode::counters`]):
 //! codes 0-5 by [`ClapLocal`], the frame and stream reasons by the node.
 
-use crate::calibration::{Attitude, Calibrator, Estimate, Match};
+use crate::calibration::{Attitude, Calibrator, Estimate, Match, TiltHistory, tilt_of};
 use crate::{ClapLocal, RawObservation, RejectCounters, RejectReason};
 use claploc_geometry::frame::{self, Body, Field, Transform};
 use claploc_geometry::{Pose, PoseHistory};
@@ -34,12 +34,10 @@ use shared_types::{
     Odometry, Pose2d, calibration_status, odometry_status, pose_status,
 };
 
-/// Samples kept of the odometry and fused-pose streams (1 s at 500 Hz):
-/// the longest a frame may arrive after its exposure and still find them.
-const HISTORY: usize = 512;
-/// Farthest an odometry sample may be from a frame's exposure for its tilt
-/// to be taken, s (five samples at 500 Hz).
-const TILT_MAX_GAP_S: f64 = 0.01;
+/// Samples kept of the odometry and fused-pose streams (1 s at 500 Hz,
+/// as the tilt's): the longest a frame may arrive after its exposure and
+/// still find them.
+const HISTORY: usize = TiltHistory::CAPACITY;
 /// Frames in a row going back in time before their source counts as restarted.
 pub const RESYNC_AFTER_FRAMES: u32 = 10;
 
@@ -66,76 +64,6 @@ pub struct LocalNode {
     last_calibration: Option<f64>,
     last_frame: f64,
     tilt: TiltHistory,
-}
-
-/// The body's tilt ([`crate::calibration::tilt_of`]) of the newest
-/// [`HISTORY`] odometry samples the odometry history accepted (in time
-/// order), for the frames' exposure times.
-#[derive(Debug, Clone)]
-struct TiltHistory {
-    samples: Box<[(f64, [f64; 2]); HISTORY]>,
-    next: usize,
-    len: usize,
-}
-
-impl TiltHistory {
-    fn new() -> Self {
-        Self {
-            samples: Box::new([(0.0, [0.0; 2]); HISTORY]),
-            next: 0,
-            len: 0,
-        }
-    }
-
-    /// Appends the tilt at `t`, the odometry history's newest time (a
-    /// sample at the newest time replaces it, as there).
-    fn push(&mut self, t: f64, tilt: [f64; 2]) {
-        if self.len > 0 && self.get(self.len - 1).0 == t {
-            let last = (self.next + HISTORY - 1) % HISTORY;
-            self.samples[last] = (t, tilt);
-            return;
-        }
-        self.samples[self.next] = (t, tilt);
-        self.next = (self.next + 1) % HISTORY;
-        self.len = (self.len + 1).min(HISTORY);
-    }
-
-    fn clear(&mut self) {
-        self.len = 0;
-    }
-
-    /// The sample `i`, oldest first.
-    fn get(&self, i: usize) -> (f64, [f64; 2]) {
-        self.samples[(self.next + HISTORY - self.len + i) % HISTORY]
-    }
-
-    /// The tilt of the sample nearest `t`; none without a sample within
-    /// [`TILT_MAX_GAP_S`] of it (the odometry stopped, or the exposure is
-    /// outside the history).
-    fn at(&self, t: f64) -> [f64; 2] {
-        if self.len == 0 {
-            return [0.0; 2];
-        }
-        let (mut lo, mut hi) = (0, self.len - 1);
-        while lo < hi {
-            let mid = (lo + hi) / 2;
-            if self.get(mid).0 < t {
-                lo = mid + 1;
-            } else {
-                hi = mid;
-            }
-        }
-        let (tb, b) = self.get(lo);
-        let (tn, nearest) = match lo.checked_sub(1).map(|i| self.get(i)) {
-            Some((ta, a)) if (t - ta).abs() < (tb - t).abs() => (ta, a),
-            _ => (tb, b),
-        };
-        if (tn - t).abs() <= TILT_MAX_GAP_S {
-            nearest
-        } else {
-            [0.0; 2]
-        }
-    }
 }
 
 impl LocalNode {
@@ -304,7 +232,7 @@ impl LocalNode {
         ) {
             self.tilt.push(
                 seconds(o.header.stamp_ns),
-                crate::calibration::tilt_of(o.orientation, o.planar.theta),
+                tilt_of(o.orientation, o.planar.theta),
             );
         } else {
             self.count(RejectReason::StreamSampleInvalid, 1);
@@ -510,26 +438,6 @@ mod tests {
         assert!(node.frame(&frame));
         let o = node.local().observations()[0];
         [o.x, o.y]
-    }
-
-    #[test]
-    fn the_tilt_is_the_nearest_sample_and_none_far_from_every_sample() {
-        let mut h = TiltHistory::new();
-        assert_eq!(h.at(1.0), [0.0; 2]);
-        // more samples than the ring holds: the newest HISTORY stay
-        for k in 0..(HISTORY + 100) {
-            h.push(k as f64 * 0.002, [k as f64, 0.0]);
-        }
-        let last = (HISTORY + 99) as f64;
-        assert_eq!(h.at(last * 0.002), [last, 0.0]);
-        assert_eq!(h.at(last * 0.002 - 0.0011), [last - 1.0, 0.0]);
-        // a sample at the newest time replaces it
-        h.push(last * 0.002, [-1.0, 0.0]);
-        assert_eq!(h.at(last * 0.002), [-1.0, 0.0]);
-        // beyond the ends by more than TILT_MAX_GAP_S: none
-        assert_eq!(h.at(last * 0.002 + 0.5), [0.0; 2]);
-        assert_eq!(h.at(0.0), [0.0; 2]);
-        assert_eq!(h.at(100.0 * 0.002), [100.0, 0.0]);
     }
 
     #[test]

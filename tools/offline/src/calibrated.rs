@@ -13,7 +13,8 @@
 //!   odometry kept over the last [`HISTORY_S`] s, interpolated).
 //! * Tilt `kappa`: each detection is taken out of the ground projection's
 //!   tilt ([`undo_tilt`]) with the body's attitude at the exposure (the
-//!   odometry sample nearest it; none from odometry records).
+//!   odometry sample nearest it, [`TiltHistory`] as in the local node;
+//!   none from odometry records).
 //!
 //! Nothing allocates per step: the odometry history and the frame's buffer
 //! keep their capacity (the buffer grows only for a frame larger than any
@@ -21,7 +22,7 @@
 
 use crate::runner::{PoseOutput, interpolate};
 use crate::{Localizer, OdometrySample};
-use clap_local::calibration::{tilt_of, undo_camera_error, undo_tilt};
+use clap_local::calibration::{TiltHistory, tilt_of, undo_camera_error, undo_tilt};
 use claploc_geometry::Pose;
 use rt_config::CalibrationFile;
 use scenario::Observation;
@@ -45,6 +46,7 @@ pub struct Calibrated {
     /// The orientation of the next odometry sample ([`Localizer::attitude`]).
     orientation: [f64; 4],
     history: VecDeque<OdometrySample>,
+    tilts: TiltHistory,
     frame: Vec<Observation>,
 }
 
@@ -59,6 +61,7 @@ impl Calibrated {
             latency: file.latency_s,
             tilt: file.tilt_per_m,
             orientation: crate::odometry::UPRIGHT,
+            tilts: TiltHistory::new(),
             history: VecDeque::with_capacity(HISTORY_CAP),
             frame: Vec::with_capacity(FRAME_CAP),
         }
@@ -74,25 +77,11 @@ impl Calibrated {
             fallen: false,
             orientation: self.orientation,
         });
+        self.tilts.push(t, tilt_of(self.orientation, pose.theta));
         let keep = t - self.latency - HISTORY_S;
         while self.history.len() > 2 && self.history.front().is_some_and(|s| s.t < keep) {
             self.history.pop_front();
         }
-    }
-
-    /// The body's tilt ([`tilt_of`]) of the odometry sample nearest `t`
-    /// (none while the history is empty).
-    fn tilt_at(&self, t: f64) -> [f64; 2] {
-        let i = self.history.partition_point(|s| s.t <= t);
-        let nearest = match (
-            i.checked_sub(1).map(|k| &self.history[k]),
-            self.history.get(i),
-        ) {
-            (Some(a), Some(b)) if t - a.t <= b.t - t => Some(a),
-            (_, Some(b)) => Some(b),
-            (a, None) => a,
-        };
-        nearest.map_or([0.0; 2], |s| tilt_of(s.orientation, s.pose.theta))
     }
 
     /// The odometry pose at `t` from the history (the oldest or newest
@@ -133,7 +122,7 @@ impl Localizer for Calibrated {
             (Some(exposure), Some(now)) => now.between(&exposure),
             _ => Pose::IDENTITY,
         };
-        let tilt = self.tilt_at(t - self.latency);
+        let tilt = self.tilts.at(t - self.latency);
         self.frame.clear();
         for o in observations {
             let m = undo_camera_error([o.x, o.y], self.scale, self.bearing);
