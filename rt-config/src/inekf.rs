@@ -71,6 +71,17 @@ pub struct InekfConfig {
     /// Tilt of the body z axis from the world vertical beyond which the robot
     /// counts as fallen, rad. Default 0.8 (about 46 degrees).
     pub fall_tilt: f64,
+    /// Largest standard deviation kept along the world yaw, rad, which IMU
+    /// and legs cannot observe: beyond it a zero-innovation update along
+    /// that direction holds it there, the state unchanged (0: unbounded).
+    /// Default 0.1. Unbounded, the yaw's variance grows like `t^3` with the
+    /// gyro's bias walk and the legs' corrections of the yaw grow with it
+    /// (docs/algorithm.md, "InEKF odometry").
+    pub unobservable_yaw_std: f64,
+    /// Largest standard deviation kept along a translation of the whole
+    /// state (body and contact points together), m, per world axis (0:
+    /// unbounded). Default 1.0.
+    pub unobservable_position_std: f64,
 }
 
 impl Default for InekfConfig {
@@ -93,6 +104,8 @@ impl Default for InekfConfig {
             max_dt_s: 0.05,
             max_feet: 2,
             fall_tilt: 0.8,
+            unobservable_yaw_std: 0.1,
+            unobservable_position_std: 1.0,
         }
     }
 }
@@ -137,6 +150,11 @@ impl Section for InekfConfig {
         );
         v.count_in_range("inekf.max_feet", self.max_feet, 1, shared_types::MAX_FEET);
         v.in_range("inekf.fall_tilt", self.fall_tilt, 0.0, std::f64::consts::PI);
+        v.non_negative("inekf.unobservable_yaw_std", self.unobservable_yaw_std);
+        v.non_negative(
+            "inekf.unobservable_position_std",
+            self.unobservable_position_std,
+        );
     }
 }
 

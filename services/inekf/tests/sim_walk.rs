@@ -51,11 +51,14 @@ fn wrap(a: f64) -> f64 {
 /// The simulator's IMU samples go to the filter as written: both use the
 /// exact zero-order-hold model (claploc-sim's docs).
 fn run(opts: SimOptions) -> Errors {
+    run_with(opts, InekfConfig::default(), |_, _| {})
+}
+
+/// [`run`] with the filter's config `cfg`, calling `each(t, filter)` after
+/// every tick.
+fn run_with(opts: SimOptions, cfg: InekfConfig, mut each: impl FnMut(f64, &Inekf)) -> Errors {
     let mut sim = Simulator::new(opts).unwrap();
-    let mut f = Inekf::new(
-        &Valid::new(InekfConfig::default()).unwrap(),
-        ImuHold::Previous,
-    );
+    let mut f = Inekf::new(&Valid::new(cfg).unwrap(), ImuHold::Previous);
     let s0 = sim.true_state();
     f.reset_state(&mat(&s0.r), &Vector3::from(s0.v), &Vector3::from(s0.p))
         .unwrap();
@@ -95,6 +98,7 @@ fn run(opts: SimOptions) -> Errors {
         e.max_pitch = e.max_pitch.max(wrap(pitch_e - pitch_t).abs());
         e.final_horizontal = dp.x.hypot(dp.y);
         e.final_yaw = wrap(yaw_e - yaw_t);
+        each(t, &f);
         last = Some(truth);
     }
     assert_eq!(f.counters().total(), 0, "{}", f.counters());
@@ -162,4 +166,58 @@ fn noiseless_walk_matches_the_truth_to_a_millimetre() {
         e.max_velocity
     );
     assert!(e.final_yaw.abs() < 1e-3, "yaw error {} rad", e.final_yaw);
+}
+
+/// The per-tick position step of the filter that its velocity does not
+/// explain, m (rms over the ticks after `from` s), and the largest variance
+/// along the world yaw, rad^2, over the whole walk.
+fn unexplained_steps(cfg: InekfConfig, from: f64) -> (f64, f64) {
+    let (mut last, mut sum, mut n, mut yaw_var) =
+        (None::<(Vector3<f64>, Vector3<f64>)>, 0.0, 0, 0.0f64);
+    run_with(walk(1), cfg, |t, f| {
+        let (p, v) = (*f.position(), *f.velocity());
+        if let Some((p0, v0)) = last
+            && t >= from
+        {
+            let step = p - p0 - (v + v0) * (0.5 / 500.0);
+            sum += step.x * step.x + step.y * step.y;
+            n += 1;
+        }
+        last = Some((p, v));
+        yaw_var = yaw_var.max(f.covariance()[(2, 2)]);
+    });
+    ((sum / f64::from(n)).sqrt(), yaw_var)
+}
+
+/// A filter that believes its gyro bias poorly (ten times the default walk
+/// and initial uncertainty) reaches within a minute the yaw variance that
+/// the defaults reach within ten: unbounded, the legs' corrections then
+/// rotate the whole state about the odometry frame's origin and the position
+/// jumps from tick to tick; bounded, it moves as its velocity says.
+#[test]
+fn the_unobservable_yaw_is_bounded_and_the_odometry_does_not_jump() {
+    let believed = InekfConfig {
+        gyro_bias_walk: 0.002,
+        initial_gyro_bias_std: 0.03,
+        ..InekfConfig::default()
+    };
+    let bound = believed.unobservable_yaw_std;
+    let (bounded, bounded_var) = unexplained_steps(believed.clone(), 40.0);
+    let unbounded_cfg = InekfConfig {
+        unobservable_yaw_std: 0.0,
+        unobservable_position_std: 0.0,
+        ..believed
+    };
+    let (unbounded, unbounded_var) = unexplained_steps(unbounded_cfg, 40.0);
+    eprintln!(
+        "unexplained step rms after 40 s: bounded {bounded:.2e} m (yaw var <= {bounded_var:.2e}), unbounded {unbounded:.2e} m (yaw var up to {unbounded_var:.2e})"
+    );
+    assert!(bounded_var <= bound * bound * (1.0 + 1e-9), "{bounded_var}");
+    assert!(unbounded_var > 100.0 * bound * bound, "{unbounded_var}");
+    // measured: 1.3 mm bounded (the legs' own corrections), 11 mm unbounded
+    assert!(bounded < 2e-3, "bounded: {bounded} m per tick");
+    assert!(
+        unbounded > 5.0 * bounded,
+        "unbounded {unbounded}, bounded {bounded}"
+    );
 }

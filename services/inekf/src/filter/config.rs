@@ -21,6 +21,9 @@ pub(super) struct NoiseModel {
     pub(super) max_dt: f64,
     pub(super) max_feet: usize,
     pub(super) cos_fall_tilt: f64,
+    /// Bounds on the unobservable directions' variance (0: none).
+    pub(super) unobservable_yaw_var: f64,
+    pub(super) unobservable_position_var: f64,
 }
 
 impl NoiseModel {
@@ -47,6 +50,8 @@ impl NoiseModel {
             max_dt: cfg.max_dt_s,
             max_feet: cfg.max_feet,
             cos_fall_tilt: cfg.fall_tilt.cos(),
+            unobservable_yaw_var: sq(cfg.unobservable_yaw_std),
+            unobservable_position_var: sq(cfg.unobservable_position_std),
         }
     }
 }

@@ -24,7 +24,8 @@
 //!
 //! * [`Inekf::imu`]: the time-guarded propagation over the interval since the
 //!   previous sample (zero-order hold of the previous sample by default, as the
-//!   reference implementation does).
+//!   reference implementation does), then the bound on the variance along the
+//!   unobservable yaw and translation (`unobservable`).
 //! * [`Inekf::kinematics`]: for every foot of the message, in the reference
 //!   implementation's order: feet in contact that are in the state first pass
 //!   the slip detector (`slip`), then correct it (one stacked right-invariant
@@ -38,7 +39,8 @@
 //! taken from a validated `[inekf]` section, `propagation` the IMU step,
 //! `correction` the kinematics step (its small dense Cholesky factor and
 //! forward substitution are nalgebra's, on the stack), `slip` the slip
-//! detector on the foot measurement.
+//! detector on the foot measurement, `unobservable` the bound on the
+//! variance along the directions IMU and legs cannot observe.
 
 mod config;
 mod correction;
@@ -47,6 +49,7 @@ mod slip;
 mod state;
 #[cfg(test)]
 mod tests;
+mod unobservable;
 
 pub use state::Inekf;
 

@@ -164,6 +164,7 @@ impl Inekf {
             return self.reject(RejectReason::NonFiniteResult);
         }
         std::mem::swap(&mut self.cov, &mut self.scratch);
+        self.bound_unobservable(&active);
         self.rotation = rotation;
         self.velocity = velocity;
         self.position = position;
