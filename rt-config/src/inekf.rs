@@ -72,8 +72,9 @@ pub struct InekfConfig {
     /// counts as fallen, rad. Default 0.8 (about 46 degrees).
     pub fall_tilt: f64,
     /// Largest standard deviation kept along the world yaw, rad, which IMU
-    /// and legs cannot observe: beyond it a zero-innovation update along
-    /// that direction holds it there, the state unchanged (0: unbounded).
+    /// and legs cannot observe: once 20 % over it, a zero-innovation update
+    /// along that direction brings it back, the state unchanged (0:
+    /// unbounded).
     /// Default 0.1. Unbounded, the yaw's variance grows like `t^3` with the
     /// gyro's bias walk and the legs' corrections of the yaw grow with it
     /// (docs/algorithm.md, "InEKF odometry").

@@ -212,7 +212,11 @@ fn the_unobservable_yaw_is_bounded_and_the_odometry_does_not_jump() {
     eprintln!(
         "unexplained step rms after 40 s: bounded {bounded:.2e} m (yaw var <= {bounded_var:.2e}), unbounded {unbounded:.2e} m (yaw var up to {unbounded_var:.2e})"
     );
-    assert!(bounded_var <= bound * bound * (1.0 + 1e-9), "{bounded_var}");
+    // brought back to the bound once 20 % over it in standard deviation
+    assert!(
+        bounded_var <= 1.44 * bound * bound * (1.0 + 1e-9),
+        "{bounded_var}"
+    );
     assert!(unbounded_var > 100.0 * bound * bound, "{unbounded_var}");
     // measured: 1.3 mm bounded (the legs' own corrections), 11 mm unbounded
     assert!(bounded < 2e-3, "bounded: {bounded} m per tick");

@@ -19,48 +19,67 @@
 //! jumped by up to 10 cm per step several metres from it (velocity jitter
 //! of 0.05 m/s after a minute, 0.45 m/s after fourteen). Nothing downstream
 //! uses the absolute yaw or position of the odometry, only its increments,
-//! so the variance along these directions is kept at most
-//! `inekf.unobservable_yaw_std^2` and `inekf.unobservable_position_std^2`:
-//! when it is larger, a pseudo-measurement with zero innovation along the
-//! direction (a rank-one Kalman update, the state unchanged) brings it to
-//! the bound, and the covariance of everything correlated with it shrinks
-//! consistently with it.
+//! so the variance along these directions is bounded: once its standard
+//! deviation is 20 % over `inekf.unobservable_yaw_std` or
+//! `inekf.unobservable_position_std`, a pseudo-measurement with zero
+//! innovation along the direction (a rank-one Kalman update, the state
+//! unchanged) brings it back to the bound, and the covariance of everything
+//! correlated with it shrinks consistently with it.
 
 use super::state::Active;
-use super::{DIM, Inekf, PHI, POS, foot_block};
+use super::{CAPACITY, DIM, Inekf, PHI, POS, foot_block};
+
+/// The variance along a direction is brought back to its bound once it
+/// exceeds this many times the bound (20 % over it in standard deviation).
+const TRIGGER: f64 = 1.44;
 
 impl Inekf {
-    /// Brings the variance along each unobservable direction to its bound
-    /// where it exceeds it (module docs). Nothing allocates.
+    /// Brings the variance along each unobservable direction back to its
+    /// bound where it exceeds it by [`TRIGGER`] (module docs). Testing costs
+    /// the few entries each direction touches; the update, `O(n^2)`, runs
+    /// once in several seconds as the variance regrows. Nothing allocates.
     pub(super) fn bound_unobservable(&mut self, active: &Active) {
         let yaw = self.noise.unobservable_yaw_var;
         if yaw > 0.0 {
-            let mut h = [0.0; DIM];
-            h[3 * PHI + 2] = 1.0;
-            self.bound_along(active, &h, yaw);
+            self.bound_along(active, &[3 * PHI + 2], yaw);
         }
         let position = self.noise.unobservable_position_var;
         if position > 0.0 {
             for axis in 0..3 {
-                let mut h = [0.0; DIM];
-                h[3 * POS + axis] = 1.0;
+                // p and every contact point along `axis`
+                let mut support = [0usize; 1 + CAPACITY];
+                let mut m = 1;
+                support[0] = 3 * POS + axis;
                 for (slot, foot) in self.slot_foot.iter().enumerate() {
                     if foot.is_some() {
-                        h[3 * foot_block(slot) + axis] = 1.0;
+                        support[m] = 3 * foot_block(slot) + axis;
+                        m += 1;
                     }
                 }
-                // the mean translation: unit length over the blocks it moves
-                let norm = h.iter().map(|x| x * x).sum::<f64>().sqrt();
-                h.iter_mut().for_each(|x| *x /= norm);
-                // a translation t of the state is t * norm along h
-                self.bound_along(active, &h, position * norm * norm);
+                self.bound_along(active, &support[..m], position);
             }
         }
     }
 
-    /// A zero-innovation update along the unit vector `h` (nonzero on active
-    /// rows only) that leaves its variance at `bound` when larger.
-    fn bound_along(&mut self, active: &Active, h: &[f64; DIM], bound: f64) {
+    /// The direction that moves every index of `support` by the same amount
+    /// (unit length: `1 / sqrt(m)` on each). Its variance per unit of that
+    /// amount, `sum P[i, j] / m^2` over the support, is brought back to
+    /// `bound` once over [`TRIGGER`] times it by a zero-innovation rank-one
+    /// update.
+    fn bound_along(&mut self, active: &Active, support: &[usize], bound: f64) {
+        let p = &mut *self.cov;
+        let m = support.len() as f64;
+        let sum: f64 = support
+            .iter()
+            .map(|&i| support.iter().map(|&j| p[(i, j)]).sum::<f64>())
+            .sum();
+        // the variance of the common amount, and along the unit direction
+        let amount = sum / (m * m);
+        if !amount.is_finite() || amount <= TRIGGER * bound {
+            return;
+        }
+        let (s, target) = (amount * m, bound * m);
+        let w = 1.0 / m.sqrt();
         let mut rows = [0usize; DIM];
         let mut n = 0;
         for &b in active.as_slice() {
@@ -70,17 +89,12 @@ impl Inekf {
             }
         }
         let rows = &rows[..n];
-        let p = &mut *self.cov;
         let mut ph = [0.0; DIM];
         for &i in rows {
-            ph[i] = rows.iter().map(|&j| p[(i, j)] * h[j]).sum();
+            ph[i] = w * support.iter().map(|&j| p[(i, j)]).sum::<f64>();
         }
-        let s: f64 = rows.iter().map(|&i| h[i] * ph[i]).sum();
-        if !s.is_finite() || s <= bound {
-            return;
-        }
-        // posterior s r / (s + r) = bound
-        let r = s * bound / (s - bound);
+        // posterior s r / (s + r) = target
+        let r = s * target / (s - target);
         let k = 1.0 / (s + r);
         for &i in rows {
             for &j in rows {
