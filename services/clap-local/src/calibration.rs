@@ -234,6 +234,19 @@ pub fn undo_camera_error(m: [f64; 2], k: f64, beta: f64) -> [f64; 2] {
     [(c * m[0] - s * m[1]) / k, (s * m[0] + c * m[1]) / k]
 }
 
+/// Where the applied value of each quantity stays: the range scale within
+/// `1 +- calibration.limits[0]`, the bearing within `+- limits[1]` (rad), the
+/// latency in `[0, limits[2]]` (s), the tilt in `[0, tilt_limit]` (1/m).
+/// The local node and the baselines' calibration file hold their values
+/// there alike.
+pub fn bounds(cfg: &CalibrationConfig) -> ([f64; QUANTITIES], [f64; QUANTITIES]) {
+    let l = cfg.limits;
+    (
+        [1.0 - l[0], -l[1], 0.0, 0.0],
+        [1.0 + l[0], l[1], l[2], cfg.tilt_limit],
+    )
+}
+
 /// The prior standard deviation of quantity `i` in `cfg`.
 pub fn prior_std(cfg: &CalibrationConfig, i: usize) -> f64 {
     if i == TILT {
@@ -641,9 +654,7 @@ impl Calibrator {
     }
 
     fn update_applied(&mut self, first: bool) {
-        let limits = self.cfg.limits;
-        let lo = [1.0 - limits[0], -limits[1], 0.0, 0.0];
-        let hi = [1.0 + limits[0], limits[1], limits[2], self.cfg.tilt_limit];
+        let (lo, hi) = bounds(&self.cfg);
         for i in 0..QUANTITIES {
             let p = self.prior[i];
             // an unlearned bearing or tilt keeps its prior (its estimate

@@ -78,6 +78,7 @@ fn no_allocation_per_step() {
                     [0.045, 0.0],
                     [0.0, 0.0],
                 ]),
+                &config.calibration,
             )),
         ),
     ];

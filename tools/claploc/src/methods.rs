@@ -99,7 +99,7 @@ fn calibrated(
     let file = rt_config::CalibrationFile::load(std::path::Path::new(&c.path))
         .map_err(|x| format!("{}: {x}", method.name()))?;
     Ok(match file {
-        Some(f) => Box::new(Calibrated::new(baseline, &f)),
+        Some(f) => Box::new(Calibrated::new(baseline, &f, c)),
         None => baseline,
     })
 }

@@ -22,9 +22,11 @@
 
 use crate::runner::{PoseOutput, interpolate};
 use crate::{Localizer, OdometrySample};
-use clap_local::calibration::{TiltHistory, tilt_of, undo_camera_error, undo_tilt};
+use clap_local::calibration::{
+    QUANTITIES, TiltHistory, bounds, tilt_of, undo_camera_error, undo_tilt,
+};
 use claploc_geometry::Pose;
-use rt_config::CalibrationFile;
+use rt_config::{CalibrationConfig, CalibrationFile};
 use scenario::Observation;
 use std::collections::VecDeque;
 
@@ -48,18 +50,34 @@ pub struct Calibrated {
     history: VecDeque<OdometrySample>,
     tilts: TiltHistory,
     frame: Vec<Observation>,
+    /// The file's values that lay beyond [`bounds`] and were brought to them.
+    clamped: [bool; QUANTITIES],
 }
+
+/// The quantities' names, for the summary.
+const NAMES: [&str; QUANTITIES] = ["range scale", "bearing offset", "latency", "tilt"];
 
 impl Calibrated {
     /// `inner` with its frames corrected by `file`'s values (their
-    /// standard deviations do not matter: nothing is learned).
-    pub fn new(inner: Box<dyn Localizer>, file: &CalibrationFile) -> Self {
+    /// standard deviations do not matter: nothing is learned), each held
+    /// within `cfg`'s [`bounds`] as the local node holds its own; the
+    /// summary names a value that had to be.
+    pub fn new(inner: Box<dyn Localizer>, file: &CalibrationFile, cfg: &CalibrationConfig) -> Self {
+        let (lo, hi) = bounds(cfg);
+        let given = [
+            file.range_scale,
+            file.bearing_offset_rad,
+            file.latency_s,
+            file.tilt_per_m,
+        ];
+        let v: [f64; QUANTITIES] = std::array::from_fn(|i| given[i].clamp(lo[i], hi[i]));
         Self {
             inner,
-            scale: file.range_scale,
-            bearing: file.bearing_offset_rad,
-            latency: file.latency_s,
-            tilt: file.tilt_per_m,
+            scale: v[0],
+            bearing: v[1],
+            latency: v[2],
+            tilt: v[3],
+            clamped: std::array::from_fn(|i| v[i] != given[i]),
             orientation: crate::odometry::UPRIGHT,
             tilts: TiltHistory::new(),
             history: VecDeque::with_capacity(HISTORY_CAP),
@@ -149,7 +167,7 @@ impl Localizer for Calibrated {
     }
 
     fn summary(&self) -> Option<String> {
-        let own = format!(
+        let mut own = format!(
             "frames corrected with the calibration file: range scale {:.4}, bearing offset {:.2} \
              deg, latency {:.0} ms, tilt {:.3} /m (calibration.path)",
             self.scale,
@@ -157,6 +175,16 @@ impl Localizer for Calibrated {
             self.latency * 1e3,
             self.tilt
         );
+        let clamped: Vec<&str> = (0..QUANTITIES)
+            .filter(|&i| self.clamped[i])
+            .map(|i| NAMES[i])
+            .collect();
+        if !clamped.is_empty() {
+            own.push_str(&format!(
+                ", the file's {} held at the limit (calibration.limits, calibration.tilt_limit)",
+                clamped.join(", ")
+            ));
+        }
         Some(match self.inner.summary() {
             Some(s) => format!("{s}; {own}"),
             None => own,
@@ -185,6 +213,10 @@ mod tests {
         }
     }
 
+    fn cal() -> CalibrationConfig {
+        CalibrationConfig::default()
+    }
+
     fn file(scale: f64, bearing: f64, latency: f64) -> CalibrationFile {
         CalibrationFile::from_values([[scale, 0.0], [bearing, 0.0], [latency, 0.0], [0.0, 0.0]])
     }
@@ -192,7 +224,11 @@ mod tests {
     #[test]
     fn a_frame_is_corrected_and_moved_to_its_stamp() {
         let seen = Rc::new(RefCell::new(Vec::new()));
-        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &file(1.03, 0.0175, 0.04));
+        let mut c = Calibrated::new(
+            Box::new(Spy(seen.clone())),
+            &file(1.03, 0.0175, 0.04),
+            &cal(),
+        );
         // walking forward at 0.5 m/s while turning left at 0.5 rad/s
         for k in 0..=500 {
             let t = k as f64 * 0.002;
@@ -232,7 +268,7 @@ mod tests {
         let seen = Rc::new(RefCell::new(Vec::new()));
         let mut f = file(1.0, 0.0, 0.04);
         f.tilt_per_m = 1.0 / 0.75;
-        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &f);
+        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &f, &cal());
         // standing; leaning 1 degree forward until 0.95 s, upright after
         let d = 1f64.to_radians();
         for k in 0..=500 {
@@ -266,7 +302,7 @@ mod tests {
     #[test]
     fn the_identity_changes_nothing_and_every_detection_passes() {
         let seen = Rc::new(RefCell::new(Vec::new()));
-        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &file(1.0, 0.0, 0.0));
+        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &file(1.0, 0.0, 0.0), &cal());
         c.odometry(0.0, &Pose::new(1.0, 2.0, 0.3));
         c.odometry(0.1, &Pose::new(1.1, 2.0, 0.3));
         let o = Observation {
@@ -282,5 +318,34 @@ mod tests {
         seen.borrow_mut().clear();
         c.landmarks(0.1, &vec![o; 3 * FRAME_CAP]);
         assert_eq!(seen.borrow().len(), 3 * FRAME_CAP);
+    }
+
+    #[test]
+    fn a_file_beyond_the_limits_is_held_at_them_and_the_summary_says_so() {
+        let seen = Rc::new(RefCell::new(Vec::new()));
+        // a range scale of 1.5 and a tilt of 10 /m: beyond 1 + 0.15 and 4
+        let mut f = file(1.5, 0.0, 0.0);
+        f.tilt_per_m = 10.0;
+        let mut c = Calibrated::new(Box::new(Spy(seen.clone())), &f, &cal());
+        c.odometry(0.0, &Pose::new(0.0, 0.0, 0.0));
+        c.odometry(0.1, &Pose::new(0.0, 0.0, 0.0));
+        let o = Observation {
+            label: Label::T,
+            x: 4.6,
+            y: 0.0,
+            confidence: None,
+        };
+        c.landmarks(0.1, &[o]);
+        let got = seen.borrow()[0];
+        assert!((got.x - 4.0).abs() < 1e-9, "{got:?}");
+        let summary = c.summary().unwrap();
+        assert!(
+            summary.contains("range scale 1.1500")
+                && summary.contains("the file's range scale, tilt held at the limit"),
+            "{summary}"
+        );
+        // within the limits nothing is said
+        let c = Calibrated::new(Box::new(Spy(seen.clone())), &file(1.03, 0.0, 0.0), &cal());
+        assert!(!c.summary().unwrap().contains("limit"));
     }
 }

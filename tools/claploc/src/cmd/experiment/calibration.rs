@@ -207,7 +207,7 @@ fn run_baseline(
     let mut loc = methods::build(method, &config, &s.header)?;
     if let Some(v) = calibration {
         let file = rt_config::CalibrationFile::from_values(v.map(|x| [x, 0.0]));
-        loc = Box::new(Calibrated::new(loc, &file));
+        loc = Box::new(Calibrated::new(loc, &file, &config.calibration));
     }
     claploc_offline::run_rows(
         loc.as_mut(),
