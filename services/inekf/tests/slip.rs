@@ -119,9 +119,10 @@ fn a_slipping_stance_foot_does_not_turn_the_yaw() {
             turf.yaw_max.to_degrees()
         );
         sum_turf += turf.yaw_mae;
-        // seed 3 is the worst: 15.6 deg mean, 31 deg max (ungated 57 and
-        // 112 deg); 13.8 and 26 deg with the yaw's variance unbounded
+        // seed 3 is the worst: 17.0 deg mean, 34 deg max (ungated 56 and
+        // 109 deg); 13.8 and 26 deg with the yaw's variance unbounded
         // (`inekf.unobservable_yaw_std = 0`), seeds 1 and 2 worse that way
+        // (3.4 and 7.5 deg mean against 1.6 and 6.2)
         assert!(
             gated.yaw_mae < 18f64.to_radians() && gated.yaw_max < 36f64.to_radians(),
             "seed {seed}: yaw error mean {:.2} deg, max {:.2} deg",
