@@ -174,15 +174,8 @@ impl Inekf {
         let m = N / 3;
         let active = self.active();
         // Scalar indices of the active state.
-        let mut rows = [0usize; DIM];
-        let mut n = 0;
-        for &b in active.as_slice() {
-            for k in 0..3 {
-                rows[n] = 3 * b + k;
-                n += 1;
-            }
-        }
-        let rows = &rows[..n];
+        let rows = active.rows();
+        let rows = &rows[..3 * active.len];
         let r = self.rotation;
         // Column-major storage: entry (i, j) at `j * DIM + i`; symmetric.
         let p = self.cov.as_slice();

@@ -93,6 +93,18 @@ impl Active {
     pub(super) fn as_slice(&self) -> &[usize] {
         &self.idx[..self.len]
     }
+
+    /// The scalar indices of the active blocks, ascending: the first
+    /// `3 * len` entries.
+    pub(super) fn rows(&self) -> [usize; DIM] {
+        let mut rows = [0usize; DIM];
+        for (n, &b) in self.as_slice().iter().enumerate() {
+            for k in 0..3 {
+                rows[3 * n + k] = 3 * b + k;
+            }
+        }
+        rows
+    }
 }
 
 impl Inekf {

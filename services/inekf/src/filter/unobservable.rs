@@ -80,15 +80,8 @@ impl Inekf {
         }
         let (s, target) = (amount * m, bound * m);
         let w = 1.0 / m.sqrt();
-        let mut rows = [0usize; DIM];
-        let mut n = 0;
-        for &b in active.as_slice() {
-            for k in 0..3 {
-                rows[n] = 3 * b + k;
-                n += 1;
-            }
-        }
-        let rows = &rows[..n];
+        let rows = active.rows();
+        let rows = &rows[..3 * active.len];
         let mut ph = [0.0; DIM];
         for &i in rows {
             ph[i] = w * support.iter().map(|&j| p[(i, j)]).sum::<f64>();
