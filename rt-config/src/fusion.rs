@@ -44,7 +44,9 @@ pub struct FusionConfig {
     /// Resample when the effective sample size drops below this share of the particles. Default 0.5.
     pub resample_share: f64,
     /// Roughening after resampling: each copy is jittered by this share of
-    /// the likelihood's std. Default 0.1.
+    /// the likelihood's std (at least by Gordon et al.'s bandwidth of the
+    /// set). Default 0: the bandwidth alone (a share of the likelihood's std
+    /// at every resampling is motion noise that grows with the frame rate).
     pub roughening: f64,
     /// Position std of a reset around the global centroid, m. Default 0.15.
     pub reset_pos_std: f64,
@@ -143,7 +145,7 @@ impl Default for FusionConfig {
             support_reference: 3.0,
             outlier_weight: 0.05,
             resample_share: 0.5,
-            roughening: 0.1,
+            roughening: 0.0,
             reset_pos_std: 0.15,
             reset_heading_std: 0.05,
             fall_heading_std: 0.6,

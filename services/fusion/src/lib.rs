@@ -12,10 +12,12 @@
 //!   heading and position errors are correlated) mixed with an outlier share, so one
 //!   wrong estimate cannot wipe out the particle set. Low-variance resampling
 //!   when the effective sample size drops below `resample_share`.
-//!   Each resampled copy is jittered by `roughening` times the likelihood's
-//!   std, or by Gordon et al.'s bandwidth of the set when that is larger
-//!   (roughening), so the set does not collapse while the robot stands and
-//!   a set still broad after a reset walks to the estimates.
+//!   Each resampled copy is jittered by Gordon et al.'s bandwidth of the
+//!   set, or by `roughening` times the likelihood's std when that is larger
+//!   (default 0: that floor, added at every resampling, is motion noise
+//!   that grows with the frame rate), so the set does not collapse while
+//!   the robot stands and a set still broad after a reset walks to the
+//!   estimates.
 //!   Sensor resetting (Lenser and Veloso 2000): when consecutive estimates,
 //!   offset alike from the set, lie where the set has next to no weight
 //!   (a slipping foot or a wandering gyro bias carried a tight set away; the
