@@ -14,6 +14,10 @@ pub use validate::SimError;
 
 use rt_config::{FieldDimensions, VisionConfig};
 
+/// Arc length over which the omnidirectional walking's yaw fades in at the
+/// start of a walk and out at its end, m ([`SimOptions::walk_yaw`]).
+pub const WALK_YAW_FADE_M: f64 = 1.5;
+
 /// A scenario's parameters. [`SimOptions::default`] is the paper-like box:
 /// 3 laps at 0.3 m/s on the adult-size field, 40 Hz camera with a 110 degree
 /// view, uniform +-0.5 m landmark noise, no false detections, raw IMU.
@@ -211,6 +215,15 @@ pub struct SimOptions {
     /// steps, a quarter cycle behind the roll, so its rate peaks with the
     /// roll). Not part of `--realistic`. Default 0.
     pub sway_yaw: f64,
+    /// Omnidirectional walking: the torso faces `walk_yaw` times
+    /// `sin(2 pi t / walk_yaw_period)` off the direction of walking, rad
+    /// (a humanoid that sidesteps and walks diagonally while it faces the
+    /// ball or a goal), faded in over the first and out over the last
+    /// [`WALK_YAW_FADE_M`] of each walk, so it stands and turns in place
+    /// facing along the route. Not part of `--realistic`. Default 0.
+    pub walk_yaw: f64,
+    /// Period of the omnidirectional walking's yaw, s. Default 20.
+    pub walk_yaw_period: f64,
     /// How detections are put on the ground. Default [`CameraProjection::Stereo`].
     pub camera_projection: CameraProjection,
     /// Other robots walking on the field: they hide the features behind
@@ -290,6 +303,8 @@ impl Default for SimOptions {
             sway_roll: 0.0,
             sway_pitch: 0.0,
             sway_yaw: 0.0,
+            walk_yaw: 0.0,
+            walk_yaw_period: 20.0,
             camera_projection: CameraProjection::Stereo,
             other_robots: 0,
             robot_false_detection: 0.3,

@@ -2,7 +2,7 @@
 //! with closed-form attitude and velocity at any time, plus the instants at
 //! which the robot is moved without feeling it (kidnap, slip while lying).
 
-use crate::options::{SimError, SimOptions, TrajectoryKind};
+use crate::options::{SimError, SimOptions, TrajectoryKind, WALK_YAW_FADE_M};
 use crate::path::Path;
 use crate::route::{Leg, kidnap_route, route};
 use crate::so3::{self, Mat3, Vec3};
@@ -82,6 +82,8 @@ pub(crate) struct Timeline {
     sway_roll: f64,
     sway_pitch: f64,
     sway_yaw: f64,
+    walk_yaw: f64,
+    walk_yaw_period: f64,
     step_period: f64,
     ramp: f64,
 }
@@ -185,6 +187,8 @@ impl Timeline {
             sway_roll: opts.sway_roll,
             sway_pitch: opts.sway_pitch,
             sway_yaw: opts.sway_yaw,
+            walk_yaw: opts.walk_yaw,
+            walk_yaw_period: opts.walk_yaw_period,
             step_period: opts.step_period,
             ramp: opts.accel_time,
         })
@@ -250,7 +254,16 @@ impl Timeline {
                 let z = h - self.bob * (sd / v) * sin * sin;
                 let zd = -self.bob * ((sdd / v) * sin * sin + (sd / v) * w * (2.0 * w * tau).sin());
                 let (hs, hc) = pt.heading.sin_cos();
-                let mut r = so3::rot_z(pt.heading);
+                // the torso's heading: along the walk, or (omnidirectional
+                // walking) off it, faded in and out with the walk
+                let heading = if self.walk_yaw > 0.0 {
+                    let (fade, _) = smooth_step((s.min(len - s) / WALK_YAW_FADE_M).clamp(0.0, 1.0));
+                    let phase = 2.0 * PI * t / self.walk_yaw_period;
+                    pt.heading + self.walk_yaw * fade * phase.sin()
+                } else {
+                    pt.heading
+                };
+                let mut r = so3::rot_z(heading);
                 if self.sway_roll > 0.0 || self.sway_pitch > 0.0 || self.sway_yaw > 0.0 {
                     // torso sway about the body origin, in step with the
                     // gait (step n, from n * period, swings foot n % 2: the
@@ -263,7 +276,7 @@ impl Timeline {
                     let pitch = self.sway_pitch * fade * (2.0 * u).sin();
                     let yaw = -self.sway_yaw * fade * u.cos();
                     r = so3::mul(
-                        &so3::rot_z(pt.heading + yaw),
+                        &so3::rot_z(heading + yaw),
                         &so3::mul(&so3::rot_y(pitch), &so3::rot_x(roll)),
                     );
                 }
@@ -274,7 +287,7 @@ impl Timeline {
                     ground: Pose {
                         x: pt.pos[0],
                         y: pt.pos[1],
-                        theta: pt.heading,
+                        theta: heading,
                     },
                     upright: true,
                 }

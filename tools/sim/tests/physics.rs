@@ -157,6 +157,38 @@ fn a_yawing_torso_integrates_onto_the_truth_and_swings_its_heading() {
 }
 
 #[test]
+fn an_omnidirectional_walk_integrates_onto_the_truth_and_steps_sideways() {
+    // the torso faces up to 80 degrees off the direction of walking: the
+    // IMU still integrates exactly onto the truth, and the legs' motion in
+    // the body frame has a sideways part as large as the forward one
+    let opts = SimOptions {
+        walk_yaw: 80f64.to_radians(),
+        walk_yaw_period: 12.0,
+        ..noiseless(TrajectoryKind::Tour)
+    };
+    let s = claploc_sim::generate(&opts).unwrap();
+    let (pos, yaw, _, _) = integrate(&s, opts.body_height);
+    assert!(pos < 1e-6, "position error {pos} m");
+    assert!(yaw < 1e-8, "heading error {yaw} rad");
+    // the walking direction against the torso's heading, from the truth
+    let off = s
+        .truth
+        .windows(2)
+        .filter_map(|w| {
+            let (a, b) = (&w[0].pose, &w[1].pose);
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            (dx.hypot(dy) > 1e-4)
+                .then(|| claploc_geometry::wrap_angle(dy.atan2(dx) - b.theta).abs())
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        off > 70f64.to_radians(),
+        "largest offset {} deg",
+        off.to_degrees()
+    );
+}
+
+#[test]
 fn a_fall_without_slip_integrates_too_and_tilts_beyond_60_degrees() {
     let opts = SimOptions {
         fall_at: Some(15.0),

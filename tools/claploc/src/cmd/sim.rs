@@ -334,6 +334,16 @@ pub struct Args {
     /// [default: 0, also with --realistic; engineering estimate: 1-2].
     #[arg(long, help_heading = "Real-robot effects")]
     sway_yaw_deg: Option<f64>,
+    /// Omnidirectional walking: the torso faces A degrees times sin(2 pi t /
+    /// --walk-yaw-period) off the direction of walking (sidesteps and
+    /// diagonal walking, as a player facing the ball), faded in and out over
+    /// the first and last 1.5 m of each walk [default: 0, also with
+    /// --realistic; at most 90].
+    #[arg(long, help_heading = "Real-robot effects")]
+    walk_yaw_deg: Option<f64>,
+    /// Period of --walk-yaw-deg, s [default: 20].
+    #[arg(long, help_heading = "Real-robot effects")]
+    walk_yaw_period: Option<f64>,
     /// How detections are put on the ground (what sway and bob do to them)
     /// [default: stereo, as the paper's ZED 2i depth].
     #[arg(long, help_heading = "Real-robot effects", value_enum)]
@@ -358,6 +368,7 @@ fn flag(option: &str) -> String {
         "sway_roll" => "--sway-roll-deg (in rad)".into(),
         "sway_pitch" => "--sway-pitch-deg (in rad)".into(),
         "sway_yaw" => "--sway-yaw-deg (in rad)".into(),
+        "walk_yaw" => "--walk-yaw-deg (in rad)".into(),
         "gyro_bias_walk" => "--gyro-bias-walk (in rad/s/sqrt(s))".into(),
         "head_pan_amplitude" => "--head-pan-deg".into(),
         "kidnap_target" => "--kidnap-to".into(),

@@ -120,6 +120,12 @@ impl SimOptions {
         if self.sway_yaw > 0.0 {
             effects.push(format!("sway yaw {} rad", self.sway_yaw));
         }
+        if self.walk_yaw > 0.0 {
+            effects.push(format!(
+                "omnidirectional walking: torso yaw {} rad off the walking direction, period {} s",
+                self.walk_yaw, self.walk_yaw_period
+            ));
+        }
         if self.camera_projection == CameraProjection::Ground {
             effects.push("ground-plane projection".into());
         }

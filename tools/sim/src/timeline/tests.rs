@@ -62,3 +62,39 @@ fn fall_tilts_beyond_60_degrees_and_slip_turns_the_truth() {
     let back = tl.eval(t + 1.4 / opts.turn_rate);
     assert!(wrap_angle(so3::yaw_of(&back.r) - before.ground.theta).abs() < 1e-3);
 }
+
+#[test]
+fn omnidirectional_walking_turns_the_torso_off_the_walk_and_back_at_its_ends() {
+    let walk_yaw = 1.0;
+    for kind in TrajectoryKind::ALL.map(|(k, _)| k) {
+        let opts = SimOptions {
+            trajectory: kind,
+            laps: 1,
+            walk_yaw,
+            walk_yaw_period: 10.0,
+            ..SimOptions::default()
+        };
+        let tl = timeline(&opts);
+        let plain = timeline(&SimOptions {
+            walk_yaw: 0.0,
+            ..opts.clone()
+        });
+        let (mut largest, mut t) = (0.0f64, 0.0);
+        while t < tl.route_end() {
+            let (m, p) = (tl.eval(t), plain.eval(t));
+            // the same ground track, the torso (and the feet's heading) turned
+            assert!((m.p[0] - p.p[0]).abs() < 1e-12 && (m.p[1] - p.p[1]).abs() < 1e-12);
+            let off = wrap_angle(so3::yaw_of(&m.r) - so3::yaw_of(&p.r));
+            assert!((wrap_angle(m.ground.theta - p.ground.theta) - off).abs() < 1e-9);
+            assert!(off.abs() <= walk_yaw + 1e-9, "{kind:?} t {t}: {off}");
+            // standing and turning in place: along the route
+            let speed = m.v[0].hypot(m.v[1]);
+            if speed < 1e-9 {
+                assert!(off.abs() < 1e-9, "{kind:?} t {t}: {off} at rest");
+            }
+            largest = largest.max(off.abs());
+            t += 0.05;
+        }
+        assert!(largest > 0.5, "{kind:?}: {largest}");
+    }
+}

@@ -136,6 +136,8 @@ impl Args {
         set(&mut o.sway_roll, self.sway_roll_deg.map(f64::to_radians));
         set(&mut o.sway_pitch, self.sway_pitch_deg.map(f64::to_radians));
         set(&mut o.sway_yaw, self.sway_yaw_deg.map(f64::to_radians));
+        set(&mut o.walk_yaw, self.walk_yaw_deg.map(f64::to_radians));
+        set(&mut o.walk_yaw_period, self.walk_yaw_period);
         if let Some(p) = self.camera_projection {
             o.camera_projection = match p {
                 ProjectionArg::Stereo => CameraProjection::Stereo,
