@@ -214,7 +214,7 @@ impl SimOptions {
         within("sway_roll", self.sway_roll, 0.0, 0.3)?;
         within("sway_pitch", self.sway_pitch, 0.0, 0.3)?;
         within("sway_yaw", self.sway_yaw, 0.0, 0.3)?;
-        within("walk_yaw", self.walk_yaw, 0.0, 1.6)?;
+        within("walk_yaw", self.walk_yaw, 0.0, std::f64::consts::FRAC_PI_2)?;
         within("walk_yaw_period", self.walk_yaw_period, 2.0, 1e4)?;
         if self.other_robots > 20 {
             return Err(SimError::new("other_robots", "at most 20"));
