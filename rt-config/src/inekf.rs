@@ -27,6 +27,18 @@ pub struct InekfConfig {
     /// 0.1 s after each foot strike, averages to 0.3 * sqrt(1 + 0.2 * 24) =
     /// 0.72 deg/s/sqrt(h) over a gait of a strike every 0.5 s.
     pub gyro_bias_walk: f64,
+    /// Gyroscope bias random walk for the first `gyro_warmup_s` after the
+    /// filter starts (its first IMU sample, or the first after a reset),
+    /// rad/s^2/sqrt(Hz): a MEMS gyro's bias wanders fastest while the
+    /// IMU warms up after power-on, and a restarted filter learns its bias
+    /// again from zero. At least `gyro_bias_walk` is used. Default 0.0005
+    /// (1.7 deg/s/sqrt(h): the simulator's warm-up, five times its
+    /// 0.3 deg/s/sqrt(h) for the first 60 s, with its impacts;
+    /// docs/simulator-effects.md, docs/algorithm.md "InEKF odometry").
+    pub gyro_bias_walk_warmup: f64,
+    /// How long `gyro_bias_walk_warmup` holds after the filter starts, s
+    /// (0: never). Default 60.
+    pub gyro_warmup_s: f64,
     /// Accelerometer bias random walk, m/s^3/sqrt(Hz) (m/s^2 per sqrt(s)). Default 0.0001.
     pub accel_bias_walk: f64,
     /// Random walk of a contact point in the world frame while the foot
@@ -91,6 +103,8 @@ impl Default for InekfConfig {
             gyro_noise: 0.0002,
             accel_noise: 0.002,
             gyro_bias_walk: 0.0002,
+            gyro_bias_walk_warmup: 0.0005,
+            gyro_warmup_s: 60.0,
             accel_bias_walk: 0.0001,
             contact_noise: 0.02,
             slip_contact_noise: 0.05,
@@ -116,6 +130,8 @@ impl Section for InekfConfig {
         v.non_negative("inekf.gyro_noise", self.gyro_noise);
         v.non_negative("inekf.accel_noise", self.accel_noise);
         v.non_negative("inekf.gyro_bias_walk", self.gyro_bias_walk);
+        v.non_negative("inekf.gyro_bias_walk_warmup", self.gyro_bias_walk_warmup);
+        v.non_negative("inekf.gyro_warmup_s", self.gyro_warmup_s);
         v.non_negative("inekf.accel_bias_walk", self.accel_bias_walk);
         v.non_negative("inekf.contact_noise", self.contact_noise);
         v.non_negative("inekf.slip_contact_noise", self.slip_contact_noise);

@@ -81,14 +81,16 @@ fn walk(seed: u64, slip: f64, duration: f64) -> SimOptions {
 /// A hard floor's contact model: a holding foot's contact point wanders
 /// 1.5 mm over a stance (`contact_noise` 0.002 instead of the turf
 /// default), so the slides stand out and the slip detector takes them.
-/// These walks' gyro has no bias walk and no impacts, so the filter's bias
-/// model is the quiet gyro's (0.34 deg/s/sqrt(h)) rather than the walking
-/// robot's default: a looser one lets the bias take up the yaw the slides
-/// leave (seed 3: 15.5 deg mean at the default 0.0002).
+/// These walks' gyro has no bias walk, no impacts and no warm-up, so the
+/// filter's bias model is the quiet gyro's (0.34 deg/s/sqrt(h)) rather than
+/// the walking robot's default: a looser one lets the bias take up the yaw
+/// the slides leave (seed 3: 15.5 deg mean at the default 0.0002, 51 deg
+/// with a warm-up of 0.001 over the first 60 s).
 fn hard_floor() -> InekfConfig {
     InekfConfig {
         contact_noise: 0.002,
         gyro_bias_walk: 0.0001,
+        gyro_bias_walk_warmup: 0.0,
         ..InekfConfig::default()
     }
 }

@@ -9,6 +9,9 @@ pub(super) struct NoiseModel {
     pub(super) gyro_var: f64,
     pub(super) accel_var: f64,
     pub(super) gyro_bias_var: f64,
+    /// Its variance density while the gyro warms up, and for how long, s.
+    pub(super) gyro_bias_warmup_var: f64,
+    pub(super) gyro_warmup: f64,
     pub(super) accel_bias_var: f64,
     pub(super) contact_var: f64,
     /// Contact random walk variance density of a slipping foot.
@@ -34,6 +37,8 @@ impl NoiseModel {
             gyro_var: sq(cfg.gyro_noise),
             accel_var: sq(cfg.accel_noise),
             gyro_bias_var: sq(cfg.gyro_bias_walk),
+            gyro_bias_warmup_var: sq(cfg.gyro_bias_walk_warmup.max(cfg.gyro_bias_walk)),
+            gyro_warmup: cfg.gyro_warmup_s,
             accel_bias_var: sq(cfg.accel_bias_walk),
             contact_var: sq(cfg.contact_noise),
             slip_var: sq(cfg.slip_contact_noise),

@@ -97,6 +97,7 @@ impl Inekf {
         }
         let Some((t_prev, gyro_prev, accel_prev)) = self.anchor else {
             self.anchor = Some((t, gyro, accel));
+            self.started.get_or_insert(t);
             self.time = t;
             return Ok(ImuStep::Anchored);
         };
@@ -249,6 +250,20 @@ impl Inekf {
 
     /// Writes the propagated covariance `Phi (P + Ad Qc Ad^T dt) Phi^T` into
     /// `scratch`, in place there.
+    /// The gyro bias's random walk variance density now: the warm-up's
+    /// for `inekf.gyro_warmup_s` after the first IMU sample since the
+    /// filter was made or reset, then the walking gyro's.
+    pub(super) fn gyro_bias_var(&self) -> f64 {
+        let warming = self
+            .started
+            .is_some_and(|t0| self.time - t0 < self.noise.gyro_warmup);
+        if warming {
+            self.noise.gyro_bias_warmup_var
+        } else {
+            self.noise.gyro_bias_var
+        }
+    }
+
     fn propagate_covariance(
         &mut self,
         active: &Active,
@@ -296,6 +311,7 @@ impl Inekf {
                 _ => self.noise.contact_var,
             }
         };
+        let gyro_bias_var = self.gyro_bias_var();
         let q = &mut *self.scratch;
         q.copy_from(&*self.cov);
         for (n, &i) in group.iter().enumerate() {
@@ -314,7 +330,7 @@ impl Inekf {
             q,
             BIAS_G,
             BIAS_G,
-            &(Matrix3::identity() * (self.noise.gyro_bias_var * dt)),
+            &(Matrix3::identity() * (gyro_bias_var * dt)),
         );
         add_block(
             q,

@@ -40,6 +40,9 @@ pub struct Inekf {
     // Time keeping.
     pub(super) time: f64,
     pub(super) anchor: Option<(f64, [f64; 3], [f64; 3])>,
+    /// The first IMU sample's time since the filter was made or reset (the
+    /// gyro's warm-up counts from it).
+    pub(super) started: Option<f64>,
     pub(super) last_kinematics: Option<f64>,
     pub(super) counters: RejectCounters,
 
@@ -127,6 +130,7 @@ impl Inekf {
             cov: Box::new(Covariance::zeros()),
             time: 0.0,
             anchor: None,
+            started: None,
             last_kinematics: None,
             counters: RejectCounters::default(),
             scratch: Box::new(Covariance::zeros()),
@@ -162,6 +166,7 @@ impl Inekf {
             set_block(&mut self.cov, b, b, &(Matrix3::identity() * var));
         }
         self.anchor = None;
+        self.started = None;
         self.last_kinematics = None;
     }
 

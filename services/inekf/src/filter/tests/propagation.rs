@@ -307,3 +307,37 @@ fn all_finite_finds_a_non_finite_entry_anywhere() {
     }
     assert!(all_finite(&m));
 }
+
+#[test]
+fn the_gyro_bias_walks_at_the_warm_up_rate_for_a_while_after_the_start() {
+    let cfg = InekfConfig::default();
+    let mut f = filter();
+    let rest = [0.0, 0.0, 9.81];
+    // the gyro bias block's variance growth over one 2 ms step at time t
+    let growth = |f: &mut Inekf, t: f64| {
+        let before = block(&f.cov, BIAS_G, BIAS_G)[(0, 0)];
+        f.imu(t, [0.0; 3], rest).unwrap();
+        (block(&f.cov, BIAS_G, BIAS_G)[(0, 0)] - before) / 0.002
+    };
+    let warm = cfg.gyro_bias_walk_warmup.powi(2);
+    let walking = cfg.gyro_bias_walk.powi(2);
+    assert!(warm > walking);
+    let t0 = 100.0;
+    f.imu(t0, [0.0; 3], rest).unwrap();
+    let near = |a: f64, b: f64| (a - b).abs() < 1e-3 * b;
+    let g = growth(&mut f, t0 + 0.002);
+    assert!(near(g, warm), "{g} vs {warm}");
+    // step the filter to the end of the warm-up
+    let mut t = t0 + 0.002;
+    while t < t0 + cfg.gyro_warmup_s + 0.01 {
+        t += 0.002;
+        f.imu(t, [0.0; 3], rest).unwrap();
+    }
+    let g = growth(&mut f, t + 0.002);
+    assert!(near(g, walking), "{g} vs {walking}");
+    // a reset restarts it: the bias is learned again
+    f.reset(&Pose::IDENTITY);
+    f.imu(t + 1.0, [0.0; 3], rest).unwrap();
+    let g = growth(&mut f, t + 1.002);
+    assert!(near(g, warm), "after a reset {g} vs {warm}");
+}
