@@ -31,10 +31,12 @@ pub struct InekfConfig {
     /// filter starts (its first IMU sample, or the first after a reset),
     /// rad/s^2/sqrt(Hz): a MEMS gyro's bias wanders fastest while the
     /// IMU warms up after power-on, and a restarted filter learns its bias
-    /// again from zero. At least `gyro_bias_walk` is used. Default 0.0005
-    /// (1.7 deg/s/sqrt(h): the simulator's warm-up, five times its
-    /// 0.3 deg/s/sqrt(h) for the first 60 s, with its impacts;
-    /// docs/simulator-effects.md, docs/algorithm.md "InEKF odometry").
+    /// again from zero. At least `gyro_bias_walk` is used. Default 0.0003
+    /// (1 deg/s/sqrt(h)), measured on the simulator's walks: between the
+    /// walking gyro's model and the simulated warm-up (five times
+    /// 0.3 deg/s/sqrt(h) for the first 60 s, 0.0004-0.001 with the
+    /// impacts); more costs the walks whose gyro does not warm up
+    /// (docs/algorithm.md, "InEKF odometry").
     pub gyro_bias_walk_warmup: f64,
     /// How long `gyro_bias_walk_warmup` holds after the filter starts, s
     /// (0: never). Default 60.
@@ -103,7 +105,7 @@ impl Default for InekfConfig {
             gyro_noise: 0.0002,
             accel_noise: 0.002,
             gyro_bias_walk: 0.0002,
-            gyro_bias_walk_warmup: 0.0005,
+            gyro_bias_walk_warmup: 0.0003,
             gyro_warmup_s: 60.0,
             accel_bias_walk: 0.0001,
             contact_noise: 0.02,
