@@ -250,9 +250,14 @@ impl Inekf {
 
     /// Writes the propagated covariance `Phi (P + Ad Qc Ad^T dt) Phi^T` into
     /// `scratch`, in place there.
-    /// The gyro bias's random walk variance density now: the warm-up's
-    /// for `inekf.gyro_warmup_s` after the first IMU sample since the
-    /// filter was made or reset, then the walking gyro's.
+    /// The random walk variance density of the gyro bias's roll and pitch
+    /// axes (body x and y) now: the warm-up's for `inekf.gyro_warmup_s`
+    /// after the first IMU sample since the filter was made or reset, then
+    /// the walking gyro's. The yaw axis (body z) always walks with the
+    /// walking gyro's: its bias is not observable from the IMU and the legs,
+    /// so more noise there only loosens the yaw (the fusion learns the
+    /// heading drift from the camera), where a wrong roll or pitch bias
+    /// tilts the odometry.
     pub(super) fn gyro_bias_var(&self) -> f64 {
         let warming = self
             .started
@@ -330,7 +335,11 @@ impl Inekf {
             q,
             BIAS_G,
             BIAS_G,
-            &(Matrix3::identity() * (gyro_bias_var * dt)),
+            &(Matrix3::from_diagonal(&Vector3::new(
+                gyro_bias_var,
+                gyro_bias_var,
+                self.noise.gyro_bias_var,
+            )) * dt),
         );
         add_block(
             q,

@@ -309,15 +309,20 @@ fn all_finite_finds_a_non_finite_entry_anywhere() {
 }
 
 #[test]
-fn the_gyro_bias_walks_at_the_warm_up_rate_for_a_while_after_the_start() {
+fn the_gyro_bias_walks_at_the_warm_up_rate_for_a_while_after_the_start_about_roll_and_pitch() {
     let cfg = InekfConfig::default();
     let mut f = filter();
     let rest = [0.0, 0.0, 9.81];
-    // the gyro bias block's variance growth over one 2 ms step at time t
+    // the gyro bias block's variance growth over one 2 ms step at time t,
+    // roll axis; the yaw axis always grows at the walking gyro's rate
     let growth = |f: &mut Inekf, t: f64| {
-        let before = block(&f.cov, BIAS_G, BIAS_G)[(0, 0)];
+        let before = block(&f.cov, BIAS_G, BIAS_G);
         f.imu(t, [0.0; 3], rest).unwrap();
-        (block(&f.cov, BIAS_G, BIAS_G)[(0, 0)] - before) / 0.002
+        let after = block(&f.cov, BIAS_G, BIAS_G);
+        let yaw = (after[(2, 2)] - before[(2, 2)]) / 0.002;
+        let walking = InekfConfig::default().gyro_bias_walk.powi(2);
+        assert!((yaw - walking).abs() < 1e-3 * walking, "yaw axis {yaw}");
+        (after[(0, 0)] - before[(0, 0)]) / 0.002
     };
     let warm = cfg.gyro_bias_walk_warmup.powi(2);
     let walking = cfg.gyro_bias_walk.powi(2);
