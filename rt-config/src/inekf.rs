@@ -27,11 +27,14 @@ pub struct InekfConfig {
     /// 0.1 s after each foot strike, averages to 0.3 * sqrt(1 + 0.2 * 24) =
     /// 0.72 deg/s/sqrt(h) over a gait of a strike every 0.5 s.
     pub gyro_bias_walk: f64,
-    /// Gyroscope bias random walk for the first `gyro_warmup_s` after the
-    /// filter starts (its first IMU sample, or the first after a reset),
-    /// rad/s^2/sqrt(Hz): a MEMS gyro's bias wanders fastest while the
-    /// IMU warms up after power-on, and a restarted filter learns its bias
-    /// again from zero. At least `gyro_bias_walk` is used. Default 0.0003
+    /// Gyroscope bias random walk of the roll and pitch axes (body x and y)
+    /// for the first `gyro_warmup_s` after the filter starts (its first IMU
+    /// sample, or the first after a reset), rad/s^2/sqrt(Hz): a MEMS gyro's
+    /// bias wanders fastest while the IMU warms up after power-on, a wrong
+    /// roll or pitch bias tilts the odometry, and a restarted filter learns
+    /// the bias again from zero. The yaw axis keeps `gyro_bias_walk` (its
+    /// bias is unobservable here; more noise only loosens the yaw). At
+    /// least `gyro_bias_walk` is used. Default 0.0003
     /// (1 deg/s/sqrt(h)), measured on the simulator's walks: between the
     /// walking gyro's model and the simulated warm-up (five times
     /// 0.3 deg/s/sqrt(h) for the first 60 s, 0.0004-0.001 with the
