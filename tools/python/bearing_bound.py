@@ -22,7 +22,7 @@ into the field by the fixes' mean heading, onto the fixes' positions (the
 least-squares rotation about the centroids). Its error is the rotation of
 the fixes' positions against the true path minus their mean heading error:
 what the fixes' own noise leaves in any estimate of the bearing from
-their motion over that span. A real odometry only adds to it.
+their motion over that span. A real odometry's errors come on top of it.
 
 Usage: bearing_bound.py SCENARIO [--scale 1.03] [--bearing-deg 1]
        [--latency 0.045] [--from 3] [--to 30]

@@ -254,15 +254,12 @@ impl Timeline {
                 let z = h - self.bob * (sd / v) * sin * sin;
                 let zd = -self.bob * ((sdd / v) * sin * sin + (sd / v) * w * (2.0 * w * tau).sin());
                 let (hs, hc) = pt.heading.sin_cos();
-                // the torso's heading: along the walk, or (omnidirectional
-                // walking) off it, faded in and out with the walk
-                let heading = if self.walk_yaw > 0.0 {
-                    let (fade, _) = smooth_step((s.min(len - s) / WALK_YAW_FADE_M).clamp(0.0, 1.0));
-                    let phase = 2.0 * PI * t / self.walk_yaw_period;
-                    pt.heading + self.walk_yaw * fade * phase.sin()
-                } else {
-                    pt.heading
-                };
+                // the torso's heading: along the walk, off it by the
+                // omnidirectional walking's yaw (0 by default), faded in
+                // and out with the walk
+                let (fade, _) = smooth_step(s.min(len - s) / WALK_YAW_FADE_M);
+                let phase = 2.0 * PI * t / self.walk_yaw_period;
+                let heading = pt.heading + self.walk_yaw * fade * phase.sin();
                 let mut r = so3::rot_z(heading);
                 if self.sway_roll > 0.0 || self.sway_pitch > 0.0 || self.sway_yaw > 0.0 {
                     // torso sway about the body origin, in step with the

@@ -248,27 +248,29 @@ impl Inekf {
         n
     }
 
-    /// Writes the propagated covariance `Phi (P + Ad Qc Ad^T dt) Phi^T` into
-    /// `scratch`, in place there.
-    /// The random walk variance density of the gyro bias's roll and pitch
-    /// axes (body x and y) now: the warm-up's for `inekf.gyro_warmup_s`
-    /// after the first IMU sample since the filter was made or reset, then
-    /// the walking gyro's. The yaw axis (body z) always walks with the
-    /// walking gyro's: its bias is not observable from the IMU and the legs,
-    /// so more noise there only loosens the yaw (the fusion learns the
-    /// heading drift from the camera), where a wrong roll or pitch bias
-    /// tilts the odometry.
-    pub(super) fn gyro_bias_var(&self) -> f64 {
+    /// The gyro bias's random walk variance density per body axis now. The
+    /// roll and pitch axes (x and y) walk with the warm-up's for
+    /// `inekf.gyro_warmup_s` after the first IMU sample since the filter
+    /// was made or reset, then with the walking gyro's; a wrong roll or
+    /// pitch bias tilts the odometry. The yaw axis (z) always walks with
+    /// the walking gyro's: its bias is not observable from the IMU and the
+    /// legs, so more noise there only loosens the yaw (the fusion learns
+    /// the heading drift from the camera).
+    pub(super) fn gyro_bias_var(&self) -> Vector3<f64> {
+        let walking = self.noise.gyro_bias_var;
         let warming = self
             .started
             .is_some_and(|t0| self.time - t0 < self.noise.gyro_warmup);
-        if warming {
+        let tilt = if warming {
             self.noise.gyro_bias_warmup_var
         } else {
-            self.noise.gyro_bias_var
-        }
+            walking
+        };
+        Vector3::new(tilt, tilt, walking)
     }
 
+    /// Writes the propagated covariance `Phi (P + Ad Qc Ad^T dt) Phi^T` into
+    /// `scratch`, in place there.
     fn propagate_covariance(
         &mut self,
         active: &Active,
@@ -335,11 +337,7 @@ impl Inekf {
             q,
             BIAS_G,
             BIAS_G,
-            &(Matrix3::from_diagonal(&Vector3::new(
-                gyro_bias_var,
-                gyro_bias_var,
-                self.noise.gyro_bias_var,
-            )) * dt),
+            &Matrix3::from_diagonal(&(gyro_bias_var * dt)),
         );
         add_block(
             q,
